@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled because Debian's VTK config (pulled in by PCL) needs MPI's C bindings.
+project(coreg VERSION 0.1.0 DESCRIPTION "Accuracy analysis and compensation for cooperating robots"
+        LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(BUILD_SHARED_LIBS "Build coreg's libraries as shared libraries" ON)
+option(COREG_WERROR "Treat warnings in coreg's own targets as errors" ON)
+option(COREG_BUILD_TESTS "Build the tests" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(CoregTargets)
+
+# Installed binaries find coreg's shared libraries next to them.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consensus registration)
+
+add_subdirectory(io)
+add_subdirectory(registration)
+add_subdirectory(datasets/generator)
+add_subdirectory(tools)
+
+if(COREG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install and package config ------------------------------------------------------------
+install(EXPORT coregTargets NAMESPACE coreg:: FILE coregTargets.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/coreg)
+configure_package_config_file(cmake/coregConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/coregConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/coreg)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/coregConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/coregConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/coregConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/coreg)

@@ -1,0 +1,19 @@
+#pragma once
+// Writing results: never a half-written file, never an input overwritten.
+#include <functional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace coreg {
+
+/// Writes through a temporary file in the target's folder and renames it into place only when
+/// `write` returned and the stream is good, so an interrupted or failed run leaves any existing
+/// file as it was. Throws InputError when the folder is not writable.
+void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
+
+/// Throws InputError when `output` names the same file as one of `inputs`.
+void check_not_an_input(const std::string& output, const std::vector<std::string>& inputs,
+                        const std::string& option_name);
+
+}  // namespace coreg

@@ -1,0 +1,41 @@
+#pragma once
+// Reading measured or desired positions from point files: text (see text_table.hpp), PCD and PLY.
+#include <string>
+#include <vector>
+
+#include "coreg/io/point_set.hpp"
+#include "coreg/io/text_table.hpp"
+
+namespace coreg {
+
+struct PointReadOptions {
+  TextFormat text;
+  /// Three columns for x, y, z: header names or 1-based indices. Empty: columns named x, y, z
+  /// (or ending in _x, " x", ...), or for a file without header 3 fields x,y,z / 4 fields id,x,y,z.
+  std::vector<std::string> columns;
+  /// Id column: a header name or 1-based index; empty detects a column named id, point, name or
+  /// point_id (or column 1 of a 4-field file without header); "none" reads no ids.
+  std::string id_column;
+  /// Factor that turns the file's unit into mm: 1 for mm, 1000 for m.
+  double unit_to_mm = 1.0;
+};
+
+/// Parses "mm" or "m" into the factor to mm; throws InputError otherwise.
+double unit_factor(const std::string& unit, const std::string& option_name);
+
+/// Reads points by file ending: .pcd and .ply through PCL, anything else as text.
+/// Every coordinate must be finite; ids must be unique. Throws InputError otherwise.
+PointSet read_points(const std::string& path, const PointReadOptions& options);
+
+/// Tool-robot target poses for Eq. 6: a text file with an id and X, Y, Z (mm), A, B, C (deg)
+/// (KUKA convention). Columns: header names X,Y,Z,A,B,C (and an id column as for points) or,
+/// without header, 7 fields id,X,Y,Z,A,B,C.
+struct PoseList {
+  std::vector<std::string> ids;
+  std::vector<std::size_t> lines;
+  std::vector<Eigen::Matrix<double, 6, 1>> xyzabc;
+  std::string source;
+};
+PoseList read_poses(const std::string& path, const TextFormat& format, const std::string& id_column);
+
+}  // namespace coreg

@@ -1,0 +1,54 @@
+#pragma once
+// Delimited text as tracker software and scripts write it: CSV, TSV, ';' with decimal commas,
+// whitespace-separated columns; an optional header row; '#' comment lines; CRLF line ends.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace coreg {
+
+enum class Decimal { Auto, Point, Comma };
+enum class HeaderMode { Auto, Yes, No };
+
+struct TextFormat {
+  /// ',', ';', '\t' or ' ' (runs of blanks); 0 detects it from the first data line:
+  /// ';' if present, else a tab, else ',', else blanks.
+  char delimiter = 0;
+  /// Auto: a field with a ',' and no '.' is read with a decimal comma unless ',' is the delimiter.
+  Decimal decimal = Decimal::Auto;
+  /// Auto: the first non-comment line is a header when none of its fields is a number.
+  HeaderMode header = HeaderMode::Auto;
+};
+
+struct TextRow {
+  std::size_t line = 0;  ///< 1-based line number in the file
+  std::vector<std::string> fields;
+};
+
+struct TextTable {
+  std::string source;
+  char delimiter = ',';
+  std::vector<std::string> header;  ///< empty when the file has no header row
+  std::vector<TextRow> rows;
+};
+
+/// Reads a whole table. Throws InputError for an unreadable or empty file.
+TextTable read_text_table(const std::string& path, const TextFormat& format);
+
+/// Parses one field as a finite number. Throws InputError naming file, line and field for text
+/// that is not a number, for NaN and for infinities.
+double parse_number(const std::string& text, const TextFormat& format, const std::string& file,
+                    std::size_t line, const std::string& field);
+
+/// True when the text is a number (finite or not) in the given format.
+bool looks_numeric(const std::string& text, const TextFormat& format);
+
+/// A column given by the user: a header name (case-insensitive) or a 1-based index.
+/// Returns the 0-based index or throws InputError listing the header.
+std::size_t resolve_column(const TextTable& table, const std::string& spec,
+                           const std::string& option_name);
+
+/// Shortest text that reads back as the same double ("0.1", "-1319.28", "1e-12").
+std::string format_number(double value);
+
+}  // namespace coreg

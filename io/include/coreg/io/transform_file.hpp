@@ -1,0 +1,22 @@
+#pragma once
+// Rigid transforms in files: coreg's JSON form, 4x4 (or 3x4) text matrices as CloudCompare and
+// PCL tools write them, and the KUKA forms "X Y Z A B C" and "{X .., Y .., Z .., A .., B .., C ..}".
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace coreg {
+
+/// Reads a transform file. JSON: an object with "matrix" (4x4, row-major rows) and/or
+/// "translation_mm" + "rotation_deg", or an object holding exactly one such object.
+/// Text: 16 or 12 numbers (row-major), 6 numbers X Y Z A B C, or KRL "{X 1, Y 2, ...}".
+/// The rotation must be orthonormal with det +1 to 1e-6; throws InputError otherwise.
+Eigen::Isometry3d read_transform(const std::string& path);
+
+/// A transform from a JSON value (as above); `where` names it in messages ("file.json: T_C").
+Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::string& where);
+
+/// {"translation_mm", "rotation_deg", "kuka_xyzabc", "matrix"}: every form of one transform.
+nlohmann::json transform_to_json(const Eigen::Isometry3d& T);
+
+}  // namespace coreg

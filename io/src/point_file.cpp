@@ -1,0 +1,220 @@
+#include "coreg/io/point_file.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <optional>
+
+#include "coreg/io/error.hpp"
+#include "pcl_reader.hpp"
+
+namespace coreg {
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// A header column for axis `axis` ("x"): named exactly so, or ending in "_x", " x", ".x", "-x".
+std::optional<std::size_t> find_axis_column(const TextTable& table, const std::string& axis) {
+  std::vector<std::size_t> exact;
+  std::vector<std::size_t> suffix;
+  for (std::size_t i = 0; i < table.header.size(); ++i) {
+    const std::string h = lower(table.header[i]);
+    if (h == axis) exact.push_back(i);
+    for (const char sep : {'_', ' ', '.', '-'})
+      if (ends_with(h, std::string(1, sep) + axis)) suffix.push_back(i);
+  }
+  if (exact.size() == 1) return exact.front();
+  if (exact.empty() && suffix.size() == 1) return suffix.front();
+  const auto& cands = exact.empty() ? suffix : exact;
+  if (cands.empty()) return std::nullopt;
+  std::string names;
+  for (const auto c : cands)
+    names += (names.empty() ? "'" : ", '") + table.header[c] + "' (" + std::to_string(c + 1) + ")";
+  throw InputError(table.source, 0, "",
+                   "columns " + names + " all look like " + axis + "; choose with --columns");
+}
+
+std::string ext_of(const std::string& path) {
+  return lower(std::filesystem::path(path).extension().string());
+}
+
+struct Layout {
+  std::array<std::size_t, 3> xyz{};
+  std::optional<std::size_t> id;
+  std::array<std::string, 3> names{"x", "y", "z"};
+  std::string id_name = "id";
+};
+
+Layout choose_layout(const TextTable& table, const std::vector<std::string>& columns,
+                     const std::string& id_spec, std::size_t n_first,
+                     const std::array<std::string, 3>& axes, std::size_t no_header_fields) {
+  Layout L;
+  L.names = axes;
+  const bool header = !table.header.empty();
+  if (!columns.empty()) {
+    if (columns.size() != 3)
+      throw InputError(table.source, 0, "",
+                       "--columns needs three columns (x,y,z), got " + std::to_string(columns.size()));
+    for (std::size_t k = 0; k < 3; ++k) L.xyz[k] = resolve_column(table, columns[k], "--columns");
+  } else if (header) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto c = find_axis_column(table, lower(axes[k]));
+      if (!c)
+        throw InputError(table.source, 0, "",
+                         "no column named " + axes[k] + " in the header; choose with --columns");
+      L.xyz[k] = *c;
+    }
+  } else if (n_first == no_header_fields - 1) {
+    L.xyz = {0, 1, 2};
+  } else if (n_first == no_header_fields) {
+    L.xyz = {1, 2, 3};
+    if (id_spec.empty()) L.id = 0;
+  } else {
+    throw InputError(table.source, table.rows.front().line, "",
+                     "cannot tell which columns hold " + axes[0] + ", " + axes[1] + ", " + axes[2] +
+                         " in a row of " + std::to_string(n_first) +
+                         " fields without a header; give --columns");
+  }
+  if (header)
+    for (std::size_t k = 0; k < 3; ++k)
+      if (L.xyz[k] < table.header.size()) L.names[k] = table.header[L.xyz[k]];
+  if (lower(id_spec) == "none") {
+    L.id.reset();
+  } else if (!id_spec.empty()) {
+    L.id = resolve_column(table, id_spec, "--id-column");
+  } else if (header) {
+    for (std::size_t i = 0; i < table.header.size(); ++i) {
+      const std::string h = lower(table.header[i]);
+      if (h == "id" || h == "point" || h == "name" || h == "point_id" || h == "pointid") {
+        L.id = i;
+        break;
+      }
+    }
+  }
+  if (L.id && header && *L.id < table.header.size()) L.id_name = table.header[*L.id];
+  return L;
+}
+
+void check_unique_ids(const std::vector<std::string>& ids, const std::vector<std::size_t>& lines,
+                      const std::string& source, const std::string& id_name) {
+  std::map<std::string, std::size_t> seen;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const auto [it, fresh] = seen.emplace(ids[i], lines[i]);
+    if (!fresh)
+      throw InputError(source, lines[i], id_name,
+                       "id '" + ids[i] + "' appears twice (first on line " +
+                           std::to_string(it->second) + ")");
+  }
+}
+
+const std::string& field_at(const TextTable& table, const TextRow& row, std::size_t index,
+                            const std::string& name) {
+  if (index >= row.fields.size())
+    throw InputError(table.source, row.line, name,
+                     "missing: the row has " + std::to_string(row.fields.size()) +
+                         " fields, column " + std::to_string(index + 1) + " is needed");
+  return row.fields[index];
+}
+
+PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
+  const TextTable table = read_text_table(path, o.text);
+  TextFormat fmt = o.text;
+  fmt.delimiter = table.delimiter;
+  const Layout L = choose_layout(table, o.columns, o.id_column, table.rows.front().fields.size(),
+                                 {"x", "y", "z"}, 4);
+  PointSet ps;
+  ps.source = path;
+  ps.xyz.resize(3, static_cast<Eigen::Index>(table.rows.size()));
+  ps.lines.reserve(table.rows.size());
+  if (L.id) ps.ids.reserve(table.rows.size());
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const TextRow& row = table.rows[r];
+    for (std::size_t k = 0; k < 3; ++k)
+      ps.xyz(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) =
+          parse_number(field_at(table, row, L.xyz[k], L.names[k]), fmt, path, row.line,
+                       L.names[k]) *
+          o.unit_to_mm;
+    if (L.id) {
+      const std::string& id = field_at(table, row, *L.id, L.id_name);
+      if (id.empty()) throw InputError(path, row.line, L.id_name, "empty id");
+      ps.ids.push_back(id);
+    }
+    ps.lines.push_back(row.line);
+  }
+  if (L.id) check_unique_ids(ps.ids, ps.lines, path, L.id_name);
+  return ps;
+}
+
+}  // namespace
+
+double unit_factor(const std::string& unit, const std::string& option_name) {
+  if (unit == "mm") return 1.0;
+  if (unit == "m") return 1000.0;
+  throw InputError(option_name + ": unit '" + unit + "' is not one of mm, m");
+}
+
+PointSet read_points(const std::string& path, const PointReadOptions& options) {
+  const std::string ext = ext_of(path);
+  if (ext == ".pcd" || ext == ".ply") {
+    PointSet ps = detail::read_pcl_points(path, ext == ".pcd");
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      for (Eigen::Index k = 0; k < 3; ++k) {
+        const double v = ps.xyz(k, static_cast<Eigen::Index>(i));
+        if (!std::isfinite(v))
+          throw InputError(path, 0, std::string(1, static_cast<char>('x' + k)),
+                           "point " + std::to_string(i + 1) + " is not finite (" +
+                               format_number(v) + ")");
+      }
+    ps.xyz *= options.unit_to_mm;
+    return ps;
+  }
+  return read_text_points(path, options);
+}
+
+PoseList read_poses(const std::string& path, const TextFormat& format, const std::string& id_column) {
+  const TextTable table = read_text_table(path, format);
+  TextFormat fmt = format;
+  fmt.delimiter = table.delimiter;
+  const std::size_t n_first = table.rows.front().fields.size();
+  const bool header = !table.header.empty();
+  std::array<std::size_t, 6> cols{};
+  std::optional<std::size_t> id;
+  const std::array<std::string, 6> names{"X", "Y", "Z", "A", "B", "C"};
+  if (header) {
+    for (std::size_t k = 0; k < 6; ++k) cols[k] = resolve_column(table, names[k], "pose columns");
+    id = resolve_column(table, id_column.empty() ? "id" : id_column, "--id-column");
+  } else if (n_first == 7) {
+    cols = {1, 2, 3, 4, 5, 6};
+    id = id_column.empty() ? 0 : resolve_column(table, id_column, "--id-column");
+  } else {
+    throw InputError(path, table.rows.front().line, "",
+                     "a pose file without header needs 7 fields id,X,Y,Z,A,B,C; this row has " +
+                         std::to_string(n_first));
+  }
+  PoseList out;
+  out.source = path;
+  const std::string id_name = header ? table.header[*id] : "id";
+  for (const TextRow& row : table.rows) {
+    Eigen::Matrix<double, 6, 1> p;
+    for (std::size_t k = 0; k < 6; ++k)
+      p[static_cast<Eigen::Index>(k)] =
+          parse_number(field_at(table, row, cols[k], names[k]), fmt, path, row.line, names[k]);
+    out.xyzabc.push_back(p);
+    out.ids.push_back(field_at(table, row, *id, id_name));
+    out.lines.push_back(row.line);
+  }
+  check_unique_ids(out.ids, out.lines, path, id_name);
+  return out;
+}
+
+}  // namespace coreg

@@ -1,0 +1,193 @@
+#include "coreg/io/transform_file.hpp"
+
+#include <Eigen/SVD>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/pose.hpp"
+#include "coreg/io/text_table.hpp"
+
+namespace coreg {
+namespace {
+
+constexpr double kRigidTolerance = 1e-6;
+
+// Checks that the 4x4 matrix is rigid and returns it with its rotation projected onto SO(3)
+// (a change of at most kRigidTolerance, the rounding of the written digits).
+Eigen::Isometry3d rigid_from_matrix(const Eigen::Matrix4d& M, const std::string& where) {
+  if (!M.allFinite()) throw InputError(where + ": the matrix has a non-finite entry");
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
+    throw InputError(where + ": the last row of the matrix is not 0 0 0 1");
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  const double defect = rotation_defect(R);
+  if (defect > kRigidTolerance)
+    throw InputError(where + ": not a rigid transform: the rotation part is off orthonormal with "
+                             "det +1 by " + format_number(defect) + " (tolerance 1e-6)");
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = svd.matrixU() * svd.matrixV().transpose();
+  T.translation() = M.topRightCorner<3, 1>();
+  return T;
+}
+
+Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
+  if (!v.is_array() || v.size() != 3)
+    throw InputError(where + ": expected an array of 3 numbers");
+  Eigen::Vector3d out;
+  for (int i = 0; i < 3; ++i) {
+    if (!v[static_cast<std::size_t>(i)].is_number())
+      throw InputError(where + "[" + std::to_string(i) + "]: not a number");
+    out[i] = v[static_cast<std::size_t>(i)].get<double>();
+  }
+  if (!out.allFinite()) throw InputError(where + ": not finite");
+  return out;
+}
+
+bool is_transform_object(const nlohmann::json& v) {
+  return v.is_object() && (v.contains("matrix") || v.contains("translation_mm"));
+}
+
+Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
+  // KRL form: {X 1.0, Y 2.0, Z 3.0, A 4.0, B 5.0, C 6.0} (E6POS, FRAME, POS).
+  if (text.find('{') != std::string::npos) {
+    static const std::regex item(R"(\b([XYZABCxyzabc])\s+([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?))");
+    std::map<char, double> v;
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), item); it != std::sregex_iterator();
+         ++it)
+      v[static_cast<char>(std::toupper(static_cast<unsigned char>((*it)[1].str()[0])))] =
+          std::stod((*it)[2].str());
+    Eigen::Matrix<double, 6, 1> p;
+    const char keys[6] = {'X', 'Y', 'Z', 'A', 'B', 'C'};
+    for (int k = 0; k < 6; ++k) {
+      if (!v.count(keys[k]))
+        throw InputError(path, 0, std::string(1, keys[k]), "missing in the KRL frame");
+      p[k] = v[keys[k]];
+    }
+    return pose_from_kuka(p);
+  }
+  std::vector<double> nums;
+  std::istringstream in(text);
+  std::string line;
+  std::size_t line_no = 0;
+  TextFormat fmt;
+  fmt.decimal = Decimal::Point;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (const auto h = line.find('#'); h != std::string::npos) line.resize(h);
+    for (char& c : line)
+      if (c == ',' || c == ';' || c == '[' || c == ']') c = ' ';
+    std::istringstream ls(line);
+    std::string tok;
+    while (ls >> tok)
+      nums.push_back(parse_number(tok, fmt, path, line_no, "value " + std::to_string(nums.size() + 1)));
+  }
+  if (nums.size() == 6) {
+    Eigen::Matrix<double, 6, 1> p;
+    for (int k = 0; k < 6; ++k) p[k] = nums[static_cast<std::size_t>(k)];
+    return pose_from_kuka(p);
+  }
+  if (nums.size() == 16 || nums.size() == 12) {
+    Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+    for (std::size_t i = 0; i < nums.size(); ++i)
+      M(static_cast<Eigen::Index>(i / 4), static_cast<Eigen::Index>(i % 4)) = nums[i];
+    return rigid_from_matrix(M, path);
+  }
+  throw InputError(path, 0, "",
+                   "expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C (6); found " +
+                       std::to_string(nums.size()) + " numbers");
+}
+
+}  // namespace
+
+Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::string& where) {
+  const nlohmann::json* v = &value;
+  if (!is_transform_object(*v) && v->is_object()) {
+    const nlohmann::json* found = nullptr;
+    std::size_t count = 0;
+    for (const auto& [key, member] : v->items())
+      if (is_transform_object(member)) {
+        found = &member;
+        ++count;
+      }
+    if (count > 1)
+      throw InputError(where + ": holds several transforms; give a file with one");
+    if (found) v = found;
+  }
+  if (!is_transform_object(*v))
+    throw InputError(where +
+                     ": no transform: expected \"matrix\" or \"translation_mm\" and \"rotation_deg\"");
+  std::optional<Eigen::Isometry3d> from_matrix;
+  std::optional<Eigen::Isometry3d> from_angles;
+  if (v->contains("matrix")) {
+    const auto& m = (*v)["matrix"];
+    if (!m.is_array() || m.size() != 4)
+      throw InputError(where + ": \"matrix\" must be 4 rows of 4 numbers");
+    Eigen::Matrix4d M;
+    for (std::size_t r = 0; r < 4; ++r) {
+      if (!m[r].is_array() || m[r].size() != 4)
+        throw InputError(where + ": \"matrix\" row " + std::to_string(r + 1) + " must hold 4 numbers");
+      for (std::size_t c = 0; c < 4; ++c) {
+        if (!m[r][c].is_number())
+          throw InputError(where + ": \"matrix\"[" + std::to_string(r) + "][" + std::to_string(c) +
+                           "] is not a number");
+        M(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = m[r][c].get<double>();
+      }
+    }
+    from_matrix = rigid_from_matrix(M, where);
+  }
+  if (v->contains("translation_mm") || v->contains("rotation_deg")) {
+    if (!v->contains("translation_mm") || !v->contains("rotation_deg"))
+      throw InputError(where + ": \"translation_mm\" and \"rotation_deg\" go together");
+    from_angles = pose_from_deg(vec3((*v)["translation_mm"], where + ": translation_mm"),
+                                vec3((*v)["rotation_deg"], where + ": rotation_deg"));
+  }
+  if (from_matrix && from_angles) {
+    const double d = (from_matrix->matrix() - from_angles->matrix()).cwiseAbs().maxCoeff();
+    if (d > 1e-6 * std::max(1.0, from_matrix->translation().cwiseAbs().maxCoeff()))
+      throw InputError(where + ": \"matrix\" and \"translation_mm\"/\"rotation_deg\" disagree by " +
+                       format_number(d));
+    return *from_angles;
+  }
+  return from_matrix ? *from_matrix : *from_angles;
+}
+
+Eigen::Isometry3d read_transform(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string::npos) throw InputError(path, 0, "", "the file is empty");
+  if (text[first] == '{' && text.find('"') != std::string::npos) {
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::parse_error& e) {
+      throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
+    }
+    return transform_from_json(j, path);
+  }
+  return from_text(text, path);
+}
+
+nlohmann::json transform_to_json(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d t = T.translation();
+  const Eigen::Vector3d r = rotation_to_deg(T.linear());
+  const auto k = pose_to_kuka(T);
+  nlohmann::json m = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i)
+    m.push_back({T.matrix()(i, 0), T.matrix()(i, 1), T.matrix()(i, 2), T.matrix()(i, 3)});
+  return {{"translation_mm", {t.x(), t.y(), t.z()}},
+          {"rotation_deg", {r.x(), r.y(), r.z()}},
+          {"kuka_xyzabc", {k[0], k[1], k[2], k[3], k[4], k[5]}},
+          {"matrix", m}};
+}
+
+}  // namespace coreg

@@ -1,0 +1,5 @@
+coreg_library(registration SOURCES src/pairs.cpp src/statistics.cpp src/geometry.cpp
+              src/estimation.cpp src/compensation.cpp src/result_json.cpp)
+target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE pcl_registration pcl_sample_consensus pcl_search pcl_kdtree pcl_common)
+target_include_directories(coreg_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(coreg_registration PRIVATE ${PCL_DEFINITIONS})

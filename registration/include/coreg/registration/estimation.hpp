@@ -1,0 +1,98 @@
+#pragma once
+// Rigid transforms from paired points, through PCL's estimators, with outlier rejection through
+// PCL's correspondence rejectors. Everything here speaks Eigen; PCL stays in the .cpp files.
+#include <Eigen/Geometry>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "coreg/registration/geometry.hpp"
+
+namespace coreg {
+
+enum class Method {
+  Svd,             ///< pcl::registration::TransformationEstimationSVD (Umeyama, closed form)
+  DualQuaternion,  ///< pcl::registration::TransformationEstimationDualQuaternion (Walker, closed form)
+  Lm,              ///< pcl::registration::TransformationEstimationLM (Levenberg-Marquardt)
+  Icp,             ///< pcl::IterativeClosestPoint: nearest-neighbour correspondences, ids ignored
+};
+
+/// "svd", "dq", "lm", "icp".
+Method parse_method(const std::string& name);
+std::string method_name(Method m);
+
+struct IcpSettings {
+  int max_iterations = 100;
+  /// Pairs farther apart than this (mm) are not correspondences; infinity keeps every nearest
+  /// neighbour (PCL's default).
+  double max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
+  /// Converged when an iteration moves the cloud by less than this (mm) ...
+  double translation_epsilon_mm = 1e-6;
+  /// ... and turns it by less than this (deg).
+  double rotation_epsilon_deg = 1e-6;
+  void validate() const;
+};
+
+enum class RejectKind { None, Distance, Median, Ransac, Trimmed };
+
+struct RejectionSettings {
+  RejectKind kind = RejectKind::None;
+  /// distance: residual threshold (mm); median: factor on the median residual; ransac: inlier
+  /// threshold (mm); trimmed: the share of pairs kept (0 < ratio <= 1).
+  double value = 0;
+  int ransac_iterations = 5000;  ///< RANSAC samples (PCL's CorrespondenceRejectorSampleConsensus)
+  int max_rounds = 20;           ///< fit-reject rounds for distance, median and trimmed
+  void validate() const;
+};
+
+/// "none", "distance:<mm>", "median:<factor>", "ransac:<mm>", "trimmed:<ratio>".
+RejectionSettings parse_rejection(const std::string& spec);
+std::string rejection_name(const RejectionSettings& r);
+
+enum class Termination {
+  Converged,              ///< closed form solved, or an iterative solver met its criterion
+  MaxIterations,          ///< stopped at the iteration (or rejection-round) cap
+  Degenerate,             ///< the geometry cannot fix a rigid transform (see message)
+  TooFewCorrespondences,  ///< fewer than 3 pairs (or ICP correspondences) left
+  Failed,                 ///< the solver returned no usable transform (see message)
+};
+std::string termination_name(Termination t);
+
+struct RejectedPair {
+  std::size_t index = 0;  ///< index into the pairs given
+  double residual_mm = 0; ///< |T * source - target| with the final transform
+  std::string reason;     ///< e.g. "residual 4.1 mm > 3 x median 0.8 mm"
+};
+
+struct RegistrationResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< target = T * source
+  Termination termination = Termination::Failed;
+  std::string detail;  ///< which criterion, in words
+  Method method = Method::Svd;
+  int iterations = 0;  ///< ICP iterations of the final fit (0 for closed forms)
+  int rounds = 0;      ///< fit-reject rounds
+  std::vector<bool> inlier;
+  std::vector<RejectedPair> rejected;
+  Eigen::VectorXd residual_mm;  ///< |T * source_i - target_i| for every pair, inlier or not
+  double rms_inliers_mm = 0;
+  GeometryCheck geometry;
+  bool usable() const {
+    return termination == Termination::Converged || termination == Termination::MaxIterations;
+  }
+  std::size_t n_inliers() const;
+};
+
+struct EstimationSettings {
+  Method method = Method::Svd;
+  IcpSettings icp;
+  RejectionSettings rejection;
+};
+
+/// Estimates T with target_i = T * source_i from paired points (3xN, mm). Rejection picks the
+/// pairs that take part; the method estimates T from them (ICP re-pairs them by nearest
+/// neighbour). Degenerate geometry and too few pairs are outcomes (termination), not exceptions;
+/// a usable result has a finite rotation with det +1.
+RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                  const EstimationSettings& settings);
+
+}  // namespace coreg

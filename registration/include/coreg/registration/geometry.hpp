@@ -1,0 +1,25 @@
+#pragma once
+// Is a point set able to fix a rigid transform? Decided from the singular values of its centred
+// scatter, never by hoping the solver notices.
+#include <Eigen/Core>
+#include <string>
+
+namespace coreg {
+
+enum class GeometryKind { Ok, TooFew, Coincident, Collinear };
+
+struct GeometryCheck {
+  GeometryKind kind = GeometryKind::Ok;
+  std::size_t n = 0;
+  Eigen::Vector3d spread_mm = Eigen::Vector3d::Zero();  ///< RMS extent along the principal axes,
+                                                         ///< largest first
+  bool nearly_collinear = false;  ///< spread_2 / spread_1 < 1e-3: rotation about the line is weak
+  std::string message;            ///< empty when Ok
+  bool ok() const { return kind == GeometryKind::Ok; }
+};
+
+/// At least 3 points, not all at one place (spread_1 <= 1e-9 mm), not on one line
+/// (spread_2 / spread_1 <= 1e-9). Coplanar points are fine for a rigid fit. `what` names the set.
+GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& what);
+
+}  // namespace coreg

@@ -1,0 +1,27 @@
+#pragma once
+// The JSON that analyze and compensate write, and that apply, map and report read back.
+#include <nlohmann/json.hpp>
+
+#include "coreg/registration/compensation.hpp"
+
+namespace coreg {
+
+/// {"n", "x":{"mean","min","max","std"}, "y":{..}, "z":{..}, "eps":{..}}; std is the sample
+/// standard deviation (null for N < 2).
+nlohmann::json stats_to_json(const DeviationStats& s);
+DeviationStats stats_from_json(const nlohmann::json& j, const std::string& where);
+
+/// Settings as written into results, so that a result says how it was made.
+nlohmann::json settings_to_json(const EstimationSettings& s);
+
+/// The fit part of a result: method, termination, detail, iterations, rounds, n_pairs,
+/// n_inliers, rms_inliers_mm, rejected (ids) and rejected_detail ({id, residual_mm, reason}).
+nlohmann::json registration_to_json(const RegistrationResult& r, const std::vector<std::string>& ids);
+
+/// Everything compensate writes (the keys of issue "paired analysis and compensation"):
+/// registration_to_json plus T_C, C_B_T, B_T_T_B_W, B_T_T_B_W_corrected, before, after,
+/// after_all_pairs and reduction.
+nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pairs,
+                                    const EstimationSettings& s);
+
+}  // namespace coreg

@@ -1,0 +1,44 @@
+#include "coreg/registration/geometry.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "coreg/io/text_table.hpp"
+
+namespace coreg {
+
+GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& what) {
+  GeometryCheck g;
+  g.n = static_cast<std::size_t>(points.cols());
+  if (!points.allFinite()) {
+    g.kind = GeometryKind::Coincident;
+    g.message = what + ": non-finite coordinates";
+    return g;
+  }
+  if (g.n < 3) {
+    g.kind = GeometryKind::TooFew;
+    g.message = what + ": " + std::to_string(g.n) + " points; a rigid transform needs at least 3";
+    return g;
+  }
+  const Eigen::Vector3d c = points.rowwise().mean();
+  const Eigen::Matrix3Xd d = points.colwise() - c;
+  const Eigen::Matrix3d scatter = d * d.transpose() / static_cast<double>(g.n);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
+  g.spread_mm = Eigen::Vector3d(std::sqrt(ev[2]), std::sqrt(ev[1]), std::sqrt(ev[0]));
+  if (g.spread_mm[0] <= 1e-9) {
+    g.kind = GeometryKind::Coincident;
+    g.message = what + ": all " + std::to_string(g.n) + " points coincide (RMS spread " +
+                format_number(g.spread_mm[0]) + " mm)";
+  } else if (g.spread_mm[1] <= 1e-9 * g.spread_mm[0]) {
+    g.kind = GeometryKind::Collinear;
+    g.message = what + ": the " + std::to_string(g.n) +
+                " points lie on one line (RMS spread across it " + format_number(g.spread_mm[1]) +
+                " mm, along it " + format_number(g.spread_mm[0]) +
+                " mm); the rotation about that line is undetermined";
+  }
+  g.nearly_collinear = g.ok() && g.spread_mm[1] < 1e-3 * g.spread_mm[0];
+  return g;
+}
+
+}  // namespace coreg

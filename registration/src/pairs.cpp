@@ -1,0 +1,99 @@
+#include "coreg/registration/pairs.hpp"
+
+#include <unordered_map>
+
+#include "coreg/io/error.hpp"
+
+namespace coreg {
+namespace {
+
+std::string list_ids(const std::vector<std::string>& ids) {
+  std::string s;
+  const std::size_t shown = std::min<std::size_t>(ids.size(), 20);
+  for (std::size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + ids[i];
+  if (ids.size() > shown) s += ", ... (" + std::to_string(ids.size()) + " in all)";
+  return s;
+}
+
+}  // namespace
+
+Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, bool allow_unpaired,
+                  const std::string& source_flag, const std::string& target_flag,
+                  PairingReport* report) {
+  Pairs p;
+  if (by == PairBy::Order) {
+    if (source.size() != target.size())
+      throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
+                       " points, " + target_flag + " " + target.source + " has " +
+                       std::to_string(target.size()) + "; pairing by order needs the same number");
+    p.source = source.xyz;
+    p.target = target.xyz;
+    p.ids.reserve(source.size());
+    for (std::size_t i = 0; i < source.size(); ++i)
+      p.ids.push_back(source.has_ids() ? source.ids[i] : std::to_string(i + 1));
+    return p;
+  }
+  for (const auto* s : {&source, &target})
+    if (!s->has_ids())
+      throw InputError((s == &source ? source_flag : target_flag) + " " + s->source +
+                       ": has no id column, so points cannot be paired by id; name it with "
+                       "--id-column, or pair by file order with --pair-by order");
+  std::unordered_map<std::string, std::size_t> in_target;
+  in_target.reserve(target.size());
+  for (std::size_t j = 0; j < target.size(); ++j) in_target.emplace(target.ids[j], j);
+  std::vector<std::size_t> si;
+  std::vector<std::size_t> ti;
+  std::vector<std::string> only_source;
+  std::vector<bool> used(target.size(), false);
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const auto it = in_target.find(source.ids[i]);
+    if (it == in_target.end()) {
+      only_source.push_back(source.ids[i]);
+      continue;
+    }
+    si.push_back(i);
+    ti.push_back(it->second);
+    used[it->second] = true;
+  }
+  std::vector<std::string> only_target;
+  for (std::size_t j = 0; j < target.size(); ++j)
+    if (!used[j]) only_target.push_back(target.ids[j]);
+  if ((!only_source.empty() || !only_target.empty()) && !allow_unpaired) {
+    std::string msg = "points without a partner (pair them, or skip them with --allow-unpaired):";
+    if (!only_source.empty())
+      msg += " only in " + source_flag + " " + source.source + ": " + list_ids(only_source) + ";";
+    if (!only_target.empty())
+      msg += " only in " + target_flag + " " + target.source + ": " + list_ids(only_target) + ";";
+    msg.pop_back();
+    throw InputError(msg);
+  }
+  if (report) {
+    report->only_in_source = only_source;
+    report->only_in_target = only_target;
+  }
+  p.source.resize(3, static_cast<Eigen::Index>(si.size()));
+  p.target.resize(3, static_cast<Eigen::Index>(si.size()));
+  for (std::size_t k = 0; k < si.size(); ++k) {
+    p.source.col(static_cast<Eigen::Index>(k)) = source.xyz.col(static_cast<Eigen::Index>(si[k]));
+    p.target.col(static_cast<Eigen::Index>(k)) = target.xyz.col(static_cast<Eigen::Index>(ti[k]));
+    p.ids.push_back(source.ids[si[k]]);
+  }
+  return p;
+}
+
+Pairs select_pairs(const Pairs& pairs, const std::vector<bool>& keep) {
+  Pairs out;
+  std::vector<Eigen::Index> idx;
+  for (std::size_t i = 0; i < pairs.size(); ++i)
+    if (keep[i]) idx.push_back(static_cast<Eigen::Index>(i));
+  out.source.resize(3, static_cast<Eigen::Index>(idx.size()));
+  out.target.resize(3, static_cast<Eigen::Index>(idx.size()));
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    out.source.col(static_cast<Eigen::Index>(k)) = pairs.source.col(idx[k]);
+    out.target.col(static_cast<Eigen::Index>(k)) = pairs.target.col(idx[k]);
+    out.ids.push_back(pairs.ids[static_cast<std::size_t>(idx[k])]);
+  }
+  return out;
+}
+
+}  // namespace coreg

@@ -1,0 +1,107 @@
+#include "coreg/registration/result_json.hpp"
+
+#include <cmath>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/transform_file.hpp"
+
+namespace coreg {
+namespace {
+
+nlohmann::json component(const ComponentStats& c) {
+  nlohmann::json j = {{"mean", c.mean}, {"min", c.min}, {"max", c.max}};
+  j["std"] = std::isfinite(c.std) ? nlohmann::json(c.std) : nlohmann::json(nullptr);
+  return j;
+}
+
+ComponentStats component_from(const nlohmann::json& j, const std::string& where) {
+  ComponentStats c;
+  try {
+    c.mean = j.at("mean").get<double>();
+    c.min = j.at("min").get<double>();
+    c.max = j.at("max").get<double>();
+    c.std = j.at("std").is_null() ? std::nan("") : j.at("std").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where + ": " + e.what());
+  }
+  return c;
+}
+
+}  // namespace
+
+nlohmann::json stats_to_json(const DeviationStats& s) {
+  return {{"n", s.n}, {"x", component(s.x)}, {"y", component(s.y)}, {"z", component(s.z)},
+          {"eps", component(s.eps)}};
+}
+
+DeviationStats stats_from_json(const nlohmann::json& j, const std::string& where) {
+  DeviationStats s;
+  if (!j.is_object()) throw InputError(where + ": expected an object of statistics");
+  s.n = j.value("n", std::size_t{0});
+  s.x = component_from(j.value("x", nlohmann::json::object()), where + ".x");
+  s.y = component_from(j.value("y", nlohmann::json::object()), where + ".y");
+  s.z = component_from(j.value("z", nlohmann::json::object()), where + ".z");
+  s.eps = component_from(j.value("eps", nlohmann::json::object()), where + ".eps");
+  return s;
+}
+
+nlohmann::json settings_to_json(const EstimationSettings& s) {
+  nlohmann::json j = {{"method", method_name(s.method)}, {"reject", rejection_name(s.rejection)}};
+  if (s.rejection.kind == RejectKind::Ransac) j["ransac_iterations"] = s.rejection.ransac_iterations;
+  if (s.rejection.kind == RejectKind::Distance || s.rejection.kind == RejectKind::Median ||
+      s.rejection.kind == RejectKind::Trimmed)
+    j["max_rounds"] = s.rejection.max_rounds;
+  if (s.method == Method::Icp) {
+    j["icp"] = {{"max_iterations", s.icp.max_iterations},
+                {"translation_epsilon_mm", s.icp.translation_epsilon_mm},
+                {"rotation_epsilon_deg", s.icp.rotation_epsilon_deg}};
+    j["icp"]["max_correspondence_distance_mm"] =
+        std::isfinite(s.icp.max_correspondence_distance_mm)
+            ? nlohmann::json(s.icp.max_correspondence_distance_mm)
+            : nlohmann::json("inf");
+  }
+  return j;
+}
+
+nlohmann::json registration_to_json(const RegistrationResult& r, const std::vector<std::string>& ids) {
+  nlohmann::json j;
+  j["method"] = method_name(r.method);
+  j["termination"] = termination_name(r.termination);
+  j["termination_detail"] = r.detail;
+  j["iterations"] = r.iterations;
+  j["rejection_rounds"] = r.rounds;
+  j["n_pairs"] = ids.size();
+  j["n_inliers"] = r.usable() ? r.n_inliers() : 0;
+  j["rms_inliers_mm"] = r.rms_inliers_mm;
+  nlohmann::json rej = nlohmann::json::array();
+  nlohmann::json detail = nlohmann::json::array();
+  for (const auto& p : r.rejected) {
+    rej.push_back(ids[p.index]);
+    detail.push_back({{"id", ids[p.index]}, {"residual_mm", p.residual_mm}, {"reason", p.reason}});
+  }
+  j["rejected"] = rej;
+  j["rejected_detail"] = detail;
+  if (r.geometry.nearly_collinear)
+    j["warning"] = "the points are nearly collinear: the rotation about their line is poorly determined";
+  return j;
+}
+
+nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pairs,
+                                    const EstimationSettings& s) {
+  nlohmann::json j = registration_to_json(r.fit, pairs.ids);
+  j["settings"] = settings_to_json(s);
+  j["frame"] = "B_T";
+  j["std_definition"] = "sample standard deviation (N - 1)";
+  j["B_T_T_B_W"] = transform_to_json(r.B_T_T_B_W);
+  j["T_C"] = transform_to_json(r.T_C);
+  j["T_C_frame"] = "B_W";
+  j["C_B_T"] = transform_to_json(r.fit.T_target_source);
+  j["B_T_T_B_W_corrected"] = transform_to_json(r.B_T_T_B_W_corrected);
+  j["before"] = stats_to_json(r.before);
+  j["after"] = stats_to_json(r.after);
+  j["after_all_pairs"] = stats_to_json(r.after_all);
+  j["reduction"] = r.reduction;
+  return j;
+}
+
+}  // namespace coreg

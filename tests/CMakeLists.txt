@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(coreg_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE coreg::registration coreg::io coreg_paper_cell GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    COREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    COREG_SHARED_DATASETS="${PROJECT_SOURCE_DIR}/../shared/datasets"
+    COREG_BINARY="$<TARGET_FILE:coreg>"
+    COREG_MAKE_CELL="$<TARGET_FILE:coreg-make-paper-cell>")
+  coreg_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+coreg_test(test_registration test_registration.cpp)

@@ -1,0 +1,69 @@
+#pragma once
+// Test helpers: seeded random transforms and point sets, and comparisons that print both values
+// and their difference.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <random>
+#include <sstream>
+#include <string>
+
+namespace coreg::test {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// Uniform in [lo, hi) from a mt19937_64 (portable, unlike std::uniform_real_distribution).
+inline double uniform(std::mt19937_64& g, double lo, double hi) {
+  return lo + (hi - lo) * (static_cast<double>(g() >> 11) * (1.0 / 9007199254740992.0));
+}
+
+inline Eigen::Vector3d random_unit(std::mt19937_64& g) {
+  // Uniform on the sphere: z uniform in [-1, 1], azimuth uniform.
+  const double z = uniform(g, -1, 1);
+  const double phi = uniform(g, 0, 2 * kPi);
+  const double r = std::sqrt(1 - z * z);
+  return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+/// A rigid transform with a rotation angle in [0, max_angle_deg] about a random axis and a
+/// translation of up to `max_translation` per axis.
+inline Eigen::Isometry3d random_transform(std::mt19937_64& g, double max_angle_deg,
+                                          double max_translation) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(uniform(g, 0, max_angle_deg) * kPi / 180, random_unit(g))
+                   .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(uniform(g, -1, 1), uniform(g, -1, 1), uniform(g, -1, 1)) *
+                    max_translation;
+  return T;
+}
+
+inline Eigen::Matrix3Xd random_points(std::mt19937_64& g, Eigen::Index n, double half_size) {
+  Eigen::Matrix3Xd p(3, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index k = 0; k < 3; ++k) p(k, i) = uniform(g, -half_size, half_size);
+  return p;
+}
+
+/// Largest element-wise difference of the rotations and of the translations.
+inline ::testing::AssertionResult near_transform(const Eigen::Isometry3d& actual,
+                                                 const Eigen::Isometry3d& expected, double rot_tol,
+                                                 double trans_tol) {
+  const double dr = (actual.linear() - expected.linear()).cwiseAbs().maxCoeff();
+  const double dt = (actual.translation() - expected.translation()).cwiseAbs().maxCoeff();
+  if (dr <= rot_tol && dt <= trans_tol && actual.matrix().allFinite())
+    return ::testing::AssertionSuccess();
+  std::ostringstream o;
+  o.precision(17);
+  o << "\nactual:\n" << actual.matrix() << "\nexpected:\n" << expected.matrix()
+    << "\nrotation difference " << dr << " (tolerance " << rot_tol << "), translation difference "
+    << dt << " (tolerance " << trans_tol << ")";
+  return ::testing::AssertionFailure() << o.str();
+}
+
+/// Angle of the rotation between two transforms, in degrees.
+inline double angle_between_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / kPi;
+}
+
+}  // namespace coreg::test

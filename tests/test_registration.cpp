@@ -1,0 +1,244 @@
+// Property tests of the rigid estimators (svd, dq, lm, icp), rejection and statistics.
+#include <algorithm>
+#include <numeric>
+
+#include "coreg/registration/estimation.hpp"
+#include "coreg/registration/statistics.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+
+using test::near_transform;
+
+EstimationSettings with(Method m) {
+  EstimationSettings s;
+  s.method = m;
+  return s;
+}
+
+// Closed forms: noise-free pairs with any rotation up to 180 deg and 3 to 10,000 pairs give the
+// transform back to 1e-9 (points within 500 mm: 1e-9 mm is 1e-12 relative, 4000 x round-off).
+TEST(Estimation, ClosedFormsRecoverRandomTransforms) {
+  std::mt19937_64 g(20240101);
+  for (const Method m : {Method::Svd, Method::DualQuaternion}) {
+    for (const Eigen::Index n : {3, 4, 10, 100, 1000, 10000}) {
+      for (int trial = 0; trial < 20; ++trial) {
+        const Eigen::Isometry3d T = test::random_transform(g, trial == 0 ? 180.0 : 179.9, 1000);
+        const Eigen::Matrix3Xd s = test::random_points(g, n, 500);
+        const RegistrationResult r = estimate_rigid(s, T * s, with(m));
+        ASSERT_EQ(r.termination, Termination::Converged) << method_name(m) << " n=" << n << r.detail;
+        EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-9, 1e-9))
+            << method_name(m) << " n=" << n << " trial " << trial;
+        EXPECT_LT(r.rms_inliers_mm, 1e-9);
+      }
+    }
+  }
+}
+
+// PCL's LM (with coreg's scaled rigid warp) is a local method started at identity: rotations up
+// to 90 deg, at least 6 pairs; noise-free it gets to within its tolerance of 1e-7 mm.
+TEST(Estimation, LmRecoversRandomTransforms) {
+  std::mt19937_64 g(20240102);
+  for (const Eigen::Index n : {6, 10, 1000}) {
+    for (int trial = 0; trial < 10; ++trial) {
+      const Eigen::Isometry3d T = test::random_transform(g, 90, 1000);
+      const Eigen::Matrix3Xd s = test::random_points(g, n, 500);
+      const RegistrationResult r = estimate_rigid(s, T * s, with(Method::Lm));
+      ASSERT_TRUE(r.usable()) << r.detail;
+      EXPECT_EQ(r.termination, Termination::Converged) << r.detail;
+      EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-9, 2e-7)) << "n=" << n << " " << r.detail;
+    }
+  }
+}
+
+TEST(Estimation, ReversedInputsGiveTheInverse) {
+  std::mt19937_64 g(7);
+  for (const Method m : {Method::Svd, Method::DualQuaternion}) {
+    const Eigen::Isometry3d T = test::random_transform(g, 150, 800);
+    Eigen::Matrix3Xd s = test::random_points(g, 200, 400);
+    Eigen::Matrix3Xd t = T * s;
+    t += 0.05 * test::random_points(g, 200, 1.0);  // noise, so that the fit is not exact
+    const auto ab = estimate_rigid(s, t, with(m));
+    const auto ba = estimate_rigid(t, s, with(m));
+    EXPECT_TRUE(near_transform(ba.T_target_source, ab.T_target_source.inverse(), 1e-12, 1e-9))
+        << method_name(m);
+  }
+}
+
+TEST(Estimation, ShuffledPairsChangeNothing) {
+  std::mt19937_64 g(8);
+  const Eigen::Isometry3d T = test::random_transform(g, 60, 300);
+  Eigen::Matrix3Xd s = test::random_points(g, 500, 400);
+  Eigen::Matrix3Xd t = T * s + 0.1 * test::random_points(g, 500, 1.0);
+  std::vector<Eigen::Index> perm(500);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), g);
+  Eigen::Matrix3Xd s2(3, 500), t2(3, 500);
+  for (Eigen::Index i = 0; i < 500; ++i) {
+    s2.col(i) = s.col(perm[static_cast<std::size_t>(i)]);
+    t2.col(i) = t.col(perm[static_cast<std::size_t>(i)]);
+  }
+  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+    const auto a = estimate_rigid(s, t, with(m));
+    const auto b = estimate_rigid(s2, t2, with(m));
+    ASSERT_EQ(a.termination, Termination::Converged) << a.detail;
+    ASSERT_EQ(b.termination, Termination::Converged) << b.detail;
+    const double tol = m == Method::Lm ? 2e-5 : 1e-11;  // LM: 1e-4 x RMS 0.06 mm, both runs
+    EXPECT_TRUE(near_transform(a.T_target_source, b.T_target_source, tol, tol)) << method_name(m);
+  }
+}
+
+TEST(Estimation, PlanarAndReflectedInputsGiveAProperRotation) {
+  std::mt19937_64 g(9);
+  Eigen::Matrix3Xd s = test::random_points(g, 50, 300);
+  s.row(2).setZero();  // coplanar
+  const Eigen::Isometry3d T = test::random_transform(g, 170, 500);
+  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+    const auto r = estimate_rigid(s, T * s, with(m));
+    ASSERT_TRUE(r.usable()) << method_name(m) << r.detail;
+    EXPECT_NEAR(r.T_target_source.linear().determinant(), 1.0, 1e-12) << method_name(m);
+    const double tol = m == Method::Lm ? 1e-6 : 1e-9;
+    EXPECT_TRUE(near_transform(r.T_target_source, T, tol, tol)) << method_name(m);
+  }
+  // A mirror image cannot be reached by a rotation: the estimate must still be one.
+  Eigen::Matrix3Xd s3 = test::random_points(g, 50, 300);
+  Eigen::Matrix3Xd mirrored = s3;
+  mirrored.row(0) *= -1.0;
+  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+    const auto r = estimate_rigid(s3, mirrored, with(m));
+    ASSERT_TRUE(r.usable()) << method_name(m);
+    EXPECT_NEAR(r.T_target_source.linear().determinant(), 1.0, 1e-12) << method_name(m);
+  }
+}
+
+TEST(Estimation, DegenerateGeometryIsReportedNotSolved) {
+  Eigen::Matrix3Xd line(3, 10);
+  for (Eigen::Index i = 0; i < 10; ++i) line.col(i) = Eigen::Vector3d(1, 2, 3) * static_cast<double>(i);
+  Eigen::Matrix3Xd same = Eigen::Matrix3Xd::Constant(3, 10, 5.0);
+  Eigen::Matrix3Xd two(3, 2);
+  two << 0, 1, 0, 1, 0, 1;
+  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
+    const auto a = estimate_rigid(line, line, with(m));
+    EXPECT_EQ(a.termination, Termination::Degenerate) << method_name(m);
+    EXPECT_NE(a.detail.find("lie on one line"), std::string::npos) << a.detail;
+    const auto b = estimate_rigid(same, same, with(m));
+    EXPECT_EQ(b.termination, Termination::Degenerate);
+    EXPECT_NE(b.detail.find("coincide"), std::string::npos) << b.detail;
+    const auto c = estimate_rigid(two, two, with(m));
+    EXPECT_EQ(c.termination, Termination::TooFewCorrespondences);
+    for (const auto* r : {&a, &b, &c}) {
+      EXPECT_FALSE(r->usable());
+      EXPECT_TRUE(r->T_target_source.matrix().allFinite());
+    }
+  }
+}
+
+TEST(Estimation, IcpPairsByNearestNeighbourAndConverges) {
+  // A grid with 50 mm spacing moved by a few mm and a small rotation: ICP from identity must
+  // find the right neighbours and the exact transform, with ids ignored (pairs shuffled).
+  std::mt19937_64 g(10);
+  Eigen::Matrix3Xd s(3, 8 * 8 * 8);
+  Eigen::Index k = 0;
+  for (int x = 0; x < 8; ++x)
+    for (int y = 0; y < 8; ++y)
+      for (int z = 0; z < 8; ++z) s.col(k++) = Eigen::Vector3d(x, y, z) * 50.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.2 * test::kPi / 180, test::random_unit(g)).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(3, -5, 2);
+  Eigen::Matrix3Xd t = T * s;
+  std::vector<Eigen::Index> perm(static_cast<std::size_t>(s.cols()));
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), g);
+  Eigen::Matrix3Xd t2(3, s.cols());
+  for (Eigen::Index i = 0; i < s.cols(); ++i) t2.col(i) = t.col(perm[static_cast<std::size_t>(i)]);
+  const auto r = estimate_rigid(s, t2, with(Method::Icp));
+  ASSERT_EQ(r.termination, Termination::Converged) << r.detail;
+  EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-9, 1e-9));
+  EXPECT_GE(r.iterations, 2);
+
+  // Capped at 1 iteration, it must say so.
+  EstimationSettings capped = with(Method::Icp);
+  capped.icp.max_iterations = 1;
+  const auto c = estimate_rigid(s, t2, capped);
+  EXPECT_EQ(c.termination, Termination::MaxIterations) << c.detail;
+  EXPECT_NE(c.detail.find("iteration cap (1)"), std::string::npos) << c.detail;
+
+  // No neighbour within 0.1 mm: no correspondences, not a perfect fit.
+  EstimationSettings tight = with(Method::Icp);
+  tight.icp.max_correspondence_distance_mm = 0.1;
+  const auto n = estimate_rigid(s, t2, tight);
+  EXPECT_EQ(n.termination, Termination::TooFewCorrespondences) << n.detail;
+}
+
+TEST(Rejection, ParsesAndValidatesSpecs) {
+  EXPECT_EQ(parse_rejection("none").kind, RejectKind::None);
+  const auto r = parse_rejection("ransac:0.5");
+  EXPECT_EQ(r.kind, RejectKind::Ransac);
+  EXPECT_DOUBLE_EQ(r.value, 0.5);
+  EXPECT_EQ(parse_rejection("trimmed:0.9").kind, RejectKind::Trimmed);
+  EXPECT_THROW(parse_rejection("ransac"), std::exception);
+  EXPECT_THROW(parse_rejection("ransac:-1"), std::exception);
+  EXPECT_THROW(parse_rejection("median:0.5"), std::exception);
+  EXPECT_THROW(parse_rejection("trimmed:1.5"), std::exception);
+  EXPECT_THROW(parse_rejection("bogus:1"), std::exception);
+}
+
+TEST(Rejection, EveryRejectorFindsPlantedOutliers) {
+  std::mt19937_64 g(11);
+  const Eigen::Index n = 400;
+  const Eigen::Isometry3d T = test::random_transform(g, 30, 200);
+  const Eigen::Matrix3Xd s = test::random_points(g, n, 300);
+  Eigen::Matrix3Xd t = T * s + 0.01 * test::random_points(g, n, 1.0);
+  std::vector<bool> planted(static_cast<std::size_t>(n), false);
+  for (Eigen::Index i = 0; i < n; i += 20) {  // 5 %
+    t.col(i) += test::uniform(g, 3, 10) * test::random_unit(g);
+    planted[static_cast<std::size_t>(i)] = true;
+  }
+  for (const std::string spec : {"distance:0.5", "median:5", "ransac:0.5", "trimmed:0.95"}) {
+    EstimationSettings es = with(Method::Svd);
+    es.rejection = parse_rejection(spec);
+    const auto r = estimate_rigid(s, t, es);
+    ASSERT_EQ(r.termination, Termination::Converged) << spec << ": " << r.detail;
+    std::vector<bool> out(static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = !r.inlier[i];
+    EXPECT_EQ(out, planted) << spec;
+    EXPECT_EQ(r.rejected.size(), 20u) << spec;
+    EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-4, 5e-3)) << spec;
+  }
+}
+
+// Table 1/2 statistics against values worked out by hand.
+TEST(Statistics, MatchHandComputedValues) {
+  Eigen::Matrix3Xd e(3, 3);
+  e.col(0) << 1, 2, 2;   // |e| = 3
+  e.col(1) << 0, 0, -5;  // |e| = 5
+  e.col(2) << 2, -3, 6;  // |e| = 7
+  const DeviationStats s = deviation_stats(e);
+  EXPECT_EQ(s.n, 3u);
+  EXPECT_DOUBLE_EQ(s.x.mean, 1.0);
+  EXPECT_DOUBLE_EQ(s.x.min, 0.0);
+  EXPECT_DOUBLE_EQ(s.x.max, 2.0);
+  EXPECT_DOUBLE_EQ(s.x.std, 1.0);  // deviations -0,-1,+1 -> (0+1+1)/(3-1) = 1
+  EXPECT_DOUBLE_EQ(s.y.mean, -1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(s.z.mean, 1.0);
+  EXPECT_DOUBLE_EQ(s.eps.mean, 5.0);
+  EXPECT_DOUBLE_EQ(s.eps.min, 3.0);
+  EXPECT_DOUBLE_EQ(s.eps.max, 7.0);
+  EXPECT_DOUBLE_EQ(s.eps.std, 2.0);  // (4 + 0 + 4) / 2 = 4
+  const DeviationStats one = deviation_stats(e.leftCols(1));
+  EXPECT_TRUE(std::isnan(one.x.std));
+  DeviationStats after = s;
+  after.eps.mean = 0.5;
+  EXPECT_DOUBLE_EQ(reduction(s, after), 0.9);
+}
+
+// Two-pass sigma keeps its digits on data far from zero (a one-pass sum of squares would not).
+TEST(Statistics, SigmaIsStableFarFromZero) {
+  Eigen::Matrix3Xd e(3, 4);
+  for (Eigen::Index i = 0; i < 4; ++i) e.col(i) = Eigen::Vector3d::Constant(1e8 + static_cast<double>(i));
+  EXPECT_NEAR(deviation_stats(e).x.std, std::sqrt(5.0 / 3.0), 1e-7);
+}
+
+}  // namespace
+}  // namespace coreg

@@ -1,0 +1,11 @@
+#pragma once
+// One function pair per subcommand: add_x() declares its flags, and the returned callable runs it.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace coreg::cli {
+using Runner = std::function<int()>;
+Runner add_analyze(CLI::App& app);
+Runner add_compensate(CLI::App& app);
+Runner add_apply(CLI::App& app);
+}  // namespace coreg::cli

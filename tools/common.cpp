@@ -1,0 +1,255 @@
+#include "common.hpp"
+
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/pose.hpp"
+#include "coreg/io/transform_file.hpp"
+
+#ifndef COREG_VERSION
+#define COREG_VERSION "unknown"
+#endif
+
+namespace coreg::cli {
+namespace {
+
+const char* kColumnsHelp =
+    "three columns holding x,y,z: header names or 1-based indices, e.g. 'x,y,z' or '2,3,4' "
+    "(default: the columns named x, y, z, or ending in _x, _y, _z; without a header 3 fields "
+    "x,y,z or 4 fields id,x,y,z)";
+const char* kIdHelp =
+    "the column holding point ids: header name or 1-based index; 'none' reads no ids (default: a "
+    "column named id, point, name or point_id; column 1 of a 4-field file without header)";
+const char* kUnitHelp = "unit of the coordinates in the file: mm or m (converted to mm on reading)";
+const char* kDelimHelp = "field delimiter: auto, comma, semicolon, tab or space (runs of blanks)";
+const char* kDecimalHelp =
+    "decimal separator: auto (a field with ',' and no '.' reads as decimal comma unless ',' "
+    "delimits), point or comma";
+const char* kHeaderHelp =
+    "whether the first non-comment line is a header: auto (when none of its fields is a number), "
+    "yes or no";
+
+void add_format(CLI::App& cmd, FormatFlags& f, const std::string& prefix, const std::string& group,
+                const std::string& which) {
+  auto help = [&](const char* h) {
+    return which.empty() ? std::string(h) : std::string(h) + "; for " + which + " only";
+  };
+  cmd.add_option("--" + prefix + "columns", f.columns, help(kColumnsHelp))->group(group);
+  cmd.add_option("--" + prefix + "id-column", f.id_column, help(kIdHelp))->group(group);
+  cmd.add_option("--" + prefix + "unit", f.unit, help(kUnitHelp))
+      ->check(CLI::IsMember({"mm", "m"}))
+      ->group(group);
+  cmd.add_option("--" + prefix + "delimiter", f.delimiter, help(kDelimHelp))
+      ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}))
+      ->group(group);
+  cmd.add_option("--" + prefix + "decimal", f.decimal, help(kDecimalHelp))
+      ->check(CLI::IsMember({"auto", "point", "comma"}))
+      ->group(group);
+  cmd.add_option("--" + prefix + "header", f.header, help(kHeaderHelp))
+      ->check(CLI::IsMember({"auto", "yes", "no"}))
+      ->group(group);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (const char c : s) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+}  // namespace
+
+void FormatOptions::add_to(CLI::App& cmd, const std::vector<std::string>& file_flags) {
+  add_format(cmd, all, "", "File format (every input file)", "");
+  for (const auto& f : file_flags)
+    add_format(cmd, per_file[f], f + "-", "File format of --" + f, "--" + f);
+}
+
+PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
+  const FormatFlags* own = per_file.count(file_flag) ? &per_file.at(file_flag) : nullptr;
+  auto pick = [&](std::string FormatFlags::*m) -> std::string {
+    if (own && !(own->*m).empty()) return own->*m;
+    return all.*m;
+  };
+  PointReadOptions o;
+  const std::string cols = pick(&FormatFlags::columns);
+  if (!cols.empty()) o.columns = split_list(cols);
+  o.id_column = pick(&FormatFlags::id_column);
+  const std::string unit = pick(&FormatFlags::unit);
+  o.unit_to_mm = unit_factor(unit.empty() ? "mm" : unit, "--unit");
+  const std::string d = pick(&FormatFlags::delimiter);
+  o.text.delimiter = d == "comma" ? ',' : d == "semicolon" ? ';' : d == "tab" ? '\t' : d == "space" ? ' ' : 0;
+  const std::string dec = pick(&FormatFlags::decimal);
+  o.text.decimal = dec == "point" ? Decimal::Point : dec == "comma" ? Decimal::Comma : Decimal::Auto;
+  const std::string h = pick(&FormatFlags::header);
+  o.text.header = h == "yes" ? HeaderMode::Yes : h == "no" ? HeaderMode::No : HeaderMode::Auto;
+  return o;
+}
+
+void PairOptions::add_to(CLI::App& cmd) {
+  cmd.add_option("--pair-by", pair_by,
+                 "how points of the two files are paired: id (the same point id in both files) or "
+                 "order (row i with row i; only when the files have no ids)")
+      ->check(CLI::IsMember({"id", "order"}))
+      ->capture_default_str()
+      ->group("Pairing");
+  cmd.add_flag("--allow-unpaired", allow_unpaired,
+               "skip ids that are in one file only (they are listed in the result) instead of "
+               "stopping with an error")
+      ->group("Pairing");
+}
+
+PairBy PairOptions::by() const { return pair_by == "order" ? PairBy::Order : PairBy::Id; }
+
+void BaseOptions::add_to(CLI::App& cmd) {
+  const std::string g = "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)";
+  cmd.add_option("--frame", frame,
+                 "frame of the measured positions: S (laser tracker) or B_T (already in the tool "
+                 "robot's base frame)")
+      ->check(CLI::IsMember({"S", "B_T"}))
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--tool-base", tool_base, "S_T_B_T: the tool robot's base in the tracker frame")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  cmd.add_option("--workpiece-base", workpiece_base,
+                 "S_T_B_W: the workpiece robot's base in the tracker frame (with --tool-base, "
+                 "Eq. 7 gives B_T_T_B_W)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  cmd.add_option("--base", base, "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+}
+
+BaseInputs BaseOptions::read() const {
+  BaseInputs b;
+  b.frame = frame == "B_T" ? MeasuredFrame::B_T : MeasuredFrame::S;
+  if (!tool_base.empty()) b.S_T_B_T = read_transform(tool_base);
+  if (!workpiece_base.empty()) b.S_T_B_W = read_transform(workpiece_base);
+  if (!base.empty()) b.B_T_T_B_W = read_transform(base);
+  return b;
+}
+
+void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, const std::string& g) {
+  method = default_method;
+  cmd.add_option("--method", method,
+                 "how the rigid transform is estimated from the pairs, each through PCL: svd "
+                 "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
+                 "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, >= 4 pairs), icp "
+                 "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
+                 "paper)")
+      ->check(CLI::IsMember({"svd", "dq", "lm", "icp"}))
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--reject", reject,
+                 "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
+                 "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
+                 "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
+                 "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
+                 "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
+                 "distance, median and trimmed fit, reject and refit until the rejected set is stable")
+      ->capture_default_str()
+      ->group(g);
+  auto& icp = settings.icp;
+  cmd.add_option("--max-iterations", icp.max_iterations, "icp: iteration cap")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--max-correspondence-distance", icp.max_correspondence_distance_mm,
+                 "icp: nearest neighbours farther than this (mm) are not correspondences (default: no limit)")
+      ->group(g);
+  cmd.add_option("--translation-epsilon", icp.translation_epsilon_mm,
+                 "icp: converged when an iteration moves the points by less than this (mm) ...")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--rotation-epsilon", icp.rotation_epsilon_deg,
+                 "icp: ... and turns them by less than this (deg)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--ransac-iterations", settings.rejection.ransac_iterations,
+                 "ransac: number of random 3-pair samples")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--max-rounds", settings.rejection.max_rounds,
+                 "distance, median, trimmed: cap on fit-reject rounds")
+      ->capture_default_str()
+      ->group(g);
+}
+
+EstimationSettings MethodOptions::read() const {
+  EstimationSettings s = settings;
+  s.method = parse_method(method);
+  const RejectionSettings r = parse_rejection(reject);
+  s.rejection.kind = r.kind;
+  s.rejection.value = r.value;
+  s.icp.validate();
+  s.rejection.validate();
+  return s;
+}
+
+std::string& command_line() {
+  static std::string s;
+  return s;
+}
+
+void check_output(const std::string& path, const std::vector<std::string>& inputs,
+                  const std::string& flag) {
+  if (path.empty() || path == "-") return;
+  check_not_an_input(path, inputs, flag);
+}
+
+void write_json(const std::string& path, nlohmann::json j, const std::vector<std::string>& inputs) {
+  j["coreg_version"] = COREG_VERSION;
+  j["command"] = command_line();
+  if (path == "-") {
+    std::cout << j.dump(2) << '\n';
+    return;
+  }
+  check_not_an_input(path, inputs, "--json");
+  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+std::string stats_table(const std::string& title, const DeviationStats& s, bool primed) {
+  std::ostringstream o;
+  o << title << " (" << s.n << " pairs; mm; sigma is the sample standard deviation, N - 1)\n";
+  o << std::setw(8) << "" << std::setw(11) << "mean" << std::setw(11) << "min" << std::setw(11)
+    << "max" << std::setw(11) << "sigma" << '\n';
+  const std::string p = primed ? "'" : "";
+  auto row = [&](const std::string& name, const ComponentStats& c) {
+    o << std::setw(8) << std::left << name << std::right << std::fixed << std::setprecision(4)
+      << std::setw(11) << c.mean << std::setw(11) << c.min << std::setw(11) << c.max;
+    if (std::isfinite(c.std))
+      o << std::setw(11) << c.std;
+    else
+      o << std::setw(11) << "-";
+    o << '\n';
+  };
+  row("x" + p + "_e", s.x);
+  row("y" + p + "_e", s.y);
+  row("z" + p + "_e", s.z);
+  row("eps" + p, s.eps);
+  return o.str();
+}
+
+std::string pose_line(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d t = T.translation();
+  const Eigen::Vector3d r = rotation_to_deg(T.linear());
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(4) << "t = (" << t.x() << ", " << t.y() << ", " << t.z()
+    << ") mm, r = (" << r.x() << ", " << r.y() << ", " << r.z() << ") deg";
+  return o.str();
+}
+
+}  // namespace coreg::cli

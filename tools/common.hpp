@@ -1,0 +1,74 @@
+#pragma once
+// What several subcommands share: the file-format flags (with per-file forms), the base-frame
+// flags, writing results, and the text tables.
+#include <CLI/CLI.hpp>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "coreg/io/point_file.hpp"
+#include "coreg/registration/compensation.hpp"
+#include "coreg/registration/estimation.hpp"
+
+namespace coreg::cli {
+
+/// Exit codes: 0 done; 1 internal error; 2 bad input (usage, files, options);
+/// 3 the data was read but gives no trustworthy transform (degenerate, too few pairs, failed).
+enum Exit { kOk = 0, kInternal = 1, kBadInput = 2, kNoResult = 3 };
+
+struct FormatFlags {
+  std::string columns, id_column, unit, delimiter, decimal, header;
+};
+
+/// --columns, --id-column, --unit, --delimiter, --decimal, --header, and for every file flag F
+/// (e.g. "tool") the same as --F-columns, ... overriding the general form for that file.
+struct FormatOptions {
+  FormatFlags all;
+  std::map<std::string, FormatFlags> per_file;
+  void add_to(CLI::App& cmd, const std::vector<std::string>& file_flags);
+  PointReadOptions for_file(const std::string& file_flag) const;
+};
+
+struct PairOptions {
+  std::string pair_by = "id";
+  bool allow_unpaired = false;
+  void add_to(CLI::App& cmd);
+  PairBy by() const;
+};
+
+/// --frame, --tool-base, --workpiece-base, --base.
+struct BaseOptions {
+  std::string frame = "S";
+  std::string tool_base, workpiece_base, base;
+  void add_to(CLI::App& cmd);
+  BaseInputs read() const;
+  std::vector<std::string> files() const { return {tool_base, workpiece_base, base}; }
+};
+
+/// --method, --reject and the ICP and rejection parameters.
+struct MethodOptions {
+  std::string method = "svd";
+  std::string reject = "none";
+  EstimationSettings settings;
+  void add_to(CLI::App& cmd, const std::string& default_method, const std::string& group = "Estimation");
+  EstimationSettings read() const;
+};
+
+/// A JSON result with the version and command that made it, to a file or "-" for stdout.
+void write_json(const std::string& path, nlohmann::json j, const std::vector<std::string>& inputs);
+
+/// The command line as given, for results.
+std::string& command_line();
+
+/// Table 1 / Table 2 layout: one row per component, mean, min, max, sigma (mm).
+std::string stats_table(const std::string& title, const DeviationStats& s, bool primed);
+
+/// "t = (x, y, z) mm, r = (alpha, beta, gamma) deg".
+std::string pose_line(const Eigen::Isometry3d& T);
+
+/// Checks an output path against the inputs; "" and "-" are not files.
+void check_output(const std::string& path, const std::vector<std::string>& inputs,
+                  const std::string& flag);
+
+}  // namespace coreg::cli

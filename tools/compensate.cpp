@@ -1,0 +1,120 @@
+// coreg compensate: C from the pairs, T_C (conventions.md), Eq. 5, and the Table 2 residuals.
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/registration/result_json.hpp"
+
+namespace coreg::cli {
+namespace {
+
+struct CompensateOptions {
+  std::string tool, workpiece;
+  FormatOptions format;
+  PairOptions pairing;
+  BaseOptions bases;
+  MethodOptions method;
+  std::string json, per_point;
+};
+
+int run(const CompensateOptions& o) {
+  std::vector<std::string> inputs = {o.tool, o.workpiece};
+  for (const auto& f : o.bases.files()) inputs.push_back(f);
+  check_output(o.json, inputs, "--json");
+  check_output(o.per_point, inputs, "--per-point");
+  const EstimationSettings es = o.method.read();
+  const Frames frames = resolve_frames(o.bases.read(), true);
+  const PointSet tool = read_points(o.tool, o.format.for_file("tool"));
+  const PointSet work = read_points(o.workpiece, o.format.for_file("workpiece"));
+  PairingReport unpaired;
+  Pairs pairs = pair_points(tool, work, o.pairing.by(), o.pairing.allow_unpaired, "--tool",
+                            "--workpiece", &unpaired);
+  pairs.source = frames.B_T_T_S * pairs.source;
+  pairs.target = frames.B_T_T_S * pairs.target;
+  for (const auto& id : unpaired.only_in_source) std::cerr << "skipped: " << id << " only in --tool\n";
+  for (const auto& id : unpaired.only_in_target) std::cerr << "skipped: " << id << " only in --workpiece\n";
+
+  const CompensationResult r = compensate(pairs, *frames.B_T_T_B_W, es);
+  if (!r.fit.usable()) {
+    std::cerr << "coreg compensate: no compensation: " << termination_name(r.fit.termination) << ": "
+              << r.fit.detail << "\n";
+    return kNoResult;
+  }
+  std::ostream& out = o.json == "-" ? std::cerr : std::cout;
+  out << stats_table("Before compensation: e = p_T - p_W, frame B_T", r.before, false) << '\n';
+  out << stats_table("After compensation: e' = p_T - inverse(C) p_W, inliers", r.after, true) << '\n';
+  out << "method " << method_name(es.method) << ", reject " << rejection_name(es.rejection) << ": "
+      << termination_name(r.fit.termination) << " (" << r.fit.detail << ")\n";
+  out << "pairs " << pairs.size() << ", inliers " << r.fit.n_inliers() << ", rejected "
+      << r.fit.rejected.size() << '\n';
+  for (const auto& rp : r.fit.rejected) out << "  rejected " << pairs.ids[rp.index] << ": " << rp.reason << '\n';
+  out << "T_C (frame B_W):            " << pose_line(r.T_C) << '\n';
+  out << "B_T_T_B_W (given):          " << pose_line(r.B_T_T_B_W) << '\n';
+  out << "B_T_T'_B_W (Eq. 5):         " << pose_line(r.B_T_T_B_W_corrected) << '\n';
+  out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
+      << " %\n";
+  if (r.fit.termination == Termination::MaxIterations) std::cerr << "warning: " << r.fit.detail << "\n";
+  if (r.fit.geometry.nearly_collinear)
+    std::cerr << "warning: the points are nearly collinear; the rotation about their line is poorly determined\n";
+  if (!o.json.empty()) {
+    nlohmann::json j = compensation_to_json(r, pairs, es);
+    j["tool_file"] = o.tool;
+    j["workpiece_file"] = o.workpiece;
+    j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},
+                     {"only_in_workpiece", unpaired.only_in_target}};
+    write_json(o.json, j, inputs);
+  }
+  if (!o.per_point.empty()) {
+    write_file_atomic(o.per_point, [&](std::ostream& f) {
+      f << "id,e_x,e_y,e_z,eps,e_x_after,e_y_after,e_z_after,eps_after,inlier\n";
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const Eigen::Vector3d a = r.e_before.col(static_cast<Eigen::Index>(i));
+        const Eigen::Vector3d b = r.e_after.col(static_cast<Eigen::Index>(i));
+        f << pairs.ids[i] << ',' << format_number(a.x()) << ',' << format_number(a.y()) << ','
+          << format_number(a.z()) << ',' << format_number(a.norm()) << ',' << format_number(b.x())
+          << ',' << format_number(b.y()) << ',' << format_number(b.z()) << ','
+          << format_number(b.norm()) << ',' << (r.fit.inlier[i] ? 1 : 0) << '\n';
+      }
+    });
+  }
+  return kOk;
+}
+
+}  // namespace
+
+Runner add_compensate(CLI::App& app) {
+  auto o = std::make_shared<CompensateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "compensate",
+      "Estimates the compensation transform T_C from paired tool and workpiece measurements.\n"
+      "C is fitted in B_T with p_W = C * p_T; T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W (frame B_W);\n"
+      "Eq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the residuals after\n"
+      "are e' = p_T - inverse(C) * p_W (Table 2).");
+  cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
+      ->check(CLI::ExistingFile)
+      ->required()
+      ->group("Inputs");
+  cmd->add_option("--workpiece", o->workpiece, "measured workpiece robot reflector positions")
+      ->check(CLI::ExistingFile)
+      ->required()
+      ->group("Inputs");
+  cmd->add_option("--json", o->json,
+                  "write the result (T_C, B_T_T_B_W_corrected, before, after, rejected, ...) as JSON "
+                  "to this file ('-': stdout, the tables go to stderr)")
+      ->group("Outputs");
+  cmd->add_option("--per-point", o->per_point,
+                  "write per pair: id, e before, e after (mm) and inlier (1/0) to this CSV file")
+      ->group("Outputs");
+  o->pairing.add_to(*cmd);
+  o->bases.add_to(*cmd);
+  o->method.add_to(*cmd, "svd");
+  o->format.add_to(*cmd, {"tool", "workpiece"});
+  return [o]() { return run(*o); };
+}
+
+}  // namespace coreg::cli

@@ -1,0 +1,44 @@
+// coreg: accuracy analysis and compensation for cooperating industrial robots.
+#include <iostream>
+#include <map>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/io/error.hpp"
+
+int main(int argc, char** argv) {
+  using namespace coreg::cli;
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";
+    command_line() += (i ? " " : "") + a;
+  }
+  CLI::App app{"coreg " COREG_VERSION
+               ": accuracy analysis and compensation for cooperating industrial robots.\n"
+               "Lengths in mm, angles in deg at every interface; frames as in docs/conventions.md.\n"
+               "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
+               "(degenerate geometry, too few pairs, solver failure)."};
+  app.set_version_flag("--version", COREG_VERSION);
+  app.require_subcommand(1);
+  std::map<std::string, Runner> runners;
+  runners["analyze"] = add_analyze(app);
+  runners["compensate"] = add_compensate(app);
+  runners["apply"] = add_apply(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kOk : kBadInput;
+  }
+  try {
+    for (const auto* sub : app.get_subcommands())
+      return runners.at(sub->get_name())();
+  } catch (const coreg::InputError& e) {
+    std::cerr << "coreg: error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "coreg: internal error: " << e.what() << "\n";
+    return kInternal;
+  }
+  return kInternal;
+}
