@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--outliers", s.outlier_fraction, "share of workpiece measurements moved by 3 to 10 mm")
       ->capture_default_str();
+  app.add_option("--decimals", s.decimals, "decimals of the written coordinates (mm); -1 writes every digit")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     std::filesystem::create_directories(out);

@@ -60,25 +60,31 @@ struct RobotError {
 };
 
 RobotError draw_robot_error(Rng& rng, double k) {
+  // Sized so that the rigid compensation leaves about the paper's mean eps' of 0.39 mm.
   RobotError e;
-  e.scale = k * rng.uniform(-3.0e-4, 3.0e-4);
-  e.sag = k * rng.uniform(2.0e-7, 5.0e-7);
-  e.wave_amp = k * Eigen::Vector3d(rng.uniform(0.15, 0.3), rng.uniform(0.15, 0.3),
-                                   rng.uniform(0.2, 0.35));
+  e.scale = k * rng.uniform(-1.0e-3, 1.0e-3);
+  e.sag = k * rng.uniform(0.7e-6, 1.6e-6);
+  e.wave_amp = k * Eigen::Vector3d(rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0),
+                                   rng.uniform(0.65, 1.15));
   e.wave_phase = Eigen::Vector3d(rng.uniform(0, 2 * kPi), rng.uniform(0, 2 * kPi),
                                  rng.uniform(0, 2 * kPi));
   return e;
 }
 
 void write_points_csv(const std::string& path, const std::vector<std::string>& ids,
-                      const Eigen::Matrix3Xd& xyz, const std::string& comment) {
+                      const Eigen::Matrix3Xd& xyz, const std::string& comment, int decimals) {
   write_file_atomic(path, [&](std::ostream& out) {
     out << "# " << comment << "\n";
     out << "id,x,y,z\n";
-    out << std::fixed << std::setprecision(4);
+    auto num = [&](double v) {
+      if (decimals < 0) return format_number(v);
+      std::ostringstream o;
+      o << std::fixed << std::setprecision(decimals) << v;
+      return o.str();
+    };
     for (std::size_t i = 0; i < ids.size(); ++i) {
       const auto c = static_cast<Eigen::Index>(i);
-      out << ids[i] << ',' << xyz(0, c) << ',' << xyz(1, c) << ',' << xyz(2, c) << '\n';
+      out << ids[i] << ',' << num(xyz(0, c)) << ',' << num(xyz(1, c)) << ',' << num(xyz(2, c)) << '\n';
     }
   });
 }
@@ -169,9 +175,11 @@ Cell make_cell(const Settings& s) {
 void write_cell(const Cell& c, const std::string& dir) {
   const std::string seed = "seed " + std::to_string(c.settings.seed);
   write_points_csv(dir + "/tool.csv", c.ids, c.tool_s,
-                   "tool robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed);
+                   "tool robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed,
+                   c.settings.decimals);
   write_points_csv(dir + "/workpiece.csv", c.ids, c.workpiece_s,
-                   "workpiece robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed);
+                   "workpiece robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed,
+                   c.settings.decimals);
   write_json(dir + "/S_T_B_T.json", transform_to_json(c.S_T_B_T));
   write_json(dir + "/S_T_B_W.json", transform_to_json(c.S_T_B_W()));
   write_json(dir + "/B_T_T_B_W.json", transform_to_json(c.B_T_T_B_W));

@@ -23,6 +23,7 @@ struct Settings {
   double outlier_fraction = 0.0;   ///< share of workpiece measurements moved
   double outlier_min_mm = 3.0;
   double outlier_max_mm = 10.0;
+  int decimals = 4;  ///< decimals of the coordinates written (a tracker's 0.1 um); -1: all digits
 };
 
 struct Cell {

@@ -1,0 +1,227 @@
+// Reading point files in the forms trackers and tools write, and transforms in every form.
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_types.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/point_file.hpp"
+#include "coreg/io/pose.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+
+class Files : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("coreg_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const std::string p = (dir_ / name).string();
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  std::string error_of(const std::string& path, const PointReadOptions& o = {}) {
+    try {
+      read_points(path, o);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  }
+  fs::path dir_;
+};
+
+TEST_F(Files, CsvWithHeaderIdsAndComments) {
+  const auto p = write("a.csv", "# exported by a tracker\nid,x,y,z\nP1,1.5,-2,3e2\n\n# mid comment\nP2,4,5,6\n");
+  const PointSet s = read_points(p, {});
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s.ids, (std::vector<std::string>{"P1", "P2"}));
+  EXPECT_EQ(s.xyz.col(0), Eigen::Vector3d(1.5, -2, 300));
+  EXPECT_EQ(s.lines, (std::vector<std::size_t>{3, 6}));
+}
+
+TEST_F(Files, SemicolonsDecimalCommasCrlfAndColumnsByName) {
+  const auto p = write("b.csv",
+                       "Timestamp;Goal x;Goal y;Goal z;measurement_x;measurement_y;measurement_z\r\n"
+                       "1;0,365141;-0,000212669;1,4273;2361,9831;-1368,5474;119,39713\r\n"
+                       "2;0,8;0,6;0,9;1685,2797;-1665,3456;-415,81103\r\n");
+  PointReadOptions o;
+  o.columns = {"Goal x", "Goal y", "goal z"};
+  o.id_column = "Timestamp";
+  o.unit_to_mm = 1000;
+  const PointSet d = read_points(p, o);
+  EXPECT_EQ(d.ids, (std::vector<std::string>{"1", "2"}));
+  EXPECT_DOUBLE_EQ(d.xyz(0, 0), 365.141);
+  EXPECT_DOUBLE_EQ(d.xyz(1, 0), -0.212669);
+  EXPECT_DOUBLE_EQ(d.xyz(2, 1), 900);
+  // "_x" suffix columns are found without --columns when they are the only candidates...
+  o = {};
+  o.columns = {"5", "6", "7"};  // 1-based indices
+  o.id_column = "none";
+  const PointSet m = read_points(p, o);
+  EXPECT_FALSE(m.has_ids());
+  EXPECT_DOUBLE_EQ(m.xyz(0, 1), 1685.2797);
+  // ... and two candidates for x are an error that names both.
+  EXPECT_EQ(error_of(p), p + ": columns 'Goal x' (2), 'measurement_x' (5) all look like x; choose with --columns");
+}
+
+TEST_F(Files, TabsBlanksAndHeaderlessFiles) {
+  const auto t = write("t.tsv", "id\tx\ty\tz\nA\t1\t2\t3\n");
+  EXPECT_EQ(read_points(t, {}).xyz.col(0), Eigen::Vector3d(1, 2, 3));
+  const auto w = write("w.txt", "  1.0   2.0 3.0\n4 5 6\n");
+  const PointSet s = read_points(w, {});
+  EXPECT_FALSE(s.has_ids());
+  EXPECT_EQ(s.xyz.col(1), Eigen::Vector3d(4, 5, 6));
+  const auto four = write("f.txt", "7 1 2 3\n8 4 5 6\n");
+  EXPECT_EQ(read_points(four, {}).ids, (std::vector<std::string>{"7", "8"}));
+  const auto tab_comma = write("tc.tsv", "x\ty\tz\n1,5\t2,25\t-3,125\n");
+  EXPECT_EQ(read_points(tab_comma, {}).xyz.col(0), Eigen::Vector3d(1.5, 2.25, -3.125));
+}
+
+TEST_F(Files, ErrorsNameFileLineAndField) {
+  const auto bad = write("bad.csv", "id,x,y,z\nP1,1,2,3\nP2,1,abc,3\n");
+  EXPECT_EQ(error_of(bad), bad + ":3: field 'y': 'abc' is not a number");
+  const auto nan = write("nan.csv", "id,x,y,z\nP1,nan,2,3\n");
+  EXPECT_EQ(error_of(nan), nan + ":2: field 'x': 'nan' is not a finite number");
+  const auto inf = write("inf.csv", "id,x,y,z\nP1,1,-inf,3\n");
+  EXPECT_EQ(error_of(inf), inf + ":2: field 'y': '-inf' is not a finite number");
+  const auto shortrow = write("short.csv", "id,x,y,z\nP1,1,2\n");
+  EXPECT_EQ(error_of(shortrow), shortrow + ":2: field 'z': missing: the row has 3 fields, column 4 is needed");
+  const auto empty = write("empty.csv", "");
+  EXPECT_EQ(error_of(empty), empty + ": the file is empty");
+  const auto only_header = write("h.csv", "# nothing measured\nid,x,y,z\n");
+  EXPECT_EQ(error_of(only_header), only_header + ": the file has no data rows");
+  const auto dup = write("dup.csv", "id,x,y,z\nP1,1,2,3\nP1,4,5,6\n");
+  EXPECT_EQ(error_of(dup), dup + ":3: field 'id': id 'P1' appears twice (first on line 2)");
+  const auto nox = write("nox.csv", "id,a,b,c\nP1,1,2,3\n");
+  EXPECT_EQ(error_of(nox), nox + ": no column named x in the header; choose with --columns");
+  PointReadOptions o;
+  o.columns = {"x", "y", "w"};
+  const auto ok = write("ok.csv", "id,x,y,z\nP1,1,2,3\n");
+  EXPECT_EQ(error_of(ok, o), ok + ": --columns: no column named 'w'; the header has 'id', 'x', 'y', 'z'");
+  EXPECT_EQ(error_of((dir_ / "missing.csv").string()), (dir_ / "missing.csv").string() + ": cannot open the file");
+}
+
+TEST_F(Files, PcdInEveryEncodingAndPly) {
+  pcl::PointCloud<pcl::PointXYZ> c;
+  c.push_back({1.25f, -2.5f, 3.0f});
+  c.push_back({4.0f, 5.5f, -6.75f});
+  const std::string base = (dir_ / "c").string();
+  pcl::io::savePCDFileASCII(base + "_ascii.pcd", c);
+  pcl::io::savePCDFileBinary(base + "_bin.pcd", c);
+  pcl::io::savePCDFileBinaryCompressed(base + "_cmp.pcd", c);
+  pcl::io::savePLYFileASCII(base + "_ascii.ply", c);
+  pcl::io::savePLYFileBinary(base + "_bin.ply", c);
+  for (const char* f : {"_ascii.pcd", "_bin.pcd", "_cmp.pcd", "_ascii.ply", "_bin.ply"}) {
+    const PointSet s = read_points(base + f, {});
+    ASSERT_EQ(s.size(), 2u) << f;
+    EXPECT_EQ(s.xyz.col(0), Eigen::Vector3d(1.25, -2.5, 3.0)) << f;
+    EXPECT_EQ(s.xyz.col(1), Eigen::Vector3d(4.0, 5.5, -6.75)) << f;
+  }
+  PointReadOptions m;
+  m.unit_to_mm = 1000;
+  EXPECT_DOUBLE_EQ(read_points(base + "_bin.pcd", m).xyz(0, 0), 1250.0);
+  c.push_back({std::nanf(""), 0.f, 0.f});
+  c.is_dense = false;
+  pcl::io::savePCDFileBinary(base + "_nan.pcd", c);
+  EXPECT_EQ(error_of(base + "_nan.pcd"), base + "_nan.pcd: field 'x': point 3 is not finite (nan)");
+  const auto empty = write("e.pcd", "");
+  EXPECT_EQ(error_of(empty), empty + ": the file is empty");
+}
+
+TEST(Pose, AnglesFollowConventions) {
+  // r = (alpha, beta, gamma): R = Rz(gamma) Ry(beta) Rx(alpha).
+  const Eigen::Matrix3d Rz90 = rotation_from_deg({0, 0, 90});
+  EXPECT_TRUE(Rz90.isApprox((Eigen::Matrix3d() << 0, -1, 0, 1, 0, 0, 0, 0, 1).finished(), 1e-15));
+  const Eigen::Matrix3d R = rotation_from_deg({10, 20, 30});
+  const Eigen::Matrix3d expected = (Eigen::AngleAxisd(30 * test::kPi / 180, Eigen::Vector3d::UnitZ()) *
+                                    Eigen::AngleAxisd(20 * test::kPi / 180, Eigen::Vector3d::UnitY()) *
+                                    Eigen::AngleAxisd(10 * test::kPi / 180, Eigen::Vector3d::UnitX()))
+                                       .toRotationMatrix();
+  EXPECT_TRUE(R.isApprox(expected, 1e-15));
+  std::mt19937_64 g(5);
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d a(test::uniform(g, -180, 180), test::uniform(g, -89.9, 89.9),
+                            test::uniform(g, -180, 180));
+    EXPECT_LT((rotation_to_deg(rotation_from_deg(a)) - a).cwiseAbs().maxCoeff(), 1e-9) << a.transpose();
+  }
+  // Gimbal lock keeps the rotation, not the angles.
+  for (const double beta : {90.0, -90.0}) {
+    const Eigen::Matrix3d L = rotation_from_deg({25, beta, 40});
+    EXPECT_TRUE(rotation_from_deg(rotation_to_deg(L)).isApprox(L, 1e-12));
+  }
+  // KUKA: A = gamma, B = beta, C = alpha.
+  Eigen::Matrix<double, 6, 1> k;
+  k << 1, 2, 3, 30, 20, 10;
+  const Eigen::Isometry3d T = pose_from_kuka(k);
+  EXPECT_TRUE(T.linear().isApprox(R, 1e-15));
+  EXPECT_LT((pose_to_kuka(T) - k).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST_F(Files, TransformsInEveryForm) {
+  const Eigen::Isometry3d T = pose_from_deg({3.18, -1319.28, 0.17}, {0.0, 0.01, 0.26});
+  const auto json = write("t.json", transform_to_json(T).dump());
+  EXPECT_TRUE(test::near_transform(read_transform(json), T, 1e-15, 1e-12));
+  const auto angles = write("a.json", R"({"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]})");
+  EXPECT_TRUE(test::near_transform(read_transform(angles), T, 1e-15, 1e-12));
+  const auto wrapped = write("w.json", R"({"S_T_B_T":{"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]}})");
+  EXPECT_TRUE(test::near_transform(read_transform(wrapped), T, 1e-15, 1e-12));
+  std::ostringstream m;
+  m.precision(17);
+  m << T.matrix() << "\n";
+  const auto mat = write("m.txt", m.str());
+  EXPECT_TRUE(test::near_transform(read_transform(mat), T, 1e-15, 1e-12));
+  const auto kuka = write("k.txt", "3.18 -1319.28 0.17 0.26 0.01 0.0\n");
+  EXPECT_TRUE(test::near_transform(read_transform(kuka), T, 1e-15, 1e-12));
+  const auto krl = write("k.src", "{X 3.18, Y -1319.28, Z 0.17, A 0.26, B 0.01, C 0.0}\n");
+  EXPECT_TRUE(test::near_transform(read_transform(krl), T, 1e-15, 1e-12));
+  auto err = [](const std::string& p) -> std::string {
+    try {
+      read_transform(p);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  const auto scaled = write("s.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_EQ(err(scaled), scaled + ": not a rigid transform: the rotation part is off orthonormal with det +1 by 3 (tolerance 1e-6)");
+  const auto mirror = write("r.txt", "-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_EQ(err(mirror), mirror + ": not a rigid transform: the rotation part is off orthonormal with det +1 by 2 (tolerance 1e-6)");
+  const auto five = write("f.txt", "1 2 3 4 5\n");
+  EXPECT_EQ(err(five), five + ": expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C (6); found 5 numbers");
+  const auto word = write("x.txt", "1 2 three 4 5 6\n");
+  EXPECT_EQ(err(word), word + ":1: field 'value 3': 'three' is not a number");
+  const auto disagree = write("d.json", R"({"translation_mm":[0,0,0],"rotation_deg":[0,0,0],"matrix":[[1,0,0,1],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})");
+  EXPECT_EQ(err(disagree), disagree + ": \"matrix\" and \"translation_mm\"/\"rotation_deg\" disagree by 1");
+}
+
+TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
+  const std::string p = (dir_ / "out.txt").string();
+  write_file_atomic(p, [](std::ostream& o) { o << "first\n"; });
+  EXPECT_THROW(write_file_atomic(p,
+                                 [](std::ostream& o) {
+                                   o << "half";
+                                   throw InputError("interrupted");
+                                 }),
+               InputError);
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "first");  // the old file is still there, whole
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator{}), 1);  // no temp file
+  EXPECT_THROW(check_not_an_input(p, {p}, "--json"), InputError);
+}
+
+}  // namespace
+}  // namespace coreg
