@@ -19,3 +19,12 @@ coreg_test(test_paper_cell test_paper_cell.cpp)
 coreg_test(test_io test_io.cpp)
 target_link_libraries(test_io PRIVATE pcl_io pcl_common)
 target_include_directories(test_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+coreg_test(test_cli test_cli.cpp)
+add_dependencies(test_cli coreg coreg-make-paper-cell)
+coreg_test(test_ipa test_ipa.cpp)
+add_dependencies(test_ipa coreg)
+
+# find_package(coreg) works for a consumer: install, build examples/consumer against it, run it.
+add_test(NAME install_and_consume
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)

@@ -85,7 +85,7 @@ int run_single(const AnalyzeOptions& o) {
   const EstimationSettings es = o.method.read();
   const RegistrationResult fit = estimate_rigid(pairs.source, pairs.target, es);
   if (!fit.usable()) {
-    std::cerr << "coreg analyze: no fit of the desired points into the measured frame: "
+    std::cerr << "coreg: analyze: no fit of the desired points into the measured frame: "
               << termination_name(fit.termination) << ": " << fit.detail << "\n";
     return kNoResult;
   }

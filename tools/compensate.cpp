@@ -41,7 +41,7 @@ int run(const CompensateOptions& o) {
 
   const CompensationResult r = compensate(pairs, *frames.B_T_T_B_W, es);
   if (!r.fit.usable()) {
-    std::cerr << "coreg compensate: no compensation: " << termination_name(r.fit.termination) << ": "
+    std::cerr << "coreg: compensate: no compensation: " << termination_name(r.fit.termination) << ": "
               << r.fit.detail << "\n";
     return kNoResult;
   }

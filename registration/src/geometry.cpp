@@ -30,7 +30,7 @@ GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& 
     g.kind = GeometryKind::Coincident;
     g.message = what + ": all " + std::to_string(g.n) + " points coincide (RMS spread " +
                 format_number(g.spread_mm[0]) + " mm)";
-  } else if (g.spread_mm[1] <= 1e-9 * g.spread_mm[0]) {
+  } else if (g.spread_mm[1] <= 1e-6 * g.spread_mm[0]) {
     g.kind = GeometryKind::Collinear;
     g.message = what + ": the " + std::to_string(g.n) +
                 " points lie on one line (RMS spread across it " + format_number(g.spread_mm[1]) +

@@ -19,7 +19,9 @@ struct GeometryCheck {
 };
 
 /// At least 3 points, not all at one place (spread_1 <= 1e-9 mm), not on one line
-/// (spread_2 / spread_1 <= 1e-9). Coplanar points are fine for a rigid fit. `what` names the set.
+/// (spread_2 / spread_1 <= 1e-6: the spreads come from the eigenvalues of the scatter, whose
+/// round-off leaves exactly collinear points a spread ratio of about 1e-8). Coplanar points are
+/// fine for a rigid fit. `what` names the set.
 GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& what);
 
 }  // namespace coreg

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Installs everything coreg needs to build and test on Debian 12 (bookworm), from Debian's packages.
+set -euo pipefail
+packages=(
+  build-essential cmake ninja-build pkg-config
+  libeigen3-dev libpcl-dev libflann-dev
+  libcli11-dev nlohmann-json3-dev libfast-float-dev
+  libgtest-dev libgmock-dev
+  mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI
+)
+sudo=()
+if [[ $(id -u) -ne 0 ]]; then sudo=(sudo); fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update -q
+"${sudo[@]}" apt-get install -y -q --no-install-recommends "${packages[@]}"
