@@ -93,6 +93,28 @@ void write_json(const std::string& path, const nlohmann::json& j) {
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
+// The errors e_i at points p_i without their rigid part: the small motion (t, w) that best
+// explains them, e_i ~ t + w x p_i, is fitted by least squares and subtracted. What a rigid T_C
+// could absorb belongs to T_C, so the cell's true T_C is exactly the paper's.
+Eigen::Matrix3Xd without_rigid_part(const Eigen::Matrix3Xd& p, const Eigen::Matrix3Xd& e) {
+  const auto n = p.cols();
+  Eigen::MatrixXd A(3 * n, 6);
+  Eigen::VectorXd b(3 * n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d q = p.col(i);
+    Eigen::Matrix3d skew;
+    skew << 0, q.z(), -q.y(), -q.z(), 0, q.x(), q.y(), -q.x(), 0;  // w x q = skew * w
+    A.block<3, 3>(3 * i, 0).setIdentity();
+    A.block<3, 3>(3 * i, 3) = skew;
+    b.segment<3>(3 * i) = e.col(i);
+  }
+  const Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+  Eigen::Matrix3Xd out = e;
+  for (Eigen::Index i = 0; i < n; ++i)
+    out.col(i) -= x.head<3>() + x.tail<3>().cross(Eigen::Vector3d(p.col(i)));
+  return out;
+}
+
 }  // namespace
 
 Eigen::Matrix3Xd paper_grid() {
@@ -144,13 +166,17 @@ Cell make_cell(const Settings& s) {
   const Eigen::Isometry3d B_nom_inv = c.B_T_T_B_W.inverse();
   c.tool_s.resize(3, n);
   c.workpiece_s.resize(3, n);
+  const Eigen::Matrix3Xd q = B_nom_inv * c.grid_b_t;  // the workpiece robot's commanded points (B_W)
+  Eigen::Matrix3Xd e_t(3, n), e_w(3, n);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Vector3d g = c.grid_b_t.col(i);
-    const Eigen::Vector3d q = B_nom_inv * g;  // the workpiece robot's commanded point (B_W)
-    const Eigen::Vector3d reached_t = g + tool_err(g);
-    const Eigen::Vector3d reached_w = B_true * (q + work_err(q));
-    c.tool_s.col(i) = c.S_T_B_T * reached_t;
-    c.workpiece_s.col(i) = c.S_T_B_T * reached_w;
+    e_t.col(i) = tool_err(c.grid_b_t.col(i));
+    e_w.col(i) = work_err(q.col(i));
+  }
+  e_t = without_rigid_part(c.grid_b_t, e_t);
+  e_w = without_rigid_part(q, e_w);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    c.tool_s.col(i) = c.S_T_B_T * Eigen::Vector3d(c.grid_b_t.col(i) + e_t.col(i));
+    c.workpiece_s.col(i) = c.S_T_B_T * (B_true * Eigen::Vector3d(q.col(i) + e_w.col(i)));
   }
   for (Eigen::Index i = 0; i < n; ++i)
     for (Eigen::Index k = 0; k < 3; ++k) {

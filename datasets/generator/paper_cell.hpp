@@ -5,7 +5,7 @@
 // The common workspace is a 500 x 400 x 400 mm box between the robots with its corners cut off
 // (grid step 50 mm, Figure 4 order, 472 points). Each robot reaches a
 // commanded point p with a smooth position error e_r(p) (scale, sag and a waviness term, the
-// non-rigid part that no T_C can absorb), the workpiece robot's true base is B_T_T_B_W * T_C,
+// non-rigid part that no T_C can absorb: its rigid part is removed), the workpiece robot's true base is B_T_T_B_W * T_C,
 // and the tracker adds Gaussian noise. Every random number comes from one seeded
 // std::mt19937_64 (its sequence is fixed by the C++ standard) through coreg's own transforms,
 // so the same seed gives the same files on every platform.
