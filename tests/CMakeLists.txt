@@ -28,3 +28,7 @@ add_dependencies(test_ipa coreg)
 add_test(NAME install_and_consume
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+
+# Every example in docs/cli.md runs as written.
+add_test(NAME docs_examples
+         COMMAND bash ${PROJECT_SOURCE_DIR}/docs/examples.sh $<TARGET_FILE:coreg> ${CMAKE_CURRENT_BINARY_DIR}/docs_examples)

@@ -19,7 +19,8 @@ class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = (fs::temp_directory_path() /
-            ("coreg_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name())))
+            ("coreg_cli_" +
+             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name())))
                .string();
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -46,10 +47,13 @@ const std::string kBases = " --tool-base S_T_B_T.json --workpiece-base S_T_B_W.j
 
 TEST_F(Cli, AnalyzeGivesTable1OfTheCell) {
   const auto c = cell();
-  const auto r = coreg("analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
-                       "--json a.json --per-point pp.csv");
+  const auto r = coreg(
+      "analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
+      "--json a.json --per-point pp.csv");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("Relative positional deviations e = p_T - p_W, frame B_T (472 pairs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Relative positional deviations e = p_T - p_W, frame B_T (472 pairs"),
+            std::string::npos)
+      << r.out;
   // Reference: in a rigid cell p_W = C p_T, so e_i = g_i - C g_i at the grid points.
   const Eigen::Matrix3Xd e = c.grid_b_t - c.C() * c.grid_b_t;
   const auto j = json("a.json");
@@ -68,15 +72,17 @@ TEST_F(Cli, AnalyzeGivesTable1OfTheCell) {
 TEST_F(Cli, CompensateRecoversTcWithEveryMethodAndWritesTheDocumentedKeys) {
   const auto c = cell();
   for (const std::string m : {"svd", "dq", "lm", "icp"}) {
-    const auto r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --method " + m +
-                         " --json c.json");
+    const auto r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+                         " --method " + m + " --json c.json");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto j = json("c.json");
-    for (const char* k : {"method", "n_pairs", "n_inliers", "rejected", "termination", "T_C",
-                          "B_T_T_B_W_corrected", "before", "after", "reduction", "coreg_version", "command"})
+    for (const char* k :
+         {"method", "n_pairs", "n_inliers", "rejected", "termination", "T_C", "B_T_T_B_W_corrected",
+          "before", "after", "reduction", "coreg_version", "command"})
       EXPECT_TRUE(j.contains(k)) << k;
     for (const char* t : {"T_C", "B_T_T_B_W_corrected"})
-      for (const char* f : {"translation_mm", "rotation_deg", "matrix"}) EXPECT_TRUE(j[t].contains(f)) << t << f;
+      for (const char* f : {"translation_mm", "rotation_deg", "matrix"})
+        EXPECT_TRUE(j[t].contains(f)) << t << f;
     for (const char* s : {"before", "after"})
       for (const char* comp : {"x", "y", "z", "eps"})
         for (const char* f : {"mean", "min", "max", "std"}) EXPECT_TRUE(j[s][comp].contains(f));
@@ -87,9 +93,11 @@ TEST_F(Cli, CompensateRecoversTcWithEveryMethodAndWritesTheDocumentedKeys) {
     const Eigen::Isometry3d T_C = transform_from_json(j["T_C"], "T_C");
     EXPECT_LT((T_C.translation() - c.T_C.translation()).norm(), 1e-6) << m;
     EXPECT_LT(test::angle_between_deg(T_C, c.T_C), 1e-6) << m;
-    const Eigen::Vector3d t = Eigen::Map<const Eigen::Vector3d>(j["T_C"]["translation_mm"].get<std::vector<double>>().data());
+    const Eigen::Vector3d t = Eigen::Map<const Eigen::Vector3d>(
+        j["T_C"]["translation_mm"].get<std::vector<double>>().data());
     EXPECT_LT((t - Eigen::Vector3d(-1.81, 6.96, 1.41)).norm(), 1e-6);
-    const Eigen::Vector3d rot = Eigen::Map<const Eigen::Vector3d>(j["T_C"]["rotation_deg"].get<std::vector<double>>().data());
+    const Eigen::Vector3d rot = Eigen::Map<const Eigen::Vector3d>(
+        j["T_C"]["rotation_deg"].get<std::vector<double>>().data());
     EXPECT_LT((rot - Eigen::Vector3d(0.16, 0.00, 0.12)).cwiseAbs().maxCoeff(), 1e-6);
     EXPECT_GT(j["reduction"].get<double>(), 0.999999);
   }
@@ -109,12 +117,17 @@ TEST_F(Cli, CompensateRejectsTheMovedPairsAndListsThem) {
   std::sort(moved.begin(), moved.end());
   EXPECT_EQ(rejected, moved);
   EXPECT_EQ(json("c.json")["rejected_detail"].size(), moved.size());
-  EXPECT_NE(r.out.find("rejected " + moved.front() + ": outside the RANSAC consensus"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rejected " + moved.front() + ": outside the RANSAC consensus"),
+            std::string::npos)
+      << r.out;
 }
 
 TEST_F(Cli, ApplyMakesTheWorkpieceRobotMeetTheTarget) {
   const auto c = cell();
-  ASSERT_EQ(coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --json c.json").code, 0);
+  ASSERT_EQ(
+      coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --json c.json")
+          .code,
+      0);
   const auto r = coreg("apply --compensation c.json --poses targets.csv -o w.csv");
   ASSERT_EQ(r.code, 0) << r.err;
   std::istringstream in(test::slurp(dir_ + "/w.csv"));
@@ -158,20 +171,25 @@ TEST_F(Cli, SingleRobotModeFitsTheDesiredPointsIntoTheTrackerFrame) {
   std::ofstream d(dir_ + "/desired.txt");
   d.precision(17);
   for (Eigen::Index i = 0; i < c.grid_b_t.cols(); ++i)
-    d << c.ids[static_cast<std::size_t>(i)] << ' ' << c.grid_b_t(0, i) / 1000 << ' ' << c.grid_b_t(1, i) / 1000
-      << ' ' << c.grid_b_t(2, i) / 1000 << '\n';
+    d << c.ids[static_cast<std::size_t>(i)] << ' ' << c.grid_b_t(0, i) / 1000 << ' '
+      << c.grid_b_t(1, i) / 1000 << ' ' << c.grid_b_t(2, i) / 1000 << '\n';
   d.close();
-  const auto r = coreg("analyze --measured tool.csv --desired desired.txt --desired-unit m --json s.json");
+  const auto r =
+      coreg("analyze --measured tool.csv --desired desired.txt --desired-unit m --json s.json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = json("s.json");
   EXPECT_EQ(j["mode"], "single");
   EXPECT_LT(j["residual"]["eps"]["max"].get<double>(), 1e-6);
-  EXPECT_TRUE(test::near_transform(transform_from_json(j["T_measured_desired"], "fit"), c.S_T_B_T, 1e-12, 1e-6));
+  EXPECT_TRUE(test::near_transform(transform_from_json(j["T_measured_desired"], "fit"), c.S_T_B_T,
+                                   1e-12, 1e-6));
 }
 
 TEST_F(Cli, PerFileFormatOptionsOverrideTheGeneralOnes) {
   cell();
-  ASSERT_EQ(coreg("analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json --json mm.json").code, 0);
+  ASSERT_EQ(coreg("analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
+                  "--json mm.json")
+                .code,
+            0);
   // The tool file again, in metres with decimal commas and semicolons.
   std::ifstream in(dir_ + "/tool.csv");
   std::ofstream out(dir_ + "/tool_m.csv");
@@ -196,8 +214,9 @@ TEST_F(Cli, PerFileFormatOptionsOverrideTheGeneralOnes) {
     out << "\r\n";
   }
   out.close();
-  const auto r = coreg("analyze --tool tool_m.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
-                       "--tool-unit m --tool-columns 'X [m],Y [m],Z [m]' --json m.json");
+  const auto r = coreg(
+      "analyze --tool tool_m.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
+      "--tool-unit m --tool-columns 'X [m],Y [m],Z [m]' --json m.json");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NEAR(json("m.json")["before"]["eps"]["mean"].get<double>(),
               json("mm.json")["before"]["eps"]["mean"].get<double>(), 1e-9);
@@ -216,24 +235,29 @@ TEST_F(Cli, MalformedFilesGiveExactErrors) {
   };
   const Case cases[] = {
       {"bad.csv", "coreg: error: bad.csv:3: field 'z': 'oops' is not a number\n"},
-      {"nocol.csv", "coreg: error: nocol.csv: no column named z in the header; choose with --columns\n"},
+      {"nocol.csv",
+       "coreg: error: nocol.csv: no column named z in the header; choose with --columns\n"},
       {"nan.csv", "coreg: error: nan.csv:2: field 'y': 'NaN' is not a finite number\n"},
       {"empty.csv", "coreg: error: empty.csv: the file is empty\n"},
   };
   for (const auto& k : cases) {
     for (const std::string cmd : {"analyze", "compensate"}) {
-      const auto r = coreg(cmd + " --tool tool.csv --workpiece " + k.file + kBases + " --json out.json");
+      const auto r =
+          coreg(cmd + " --tool tool.csv --workpiece " + k.file + kBases + " --json out.json");
       EXPECT_EQ(r.code, 2) << cmd << " " << k.file;
       EXPECT_EQ(r.err, k.message) << cmd;
       EXPECT_FALSE(exists("out.json"));
     }
   }
-  const auto r = coreg("compensate --tool other.csv --workpiece workpiece.csv" + kBases + " --json out.json");
+  const auto r =
+      coreg("compensate --tool other.csv --workpiece workpiece.csv" + kBases + " --json out.json");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err.substr(0, 125),
-            "coreg: error: points without a partner (pair them, or skip them with --allow-unpaired): only "
+            "coreg: error: points without a partner (pair them, or skip them with "
+            "--allow-unpaired): only "
             "in --tool other.csv: Q1, Q2, Q3;");
-  EXPECT_NE(r.err.find("only in --workpiece workpiece.csv: P001, P002"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("only in --workpiece workpiece.csv: P001, P002"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(exists("out.json"));
 }
 
@@ -243,7 +267,9 @@ TEST_F(Cli, UnpairedIdsCanBeSkippedAndAreListed) {
   const auto p = w.find("P007,");
   w.erase(p, w.find('\n', p) - p + 1);
   write("w6.csv", w);
-  const auto r = coreg("analyze --tool tool.csv --workpiece w6.csv --tool-base S_T_B_T.json --allow-unpaired --json a.json");
+  const auto r = coreg(
+      "analyze --tool tool.csv --workpiece w6.csv --tool-base S_T_B_T.json --allow-unpaired --json "
+      "a.json");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.err, "skipped: P007 only in --tool\n");
   EXPECT_EQ(json("a.json")["n_pairs"], 471);
@@ -254,46 +280,64 @@ TEST_F(Cli, DegenerateGeometryEndsWithoutATransform) {
   cell();
   write("t.csv", "id,x,y,z\nA,0,0,0\nB,10,10,10\nC,20,20,20\nD,30,30,30\n");
   write("w.csv", "id,x,y,z\nA,1,0,0\nB,11,10,10\nC,21,20,20\nD,31,30,30\n");
-  const auto r = coreg("compensate --tool t.csv --workpiece w.csv --frame B_T --base B_T_T_B_W.json --json c.json");
+  const auto r = coreg(
+      "compensate --tool t.csv --workpiece w.csv --frame B_T --base B_T_T_B_W.json --json c.json");
   EXPECT_EQ(r.code, 3);
-  const std::string head = "coreg: compensate: no compensation: degenerate: source: the 4 points lie on one line (RMS spread across it ";
+  const std::string head =
+      "coreg: compensate: no compensation: degenerate: source: the 4 points lie on one line (RMS "
+      "spread across it ";
   EXPECT_EQ(r.err.substr(0, head.size()), head);
-  EXPECT_NE(r.err.find(" mm, along it 19.36491673103708"), std::string::npos) << r.err;  // sqrt(375)
-  EXPECT_EQ(r.err.substr(r.err.size() - 51), " mm); the rotation about that line is undetermined\n");
+  EXPECT_NE(r.err.find(" mm, along it 19.36491673103708"), std::string::npos)
+      << r.err;  // sqrt(375)
+  EXPECT_EQ(r.err.substr(r.err.size() - 51),
+            " mm); the rotation about that line is undetermined\n");
   EXPECT_FALSE(exists("c.json"));
   write("t2.csv", "id,x,y,z\nA,0,0,0\nB,10,0,0\n");
   write("w2.csv", "id,x,y,z\nA,1,0,0\nB,11,0,0\n");
-  const auto r2 = coreg("compensate --tool t2.csv --workpiece w2.csv --frame B_T --base B_T_T_B_W.json");
+  const auto r2 =
+      coreg("compensate --tool t2.csv --workpiece w2.csv --frame B_T --base B_T_T_B_W.json");
   EXPECT_EQ(r2.code, 3);
-  EXPECT_EQ(r2.err, "coreg: compensate: no compensation: too_few_correspondences: source: 2 points; a rigid "
-                    "transform needs at least 3\n");
+  EXPECT_EQ(
+      r2.err,
+      "coreg: compensate: no compensation: too_few_correspondences: source: 2 points; a rigid "
+      "transform needs at least 3\n");
 }
 
 TEST_F(Cli, FrameAndOutputMistakesAreCaught) {
   cell();
   const std::string before = test::slurp(dir_ + "/tool.csv");
-  auto r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --json tool.csv");
+  auto r =
+      coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --json tool.csv");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "coreg: error: --json tool.csv: is an input file; coreg never overwrites an input\n");
+  EXPECT_EQ(r.err,
+            "coreg: error: --json tool.csv: is an input file; coreg never overwrites an input\n");
   EXPECT_EQ(test::slurp(dir_ + "/tool.csv"), before);
   r = coreg("analyze --tool tool.csv --workpiece workpiece.csv");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "coreg: error: the measured positions are in the tracker frame S: give the tool robot's "
-                   "base with --tool-base S_T_B_T, or say --frame B_T if they are already in its base frame\n");
+  EXPECT_EQ(
+      r.err,
+      "coreg: error: the measured positions are in the tracker frame S: give the tool robot's "
+      "base with --tool-base S_T_B_T, or say --frame B_T if they are already in its base frame\n");
   r = coreg("compensate --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "coreg: error: the compensation needs the base-to-base transform: give --base B_T_T_B_W, "
-                   "or --tool-base S_T_B_T and --workpiece-base S_T_B_W\n");
-  r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --base B_T_T_B_W.json");
+  EXPECT_EQ(
+      r.err,
+      "coreg: error: the compensation needs the base-to-base transform: give --base B_T_T_B_W, "
+      "or --tool-base S_T_B_T and --workpiece-base S_T_B_W\n");
+  r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+            " --base B_T_T_B_W.json");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "coreg: error: give either --base B_T_T_B_W or --workpiece-base S_T_B_W (Eq. 7), not both\n");
+  EXPECT_EQ(
+      r.err,
+      "coreg: error: give either --base B_T_T_B_W or --workpiece-base S_T_B_W (Eq. 7), not both\n");
   r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --reject ransac");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "coreg: error: --reject ransac: needs a value, e.g. ransac:0.5\n");
   r = coreg("apply --compensation S_T_B_T.json --poses targets.csv");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "coreg: error: S_T_B_T.json: field 'B_T_T_B_W_corrected': missing: expected the JSON "
-                   "written by coreg compensate --json\n");
+  EXPECT_EQ(r.err,
+            "coreg: error: S_T_B_T.json: field 'B_T_T_B_W_corrected': missing: expected the JSON "
+            "written by coreg compensate --json\n");
   r = coreg("frobnicate");
   EXPECT_EQ(r.code, 2);
 }
@@ -305,17 +349,19 @@ TEST_F(Cli, EveryFlagIsExplainedWithUnits) {
     EXPECT_NE(r.out.find("mm"), std::string::npos) << cmd;
   }
   const auto r = coreg("compensate --help");
-  for (const char* flag : {"--tool-unit", "--workpiece-columns", "--reject", "--max-correspondence-distance",
-                           "--translation-epsilon", "--rotation-epsilon", "--pair-by", "--frame"})
+  for (const char* flag :
+       {"--tool-unit", "--workpiece-columns", "--reject", "--max-correspondence-distance",
+        "--translation-epsilon", "--rotation-epsilon", "--pair-by", "--frame"})
     EXPECT_NE(r.out.find(flag), std::string::npos) << flag;
 }
 
 TEST_F(Cli, TheShippedCellIsWhatTheGeneratorWrites) {
   const auto r = test::run(COREG_MAKE_CELL, "-o gen", dir_);
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* f : {"tool.csv", "workpiece.csv", "S_T_B_T.json", "S_T_B_W.json", "B_T_T_B_W.json",
-                        "targets.csv", "truth.json"})
-    EXPECT_EQ(test::slurp(dir_ + "/gen/" + f), test::slurp(std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/" + f))
+  for (const char* f : {"tool.csv", "workpiece.csv", "S_T_B_T.json", "S_T_B_W.json",
+                        "B_T_T_B_W.json", "targets.csv", "truth.json"})
+    EXPECT_EQ(test::slurp(dir_ + "/gen/" + f),
+              test::slurp(std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/" + f))
         << f << " differs: run scripts/make-datasets.sh";
 }
 

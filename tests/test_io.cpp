@@ -21,7 +21,8 @@ class Files : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("coreg_io_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("coreg_io_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -43,7 +44,8 @@ class Files : public ::testing::Test {
 };
 
 TEST_F(Files, CsvWithHeaderIdsAndComments) {
-  const auto p = write("a.csv", "# exported by a tracker\nid,x,y,z\nP1,1.5,-2,3e2\n\n# mid comment\nP2,4,5,6\n");
+  const auto p = write(
+      "a.csv", "# exported by a tracker\nid,x,y,z\nP1,1.5,-2,3e2\n\n# mid comment\nP2,4,5,6\n");
   const PointSet s = read_points(p, {});
   ASSERT_EQ(s.size(), 2u);
   EXPECT_EQ(s.ids, (std::vector<std::string>{"P1", "P2"}));
@@ -52,10 +54,11 @@ TEST_F(Files, CsvWithHeaderIdsAndComments) {
 }
 
 TEST_F(Files, SemicolonsDecimalCommasCrlfAndColumnsByName) {
-  const auto p = write("b.csv",
-                       "Timestamp;Goal x;Goal y;Goal z;measurement_x;measurement_y;measurement_z\r\n"
-                       "1;0,365141;-0,000212669;1,4273;2361,9831;-1368,5474;119,39713\r\n"
-                       "2;0,8;0,6;0,9;1685,2797;-1665,3456;-415,81103\r\n");
+  const auto p =
+      write("b.csv",
+            "Timestamp;Goal x;Goal y;Goal z;measurement_x;measurement_y;measurement_z\r\n"
+            "1;0,365141;-0,000212669;1,4273;2361,9831;-1368,5474;119,39713\r\n"
+            "2;0,8;0,6;0,9;1685,2797;-1665,3456;-415,81103\r\n");
   PointReadOptions o;
   o.columns = {"Goal x", "Goal y", "goal z"};
   o.id_column = "Timestamp";
@@ -73,7 +76,9 @@ TEST_F(Files, SemicolonsDecimalCommasCrlfAndColumnsByName) {
   EXPECT_FALSE(m.has_ids());
   EXPECT_DOUBLE_EQ(m.xyz(0, 1), 1685.2797);
   // ... and two candidates for x are an error that names both.
-  EXPECT_EQ(error_of(p), p + ": columns 'Goal x' (2), 'measurement_x' (5) all look like x; choose with --columns");
+  EXPECT_EQ(
+      error_of(p),
+      p + ": columns 'Goal x' (2), 'measurement_x' (5) all look like x; choose with --columns");
 }
 
 TEST_F(Files, TabsBlanksAndHeaderlessFiles) {
@@ -97,7 +102,8 @@ TEST_F(Files, ErrorsNameFileLineAndField) {
   const auto inf = write("inf.csv", "id,x,y,z\nP1,1,-inf,3\n");
   EXPECT_EQ(error_of(inf), inf + ":2: field 'y': '-inf' is not a finite number");
   const auto shortrow = write("short.csv", "id,x,y,z\nP1,1,2\n");
-  EXPECT_EQ(error_of(shortrow), shortrow + ":2: field 'z': missing: the row has 3 fields, column 4 is needed");
+  EXPECT_EQ(error_of(shortrow),
+            shortrow + ":2: field 'z': missing: the row has 3 fields, column 4 is needed");
   const auto empty = write("empty.csv", "");
   EXPECT_EQ(error_of(empty), empty + ": the file is empty");
   const auto only_header = write("h.csv", "# nothing measured\nid,x,y,z\n");
@@ -109,8 +115,10 @@ TEST_F(Files, ErrorsNameFileLineAndField) {
   PointReadOptions o;
   o.columns = {"x", "y", "w"};
   const auto ok = write("ok.csv", "id,x,y,z\nP1,1,2,3\n");
-  EXPECT_EQ(error_of(ok, o), ok + ": --columns: no column named 'w'; the header has 'id', 'x', 'y', 'z'");
-  EXPECT_EQ(error_of((dir_ / "missing.csv").string()), (dir_ / "missing.csv").string() + ": cannot open the file");
+  EXPECT_EQ(error_of(ok, o),
+            ok + ": --columns: no column named 'w'; the header has 'id', 'x', 'y', 'z'");
+  EXPECT_EQ(error_of((dir_ / "missing.csv").string()),
+            (dir_ / "missing.csv").string() + ": cannot open the file");
 }
 
 TEST_F(Files, PcdInEveryEncodingAndPly) {
@@ -145,16 +153,18 @@ TEST(Pose, AnglesFollowConventions) {
   const Eigen::Matrix3d Rz90 = rotation_from_deg({0, 0, 90});
   EXPECT_TRUE(Rz90.isApprox((Eigen::Matrix3d() << 0, -1, 0, 1, 0, 0, 0, 0, 1).finished(), 1e-15));
   const Eigen::Matrix3d R = rotation_from_deg({10, 20, 30});
-  const Eigen::Matrix3d expected = (Eigen::AngleAxisd(30 * test::kPi / 180, Eigen::Vector3d::UnitZ()) *
-                                    Eigen::AngleAxisd(20 * test::kPi / 180, Eigen::Vector3d::UnitY()) *
-                                    Eigen::AngleAxisd(10 * test::kPi / 180, Eigen::Vector3d::UnitX()))
-                                       .toRotationMatrix();
+  const Eigen::Matrix3d expected =
+      (Eigen::AngleAxisd(30 * test::kPi / 180, Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(20 * test::kPi / 180, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(10 * test::kPi / 180, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   EXPECT_TRUE(R.isApprox(expected, 1e-15));
   std::mt19937_64 g(5);
   for (int i = 0; i < 1000; ++i) {
     const Eigen::Vector3d a(test::uniform(g, -180, 180), test::uniform(g, -89.9, 89.9),
                             test::uniform(g, -180, 180));
-    EXPECT_LT((rotation_to_deg(rotation_from_deg(a)) - a).cwiseAbs().maxCoeff(), 1e-9) << a.transpose();
+    EXPECT_LT((rotation_to_deg(rotation_from_deg(a)) - a).cwiseAbs().maxCoeff(), 1e-9)
+        << a.transpose();
   }
   // Gimbal lock keeps the rotation, not the angles.
   for (const double beta : {90.0, -90.0}) {
@@ -173,9 +183,12 @@ TEST_F(Files, TransformsInEveryForm) {
   const Eigen::Isometry3d T = pose_from_deg({3.18, -1319.28, 0.17}, {0.0, 0.01, 0.26});
   const auto json = write("t.json", transform_to_json(T).dump());
   EXPECT_TRUE(test::near_transform(read_transform(json), T, 1e-15, 1e-12));
-  const auto angles = write("a.json", R"({"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]})");
+  const auto angles =
+      write("a.json", R"({"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]})");
   EXPECT_TRUE(test::near_transform(read_transform(angles), T, 1e-15, 1e-12));
-  const auto wrapped = write("w.json", R"({"S_T_B_T":{"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]}})");
+  const auto wrapped = write(
+      "w.json",
+      R"({"S_T_B_T":{"translation_mm":[3.18,-1319.28,0.17],"rotation_deg":[0.0,0.01,0.26]}})");
   EXPECT_TRUE(test::near_transform(read_transform(wrapped), T, 1e-15, 1e-12));
   std::ostringstream m;
   m.precision(17);
@@ -195,15 +208,24 @@ TEST_F(Files, TransformsInEveryForm) {
     return "(no error)";
   };
   const auto scaled = write("s.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
-  EXPECT_EQ(err(scaled), scaled + ": not a rigid transform: the rotation part is off orthonormal with det +1 by 3 (tolerance 1e-6)");
+  EXPECT_EQ(err(scaled), scaled +
+                             ": not a rigid transform: the rotation part is off orthonormal with "
+                             "det +1 by 3 (tolerance 1e-6)");
   const auto mirror = write("r.txt", "-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
-  EXPECT_EQ(err(mirror), mirror + ": not a rigid transform: the rotation part is off orthonormal with det +1 by 2 (tolerance 1e-6)");
+  EXPECT_EQ(err(mirror), mirror +
+                             ": not a rigid transform: the rotation part is off orthonormal with "
+                             "det +1 by 2 (tolerance 1e-6)");
   const auto five = write("f.txt", "1 2 3 4 5\n");
-  EXPECT_EQ(err(five), five + ": expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C (6); found 5 numbers");
+  EXPECT_EQ(err(five), five +
+                           ": expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C "
+                           "(6); found 5 numbers");
   const auto word = write("x.txt", "1 2 three 4 5 6\n");
   EXPECT_EQ(err(word), word + ":1: field 'value 3': 'three' is not a number");
-  const auto disagree = write("d.json", R"({"translation_mm":[0,0,0],"rotation_deg":[0,0,0],"matrix":[[1,0,0,1],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})");
-  EXPECT_EQ(err(disagree), disagree + ": \"matrix\" and \"translation_mm\"/\"rotation_deg\" disagree by 1");
+  const auto disagree = write(
+      "d.json",
+      R"({"translation_mm":[0,0,0],"rotation_deg":[0,0,0],"matrix":[[1,0,0,1],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})");
+  EXPECT_EQ(err(disagree),
+            disagree + ": \"matrix\" and \"translation_mm\"/\"rotation_deg\" disagree by 1");
 }
 
 TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
@@ -219,7 +241,8 @@ TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
   std::string line;
   std::getline(in, line);
   EXPECT_EQ(line, "first");  // the old file is still there, whole
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator{}), 1);  // no temp file
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator{}),
+            1);  // no temp file
   EXPECT_THROW(check_not_an_input(p, {p}, "--json"), InputError);
 }
 

@@ -55,7 +55,8 @@ Eigen::Isometry3d horn(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
 }
 
 TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
-  if (!fs::exists(kFile)) GTEST_SKIP() << "skipped: " << kFile << " is missing (../shared/datasets not present)";
+  if (!fs::exists(kFile))
+    GTEST_SKIP() << "skipped: " << kFile << " is missing (../shared/datasets not present)";
   std::ifstream in(kFile);
   std::string line;
   std::getline(in, line);
@@ -102,7 +103,8 @@ TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
   EXPECT_NEAR(res["x"]["min"].get<double>(), e.row(0).minCoeff(), 1e-6);
   EXPECT_NEAR(res["y"]["max"].get<double>(), e.row(1).maxCoeff(), 1e-6);
   const double mz = e.row(2).mean();
-  EXPECT_NEAR(res["z"]["std"].get<double>(), std::sqrt((e.row(2).array() - mz).square().sum() / static_cast<double>(n - 1)), 1e-6);
+  EXPECT_NEAR(res["z"]["std"].get<double>(),
+              std::sqrt((e.row(2).array() - mz).square().sum() / static_cast<double>(n - 1)), 1e-6);
   // The dataset's README: a fit of base and probe offset (9 parameters) leaves about 1.1 mm mean;
   // a rigid fit of positions alone (6 parameters) cannot do better.
   EXPECT_GT(res["eps"]["mean"].get<double>(), 1.1);

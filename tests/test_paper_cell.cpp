@@ -72,7 +72,8 @@ TEST(PaperCell, NoiseFreeEveryMethodRecoversTcAndEq6MakesTheRobotsMeet) {
     double worst_mm = 0;
     double worst_deg = 0;
     for (Eigen::Index i = 0; i < c.grid_b_t.cols(); i += 7) {
-      Eigen::Isometry3d P = pose_from_deg(c.grid_b_t.col(i), {10.0 * static_cast<double>(i % 5), 90, -30});
+      Eigen::Isometry3d P =
+          pose_from_deg(c.grid_b_t.col(i), {10.0 * static_cast<double>(i % 5), 90, -30});
       const Eigen::Isometry3d B_W_T_P = workpiece_target(r.T_C, c.B_T_T_B_W, P);
       const Eigen::Isometry3d reached = B_true * B_W_T_P;
       worst_mm = std::max(worst_mm, (reached.translation() - P.translation()).norm());
@@ -147,7 +148,8 @@ TEST(PaperCell, CompensationAlgebraFollowsConventions) {
     const Eigen::Isometry3d C = B * T_C * B.inverse();
     EXPECT_TRUE(test::near_transform(compensation_from_c(C, B), T_C, 1e-12, 1e-9));
     const Eigen::Isometry3d P = test::random_transform(g, 180, 1000);
-    EXPECT_TRUE(test::near_transform(workpiece_target(T_C, B, P), (B * T_C).inverse() * P, 1e-12, 1e-9));
+    EXPECT_TRUE(
+        test::near_transform(workpiece_target(T_C, B, P), (B * T_C).inverse() * P, 1e-12, 1e-9));
   }
 }
 

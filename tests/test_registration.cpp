@@ -27,7 +27,8 @@ TEST(Estimation, ClosedFormsRecoverRandomTransforms) {
         const Eigen::Isometry3d T = test::random_transform(g, trial == 0 ? 180.0 : 179.9, 1000);
         const Eigen::Matrix3Xd s = test::random_points(g, n, 500);
         const RegistrationResult r = estimate_rigid(s, T * s, with(m));
-        ASSERT_EQ(r.termination, Termination::Converged) << method_name(m) << " n=" << n << r.detail;
+        ASSERT_EQ(r.termination, Termination::Converged)
+            << method_name(m) << " n=" << n << r.detail;
         EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-9, 1e-9))
             << method_name(m) << " n=" << n << " trial " << trial;
         EXPECT_LT(r.rms_inliers_mm, 1e-9);
@@ -114,7 +115,8 @@ TEST(Estimation, PlanarAndReflectedInputsGiveAProperRotation) {
 
 TEST(Estimation, DegenerateGeometryIsReportedNotSolved) {
   Eigen::Matrix3Xd line(3, 10);
-  for (Eigen::Index i = 0; i < 10; ++i) line.col(i) = Eigen::Vector3d(1, 2, 3) * static_cast<double>(i);
+  for (Eigen::Index i = 0; i < 10; ++i)
+    line.col(i) = Eigen::Vector3d(1, 2, 3) * static_cast<double>(i);
   Eigen::Matrix3Xd same = Eigen::Matrix3Xd::Constant(3, 10, 5.0);
   Eigen::Matrix3Xd two(3, 2);
   two << 0, 1, 0, 1, 0, 1;
@@ -236,7 +238,8 @@ TEST(Statistics, MatchHandComputedValues) {
 // Two-pass sigma keeps its digits on data far from zero (a one-pass sum of squares would not).
 TEST(Statistics, SigmaIsStableFarFromZero) {
   Eigen::Matrix3Xd e(3, 4);
-  for (Eigen::Index i = 0; i < 4; ++i) e.col(i) = Eigen::Vector3d::Constant(1e8 + static_cast<double>(i));
+  for (Eigen::Index i = 0; i < 4; ++i)
+    e.col(i) = Eigen::Vector3d::Constant(1e8 + static_cast<double>(i));
   EXPECT_NEAR(deviation_stats(e).x.std, std::sqrt(5.0 / 3.0), 1e-7);
 }
 

@@ -54,8 +54,10 @@ int run_cooperative(const AnalyzeOptions& o) {
   const bool json_stdout = o.json == "-";
   std::ostream& table = json_stdout ? std::cerr : std::cout;
   table << stats_table("Relative positional deviations e = p_T - p_W, frame B_T", st, false);
-  for (const auto& id : unpaired.only_in_source) std::cerr << "skipped: " << id << " only in --tool\n";
-  for (const auto& id : unpaired.only_in_target) std::cerr << "skipped: " << id << " only in --workpiece\n";
+  for (const auto& id : unpaired.only_in_source)
+    std::cerr << "skipped: " << id << " only in --tool\n";
+  for (const auto& id : unpaired.only_in_target)
+    std::cerr << "skipped: " << id << " only in --workpiece\n";
   if (!o.json.empty()) {
     nlohmann::json j = {{"mode", "cooperative"},
                         {"frame", "B_T"},
@@ -64,8 +66,9 @@ int run_cooperative(const AnalyzeOptions& o) {
                         {"n_pairs", pairs.size()},
                         {"std_definition", "sample standard deviation (N - 1)"},
                         {"before", stats_to_json(st)},
-                        {"unpaired", {{"only_in_tool", unpaired.only_in_source},
-                                      {"only_in_workpiece", unpaired.only_in_target}}}};
+                        {"unpaired",
+                         {{"only_in_tool", unpaired.only_in_source},
+                          {"only_in_workpiece", unpaired.only_in_target}}}};
     if (frames.B_T_T_B_W) j["B_T_T_B_W"] = transform_to_json(*frames.B_T_T_B_W);
     write_json(o.json, j, inputs);
   }
@@ -93,12 +96,13 @@ int run_single(const AnalyzeOptions& o) {
   const Eigen::Matrix3Xd e = pairs.target - fit.T_target_source * pairs.source;
   Eigen::Matrix3Xd e_in(3, static_cast<Eigen::Index>(fit.n_inliers()));
   for (std::size_t i = 0, k = 0; i < pairs.size(); ++i)
-    if (fit.inlier[i]) e_in.col(static_cast<Eigen::Index>(k++)) = e.col(static_cast<Eigen::Index>(i));
+    if (fit.inlier[i])
+      e_in.col(static_cast<Eigen::Index>(k++)) = e.col(static_cast<Eigen::Index>(i));
   const DeviationStats st = deviation_stats(e_in);
   const bool json_stdout = o.json == "-";
   std::ostream& table = json_stdout ? std::cerr : std::cout;
-  table << "Best fit of the desired points into the measuring frame: " << pose_line(fit.T_target_source)
-        << "\n";
+  table << "Best fit of the desired points into the measuring frame: "
+        << pose_line(fit.T_target_source) << "\n";
   table << stats_table("Positional deviations e = p_a - p_d (Eq. 1, 2)", st, false);
   if (fit.termination == Termination::MaxIterations) std::cerr << "warning: " << fit.detail << "\n";
   if (!o.json.empty()) {
@@ -123,22 +127,26 @@ Runner add_analyze(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "analyze",
       "Deviations between paired measurements and their statistics (paper Table 1).\n"
-      "Two robots (Eq. 3, 4): --tool T --workpiece W, e = p_T - p_W in the tool robot's base frame.\n"
+      "Two robots (Eq. 3, 4): --tool T --workpiece W, e = p_T - p_W in the tool robot's base "
+      "frame.\n"
       "One robot (Eq. 1, 2): --measured M --desired D; the desired points are fitted rigidly into "
       "the measuring frame and e = p_a - p_d.");
   const std::string g = "Inputs";
-  auto* tool = cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
-                   ->check(CLI::ExistingFile)
-                   ->group(g);
-  auto* work = cmd->add_option("--workpiece", o->workpiece, "measured workpiece robot reflector positions")
-                   ->check(CLI::ExistingFile)
-                   ->group(g);
+  auto* tool =
+      cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
+          ->check(CLI::ExistingFile)
+          ->group(g);
+  auto* work =
+      cmd->add_option("--workpiece", o->workpiece, "measured workpiece robot reflector positions")
+          ->check(CLI::ExistingFile)
+          ->group(g);
   auto* meas = cmd->add_option("--measured", o->measured, "one robot: measured positions p_a")
                    ->check(CLI::ExistingFile)
                    ->group(g);
-  auto* des = cmd->add_option("--desired", o->desired, "one robot: desired (commanded) positions p_d")
-                  ->check(CLI::ExistingFile)
-                  ->group(g);
+  auto* des =
+      cmd->add_option("--desired", o->desired, "one robot: desired (commanded) positions p_d")
+          ->check(CLI::ExistingFile)
+          ->group(g);
   tool->needs(work);
   work->needs(tool);
   meas->needs(des);
@@ -147,9 +155,12 @@ Runner add_analyze(CLI::App& app) {
   tool->excludes(des);
   work->excludes(meas);
   work->excludes(des);
-  cmd->add_option("--json", o->json, "write the statistics as JSON to this file ('-': stdout, the table goes to stderr)")
+  cmd->add_option(
+         "--json", o->json,
+         "write the statistics as JSON to this file ('-': stdout, the table goes to stderr)")
       ->group("Outputs");
-  cmd->add_option("--per-point", o->per_point, "write id,e_x,e_y,e_z,eps (mm) per pair to this CSV file")
+  cmd->add_option("--per-point", o->per_point,
+                  "write id,e_x,e_y,e_z,eps (mm) per pair to this CSV file")
       ->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
@@ -157,7 +168,9 @@ Runner add_analyze(CLI::App& app) {
   o->format.add_to(*cmd, {"tool", "workpiece", "measured", "desired"});
   return [o, cmd]() -> int {
     if (o->tool.empty() && o->measured.empty())
-      throw InputError("analyze needs --tool and --workpiece (two robots) or --measured and --desired (one robot)");
+      throw InputError(
+          "analyze needs --tool and --workpiece (two robots) or --measured and --desired (one "
+          "robot)");
     (void)cmd;
     return o->tool.empty() ? run_single(*o) : run_cooperative(*o);
   };

@@ -35,16 +35,12 @@ int run(const ApplyOptions& o) {
                      "missing: expected the JSON written by coreg compensate --json");
   const std::string term = j.value("termination", std::string("converged"));
   if (term != "converged" && term != "max_iterations")
-    throw InputError(o.compensation, 0, "termination", "'" + term + "': this compensation is not usable");
+    throw InputError(o.compensation, 0, "termination",
+                     "'" + term + "': this compensation is not usable");
   // Eq. 6: B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P.
   const Eigen::Isometry3d B_corr =
       transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
-  TextFormat fmt;
-  fmt.delimiter = o.format.delimiter == "comma" ? ',' : o.format.delimiter == "semicolon" ? ';'
-                  : o.format.delimiter == "tab"  ? '\t' : o.format.delimiter == "space" ? ' ' : 0;
-  fmt.decimal = o.format.decimal == "point" ? Decimal::Point
-                : o.format.decimal == "comma" ? Decimal::Comma : Decimal::Auto;
-  const PoseList poses = read_poses(o.poses, fmt, o.format.id_column);
+  const PoseList poses = read_poses(o.poses, text_format(o.format), o.format.id_column);
   const Eigen::Isometry3d B_inv = B_corr.inverse();
   std::ostringstream csv;
   csv << "id,X,Y,Z,A,B,C\n";
@@ -58,7 +54,8 @@ int run(const ApplyOptions& o) {
     std::cout << csv.str();
   } else {
     write_file_atomic(o.output, [&](std::ostream& f) { f << csv.str(); });
-    std::cerr << "wrote " << poses.ids.size() << " workpiece robot target poses to " << o.output << "\n";
+    std::cerr << "wrote " << poses.ids.size() << " workpiece robot target poses to " << o.output
+              << "\n";
   }
   return kOk;
 }
@@ -70,21 +67,26 @@ Runner add_apply(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "apply",
       "Eq. 6: the workpiece robot's target poses B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P for the\n"
-      "tool robot's target poses, with the corrected base transform of a compensation. Output: CSV\n"
+      "tool robot's target poses, with the corrected base transform of a compensation. Output: "
+      "CSV\n"
       "id,X,Y,Z,A,B,C (mm, deg; KUKA: R = Rz(A) Ry(B) Rx(C)), ids kept.");
   cmd->add_option("--compensation", o->compensation, "the JSON written by coreg compensate --json")
       ->check(CLI::ExistingFile)
       ->required();
-  cmd->add_option("--poses", o->poses,
-                  "the tool robot's target poses B_T_T_P: text with a header id,X,Y,Z,A,B,C (mm, deg) "
-                  "or 7 fields per row without header")
+  cmd->add_option(
+         "--poses", o->poses,
+         "the tool robot's target poses B_T_T_P: text with a header id,X,Y,Z,A,B,C (mm, deg) "
+         "or 7 fields per row without header")
       ->check(CLI::ExistingFile)
       ->required();
   cmd->add_option("-o,--output", o->output, "write the CSV to this file (default: stdout)");
-  cmd->add_option("--id-column", o->format.id_column, "the id column of --poses: header name or 1-based index (default: id)");
-  cmd->add_option("--delimiter", o->format.delimiter, "field delimiter of --poses: auto, comma, semicolon, tab or space")
+  cmd->add_option("--id-column", o->format.id_column,
+                  "the id column of --poses: header name or 1-based index (default: id)");
+  cmd->add_option("--delimiter", o->format.delimiter,
+                  "field delimiter of --poses: auto, comma, semicolon, tab or space")
       ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}));
-  cmd->add_option("--decimal", o->format.decimal, "decimal separator of --poses: auto, point or comma")
+  cmd->add_option("--decimal", o->format.decimal,
+                  "decimal separator of --poses: auto, point or comma")
       ->check(CLI::IsMember({"auto", "point", "comma"}));
   return [o]() { return run(*o); };
 }

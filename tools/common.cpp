@@ -71,6 +71,23 @@ std::vector<std::string> split_list(const std::string& s) {
 
 }  // namespace
 
+TextFormat text_format(const FormatFlags& f) {
+  TextFormat t;
+  const std::string& d = f.delimiter;
+  t.delimiter = d == "comma"       ? ','
+                : d == "semicolon" ? ';'
+                : d == "tab"       ? '\t'
+                : d == "space"     ? ' '
+                                   : 0;
+  t.decimal = f.decimal == "point"   ? Decimal::Point
+              : f.decimal == "comma" ? Decimal::Comma
+                                     : Decimal::Auto;
+  t.header = f.header == "yes"  ? HeaderMode::Yes
+             : f.header == "no" ? HeaderMode::No
+                                : HeaderMode::Auto;
+  return t;
+}
+
 void FormatOptions::add_to(CLI::App& cmd, const std::vector<std::string>& file_flags) {
   add_format(cmd, all, "", "File format (every input file)", "");
   for (const auto& f : file_flags)
@@ -89,12 +106,11 @@ PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
   o.id_column = pick(&FormatFlags::id_column);
   const std::string unit = pick(&FormatFlags::unit);
   o.unit_to_mm = unit_factor(unit.empty() ? "mm" : unit, "--unit");
-  const std::string d = pick(&FormatFlags::delimiter);
-  o.text.delimiter = d == "comma" ? ',' : d == "semicolon" ? ';' : d == "tab" ? '\t' : d == "space" ? ' ' : 0;
-  const std::string dec = pick(&FormatFlags::decimal);
-  o.text.decimal = dec == "point" ? Decimal::Point : dec == "comma" ? Decimal::Comma : Decimal::Auto;
-  const std::string h = pick(&FormatFlags::header);
-  o.text.header = h == "yes" ? HeaderMode::Yes : h == "no" ? HeaderMode::No : HeaderMode::Auto;
+  FormatFlags text;
+  text.delimiter = pick(&FormatFlags::delimiter);
+  text.decimal = pick(&FormatFlags::decimal);
+  text.header = pick(&FormatFlags::header);
+  o.text = text_format(text);
   return o;
 }
 
@@ -111,7 +127,9 @@ void PairOptions::add_to(CLI::App& cmd) {
       ->group("Pairing");
 }
 
-PairBy PairOptions::by() const { return pair_by == "order" ? PairBy::Order : PairBy::Id; }
+PairBy PairOptions::by() const {
+  return pair_by == "order" ? PairBy::Order : PairBy::Id;
+}
 
 void BaseOptions::add_to(CLI::App& cmd) {
   const std::string g = "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)";
@@ -129,7 +147,8 @@ void BaseOptions::add_to(CLI::App& cmd) {
                  "Eq. 7 gives B_T_T_B_W)")
       ->check(CLI::ExistingFile)
       ->group(g);
-  cmd.add_option("--base", base, "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame")
+  cmd.add_option("--base", base,
+                 "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame")
       ->check(CLI::ExistingFile)
       ->group(g);
 }
@@ -145,22 +164,24 @@ BaseInputs BaseOptions::read() const {
 
 void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, const std::string& g) {
   method = default_method;
-  cmd.add_option("--method", method,
-                 "how the rigid transform is estimated from the pairs, each through PCL: svd "
-                 "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
-                 "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, >= 4 pairs), icp "
-                 "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
-                 "paper)")
+  cmd.add_option(
+         "--method", method,
+         "how the rigid transform is estimated from the pairs, each through PCL: svd "
+         "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
+         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, >= 4 pairs), icp "
+         "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
+         "paper)")
       ->check(CLI::IsMember({"svd", "dq", "lm", "icp"}))
       ->capture_default_str()
       ->group(g);
-  cmd.add_option("--reject", reject,
-                 "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
-                 "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
-                 "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
-                 "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
-                 "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
-                 "distance, median and trimmed fit, reject and refit until the rejected set is stable")
+  cmd.add_option(
+         "--reject", reject,
+         "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
+         "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
+         "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
+         "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
+         "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
+         "distance, median and trimmed fit, reject and refit until the rejected set is stable")
       ->capture_default_str()
       ->group(g);
   auto& icp = settings.icp;
@@ -168,7 +189,8 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
       ->capture_default_str()
       ->group(g);
   cmd.add_option("--max-correspondence-distance", icp.max_correspondence_distance_mm,
-                 "icp: nearest neighbours farther than this (mm) are not correspondences (default: no limit)")
+                 "icp: nearest neighbours farther than this (mm) are not correspondences (default: "
+                 "no limit)")
       ->group(g);
   cmd.add_option("--translation-epsilon", icp.translation_epsilon_mm,
                  "icp: converged when an iteration moves the points by less than this (mm) ...")

@@ -21,6 +21,9 @@ struct FormatFlags {
   std::string columns, id_column, unit, delimiter, decimal, header;
 };
 
+/// The text format the flags name (delimiter, decimal separator, header).
+TextFormat text_format(const FormatFlags& f);
+
 /// --columns, --id-column, --unit, --delimiter, --decimal, --header, and for every file flag F
 /// (e.g. "tool") the same as --F-columns, ... overriding the general form for that file.
 struct FormatOptions {
@@ -51,7 +54,8 @@ struct MethodOptions {
   std::string method = "svd";
   std::string reject = "none";
   EstimationSettings settings;
-  void add_to(CLI::App& cmd, const std::string& default_method, const std::string& group = "Estimation");
+  void add_to(CLI::App& cmd, const std::string& default_method,
+              const std::string& group = "Estimation");
   EstimationSettings read() const;
 };
 

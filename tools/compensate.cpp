@@ -36,31 +36,37 @@ int run(const CompensateOptions& o) {
                             "--workpiece", &unpaired);
   pairs.source = frames.B_T_T_S * pairs.source;
   pairs.target = frames.B_T_T_S * pairs.target;
-  for (const auto& id : unpaired.only_in_source) std::cerr << "skipped: " << id << " only in --tool\n";
-  for (const auto& id : unpaired.only_in_target) std::cerr << "skipped: " << id << " only in --workpiece\n";
+  for (const auto& id : unpaired.only_in_source)
+    std::cerr << "skipped: " << id << " only in --tool\n";
+  for (const auto& id : unpaired.only_in_target)
+    std::cerr << "skipped: " << id << " only in --workpiece\n";
 
   const CompensationResult r = compensate(pairs, *frames.B_T_T_B_W, es);
   if (!r.fit.usable()) {
-    std::cerr << "coreg: compensate: no compensation: " << termination_name(r.fit.termination) << ": "
-              << r.fit.detail << "\n";
+    std::cerr << "coreg: compensate: no compensation: " << termination_name(r.fit.termination)
+              << ": " << r.fit.detail << "\n";
     return kNoResult;
   }
   std::ostream& out = o.json == "-" ? std::cerr : std::cout;
   out << stats_table("Before compensation: e = p_T - p_W, frame B_T", r.before, false) << '\n';
-  out << stats_table("After compensation: e' = p_T - inverse(C) p_W, inliers", r.after, true) << '\n';
+  out << stats_table("After compensation: e' = p_T - inverse(C) p_W, inliers", r.after, true)
+      << '\n';
   out << "method " << method_name(es.method) << ", reject " << rejection_name(es.rejection) << ": "
       << termination_name(r.fit.termination) << " (" << r.fit.detail << ")\n";
   out << "pairs " << pairs.size() << ", inliers " << r.fit.n_inliers() << ", rejected "
       << r.fit.rejected.size() << '\n';
-  for (const auto& rp : r.fit.rejected) out << "  rejected " << pairs.ids[rp.index] << ": " << rp.reason << '\n';
+  for (const auto& rp : r.fit.rejected)
+    out << "  rejected " << pairs.ids[rp.index] << ": " << rp.reason << '\n';
   out << "T_C (frame B_W):            " << pose_line(r.T_C) << '\n';
   out << "B_T_T_B_W (given):          " << pose_line(r.B_T_T_B_W) << '\n';
   out << "B_T_T'_B_W (Eq. 5):         " << pose_line(r.B_T_T_B_W_corrected) << '\n';
   out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
       << " %\n";
-  if (r.fit.termination == Termination::MaxIterations) std::cerr << "warning: " << r.fit.detail << "\n";
+  if (r.fit.termination == Termination::MaxIterations)
+    std::cerr << "warning: " << r.fit.detail << "\n";
   if (r.fit.geometry.nearly_collinear)
-    std::cerr << "warning: the points are nearly collinear; the rotation about their line is poorly determined\n";
+    std::cerr << "warning: the points are nearly collinear; the rotation about their line is "
+                 "poorly determined\n";
   if (!o.json.empty()) {
     nlohmann::json j = compensation_to_json(r, pairs, es);
     j["tool_file"] = o.tool;
@@ -92,7 +98,8 @@ Runner add_compensate(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "compensate",
       "Estimates the compensation transform T_C from paired tool and workpiece measurements.\n"
-      "C is fitted in B_T with p_W = C * p_T; T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W (frame B_W);\n"
+      "C is fitted in B_T with p_W = C * p_T; T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W (frame "
+      "B_W);\n"
       "Eq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the residuals after\n"
       "are e' = p_T - inverse(C) * p_W (Table 2).");
   cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
@@ -103,9 +110,10 @@ Runner add_compensate(CLI::App& app) {
       ->check(CLI::ExistingFile)
       ->required()
       ->group("Inputs");
-  cmd->add_option("--json", o->json,
-                  "write the result (T_C, B_T_T_B_W_corrected, before, after, rejected, ...) as JSON "
-                  "to this file ('-': stdout, the tables go to stderr)")
+  cmd->add_option(
+         "--json", o->json,
+         "write the result (T_C, B_T_T_B_W_corrected, before, after, rejected, ...) as JSON "
+         "to this file ('-': stdout, the tables go to stderr)")
       ->group("Outputs");
   cmd->add_option("--per-point", o->per_point,
                   "write per pair: id, e before, e after (mm) and inlier (1/0) to this CSV file")

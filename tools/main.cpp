@@ -13,11 +13,12 @@ int main(int argc, char** argv) {
     if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";
     command_line() += (i ? " " : "") + a;
   }
-  CLI::App app{"coreg " COREG_VERSION
-               ": accuracy analysis and compensation for cooperating industrial robots.\n"
-               "Lengths in mm, angles in deg at every interface; frames as in docs/conventions.md.\n"
-               "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
-               "(degenerate geometry, too few pairs, solver failure)."};
+  CLI::App app{
+      "coreg " COREG_VERSION
+      ": accuracy analysis and compensation for cooperating industrial robots.\n"
+      "Lengths in mm, angles in deg at every interface; frames as in docs/conventions.md.\n"
+      "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
+      "(degenerate geometry, too few pairs, solver failure)."};
   app.set_version_flag("--version", COREG_VERSION);
   app.require_subcommand(1);
   std::map<std::string, Runner> runners;
@@ -31,8 +32,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? kOk : kBadInput;
   }
   try {
-    for (const auto* sub : app.get_subcommands())
-      return runners.at(sub->get_name())();
+    for (const auto* sub : app.get_subcommands()) return runners.at(sub->get_name())();
   } catch (const coreg::InputError& e) {
     std::cerr << "coreg: error: " << e.what() << "\n";
     return kBadInput;

@@ -41,8 +41,8 @@ struct Rng {
 // waviness in the A1 angle, as link-length, elasticity and gear errors leave them.
 struct RobotError {
   Eigen::Vector3d shoulder{25.0, 0.0, 400.0};
-  double scale = 0;       // mm per mm
-  double sag = 0;         // mm per mm^2
+  double scale = 0;                                    // mm per mm
+  double sag = 0;                                      // mm per mm^2
   Eigen::Vector3d wave_amp = Eigen::Vector3d::Zero();  // mm
   Eigen::Vector3d wave_phase = Eigen::Vector3d::Zero();
   Eigen::Vector3d operator()(const Eigen::Vector3d& p) const {
@@ -64,10 +64,10 @@ RobotError draw_robot_error(Rng& rng, double k) {
   RobotError e;
   e.scale = k * rng.uniform(-1.0e-3, 1.0e-3);
   e.sag = k * rng.uniform(0.7e-6, 1.6e-6);
-  e.wave_amp = k * Eigen::Vector3d(rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0),
-                                   rng.uniform(0.65, 1.15));
-  e.wave_phase = Eigen::Vector3d(rng.uniform(0, 2 * kPi), rng.uniform(0, 2 * kPi),
-                                 rng.uniform(0, 2 * kPi));
+  e.wave_amp =
+      k * Eigen::Vector3d(rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.0), rng.uniform(0.65, 1.15));
+  e.wave_phase =
+      Eigen::Vector3d(rng.uniform(0, 2 * kPi), rng.uniform(0, 2 * kPi), rng.uniform(0, 2 * kPi));
   return e;
 }
 
@@ -84,7 +84,8 @@ void write_points_csv(const std::string& path, const std::vector<std::string>& i
     };
     for (std::size_t i = 0; i < ids.size(); ++i) {
       const auto c = static_cast<Eigen::Index>(i);
-      out << ids[i] << ',' << num(xyz(0, c)) << ',' << num(xyz(1, c)) << ',' << num(xyz(2, c)) << '\n';
+      out << ids[i] << ',' << num(xyz(0, c)) << ',' << num(xyz(1, c)) << ',' << num(xyz(2, c))
+          << '\n';
     }
   });
 }
@@ -166,7 +167,8 @@ Cell make_cell(const Settings& s) {
   const Eigen::Isometry3d B_nom_inv = c.B_T_T_B_W.inverse();
   c.tool_s.resize(3, n);
   c.workpiece_s.resize(3, n);
-  const Eigen::Matrix3Xd q = B_nom_inv * c.grid_b_t;  // the workpiece robot's commanded points (B_W)
+  const Eigen::Matrix3Xd q =
+      B_nom_inv * c.grid_b_t;  // the workpiece robot's commanded points (B_W)
   Eigen::Matrix3Xd e_t(3, n), e_w(3, n);
   for (Eigen::Index i = 0; i < n; ++i) {
     e_t.col(i) = tool_err(c.grid_b_t.col(i));
@@ -184,7 +186,8 @@ Cell make_cell(const Settings& s) {
       c.workpiece_s(k, i) += s.tracker_noise_mm * rng.normal();
     }
   // Outliers: a seeded choice of distinct points, each moved in a random direction.
-  const auto n_out = static_cast<Eigen::Index>(std::lround(s.outlier_fraction * static_cast<double>(n)));
+  const auto n_out =
+      static_cast<Eigen::Index>(std::lround(s.outlier_fraction * static_cast<double>(n)));
   std::vector<bool> moved(static_cast<std::size_t>(n), false);
   for (Eigen::Index k = 0; k < n_out;) {
     const auto i = static_cast<Eigen::Index>(rng.uniform() * static_cast<double>(n));
@@ -194,18 +197,22 @@ Cell make_cell(const Settings& s) {
     ++k;
   }
   for (Eigen::Index i = 0; i < n; ++i)
-    if (moved[static_cast<std::size_t>(i)]) c.outlier_ids.push_back(c.ids[static_cast<std::size_t>(i)]);
+    if (moved[static_cast<std::size_t>(i)])
+      c.outlier_ids.push_back(c.ids[static_cast<std::size_t>(i)]);
   return c;
 }
 
 void write_cell(const Cell& c, const std::string& dir) {
   const std::string seed = "seed " + std::to_string(c.settings.seed);
-  write_points_csv(dir + "/tool.csv", c.ids, c.tool_s,
-                   "tool robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed,
-                   c.settings.decimals);
-  write_points_csv(dir + "/workpiece.csv", c.ids, c.workpiece_s,
-                   "workpiece robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed,
-                   c.settings.decimals);
+  write_points_csv(
+      dir + "/tool.csv", c.ids, c.tool_s,
+      "tool robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " + seed,
+      c.settings.decimals);
+  write_points_csv(
+      dir + "/workpiece.csv", c.ids, c.workpiece_s,
+      "workpiece robot reflector, measured by the tracker, frame S, mm; coreg-make-paper-cell " +
+          seed,
+      c.settings.decimals);
   write_json(dir + "/S_T_B_T.json", transform_to_json(c.S_T_B_T));
   write_json(dir + "/S_T_B_W.json", transform_to_json(c.S_T_B_W()));
   write_json(dir + "/B_T_T_B_W.json", transform_to_json(c.B_T_T_B_W));
@@ -216,17 +223,16 @@ void write_cell(const Cell& c, const std::string& dir) {
     out << "T1,450,-610,300,0,90,0\nT2,550,-610,300,0,90,0\nT3,550,-710,300,0,90,0\n"
            "T4,450,-710,300,0,90,0\nT5,500,-660,400,30,60,-15\n";
   });
-  nlohmann::json truth = {
-      {"generator", "coreg-make-paper-cell"},
-      {"seed", c.settings.seed},
-      {"tracker_noise_mm", c.settings.tracker_noise_mm},
-      {"robot_error_scale", c.settings.robot_error_scale},
-      {"outlier_fraction", c.settings.outlier_fraction},
-      {"outlier_ids", c.outlier_ids},
-      {"n_points", c.ids.size()},
-      {"T_C", transform_to_json(c.T_C)},
-      {"C_in_B_T", transform_to_json(c.C())},
-      {"B_T_T_B_W_true", transform_to_json(c.B_T_T_B_W * c.T_C)}};
+  nlohmann::json truth = {{"generator", "coreg-make-paper-cell"},
+                          {"seed", c.settings.seed},
+                          {"tracker_noise_mm", c.settings.tracker_noise_mm},
+                          {"robot_error_scale", c.settings.robot_error_scale},
+                          {"outlier_fraction", c.settings.outlier_fraction},
+                          {"outlier_ids", c.outlier_ids},
+                          {"n_points", c.ids.size()},
+                          {"T_C", transform_to_json(c.T_C)},
+                          {"C_in_B_T", transform_to_json(c.C())},
+                          {"B_T_T_B_W_true", transform_to_json(c.B_T_T_B_W * c.T_C)}};
   write_json(dir + "/truth.json", truth);
 }
 

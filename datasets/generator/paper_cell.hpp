@@ -5,10 +5,10 @@
 // The common workspace is a 500 x 400 x 400 mm box between the robots with its corners cut off
 // (grid step 50 mm, Figure 4 order, 472 points). Each robot reaches a
 // commanded point p with a smooth position error e_r(p) (scale, sag and a waviness term, the
-// non-rigid part that no T_C can absorb: its rigid part is removed), the workpiece robot's true base is B_T_T_B_W * T_C,
-// and the tracker adds Gaussian noise. Every random number comes from one seeded
-// std::mt19937_64 (its sequence is fixed by the C++ standard) through coreg's own transforms,
-// so the same seed gives the same files on every platform.
+// non-rigid part that no T_C can absorb: its rigid part is removed), the workpiece robot's true
+// base is B_T_T_B_W * T_C, and the tracker adds Gaussian noise. Every random number comes from one
+// seeded std::mt19937_64 (its sequence is fixed by the C++ standard) through coreg's own
+// transforms, so the same seed gives the same files on every platform.
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
@@ -28,13 +28,13 @@ struct Settings {
 
 struct Cell {
   Settings settings;
-  Eigen::Isometry3d S_T_B_T;    ///< tool robot base in the tracker frame (as calibrated: exact)
-  Eigen::Isometry3d B_T_T_B_W;  ///< the nominal (calibrated) base-to-base transform: t_B, r_B
-  Eigen::Isometry3d T_C;        ///< the true compensation: t_C, r_C (in B_W)
-  std::vector<std::string> ids;    ///< "P001" ... in path order
-  Eigen::Matrix3Xd grid_b_t;       ///< commanded positions, B_T frame (mm)
-  Eigen::Matrix3Xd tool_s;         ///< measured tool reflector positions, S frame (mm)
-  Eigen::Matrix3Xd workpiece_s;    ///< measured workpiece reflector positions, S frame (mm)
+  Eigen::Isometry3d S_T_B_T;     ///< tool robot base in the tracker frame (as calibrated: exact)
+  Eigen::Isometry3d B_T_T_B_W;   ///< the nominal (calibrated) base-to-base transform: t_B, r_B
+  Eigen::Isometry3d T_C;         ///< the true compensation: t_C, r_C (in B_W)
+  std::vector<std::string> ids;  ///< "P001" ... in path order
+  Eigen::Matrix3Xd grid_b_t;     ///< commanded positions, B_T frame (mm)
+  Eigen::Matrix3Xd tool_s;       ///< measured tool reflector positions, S frame (mm)
+  Eigen::Matrix3Xd workpiece_s;  ///< measured workpiece reflector positions, S frame (mm)
   std::vector<std::string> outlier_ids;
   Eigen::Isometry3d S_T_B_W() const { return S_T_B_T * B_T_T_B_W; }
   /// C = B_T_T_B_W * T_C * inverse(B_T_T_B_W): p_W = C * p_T in B_T for a rigid cell.

@@ -1,12 +1,12 @@
 #include "coreg/io/output_file.hpp"
 
+#include <unistd.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <unistd.h>
 
 #include "coreg/io/error.hpp"
 
@@ -16,13 +16,15 @@ namespace fs = std::filesystem;
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  if (!fs::is_directory(dir)) throw InputError(path + ": the folder " + dir.string() + " does not exist");
+  if (!fs::is_directory(dir))
+    throw InputError(path + ": the folder " + dir.string() + " does not exist");
   if (fs::is_directory(target)) throw InputError(path + ": is a folder, expected a file name");
   const fs::path tmp =
       dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path + ": cannot write in " + dir.string() + ": " + std::strerror(errno));
+    if (!out)
+      throw InputError(path + ": cannot write in " + dir.string() + ": " + std::strerror(errno));
     try {
       write(out);
       out.flush();
@@ -50,7 +52,8 @@ void check_not_an_input(const std::string& output, const std::vector<std::string
   std::error_code ec;
   for (const auto& in : inputs)
     if (!in.empty() && fs::exists(output, ec) && fs::equivalent(output, in, ec))
-      throw InputError(option_name + " " + output + ": is an input file; coreg never overwrites an input");
+      throw InputError(option_name + " " + output +
+                       ": is an input file; coreg never overwrites an input");
 }
 
 }  // namespace coreg

@@ -1,11 +1,11 @@
 #include "pcl_reader.hpp"
 
-#include <cstring>
-#include <filesystem>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <cstring>
+#include <filesystem>
 
 #include "coreg/io/error.hpp"
 
@@ -23,8 +23,8 @@ PointSet read_pcl_points(const std::string& path, bool pcd) {
   try {
     rc = pcd ? pcl::io::loadPCDFile(path, cloud) : pcl::io::loadPLYFile(path, cloud);
   } catch (const std::exception& e) {
-    throw InputError(path, 0, "", std::string("not a readable ") + (pcd ? "PCD" : "PLY") +
-                                      " file: " + e.what());
+    throw InputError(path, 0, "",
+                     std::string("not a readable ") + (pcd ? "PCD" : "PLY") + " file: " + e.what());
   }
   if (rc < 0)
     throw InputError(path, 0, "", std::string("not a readable ") + (pcd ? "PCD" : "PLY") + " file");

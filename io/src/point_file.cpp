@@ -20,7 +20,8 @@ std::string lower(std::string s) {
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // A header column for axis `axis` ("x"): named exactly so, or ending in "_x", " x", ".x", "-x".
@@ -63,8 +64,9 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
   const bool header = !table.header.empty();
   if (!columns.empty()) {
     if (columns.size() != 3)
-      throw InputError(table.source, 0, "",
-                       "--columns needs three columns (x,y,z), got " + std::to_string(columns.size()));
+      throw InputError(
+          table.source, 0, "",
+          "--columns needs three columns (x,y,z), got " + std::to_string(columns.size()));
     for (std::size_t k = 0; k < 3; ++k) L.xyz[k] = resolve_column(table, columns[k], "--columns");
   } else if (header) {
     for (std::size_t k = 0; k < 3; ++k) {
@@ -111,9 +113,9 @@ void check_unique_ids(const std::vector<std::string>& ids, const std::vector<std
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const auto [it, fresh] = seen.emplace(ids[i], lines[i]);
     if (!fresh)
-      throw InputError(source, lines[i], id_name,
-                       "id '" + ids[i] + "' appears twice (first on line " +
-                           std::to_string(it->second) + ")");
+      throw InputError(
+          source, lines[i], id_name,
+          "id '" + ids[i] + "' appears twice (first on line " + std::to_string(it->second) + ")");
   }
 }
 
@@ -171,9 +173,9 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
       for (Eigen::Index k = 0; k < 3; ++k) {
         const double v = ps.xyz(k, static_cast<Eigen::Index>(i));
         if (!std::isfinite(v))
-          throw InputError(path, 0, std::string(1, static_cast<char>('x' + k)),
-                           "point " + std::to_string(i + 1) + " is not finite (" +
-                               format_number(v) + ")");
+          throw InputError(
+              path, 0, std::string(1, static_cast<char>('x' + k)),
+              "point " + std::to_string(i + 1) + " is not finite (" + format_number(v) + ")");
       }
     ps.xyz *= options.unit_to_mm;
     return ps;
@@ -181,7 +183,8 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
   return read_text_points(path, options);
 }
 
-PoseList read_poses(const std::string& path, const TextFormat& format, const std::string& id_column) {
+PoseList read_poses(const std::string& path, const TextFormat& format,
+                    const std::string& id_column) {
   const TextTable table = read_text_table(path, format);
   TextFormat fmt = format;
   fmt.delimiter = table.delimiter;

@@ -1,11 +1,11 @@
 #include "coreg/io/text_table.hpp"
 
+#include <fast_float/fast_float.h>
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
-#include <fast_float/fast_float.h>
 #include <fstream>
 #include <sstream>
 
@@ -108,7 +108,8 @@ double parse_number(const std::string& text, const TextFormat& format, const std
   if (trim(text).empty()) throw InputError(file, line, field, "empty, expected a number");
   if (!read_double(text, uses_comma(text, format), v))
     throw InputError(file, line, field, "'" + text + "' is not a number");
-  if (!std::isfinite(v)) throw InputError(file, line, field, "'" + text + "' is not a finite number");
+  if (!std::isfinite(v))
+    throw InputError(file, line, field, "'" + text + "' is not a finite number");
   return v;
 }
 
@@ -155,7 +156,8 @@ TextTable read_text_table(const std::string& path, const TextFormat& format_in) 
 std::size_t resolve_column(const TextTable& table, const std::string& spec,
                            const std::string& option_name) {
   const std::string s = std::string(trim(spec));
-  if (!s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); })) {
+  if (!s.empty() &&
+      std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); })) {
     const unsigned long index = std::stoul(s);
     if (index == 0)
       throw InputError(table.source, 0, "", option_name + ": column indices start at 1, got 0");

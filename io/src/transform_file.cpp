@@ -27,8 +27,10 @@ Eigen::Isometry3d rigid_from_matrix(const Eigen::Matrix4d& M, const std::string&
   const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
   const double defect = rotation_defect(R);
   if (defect > kRigidTolerance)
-    throw InputError(where + ": not a rigid transform: the rotation part is off orthonormal with "
-                             "det +1 by " + format_number(defect) + " (tolerance 1e-6)");
+    throw InputError(where +
+                     ": not a rigid transform: the rotation part is off orthonormal with "
+                     "det +1 by " +
+                     format_number(defect) + " (tolerance 1e-6)");
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = svd.matrixU() * svd.matrixV().transpose();
@@ -37,8 +39,7 @@ Eigen::Isometry3d rigid_from_matrix(const Eigen::Matrix4d& M, const std::string&
 }
 
 Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
-  if (!v.is_array() || v.size() != 3)
-    throw InputError(where + ": expected an array of 3 numbers");
+  if (!v.is_array() || v.size() != 3) throw InputError(where + ": expected an array of 3 numbers");
   Eigen::Vector3d out;
   for (int i = 0; i < 3; ++i) {
     if (!v[static_cast<std::size_t>(i)].is_number())
@@ -56,10 +57,11 @@ bool is_transform_object(const nlohmann::json& v) {
 Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
   // KRL form: {X 1.0, Y 2.0, Z 3.0, A 4.0, B 5.0, C 6.0} (E6POS, FRAME, POS).
   if (text.find('{') != std::string::npos) {
-    static const std::regex item(R"(\b([XYZABCxyzabc])\s+([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?))");
+    static const std::regex item(
+        R"(\b([XYZABCxyzabc])\s+([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?))");
     std::map<char, double> v;
-    for (auto it = std::sregex_iterator(text.begin(), text.end(), item); it != std::sregex_iterator();
-         ++it)
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), item);
+         it != std::sregex_iterator(); ++it)
       v[static_cast<char>(std::toupper(static_cast<unsigned char>((*it)[1].str()[0])))] =
           std::stod((*it)[2].str());
     Eigen::Matrix<double, 6, 1> p;
@@ -85,7 +87,8 @@ Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
     std::istringstream ls(line);
     std::string tok;
     while (ls >> tok)
-      nums.push_back(parse_number(tok, fmt, path, line_no, "value " + std::to_string(nums.size() + 1)));
+      nums.push_back(
+          parse_number(tok, fmt, path, line_no, "value " + std::to_string(nums.size() + 1)));
   }
   if (nums.size() == 6) {
     Eigen::Matrix<double, 6, 1> p;
@@ -98,9 +101,10 @@ Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
       M(static_cast<Eigen::Index>(i / 4), static_cast<Eigen::Index>(i % 4)) = nums[i];
     return rigid_from_matrix(M, path);
   }
-  throw InputError(path, 0, "",
-                   "expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C (6); found " +
-                       std::to_string(nums.size()) + " numbers");
+  throw InputError(
+      path, 0, "",
+      "expected a 4x4 matrix (16 numbers), a 3x4 matrix (12) or X Y Z A B C (6); found " +
+          std::to_string(nums.size()) + " numbers");
 }
 
 }  // namespace
@@ -115,13 +119,12 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
         found = &member;
         ++count;
       }
-    if (count > 1)
-      throw InputError(where + ": holds several transforms; give a file with one");
+    if (count > 1) throw InputError(where + ": holds several transforms; give a file with one");
     if (found) v = found;
   }
   if (!is_transform_object(*v))
-    throw InputError(where +
-                     ": no transform: expected \"matrix\" or \"translation_mm\" and \"rotation_deg\"");
+    throw InputError(
+        where + ": no transform: expected \"matrix\" or \"translation_mm\" and \"rotation_deg\"");
   std::optional<Eigen::Isometry3d> from_matrix;
   std::optional<Eigen::Isometry3d> from_angles;
   if (v->contains("matrix")) {
@@ -131,7 +134,8 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
     Eigen::Matrix4d M;
     for (std::size_t r = 0; r < 4; ++r) {
       if (!m[r].is_array() || m[r].size() != 4)
-        throw InputError(where + ": \"matrix\" row " + std::to_string(r + 1) + " must hold 4 numbers");
+        throw InputError(where + ": \"matrix\" row " + std::to_string(r + 1) +
+                         " must hold 4 numbers");
       for (std::size_t c = 0; c < 4; ++c) {
         if (!m[r][c].is_number())
           throw InputError(where + ": \"matrix\"[" + std::to_string(r) + "][" + std::to_string(c) +

@@ -19,7 +19,8 @@ Frames resolve_frames(const BaseInputs& in, bool need_base_transform) {
     f.B_T_T_B_W = *in.B_T_T_B_W;
   } else if (in.S_T_B_W) {
     if (!in.S_T_B_T)
-      throw InputError("--workpiece-base needs --tool-base too: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W (Eq. 7)");
+      throw InputError(
+          "--workpiece-base needs --tool-base too: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W (Eq. 7)");
     f.B_T_T_B_W = in.S_T_B_T->inverse() * *in.S_T_B_W;
   }
   if (need_base_transform && !f.B_T_T_B_W)
@@ -29,7 +30,9 @@ Frames resolve_frames(const BaseInputs& in, bool need_base_transform) {
   return f;
 }
 
-Eigen::Matrix3Xd cooperative_errors(const Pairs& p) { return p.source - p.target; }
+Eigen::Matrix3Xd cooperative_errors(const Pairs& p) {
+  return p.source - p.target;
+}
 
 Eigen::Isometry3d compensation_from_c(const Eigen::Isometry3d& C, const Eigen::Isometry3d& B) {
   return B.inverse() * C * B;

@@ -2,8 +2,6 @@
 // First: it defines PCL_NO_PRECOMPILE, so that PCL's templates are instantiated for PointXYZD.
 #include "pcl_point.hpp"
 
-#include <algorithm>
-#include <cmath>
 #include <pcl/console/print.h>
 #include <pcl/registration/correspondence_rejection_distance.h>
 #include <pcl/registration/correspondence_rejection_median_distance.h>
@@ -14,6 +12,8 @@
 #include <pcl/registration/transformation_estimation_lm.h>
 #include <pcl/registration/transformation_estimation_svd.h>
 #include <pcl/registration/warp_point_rigid.h>
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "coreg/io/error.hpp"
@@ -69,7 +69,8 @@ class IcpD : public pcl::IterativeClosestPoint<PointXYZD, PointXYZD, double> {
 class ScaledRigidWarp : public pcl::registration::WarpPointRigid<PointXYZD, PointXYZD, double> {
  public:
   explicit ScaledRigidWarp(double radius_mm)
-      : pcl::registration::WarpPointRigid<PointXYZD, PointXYZD, double>(6), scale_(2.0 * radius_mm) {}
+      : pcl::registration::WarpPointRigid<PointXYZD, PointXYZD, double>(6),
+        scale_(2.0 * radius_mm) {}
   void setParam(const VectorX& p) override {
     transform_matrix_.setIdentity();
     transform_matrix_.topRightCorner<3, 1>() = p.head<3>();
@@ -98,8 +99,8 @@ Eigen::Isometry3d to_iso(const Matrix4& M) {
 
 // First-order optimality of sum |T s_i - t_i|^2 at T (centred coordinates): the gradient with
 // respect to a translation and a small rotation, scaled to mm.
-double stationarity_mm(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Eigen::Isometry3d& T,
-                       double scale_mm) {
+double stationarity_mm(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
+                       const Eigen::Isometry3d& T, double scale_mm) {
   const Eigen::Matrix3Xd q = T * s;
   const Eigen::Matrix3Xd r = q - t;
   const double n = static_cast<double>(s.cols());
@@ -134,8 +135,10 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
     case Method::Lm: {
       if (s.cols() < 6) {
         f.termination = Termination::TooFewCorrespondences;
-        f.detail = "PCL's Levenberg-Marquardt estimator fits one distance per pair to 6 unknowns: it needs at least 6 pairs, " +
-                   std::to_string(s.cols()) + " given";
+        f.detail =
+            "PCL's Levenberg-Marquardt estimator fits one distance per pair to 6 unknowns: it "
+            "needs at least 6 pairs, " +
+            std::to_string(s.cols()) + " given";
         return f;
       }
       // PCL keeps the solver's exit status to itself, so convergence is judged here from the
@@ -195,12 +198,14 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
       f.T = to_iso(icp.getFinalTransformation());
       using State = pcl::registration::DefaultConvergenceCriteria<double>::ConvergenceState;
       const auto crit = icp.getConvergeCriteria();
-      const State state = crit ? crit->getConvergenceState() : State::CONVERGENCE_CRITERIA_NOT_CONVERGED;
+      const State state =
+          crit ? crit->getConvergenceState() : State::CONVERGENCE_CRITERIA_NOT_CONVERGED;
       const std::string its = " after " + std::to_string(f.iterations) + " iterations";
       switch (state) {
         case State::CONVERGENCE_CRITERIA_TRANSFORM:
           f.termination = Termination::Converged;
-          f.detail = "ICP: the last step moved less than the translation and rotation epsilons" + its;
+          f.detail =
+              "ICP: the last step moved less than the translation and rotation epsilons" + its;
           break;
         case State::CONVERGENCE_CRITERIA_ABS_MSE:
           f.termination = Termination::Converged;
@@ -218,7 +223,8 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
           break;
         case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
           f.termination = Termination::TooFewCorrespondences;
-          f.detail = "ICP found fewer than 3 correspondences within the maximum correspondence distance";
+          f.detail =
+              "ICP found fewer than 3 correspondences within the maximum correspondence distance";
           break;
         default:
           f.termination = Termination::Failed;
@@ -263,7 +269,8 @@ std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const Reject
   const bool squared = r.kind == RejectKind::Distance || r.kind == RejectKind::Trimmed;
   for (Eigen::Index i = 0; i < residual.size(); ++i) {
     const double d = std::max(residual[i], kResidualFloorMm);
-    all.emplace_back(static_cast<int>(i), static_cast<int>(i), static_cast<float>(squared ? d * d : d));
+    all.emplace_back(static_cast<int>(i), static_cast<int>(i),
+                     static_cast<float>(squared ? d * d : d));
   }
   pcl::Correspondences kept;
   if (r.kind == RejectKind::Distance) {
@@ -315,21 +322,30 @@ Method parse_method(const std::string& name) {
 
 std::string method_name(Method m) {
   switch (m) {
-    case Method::Svd: return "svd";
-    case Method::DualQuaternion: return "dq";
-    case Method::Lm: return "lm";
-    case Method::Icp: return "icp";
+    case Method::Svd:
+      return "svd";
+    case Method::DualQuaternion:
+      return "dq";
+    case Method::Lm:
+      return "lm";
+    case Method::Icp:
+      return "icp";
   }
   return "?";
 }
 
 std::string termination_name(Termination t) {
   switch (t) {
-    case Termination::Converged: return "converged";
-    case Termination::MaxIterations: return "max_iterations";
-    case Termination::Degenerate: return "degenerate";
-    case Termination::TooFewCorrespondences: return "too_few_correspondences";
-    case Termination::Failed: return "failed";
+    case Termination::Converged:
+      return "converged";
+    case Termination::MaxIterations:
+      return "max_iterations";
+    case Termination::Degenerate:
+      return "degenerate";
+    case Termination::TooFewCorrespondences:
+      return "too_few_correspondences";
+    case Termination::Failed:
+      return "failed";
   }
   return "?";
 }
@@ -347,7 +363,8 @@ void IcpSettings::validate() const {
 void RejectionSettings::validate() const {
   const std::string name = rejection_name(*this);
   switch (kind) {
-    case RejectKind::None: return;
+    case RejectKind::None:
+      return;
     case RejectKind::Distance:
     case RejectKind::Ransac:
       if (!(value > 0) || !std::isfinite(value))
@@ -371,16 +388,23 @@ RejectionSettings parse_rejection(const std::string& spec) {
   if (spec.empty() || spec == "none") return r;
   const auto colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
-  if (kind == "distance") r.kind = RejectKind::Distance;
-  else if (kind == "median") r.kind = RejectKind::Median;
-  else if (kind == "ransac") r.kind = RejectKind::Ransac;
-  else if (kind == "trimmed") r.kind = RejectKind::Trimmed;
+  if (kind == "distance")
+    r.kind = RejectKind::Distance;
+  else if (kind == "median")
+    r.kind = RejectKind::Median;
+  else if (kind == "ransac")
+    r.kind = RejectKind::Ransac;
+  else if (kind == "trimmed")
+    r.kind = RejectKind::Trimmed;
   else
-    throw InputError("--reject: '" + spec +
-                     "' is not one of none, distance:<mm>, median:<factor>, ransac:<mm>, trimmed:<ratio>");
+    throw InputError(
+        "--reject: '" + spec +
+        "' is not one of none, distance:<mm>, median:<factor>, ransac:<mm>, trimmed:<ratio>");
   if (colon == std::string::npos)
     throw InputError("--reject " + spec + ": needs a value, e.g. " + kind + ":" +
-                     (r.kind == RejectKind::Trimmed ? "0.95" : r.kind == RejectKind::Median ? "3" : "0.5"));
+                     (r.kind == RejectKind::Trimmed  ? "0.95"
+                      : r.kind == RejectKind::Median ? "3"
+                                                     : "0.5"));
   TextFormat f;
   f.decimal = Decimal::Point;
   r.value = parse_number(spec.substr(colon + 1), f, "--reject", 0, "");
@@ -390,11 +414,16 @@ RejectionSettings parse_rejection(const std::string& spec) {
 
 std::string rejection_name(const RejectionSettings& r) {
   switch (r.kind) {
-    case RejectKind::None: return "none";
-    case RejectKind::Distance: return "distance:" + format_number(r.value);
-    case RejectKind::Median: return "median:" + format_number(r.value);
-    case RejectKind::Ransac: return "ransac:" + format_number(r.value);
-    case RejectKind::Trimmed: return "trimmed:" + format_number(r.value);
+    case RejectKind::None:
+      return "none";
+    case RejectKind::Distance:
+      return "distance:" + format_number(r.value);
+    case RejectKind::Median:
+      return "median:" + format_number(r.value);
+    case RejectKind::Ransac:
+      return "ransac:" + format_number(r.value);
+    case RejectKind::Trimmed:
+      return "trimmed:" + format_number(r.value);
   }
   return "?";
 }
@@ -416,7 +445,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   if (res.geometry.ok()) res.geometry = check_geometry(target, "target");
   if (!res.geometry.ok()) {
     res.termination = res.geometry.kind == GeometryKind::TooFew ? Termination::TooFewCorrespondences
-                                                                 : Termination::Degenerate;
+                                                                : Termination::Degenerate;
     res.detail = res.geometry.message;
     return res;
   }
@@ -437,7 +466,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   const RejectionSettings& rj = settings.rejection;
   Fit fit;
   auto fit_inliers = [&]() -> bool {
-    const std::size_t k = static_cast<std::size_t>(std::count(res.inlier.begin(), res.inlier.end(), true));
+    const std::size_t k =
+        static_cast<std::size_t>(std::count(res.inlier.begin(), res.inlier.end(), true));
     const Eigen::Matrix3Xd si = select(s, res.inlier);
     const Eigen::Matrix3Xd ti = select(t, res.inlier);
     const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
@@ -448,7 +478,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
       return false;
     }
     fit = fit_pairs(si, ti, settings);
-    return fit.termination == Termination::Converged || fit.termination == Termination::MaxIterations;
+    return fit.termination == Termination::Converged ||
+           fit.termination == Termination::MaxIterations;
   };
 
   bool ok = true;
@@ -460,7 +491,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     res.rounds = 1;
     if (!found) {
       res.termination = Termination::Failed;
-      res.detail = "RANSAC found no model with 3 or more inliers within " + format_number(rj.value) + " mm";
+      res.detail =
+          "RANSAC found no model with 3 or more inliers within " + format_number(rj.value) + " mm";
       return res;
     }
     ok = fit_inliers();
@@ -479,8 +511,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     if (ok && !stable) {
       res.rounds = rj.max_rounds;
       fit.termination = Termination::MaxIterations;
-      fit.detail = "the set of rejected pairs still changed after " + std::to_string(rj.max_rounds) +
-                   " fit-reject rounds; " + fit.detail;
+      fit.detail = "the set of rejected pairs still changed after " +
+                   std::to_string(rj.max_rounds) + " fit-reject rounds; " + fit.detail;
     }
   }
   res.termination = fit.termination;
@@ -501,13 +533,15 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   std::vector<double> inlier_res;
   for (std::size_t i = 0; i < n; ++i)
     if (res.inlier[i]) {
-      ss += res.residual_mm[static_cast<Eigen::Index>(i)] * res.residual_mm[static_cast<Eigen::Index>(i)];
+      ss += res.residual_mm[static_cast<Eigen::Index>(i)] *
+            res.residual_mm[static_cast<Eigen::Index>(i)];
       inlier_res.push_back(res.residual_mm[static_cast<Eigen::Index>(i)]);
       ++k;
     }
   res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
   // Why each pair was left out, in the terms of its rejector.
-  const double med = median_of(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n));
+  const double med =
+      median_of(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n));
   for (std::size_t i = 0; i < n; ++i) {
     if (res.inlier[i]) continue;
     RejectedPair rp;

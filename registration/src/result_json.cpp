@@ -30,7 +30,10 @@ ComponentStats component_from(const nlohmann::json& j, const std::string& where)
 }  // namespace
 
 nlohmann::json stats_to_json(const DeviationStats& s) {
-  return {{"n", s.n}, {"x", component(s.x)}, {"y", component(s.y)}, {"z", component(s.z)},
+  return {{"n", s.n},
+          {"x", component(s.x)},
+          {"y", component(s.y)},
+          {"z", component(s.z)},
           {"eps", component(s.eps)}};
 }
 
@@ -47,7 +50,8 @@ DeviationStats stats_from_json(const nlohmann::json& j, const std::string& where
 
 nlohmann::json settings_to_json(const EstimationSettings& s) {
   nlohmann::json j = {{"method", method_name(s.method)}, {"reject", rejection_name(s.rejection)}};
-  if (s.rejection.kind == RejectKind::Ransac) j["ransac_iterations"] = s.rejection.ransac_iterations;
+  if (s.rejection.kind == RejectKind::Ransac)
+    j["ransac_iterations"] = s.rejection.ransac_iterations;
   if (s.rejection.kind == RejectKind::Distance || s.rejection.kind == RejectKind::Median ||
       s.rejection.kind == RejectKind::Trimmed)
     j["max_rounds"] = s.rejection.max_rounds;
@@ -63,7 +67,8 @@ nlohmann::json settings_to_json(const EstimationSettings& s) {
   return j;
 }
 
-nlohmann::json registration_to_json(const RegistrationResult& r, const std::vector<std::string>& ids) {
+nlohmann::json registration_to_json(const RegistrationResult& r,
+                                    const std::vector<std::string>& ids) {
   nlohmann::json j;
   j["method"] = method_name(r.method);
   j["termination"] = termination_name(r.termination);
@@ -82,7 +87,8 @@ nlohmann::json registration_to_json(const RegistrationResult& r, const std::vect
   j["rejected"] = rej;
   j["rejected_detail"] = detail;
   if (r.geometry.nearly_collinear)
-    j["warning"] = "the points are nearly collinear: the rotation about their line is poorly determined";
+    j["warning"] =
+        "the points are nearly collinear: the rotation about their line is poorly determined";
   return j;
 }
 

@@ -33,8 +33,8 @@ inline Eigen::Isometry3d random_transform(std::mt19937_64& g, double max_angle_d
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::AngleAxisd(uniform(g, 0, max_angle_deg) * kPi / 180, random_unit(g))
                    .toRotationMatrix();
-  T.translation() = Eigen::Vector3d(uniform(g, -1, 1), uniform(g, -1, 1), uniform(g, -1, 1)) *
-                    max_translation;
+  T.translation() =
+      Eigen::Vector3d(uniform(g, -1, 1), uniform(g, -1, 1), uniform(g, -1, 1)) * max_translation;
   return T;
 }
 
@@ -55,9 +55,10 @@ inline ::testing::AssertionResult near_transform(const Eigen::Isometry3d& actual
     return ::testing::AssertionSuccess();
   std::ostringstream o;
   o.precision(17);
-  o << "\nactual:\n" << actual.matrix() << "\nexpected:\n" << expected.matrix()
-    << "\nrotation difference " << dr << " (tolerance " << rot_tol << "), translation difference "
-    << dt << " (tolerance " << trans_tol << ")";
+  o << "\nactual:\n"
+    << actual.matrix() << "\nexpected:\n"
+    << expected.matrix() << "\nrotation difference " << dr << " (tolerance " << rot_tol
+    << "), translation difference " << dt << " (tolerance " << trans_tol << ")";
   return ::testing::AssertionFailure() << o.str();
 }
 

@@ -36,6 +36,7 @@ struct PoseList {
   std::vector<Eigen::Matrix<double, 6, 1>> xyzabc;
   std::string source;
 };
-PoseList read_poses(const std::string& path, const TextFormat& format, const std::string& id_column);
+PoseList read_poses(const std::string& path, const TextFormat& format,
+                    const std::string& id_column);
 
 }  // namespace coreg

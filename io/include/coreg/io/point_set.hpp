@@ -9,10 +9,10 @@
 namespace coreg {
 
 struct PointSet {
-  Eigen::Matrix3Xd xyz;           ///< coordinates in mm, one column per point
-  std::vector<std::string> ids;   ///< one per point, or empty when the source had no ids
-  std::vector<std::size_t> lines; ///< 1-based line (text) or point index (PCD/PLY) per point
-  std::string source;             ///< file name, for messages
+  Eigen::Matrix3Xd xyz;            ///< coordinates in mm, one column per point
+  std::vector<std::string> ids;    ///< one per point, or empty when the source had no ids
+  std::vector<std::size_t> lines;  ///< 1-based line (text) or point index (PCD/PLY) per point
+  std::string source;              ///< file name, for messages
 
   std::size_t size() const { return static_cast<std::size_t>(xyz.cols()); }
   bool has_ids() const { return !ids.empty(); }

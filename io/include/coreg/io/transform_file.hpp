@@ -1,6 +1,7 @@
 #pragma once
 // Rigid transforms in files: coreg's JSON form, 4x4 (or 3x4) text matrices as CloudCompare and
-// PCL tools write them, and the KUKA forms "X Y Z A B C" and "{X .., Y .., Z .., A .., B .., C ..}".
+// PCL tools write them, and the KUKA forms "X Y Z A B C" and "{X .., Y .., Z .., A .., B .., C
+// ..}".
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <string>

@@ -25,7 +25,7 @@ struct BaseInputs {
 
 struct Frames {
   Eigen::Isometry3d B_T_T_S = Eigen::Isometry3d::Identity();  ///< maps measured points to B_T
-  std::optional<Eigen::Isometry3d> B_T_T_B_W;                  ///< Eq. 7 or --base
+  std::optional<Eigen::Isometry3d> B_T_T_B_W;                 ///< Eq. 7 or --base
 };
 
 /// Checks the combination: frame S needs --tool-base; --base excludes --workpiece-base; Eq. 7
@@ -37,23 +37,24 @@ Eigen::Matrix3Xd cooperative_errors(const Pairs& tool_workpiece);
 
 /// C, fitted in B_T with p_W = C * p_T, as a compensation in B_W (conventions.md):
 /// T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W.
-Eigen::Isometry3d compensation_from_c(const Eigen::Isometry3d& C, const Eigen::Isometry3d& B_T_T_B_W);
+Eigen::Isometry3d compensation_from_c(const Eigen::Isometry3d& C,
+                                      const Eigen::Isometry3d& B_T_T_B_W);
 
 /// Eq. 6: B_W_T_P = inverse(T_C) * inverse(B_T_T_B_W) * B_T_T_P.
 Eigen::Isometry3d workpiece_target(const Eigen::Isometry3d& T_C, const Eigen::Isometry3d& B_T_T_B_W,
                                    const Eigen::Isometry3d& B_T_T_P);
 
 struct CompensationResult {
-  RegistrationResult fit;                          ///< C = fit.T_target_source (B_T frame)
+  RegistrationResult fit;  ///< C = fit.T_target_source (B_T frame)
   Eigen::Isometry3d T_C = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();  ///< Eq. 5
-  Eigen::Matrix3Xd e_before;  ///< Eq. 3, every pair
-  Eigen::Matrix3Xd e_after;   ///< e'_i = p_T,i - inverse(C) * p_W,i, every pair
-  DeviationStats before;      ///< over every pair (Table 1)
-  DeviationStats after;       ///< over the inliers (Table 2)
-  DeviationStats after_all;   ///< over every pair, rejected ones included
-  double reduction = 0;       ///< 1 - mean(eps') / mean(eps), over the inliers
+  Eigen::Matrix3Xd e_before;                                              ///< Eq. 3, every pair
+  Eigen::Matrix3Xd e_after;  ///< e'_i = p_T,i - inverse(C) * p_W,i, every pair
+  DeviationStats before;     ///< over every pair (Table 1)
+  DeviationStats after;      ///< over the inliers (Table 2)
+  DeviationStats after_all;  ///< over every pair, rejected ones included
+  double reduction = 0;      ///< 1 - mean(eps') / mean(eps), over the inliers
 };
 
 /// Fits C from pairs (source p_T, target p_W, both in B_T) and derives T_C, Eq. 5 and the

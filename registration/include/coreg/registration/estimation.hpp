@@ -12,7 +12,8 @@ namespace coreg {
 
 enum class Method {
   Svd,             ///< pcl::registration::TransformationEstimationSVD (Umeyama, closed form)
-  DualQuaternion,  ///< pcl::registration::TransformationEstimationDualQuaternion (Walker, closed form)
+  DualQuaternion,  ///< pcl::registration::TransformationEstimationDualQuaternion (Walker, closed
+                   ///< form)
   Lm,              ///< pcl::registration::TransformationEstimationLM (Levenberg-Marquardt)
   Icp,             ///< pcl::IterativeClosestPoint: nearest-neighbour correspondences, ids ignored
 };
@@ -59,9 +60,9 @@ enum class Termination {
 std::string termination_name(Termination t);
 
 struct RejectedPair {
-  std::size_t index = 0;  ///< index into the pairs given
-  double residual_mm = 0; ///< |T * source - target| with the final transform
-  std::string reason;     ///< e.g. "residual 4.1 mm > 3 x median 0.8 mm"
+  std::size_t index = 0;   ///< index into the pairs given
+  double residual_mm = 0;  ///< |T * source - target| with the final transform
+  std::string reason;      ///< e.g. "residual 4.1 mm > 3 x median 0.8 mm"
 };
 
 struct RegistrationResult {

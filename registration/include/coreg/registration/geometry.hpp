@@ -12,7 +12,7 @@ struct GeometryCheck {
   GeometryKind kind = GeometryKind::Ok;
   std::size_t n = 0;
   Eigen::Vector3d spread_mm = Eigen::Vector3d::Zero();  ///< RMS extent along the principal axes,
-                                                         ///< largest first
+                                                        ///< largest first
   bool nearly_collinear = false;  ///< spread_2 / spread_1 < 1e-3: rotation about the line is weak
   std::string message;            ///< empty when Ok
   bool ok() const { return kind == GeometryKind::Ok; }

@@ -1,5 +1,6 @@
 #pragma once
-// Pairing two point sets: by id (the default when both have ids) or by file order (only when asked).
+// Pairing two point sets: by id (the default when both have ids) or by file order (only when
+// asked).
 #include <Eigen/Core>
 #include <string>
 #include <vector>

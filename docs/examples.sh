@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs every example of docs/cli.md (its ```sh blocks) with the coreg binary $1 (default
+# build/tools/coreg) in the folder $2 (default: the repository root), where datasets/ is the
+# repository's and out/ receives the results.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+bin=$(realpath "${1:-$root/build/tools/coreg}")
+work=${2:-$root}
+mkdir -p "$work/out"
+[[ -e $work/datasets ]] || ln -s "$root/datasets" "$work/datasets"
+script=$(awk '/^```sh$/{on=1; next} /^```$/{on=0} on' "$root/docs/cli.md" | sed "s#^coreg #\"$bin\" #")
+cd "$work"
+bash -euo pipefail -c "$script"
