@@ -168,7 +168,7 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
          "--method", method,
          "how the rigid transform is estimated from the pairs, each through PCL: svd "
          "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
-         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, >= 4 pairs), icp "
+         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), icp "
          "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
          "paper)")
       ->check(CLI::IsMember({"svd", "dq", "lm", "icp"}))
