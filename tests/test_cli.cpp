@@ -342,6 +342,42 @@ TEST_F(Cli, FrameAndOutputMistakesAreCaught) {
   EXPECT_EQ(r.code, 2);
 }
 
+TEST_F(Cli, ASolverAtItsIterationCapSaysSo) {
+  cell();
+  const auto r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+                       " --method icp --max-iterations 1 --json c.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "warning: ICP stopped at its iteration cap (1) before it converged\n");
+  const auto j = json("c.json");
+  EXPECT_EQ(j["termination"], "max_iterations");
+  EXPECT_EQ(j["iterations"], 1);
+}
+
+TEST_F(Cli, ApplyRejectsMalformedPoses) {
+  cell();
+  ASSERT_EQ(
+      coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases + " --json c.json")
+          .code,
+      0);
+  write("p.csv", "id,X,Y,Z,A,B,C\nT1,1,2,3,0,90,0\nT2,1,2,3,0,ninety,0\n");
+  auto r = coreg("apply --compensation c.json --poses p.csv -o w.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "coreg: error: p.csv:3: field 'B': 'ninety' is not a number\n");
+  EXPECT_FALSE(exists("w.csv"));
+  write("q.csv", "id,X,Y,Z,A,B\nT1,1,2,3,0,90\n");
+  r = coreg("apply --compensation c.json --poses q.csv -o w.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(
+      r.err,
+      "coreg: error: q.csv: pose columns: no column named 'C'; the header has 'id', 'X', 'Y', "
+      "'Z', 'A', 'B'\n");
+  // Stdout by default, ids kept in their order.
+  r = coreg("apply --compensation c.json --poses targets.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "id,X,Y,Z,A,B,C");
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 6);
+}
+
 TEST_F(Cli, EveryFlagIsExplainedWithUnits) {
   for (const std::string cmd : {"analyze", "compensate", "apply"}) {
     const auto r = coreg(cmd + " --help");
