@@ -166,12 +166,11 @@ Runner add_analyze(CLI::App& app) {
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd, "svd", "Estimation (one robot: the fit of the desired points)");
   o->format.add_to(*cmd, {"tool", "workpiece", "measured", "desired"});
-  return [o, cmd]() -> int {
+  return [o]() -> int {
     if (o->tool.empty() && o->measured.empty())
       throw InputError(
           "analyze needs --tool and --workpiece (two robots) or --measured and --desired (one "
           "robot)");
-    (void)cmd;
     return o->tool.empty() ? run_single(*o) : run_cooperative(*o);
   };
 }
