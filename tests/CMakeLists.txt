@@ -32,3 +32,5 @@ add_test(NAME install_and_consume
 # Every example in docs/cli.md runs as written.
 add_test(NAME docs_examples
          COMMAND bash ${PROJECT_SOURCE_DIR}/docs/examples.sh $<TARGET_FILE:coreg> ${CMAKE_CURRENT_BINARY_DIR}/docs_examples)
+coreg_test(test_robot test_robot.cpp)
+target_link_libraries(test_robot PRIVATE coreg::robot)

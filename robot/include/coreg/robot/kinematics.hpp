@@ -1,0 +1,81 @@
+#pragma once
+// Serial-arm kinematics: a robot description (standard or modified DH rows, joint signs and
+// offsets, limits, flange), forward kinematics, and the analytic inverse kinematics of
+// ortho-parallel arms with a spherical wrist (OPW, Brandstoetter et al. 2014).
+// Joint values are the controller's, in degrees; lengths in mm.
+#include <Eigen/Geometry>
+#include <array>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace coreg {
+
+using Joints = Eigen::Matrix<double, 6, 1>;  ///< A1..A6 (deg)
+
+enum class DhConvention {
+  Modified,  ///< Craig: T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)
+  Standard,  ///< T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
+};
+
+/// One DH row; theta_i = sign * q_i + theta0. For the modified convention a and alpha are
+/// a_{i-1} and alpha_{i-1}.
+struct DhRow {
+  double a_mm = 0;
+  double alpha_deg = 0;
+  double d_mm = 0;
+  double theta0_deg = 0;
+  double sign = 1;
+  double min_deg = -180;
+  double max_deg = 180;
+};
+
+/// OPW parameters (mm, deg), in the layout of Brandstoetter et al.: q = (theta + offset) * sign.
+struct OpwParameters {
+  double a1 = 0, a2 = 0, b = 0, c1 = 0, c2 = 0, c3 = 0, c4 = 0;
+  std::array<double, 6> offsets_deg{};
+  std::array<double, 6> signs{1, 1, 1, 1, 1, 1};
+};
+
+struct RobotModel {
+  std::string name;
+  DhConvention convention = DhConvention::Modified;
+  std::array<DhRow, 6> rows;
+  Eigen::Isometry3d flange = Eigen::Isometry3d::Identity();  ///< last DH frame -> flange
+  std::optional<OpwParameters> opw;                          ///< for inverse kinematics
+  /// Throws InputError when a limit pair is reversed or a sign is not +-1.
+  void validate(const std::string& where) const;
+};
+
+/// Presets: "kr6-r900-sixx" (KUKA KR 6 R900 sixx, with OPW) and "ur10" (Universal Robots UR10,
+/// standard DH, no analytic IK).
+RobotModel robot_preset(const std::string& name);
+std::vector<std::string> robot_preset_names();
+
+/// A robot description file (JSON, see docs) or a preset name.
+RobotModel load_robot(const std::string& file_or_preset);
+RobotModel robot_from_json(const nlohmann::json& j, const std::string& where);
+nlohmann::json robot_to_json(const RobotModel& m);
+
+/// B_T_F: the flange in the robot's base frame.
+Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q_deg);
+
+bool within_limits(const RobotModel& m, const Joints& q_deg, double margin_deg = 0);
+
+struct IkSolutions {
+  std::vector<Joints> all;        ///< every analytic solution (up to 8), before limits
+  std::vector<Joints> in_limits;  ///< those within the joint limits (less the margin)
+  bool reachable() const { return !in_limits.empty(); }
+};
+
+/// All OPW solutions for a flange pose (each polished by one Gauss-Newton step); each joint is
+/// brought into its limits by whole turns
+/// where that is possible. Throws InputError when the model has no OPW parameters.
+IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& B_T_F,
+                               double margin_deg = 0);
+
+/// The solution within limits nearest to `reference` (largest joint difference), if any.
+std::optional<Joints> nearest_solution(const IkSolutions& s, const Joints& reference);
+
+}  // namespace coreg

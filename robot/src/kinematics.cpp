@@ -1,0 +1,293 @@
+#include "coreg/robot/kinematics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/transform_file.hpp"
+
+namespace coreg {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+Eigen::Isometry3d rx(double a) {
+  return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()));
+}
+Eigen::Isometry3d rz(double a) {
+  return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()));
+}
+Eigen::Isometry3d tx(double a) {
+  return Eigen::Isometry3d(Eigen::Translation3d(a, 0, 0));
+}
+Eigen::Isometry3d tz(double a) {
+  return Eigen::Isometry3d(Eigen::Translation3d(0, 0, a));
+}
+
+double wrap_pi(double a) {
+  return std::remainder(a, 2 * kPi);
+}
+
+// One Gauss-Newton step on the pose error, with a central-difference Jacobian: the closed form
+// loses digits near the stretched-arm singularity (acos of a number next to 1); this step brings
+// FK(IK(T)) back to T to round-off. Kept only when it makes the error smaller.
+Joints polish(const RobotModel& m, const Eigen::Isometry3d& T, const Joints& q0) {
+  auto error = [&](const Joints& q) {
+    const Eigen::Isometry3d F = forward_kinematics(m, q);
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = T.translation() - F.translation();
+    const Eigen::AngleAxisd aa(T.linear() * F.linear().transpose());
+    e.tail<3>() = aa.angle() * aa.axis() * 1000.0;  // rad -> mm at 1 m
+    return e;
+  };
+  const Eigen::Matrix<double, 6, 1> e0 = error(q0);
+  if (e0.norm() == 0) return q0;
+  Eigen::Matrix<double, 6, 6> Jac;
+  const double h = 1e-4;  // deg
+  for (int i = 0; i < 6; ++i) {
+    Joints a = q0, b = q0;
+    a[i] += h;
+    b[i] -= h;
+    Jac.col(i) = (error(b) - error(a)) / (2 * h);  // d(FK)/dq = -d(error)/dq
+  }
+  const Joints q1 = q0 + Jac.colPivHouseholderQr().solve(e0);
+  return q1.allFinite() && error(q1).norm() < e0.norm() ? q1 : q0;
+}
+
+}  // namespace
+
+void RobotModel::validate(const std::string& where) const {
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto& r = rows[i];
+    const std::string j = where + ": joint " + std::to_string(i + 1);
+    if (r.sign != 1 && r.sign != -1) throw InputError(j + ": sign must be 1 or -1");
+    if (!(r.min_deg < r.max_deg)) throw InputError(j + ": min_deg must be below max_deg");
+    if (!std::isfinite(r.a_mm + r.alpha_deg + r.d_mm + r.theta0_deg))
+      throw InputError(j + ": non-finite DH parameter");
+  }
+}
+
+RobotModel robot_preset(const std::string& name) {
+  RobotModel m;
+  m.name = name;
+  if (name == "kr6-r900-sixx") {
+    // kr6-r900-sixx.md: modified DH (Craig), limits and OPW set of the KR 6 R900 sixx (KR AGILUS).
+    m.convention = DhConvention::Modified;
+    m.rows = {{{0, 0, 400, 0, -1, -170, 170},
+               {25, -90, 0, 0, 1, -190, 45},
+               {455, 0, 0, -90, 1, -120, 156},
+               {35, -90, 420, 0, -1, -185, 185},
+               {0, 90, 0, 0, 1, -120, 120},
+               {0, -90, 80, 180, -1, -350, 350}}};
+    OpwParameters p;
+    p.a1 = 25;
+    p.a2 = -35;
+    p.b = 0;
+    p.c1 = 400;
+    p.c2 = 455;
+    p.c3 = 420;
+    p.c4 = 80;
+    p.offsets_deg = {0, -90, 0, 0, 0, 0};
+    p.signs = {-1, 1, 1, -1, 1, -1};
+    m.opw = p;
+    return m;
+  }
+  if (name == "ur10") {
+    // Standard DH of the UR10 (../shared/datasets/README.md), mm.
+    m.convention = DhConvention::Standard;
+    m.rows = {{{0, 90, 127.3, 0, 1, -360, 360},
+               {-612, 0, 0, 0, 1, -360, 360},
+               {-572.3, 0, 0, 0, 1, -360, 360},
+               {0, 90, 163.941, 0, 1, -360, 360},
+               {0, -90, 115.7, 0, 1, -360, 360},
+               {0, 0, 92.2, 0, 1, -360, 360}}};
+    return m;
+  }
+  std::string names;
+  for (const auto& n : robot_preset_names()) names += (names.empty() ? "" : ", ") + n;
+  throw InputError("robot '" + name + "' is neither a file nor a preset (" + names + ")");
+}
+
+std::vector<std::string> robot_preset_names() {
+  return {"kr6-r900-sixx", "ur10"};
+}
+
+Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (std::size_t i = 0; i < 6; ++i) {
+    const DhRow& r = m.rows[i];
+    const double theta = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
+    if (m.convention == DhConvention::Modified)
+      T = T * rx(r.alpha_deg * kDeg) * tx(r.a_mm) * rz(theta) * tz(r.d_mm);
+    else
+      T = T * rz(theta) * tz(r.d_mm) * tx(r.a_mm) * rx(r.alpha_deg * kDeg);
+  }
+  return T * m.flange;
+}
+
+bool within_limits(const RobotModel& m, const Joints& q, double margin) {
+  for (std::size_t i = 0; i < 6; ++i) {
+    const double v = q[static_cast<Eigen::Index>(i)];
+    if (!(v >= m.rows[i].min_deg + margin && v <= m.rows[i].max_deg - margin)) return false;
+  }
+  return true;
+}
+
+IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& T, double margin) {
+  if (!m.opw)
+    throw InputError("robot '" + m.name +
+                     "' has no OPW parameters: no analytic inverse kinematics");
+  const OpwParameters& p = *m.opw;
+  const Eigen::Isometry3d F = T * m.flange.inverse();
+  const Eigen::Matrix3d R = F.linear();
+  const Eigen::Vector3d c = F.translation() - p.c4 * R.col(2);  // wrist centre
+  const double nx1 = std::sqrt(c.x() * c.x() + c.y() * c.y() - p.b * p.b) - p.a1;
+  const double s1_2 = nx1 * nx1 + (c.z() - p.c1) * (c.z() - p.c1);
+  const double s2_2 = (nx1 + 2 * p.a1) * (nx1 + 2 * p.a1) + (c.z() - p.c1) * (c.z() - p.c1);
+  const double kappa_2 = p.a2 * p.a2 + p.c3 * p.c3;
+  const double c2_2 = p.c2 * p.c2;
+  const double t1a = std::atan2(c.y(), c.x()) - std::atan2(p.b, nx1 + p.a1);
+  const double t1b = std::atan2(c.y(), c.x()) + std::atan2(p.b, nx1 + p.a1) - kPi;
+  const double tmp3 = std::acos((s1_2 + c2_2 - kappa_2) / (2 * std::sqrt(s1_2) * p.c2));
+  const double tmp4 = std::atan2(nx1, c.z() - p.c1);
+  const double tmp5 = std::acos((s2_2 + c2_2 - kappa_2) / (2 * std::sqrt(s2_2) * p.c2));
+  const double tmp6 = std::atan2(nx1 + 2 * p.a1, c.z() - p.c1);
+  const double tmp7 = std::acos((s1_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
+  const double tmp8 = std::acos((s2_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
+  const double tmp9 = std::atan2(p.a2, p.c3);
+  const double arm[4][3] = {{t1a, -tmp3 + tmp4, tmp7 - tmp9},
+                            {t1a, tmp3 + tmp4, -tmp7 - tmp9},
+                            {t1b, -tmp5 - tmp6, tmp8 - tmp9},
+                            {t1b, tmp5 - tmp6, -tmp8 - tmp9}};
+  IkSolutions out;
+  for (const auto& a : arm) {
+    const double th1 = a[0], th2 = a[1], th3 = a[2];
+    if (!std::isfinite(th1) || !std::isfinite(th2) || !std::isfinite(th3))
+      continue;  // out of reach
+    const double s1 = std::sin(th1), c1 = std::cos(th1);
+    const double s23 = std::sin(th2 + th3), c23 = std::cos(th2 + th3);
+    const double mm = R(0, 2) * s23 * c1 + R(1, 2) * s23 * s1 + R(2, 2) * c23;
+    const double th5 = std::atan2(std::sqrt(std::max(0.0, 1 - mm * mm)), mm);
+    const double th4 = std::atan2(R(1, 2) * c1 - R(0, 2) * s1,
+                                  R(0, 2) * c23 * c1 + R(1, 2) * c23 * s1 - R(2, 2) * s23);
+    const double th6 = std::atan2(R(0, 1) * s23 * c1 + R(1, 1) * s23 * s1 + R(2, 1) * c23,
+                                  -R(0, 0) * s23 * c1 - R(1, 0) * s23 * s1 - R(2, 0) * c23);
+    const double wrist[2][3] = {{th4, th5, th6}, {th4 + kPi, -th5, th6 - kPi}};
+    for (const auto& w : wrist) {
+      const double th[6] = {th1, th2, th3, w[0], w[1], w[2]};
+      Joints q;
+      for (int i = 0; i < 6; ++i)
+        q[i] = wrap_pi(th[i] + p.offsets_deg[static_cast<std::size_t>(i)] * kDeg) *
+               p.signs[static_cast<std::size_t>(i)] / kDeg;
+      q = polish(m, T, q);
+      out.all.push_back(q);
+      // Whole turns that bring a joint into its limits (A6 of the KR 6 turns +-350 deg).
+      Joints best = q;
+      bool ok = true;
+      for (int i = 0; i < 6; ++i) {
+        const DhRow& r = m.rows[static_cast<std::size_t>(i)];
+        double v = q[i];
+        while (v > r.max_deg - margin && v - 360 >= r.min_deg + margin) v -= 360;
+        while (v < r.min_deg + margin && v + 360 <= r.max_deg - margin) v += 360;
+        best[i] = v;
+        ok = ok && v >= r.min_deg + margin && v <= r.max_deg - margin;
+      }
+      if (ok) out.in_limits.push_back(best);
+    }
+  }
+  return out;
+}
+
+std::optional<Joints> nearest_solution(const IkSolutions& s, const Joints& ref) {
+  std::optional<Joints> best;
+  double d_best = 0;
+  for (const auto& q : s.in_limits) {
+    const double d = (q - ref).cwiseAbs().maxCoeff();
+    if (!best || d < d_best) {
+      best = q;
+      d_best = d;
+    }
+  }
+  return best;
+}
+
+RobotModel robot_from_json(const nlohmann::json& j, const std::string& where) {
+  RobotModel m;
+  try {
+    m.name = j.value("name", std::string("robot"));
+    const std::string conv = j.at("convention").get<std::string>();
+    if (conv == "modified")
+      m.convention = DhConvention::Modified;
+    else if (conv == "standard")
+      m.convention = DhConvention::Standard;
+    else
+      throw InputError(where + ": convention '" + conv + "' is not modified or standard");
+    const auto& rows = j.at("joints");
+    if (!rows.is_array() || rows.size() != 6) throw InputError(where + ": joints must hold 6 rows");
+    for (std::size_t i = 0; i < 6; ++i) {
+      const auto& r = rows[i];
+      m.rows[i] = {r.at("a_mm").get<double>(),   r.at("alpha_deg").get<double>(),
+                   r.at("d_mm").get<double>(),   r.value("theta0_deg", 0.0),
+                   r.value("sign", 1.0),         r.at("min_deg").get<double>(),
+                   r.at("max_deg").get<double>()};
+    }
+    if (j.contains("flange")) m.flange = transform_from_json(j["flange"], where + ": flange");
+    if (j.contains("opw")) {
+      const auto& o = j["opw"];
+      OpwParameters p;
+      p.a1 = o.at("a1_mm").get<double>();
+      p.a2 = o.at("a2_mm").get<double>();
+      p.b = o.at("b_mm").get<double>();
+      p.c1 = o.at("c1_mm").get<double>();
+      p.c2 = o.at("c2_mm").get<double>();
+      p.c3 = o.at("c3_mm").get<double>();
+      p.c4 = o.at("c4_mm").get<double>();
+      p.offsets_deg = o.at("offsets_deg").get<std::array<double, 6>>();
+      p.signs = o.at("signs").get<std::array<double, 6>>();
+      m.opw = p;
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(where + ": " + e.what());
+  }
+  m.validate(where);
+  return m;
+}
+
+nlohmann::json robot_to_json(const RobotModel& m) {
+  nlohmann::json j;
+  j["name"] = m.name;
+  j["convention"] = m.convention == DhConvention::Modified ? "modified" : "standard";
+  j["joints"] = nlohmann::json::array();
+  for (const auto& r : m.rows)
+    j["joints"].push_back({{"a_mm", r.a_mm},
+                           {"alpha_deg", r.alpha_deg},
+                           {"d_mm", r.d_mm},
+                           {"theta0_deg", r.theta0_deg},
+                           {"sign", r.sign},
+                           {"min_deg", r.min_deg},
+                           {"max_deg", r.max_deg}});
+  j["flange"] = transform_to_json(m.flange);
+  if (m.opw) {
+    const auto& p = *m.opw;
+    j["opw"] = {{"a1_mm", p.a1},   {"a2_mm", p.a2}, {"b_mm", p.b},   {"c1_mm", p.c1},
+                {"c2_mm", p.c2},   {"c3_mm", p.c3}, {"c4_mm", p.c4}, {"offsets_deg", p.offsets_deg},
+                {"signs", p.signs}};
+  }
+  return j;
+}
+
+RobotModel load_robot(const std::string& s) {
+  std::ifstream in(s);
+  if (!in) return robot_preset(s);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(s, 0, "", std::string("not valid JSON: ") + e.what());
+  }
+  return robot_from_json(j, s);
+}
+
+}  // namespace coreg

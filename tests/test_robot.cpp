@@ -1,0 +1,152 @@
+// Robot kinematics: the KR 6 R900 sixx's check poses, OPW inverse kinematics against forward
+// kinematics, and the UR10's forward kinematics against the IPA dataset's commanded poses.
+#include <filesystem>
+#include <fstream>
+
+#include "coreg/io/pose.hpp"
+#include "coreg/robot/kinematics.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+
+Joints J(double a, double b, double c, double d, double e, double f) {
+  Joints q;
+  q << a, b, c, d, e, f;
+  return q;
+}
+
+// The check poses of kr6-r900-sixx.md.
+TEST(Kr6, ForwardKinematicsMatchesTheCheckPoses) {
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  auto pos = [&](const Joints& q) {
+    return Eigen::Vector3d(forward_kinematics(m, q).translation());
+  };
+  EXPECT_LT((pos(J(0, 0, 0, 0, 0, 0)) - Eigen::Vector3d(980, 0, 435)).norm(), 1e-9);
+  EXPECT_LT((pos(J(0, -90, 90, 0, 0, 0)) - Eigen::Vector3d(525, 0, 890)).norm(), 1e-9);
+  const Eigen::Isometry3d down = forward_kinematics(m, J(0, -90, 90, 0, 90, 0));
+  EXPECT_LT((down.translation() - Eigen::Vector3d(445, 0, 810)).norm(), 1e-9);
+  EXPECT_LT((down.linear().col(2) - Eigen::Vector3d(0, 0, -1)).norm(), 1e-12);  // flange z down
+  // A positive A1 turns about -z.
+  const Eigen::Vector3d p = pos(J(10, 0, 0, 0, 0, 0));
+  EXPECT_LT(p.y(), 0);
+}
+
+TEST(Kr6, InverseKinematicsReproducesEveryPose) {
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  std::mt19937_64 g(6);
+  int reached = 0;
+  double worst_mm = 0, worst_rot = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    Joints q;
+    for (int i = 0; i < 6; ++i) {
+      const auto& r = m.rows[static_cast<std::size_t>(i)];
+      q[i] = test::uniform(g, r.min_deg, r.max_deg);
+    }
+    const Eigen::Isometry3d T = forward_kinematics(m, q);
+    const IkSolutions s = inverse_kinematics(m, T);
+    ASSERT_FALSE(s.all.empty()) << q.transpose();
+    for (const Joints& sol : s.all) {
+      const Eigen::Isometry3d Ts = forward_kinematics(m, sol);
+      worst_mm = std::max(worst_mm, (Ts.translation() - T.translation()).norm());
+      worst_rot = std::max(worst_rot, (Ts.linear() - T.linear()).cwiseAbs().maxCoeff());
+    }
+    for (const Joints& sol : s.in_limits) EXPECT_TRUE(within_limits(m, sol)) << sol.transpose();
+    // The configuration the pose came from is among the solutions (up to whole turns of A4, A6).
+    bool found = false;
+    for (const Joints& sol : s.in_limits) {
+      Joints d = sol - q;
+      for (int i = 0; i < 6; ++i) d[i] = std::remainder(d[i], 360.0);
+      found = found || d.cwiseAbs().maxCoeff() < 1e-6;
+    }
+    // Except at singularities (A5 = 0 couples A4 and A6), where another solution gives the pose.
+    if (std::abs(q[4]) > 1e-3) {
+      EXPECT_TRUE(found) << q.transpose();
+    }
+    reached += s.reachable();
+  }
+  EXPECT_LT(worst_mm, 1e-9);
+  EXPECT_LT(worst_rot, 1e-12);
+  EXPECT_EQ(reached, 10000);
+  // The solution nearest a reference is picked.
+  const Joints home = J(0, -90, 90, 0, 45, 0);
+  const auto near = nearest_solution(inverse_kinematics(m, forward_kinematics(m, home)), home);
+  ASSERT_TRUE(near);
+  EXPECT_LT((*near - home).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Kr6, UnreachablePosesHaveNoSolution) {
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(2000, 0, 400);
+  const IkSolutions s = inverse_kinematics(m, far);
+  EXPECT_TRUE(s.all.empty());
+  EXPECT_FALSE(s.reachable());
+  EXPECT_FALSE(nearest_solution(s, Joints::Zero()));
+  EXPECT_THROW(inverse_kinematics(robot_preset("ur10"), far), std::exception);
+}
+
+TEST(Kr6, DescriptionRoundTripsThroughJson) {
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  const RobotModel back = robot_from_json(robot_to_json(m), "test");
+  const Joints q = J(12, -80, 100, 30, 45, -60);
+  EXPECT_TRUE(
+      test::near_transform(forward_kinematics(back, q), forward_kinematics(m, q), 1e-15, 1e-12));
+  ASSERT_TRUE(back.opw);
+  EXPECT_EQ(back.opw->signs, m.opw->signs);
+}
+
+// The IPA dataset's commanded probe positions (Goal x, y, z in base_link, turned 180 deg about z
+// from the DH base) from the recorded joint angles with the nominal UR10 and the flange -> probe
+// transform the poses were planned with.
+TEST(Ur10, ForwardKinematicsReproducesTheIpaGoals) {
+  const std::string dir = std::string(COREG_SHARED_DATASETS) + "/ipa-ur10";
+  if (!std::filesystem::exists(dir + "/measurements_grid.csv"))
+    GTEST_SKIP() << "skipped: " << dir << " is missing (../shared/datasets not present)";
+  std::ifstream tf(dir + "/Trafo_TM_F_init.txt");
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 16; ++i) tf >> M(i / 4, i % 4);
+  Eigen::Isometry3d TM_T_F;
+  TM_T_F.matrix() = M;
+  const Eigen::Vector3d probe_in_flange = TM_T_F.inverse().translation();
+  const RobotModel m = robot_preset("ur10");
+  std::ifstream in(dir + "/measurements_grid.csv");
+  std::string line;
+  std::getline(in, line);
+  double worst = 0;
+  double sum = 0;
+  int n = 0;
+  while (std::getline(in, line) && n < 2000) {
+    std::vector<double> f;
+    std::string cur;
+    for (const char c : line + ";") {
+      if (c == ';') {
+        std::replace(cur.begin(), cur.end(), ',', '.');
+        f.push_back(cur.empty() ? 0.0 : std::stod(cur));
+        cur.clear();
+      } else {
+        cur += c;
+      }
+    }
+    Joints q;
+    for (int i = 0; i < 6; ++i) q[i] = f[static_cast<std::size_t>(7 + i)] * 180 / test::kPi;
+    const Eigen::Vector3d p = Eigen::AngleAxisd(test::kPi, Eigen::Vector3d::UnitZ()) *
+                              (forward_kinematics(m, q) * probe_in_flange);
+    const Eigen::Vector3d goal(f[1] * 1000, f[2] * 1000, f[3] * 1000);
+    worst = std::max(worst, (p - goal).norm());
+    sum += (p - goal).norm();
+    ++n;
+  }
+  EXPECT_EQ(n, 2000);
+  // Measured: mean 0.10 mm, worst 0.44 mm. The joint angles are recorded to 6 digits (1e-5 rad at
+  // 1.3 m reach: 0.01 mm); the rest is the robot controller's own kinematics, which reached the
+  // goals, against the nominal DH table. A wrong DH row, sign or probe offset gives errors of
+  // centimetres.
+  EXPECT_LT(sum / n, 0.2);
+  EXPECT_LT(worst, 0.5);
+  std::cerr << "UR10 FK vs IPA goals, first 2000 poses: mean " << sum / n << " mm, worst " << worst
+            << " mm\n";
+}
+
+}  // namespace
+}  // namespace coreg
