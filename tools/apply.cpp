@@ -22,14 +22,7 @@ struct ApplyOptions {
 
 int run(const ApplyOptions& o) {
   check_output(o.output, {o.compensation, o.poses}, "-o");
-  std::ifstream in(o.compensation);
-  if (!in) throw InputError(o.compensation, 0, "", "cannot open the file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(o.compensation, 0, "", std::string("not valid JSON: ") + e.what());
-  }
+  const nlohmann::json j = read_json_file(o.compensation);
   if (!j.is_object() || !j.contains("B_T_T_B_W_corrected"))
     throw InputError(o.compensation, 0, "B_T_T_B_W_corrected",
                      "missing: expected the JSON written by coreg compensate --json");

@@ -161,6 +161,22 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
   return from_matrix ? *from_matrix : *from_angles;
 }
 
+nlohmann::json parse_json(const std::string& text, const std::string& path) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
+  }
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_json(ss.str(), path);
+}
+
 Eigen::Isometry3d read_transform(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
@@ -169,15 +185,8 @@ Eigen::Isometry3d read_transform(const std::string& path) {
   const std::string text = ss.str();
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first == std::string::npos) throw InputError(path, 0, "", "the file is empty");
-  if (text[first] == '{' && text.find('"') != std::string::npos) {
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
-    }
-    return transform_from_json(j, path);
-  }
+  if (text[first] == '{' && text.find('"') != std::string::npos)
+    return transform_from_json(parse_json(text, path), path);
   return from_text(text, path);
 }
 

@@ -279,15 +279,8 @@ nlohmann::json robot_to_json(const RobotModel& m) {
 }
 
 RobotModel load_robot(const std::string& s) {
-  std::ifstream in(s);
-  if (!in) return robot_preset(s);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(s, 0, "", std::string("not valid JSON: ") + e.what());
-  }
-  return robot_from_json(j, s);
+  if (!std::ifstream(s)) return robot_preset(s);
+  return robot_from_json(read_json_file(s), s);
 }
 
 }  // namespace coreg

@@ -17,6 +17,11 @@ Eigen::Isometry3d read_transform(const std::string& path);
 /// A transform from a JSON value (as above); `where` names it in messages ("file.json: T_C").
 Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::string& where);
 
+/// Parses JSON text read from `path`; throws InputError "PATH: not valid JSON: ..." otherwise.
+nlohmann::json parse_json(const std::string& text, const std::string& path);
+/// Reads and parses a JSON file (InputError when it cannot be opened or parsed).
+nlohmann::json read_json_file(const std::string& path);
+
 /// {"translation_mm", "rotation_deg", "kuka_xyzabc", "matrix"}: every form of one transform.
 nlohmann::json transform_to_json(const Eigen::Isometry3d& T);
 
