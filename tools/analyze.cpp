@@ -94,11 +94,7 @@ int run_single(const AnalyzeOptions& o) {
   }
   // Eq. 1: e = p_a - p_d with the desired points expressed in the measuring frame.
   const Eigen::Matrix3Xd e = pairs.target - fit.T_target_source * pairs.source;
-  Eigen::Matrix3Xd e_in(3, static_cast<Eigen::Index>(fit.n_inliers()));
-  for (std::size_t i = 0, k = 0; i < pairs.size(); ++i)
-    if (fit.inlier[i])
-      e_in.col(static_cast<Eigen::Index>(k++)) = e.col(static_cast<Eigen::Index>(i));
-  const DeviationStats st = deviation_stats(e_in);
+  const DeviationStats st = deviation_stats(select_columns(e, fit.inlier));
   const bool json_stdout = o.json == "-";
   std::ostream& table = json_stdout ? std::cerr : std::cout;
   table << "Best fit of the desired points into the measuring frame: "

@@ -56,11 +56,7 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
   r.B_T_T_B_W_corrected = B * r.T_C;
   r.e_after = pairs.source - C.inverse() * pairs.target;
   r.after_all = deviation_stats(r.e_after);
-  Eigen::Matrix3Xd in(3, static_cast<Eigen::Index>(r.fit.n_inliers()));
-  Eigen::Index k = 0;
-  for (std::size_t i = 0; i < pairs.size(); ++i)
-    if (r.fit.inlier[i]) in.col(k++) = r.e_after.col(static_cast<Eigen::Index>(i));
-  r.after = deviation_stats(in);
+  r.after = deviation_stats(select_columns(r.e_after, r.fit.inlier));
   r.reduction = reduction(r.before, r.after);
   return r;
 }

@@ -19,6 +19,7 @@
 #include "coreg/io/error.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
+#include "coreg/registration/pairs.hpp"
 
 namespace coreg {
 namespace {
@@ -112,13 +113,11 @@ double stationarity_mm(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
 // Fits target = T * source with the chosen estimator on the given (centred) pairs.
 Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const EstimationSettings& es) {
   Fit f;
-  const CloudD::Ptr src = detail::to_cloud(s);
-  const CloudD::Ptr tgt = detail::to_cloud(t);
   Matrix4 M = Matrix4::Identity();
   switch (es.method) {
     case Method::Svd: {
       pcl::registration::TransformationEstimationSVD<PointXYZD, PointXYZD, double> est;
-      est.estimateRigidTransformation(*src, *tgt, M);
+      est.estimateRigidTransformation(*detail::to_cloud(s), *detail::to_cloud(t), M);
       f.T = to_iso(M);
       f.termination = Termination::Converged;
       f.detail = "closed-form solution (SVD)";
@@ -126,7 +125,7 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
     }
     case Method::DualQuaternion: {
       pcl::registration::TransformationEstimationDualQuaternion<PointXYZD, PointXYZD, double> est;
-      est.estimateRigidTransformation(*src, *tgt, M);
+      est.estimateRigidTransformation(*detail::to_cloud(s), *detail::to_cloud(t), M);
       f.T = to_iso(M);
       f.termination = Termination::Converged;
       f.detail = "closed-form solution (dual quaternion)";
@@ -186,8 +185,8 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
     }
     case Method::Icp: {
       IcpD icp;
-      icp.setInputSource(src);
-      icp.setInputTarget(tgt);
+      icp.setInputSource(detail::to_cloud(s));
+      icp.setInputTarget(detail::to_cloud(t));
       icp.setMaximumIterations(es.icp.max_iterations);
       icp.setMaxCorrespondenceDistance(es.icp.max_correspondence_distance_mm);
       icp.setTransformationEpsilon(es.icp.translation_epsilon_mm * es.icp.translation_epsilon_mm);
@@ -290,14 +289,6 @@ std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const Reject
   std::vector<bool> in(static_cast<std::size_t>(residual.size()), false);
   for (const auto& c : kept) in[static_cast<std::size_t>(c.index_query)] = true;
   return in;
-}
-
-Eigen::Matrix3Xd select(const Eigen::Matrix3Xd& m, const std::vector<bool>& keep) {
-  Eigen::Matrix3Xd out(3, std::count(keep.begin(), keep.end(), true));
-  Eigen::Index k = 0;
-  for (std::size_t i = 0; i < keep.size(); ++i)
-    if (keep[i]) out.col(k++) = m.col(static_cast<Eigen::Index>(i));
-  return out;
 }
 
 double median_of(std::vector<double> v) {
@@ -468,8 +459,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   auto fit_inliers = [&]() -> bool {
     const std::size_t k =
         static_cast<std::size_t>(std::count(res.inlier.begin(), res.inlier.end(), true));
-    const Eigen::Matrix3Xd si = select(s, res.inlier);
-    const Eigen::Matrix3Xd ti = select(t, res.inlier);
+    const Eigen::Matrix3Xd si = select_columns(s, res.inlier);
+    const Eigen::Matrix3Xd ti = select_columns(t, res.inlier);
     const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
     if (!g.ok()) {
       fit = Fit{};
@@ -541,7 +532,9 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
   // Why each pair was left out, in the terms of its rejector.
   const double med =
-      median_of(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n));
+      rj.kind == RejectKind::Median
+          ? median_of(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n))
+          : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     if (res.inlier[i]) continue;
     RejectedPair rp;

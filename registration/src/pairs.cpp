@@ -1,5 +1,6 @@
 #include "coreg/registration/pairs.hpp"
 
+#include <algorithm>
 #include <unordered_map>
 
 #include "coreg/io/error.hpp"
@@ -81,18 +82,11 @@ Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, boo
   return p;
 }
 
-Pairs select_pairs(const Pairs& pairs, const std::vector<bool>& keep) {
-  Pairs out;
-  std::vector<Eigen::Index> idx;
-  for (std::size_t i = 0; i < pairs.size(); ++i)
-    if (keep[i]) idx.push_back(static_cast<Eigen::Index>(i));
-  out.source.resize(3, static_cast<Eigen::Index>(idx.size()));
-  out.target.resize(3, static_cast<Eigen::Index>(idx.size()));
-  for (std::size_t k = 0; k < idx.size(); ++k) {
-    out.source.col(static_cast<Eigen::Index>(k)) = pairs.source.col(idx[k]);
-    out.target.col(static_cast<Eigen::Index>(k)) = pairs.target.col(idx[k]);
-    out.ids.push_back(pairs.ids[static_cast<std::size_t>(idx[k])]);
-  }
+Eigen::Matrix3Xd select_columns(const Eigen::Matrix3Xd& m, const std::vector<bool>& keep) {
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(std::count(keep.begin(), keep.end(), true)));
+  Eigen::Index k = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) out.col(k++) = m.col(static_cast<Eigen::Index>(i));
   return out;
 }
 

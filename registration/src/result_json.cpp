@@ -14,19 +14,6 @@ nlohmann::json component(const ComponentStats& c) {
   return j;
 }
 
-ComponentStats component_from(const nlohmann::json& j, const std::string& where) {
-  ComponentStats c;
-  try {
-    c.mean = j.at("mean").get<double>();
-    c.min = j.at("min").get<double>();
-    c.max = j.at("max").get<double>();
-    c.std = j.at("std").is_null() ? std::nan("") : j.at("std").get<double>();
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(where + ": " + e.what());
-  }
-  return c;
-}
-
 }  // namespace
 
 nlohmann::json stats_to_json(const DeviationStats& s) {
@@ -35,17 +22,6 @@ nlohmann::json stats_to_json(const DeviationStats& s) {
           {"y", component(s.y)},
           {"z", component(s.z)},
           {"eps", component(s.eps)}};
-}
-
-DeviationStats stats_from_json(const nlohmann::json& j, const std::string& where) {
-  DeviationStats s;
-  if (!j.is_object()) throw InputError(where + ": expected an object of statistics");
-  s.n = j.value("n", std::size_t{0});
-  s.x = component_from(j.value("x", nlohmann::json::object()), where + ".x");
-  s.y = component_from(j.value("y", nlohmann::json::object()), where + ".y");
-  s.z = component_from(j.value("z", nlohmann::json::object()), where + ".z");
-  s.eps = component_from(j.value("eps", nlohmann::json::object()), where + ".eps");
-  return s;
 }
 
 nlohmann::json settings_to_json(const EstimationSettings& s) {

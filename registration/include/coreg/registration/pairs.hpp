@@ -32,7 +32,7 @@ Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, boo
                   const std::string& source_flag, const std::string& target_flag,
                   PairingReport* report = nullptr);
 
-/// Keeps the pairs whose index is flagged in `keep`.
-Pairs select_pairs(const Pairs& pairs, const std::vector<bool>& keep);
+/// The columns of `m` whose flag in `keep` is set, in order.
+Eigen::Matrix3Xd select_columns(const Eigen::Matrix3Xd& m, const std::vector<bool>& keep);
 
 }  // namespace coreg

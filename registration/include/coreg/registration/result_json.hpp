@@ -1,5 +1,5 @@
 #pragma once
-// The JSON that analyze and compensate write, and that apply, map and report read back.
+// The JSON that analyze and compensate write.
 #include <nlohmann/json.hpp>
 
 #include "coreg/registration/compensation.hpp"
@@ -9,7 +9,6 @@ namespace coreg {
 /// {"n", "x":{"mean","min","max","std"}, "y":{..}, "z":{..}, "eps":{..}}; std is the sample
 /// standard deviation (null for N < 2).
 nlohmann::json stats_to_json(const DeviationStats& s);
-DeviationStats stats_from_json(const nlohmann::json& j, const std::string& where);
 
 /// Settings as written into results, so that a result says how it was made.
 nlohmann::json settings_to_json(const EstimationSettings& s);
