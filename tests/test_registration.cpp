@@ -3,6 +3,7 @@
 #include <numeric>
 
 #include "coreg/registration/estimation.hpp"
+#include "coreg/registration/pairs.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "support/support.hpp"
 
@@ -197,6 +198,10 @@ TEST(Rejection, EveryRejectorFindsPlantedOutliers) {
     t.col(i) += test::uniform(g, 3, 10) * test::random_unit(g);
     planted[static_cast<std::size_t>(i)] = true;
   }
+  std::vector<bool> clean_pairs(planted.size());
+  for (std::size_t i = 0; i < planted.size(); ++i) clean_pairs[i] = !planted[i];
+  const RegistrationResult clean = estimate_rigid(
+      select_columns(s, clean_pairs), select_columns(t, clean_pairs), with(Method::Svd));
   for (const std::string spec : {"distance:0.5", "median:5", "ransac:0.5", "trimmed:0.95"}) {
     EstimationSettings es = with(Method::Svd);
     es.rejection = parse_rejection(spec);
@@ -206,7 +211,12 @@ TEST(Rejection, EveryRejectorFindsPlantedOutliers) {
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = !r.inlier[i];
     EXPECT_EQ(out, planted) << spec;
     EXPECT_EQ(r.rejected.size(), 20u) << spec;
-    EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-4, 5e-3)) << spec;
+    // With the same pairs kept, the fit is the plain fit of the clean pairs, to round-off ...
+    EXPECT_TRUE(near_transform(r.T_target_source, clean.T_target_source, 1e-12, 1e-9)) << spec;
+    // ... which is within 4 sigma of the truth (uniform noise of +-0.01 mm per axis: sigma of the
+    // translation about 3e-4 mm, of the rotation about 2e-6 over a 300 mm cloud;
+    // measured 3.9e-4, 3.4e-7).
+    EXPECT_TRUE(near_transform(r.T_target_source, T, 1e-5, 2e-3)) << spec;
   }
 }
 

@@ -2,7 +2,6 @@
 
 #include <cmath>
 
-#include "coreg/io/error.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {
