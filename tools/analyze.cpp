@@ -23,8 +23,7 @@ struct AnalyzeOptions {
 };
 
 void write_per_point(const std::string& path, const std::vector<std::string>& ids,
-                     const Eigen::Matrix3Xd& e, const std::vector<std::string>& inputs) {
-  check_output(path, inputs, "--per-point");
+                     const Eigen::Matrix3Xd& e) {
   write_file_atomic(path, [&](std::ostream& out) {
     out << "id,e_x,e_y,e_z,eps\n";
     for (std::size_t i = 0; i < ids.size(); ++i) {
@@ -70,9 +69,9 @@ int run_cooperative(const AnalyzeOptions& o) {
                          {{"only_in_tool", unpaired.only_in_source},
                           {"only_in_workpiece", unpaired.only_in_target}}}};
     if (frames.B_T_T_B_W) j["B_T_T_B_W"] = transform_to_json(*frames.B_T_T_B_W);
-    write_json(o.json, j, inputs);
+    write_json(o.json, j);
   }
-  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e, inputs);
+  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e);
   return kOk;
 }
 
@@ -110,9 +109,9 @@ int run_single(const AnalyzeOptions& o) {
     j["T_measured_desired"] = transform_to_json(fit.T_target_source);
     j["std_definition"] = "sample standard deviation (N - 1)";
     j["residual"] = stats_to_json(st);
-    write_json(o.json, j, inputs);
+    write_json(o.json, j);
   }
-  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e, inputs);
+  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e);
   return kOk;
 }
 

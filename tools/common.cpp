@@ -168,7 +168,8 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
          "--method", method,
          "how the rigid transform is estimated from the pairs, each through PCL: svd "
          "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
-         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), icp "
+         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), "
+         "icp "
          "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
          "paper)")
       ->check(CLI::IsMember({"svd", "dq", "lm", "icp"}))
@@ -232,14 +233,13 @@ void check_output(const std::string& path, const std::vector<std::string>& input
   check_not_an_input(path, inputs, flag);
 }
 
-void write_json(const std::string& path, nlohmann::json j, const std::vector<std::string>& inputs) {
+void write_json(const std::string& path, nlohmann::json j) {
   j["coreg_version"] = COREG_VERSION;
   j["command"] = command_line();
   if (path == "-") {
     std::cout << j.dump(2) << '\n';
     return;
   }
-  check_not_an_input(path, inputs, "--json");
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 

@@ -60,7 +60,8 @@ struct MethodOptions {
 };
 
 /// A JSON result with the version and command that made it, to a file or "-" for stdout.
-void write_json(const std::string& path, nlohmann::json j, const std::vector<std::string>& inputs);
+/// The commands check the path against their inputs (check_output) before they start work.
+void write_json(const std::string& path, nlohmann::json j);
 
 /// The command line as given, for results.
 std::string& command_line();

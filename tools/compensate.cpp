@@ -73,7 +73,7 @@ int run(const CompensateOptions& o) {
     j["workpiece_file"] = o.workpiece;
     j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},
                      {"only_in_workpiece", unpaired.only_in_target}};
-    write_json(o.json, j, inputs);
+    write_json(o.json, j);
   }
   if (!o.per_point.empty()) {
     write_file_atomic(o.per_point, [&](std::ostream& f) {

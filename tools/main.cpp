@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? kOk : kBadInput;
   }
   try {
-    for (const auto* sub : app.get_subcommands()) return runners.at(sub->get_name())();
+    return runners.at(app.get_subcommands().front()->get_name())();
   } catch (const coreg::InputError& e) {
     std::cerr << "coreg: error: " << e.what() << "\n";
     return kBadInput;
@@ -40,5 +40,4 @@ int main(int argc, char** argv) {
     std::cerr << "coreg: internal error: " << e.what() << "\n";
     return kInternal;
   }
-  return kInternal;
 }
