@@ -6,6 +6,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -177,6 +178,14 @@ std::string format_number(double value) {
   std::array<char, 32> buf{};
   const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), value);
   return std::string(buf.data(), r.ptr);
+}
+
+std::string format_fixed(double value, int decimals) {
+  std::array<char, 352> buf{};
+  std::snprintf(buf.data(), buf.size(), "%.*f", decimals, value);
+  std::string s = buf.data();
+  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
+  return s;
 }
 
 }  // namespace coreg

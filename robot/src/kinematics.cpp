@@ -127,6 +127,27 @@ Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q) {
   return T * m.flange;
 }
 
+JointAxes joint_axes(const RobotModel& m, const Joints& q) {
+  JointAxes out;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (std::size_t i = 0; i < 6; ++i) {
+    const DhRow& r = m.rows[i];
+    const double theta = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
+    if (m.convention == DhConvention::Modified) {
+      T = T * rx(r.alpha_deg * kDeg) * tx(r.a_mm);  // joint i turns about this frame's z
+      out.point[i] = T.translation();
+      out.direction[i] = T.linear().col(2);
+      T = T * rz(theta) * tz(r.d_mm);
+    } else {
+      out.point[i] = T.translation();  // joint i turns about the previous frame's z
+      out.direction[i] = T.linear().col(2);
+      T = T * rz(theta) * tz(r.d_mm) * tx(r.a_mm) * rx(r.alpha_deg * kDeg);
+    }
+  }
+  out.flange = T * m.flange;
+  return out;
+}
+
 bool within_limits(const RobotModel& m, const Joints& q, double margin) {
   for (std::size_t i = 0; i < 6; ++i) {
     const double v = q[static_cast<Eigen::Index>(i)];

@@ -51,4 +51,7 @@ std::size_t resolve_column(const TextTable& table, const std::string& spec,
 /// Shortest text that reads back as the same double ("0.1", "-1319.28", "1e-12").
 std::string format_number(double value);
 
+/// `value` with exactly `decimals` decimals ("%.*f"), without a sign on a zero ("0.0000").
+std::string format_fixed(double value, int decimals);
+
 }  // namespace coreg

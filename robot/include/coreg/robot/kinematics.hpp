@@ -61,6 +61,15 @@ nlohmann::json robot_to_json(const RobotModel& m);
 /// B_T_F: the flange in the robot's base frame.
 Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q_deg);
 
+/// Each joint's axis in the base frame at configuration q: a point on it and its direction (the
+/// DH z axis, the sense in which theta grows), and the flange pose; for loads and Jacobians.
+struct JointAxes {
+  std::array<Eigen::Vector3d, 6> point;
+  std::array<Eigen::Vector3d, 6> direction;
+  Eigen::Isometry3d flange = Eigen::Isometry3d::Identity();
+};
+JointAxes joint_axes(const RobotModel& m, const Joints& q_deg);
+
 bool within_limits(const RobotModel& m, const Joints& q_deg, double margin_deg = 0);
 
 struct IkSolutions {
