@@ -28,6 +28,8 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consens
 add_subdirectory(io)
 add_subdirectory(registration)
 add_subdirectory(robot)
+add_subdirectory(grid)
+add_subdirectory(sim)
 add_subdirectory(datasets/generator)
 add_subdirectory(tools)
 

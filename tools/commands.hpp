@@ -8,4 +8,7 @@ using Runner = std::function<int()>;
 Runner add_analyze(CLI::App& app);
 Runner add_compensate(CLI::App& app);
 Runner add_apply(CLI::App& app);
+Runner add_grid(CLI::App& app);
+Runner add_program(CLI::App& app);
+Runner add_simulate(CLI::App& app);
 }  // namespace coreg::cli

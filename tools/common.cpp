@@ -1,5 +1,7 @@
 #include "common.hpp"
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -272,6 +274,27 @@ std::string pose_line(const Eigen::Isometry3d& T) {
   o << std::fixed << std::setprecision(4) << "t = (" << t.x() << ", " << t.y() << ", " << t.z()
     << ") mm, r = (" << r.x() << ", " << r.y() << ", " << r.z() << ") deg";
   return o.str();
+}
+
+}  // namespace coreg::cli
+
+namespace coreg::cli {
+
+const char* const kCellHelp =
+    "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
+
+Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}
+
+Progress::~Progress() {
+  if (tty_ && shown_ >= 0) std::cerr << "\r\033[K" << std::flush;
+}
+
+void Progress::operator()(std::size_t done, std::size_t total) {
+  if (!tty_ || total == 0) return;
+  const int pct = static_cast<int>(100 * done / total);
+  if (pct == shown_) return;
+  shown_ = pct;
+  std::cerr << "\r" << what_ << ": " << pct << " % (" << done << "/" << total << ")" << std::flush;
 }
 
 }  // namespace coreg::cli

@@ -77,3 +77,23 @@ void check_output(const std::string& path, const std::vector<std::string>& input
                   const std::string& flag);
 
 }  // namespace coreg::cli
+
+namespace coreg::cli {
+
+/// "N %" progress on stderr for long loops, only when stderr is a terminal; erased when done.
+class Progress {
+ public:
+  explicit Progress(std::string what);
+  ~Progress();
+  void operator()(std::size_t done, std::size_t total);
+
+ private:
+  std::string what_;
+  bool tty_ = false;
+  int shown_ = -1;
+};
+
+/// The help text of --cell.
+extern const char* const kCellHelp;
+
+}  // namespace coreg::cli

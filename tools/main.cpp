@@ -22,6 +22,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", COREG_VERSION);
   app.require_subcommand(1);
   std::map<std::string, Runner> runners;
+  runners["grid"] = add_grid(app);
+  runners["program"] = add_program(app);
+  runners["simulate"] = add_simulate(app);
   runners["analyze"] = add_analyze(app);
   runners["compensate"] = add_compensate(app);
   runners["apply"] = add_apply(app);

@@ -1,0 +1,195 @@
+#include "coreg/grid/plan.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/text_table.hpp"
+
+namespace coreg {
+namespace {
+
+const char* kJointNames[6] = {"A1", "A2", "A3", "A4", "A5", "A6"};
+
+std::string point_id(std::size_t i, std::size_t total) {
+  const int width = total < 1000 ? 3 : static_cast<int>(std::to_string(total).size());
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "P%0*zu", width, i);
+  return buf;
+}
+
+}  // namespace
+
+Joints round_joints(const Joints& q) {
+  const double f = std::pow(10.0, kJointDecimals);
+  Joints out;
+  for (int k = 0; k < 6; ++k) out[k] = std::round(q[k] * f) / f;
+  return out;
+}
+
+Eigen::Isometry3d flange_target(const CellRobot& r, const Eigen::Vector3d& p_b) {
+  Eigen::Isometry3d B_T_R = Eigen::Isometry3d::Identity();
+  B_T_R.linear() = r.B_R_R;
+  B_T_R.translation() = p_b;
+  return B_T_R * r.F_T_R.inverse();
+}
+
+Eigen::Vector3d point_in_base(const Cell& cell, Role r, const Eigen::Vector3d& p_b_t) {
+  return r == Role::Tool ? p_b_t : Eigen::Vector3d(cell.B_T_T_B_W().inverse() * p_b_t);
+}
+
+Plan make_plan(const Cell& cell, double margin_deg,
+               const std::function<void(std::size_t, std::size_t)>& progress) {
+  const MeasurementBox& b = cell.box;
+  int n[3];
+  for (int k = 0; k < 3; ++k) {
+    // A box side that is not a whole number of steps ends at the last step inside it.
+    n[k] = static_cast<int>(std::floor((b.max_mm[k] - b.min_mm[k]) / b.step_mm + 1e-9));
+  }
+  Plan plan;
+  plan.source = cell.source;
+  plan.cell_name = cell.name;
+  plan.counts.candidates = static_cast<std::size_t>(n[0] + 1) * static_cast<std::size_t>(n[1] + 1) *
+                           static_cast<std::size_t>(n[2] + 1);
+  const Eigen::Isometry3d W_T_T = cell.B_T_T_B_W().inverse();
+  Joints prev_t = cell.tool.reference, prev_w = cell.workpiece.reference;
+  bool toggle = true;
+  std::size_t done = 0;
+  for (int iz = 0; iz <= n[2]; ++iz)
+    for (int iy = 0; iy <= n[1]; ++iy) {
+      for (int j = 0; j <= n[0]; ++j) {
+        const int ix = toggle ? j : n[0] - j;
+        const Eigen::Vector3d p = b.min_mm + b.step_mm * Eigen::Vector3d(ix, iy, iz);
+        const IkSolutions st =
+            inverse_kinematics(cell.tool.model, flange_target(cell.tool, p), margin_deg);
+        const IkSolutions sw = inverse_kinematics(
+            cell.workpiece.model, flange_target(cell.workpiece, W_T_T * p), margin_deg);
+        auto pick = [margin_deg](const RobotModel& m, const IkSolutions& s,
+                                 const Joints& ref) -> std::optional<Joints> {
+          auto q = nearest_solution(s, ref);
+          if (!q) return q;
+          *q = round_joints(*q);
+          if (!within_limits(m, *q, margin_deg)) return std::nullopt;  // rounded over the edge
+          return q;
+        };
+        const auto qt = pick(cell.tool.model, st, prev_t);
+        const auto qw = pick(cell.workpiece.model, sw, prev_w);
+        if (!qt) ++plan.counts.tool_unreachable;
+        if (!qw) ++plan.counts.workpiece_unreachable;
+        if (qt && qw) {
+          PlanPoint pt;
+          pt.p_b_t = p;
+          pt.tool = prev_t = *qt;
+          pt.workpiece = prev_w = *qw;
+          plan.points.push_back(pt);
+        }
+        if (progress) progress(++done, plan.counts.candidates);
+      }
+      toggle = !toggle;
+    }
+  plan.counts.kept = plan.points.size();
+  for (std::size_t i = 0; i < plan.points.size(); ++i)
+    plan.points[i].id = point_id(i + 1, plan.points.size());
+  return plan;
+}
+
+void write_plan(const std::string& path, const Plan& plan,
+                const std::vector<std::string>& comments) {
+  write_file_atomic(path, [&](std::ostream& out) {
+    for (const auto& c : comments) out << "# " << c << '\n';
+    out << "id,x,y,z";
+    for (const char* role : {"tool", "workpiece"})
+      for (const char* a : kJointNames) out << ',' << role << '_' << a;
+    out << '\n';
+    for (const auto& p : plan.points) {
+      out << p.id;
+      for (int k = 0; k < 3; ++k) out << ',' << format_number(p.p_b_t[k]);
+      for (const Joints* q : {&p.tool, &p.workpiece})
+        for (int k = 0; k < 6; ++k) out << ',' << format_fixed((*q)[k], kJointDecimals);
+      out << '\n';
+    }
+  });
+}
+
+Plan read_plan(const std::string& path) {
+  TextFormat fmt;
+  fmt.delimiter = ',';
+  fmt.decimal = Decimal::Point;
+  fmt.header = HeaderMode::Yes;
+  const TextTable t = read_text_table(path, fmt);
+  std::vector<std::string> names = {"id", "x", "y", "z"};
+  for (const char* role : {"tool", "workpiece"})
+    for (const char* a : kJointNames) names.push_back(std::string(role) + "_" + a);
+  std::vector<std::size_t> col;
+  for (const auto& name : names) {
+    std::size_t found = t.header.size();
+    for (std::size_t i = 0; i < t.header.size(); ++i)
+      if (t.header[i] == name) found = i;
+    if (found == t.header.size())
+      throw InputError(path, 0, name,
+                       "missing from the header: a plan has the columns id,x,y,z,tool_A1.."
+                       "tool_A6,workpiece_A1..workpiece_A6 (coreg grid writes it)");
+    col.push_back(found);
+  }
+  Plan plan;
+  plan.source = path;
+  std::map<std::string, std::size_t> seen;
+  for (const auto& row : t.rows) {
+    PlanPoint p;
+    p.line = row.line;
+    auto field = [&](std::size_t k) -> const std::string& {
+      if (col[k] >= row.fields.size())
+        throw InputError(path, row.line, names[k],
+                         "missing: the row has " + std::to_string(row.fields.size()) + " fields");
+      return row.fields[col[k]];
+    };
+    p.id = field(0);
+    if (p.id.empty()) throw InputError(path, row.line, "id", "empty");
+    if (auto it = seen.find(p.id); it != seen.end())
+      throw InputError(path, row.line, "id",
+                       "'" + p.id + "' already on line " + std::to_string(it->second));
+    seen[p.id] = row.line;
+    for (int k = 0; k < 3; ++k)
+      p.p_b_t[k] = parse_number(field(1 + static_cast<std::size_t>(k)), fmt, path, row.line,
+                                names[1 + static_cast<std::size_t>(k)]);
+    for (std::size_t k = 0; k < 6; ++k) {
+      p.tool[static_cast<Eigen::Index>(k)] =
+          parse_number(field(4 + k), fmt, path, row.line, names[4 + k]);
+      p.workpiece[static_cast<Eigen::Index>(k)] =
+          parse_number(field(10 + k), fmt, path, row.line, names[10 + k]);
+    }
+    plan.points.push_back(p);
+  }
+  if (plan.points.empty()) throw InputError(path, 0, "", "the plan has no points");
+  plan.counts.kept = plan.points.size();
+  return plan;
+}
+
+void check_plan_against_cell(const Plan& plan, const Cell& cell, double tolerance_mm) {
+  const Eigen::Isometry3d W_T_T = cell.B_T_T_B_W().inverse();
+  for (const auto& p : plan.points)
+    for (Role r : {Role::Tool, Role::Workpiece}) {
+      const CellRobot& robot = cell.robot(r);
+      const Joints& q = p.joints(r);
+      const std::string field = role_name(r) + "_A1..A6";
+      if (!within_limits(robot.model, q))
+        throw InputError(plan.source, p.line, field,
+                         "point " + p.id + " is outside the joint limits of the " + role_name(r) +
+                             " robot of cell '" + cell.name + "'");
+      const Eigen::Vector3d want = r == Role::Tool ? p.p_b_t : Eigen::Vector3d(W_T_T * p.p_b_t);
+      const Eigen::Vector3d got = (forward_kinematics(robot.model, q) * robot.F_T_R).translation();
+      const double d = (got - want).norm();
+      if (d > tolerance_mm) {
+        std::ostringstream m;
+        m << "point " << p.id << ": these joints put the " << role_name(r) << " robot's reflector "
+          << d << " mm from the point under cell '" << cell.name << "' (tolerance " << tolerance_mm
+          << " mm): was the plan made for another cell?";
+        throw InputError(plan.source, p.line, field, m.str());
+      }
+    }
+}
+
+}  // namespace coreg

@@ -1,0 +1,84 @@
+// coreg grid: the measurement plan of the paper's Figure 4 for a cell.
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/grid/plan.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
+
+namespace coreg::cli {
+namespace {
+
+struct GridOptions {
+  std::string cell, output;
+  double margin_deg = -1;
+  double step_mm = 0;
+  bool print_cell = false;
+};
+
+int run(const GridOptions& o) {
+  Cell cell = load_cell(o.cell);
+  if (o.step_mm > 0) cell.box.step_mm = o.step_mm;
+  if (o.print_cell) {
+    std::cout << cell_to_json(cell).dump(2) << '\n';
+    return kOk;
+  }
+  if (o.output.empty()) throw InputError("-o/--output: required (the plan CSV to write)");
+  check_output(o.output, {o.cell}, "-o");
+  const double margin = o.margin_deg >= 0 ? o.margin_deg : cell.joint_margin_deg;
+  Plan plan;
+  {
+    Progress progress("grid");
+    plan = make_plan(cell, margin, [&](std::size_t d, std::size_t t) { progress(d, t); });
+  }
+  const auto& b = cell.box;
+  std::ostringstream box;
+  box << "box x " << format_number(b.min_mm.x()) << ".." << format_number(b.max_mm.x()) << ", y "
+      << format_number(b.min_mm.y()) << ".." << format_number(b.max_mm.y()) << ", z "
+      << format_number(b.min_mm.z()) << ".." << format_number(b.max_mm.z()) << " mm (B_T), step "
+      << format_number(b.step_mm) << " mm, joint-limit margin " << format_number(margin) << " deg";
+  std::ostringstream counts;
+  counts << plan.counts.kept << " of " << plan.counts.candidates
+         << " grid points reached by both robots (" << plan.counts.tool_unreachable
+         << " out of the tool robot's reach, " << plan.counts.workpiece_unreachable
+         << " out of the workpiece robot's)";
+  if (plan.points.empty())
+    throw InputError(cell.source + ": no grid point is reachable by both robots (" + box.str() +
+                     ")");
+  write_plan(
+      o.output, plan,
+      {"coreg " COREG_VERSION " grid, cell '" + cell.name + "' (" + cell.source + ")", box.str(),
+       counts.str(), "x,y,z: reflector position in B_T (mm); <robot>_A1..A6: joint values (deg)"});
+  std::cerr << counts.str() << "\n" << box.str() << "\nwrote the plan to " << o.output << "\n";
+  return kOk;
+}
+
+}  // namespace
+
+Runner add_grid(CLI::App& app) {
+  auto o = std::make_shared<GridOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "grid",
+      "The measurement plan of the paper's Figure 4: the cell's box is walked at a constant step\n"
+      "from bottom to top (z outer, y middle, x inner, x direction toggled on every row); a point\n"
+      "is kept when both robots reach it by inverse kinematics, reflector in its measuring\n"
+      "orientation, every joint inside its limits less the margin. Output: CSV with a header\n"
+      "id,x,y,z (reflector in B_T, mm), tool_A1..tool_A6, workpiece_A1..workpiece_A6 (deg).");
+  cmd->add_option("--cell", o->cell, kCellHelp)->required();
+  cmd->add_option("-o,--output", o->output, "the plan CSV to write (required unless --print-cell)");
+  cmd->add_option("--margin", o->margin_deg,
+                  "joint-limit margin (deg): every joint of a kept point stays this far inside "
+                  "its limits (default: the cell's joint_margin_deg, 0 for the presets)")
+      ->check(CLI::Range(0.0, 89.0));
+  cmd->add_option("--step", o->step_mm, "grid step (mm), replacing the cell's box.step_mm")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--print-cell", o->print_cell,
+                "print the cell as JSON (a preset written out in full, to start a cell file "
+                "from) and exit");
+  return [o]() { return run(*o); };
+}
+
+}  // namespace coreg::cli

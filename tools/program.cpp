@@ -1,0 +1,91 @@
+// coreg program: the robot programs that walk a measurement plan.
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/grid/program.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+
+namespace coreg::cli {
+namespace {
+
+struct ProgramOptions {
+  std::string plan, robot, format = "krl", output, cell, name;
+  double wait_s = 2.0, velocity_pct = 20;
+};
+
+int run(const ProgramOptions& o) {
+  ProgramSettings s;
+  s.robot = parse_role(o.robot, "--robot");
+  s.name = o.name.empty() ? "coreg_" + role_name(s.robot) : o.name;
+  s.wait_s = o.wait_s;
+  s.velocity_pct = o.velocity_pct;
+  s.plan_file = std::filesystem::path(o.plan).filename().string();
+  check_krl_name(s.name);
+  const Plan plan = read_plan(o.plan);
+  if (!o.cell.empty()) check_plan_against_cell(plan, load_cell(o.cell), 0.01);
+  std::error_code ec;
+  std::filesystem::create_directories(o.output, ec);
+  if (ec || !std::filesystem::is_directory(o.output))
+    throw InputError(o.output + ": cannot create the output folder" +
+                     (ec ? ": " + ec.message() : std::string()));
+  const std::filesystem::path dir(o.output);
+  std::vector<std::pair<std::string, std::string>> files;
+  if (o.format == "krl") {
+    const KrlProgram p = make_krl(plan, s);
+    files = {{(dir / (p.name + ".dat")).string(), p.dat},
+             {(dir / (p.name + ".src")).string(), p.src}};
+  } else {
+    files = {{(dir / (s.name + ".csv")).string(), make_joint_csv(plan, s.robot)}};
+  }
+  for (const auto& f : files) check_output(f.first, {o.plan, o.cell}, "-o");
+  for (const auto& f : files) {
+    write_file_atomic(f.first, [&](std::ostream& out) { out << f.second; });
+    std::cerr << "wrote " << f.first << "\n";
+  }
+  std::cerr << plan.points.size() << " points for the " << role_name(s.robot) << " robot\n";
+  return kOk;
+}
+
+}  // namespace
+
+Runner add_program(CLI::App& app) {
+  auto o = std::make_shared<ProgramOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "program",
+      "A robot program that walks a plan of coreg grid: for every point in path order a PTP\n"
+      "motion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker can\n"
+      "measure. krl: NAME.src and NAME.dat (KUKA KRL; the .dat declares each point as E6AXIS\n"
+      "XPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg).");
+  cmd->add_option("--plan", o->plan, "the plan CSV written by coreg grid")
+      ->check(CLI::ExistingFile)
+      ->required();
+  cmd->add_option("--robot", o->robot, "which robot's program: tool or workpiece")
+      ->check(CLI::IsMember({"tool", "workpiece"}))
+      ->required();
+  cmd->add_option("--format", o->format, "krl (NAME.src + NAME.dat) or csv (NAME.csv)")
+      ->check(CLI::IsMember({"krl", "csv"}))
+      ->capture_default_str();
+  cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
+      ->required();
+  cmd->add_option("--name", o->name,
+                  "program name: a KRL name, at most 24 characters (default: coreg_tool or "
+                  "coreg_workpiece)");
+  cmd->add_option("--wait", o->wait_s, "wait after every motion (s), for the tracker to measure")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--velocity", o->velocity_pct,
+                  "axis velocity $VEL_AXIS (% of each axis' maximum speed)")
+      ->check(CLI::Range(0.1, 100.0))
+      ->capture_default_str();
+  cmd->add_option("--cell", o->cell,
+                  std::string(kCellHelp) +
+                      "; when given, the plan is checked against it (joint limits, and the "
+                      "joints reaching the plan's points to 0.01 mm)");
+  return [o]() { return run(*o); };
+}
+
+}  // namespace coreg::cli
