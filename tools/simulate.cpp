@@ -1,0 +1,292 @@
+// coreg simulate: a laser tracker measuring two simulated robots along a plan (and, with
+// --compensation, again with the workpiece robot driven by Eq. 6).
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/registration/compensation.hpp"
+#include "coreg/registration/result_json.hpp"
+#include "coreg/registration/statistics.hpp"
+#include "coreg/sim/simulate.hpp"
+
+namespace coreg::cli {
+namespace {
+
+struct SimulateOptions {
+  std::string cell, plan, output, compensation, true_T_C;
+  std::uint64_t seed = 1;
+  std::optional<double> tracker_noise, repeatability, outliers;
+  bool perfect = false;
+};
+
+void write_points(const std::string& path, const std::vector<std::string>& ids,
+                  const Eigen::Matrix3Xd& xyz, const std::string& comment, int decimals) {
+  write_file_atomic(path, [&](std::ostream& out) {
+    out << "# " << comment << "\nid,x,y,z\n";
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      out << ids[i] << ',' << format_fixed(xyz(0, c), decimals) << ','
+          << format_fixed(xyz(1, c), decimals) << ',' << format_fixed(xyz(2, c), decimals) << '\n';
+    }
+  });
+}
+
+void write_pretty_json(const std::string& path, const nlohmann::json& j) {
+  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+/// e = p_T - p_W in B_T for measured points in S.
+Eigen::Matrix3Xd deviations_b_t(const Cell& cell, const Measurement& m) {
+  const Eigen::Isometry3d B_T_T_S = cell.tool.S_T_B.inverse();
+  return B_T_T_S * m.tool_s - B_T_T_S * m.workpiece_s;
+}
+
+int run(const SimulateOptions& o) {
+  const Cell cell = load_cell(o.cell);
+  SimulationSpec spec = simulation_from_json(cell.simulation, cell.source + ": simulation");
+  if (o.perfect) {
+    for (Role r : {Role::Tool, Role::Workpiece}) {
+      RobotSimulation& s = spec.robot(r);
+      const double rp = s.repeatability_mm;
+      s = RobotSimulation{};
+      s.repeatability_mm = rp;
+    }
+  }
+  if (o.tracker_noise) spec.tracker_noise_mm = *o.tracker_noise;
+  if (o.repeatability)
+    spec.tool.repeatability_mm = spec.workpiece.repeatability_mm = *o.repeatability;
+  if (o.outliers) spec.outlier_fraction = *o.outliers;
+  if (!o.true_T_C.empty()) spec.T_C = read_transform(o.true_T_C);
+
+  const Plan plan = read_plan(o.plan);
+  check_plan_against_cell(plan, cell, 0.01);
+
+  const std::filesystem::path dir(o.output);
+  auto file = [&](const std::string& name) { return (dir / name).string(); };
+  std::vector<std::string> outputs = {file("tool.csv"),       file("workpiece.csv"),
+                                      file("tool_base.json"), file("workpiece_base.json"),
+                                      file("truth.json"),     file("truth_points.csv")};
+  if (!o.compensation.empty())
+    for (const char* f : {"tool_compensated.csv", "workpiece_compensated.csv", "closed_loop.json"})
+      outputs.push_back(file(f));
+  for (const auto& f : outputs) check_output(f, {o.cell, o.plan, o.compensation, o.true_T_C}, "-o");
+
+  // The closed loop's input is checked before anything is written.
+  std::optional<Eigen::Isometry3d> B_corr;
+  nlohmann::json predicted;
+  if (!o.compensation.empty()) {
+    const nlohmann::json j = read_json_file(o.compensation);
+    if (!j.is_object() || !j.contains("B_T_T_B_W_corrected") || !j.contains("B_T_T_B_W"))
+      throw InputError(o.compensation, 0, "B_T_T_B_W_corrected",
+                       "missing: expected the JSON written by coreg compensate --json");
+    const std::string term = j.value("termination", std::string("converged"));
+    if (term != "converged" && term != "max_iterations")
+      throw InputError(o.compensation, 0, "termination",
+                       "'" + term + "': this compensation is not usable");
+    const Eigen::Isometry3d used =
+        transform_from_json(j["B_T_T_B_W"], o.compensation + ": B_T_T_B_W");
+    const Eigen::Isometry3d nominal = cell.B_T_T_B_W();
+    if ((used.matrix() - nominal.matrix()).cwiseAbs().maxCoeff() > 1e-6)
+      throw InputError(o.compensation, 0, "B_T_T_B_W",
+                       "differs from the nominal base transform of cell '" + cell.name + "' (" +
+                           pose_line(nominal) + "): was it computed for another cell?");
+    B_corr =
+        transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
+    predicted = j.value("after", nlohmann::json());
+  }
+
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw InputError(o.output + ": cannot create the output folder" +
+                     (ec ? ": " + ec.message() : std::string()));
+
+  const TrueCell truth = make_true_cell(cell, spec, o.seed);
+  std::vector<std::string> ids;
+  std::vector<Joints> q_tool, q_work;
+  for (const auto& p : plan.points) {
+    ids.push_back(p.id);
+    q_tool.push_back(p.tool);
+    q_work.push_back(p.workpiece);
+  }
+  const Measurement m = measure(truth, ids, q_tool, q_work, 2);
+  const std::string origin = "coreg simulate, cell '" + cell.name + "', plan " +
+                             std::filesystem::path(o.plan).filename().string() + ", seed " +
+                             std::to_string(o.seed);
+  write_points(file("tool.csv"), ids, m.tool_s,
+               "tool robot reflector, measured by the simulated tracker, frame S, mm; " + origin,
+               spec.decimals);
+  write_points(
+      file("workpiece.csv"), ids, m.workpiece_s,
+      "workpiece robot reflector, measured by the simulated tracker, frame S, mm; " + origin,
+      spec.decimals);
+  write_pretty_json(file("tool_base.json"), transform_to_json(cell.tool.S_T_B));
+  write_pretty_json(file("workpiece_base.json"), transform_to_json(cell.workpiece.S_T_B));
+
+  const Eigen::Isometry3d B = cell.B_T_T_B_W();
+  const Eigen::Isometry3d C_ideal = ideal_C(cell, m);
+  nlohmann::json j;
+  j["generator"] = "coreg simulate";
+  j["seed"] = o.seed;
+  j["cell"] = cell.name;
+  j["plan"] = std::filesystem::path(o.plan).filename().string();
+  j["n_points"] = ids.size();
+  j["simulation"] = simulation_to_json(spec);
+  j["T_C_true"] = transform_to_json(spec.T_C);
+  j["B_T_T_B_W_nominal"] = transform_to_json(B);
+  j["B_T_T_B_W_true"] = transform_to_json(B * spec.T_C);
+  j["S_T_B_T_true"] = transform_to_json(truth.tool.S_T_B);
+  j["S_T_B_W_true"] = transform_to_json(truth.workpiece.S_T_B);
+  j["C_true_B_T"] = transform_to_json(B * spec.T_C * B.inverse());
+  j["C_ideal_B_T"] = transform_to_json(C_ideal);
+  j["T_C_ideal"] = transform_to_json(compensation_from_c(C_ideal, B));
+  j["T_C_ideal_note"] =
+      "C_ideal: the best rigid fit (Umeyama) of the true reflector positions without "
+      "repeatability, "
+      "noise and outliers: T_C plus the rigid part of the robots' own errors, what an ideal "
+      "estimator finds";
+  for (Role r : {Role::Tool, Role::Workpiece}) {
+    const TrueRobot& t = truth.robot(r);
+    j["robots"][role_name(r)] = {
+        {"dh_deltas", t.dh_deltas},
+        {"dh_deltas_columns", {"da_mm", "dalpha_deg", "dd_mm", "dtheta0_deg"}},
+        {"reflector_offset_mm",
+         {t.reflector_offset_mm.x(), t.reflector_offset_mm.y(), t.reflector_offset_mm.z()}},
+        {"F_T_R_true", transform_to_json(t.F_T_R)},
+        {"model_true", robot_to_json(t.model)}};
+  }
+  j["outliers"] = nlohmann::json::array();
+  for (std::size_t i = 0; i < m.outlier_ids.size(); ++i)
+    j["outliers"].push_back({{"id", m.outlier_ids[i]}, {"robot", m.outlier_robots[i]}});
+  write_pretty_json(file("truth.json"), j);
+  write_file_atomic(file("truth_points.csv"), [&](std::ostream& out) {
+    out << "# true reflector positions (no repeatability, noise or outliers), frame S, mm; "
+        << origin << "\nid,tool_x,tool_y,tool_z,workpiece_x,workpiece_y,workpiece_z\n";
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      out << ids[i];
+      for (const Eigen::Matrix3Xd* x : {&m.tool_true, &m.workpiece_true})
+        for (int k = 0; k < 3; ++k) out << ',' << format_number((*x)(k, c));
+      out << '\n';
+    }
+  });
+  const DeviationStats before = deviation_stats(deviations_b_t(cell, m));
+  std::cerr << "simulated " << ids.size() << " points of cell '" << cell.name << "', seed "
+            << o.seed << ", " << m.outlier_ids.size() << " outliers; wrote " << o.output << "\n";
+  std::cerr << "true T_C (B_W):  " << pose_line(spec.T_C) << "\n";
+  std::cerr << "ideal T_C (B_W): " << pose_line(compensation_from_c(C_ideal, B)) << "\n";
+  std::cerr << stats_table("Measured: e = p_T - p_W, frame B_T", before, false);
+
+  if (B_corr) {
+    // Eq. 6 for every point: the workpiece robot's reflector target inverse(B_T_T'_B_W) * p,
+    // reached by IK nearest the plan's joints.
+    const Eigen::Isometry3d W_T_T = B_corr->inverse();
+    std::vector<std::string> ids2, skipped;
+    std::vector<Joints> qt2, qw2;
+    for (const auto& p : plan.points) {
+      const IkSolutions s =
+          inverse_kinematics(cell.workpiece.model, flange_target(cell.workpiece, W_T_T * p.p_b_t),
+                             cell.joint_margin_deg);
+      auto q = nearest_solution(s, p.workpiece);
+      if (q) q = round_joints(*q);
+      if (!q || !within_limits(cell.workpiece.model, *q, cell.joint_margin_deg)) {
+        skipped.push_back(p.id);
+        continue;
+      }
+      ids2.push_back(p.id);
+      qt2.push_back(p.tool);
+      qw2.push_back(*q);
+    }
+    if (ids2.size() < 3)
+      throw InputError(o.compensation + ": the compensated workpiece targets leave " +
+                       std::to_string(ids2.size()) + " reachable points");
+    const Measurement m2 = measure(truth, ids2, qt2, qw2, 3);
+    write_points(file("tool_compensated.csv"), ids2, m2.tool_s,
+                 "tool robot reflector, measured again (closed loop), frame S, mm; " + origin,
+                 spec.decimals);
+    write_points(file("workpiece_compensated.csv"), ids2, m2.workpiece_s,
+                 "workpiece robot reflector driven by Eq. 6 with " +
+                     std::filesystem::path(o.compensation).filename().string() +
+                     ", measured, frame S, mm; " + origin,
+                 spec.decimals);
+    const DeviationStats after = deviation_stats(deviations_b_t(cell, m2));
+    nlohmann::json cl;
+    cl["compensation"] = std::filesystem::path(o.compensation).filename().string();
+    cl["frame"] = "B_T";
+    cl["std_definition"] = "sample standard deviation (N - 1)";
+    cl["before_measured"] = stats_to_json(before);
+    cl["after_predicted"] = predicted;
+    cl["after_predicted_note"] =
+        "e' = p_T - inverse(C) p_W of the first measurement (coreg compensate)";
+    cl["after_measured"] = stats_to_json(after);
+    cl["after_measured_note"] =
+        "e = p_T - p_W measured again with the workpiece robot driven by Eq. 6";
+    cl["reduction_measured"] = reduction(before, after);
+    cl["skipped_unreachable"] = skipped;
+    write_json(file("closed_loop.json"), cl);
+    std::cerr << stats_table("Closed loop, measured: e = p_T - p_W with Eq. 6, frame B_T", after,
+                             true);
+    if (predicted.is_object() && predicted.contains("eps"))
+      std::cerr << "predicted mean eps' " << predicted["eps"].value("mean", 0.0) << " mm, measured "
+                << after.eps.mean << " mm; measured reduction " << 100.0 * reduction(before, after)
+                << " %\n";
+    for (const auto& id : skipped)
+      std::cerr << "skipped " << id << ": its Eq. 6 target is out of the workpiece robot's reach\n";
+  }
+  return kOk;
+}
+
+}  // namespace
+
+Runner add_simulate(CLI::App& app) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "simulate",
+      "A laser tracker measuring two simulated robots at every point of a plan. The robots\n"
+      "differ from their nominal models by the cell's simulation section: a true base transform\n"
+      "B_T_T_B_W * T_C, DH deltas and joint zero offsets, joint compliance under gravity,\n"
+      "reflector offsets; each measurement adds the robot's repeatability and the tracker's\n"
+      "noise, optionally gross outliers. Writes into DIR: tool.csv, workpiece.csv (id,x,y,z,\n"
+      "frame S, mm), tool_base.json (S_T_B_T), workpiece_base.json (nominal S_T_B_W),\n"
+      "truth.json (every true value), truth_points.csv. The same seed gives the same bytes.");
+  cmd->add_option("--cell", o->cell, kCellHelp)->required();
+  cmd->add_option("--plan", o->plan, "the plan CSV written by coreg grid for this cell")
+      ->check(CLI::ExistingFile)
+      ->required();
+  cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
+      ->required();
+  cmd->add_option("--seed", o->seed, "seed of every random draw (robot errors, noise, outliers)")
+      ->capture_default_str();
+  cmd->add_option("--compensation", o->compensation,
+                  "closed loop: the JSON of coreg compensate --json for this cell; measures "
+                  "again with the workpiece robot driven by Eq. 6 and writes "
+                  "tool_compensated.csv, workpiece_compensated.csv and closed_loop.json "
+                  "(predicted and measured residuals)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--tracker-noise", o->tracker_noise,
+                  "tracker noise, per-axis standard deviation (mm), replacing the cell's")
+      ->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--repeatability", o->repeatability,
+                  "both robots' repeatability RP (ISO 9283, mm), replacing the cell's")
+      ->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--outliers", o->outliers,
+                  "fraction of points (0..0.5) with a gross error of 3 to 10 mm (outlier_min_mm, "
+                  "outlier_max_mm) on one of the two measurements, replacing the cell's")
+      ->check(CLI::Range(0.0, 0.5));
+  cmd->add_flag("--perfect-robots", o->perfect,
+                "robots exactly as their nominal models (no DH, compliance or reflector errors); "
+                "T_C, repeatability, noise and outliers stay");
+  cmd->add_option("--true-compensation", o->true_T_C,
+                  "a transform file with the true T_C (frame B_W), replacing the cell's")
+      ->check(CLI::ExistingFile);
+  return [o]() { return run(*o); };
+}
+
+}  // namespace coreg::cli
