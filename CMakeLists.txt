@@ -30,7 +30,6 @@ add_subdirectory(registration)
 add_subdirectory(robot)
 add_subdirectory(grid)
 add_subdirectory(sim)
-add_subdirectory(datasets/generator)
 add_subdirectory(tools)
 
 if(COREG_BUILD_TESTS)

@@ -1,15 +1,20 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# A kinematics-free synthetic cell with an exact rigid truth (support/synthetic_cell.hpp).
+add_library(coreg_test_cell STATIC support/synthetic_cell.cpp)
+target_link_libraries(coreg_test_cell PUBLIC coreg::io Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_include_directories(coreg_test_cell PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+coreg_warnings(coreg_test_cell)
+
 function(coreg_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE coreg::registration coreg::io coreg_paper_cell GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE coreg::registration coreg::io coreg_test_cell GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     COREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     COREG_SHARED_DATASETS="${PROJECT_SOURCE_DIR}/../shared/datasets"
-    COREG_BINARY="$<TARGET_FILE:coreg>"
-    COREG_MAKE_CELL="$<TARGET_FILE:coreg-make-paper-cell>")
+    COREG_BINARY="$<TARGET_FILE:coreg>")
   coreg_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
@@ -20,7 +25,7 @@ coreg_test(test_io test_io.cpp)
 target_link_libraries(test_io PRIVATE pcl_io pcl_common)
 target_include_directories(test_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 coreg_test(test_cli test_cli.cpp)
-add_dependencies(test_cli coreg coreg-make-paper-cell)
+add_dependencies(test_cli coreg)
 coreg_test(test_ipa test_ipa.cpp)
 add_dependencies(test_ipa coreg)
 
@@ -34,3 +39,9 @@ add_test(NAME docs_examples
          COMMAND bash ${PROJECT_SOURCE_DIR}/docs/examples.sh $<TARGET_FILE:coreg> ${CMAKE_CURRENT_BINARY_DIR}/docs_examples)
 coreg_test(test_robot test_robot.cpp)
 target_link_libraries(test_robot PRIVATE coreg::robot)
+coreg_test(test_grid test_grid.cpp)
+target_link_libraries(test_grid PRIVATE coreg::grid)
+coreg_test(test_sim test_sim.cpp)
+target_link_libraries(test_sim PRIVATE coreg::sim)
+coreg_test(test_cell_cli test_cell_cli.cpp)
+add_dependencies(test_cell_cli coreg)

@@ -7,40 +7,25 @@
 
 #include "coreg/io/pose.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "paper_cell.hpp"
 #include "support/cli.hpp"
 #include "support/support.hpp"
+#include "support/synthetic_cell.hpp"
 
 namespace coreg {
 namespace {
 namespace fs = std::filesystem;
 
-class Cli : public ::testing::Test {
+class Cli : public test::FolderTest {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() /
-            ("coreg_cli_" +
-             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name())))
-               .string();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  test::Run coreg(const std::string& args) { return test::run(COREG_BINARY, args, dir_); }
   testcell::Cell cell(testcell::Settings s = {}) {
     s.decimals = -1;  // every digit, so that files carry the cell exactly
     testcell::Cell c = testcell::make_cell(s);
     testcell::write_cell(c, dir_);
     return c;
   }
-  void write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ + "/" + name, std::ios::binary) << text;
-  }
   nlohmann::json json(const std::string& name) {
     return nlohmann::json::parse(test::slurp(dir_ + "/" + name));
   }
-  bool exists(const std::string& name) { return fs::exists(dir_ + "/" + name); }
-  std::string dir_;
 };
 
 const std::string kBases = " --tool-base S_T_B_T.json --workpiece-base S_T_B_W.json";
@@ -389,16 +374,6 @@ TEST_F(Cli, EveryFlagIsExplainedWithUnits) {
        {"--tool-unit", "--workpiece-columns", "--reject", "--max-correspondence-distance",
         "--translation-epsilon", "--rotation-epsilon", "--pair-by", "--frame"})
     EXPECT_NE(r.out.find(flag), std::string::npos) << flag;
-}
-
-TEST_F(Cli, TheShippedCellIsWhatTheGeneratorWrites) {
-  const auto r = test::run(COREG_MAKE_CELL, "-o gen", dir_);
-  ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* f : {"tool.csv", "workpiece.csv", "S_T_B_T.json", "S_T_B_W.json",
-                        "B_T_T_B_W.json", "targets.csv", "truth.json"})
-    EXPECT_EQ(test::slurp(dir_ + "/gen/" + f),
-              test::slurp(std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/" + f))
-        << f << " differs: run scripts/make-datasets.sh";
 }
 
 }  // namespace

@@ -4,8 +4,8 @@
 
 #include "coreg/io/pose.hpp"
 #include "coreg/registration/compensation.hpp"
-#include "paper_cell.hpp"
 #include "support/support.hpp"
+#include "support/synthetic_cell.hpp"
 
 namespace coreg {
 namespace {

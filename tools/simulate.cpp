@@ -1,6 +1,7 @@
 // coreg simulate: a laser tracker measuring two simulated robots along a plan (and, with
 // --compensation, again with the workpiece robot driven by Eq. 6).
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -234,9 +235,10 @@ int run(const SimulateOptions& o) {
     std::cerr << stats_table("Closed loop, measured: e = p_T - p_W with Eq. 6, frame B_T", after,
                              true);
     if (predicted.is_object() && predicted.contains("eps"))
-      std::cerr << "predicted mean eps' " << predicted["eps"].value("mean", 0.0) << " mm, measured "
-                << after.eps.mean << " mm; measured reduction " << 100.0 * reduction(before, after)
-                << " %\n";
+      std::cerr << std::fixed << std::setprecision(4) << "mean eps' predicted by compensate "
+                << predicted["eps"].value("mean", 0.0) << " mm, measured " << after.eps.mean
+                << " mm; measured reduction " << std::setprecision(1)
+                << 100.0 * reduction(before, after) << " %\n";
     for (const auto& id : skipped)
       std::cerr << "skipped " << id << ": its Eq. 6 target is out of the workpiece robot's reach\n";
   }

@@ -22,6 +22,12 @@ Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
   return out;
 }
 
+const nlohmann::json& at(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.is_object()) throw InputError(where + ": expected an object");
+  if (!j.contains(key)) throw InputError(where + ": " + key + ": missing");
+  return j[key];
+}
+
 // {"rotation_deg": [alpha, beta, gamma]} and/or {"kuka_abc": [A, B, C]} (both must agree).
 Eigen::Matrix3d orientation_from_json(const nlohmann::json& v, const std::string& where) {
   if (!v.is_object() || !(v.contains("rotation_deg") || v.contains("kuka_abc")))
@@ -50,7 +56,7 @@ CellRobot robot_from_cell_json(const nlohmann::json& j, const std::string& where
                                const std::string& folder) {
   if (!j.is_object()) throw InputError(where + ": expected an object");
   CellRobot r;
-  const auto& m = j.at("model");
+  const auto& m = at(j, "model", where);
   if (m.is_string()) {
     const std::string name = m.get<std::string>();
     const std::filesystem::path p = std::filesystem::path(folder) / name;
@@ -61,9 +67,10 @@ CellRobot robot_from_cell_json(const nlohmann::json& j, const std::string& where
     r.model = robot_from_json(m, where + ": model");
     r.model_name = r.model.name;
   }
-  r.S_T_B = transform_from_json(j.at("S_T_B"), where + ": S_T_B");
-  r.F_T_R = transform_from_json(j.at("F_T_R"), where + ": F_T_R");
-  r.B_R_R = orientation_from_json(j.at("reflector_orientation"), where + ": reflector_orientation");
+  r.S_T_B = transform_from_json(at(j, "S_T_B", where), where + ": S_T_B");
+  r.F_T_R = transform_from_json(at(j, "F_T_R", where), where + ": F_T_R");
+  r.B_R_R = orientation_from_json(at(j, "reflector_orientation", where),
+                                  where + ": reflector_orientation");
   if (j.contains("reference_joints_deg")) {
     const auto& q = j["reference_joints_deg"];
     if (!q.is_array() || q.size() != 6)
@@ -134,14 +141,17 @@ Cell cell_from_json(const nlohmann::json& j, const std::string& where, const std
   try {
     if (!j.is_object()) throw InputError(where + ": expected a JSON object (a cell)");
     c.name = j.value("name", std::string("cell"));
-    const auto& robots = j.at("robots");
-    c.tool = robot_from_cell_json(robots.at("tool"), where + ": robots.tool", folder);
-    c.workpiece =
-        robot_from_cell_json(robots.at("workpiece"), where + ": robots.workpiece", folder);
-    const auto& box = j.at("box");
-    c.box.min_mm = vec3(box.at("min_mm"), where + ": box.min_mm");
-    c.box.max_mm = vec3(box.at("max_mm"), where + ": box.max_mm");
-    c.box.step_mm = box.at("step_mm").get<double>();
+    const auto& robots = at(j, "robots", where);
+    c.tool = robot_from_cell_json(at(robots, "tool", where + ": robots"), where + ": robots.tool",
+                                  folder);
+    c.workpiece = robot_from_cell_json(at(robots, "workpiece", where + ": robots"),
+                                       where + ": robots.workpiece", folder);
+    const auto& box = at(j, "box", where);
+    c.box.min_mm = vec3(at(box, "min_mm", where + ": box"), where + ": box.min_mm");
+    c.box.max_mm = vec3(at(box, "max_mm", where + ": box"), where + ": box.max_mm");
+    const auto& step = at(box, "step_mm", where + ": box");
+    if (!step.is_number()) throw InputError(where + ": box.step_mm: expected a number (mm)");
+    c.box.step_mm = step.get<double>();
     c.joint_margin_deg = j.value("joint_margin_deg", 0.0);
     if (j.contains("simulation")) c.simulation = j["simulation"];
   } catch (const nlohmann::json::exception& e) {

@@ -1,5 +1,6 @@
 #pragma once
 // Running the coreg binary from tests: exit code, stdout and stderr.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -38,5 +39,28 @@ inline Run run(const std::string& program, const std::string& args, const std::s
   std::filesystem::remove(err);
   return r;
 }
+
+/// A test with its own empty folder under the temporary directory, removed afterwards.
+class FolderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        (std::filesystem::temp_directory_path() /
+         ("coreg_" +
+          std::string(::testing::UnitTest::GetInstance()->current_test_info()->test_suite_name()) +
+          "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name()))
+            .string();
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  test::Run coreg(const std::string& args) const { return test::run(COREG_BINARY, args, dir_); }
+  std::string path(const std::string& name) const { return dir_ + "/" + name; }
+  void write(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+  }
+  bool exists(const std::string& name) const { return std::filesystem::exists(path(name)); }
+  std::string dir_;
+};
 
 }  // namespace coreg::test

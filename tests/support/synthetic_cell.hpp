@@ -1,6 +1,8 @@
 #pragma once
-// The paper's cell without kinematics: a stand-in for the measurement simulator (its own issue),
-// built from the paper's own numbers (conventions.md): t_B, r_B, t_C, r_C and 472 grid points.
+// A synthetic paper-like cell without kinematics, for the tests of the analysis and the
+// compensation: its true T_C is exactly the paper's t_C, r_C (conventions.md), because every
+// robot error has its rigid part removed, so fitted transforms have an exact reference. (The
+// shipped datasets/paper-cell comes from coreg simulate, with kinematics.)
 //
 // The common workspace is a 500 x 400 x 400 mm box between the robots with its corners cut off
 // (grid step 50 mm, Figure 4 order, 472 points). Each robot reaches a

@@ -1,4 +1,4 @@
-#include "paper_cell.hpp"
+#include "support/synthetic_cell.hpp"
 
 #include <cmath>
 #include <fstream>

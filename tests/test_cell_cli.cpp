@@ -1,0 +1,190 @@
+// coreg grid, program and simulate end to end: the shipped paper cell is exactly what the
+// commands write, a seed gives the same bytes, the closed loop measures what compensate
+// predicted, and bad input names its file, line and field.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+#include "support/cli.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+
+class CellCli : public test::FolderTest {
+ protected:
+  nlohmann::json json(const std::string& name) const {
+    return nlohmann::json::parse(test::slurp(path(name)));
+  }
+  void make_plan() {
+    const auto r = coreg("grid --cell paper -o plan.csv");
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+};
+
+TEST_F(CellCli, TheShippedCellIsWhatTheCommandsWrite) {
+  const std::string script = std::string(COREG_SOURCE_DIR) + "/scripts/make-datasets.sh";
+  const auto r = test::run(
+      "/usr/bin/env", "COREG='" + std::string(COREG_BINARY) + "' bash '" + script + "' gen", dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const fs::path shipped = fs::path(COREG_SOURCE_DIR) / "datasets" / "paper-cell";
+  std::size_t compared = 0;
+  for (const auto& e : fs::recursive_directory_iterator(path("gen"))) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), path("gen"));
+    EXPECT_EQ(test::slurp(e.path().string()), test::slurp((shipped / rel).string()))
+        << rel << " differs: run scripts/make-datasets.sh";
+    ++compared;
+  }
+  // plan, 2 x (src, dat), tool, workpiece, two bases, truth.json, truth_points.csv
+  EXPECT_EQ(compared, 11u);
+}
+
+TEST_F(CellCli, ASeedGivesTheSameBytes) {
+  make_plan();
+  for (const char* args : {"--seed 5 -o a", "--seed 5 -o b", "--seed 6 -o c"}) {
+    const auto r = coreg(std::string("simulate --cell paper --plan plan.csv ") + args);
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  for (const char* f : {"tool.csv", "workpiece.csv", "truth.json", "truth_points.csv"})
+    EXPECT_EQ(test::slurp(path(std::string("a/") + f)), test::slurp(path(std::string("b/") + f)))
+        << f;
+  EXPECT_NE(test::slurp(path("a/tool.csv")), test::slurp(path("c/tool.csv")));
+  EXPECT_EQ(json("a/truth.json")["seed"], 5);
+  EXPECT_EQ(json("a/truth.json")["n_points"], 511);
+}
+
+TEST_F(CellCli, TheClosedLoopMeasuresWhatCompensatePredicted) {
+  make_plan();
+  auto r = coreg("simulate --cell paper --plan plan.csv --seed 472 -o sim");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg(
+      "compensate --tool sim/tool.csv --workpiece sim/workpiece.csv --tool-base sim/tool_base.json"
+      " --workpiece-base sim/workpiece_base.json --method icp --json comp.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg("simulate --cell paper --plan plan.csv --seed 472 -o sim --compensation comp.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto cl = json("sim/closed_loop.json");
+  const double predicted = cl["after_predicted"]["eps"]["mean"];
+  const double measured = cl["after_measured"]["eps"]["mean"];
+  // The second measurement has its own scatter: the same size, other numbers.
+  EXPECT_NEAR(measured, predicted, 0.1 * predicted);
+  EXPECT_NEAR(cl["after_measured"]["y"]["mean"].get<double>(), 0.0, 0.05);
+  EXPECT_GE(cl["reduction_measured"].get<double>(), 0.85);
+  EXPECT_LE(cl["reduction_measured"].get<double>(), 0.95);
+  EXPECT_EQ(cl["skipped_unreachable"].size(), 0u);
+  EXPECT_TRUE(exists("sim/workpiece_compensated.csv"));
+  // The closed loop leaves the first measurement's files as they were.
+  const auto again = coreg("simulate --cell paper --plan plan.csv --seed 472 -o again");
+  ASSERT_EQ(again.code, 0);
+  EXPECT_EQ(test::slurp(path("sim/workpiece.csv")), test::slurp(path("again/workpiece.csv")));
+}
+
+TEST_F(CellCli, APrintedCellGivesThePresetsPlan) {
+  auto r = coreg("grid --cell paper --print-cell");
+  ASSERT_EQ(r.code, 0) << r.err;
+  write("cell.json", r.out);
+  make_plan();
+  r = coreg("grid --cell cell.json -o plan2.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto rows = [&](const std::string& f) {  // without the comment that names the cell's source
+    std::string s = test::slurp(path(f));
+    return s.substr(s.find("\nid,"));
+  };
+  EXPECT_EQ(rows("plan.csv"), rows("plan2.csv"));
+  EXPECT_NE(r.err.find("511 of 891 grid points"), std::string::npos) << r.err;
+}
+
+TEST_F(CellCli, ProgramsWalkThePlan) {
+  make_plan();
+  auto r = coreg(
+      "program --plan plan.csv --robot workpiece -o krl --wait 0.5 --name MEAS_W --cell paper");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string src = test::slurp(path("krl/MEAS_W.src"));
+  const std::string dat = test::slurp(path("krl/MEAS_W.dat"));
+  EXPECT_NE(src.find("DEF MEAS_W( )"), std::string::npos);
+  EXPECT_NE(dat.find("DECL REAL WAIT_S=0.500"), std::string::npos);
+  std::size_t ptp = 0;
+  for (std::size_t at = src.find("\nPTP XP"); at != std::string::npos;
+       at = src.find("\nPTP XP", at + 1))
+    ++ptp;
+  EXPECT_EQ(ptp, 511u);
+  r = coreg("program --plan plan.csv --robot tool --format csv -o joints");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(exists("joints/coreg_tool.csv"));
+}
+
+TEST_F(CellCli, BadInputIsNamed) {
+  make_plan();
+  auto r = coreg("grid --cell no-such-cell -o x.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("cell 'no-such-cell' is neither a file nor a preset (paper)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(exists("x.csv"));
+
+  r = coreg("program --plan plan.csv --robot tool -o p --name 9lives");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("'9lives' is not a KRL name"), std::string::npos) << r.err;
+  EXPECT_FALSE(exists("p/9lives.src"));
+
+  // A plan whose line 7 was edited (tool A2 off by 1 deg) does not belong to the cell.
+  std::string plan = test::slurp(path("plan.csv"));
+  std::vector<std::string> lines;
+  for (std::size_t a = 0, b; (b = plan.find('\n', a)) != std::string::npos; a = b + 1)
+    lines.push_back(plan.substr(a, b - a));
+  ASSERT_EQ(lines[4].substr(0, 3), "id,");
+  std::vector<std::string> f;
+  for (std::size_t a = 0, b = 0; b != std::string::npos; a = b + 1) {
+    b = lines[6].find(',', a);
+    f.push_back(lines[6].substr(a, b == std::string::npos ? b : b - a));
+  }
+  f[5] = std::to_string(std::stod(f[5]) + 1.0);
+  std::string edited;
+  for (std::size_t k = 0; k < f.size(); ++k) edited += (k ? "," : "") + f[k];
+  lines[6] = edited;
+  std::string text;
+  for (const auto& l : lines) text += l + "\n";
+  write("edited.csv", text);
+  r = coreg("simulate --cell paper --plan edited.csv -o out");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("edited.csv:7: field 'tool_A1..A6': point " + f[0]), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(exists("out/tool.csv"));
+
+  // A compensation made for another base transform.
+  write("comp.json", R"({"B_T_T_B_W": {"translation_mm": [0, -1000, 0], "rotation_deg": [0, 0, 0]},
+    "B_T_T_B_W_corrected": {"translation_mm": [0, -1000, 0], "rotation_deg": [0, 0, 0]}})");
+  r = coreg("simulate --cell paper --plan plan.csv -o out --compensation comp.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("comp.json: field 'B_T_T_B_W': differs from the nominal base transform"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(exists("out/tool.csv"));
+
+  // An output that would overwrite an input: nothing is written, the input stays.
+  const std::string T_C = R"({"translation_mm": [1, 2, 3], "rotation_deg": [0, 0, 0.1]})";
+  write("truth.json", T_C);
+  r = coreg("simulate --cell paper --plan plan.csv -o . --true-compensation truth.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("truth.json"), std::string::npos) << r.err;
+  EXPECT_EQ(test::slurp(path("truth.json")), T_C);
+  EXPECT_FALSE(exists("tool.csv"));
+}
+
+TEST_F(CellCli, EveryFlagIsInTheHelp) {
+  for (const char* cmd : {"grid", "program", "simulate"}) {
+    const auto r = coreg(std::string(cmd) + " --help");
+    EXPECT_EQ(r.code, 0);
+    EXPECT_NE(r.out.find("--cell"), std::string::npos) << cmd;
+  }
+  const auto r = coreg("simulate --help");
+  for (const char* flag : {"--seed", "--compensation", "--tracker-noise", "--repeatability",
+                           "--outliers", "--perfect-robots", "--true-compensation"})
+    EXPECT_NE(r.out.find(flag), std::string::npos) << flag;
+}
+
+}  // namespace
+}  // namespace coreg
