@@ -6,6 +6,7 @@ packages=(
   libeigen3-dev libpcl-dev libflann-dev
   libcli11-dev nlohmann-json3-dev libfast-float-dev
   libgtest-dev libgmock-dev
+  libopencv-dev libopencv-contrib-dev fonts-dejavu-core zlib1g-dev  # figures: OpenCV, freetype text
   mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI
 )
 sudo=()

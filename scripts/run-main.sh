@@ -2,7 +2,8 @@
 # Sets up a fresh Debian 12 machine, builds coreg and runs its main job on the paper cell that
 # ships in datasets/paper-cell: analysis (Table 1), compensation (T_C, Eq. 5, Table 2), the
 # corrected workpiece robot targets (Eq. 6), and the closed loop: the simulated cell measured
-# again with the correction applied. Results go to out/paper-cell/ (or the folder given).
+# again with the correction applied, and the report with every figure (out/paper-cell/report/).
+# Results go to out/paper-cell/ (or the folder given).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-$root/out/paper-cell}
@@ -21,3 +22,4 @@ set -x
   -o "$out/workpiece_targets.csv"
 "$coreg" simulate --cell paper --plan "$data/plan.csv" --seed 472 \
   --compensation "$out/compensation.json" -o "$out/closed-loop"
+"$coreg" report --compensation "$out/compensation.json" --plan "$data/plan.csv" -o "$out/report"

@@ -69,6 +69,7 @@ int run_cooperative(const AnalyzeOptions& o) {
                          {{"only_in_tool", unpaired.only_in_source},
                           {"only_in_workpiece", unpaired.only_in_target}}}};
     if (frames.B_T_T_B_W) j["B_T_T_B_W"] = transform_to_json(*frames.B_T_T_B_W);
+    j["points"] = points_to_json(pairs, e);
     write_json(o.json, j);
   }
   if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e);

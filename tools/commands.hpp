@@ -11,4 +11,6 @@ Runner add_apply(CLI::App& app);
 Runner add_grid(CLI::App& app);
 Runner add_program(CLI::App& app);
 Runner add_simulate(CLI::App& app);
+Runner add_map(CLI::App& app);
+Runner add_report(CLI::App& app);
 }  // namespace coreg::cli

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -282,6 +283,14 @@ namespace coreg::cli {
 
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
+
+void make_output_folder(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw InputError(dir + ": cannot create the output folder" +
+                     (ec ? ": " + ec.message() : std::string()));
+}
 
 Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}
 

@@ -93,6 +93,9 @@ class Progress {
   int shown_ = -1;
 };
 
+/// Creates the output folder (and its parents) when missing; InputError when it cannot.
+void make_output_folder(const std::string& dir);
+
 /// The help text of --cell.
 extern const char* const kCellHelp;
 

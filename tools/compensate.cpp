@@ -69,6 +69,7 @@ int run(const CompensateOptions& o) {
                  "poorly determined\n";
   if (!o.json.empty()) {
     nlohmann::json j = compensation_to_json(r, pairs, es);
+    j["points"] = points_to_json(pairs, r.e_before, &r.e_after, &r.fit.inlier);
     j["tool_file"] = o.tool;
     j["workpiece_file"] = o.workpiece;
     j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},

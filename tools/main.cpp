@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   runners["analyze"] = add_analyze(app);
   runners["compensate"] = add_compensate(app);
   runners["apply"] = add_apply(app);
+  runners["map"] = add_map(app);
+  runners["report"] = add_report(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

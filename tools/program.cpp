@@ -27,11 +27,7 @@ int run(const ProgramOptions& o) {
   check_krl_name(s.name);
   const Plan plan = read_plan(o.plan);
   if (!o.cell.empty()) check_plan_against_cell(plan, load_cell(o.cell), 0.01);
-  std::error_code ec;
-  std::filesystem::create_directories(o.output, ec);
-  if (ec || !std::filesystem::is_directory(o.output))
-    throw InputError(o.output + ": cannot create the output folder" +
-                     (ec ? ": " + ec.message() : std::string()));
+  make_output_folder(o.output);
   const std::filesystem::path dir(o.output);
   std::vector<std::pair<std::string, std::string>> files;
   if (o.format == "krl") {

@@ -103,11 +103,7 @@ int run(const SimulateOptions& o) {
     predicted = j.value("after", nlohmann::json());
   }
 
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir))
-    throw InputError(o.output + ": cannot create the output folder" +
-                     (ec ? ": " + ec.message() : std::string()));
+  make_output_folder(dir.string());
 
   const TrueCell truth = make_true_cell(cell, spec, o.seed);
   std::vector<std::string> ids;

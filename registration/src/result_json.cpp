@@ -85,4 +85,19 @@ nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pa
   return j;
 }
 
+nlohmann::json points_to_json(const Pairs& pairs, const Eigen::Matrix3Xd& e,
+                              const Eigen::Matrix3Xd* e_after, const std::vector<bool>* inlier) {
+  nlohmann::json out = nlohmann::json::array();
+  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const auto c = static_cast<Eigen::Index>(i);
+    nlohmann::json p = {
+        {"id", pairs.ids[i]}, {"p_T_mm", v3(pairs.source.col(c))}, {"e_mm", v3(e.col(c))}};
+    if (e_after) p["e_after_mm"] = v3(e_after->col(c));
+    if (inlier) p["inlier"] = static_cast<bool>((*inlier)[i]);
+    out.push_back(p);
+  }
+  return out;
+}
+
 }  // namespace coreg

@@ -24,4 +24,10 @@ nlohmann::json registration_to_json(const RegistrationResult& r,
 nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pairs,
                                     const EstimationSettings& s);
 
+/// Per-point data for figures: [{"id", "p_T_mm": [x, y, z], "e_mm": [..], and when given
+/// "e_after_mm": [..], "inlier": bool}], positions and deviations in the result's frame.
+nlohmann::json points_to_json(const Pairs& pairs, const Eigen::Matrix3Xd& e,
+                              const Eigen::Matrix3Xd* e_after = nullptr,
+                              const std::vector<bool>* inlier = nullptr);
+
 }  // namespace coreg

@@ -1,0 +1,101 @@
+// coreg map and coreg report end to end on the shipped paper cell: the files they promise, an
+// HTML page that refers only to files that exist and holds the numbers of both tables.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <iomanip>
+#include <regex>
+#include <sstream>
+
+#include "support/cli.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+
+class ReportCli : public test::FolderTest {
+ protected:
+  void SetUp() override {
+    test::FolderTest::SetUp();
+    const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/";
+    const auto r = coreg("compensate --tool " + d + "tool.csv --workpiece " + d +
+                         "workpiece.csv --tool-base " + d + "tool_base.json --workpiece-base " + d +
+                         "workpiece_base.json --method icp --reject median:3 --json comp.json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    plan_ = d + "plan.csv";
+  }
+  std::string plan_;
+};
+
+std::string fixed4(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(4) << v;
+  return o.str();
+}
+
+TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
+  const auto r = coreg("report --compensation comp.json --plan '" + plan_ + "' -o rep");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string html = test::slurp(path("rep/index.html"));
+  const std::regex ref("(src|href)='([^']+)'");
+  std::size_t refs = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator();
+       ++it) {
+    const std::string f = (*it)[2];
+    EXPECT_EQ(f.find("://"), std::string::npos) << f;  // nothing from the network
+    EXPECT_TRUE(exists("rep/" + f)) << f;
+    ++refs;
+  }
+  EXPECT_EQ(refs, 29u);  // 26 maps, per point, box plot, path
+  const auto j = nlohmann::json::parse(test::slurp(path("comp.json")));
+  for (const char* table : {"before", "after"})
+    for (const char* c : {"x", "y", "z", "eps"})
+      for (const char* k : {"mean", "min", "max", "std"})
+        EXPECT_NE(html.find(">" + fixed4(j[table][c][k].get<double>()) + "<"), std::string::npos)
+            << table << " " << c << " " << k;
+  // The paper's values beside them, T_C in all its forms, and how it was made.
+  EXPECT_NE(html.find("-5.8465"), std::string::npos);
+  EXPECT_NE(html.find("0.3905"), std::string::npos);
+  EXPECT_NE(html.find(fixed4(j["T_C"]["translation_mm"][0].get<double>())), std::string::npos);
+  EXPECT_NE(html.find("KUKA X, Y, Z, A, B, C"), std::string::npos);
+  EXPECT_NE(html.find("coreg report --compensation comp.json"), std::string::npos);
+  EXPECT_NE(html.find("coreg compensate"), std::string::npos);
+}
+
+TEST_F(ReportCli, MapsComeInBeforeAfterPairs) {
+  auto r = coreg("map --compensation comp.json --view xy,3d --component y,eps -o maps");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"map_y_e_xy_before.png", "map_y_e_xy_after.png", "map_eps_3d_before.png",
+                        "map_eps_3d_after.png", "map_y_e_3d_after.png", "map_eps_xy_after.png"})
+    EXPECT_TRUE(exists(std::string("maps/") + f)) << f;
+  // An analysis has no after.
+  const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/";
+  r = coreg("analyze --tool " + d + "tool.csv --workpiece " + d + "workpiece.csv --tool-base " + d +
+            "tool_base.json --json an.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg("map --analysis an.json --view yz --component z -o amaps");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(exists("amaps/map_z_e_yz_before.png"));
+  EXPECT_FALSE(exists("amaps/map_z_e_yz_after.png"));
+}
+
+TEST_F(ReportCli, BadRequestsAreNamed) {
+  auto r = coreg("map --compensation comp.json --view yz --component x -o m");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("the x_e lines are perpendicular to that view"), std::string::npos) << r.err;
+  r = coreg("map --compensation comp.json --range 5:1 -o m");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--range '5:1'"), std::string::npos) << r.err;
+  r = coreg("map --compensation comp.json --size 8 -o m");
+  EXPECT_EQ(r.code, 2);
+  write("old.json", R"({"T_C": {}})");
+  r = coreg("report --compensation old.json -o rep");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("old.json: field 'points': missing"), std::string::npos) << r.err;
+  EXPECT_FALSE(exists("rep/index.html"));
+}
+
+}  // namespace
+}  // namespace coreg

@@ -1,0 +1,227 @@
+// The figures, decoded and checked as a person would look at them: the colour bar runs through
+// its map, a known deviation draws the line of the expected length and colour at the expected
+// place, before and after share one scale, no text leaves the canvas, the same input gives the
+// same pixels. Never against a stored PNG.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "coreg/io/error.hpp"
+#include "coreg/viz/figures.hpp"
+#include "support/cli.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+
+class Figures : public test::FolderTest {
+ protected:
+  cv::Mat read(const std::string& name) const {
+    cv::Mat m = cv::imread(path(name), cv::IMREAD_COLOR);
+    EXPECT_FALSE(m.empty()) << name;
+    return m;
+  }
+  static Rgb at(const cv::Mat& m, int x, int y) {
+    const cv::Vec3b v = m.at<cv::Vec3b>(y, x);
+    return {v[2], v[1], v[0]};
+  }
+};
+
+int nearest_index(ColorMapKind k, const Rgb& c) {
+  int best = -1, d_best = 1 << 30;
+  for (int i = 0; i < 256; ++i) {
+    const Rgb m = colormap(k, i / 255.0);
+    const int d = (m.r - c.r) * (m.r - c.r) + (m.g - c.g) * (m.g - c.g) + (m.b - c.b) * (m.b - c.b);
+    if (d < d_best) best = i, d_best = d;
+  }
+  return d_best <= 12 ? best : -1;  // -1: not a colour of the map
+}
+
+// A 5 x 5 grid in the plane z = 0, 100 mm apart; every deviation 0 but one.
+struct Grid {
+  Eigen::Matrix3Xd p = Eigen::Matrix3Xd(3, 25);
+  Eigen::Matrix3Xd e = Eigen::Matrix3Xd::Zero(3, 25);
+  Grid() {
+    for (int i = 0; i < 25; ++i) p.col(i) = Eigen::Vector3d(100.0 * (i % 5), 100.0 * (i / 5), 0);
+  }
+};
+
+TEST_F(Figures, TheColourBarRunsThroughItsMap) {
+  Grid g;
+  g.e(1, 7) = 2.0;
+  for (const char* name : {"viridis", "turbo", "plasma", "jet"}) {
+    FigureStyle st;
+    st.colormap = parse_colormap(name);
+    MapSettings ms;
+    const FigureLayout L = render_map(g.p, g.e, ms, st, path("bar.png"));
+    const cv::Mat m = read("bar.png");
+    const int x = (L.colorbar.x0 + L.colorbar.x1) / 2;
+    int last = -1;
+    for (int y = L.colorbar.y1 - 1; y >= L.colorbar.y0; --y) {
+      const int i = nearest_index(st.colormap, at(m, x, y));
+      ASSERT_GE(i, 0) << name << " y " << y;
+      EXPECT_GE(i, last) << name << " y " << y;  // bottom to top: the map in order
+      last = i;
+    }
+    EXPECT_EQ(nearest_index(st.colormap, at(m, x, L.colorbar.y1 - 1)), 0) << name;
+    EXPECT_EQ(last, 255) << name;
+    EXPECT_EQ(L.range_lo, 0.0);
+    EXPECT_EQ(L.range_hi, 2.0);
+  }
+}
+
+TEST_F(Figures, AKnownDeviationDrawsItsLine) {
+  Grid g;
+  g.e(1, 7) = 2.0;  // point 7 at (200, 100, 0): y_e = 2 mm
+  MapSettings ms;
+  ms.view = MapView::XY;
+  ms.component = Component::Y;
+  ms.scale = 10;  // drawn 20 mm long, along +y
+  ms.range = std::make_pair(0.0, 2.0);
+  FigureStyle st;
+  const FigureLayout L = render_map(g.p, g.e, ms, st, path("line.png"));
+  const cv::Mat m = read("line.png");
+  // Equal scale in x and y, y up.
+  const double k = L.projection(0, 0);
+  EXPECT_GT(k, 0);
+  EXPECT_DOUBLE_EQ(L.projection(1, 1), -k);
+  auto px = [&](const Eigen::Vector3d& p) {
+    return Eigen::Vector2d(L.projection * p.homogeneous());
+  };
+  const Eigen::Vector2d a = px(Eigen::Vector3d(200, 100, 0)), b = px(Eigen::Vector3d(200, 120, 0));
+  EXPECT_NEAR((b - a).norm(), 20 * k, 1e-9);
+  const Rgb top = colormap(ColorMapKind::Viridis, 1.0);
+  for (double t : {0.3, 0.5, 0.7, 0.9}) {
+    const Eigen::Vector2d q = a + t * (b - a);
+    EXPECT_EQ(at(m, static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))),
+              top)
+        << "at " << t;
+  }
+  // Beyond its end and on the other side of the point: no line.
+  for (double t : {1.3, -0.5}) {
+    const Eigen::Vector2d q = a + t * (b - a);
+    EXPECT_FALSE(
+        at(m, static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))) == top)
+        << "at " << t;
+  }
+  EXPECT_DOUBLE_EQ(L.scale, 10.0);
+  // The scale is printed on the image.
+  bool printed = false;
+  for (const auto& t : L.texts)
+    printed = printed || t.text.find("x 10 (1 mm drawn as 10 mm)") != std::string::npos;
+  EXPECT_TRUE(printed);
+}
+
+TEST_F(Figures, BeforeAndAfterShareOneScale) {
+  Grid g;
+  Eigen::Matrix3Xd after = g.e;
+  g.e(0, 3) = 1.5;
+  after(0, 3) = 0.3;
+  MapSettings ms;
+  ms.view = MapView::XY;
+  ms.component = Component::X;
+  ms.range = std::make_pair(0.0, 1.5);
+  ms.scale = 20;
+  FigureStyle st;
+  const FigureLayout a = render_map(g.p, g.e, ms, st, path("before.png"));
+  const FigureLayout b = render_map(g.p, after, ms, st, path("after.png"));
+  EXPECT_EQ(a.projection, b.projection);
+  EXPECT_EQ(a.colorbar.y0, b.colorbar.y0);
+  const cv::Mat ma = read("before.png"), mb = read("after.png");
+  // The colour bar with its tick labels: the same pixels.
+  const cv::Rect bar(a.colorbar.x0 - 2, a.colorbar.y0 - 10, ma.cols - a.colorbar.x0 + 2,
+                     a.colorbar.y1 - a.colorbar.y0 + 20);
+  EXPECT_EQ(cv::norm(ma(bar), mb(bar), cv::NORM_INF), 0.0);
+  // The after line is 0.3 / 1.5 of the before line, in the colour of 0.2 on the map.
+  const Eigen::Vector2d p = a.projection * Eigen::Vector3d(300, 0, 0).homogeneous();
+  const Eigen::Vector2d q =
+      a.projection * Eigen::Vector3d(300 + 0.3 * 20 * 0.5, 0, 0).homogeneous();
+  EXPECT_EQ(at(mb, static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))),
+            colormap(ColorMapKind::Viridis, 0.2));
+  EXPECT_GT(p.x(), 0);
+}
+
+TEST_F(Figures, NoTextLeavesTheCanvas) {
+  Grid g;
+  g.e.setRandom();
+  Eigen::Matrix3Xd path3(3, 25);
+  for (int i = 0; i < 25; ++i) path3.col(i) = g.p.col(i) + Eigen::Vector3d(0, 0, 10.0 * i);
+  for (auto [w, h, dpi] :
+       {std::tuple{8.0, 6.0, 150.0}, std::tuple{4.0, 3.0, 100.0}, std::tuple{12.0, 5.0, 72.0}}) {
+    FigureStyle st;
+    st.width_in = w, st.height_in = h, st.dpi = dpi;
+    std::vector<FigureLayout> all;
+    for (MapView v : {MapView::XY, MapView::XZ, MapView::Oblique}) {
+      MapSettings ms;
+      ms.view = v;
+      ms.component = Component::Eps;
+      ms.title = "eps before compensation";
+      all.push_back(render_map(g.p, g.e, ms, st, path("m.png")));
+    }
+    all.push_back(
+        render_per_point(g.e, &g.e, "Deviations per point (Figure 9)", st, path("pp.png")));
+    all.push_back(render_boxplot(g.e, &g.e, "Distribution (Figure 10)", st, path("bp.png")));
+    all.push_back(render_path(path3, "Measurement path (Figure 7)", st, path("path.png")));
+    for (const auto& L : all) {
+      EXPECT_EQ(L.width, static_cast<int>(std::lround(w * dpi)));
+      for (const auto& t : L.texts)
+        EXPECT_TRUE(t.box.inside(L.width, L.height))
+            << "'" << t.text << "' at " << t.box.x0 << "," << t.box.y0 << ".." << t.box.x1 << ","
+            << t.box.y1 << " in " << L.width << "x" << L.height;
+    }
+  }
+}
+
+TEST_F(Figures, TheSameInputGivesTheSamePixelsAndItsDpi) {
+  Grid g;
+  g.e(2, 4) = -0.7;
+  FigureStyle st;
+  st.dpi = 120;
+  MapSettings ms;
+  ms.view = MapView::Oblique;
+  ms.component = Component::Z;
+  render_map(g.p, g.e, ms, st, path("a.png"));
+  render_map(g.p, g.e, ms, st, path("b.png"));
+  const std::string a = test::slurp(path("a.png"));
+  EXPECT_EQ(a, test::slurp(path("b.png")));
+  // pHYs: pixels per metre = 120 / 0.0254 = 4724, unit 1.
+  const auto at_phys = a.find("pHYs");
+  ASSERT_NE(at_phys, std::string::npos);
+  auto u32 = [&](std::size_t i) {
+    return (static_cast<unsigned>(static_cast<unsigned char>(a[i])) << 24) |
+           (static_cast<unsigned>(static_cast<unsigned char>(a[i + 1])) << 16) |
+           (static_cast<unsigned>(static_cast<unsigned char>(a[i + 2])) << 8) |
+           static_cast<unsigned>(static_cast<unsigned char>(a[i + 3]));
+  };
+  EXPECT_EQ(u32(at_phys + 4), 4724u);
+  EXPECT_EQ(u32(at_phys + 8), 4724u);
+  EXPECT_EQ(a[at_phys + 12], '\1');
+}
+
+TEST(BoxStats, QuartilesAndWhiskersByHand) {
+  // 1..9: type-7 quartiles 3, 5, 7; IQR 4; fences -3 and 13; 100 lies beyond.
+  const BoxStats b = box_stats({9, 1, 8, 2, 7, 3, 6, 4, 5, 100});
+  // With 100 the sample is 1..9, 100 (n = 10): q1 = 3.25, median 5.5, q3 = 7.75.
+  EXPECT_DOUBLE_EQ(b.q1, 3.25);
+  EXPECT_DOUBLE_EQ(b.median, 5.5);
+  EXPECT_DOUBLE_EQ(b.q3, 7.75);
+  EXPECT_DOUBLE_EQ(b.whisker_lo, 1);
+  EXPECT_DOUBLE_EQ(b.whisker_hi, 9);
+  ASSERT_EQ(b.outliers.size(), 1u);
+  EXPECT_EQ(b.outliers[0], 100);
+}
+
+TEST(Maps, AnInvisibleComponentIsRefused) {
+  Grid g;
+  MapSettings ms;
+  ms.view = MapView::YZ;
+  ms.component = Component::X;
+  EXPECT_THROW(render_map(g.p, g.e, ms, {}, "/nonexistent/x.png"), InputError);
+  EXPECT_FALSE(visible_in(Component::Z, MapView::XY));
+  EXPECT_TRUE(visible_in(Component::Z, MapView::Oblique));
+}
+
+}  // namespace
+}  // namespace coreg

@@ -1,0 +1,158 @@
+#include "figures.hpp"
+
+#include <filesystem>
+#include <iostream>
+
+#include "common.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/transform_file.hpp"
+
+namespace coreg::cli {
+namespace {
+
+Eigen::Vector3d vec(const nlohmann::json& v, const std::string& where) {
+  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
+    throw InputError(where + ": expected 3 numbers");
+  return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s + ",") {
+    if (c == ',') {
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+PointResults read_point_results(const std::string& path) {
+  PointResults r;
+  r.source = path;
+  r.json = read_json_file(path);
+  if (!r.json.is_object() || !r.json.contains("points") || !r.json["points"].is_array())
+    throw InputError(path, 0, "points",
+                     "missing: expected the JSON of coreg analyze --json (two robots) or coreg "
+                     "compensate --json, version 0.1.0 or later");
+  const auto& pts = r.json["points"];
+  const auto n = static_cast<Eigen::Index>(pts.size());
+  if (n == 0) throw InputError(path, 0, "points", "empty");
+  r.has_after = pts[0].contains("e_after_mm");
+  r.p.resize(3, n);
+  r.e.resize(3, n);
+  if (r.has_after) r.e_after.resize(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto& q = pts[static_cast<std::size_t>(i)];
+    const std::string where = path + ": points[" + std::to_string(i) + "]";
+    if (!q.is_object() || !q.contains("id") || !q.contains("p_T_mm") || !q.contains("e_mm"))
+      throw InputError(where + ": expected id, p_T_mm and e_mm");
+    r.ids.push_back(q["id"].is_string() ? q["id"].get<std::string>() : q["id"].dump());
+    r.p.col(i) = vec(q["p_T_mm"], where + ".p_T_mm");
+    r.e.col(i) = vec(q["e_mm"], where + ".e_mm");
+    if (r.has_after)
+      r.e_after.col(i) = vec(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
+    r.inlier.push_back(q.value("inlier", true));
+  }
+  return r;
+}
+
+void StyleOptions::add_to(CLI::App& cmd) {
+  cmd.add_option("--size", size, "figure size WxH (inches), e.g. 8x6")->capture_default_str();
+  cmd.add_option("--dpi", dpi, "pixels per inch; text and lines scale with it")
+      ->check(CLI::Range(30.0, 1200.0))
+      ->capture_default_str();
+  cmd.add_option("--colormap", colormap, "heat map: viridis, turbo, plasma or jet")
+      ->check(CLI::IsMember({"viridis", "turbo", "plasma", "jet"}))
+      ->capture_default_str();
+  cmd.add_option("--range", range,
+                 "LO:HI: the colour scale of every accuracy map (mm), e.g. 0:8 (default: 0 to "
+                 "the largest value, shared by the before and after maps)");
+  cmd.add_option("--scale", scale,
+                 "drawn line length per mm of deviation (default: a round factor that draws the "
+                 "largest deviation about 1/12 of the workspace)")
+      ->check(CLI::PositiveNumber);
+}
+
+FigureStyle StyleOptions::style() const {
+  FigureStyle s;
+  const auto x = size.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    std::size_t used = 0;
+    s.width_in = std::stod(size.substr(0, x), &used);
+    s.height_in = std::stod(size.substr(x + 1));
+  } catch (const std::exception&) {
+    throw InputError("--size '" + size + "': expected WxH in inches, e.g. 8x6");
+  }
+  if (!(s.width_in >= 2 && s.height_in >= 2 && s.width_in * dpi <= 20000 &&
+        s.height_in * dpi <= 20000))
+    throw InputError("--size '" + size + "': at least 2x2 inches and at most 20000 pixels a side");
+  s.dpi = dpi;
+  s.colormap = parse_colormap(colormap);
+  return s;
+}
+
+std::optional<std::pair<double, double>> StyleOptions::colour_range() const {
+  if (range.empty()) return std::nullopt;
+  const auto c = range.find(':');
+  try {
+    if (c == std::string::npos) throw std::invalid_argument("no colon");
+    const double lo = std::stod(range.substr(0, c)), hi = std::stod(range.substr(c + 1));
+    if (!(hi > lo)) throw std::invalid_argument("empty");
+    return std::make_pair(lo, hi);
+  } catch (const std::exception&) {
+    throw InputError("--range '" + range + "': expected LO:HI in mm with LO < HI, e.g. 0:8");
+  }
+}
+
+std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
+                               const std::string& components, const StyleOptions& st,
+                               const std::string& dir) {
+  std::vector<MapView> vs;
+  std::vector<Component> cs;
+  for (const auto& v : split(views == "all" ? "xy,xz,yz,3d" : views)) vs.push_back(parse_view(v));
+  for (const auto& c : split(components == "all" ? "x,y,z,eps" : components))
+    cs.push_back(parse_component(c));
+  const bool pick = views != "all" && components != "all";
+  const FigureStyle style = st.style();
+  std::vector<MapFile> out;
+  for (Component c : cs)
+    for (MapView v : vs) {
+      if (!visible_in(c, v)) {
+        if (pick)
+          throw InputError("--view " + view_name(v) + " --component " + components + ": the " +
+                           component_name(c) + " lines are perpendicular to that view");
+        continue;
+      }
+      MapSettings ms;
+      ms.view = v;
+      ms.component = c;
+      ms.range = st.colour_range();
+      if (!ms.range) {
+        double hi = map_values(r.e, c).maxCoeff();
+        if (r.has_after) hi = std::max(hi, map_values(r.e_after, c).maxCoeff());
+        ms.range = std::make_pair(0.0, hi);
+      }
+      // One line scale for before and after, from the larger deviations.
+      ms.scale = st.scale > 0 ? st.scale : auto_map_scale(r.p, r.e, c, v);
+      for (int after = 0; after < (r.has_after ? 2 : 1); ++after) {
+        MapFile f;
+        f.file = "map_" + component_name(c) + "_" + view_name(v) + (after ? "_after" : "_before") +
+                 ".png";
+        ms.title = component_name(c) + (after ? "' after compensation" : " before compensation");
+        f.title = ms.title;
+        f.layout = render_map(r.p, after ? r.e_after : r.e, ms, style,
+                              (std::filesystem::path(dir) / f.file).string());
+        out.push_back(f);
+      }
+    }
+  return out;
+}
+
+}  // namespace coreg::cli

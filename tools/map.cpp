@@ -1,0 +1,64 @@
+// coreg map: the accuracy maps of the paper's Figure 8 from an analysis or a compensation.
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "common.hpp"
+#include "coreg/io/error.hpp"
+#include "figures.hpp"
+
+namespace coreg::cli {
+namespace {
+
+struct MapOptions {
+  std::string compensation, analysis, output, view = "all", component = "all";
+  StyleOptions style;
+};
+
+int run(const MapOptions& o) {
+  if (o.compensation.empty() == o.analysis.empty())
+    throw InputError("give one of --compensation (before and after) or --analysis (before)");
+  const PointResults r = read_point_results(o.compensation.empty() ? o.analysis : o.compensation);
+  if (!o.compensation.empty() && !r.has_after)
+    throw InputError(o.compensation, 0, "points",
+                     "no e_after_mm: this is an analysis; pass it with --analysis");
+  o.style.style();  // bad flags fail before anything is made
+  o.style.colour_range();
+  make_output_folder(o.output);
+  const auto maps = draw_maps(r, o.view, o.component, o.style, o.output);
+  for (const auto& m : maps)
+    std::cerr << "wrote " << (std::filesystem::path(o.output) / m.file).string() << "\n";
+  return kOk;
+}
+
+}  // namespace
+
+Runner add_map(CLI::App& app) {
+  auto o = std::make_shared<MapOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "map",
+      "Accuracy maps (the paper's Figure 8): every measurement point with a line along one\n"
+      "deviation component (x_e, y_e, z_e; eps: the whole vector e), its length the deviation\n"
+      "times a scale printed on the image, coloured by a heat map of the absolute value, with a\n"
+      "colour bar in mm. PNG files map_<component>_<view>_before.png (and _after.png for a\n"
+      "compensation; before and after share one colour range and one line scale).");
+  cmd->add_option("--compensation", o->compensation, "the JSON of coreg compensate --json")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--analysis", o->analysis,
+                  "the JSON of coreg analyze --json (two robots): before compensation only")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--view", o->view,
+                  "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all")
+      ->capture_default_str();
+  cmd->add_option("--component", o->component,
+                  "x, y, z, eps, a comma list, or all (views that "
+                  "cannot show a component's lines are skipped)")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", o->output, "the folder for the PNG files (created if missing)")
+      ->required();
+  o->style.add_to(*cmd);
+  return [o]() { return run(*o); };
+}
+
+}  // namespace coreg::cli

@@ -1,0 +1,607 @@
+#include "coreg/viz/figures.hpp"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+
+#include "canvas.hpp"
+#include "coreg/io/error.hpp"
+
+namespace coreg {
+namespace {
+
+using viz::Anchor;
+using viz::Canvas;
+
+constexpr double kPi = 3.14159265358979323846;
+const Rgb kBlack{0, 0, 0}, kGrey{110, 110, 110}, kLight{215, 215, 215}, kAxis{60, 60, 60};
+const Rgb kBefore{31, 119, 180}, kAfter{255, 127, 14};  // blue, orange
+const double kTitlePt = 13, kLabelPt = 10, kTickPt = 8.5, kNotePt = 8;
+
+// Oblique view: azimuth -60 deg from x toward y, elevation 25 deg.
+const double kAz = -60 * kPi / 180, kEl = 25 * kPi / 180;
+
+void view_basis(MapView v, Eigen::Vector3d& u, Eigen::Vector3d& w) {
+  switch (v) {
+    case MapView::XY:
+      u = {1, 0, 0}, w = {0, 1, 0};
+      return;
+    case MapView::XZ:
+      u = {1, 0, 0}, w = {0, 0, 1};
+      return;
+    case MapView::YZ:
+      u = {0, 1, 0}, w = {0, 0, 1};
+      return;
+    case MapView::Oblique:
+      u = {-std::sin(kAz), std::cos(kAz), 0};
+      w = {-std::sin(kEl) * std::cos(kAz), -std::sin(kEl) * std::sin(kAz), std::cos(kEl)};
+      return;
+  }
+}
+
+const char* axis_name(const Eigen::Vector3d& a) {
+  return a.x() == 1 ? "x" : a.y() == 1 ? "y" : "z";
+}
+
+Eigen::Matrix3Xd line_vectors(const Eigen::Matrix3Xd& e, Component c) {
+  if (c == Component::Eps) return e;
+  Eigen::Matrix3Xd l = Eigen::Matrix3Xd::Zero(3, e.cols());
+  const int k = static_cast<int>(c);
+  l.row(k) = e.row(k);
+  return l;
+}
+
+// A plot area with data ranges mapped to it, axes, ticks and labels.
+struct Axes {
+  PixelBox box;
+  double u0 = 0, u1 = 1, v0 = 0, v1 = 1;
+  cv::Point2d px(double u, double v) const {
+    return {box.x0 + (u - u0) / (u1 - u0) * (box.x1 - box.x0),
+            box.y1 - (v - v0) / (v1 - v0) * (box.y1 - box.y0)};
+  }
+};
+
+void draw_axes(Canvas& c, const Axes& a, const std::string& ulabel, const std::string& vlabel,
+               bool uticks = true, int vticks = 6) {
+  c.rect(a.box, kAxis, 0.8);
+  const double tick = 3 * c.pt();
+  if (uticks) {
+    const auto tu = viz::nice_ticks(a.u0, a.u1, 7);
+    const double su = tu.size() > 1 ? tu[1] - tu[0] : 1;
+    for (double u : tu) {
+      const cv::Point2d p = a.px(u, a.v0);
+      c.line(p, {p.x, p.y - tick}, kAxis, 0.8);
+      c.text(viz::tick_label(u, su), p.x, p.y + 2 * c.pt(), kTickPt, Anchor::Middle, Anchor::Start);
+    }
+  }
+  const auto tv = viz::nice_ticks(a.v0, a.v1, vticks);
+  const double sv = tv.size() > 1 ? tv[1] - tv[0] : 1;
+  int widest = 0;
+  for (double v : tv) {
+    const cv::Point2d p = a.px(a.u0, v);
+    c.line(p, {p.x + tick, p.y}, kAxis, 0.8);
+    const PixelBox b =
+        c.text(viz::tick_label(v, sv), p.x - 3 * c.pt(), p.y, kTickPt, Anchor::End, Anchor::Middle);
+    widest = std::max(widest, b.x1 - b.x0);
+  }
+  if (!ulabel.empty())
+    c.text(ulabel, (a.box.x0 + a.box.x1) / 2.0,
+           a.box.y1 + 4 * c.pt() + c.text_size("0", kTickPt).height, kLabelPt, Anchor::Middle,
+           Anchor::Start);
+  if (!vlabel.empty())
+    c.text(vlabel, a.box.x0 - 6 * c.pt() - widest, (a.box.y0 + a.box.y1) / 2.0, kLabelPt,
+           Anchor::End, Anchor::Middle, kBlack, true);
+}
+
+void draw_colorbar(Canvas& c, const PixelBox& b, ColorMapKind cm, double lo, double hi,
+                   const std::string& label) {
+  for (int y = b.y0; y < b.y1; ++y) {
+    const double t = b.y1 - 1 == b.y0 ? 0.0 : static_cast<double>(b.y1 - 1 - y) / (b.y1 - 1 - b.y0);
+    const Rgb col = colormap(cm, t);
+    for (int x = b.x0; x < b.x1; ++x) c.set(x, y, col);
+  }
+  c.rect({b.x0 - 1, b.y0 - 1, b.x1 + 1, b.y1 + 1}, kAxis, 0.6);
+  const auto ticks = viz::nice_ticks(lo, hi, 6);
+  const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : 1;
+  int widest = 0;
+  for (double v : ticks) {
+    const double y = b.y1 - 1 - (hi > lo ? (v - lo) / (hi - lo) : 0) * (b.y1 - 1 - b.y0);
+    c.line({static_cast<double>(b.x1), y}, {b.x1 + 3 * c.pt(), y}, kAxis, 0.8);
+    const PixelBox tb = c.text(viz::tick_label(v, step), b.x1 + 5 * c.pt(), y, kTickPt,
+                               Anchor::Start, Anchor::Middle);
+    widest = std::max(widest, tb.x1 - tb.x0);
+  }
+  c.text(label, b.x1 + 8 * c.pt() + widest, (b.y0 + b.y1) / 2.0, kLabelPt, Anchor::Start,
+         Anchor::Middle, kBlack, true);
+  c.layout.colorbar = b;
+  c.layout.range_lo = lo;
+  c.layout.range_hi = hi;
+}
+
+double nice_round(double v) {  // 1, 2, 5 x 10^k nearest below v
+  if (!(v > 0)) return 1;
+  const double mag = std::pow(10.0, std::floor(std::log10(v)));
+  for (double m : {5.0, 2.0, 1.0})
+    if (m * mag <= v) return m * mag;
+  return mag;
+}
+
+// "before" and "after" side by side, right-aligned just above a plot area's top edge.
+void legend(Canvas& c, int right, int top, bool after, double width_pt) {
+  const double y = top - 7 * c.pt();
+  double x = right - (after ? 110 : 52) * c.pt();
+  c.line({x, y}, {x + 14 * c.pt(), y}, kBefore, width_pt);
+  c.text("before", x + 18 * c.pt(), y, kTickPt, Anchor::Start, Anchor::Middle);
+  if (!after) return;
+  x += 60 * c.pt();
+  c.line({x, y}, {x + 14 * c.pt(), y}, kAfter, width_pt);
+  c.text("after", x + 18 * c.pt(), y, kTickPt, Anchor::Start, Anchor::Middle);
+}
+
+// Centred lines that fit the canvas width: the font shrinks down to 70 % of its size, then the
+// text wraps at blanks. Returns the bottom of the last line.
+double centred(Canvas& c, const std::string& t, double y, double size_pt, const Rgb& col) {
+  const double room = c.width() - 12 * c.pt();
+  double size = size_pt;
+  while (size > 0.7 * size_pt && c.text_size(t, size).width > room) size -= 0.25;
+  std::vector<std::string> lines;
+  std::string cur;
+  std::size_t i = 0;
+  while (i <= t.size()) {
+    const std::size_t j = std::min(t.find(' ', i), t.size());
+    const std::string word = t.substr(i, j - i);
+    const std::string next = cur.empty() ? word : cur + " " + word;
+    if (!cur.empty() && c.text_size(next, size).width > room) {
+      lines.push_back(cur);
+      cur = word;
+    } else {
+      cur = next;
+    }
+    i = j + 1;
+  }
+  if (!cur.empty()) lines.push_back(cur);
+  for (const auto& l : lines)
+    y = c.text(l, c.width() / 2.0, y, size, Anchor::Middle, Anchor::Start, col).y1 + 1.5 * c.pt();
+  return y;
+}
+
+double title(Canvas& c, const std::string& t, const std::string& sub) {
+  double y = centred(c, t, 6 * c.pt(), kTitlePt, kBlack);
+  if (!sub.empty()) y = centred(c, sub, y + 1.5 * c.pt(), kNotePt, kGrey);
+  return y;
+}
+
+// Room for tick labels and axis labels, in pixels.
+struct Room {
+  double tick_h, tick_w, label_h;
+  explicit Room(const Canvas& c)
+      : tick_h(c.text_size("0", kTickPt).height),
+        tick_w(c.text_size("-0000", kTickPt).width),
+        label_h(c.text_size("x (mm)", kLabelPt).height) {}
+  double left(const Canvas& c) const { return tick_w + label_h + 14 * c.pt(); }
+  double below(const Canvas& c, bool label) const {
+    return tick_h + (label ? label_h + 4 * c.pt() : 0) + 10 * c.pt();
+  }
+  /// The colour bar's block at the right: the bar, its tick labels and its label.
+  double bar_block(const Canvas& c) const {
+    return 10 * c.pt() + 8 * c.pt() + c.text_size("00.00", kTickPt).width + label_h + 8 * c.pt();
+  }
+};
+
+}  // namespace
+
+int FigureStyle::width_px() const {
+  return static_cast<int>(std::lround(width_in * dpi));
+}
+int FigureStyle::height_px() const {
+  return static_cast<int>(std::lround(height_in * dpi));
+}
+
+ColorMapKind parse_colormap(const std::string& n) {
+  if (n == "viridis") return ColorMapKind::Viridis;
+  if (n == "turbo") return ColorMapKind::Turbo;
+  if (n == "plasma") return ColorMapKind::Plasma;
+  if (n == "jet") return ColorMapKind::Jet;
+  throw InputError("colour map '" + n + "': expected viridis, turbo, plasma or jet");
+}
+
+std::string colormap_name(ColorMapKind k) {
+  switch (k) {
+    case ColorMapKind::Viridis:
+      return "viridis";
+    case ColorMapKind::Turbo:
+      return "turbo";
+    case ColorMapKind::Plasma:
+      return "plasma";
+    case ColorMapKind::Jet:
+      return "jet";
+  }
+  return "?";
+}
+
+Rgb colormap(ColorMapKind k, double t) {
+  static cv::Mat tables[4];
+  const int i = static_cast<int>(k);
+  if (tables[i].empty()) {
+    cv::Mat ramp(256, 1, CV_8UC1);
+    for (int r = 0; r < 256; ++r) ramp.at<unsigned char>(r) = static_cast<unsigned char>(r);
+    const int cvmap[4] = {cv::COLORMAP_VIRIDIS, cv::COLORMAP_TURBO, cv::COLORMAP_PLASMA,
+                          cv::COLORMAP_JET};
+    cv::applyColorMap(ramp, tables[i], cvmap[i]);
+  }
+  const double c = std::isfinite(t) ? std::clamp(t, 0.0, 1.0) : 0.0;
+  const cv::Vec3b v = tables[i].at<cv::Vec3b>(static_cast<int>(std::lround(c * 255)));
+  return {v[2], v[1], v[0]};
+}
+
+MapView parse_view(const std::string& s) {
+  if (s == "xy") return MapView::XY;
+  if (s == "xz") return MapView::XZ;
+  if (s == "yz") return MapView::YZ;
+  if (s == "3d") return MapView::Oblique;
+  throw InputError("view '" + s + "': expected xy, xz, yz or 3d");
+}
+Component parse_component(const std::string& s) {
+  if (s == "x") return Component::X;
+  if (s == "y") return Component::Y;
+  if (s == "z") return Component::Z;
+  if (s == "eps") return Component::Eps;
+  throw InputError("component '" + s + "': expected x, y, z or eps");
+}
+std::string view_name(MapView v) {
+  const char* n[] = {"xy", "xz", "yz", "3d"};
+  return n[static_cast<int>(v)];
+}
+std::string component_name(Component c) {
+  const char* n[] = {"x_e", "y_e", "z_e", "eps"};
+  return n[static_cast<int>(c)];
+}
+
+bool visible_in(Component c, MapView v) {
+  if (c == Component::Eps || v == MapView::Oblique) return true;
+  Eigen::Vector3d u, w;
+  view_basis(v, u, w);
+  const int k = static_cast<int>(c);
+  return u[k] != 0 || w[k] != 0;
+}
+
+Eigen::VectorXd map_values(const Eigen::Matrix3Xd& e, Component c) {
+  if (c == Component::Eps) return e.colwise().norm().transpose();
+  return e.row(static_cast<int>(c)).cwiseAbs().transpose();
+}
+
+double auto_map_scale(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& e, Component c,
+                      MapView v) {
+  Eigen::Vector3d u, w;
+  view_basis(v, u, w);
+  if (points.cols() == 0) return 1;
+  const Eigen::VectorXd pu = points.transpose() * u, pw = points.transpose() * w;
+  const double extent = std::max(pu.maxCoeff() - pu.minCoeff(), pw.maxCoeff() - pw.minCoeff());
+  const double vmax = map_values(e, c).maxCoeff();
+  if (!(vmax > 0) || !(extent > 0)) return 1;
+  const double want = extent / 10.0 / vmax;
+  double best = 1, err = 1e300;
+  const double mag = std::pow(10.0, std::floor(std::log10(want)));
+  for (double m : {1.0, 2.0, 5.0, 10.0}) {
+    const double e2 = std::abs(std::log(m * mag / want));
+    if (e2 < err) best = m * mag, err = e2;
+  }
+  return best;
+}
+
+FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& e,
+                        const MapSettings& s, const FigureStyle& style, const std::string& png) {
+  if (!visible_in(s.component, s.view))
+    throw InputError("the " + component_name(s.component) + " lines are perpendicular to the " +
+                     view_name(s.view) + " view: pick another view");
+  if (points.cols() == 0 || points.cols() != e.cols())
+    throw InputError("a map needs points and one deviation per point");
+  Canvas c(style);
+  Eigen::Vector3d u, w;
+  view_basis(s.view, u, w);
+  const double scale = s.scale > 0 ? s.scale : auto_map_scale(points, e, s.component, s.view);
+  const Eigen::VectorXd val = map_values(e, s.component);
+  double lo = 0, hi = val.maxCoeff();
+  if (s.range) std::tie(lo, hi) = *s.range;
+  if (!(hi > lo)) hi = lo + 1e-3;
+  const Eigen::Matrix3Xd L = line_vectors(e, s.component) * scale;
+  // Bounds in the view: the points, widened by the longest line the colour range allows, so
+  // that maps with the same points, scale and range have the same geometry (before | after).
+  const Eigen::Matrix3Xd ends = points + L;
+  double u0 = 1e300, u1 = -1e300, v0 = 1e300, v1 = -1e300;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double a = u.dot(points.col(i)), b = w.dot(points.col(i));
+    u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
+  }
+  const double reach = scale * std::max({std::abs(hi), std::abs(lo), val.maxCoeff()});
+  u0 -= reach, u1 += reach, v0 -= reach, v1 += reach;
+  if (s.view == MapView::Oblique) {  // the bounding box drawn as depth cue
+    const Eigen::Vector3d a = points.rowwise().minCoeff(), b = points.rowwise().maxCoeff();
+    for (int m = 0; m < 8; ++m) {
+      const Eigen::Vector3d q((m & 1) ? b.x() : a.x(), (m & 2) ? b.y() : a.y(),
+                              (m & 4) ? b.z() : a.z());
+      u0 = std::min(u0, u.dot(q)), u1 = std::max(u1, u.dot(q));
+      v0 = std::min(v0, w.dot(q)), v1 = std::max(v1, w.dot(q));
+    }
+  }
+  const double pad = 0.05 * std::max({u1 - u0, v1 - v0, 1.0});
+  u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
+  // Title first: the plot area starts below it.
+  const std::string comp = component_name(s.component);
+  const bool oblique = s.view == MapView::Oblique;
+  const std::string view = oblique ? "oblique view (azimuth -60 deg, elevation 25 deg)"
+                                   : "view " + view_name(s.view) + " (frame B_T)";
+  const std::string factor = viz::tick_label(scale, nice_round(scale) < 1 ? scale : 1);
+  const std::string what =
+      s.component == Component::Eps
+          ? std::string("the deviation vector")
+          : comp + " along " + std::string(1, "xyz"[static_cast<int>(s.component)]);
+  const std::string coloured = s.component == Component::Eps ? comp : "|" + comp + "|";
+  const double title_bottom =
+      title(c, (s.title.empty() ? comp : s.title) + ", " + view,
+            "line = " + what + " x " + factor + " (1 mm drawn as " + factor +
+                " mm); colour = " + coloured + ", " + colormap_name(style.colormap) + "; " +
+                std::to_string(points.cols()) + " points");
+  // Plot area: equal scale in both directions, room for ticks, labels and the colour bar.
+  const int W = c.width(), H = c.height();
+  const Room room(c);
+  const double bar_x0 = W - room.bar_block(c);
+  const double top = title_bottom + 10 * c.pt(), bottom = H - room.below(c, !oblique),
+               left = oblique ? 8 * c.pt() : room.left(c), right = bar_x0 - 14 * c.pt();
+  const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
+  const double cx = (left + right) / 2, cy = (top + bottom) / 2;
+  const double um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
+  Axes ax;
+  ax.box = {static_cast<int>(std::lround(cx - k * (um - u0))),
+            static_cast<int>(std::lround(cy - k * (v1 - vm))),
+            static_cast<int>(std::lround(cx + k * (u1 - um))),
+            static_cast<int>(std::lround(cy + k * (vm - v0)))};
+  ax.u0 = um - (cx - ax.box.x0) / k, ax.u1 = um + (ax.box.x1 - cx) / k;
+  ax.v0 = vm - (ax.box.y1 - cy) / k, ax.v1 = vm + (cy - ax.box.y0) / k;
+  c.layout.plot = ax.box;
+  // pixel = projection * (p, 1)
+  Eigen::Matrix<double, 2, 4> P;
+  P.block<1, 3>(0, 0) = k * u.transpose();
+  P(0, 3) = cx - k * um;
+  P.block<1, 3>(1, 0) = -k * w.transpose();
+  P(1, 3) = cy + k * vm;
+  c.layout.projection = P;
+  c.layout.scale = scale;
+  auto px = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector2d q = P * p.homogeneous();
+    return cv::Point2d(q.x(), q.y());
+  };
+  if (oblique) {
+    c.rect(ax.box, kAxis, 0.8);
+    // The points' bounding box as depth cue.
+    const Eigen::Vector3d a = points.rowwise().minCoeff(), b = points.rowwise().maxCoeff();
+    for (int m = 0; m < 8; ++m)
+      for (int d = 0; d < 3; ++d)
+        if (!(m & (1 << d))) {
+          Eigen::Vector3d p, q;
+          for (int j = 0; j < 3; ++j) p[j] = (m & (1 << j)) ? b[j] : a[j];
+          q = p;
+          q[d] = b[d];
+          c.line(px(p), px(q), kLight, 0.6);
+        }
+    // Axes triad at the bottom left of the plot area.
+    const cv::Point2d o(ax.box.x0 + 28 * c.pt(), ax.box.y1 - 28 * c.pt());
+    const char* names[3] = {"x", "y", "z"};
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d d = Eigen::Vector3d::Unit(j);
+      const cv::Point2d t(o.x + 18 * c.pt() * u.dot(d), o.y - 18 * c.pt() * w.dot(d));
+      c.line(o, t, kAxis, 1.0);
+      c.text(names[j], t.x + 2 * c.pt() * (t.x >= o.x ? 1 : -1), t.y, kTickPt,
+             t.x >= o.x ? Anchor::Start : Anchor::End, Anchor::Middle);
+    }
+  } else {
+    draw_axes(c, ax, std::string(axis_name(u)) + " (mm, B_T)",
+              std::string(axis_name(w)) + " (mm, B_T)");
+  }
+  // Points, then lines from the smallest value up, so that the largest stay on top.
+  for (Eigen::Index i = 0; i < points.cols(); ++i) c.dot(px(points.col(i)), 1.3, kGrey);
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(points.cols()));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Eigen::Index a, Eigen::Index b) { return val[a] < val[b]; });
+  for (Eigen::Index i : order)
+    c.line(px(points.col(i)), px(ends.col(i)), colormap(style.colormap, (val[i] - lo) / (hi - lo)),
+           1.4);
+  draw_colorbar(c,
+                {static_cast<int>(std::lround(bar_x0)), ax.box.y0,
+                 static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), ax.box.y1},
+                style.colormap, lo, hi, coloured + " (mm)");
+  c.save(png);
+  return c.layout;
+}
+
+FigureLayout render_per_point(const Eigen::Matrix3Xd& before, const Eigen::Matrix3Xd* after,
+                              const std::string& t, const FigureStyle& style,
+                              const std::string& png) {
+  const Eigen::Index n = before.cols();
+  if (n == 0) throw InputError("no points to plot");
+  Canvas c(style);
+  const int W = c.width(), H = c.height();
+  const double title_bottom = title(
+      c, t,
+      std::string("per point in path order") + (after ? "; before and after compensation" : ""));
+  const Room room(c);
+  const double top = title_bottom + 14 * c.pt(), bottom = H - room.below(c, true),
+               left = room.left(c), right = W - 8 * c.pt();
+  const double gap = 0.035 * H, ph = (bottom - top - 3 * gap) / 4;
+  for (int k = 0; k < 4; ++k) {
+    const auto comp = static_cast<Component>(k);
+    auto series = [&](const Eigen::Matrix3Xd& e) {
+      Eigen::VectorXd v = comp == Component::Eps ? Eigen::VectorXd(e.colwise().norm().transpose())
+                                                 : Eigen::VectorXd(e.row(k).transpose());
+      return v;
+    };
+    const Eigen::VectorXd b = series(before);
+    double lo = b.minCoeff(), hi = b.maxCoeff();
+    Eigen::VectorXd a;
+    if (after) {
+      a = series(*after);
+      lo = std::min(lo, a.minCoeff()), hi = std::max(hi, a.maxCoeff());
+    }
+    const double pad = 0.08 * std::max(hi - lo, 1e-3);
+    Axes ax;
+    ax.box = {static_cast<int>(left), static_cast<int>(top + k * (ph + gap)),
+              static_cast<int>(right), static_cast<int>(top + k * (ph + gap) + ph)};
+    ax.u0 = 0.5, ax.u1 = static_cast<double>(n) + 0.5, ax.v0 = lo - pad, ax.v1 = hi + pad;
+    if (k == 0) c.layout.plot = ax.box;
+    draw_axes(c, ax, k == 3 ? "point index" : "", component_name(comp) + " (mm)");
+    if (ax.v0 < 0 && ax.v1 > 0) c.line(ax.px(ax.u0, 0), ax.px(ax.u1, 0), kLight, 0.6);
+    auto plot = [&](const Eigen::VectorXd& v, const Rgb& col) {
+      std::vector<cv::Point2d> p;
+      for (Eigen::Index i = 0; i < n; ++i) p.push_back(ax.px(static_cast<double>(i + 1), v[i]));
+      c.polyline(p, col, 0.8);
+    };
+    plot(b, kBefore);
+    if (after) plot(a, kAfter);
+    if (k == 0) legend(c, ax.box.x1, ax.box.y0, after != nullptr, 1.5);
+  }
+  c.save(png);
+  return c.layout;
+}
+
+BoxStats box_stats(std::vector<double> v) {
+  BoxStats b;
+  if (v.empty()) return b;
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) {
+    const double h = (static_cast<double>(v.size()) - 1) * p;
+    const auto i = static_cast<std::size_t>(std::floor(h));
+    const double f = h - static_cast<double>(i);
+    return i + 1 < v.size() ? v[i] + f * (v[i + 1] - v[i]) : v[i];
+  };
+  b.q1 = q(0.25), b.median = q(0.5), b.q3 = q(0.75);
+  const double iqr = b.q3 - b.q1, lo = b.q1 - 1.5 * iqr, hi = b.q3 + 1.5 * iqr;
+  b.whisker_lo = b.q1, b.whisker_hi = b.q3;
+  bool first = true;
+  for (double x : v) {
+    if (x < lo || x > hi) {
+      b.outliers.push_back(x);
+      continue;
+    }
+    if (first) b.whisker_lo = x, first = false;
+    b.whisker_hi = x;
+  }
+  return b;
+}
+
+FigureLayout render_boxplot(const Eigen::Matrix3Xd& before, const Eigen::Matrix3Xd* after,
+                            const std::string& t, const FigureStyle& style,
+                            const std::string& png) {
+  if (before.cols() == 0) throw InputError("no points to plot");
+  Canvas c(style);
+  const int W = c.width(), H = c.height();
+  const double title_bottom = title(
+      c, t,
+      "boxes: quartiles (linear interpolation), median; whiskers: the extreme data within 1.5 "
+      "IQR; dots: beyond");
+  auto values = [](const Eigen::Matrix3Xd& e, int k) {
+    std::vector<double> v;
+    for (Eigen::Index i = 0; i < e.cols(); ++i) v.push_back(k == 3 ? e.col(i).norm() : e(k, i));
+    return v;
+  };
+  double lo = 1e300, hi = -1e300;
+  for (const Eigen::Matrix3Xd* e : {&before, after})
+    if (e) {
+      lo = std::min({lo, e->minCoeff(), 0.0});
+      hi = std::max({hi, e->maxCoeff(), e->colwise().norm().maxCoeff()});
+    }
+  const double pad = 0.06 * (hi - lo + 1e-3);
+  Axes ax;
+  const Room room(c);
+  ax.box = {static_cast<int>(room.left(c)), static_cast<int>(title_bottom + 14 * c.pt()),
+            static_cast<int>(W - 8 * c.pt()), static_cast<int>(H - room.label_h - 12 * c.pt())};
+  ax.u0 = 0, ax.u1 = 4, ax.v0 = lo - pad, ax.v1 = hi + pad;
+  c.layout.plot = ax.box;
+  draw_axes(c, ax, "", "deviation (mm)", false, 10);
+  if (ax.v0 < 0 && ax.v1 > 0) c.line(ax.px(0, 0), ax.px(4, 0), kLight, 0.6);
+  for (int k = 0; k < 4; ++k) {
+    c.text(component_name(static_cast<Component>(k)), ax.px(k + 0.5, ax.v0).x,
+           ax.box.y1 + 4 * c.pt(), kLabelPt, Anchor::Middle, Anchor::Start);
+    for (int which = 0; which < (after ? 2 : 1); ++which) {
+      const BoxStats b = box_stats(values(which ? *after : before, k));
+      const double xc = k + (after ? (which ? 0.68 : 0.32) : 0.5), hw = after ? 0.13 : 0.2;
+      const Rgb col = which ? kAfter : kBefore;
+      const cv::Point2d p1 = ax.px(xc - hw, b.q3), p2 = ax.px(xc + hw, b.q1);
+      c.rect({static_cast<int>(p1.x), static_cast<int>(p1.y), static_cast<int>(p2.x) + 1,
+              static_cast<int>(p2.y) + 1},
+             col, 1.2);
+      c.line(ax.px(xc - hw, b.median), ax.px(xc + hw, b.median), col, 1.8);
+      c.line(ax.px(xc, b.q3), ax.px(xc, b.whisker_hi), col, 1.0);
+      c.line(ax.px(xc, b.q1), ax.px(xc, b.whisker_lo), col, 1.0);
+      c.line(ax.px(xc - hw / 2, b.whisker_hi), ax.px(xc + hw / 2, b.whisker_hi), col, 1.0);
+      c.line(ax.px(xc - hw / 2, b.whisker_lo), ax.px(xc + hw / 2, b.whisker_lo), col, 1.0);
+      for (double o : b.outliers) c.dot(ax.px(xc, o), 1.6, col);
+    }
+  }
+  legend(c, ax.box.x1, ax.box.y0, after != nullptr, 3);
+  c.save(png);
+  return c.layout;
+}
+
+FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
+                         const FigureStyle& style, const std::string& png) {
+  if (points.cols() < 2) throw InputError("a path needs at least 2 points");
+  Canvas c(style);
+  Eigen::Vector3d u, w;
+  view_basis(MapView::Oblique, u, w);
+  const int W = c.width(), H = c.height();
+  const double title_bottom =
+      title(c, t,
+            std::to_string(points.cols()) +
+                " points, oblique view (azimuth -60 deg, elevation 25 deg), frame B_T");
+  const Room room(c);
+  const double bar_x0 = W - room.bar_block(c);
+  double u0 = 1e300, u1 = -1e300, v0 = 1e300, v1 = -1e300;
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const double a = u.dot(points.col(i)), b = w.dot(points.col(i));
+    u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
+  }
+  const double pad = 0.06 * std::max({u1 - u0, v1 - v0, 1.0});
+  u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
+  const double top = title_bottom + 10 * c.pt(), bottom = H - 8 * c.pt(), left = 8 * c.pt(),
+               right = bar_x0 - 14 * c.pt();
+  const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
+  const double cx = (left + right) / 2, cy = (top + bottom) / 2, um = (u0 + u1) / 2,
+               vm = (v0 + v1) / 2;
+  auto px = [&](const Eigen::Vector3d& p) {
+    return cv::Point2d(cx + k * (u.dot(p) - um), cy - k * (w.dot(p) - vm));
+  };
+  c.layout.plot = {static_cast<int>(cx - k * (um - u0)), static_cast<int>(cy - k * (v1 - vm)),
+                   static_cast<int>(cx + k * (u1 - um)), static_cast<int>(cy + k * (vm - v0))};
+  c.rect(c.layout.plot, kAxis, 0.8);
+  const auto n = points.cols();
+  for (Eigen::Index i = 1; i < n; ++i)
+    c.line(px(points.col(i - 1)), px(points.col(i)),
+           colormap(style.colormap, static_cast<double>(i) / static_cast<double>(n - 1)), 0.9);
+  for (Eigen::Index i = 0; i < n; ++i) c.dot(px(points.col(i)), 1.1, kGrey);
+  const cv::Point2d s = px(points.col(0)), e = px(points.col(n - 1));
+  c.dot(s, 4, {0, 150, 60});
+  c.square(e, 3.5, {200, 30, 30});
+  c.text("start", s.x + 6 * c.pt(), s.y, kLabelPt, Anchor::Start, Anchor::Middle, {0, 110, 40});
+  c.text("end", e.x + 6 * c.pt(), e.y, kLabelPt, Anchor::Start, Anchor::Middle, {170, 20, 20});
+  const cv::Point2d o(c.layout.plot.x0 + 28 * c.pt(), c.layout.plot.y1 - 28 * c.pt());
+  const char* names[3] = {"x", "y", "z"};
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Vector3d d = Eigen::Vector3d::Unit(j);
+    const cv::Point2d q(o.x + 18 * c.pt() * u.dot(d), o.y - 18 * c.pt() * w.dot(d));
+    c.line(o, q, kAxis, 1.0);
+    c.text(names[j], q.x + 2 * c.pt() * (q.x >= o.x ? 1 : -1), q.y, kTickPt,
+           q.x >= o.x ? Anchor::Start : Anchor::End, Anchor::Middle);
+  }
+  draw_colorbar(c,
+                {static_cast<int>(std::lround(bar_x0)), c.layout.plot.y0,
+                 static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), c.layout.plot.y1},
+                style.colormap, 1, static_cast<double>(n), "point index (path order)");
+  c.save(png);
+  return c.layout;
+}
+
+}  // namespace coreg
