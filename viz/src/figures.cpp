@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
@@ -52,6 +53,53 @@ Eigen::Matrix3Xd line_vectors(const Eigen::Matrix3Xd& e, Component c) {
   const int k = static_cast<int>(c);
   l.row(k) = e.row(k);
   return l;
+}
+
+// The bounding box of a(min) .. b(max) in an oblique view, with ticks in mm on three of its
+// edges: the lowest x and y edges on screen and the leftmost z edge, labels outward.
+void draw_box_axes(Canvas& c, const std::function<cv::Point2d(const Eigen::Vector3d&)>& px,
+                   const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  auto corner = [&](int m) {
+    return Eigen::Vector3d((m & 1) ? b.x() : a.x(), (m & 2) ? b.y() : a.y(),
+                           (m & 4) ? b.z() : a.z());
+  };
+  cv::Point2d centre(0, 0);
+  for (int m = 0; m < 8; ++m) centre += px(corner(m)) * 0.125;
+  for (int d = 0; d < 3; ++d) {
+    int best = -1;
+    double best_key = -1e300;
+    for (int m = 0; m < 8; ++m) {
+      if (m & (1 << d)) continue;
+      Eigen::Vector3d p = corner(m), q = p;
+      q[d] = b[d];
+      c.line(px(p), px(q), kLight, 0.6);
+      const cv::Point2d mid = 0.5 * (px(p) + px(q));
+      const double key = d == 2 ? -mid.x : mid.y;  // z: leftmost; x, y: lowest
+      if (key > best_key) best_key = key, best = m;
+    }
+    if (!(b[d] > a[d])) continue;
+    const Eigen::Vector3d p = corner(best);
+    Eigen::Vector3d q = p;
+    q[d] = b[d];
+    const cv::Point2d mid = 0.5 * (px(p) + px(q));
+    cv::Point2d out = mid - centre;
+    const double len = std::hypot(out.x, out.y);
+    out = len > 0 ? out * (1.0 / len) : cv::Point2d(0, 1);
+    const Anchor ax = out.x > 0.3 ? Anchor::Start : out.x < -0.3 ? Anchor::End : Anchor::Middle;
+    const Anchor ay = out.y > 0.3 ? Anchor::Start : out.y < -0.3 ? Anchor::End : Anchor::Middle;
+    const auto ticks = viz::nice_ticks(a[d], b[d], 4);
+    const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : 1;
+    for (double v : ticks) {
+      Eigen::Vector3d t = p;
+      t[d] = v;
+      const cv::Point2d tp = px(t);
+      c.line(tp, tp + out * (3 * c.pt()), kAxis, 0.8);
+      c.text(viz::tick_label(v, step), tp.x + out.x * 5 * c.pt(), tp.y + out.y * 5 * c.pt(),
+             kTickPt, ax, ay);
+    }
+    const char* names[3] = {"x (mm)", "y (mm)", "z (mm)"};
+    c.text(names[d], mid.x + out.x * 20 * c.pt(), mid.y + out.y * 20 * c.pt(), kLabelPt, ax, ay);
+  }
 }
 
 // A plot area with data ranges mapped to it, axes, ticks and labels.
@@ -327,7 +375,7 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
       v0 = std::min(v0, w.dot(q)), v1 = std::max(v1, w.dot(q));
     }
   }
-  const double pad = 0.05 * std::max({u1 - u0, v1 - v0, 1.0});
+  const double pad = (s.view == MapView::Oblique ? 0.12 : 0.05) * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
   // Title first: the plot area starts below it.
   const std::string comp = component_name(s.component);
@@ -350,7 +398,7 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   const Room room(c);
   const double bar_x0 = W - room.bar_block(c);
   const double top = title_bottom + 10 * c.pt(), bottom = H - room.below(c, !oblique),
-               left = oblique ? 8 * c.pt() : room.left(c), right = bar_x0 - 14 * c.pt();
+               left = room.left(c), right = bar_x0 - 14 * c.pt();
   const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
   const double cx = (left + right) / 2, cy = (top + bottom) / 2;
   const double um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
@@ -376,27 +424,7 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   };
   if (oblique) {
     c.rect(ax.box, kAxis, 0.8);
-    // The points' bounding box as depth cue.
-    const Eigen::Vector3d a = points.rowwise().minCoeff(), b = points.rowwise().maxCoeff();
-    for (int m = 0; m < 8; ++m)
-      for (int d = 0; d < 3; ++d)
-        if (!(m & (1 << d))) {
-          Eigen::Vector3d p, q;
-          for (int j = 0; j < 3; ++j) p[j] = (m & (1 << j)) ? b[j] : a[j];
-          q = p;
-          q[d] = b[d];
-          c.line(px(p), px(q), kLight, 0.6);
-        }
-    // Axes triad at the bottom left of the plot area.
-    const cv::Point2d o(ax.box.x0 + 28 * c.pt(), ax.box.y1 - 28 * c.pt());
-    const char* names[3] = {"x", "y", "z"};
-    for (int j = 0; j < 3; ++j) {
-      const Eigen::Vector3d d = Eigen::Vector3d::Unit(j);
-      const cv::Point2d t(o.x + 18 * c.pt() * u.dot(d), o.y - 18 * c.pt() * w.dot(d));
-      c.line(o, t, kAxis, 1.0);
-      c.text(names[j], t.x + 2 * c.pt() * (t.x >= o.x ? 1 : -1), t.y, kTickPt,
-             t.x >= o.x ? Anchor::Start : Anchor::End, Anchor::Middle);
-    }
+    draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
   } else {
     draw_axes(c, ax, std::string(axis_name(u)) + " (mm, B_T)",
               std::string(axis_name(w)) + " (mm, B_T)");
@@ -564,9 +592,9 @@ FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
     const double a = u.dot(points.col(i)), b = w.dot(points.col(i));
     u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
   }
-  const double pad = 0.06 * std::max({u1 - u0, v1 - v0, 1.0});
+  const double pad = 0.12 * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
-  const double top = title_bottom + 10 * c.pt(), bottom = H - 8 * c.pt(), left = 8 * c.pt(),
+  const double top = title_bottom + 10 * c.pt(), bottom = H - 8 * c.pt(), left = Room(c).left(c),
                right = bar_x0 - 14 * c.pt();
   const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
   const double cx = (left + right) / 2, cy = (top + bottom) / 2, um = (u0 + u1) / 2,
@@ -577,6 +605,7 @@ FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
   c.layout.plot = {static_cast<int>(cx - k * (um - u0)), static_cast<int>(cy - k * (v1 - vm)),
                    static_cast<int>(cx + k * (u1 - um)), static_cast<int>(cy + k * (vm - v0))};
   c.rect(c.layout.plot, kAxis, 0.8);
+  draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
   const auto n = points.cols();
   for (Eigen::Index i = 1; i < n; ++i)
     c.line(px(points.col(i - 1)), px(points.col(i)),
@@ -587,15 +616,6 @@ FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
   c.square(e, 3.5, {200, 30, 30});
   c.text("start", s.x + 6 * c.pt(), s.y, kLabelPt, Anchor::Start, Anchor::Middle, {0, 110, 40});
   c.text("end", e.x + 6 * c.pt(), e.y, kLabelPt, Anchor::Start, Anchor::Middle, {170, 20, 20});
-  const cv::Point2d o(c.layout.plot.x0 + 28 * c.pt(), c.layout.plot.y1 - 28 * c.pt());
-  const char* names[3] = {"x", "y", "z"};
-  for (int j = 0; j < 3; ++j) {
-    const Eigen::Vector3d d = Eigen::Vector3d::Unit(j);
-    const cv::Point2d q(o.x + 18 * c.pt() * u.dot(d), o.y - 18 * c.pt() * w.dot(d));
-    c.line(o, q, kAxis, 1.0);
-    c.text(names[j], q.x + 2 * c.pt() * (q.x >= o.x ? 1 : -1), q.y, kTickPt,
-           q.x >= o.x ? Anchor::Start : Anchor::End, Anchor::Middle);
-  }
   draw_colorbar(c,
                 {static_cast<int>(std::lround(bar_x0)), c.layout.plot.y0,
                  static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), c.layout.plot.y1},
