@@ -145,7 +145,10 @@ std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
         MapFile f;
         f.file = "map_" + component_name(c) + "_" + view_name(v) + (after ? "_after" : "_before") +
                  ".png";
-        ms.title = component_name(c) + (after ? "' after compensation" : " before compensation");
+        ms.after = after != 0;
+        std::string name = component_name(c);
+        if (after) name.insert(c == Component::Eps ? name.size() : 1, "'");
+        ms.title = name + (after ? " after compensation" : " before compensation");
         f.title = ms.title;
         f.layout = render_map(r.p, after ? r.e_after : r.e, ms, style,
                               (std::filesystem::path(dir) / f.file).string());

@@ -378,7 +378,8 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   const double pad = (s.view == MapView::Oblique ? 0.12 : 0.05) * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
   // Title first: the plot area starts below it.
-  const std::string comp = component_name(s.component);
+  std::string comp = component_name(s.component);
+  if (s.after) comp.insert(s.component == Component::Eps ? comp.size() : 1, "'");
   const bool oblique = s.view == MapView::Oblique;
   const std::string view = oblique ? "oblique view (azimuth -60 deg, elevation 25 deg)"
                                    : "view " + view_name(s.view) + " (frame B_T)";

@@ -66,7 +66,8 @@ struct MapSettings {
   Component component = Component::Y;
   std::string title;                               ///< e.g. "y_e before compensation"
   std::optional<std::pair<double, double>> range;  ///< colour range (mm); default 0 .. max |value|
-  double scale = 0;  ///< drawn length per deviation; 0 picks a round factor
+  double scale = 0;    ///< drawn length per deviation; 0 picks a round factor
+  bool after = false;  ///< residuals after compensation: labels read x'_e, ..., eps'
 };
 
 /// The value a point is coloured by: |e_c| for a component, |e| for eps.
