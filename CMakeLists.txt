@@ -33,6 +33,7 @@ add_subdirectory(robot)
 add_subdirectory(grid)
 add_subdirectory(sim)
 add_subdirectory(viz)
+add_subdirectory(calib)
 add_subdirectory(tools)
 
 if(COREG_BUILD_TESTS)

@@ -115,8 +115,13 @@ std::vector<std::string> robot_preset_names() {
 }
 
 Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q) {
+  return link_frame(m, q, 6) * m.flange;
+}
+
+Eigen::Isometry3d link_frame(const RobotModel& m, const Joints& q, int link) {
+  if (link < 1 || link > 6) throw InputError("link_frame: link must be 1..6");
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (std::size_t i = 0; i < 6; ++i) {
+  for (std::size_t i = 0; i < static_cast<std::size_t>(link); ++i) {
     const DhRow& r = m.rows[i];
     const double theta = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
     if (m.convention == DhConvention::Modified)
@@ -124,7 +129,7 @@ Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q) {
     else
       T = T * rz(theta) * tz(r.d_mm) * tx(r.a_mm) * rx(r.alpha_deg * kDeg);
   }
-  return T * m.flange;
+  return T;
 }
 
 JointAxes joint_axes(const RobotModel& m, const Joints& q) {

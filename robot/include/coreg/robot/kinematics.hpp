@@ -70,6 +70,10 @@ struct JointAxes {
 };
 JointAxes joint_axes(const RobotModel& m, const Joints& q_deg);
 
+/// B_T_L: the frame of link `link` (1..6, the DH frame after joint `link`) at configuration q;
+/// a point fixed to that link moves as link_frame(q) * p_local.
+Eigen::Isometry3d link_frame(const RobotModel& m, const Joints& q_deg, int link);
+
 bool within_limits(const RobotModel& m, const Joints& q_deg, double margin_deg = 0);
 
 struct IkSolutions {
