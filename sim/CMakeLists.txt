@@ -1,2 +1,2 @@
 coreg_library(sim SOURCES src/simulate.cpp)
-target_link_libraries(coreg_sim PUBLIC coreg::grid coreg::robot coreg::io)
+target_link_libraries(coreg_sim PUBLIC coreg::grid coreg::calib coreg::robot coreg::io)

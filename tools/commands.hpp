@@ -13,4 +13,5 @@ Runner add_program(CLI::App& app);
 Runner add_simulate(CLI::App& app);
 Runner add_map(CLI::App& app);
 Runner add_report(CLI::App& app);
+Runner add_calibrate(CLI::App& app);
 }  // namespace coreg::cli

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   runners["grid"] = add_grid(app);
   runners["program"] = add_program(app);
   runners["simulate"] = add_simulate(app);
+  runners["calibrate"] = add_calibrate(app);
   runners["analyze"] = add_analyze(app);
   runners["compensate"] = add_compensate(app);
   runners["apply"] = add_apply(app);

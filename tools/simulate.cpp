@@ -21,7 +21,8 @@ namespace coreg::cli {
 namespace {
 
 struct SimulateOptions {
-  std::string cell, plan, output, compensation, true_T_C;
+  std::string cell, plan, output, compensation, true_T_C, plan_cell;
+  bool sweeps = false;
   std::uint64_t seed = 1;
   std::optional<double> tracker_noise, repeatability, outliers;
   bool perfect = false;
@@ -66,8 +67,10 @@ int run(const SimulateOptions& o) {
   if (o.outliers) spec.outlier_fraction = *o.outliers;
   if (!o.true_T_C.empty()) spec.T_C = read_transform(o.true_T_C);
 
+  // The cell the controllers believe (the plan's), and the true one the simulator measures.
+  const Cell believed = o.plan_cell.empty() ? cell : load_cell(o.plan_cell);
   const Plan plan = read_plan(o.plan);
-  check_plan_against_cell(plan, cell, 0.01);
+  check_plan_against_cell(plan, believed, 0.01);
 
   const std::filesystem::path dir(o.output);
   auto file = [&](const std::string& name) { return (dir / name).string(); };
@@ -77,7 +80,8 @@ int run(const SimulateOptions& o) {
   if (!o.compensation.empty())
     for (const char* f : {"tool_compensated.csv", "workpiece_compensated.csv", "closed_loop.json"})
       outputs.push_back(file(f));
-  for (const auto& f : outputs) check_output(f, {o.cell, o.plan, o.compensation, o.true_T_C}, "-o");
+  for (const auto& f : outputs)
+    check_output(f, {o.cell, o.plan, o.compensation, o.true_T_C, o.plan_cell}, "-o");
 
   // The closed loop's input is checked before anything is written.
   std::optional<Eigen::Isometry3d> B_corr;
@@ -93,10 +97,10 @@ int run(const SimulateOptions& o) {
                        "'" + term + "': this compensation is not usable");
     const Eigen::Isometry3d used =
         transform_from_json(j["B_T_T_B_W"], o.compensation + ": B_T_T_B_W");
-    const Eigen::Isometry3d nominal = cell.B_T_T_B_W();
+    const Eigen::Isometry3d nominal = believed.B_T_T_B_W();
     if ((used.matrix() - nominal.matrix()).cwiseAbs().maxCoeff() > 1e-6)
       throw InputError(o.compensation, 0, "B_T_T_B_W",
-                       "differs from the nominal base transform of cell '" + cell.name + "' (" +
+                       "differs from the nominal base transform of cell '" + believed.name + "' (" +
                            pose_line(nominal) + "): was it computed for another cell?");
     B_corr =
         transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
@@ -124,11 +128,11 @@ int run(const SimulateOptions& o) {
       file("workpiece.csv"), ids, m.workpiece_s,
       "workpiece robot reflector, measured by the simulated tracker, frame S, mm; " + origin,
       spec.decimals);
-  write_pretty_json(file("tool_base.json"), transform_to_json(cell.tool.S_T_B));
-  write_pretty_json(file("workpiece_base.json"), transform_to_json(cell.workpiece.S_T_B));
+  write_pretty_json(file("tool_base.json"), transform_to_json(believed.tool.S_T_B));
+  write_pretty_json(file("workpiece_base.json"), transform_to_json(believed.workpiece.S_T_B));
 
-  const Eigen::Isometry3d B = cell.B_T_T_B_W();
-  const Eigen::Isometry3d C_ideal = ideal_C(cell, m);
+  const Eigen::Isometry3d B = believed.B_T_T_B_W();
+  const Eigen::Isometry3d C_ideal = ideal_C(believed, m);
   nlohmann::json j;
   j["generator"] = "coreg simulate";
   j["seed"] = o.seed;
@@ -138,10 +142,11 @@ int run(const SimulateOptions& o) {
   j["simulation"] = simulation_to_json(spec);
   j["T_C_true"] = transform_to_json(spec.T_C);
   j["B_T_T_B_W_nominal"] = transform_to_json(B);
-  j["B_T_T_B_W_true"] = transform_to_json(B * spec.T_C);
+  j["B_T_T_B_W_true"] = transform_to_json(cell.B_T_T_B_W() * spec.T_C);
+  if (!o.plan_cell.empty()) j["plan_cell"] = believed.name;
   j["S_T_B_T_true"] = transform_to_json(truth.tool.S_T_B);
   j["S_T_B_W_true"] = transform_to_json(truth.workpiece.S_T_B);
-  j["C_true_B_T"] = transform_to_json(B * spec.T_C * B.inverse());
+  j["C_true_B_T"] = transform_to_json(cell.B_T_T_B_W() * spec.T_C * cell.B_T_T_B_W().inverse());
   j["C_ideal_B_T"] = transform_to_json(C_ideal);
   j["T_C_ideal"] = transform_to_json(compensation_from_c(C_ideal, B));
   j["T_C_ideal_note"] =
@@ -174,7 +179,48 @@ int run(const SimulateOptions& o) {
       out << '\n';
     }
   });
-  const DeviationStats before = deviation_stats(deviations_b_t(cell, m));
+  if (o.sweeps) {
+    // The calibration sweeps of both robots (streams 10 and up), and what a perfect
+    // calibration would find from them.
+    const std::filesystem::path sd = dir / "sweeps";
+    make_output_folder(sd.string());
+    std::uint64_t stream = 10;
+    nlohmann::json st;
+    for (Role r : {Role::Tool, Role::Workpiece})
+      for (const SweepSpec& sw : calibration_sweeps()) {
+        const Eigen::Matrix3Xd p = measure_sweep(truth, r, sw, stream++);
+        const std::string name = role_name(r) + "_" + sw.name + ".csv";
+        write_file_atomic((sd / name).string(), [&](std::ostream& out) {
+          out << "# " << role_name(r) << " robot, A" << sw.joint << " sweep ("
+              << (sw.link ? "reflector on link " + std::to_string(sw.link)
+                          : std::string("flange reflector"))
+              << "), measured by the simulated tracker, frame S, mm; " << origin
+              << "\nid,x,y,z,angle_deg\n";
+          for (std::size_t i = 0; i < sw.angles_deg.size(); ++i) {
+            const auto c = static_cast<Eigen::Index>(i);
+            out << sw.name << "_" << i + 1 << ',' << format_fixed(p(0, c), spec.decimals) << ','
+                << format_fixed(p(1, c), spec.decimals) << ','
+                << format_fixed(p(2, c), spec.decimals) << ',' << format_number(sw.angles_deg[i])
+                << '\n';
+          }
+        });
+        if (sw.name == "a5")
+          st[role_name(r)]["reflector_offset_effective_mm"] =
+              effective_reflector_offset(truth, cell, r, sw);
+      }
+    for (Role r : {Role::Tool, Role::Workpiece})
+      st[role_name(r)]["S_T_B_axes"] = transform_to_json(axis_defined_base(truth, cell, r));
+    st["B_T_T_B_W_axes"] = transform_to_json(axis_defined_base(truth, cell, Role::Tool).inverse() *
+                                             axis_defined_base(truth, cell, Role::Workpiece));
+    st["note"] =
+        "what a perfect circle calibration finds: S_T_B_axes maps the nominal A1/A2 axes onto the "
+        "true "
+        "ones; reflector_offset_effective_mm is the true radius about A5 less the nominal "
+        "axis-to-flange "
+        "distance";
+    write_pretty_json((sd / "truth.json").string(), st);
+  }
+  const DeviationStats before = deviation_stats(deviations_b_t(believed, m));
   std::cerr << "simulated " << ids.size() << " points of cell '" << cell.name << "', seed "
             << o.seed << ", " << m.outlier_ids.size() << " outliers; wrote " << o.output << "\n";
   std::cerr << "true T_C (B_W):  " << pose_line(spec.T_C) << "\n";
@@ -188,12 +234,12 @@ int run(const SimulateOptions& o) {
     std::vector<std::string> ids2, skipped;
     std::vector<Joints> qt2, qw2;
     for (const auto& p : plan.points) {
-      const IkSolutions s =
-          inverse_kinematics(cell.workpiece.model, flange_target(cell.workpiece, W_T_T * p.p_b_t),
-                             cell.joint_margin_deg);
+      const IkSolutions s = inverse_kinematics(believed.workpiece.model,
+                                               flange_target(believed.workpiece, W_T_T * p.p_b_t),
+                                               believed.joint_margin_deg);
       auto q = nearest_solution(s, p.workpiece);
       if (q) q = round_joints(*q);
-      if (!q || !within_limits(cell.workpiece.model, *q, cell.joint_margin_deg)) {
+      if (!q || !within_limits(believed.workpiece.model, *q, believed.joint_margin_deg)) {
         skipped.push_back(p.id);
         continue;
       }
@@ -213,7 +259,7 @@ int run(const SimulateOptions& o) {
                      std::filesystem::path(o.compensation).filename().string() +
                      ", measured, frame S, mm; " + origin,
                  spec.decimals);
-    const DeviationStats after = deviation_stats(deviations_b_t(cell, m2));
+    const DeviationStats after = deviation_stats(deviations_b_t(believed, m2));
     nlohmann::json cl;
     cl["compensation"] = std::filesystem::path(o.compensation).filename().string();
     cl["frame"] = "B_T";
@@ -281,6 +327,15 @@ Runner add_simulate(CLI::App& app) {
   cmd->add_flag("--perfect-robots", o->perfect,
                 "robots exactly as their nominal models (no DH, compliance or reflector errors); "
                 "T_C, repeatability, noise and outliers stay");
+  cmd->add_flag(
+      "--sweeps", o->sweeps,
+      "also measure the calibration sweeps of both robots into DIR/sweeps: <robot>_a1.csv "
+      "(a reflector on link 1, A1 -120..120 deg), _a2.csv (on link 2, A2 -150..-30 deg, A1 "
+      "at 0), _a5.csv (the flange reflector, A5 -90..90 deg), every 2 deg at HOME, "
+      "id,x,y,z,angle_deg; and sweeps/truth.json");
+  cmd->add_option("--plan-cell", o->plan_cell,
+                  "the cell the plan was made with, as the controllers believe it (e.g. from "
+                  "coreg calibrate cell); --cell stays the truth measured (default: --cell)");
   cmd->add_option("--true-compensation", o->true_T_C,
                   "a transform file with the true T_C (frame B_W), replacing the cell's")
       ->check(CLI::ExistingFile);

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "coreg/calib/circle.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/transform_file.hpp"
 
@@ -305,6 +306,65 @@ Eigen::Isometry3d ideal_C(const Cell& cell, const Measurement& m) {
   Eigen::Isometry3d C;
   C.matrix() = Eigen::umeyama(src, dst, false);
   return C;
+}
+
+std::vector<SweepSpec> calibration_sweeps() {
+  auto range = [](double a, double b) {
+    std::vector<double> v;
+    for (double x = a; x <= b + 1e-9; x += 2) v.push_back(x);
+    return v;
+  };
+  Joints home;
+  home << 0, -90, 90, 0, 0, 0;
+  SweepSpec a1{"a1", 1, 1, {150, -120, -150}, home, range(-120, 120)};
+  SweepSpec a2{"a2", 2, 2, {250, 60, -150}, home, range(-150, -30)};
+  SweepSpec a5{"a5", 5, 0, Eigen::Vector3d::Zero(), home, range(-90, 90)};
+  return {a1, a2, a5};
+}
+
+Eigen::Matrix3Xd measure_sweep(const TrueCell& t, Role role, const SweepSpec& sw,
+                               std::uint64_t stream) {
+  const TrueRobot& r = t.robot(role);
+  const RobotSimulation& s = t.spec.robot(role);
+  Rng rng(t.seed, stream);
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(sw.angles_deg.size()));
+  for (std::size_t i = 0; i < sw.angles_deg.size(); ++i) {
+    Joints q = sw.q0;
+    q[sw.joint - 1] = sw.angles_deg[i];
+    const Joints ql = q + gravity_deflection(r, s, q);
+    const Eigen::Vector3d p =
+        sw.link == 0 ? Eigen::Vector3d((forward_kinematics(r.model, ql) * r.F_T_R).translation())
+                     : Eigen::Vector3d(link_frame(r.model, ql, sw.link) * sw.local);
+    const Eigen::Vector3d scatter(rng.normal(), rng.normal(), rng.normal());
+    const Eigen::Vector3d noise(rng.normal(), rng.normal(), rng.normal());
+    out.col(static_cast<Eigen::Index>(i)) =
+        r.S_T_B * p + r.S_T_B.linear() * (s.repeatability_mm / kRpPerSigma * scatter) +
+        t.spec.tracker_noise_mm * noise;
+  }
+  return out;
+}
+
+Eigen::Isometry3d axis_defined_base(const TrueCell& t, const Cell& c, Role role) {
+  const TrueRobot& r = t.robot(role);
+  const Joints q = Joints::Zero();  // the A2 axis as it lies with A1 at 0
+  const JointAxes tru = joint_axes(r.model, q), nom = joint_axes(c.robot(role).model, q);
+  const Line3 t1{r.S_T_B * tru.point[0], r.S_T_B.linear() * tru.direction[0]};
+  const Line3 t2{r.S_T_B * tru.point[1], r.S_T_B.linear() * tru.direction[1]};
+  return frame_from_axes(t1, t2) *
+         frame_from_axes({nom.point[0], nom.direction[0]}, {nom.point[1], nom.direction[1]})
+             .inverse();
+}
+
+double effective_reflector_offset(const TrueCell& t, const Cell& c, Role role,
+                                  const SweepSpec& a5) {
+  const TrueRobot& r = t.robot(role);
+  const auto j = static_cast<std::size_t>(a5.joint - 1);
+  const JointAxes tru = joint_axes(r.model, a5.q0);
+  const Eigen::Vector3d p = (tru.flange * r.F_T_R).translation() - tru.point[j];
+  const double radius = (p - p.dot(tru.direction[j]) * tru.direction[j]).norm();
+  const JointAxes nom = joint_axes(c.robot(role).model, a5.q0);
+  const Eigen::Vector3d f = nom.flange.translation() - nom.point[j];
+  return radius - (f - f.dot(nom.direction[j]) * nom.direction[j]).norm();
 }
 
 }  // namespace coreg

@@ -118,4 +118,33 @@ Measurement measure(const TrueCell& t, const std::vector<std::string>& ids,
 /// the rigid part of the robots' own errors.
 Eigen::Isometry3d ideal_C(const Cell& cell, const Measurement& m);
 
+/// A calibration sweep (paper section 4.2): one joint turns through `angles_deg` from the
+/// configuration q0, a reflector on link `link` (at `local` in that link's DH frame) or, for
+/// link 0, the flange reflector, is measured at every angle.
+struct SweepSpec {
+  std::string name;  ///< "a1", "a2", "a5"
+  int joint = 1;     ///< 1-based
+  int link = 1;      ///< 1..6, or 0 for the flange reflector
+  Eigen::Vector3d local = Eigen::Vector3d::Zero();
+  Joints q0 = Joints::Zero();
+  std::vector<double> angles_deg;
+};
+
+/// The sweeps coreg simulate --sweeps measures: A1 from -120 to 120 deg at HOME (a reflector on
+/// the rotating column), A2 from -150 to -30 deg with A1 at 0 (a reflector on the lower arm),
+/// A5 from -90 to 90 deg at HOME (the flange reflector), every 2 deg.
+std::vector<SweepSpec> calibration_sweeps();
+
+/// The sweep as the tracker measures it (S frame, mm), random numbers from `stream`.
+Eigen::Matrix3Xd measure_sweep(const TrueCell& t, Role r, const SweepSpec& s, std::uint64_t stream);
+
+/// The base frame the true robot's A1 and A2 axes define (what a perfect circle calibration
+/// finds): the true axes in S mapped onto the nominal model's axes.
+Eigen::Isometry3d axis_defined_base(const TrueCell& t, const Cell& c, Role r);
+
+/// The reflector offset a perfect A5 sweep finds: the true distance from the swept axis to the
+/// reflector less the nominal model's axis-to-flange distance (the offset the controller's
+/// nominal model needs).
+double effective_reflector_offset(const TrueCell& t, const Cell& c, Role r, const SweepSpec& a5);
+
 }  // namespace coreg
