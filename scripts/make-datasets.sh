@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Writes datasets/paper-cell with coreg's own commands: the plan of the paper cell (Figure 4),
-# both robots' KRL programs, and the simulated tracker measurements (seed 472). A test runs the
-# same commands (tests/test_cli.cpp, TheShippedCellIsWhatTheCommandsWrite) and compares bytes.
+# both robots' KRL programs, and the simulated tracker measurements and calibration sweeps
+# (seed 472). A test runs the same commands (tests/test_cell_cli.cpp,
+# TheShippedCellIsWhatTheCommandsWrite) and compares bytes.
 # Usage: scripts/make-datasets.sh [OUT_DIR]   (default: datasets/paper-cell; needs a build)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -13,4 +14,4 @@ cd "$out"  # relative paths, so that the files name only plan.csv
 "$coreg" grid --cell paper -o plan.csv
 "$coreg" program --plan plan.csv --robot tool --format krl -o programs
 "$coreg" program --plan plan.csv --robot workpiece --format krl -o programs
-"$coreg" simulate --cell paper --plan plan.csv --seed 472 -o .
+"$coreg" simulate --cell paper --plan plan.csv --seed 472 --sweeps -o .

@@ -2,7 +2,8 @@
 # Sets up a fresh Debian 12 machine, builds coreg and runs its main job on the paper cell that
 # ships in datasets/paper-cell: analysis (Table 1), compensation (T_C, Eq. 5, Table 2), the
 # corrected workpiece robot targets (Eq. 6), and the closed loop: the simulated cell measured
-# again with the correction applied, and the report with every figure (out/paper-cell/report/).
+# again with the correction applied, and the report with every figure (out/paper-cell/report/);
+# then the whole paper from the calibration sweeps on (out/paper-cell/calibrated/).
 # Results go to out/paper-cell/ (or the folder given).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -23,3 +24,25 @@ set -x
 "$coreg" simulate --cell paper --plan "$data/plan.csv" --seed 472 \
   --compensation "$out/compensation.json" -o "$out/closed-loop"
 "$coreg" report --compensation "$out/compensation.json" --plan "$data/plan.csv" -o "$out/report"
+# The whole paper end to end (sections 4.2 and 4.3): calibrate both robots' bases and reflectors
+# from the shipped sweeps, Eq. 7, plan and measure again with the calibrated cell (the simulated
+# robots stay the paper cell's), compensate and report.
+cal="$out/calibrated"
+mkdir -p "$cal"
+for r in tool workpiece; do
+  "$coreg" calibrate base --a1 "$data/sweeps/${r}_a1.csv" --a2 "$data/sweeps/${r}_a2.csv" \
+    -o "$cal/${r}_base.json"
+  "$coreg" calibrate reflector --sweep "$data/sweeps/${r}_a5.csv" -o "$cal/${r}_reflector.json"
+done
+"$coreg" calibrate pair --tool "$cal/tool_base.json" --workpiece "$cal/workpiece_base.json" \
+  -o "$cal/B_T_T_B_W.json"
+"$coreg" calibrate cell --cell paper --tool-base "$cal/tool_base.json" \
+  --workpiece-base "$cal/workpiece_base.json" --tool-reflector "$cal/tool_reflector.json" \
+  --workpiece-reflector "$cal/workpiece_reflector.json" -o "$cal/cell.json"
+"$coreg" grid --cell "$cal/cell.json" -o "$cal/plan.csv"
+"$coreg" simulate --cell paper --plan-cell "$cal/cell.json" --plan "$cal/plan.csv" --seed 472 \
+  -o "$cal/measured"
+"$coreg" compensate --tool "$cal/measured/tool.csv" --workpiece "$cal/measured/workpiece.csv" \
+  --tool-base "$cal/tool_base.json" --workpiece-base "$cal/workpiece_base.json" \
+  --method icp --reject median:3 --json "$cal/compensation.json"
+"$coreg" report --compensation "$cal/compensation.json" --plan "$cal/plan.csv" -o "$cal/report"

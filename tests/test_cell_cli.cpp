@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Geometry>
 #include <filesystem>
 
 #include "support/cli.hpp"
@@ -15,8 +16,9 @@ namespace fs = std::filesystem;
 
 class CellCli : public test::FolderTest {
  protected:
-  nlohmann::json json(const std::string& name) const {
-    return nlohmann::json::parse(test::slurp(path(name)));
+  nlohmann::json json(const std::string& name) const { return json_at(path(name)); }
+  static nlohmann::json json_at(const std::string& file) {
+    return nlohmann::json::parse(test::slurp(file));
   }
   void make_plan() {
     const auto r = coreg("grid --cell paper -o plan.csv");
@@ -38,8 +40,9 @@ TEST_F(CellCli, TheShippedCellIsWhatTheCommandsWrite) {
         << rel << " differs: run scripts/make-datasets.sh";
     ++compared;
   }
-  // plan, 2 x (src, dat), tool, workpiece, two bases, truth.json, truth_points.csv
-  EXPECT_EQ(compared, 11u);
+  // plan, 2 x (src, dat), tool, workpiece, two bases, truth.json, truth_points.csv, and the
+  // sweeps: 2 robots x (a1, a2, a5) and their truth.json
+  EXPECT_EQ(compared, 18u);
 }
 
 TEST_F(CellCli, ASeedGivesTheSameBytes) {
@@ -172,6 +175,85 @@ TEST_F(CellCli, BadInputIsNamed) {
   EXPECT_NE(r.err.find("truth.json"), std::string::npos) << r.err;
   EXPECT_EQ(test::slurp(path("truth.json")), T_C);
   EXPECT_FALSE(exists("tool.csv"));
+}
+
+TEST_F(CellCli, TheWholePaperFromTheSweeps) {
+  // Calibrate both robots from the shipped sweeps, Eq. 7, plan and measure with the calibrated
+  // cell, compensate: every step against the simulator's truth.
+  const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/";
+  for (const char* r : {"tool", "workpiece"}) {
+    const std::string R(r);
+    auto run = coreg("calibrate base --a1 " + d + "sweeps/" + R + "_a1.csv --a2 " + d + "sweeps/" +
+                     R + "_a2.csv -o " + R + "_base.json");
+    ASSERT_EQ(run.code, 0) << run.err;
+    run = coreg("calibrate reflector --sweep " + d + "sweeps/" + R + "_a5.csv -o " + R +
+                "_refl.json");
+    ASSERT_EQ(run.code, 0) << run.err;
+  }
+  const auto truth = json_at(d + "sweeps/truth.json");
+  auto pose = [](const nlohmann::json& j) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = j["matrix"][r][c].get<double>();
+    return T;
+  };
+  auto close = [](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double mm, double deg) {
+    return (a.translation() - b.translation()).norm() <= mm &&
+           Eigen::AngleAxisd(a.linear() * b.linear().transpose()).angle() * 180 /
+                   3.14159265358979 <=
+               deg;
+  };
+  for (const char* r : {"tool", "workpiece"}) {
+    EXPECT_TRUE(
+        close(pose(json(std::string(r) + "_base.json")), pose(truth[r]["S_T_B_axes"]), 0.05, 0.005))
+        << r;
+    EXPECT_NEAR(json(std::string(r) + "_refl.json")["offset_mm"].get<double>(),
+                truth[r]["reflector_offset_effective_mm"].get<double>(), 0.01)
+        << r;
+  }
+  auto run =
+      coreg("calibrate pair --tool tool_base.json --workpiece workpiece_base.json -o B.json");
+  ASSERT_EQ(run.code, 0) << run.err;
+  EXPECT_TRUE(close(pose(json("B.json")), pose(truth["B_T_T_B_W_axes"]), 0.1, 0.01));
+  run = coreg(
+      "calibrate cell --cell paper --tool-base tool_base.json --workpiece-base workpiece_base.json "
+      "--tool-reflector tool_refl.json --workpiece-reflector workpiece_refl.json -o cell.json");
+  ASSERT_EQ(run.code, 0) << run.err;
+  ASSERT_EQ(coreg("grid --cell cell.json -o plan.csv").code, 0);
+  run = coreg("simulate --cell paper --plan-cell cell.json --plan plan.csv --seed 9 -o m");
+  ASSERT_EQ(run.code, 0) << run.err;
+  run = coreg(
+      "compensate --tool m/tool.csv --workpiece m/workpiece.csv --tool-base tool_base.json "
+      "--workpiece-base workpiece_base.json --method icp --json comp.json");
+  ASSERT_EQ(run.code, 0) << run.err;
+  // The T_C found equals what an ideal estimator finds from the true positions, with the
+  // calibrated base transform.
+  EXPECT_TRUE(
+      close(pose(json("comp.json")["T_C"]), pose(json("m/truth.json")["T_C_ideal"]), 0.05, 0.002));
+  // With the calibration the base error is mostly gone: the mean eps drops from the
+  // uncalibrated cell's 5.9 mm to the robots' own errors.
+  EXPECT_LT(json("comp.json")["before"]["eps"]["mean"].get<double>(), 2.5);
+}
+
+TEST_F(CellCli, BadSweepsAreNamed) {
+  write("two.csv", "id,x,y,z,angle_deg\na,1,2,3,0\nb,2,3,4,5\n");
+  auto r = coreg("calibrate reflector --sweep two.csv -o out.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("two.csv: 2 points: a circle needs at least 3"), std::string::npos) << r.err;
+  write("line.csv", "id,x,y,z,angle_deg\na,0,0,0,0\nb,1,1,1,5\nc,2,2,2,10\nd,3,3,3,15\n");
+  r = coreg("calibrate base --a1 line.csv --a2 line.csv -o out.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("A1 sweep: the points lie on a line: no circle"), std::string::npos)
+      << r.err;
+  write("noangle.csv", "id,x,y,z\na,100,0,0\nb,0,100,0\nc,-100,0,0\n");
+  r = coreg("calibrate base --a1 noangle.csv --a2 noangle.csv -o out.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("angle_deg"), std::string::npos) << r.err;
+  write("bad.csv", "id,x,y,z,angle_deg\na,100,0,0,0\nb,0,1x0,0,90\nc,-100,0,0,180\n");
+  r = coreg("calibrate reflector --sweep bad.csv -o out.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.csv:3: field 'y'"), std::string::npos) << r.err;
+  EXPECT_FALSE(exists("out.json"));
 }
 
 TEST_F(CellCli, EveryFlagIsInTheHelp) {
