@@ -197,6 +197,38 @@ TEST_P(SimulatedSweeps, CalibrateToTheTruth) {
   EXPECT_LT(Eigen::AngleAxisd(B.linear() * B_true.linear().transpose()).angle() * 180 / kPi, 0.01);
 }
 
+TEST(SimulatedSweeps, PerfectRobotsCalibrateToTheirTrueBases) {
+  // Robots exactly as their models (tracker noise and repeatability stay): the truth is then
+  // independent of any axis construction: the tool's base as given, the workpiece's nominal x
+  // T_C, the reflectors at 36.79 and 36.71 mm.
+  const Cell cell = cell_preset("paper");
+  SimulationSpec spec = simulation_from_json(cell.simulation, "paper");
+  for (Role r : {Role::Tool, Role::Workpiece}) {
+    const double rp = spec.robot(r).repeatability_mm;
+    spec.robot(r) = RobotSimulation{};
+    spec.robot(r).repeatability_mm = rp;
+  }
+  const TrueCell t = make_true_cell(cell, spec, 77);
+  const auto sweeps = calibration_sweeps();
+  std::uint64_t stream = 10;
+  for (Role r : {Role::Tool, Role::Workpiece}) {
+    Eigen::Matrix3Xd p[3];
+    for (int k = 0; k < 3; ++k)
+      p[k] = measure_sweep(t, r, sweeps[static_cast<std::size_t>(k)], stream++);
+    const BaseCalibration b = calibrate_base(cell.robot(r).model, p[0], sweeps[0].angles_deg, p[1],
+                                             sweeps[1].angles_deg, 0, role_name(r));
+    const Eigen::Isometry3d truth =
+        r == Role::Tool ? cell.tool.S_T_B : Eigen::Isometry3d(cell.workpiece.S_T_B * spec.T_C);
+    EXPECT_LT((b.S_T_B.translation() - truth.translation()).norm(), 0.05) << role_name(r);
+    EXPECT_LT(Eigen::AngleAxisd(b.S_T_B.linear() * truth.linear().transpose()).angle() * 180 / kPi,
+              0.005)
+        << role_name(r);
+    const ReflectorCalibration rc =
+        calibrate_reflector(cell.robot(r).model, p[2], sweeps[2].q0, 5, "a5");
+    EXPECT_NEAR(rc.offset_mm, cell.robot(r).F_T_R.translation().z(), 0.01) << role_name(r);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Seeds, SimulatedSweeps, ::testing::Values(472, 1, 2, 3, 4));
 
 }  // namespace

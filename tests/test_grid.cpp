@@ -80,6 +80,13 @@ TEST(Cell, BadFilesNameTheKey) {
   k["robots"]["tool"]["reflector_orientation"] = {{"rotation_deg", {0, 90, 0}},
                                                   {"kuka_abc", {0, 0, 90}}};
   EXPECT_NE(message(k).find("describe different rotations"), std::string::npos) << message(k);
+  k = j;
+  k["simulatoin"] = k["simulation"];
+  k.erase("simulation");
+  EXPECT_NE(message(k).find("unknown key 'simulatoin'"), std::string::npos) << message(k);
+  k = j;
+  k["box"]["step_mm"] = 0.01;  // 5e7 points
+  EXPECT_THROW(make_plan(cell_from_json(k, "cell.json"), 0), InputError);
   EXPECT_THROW(load_cell("no-such-cell"), InputError);
 }
 

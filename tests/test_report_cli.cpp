@@ -85,6 +85,9 @@ TEST_F(ReportCli, BadRequestsAreNamed) {
   auto r = coreg("map --compensation comp.json --view yz --component x -o m");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("the x_e lines are perpendicular to that view"), std::string::npos) << r.err;
+  r = coreg("map --compensation comp.json --view xz,xy --component z -o m2");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_FALSE(fs::exists(path("m2/map_z_e_xz_before.png")));  // nothing drawn before the error
   r = coreg("map --compensation comp.json --range 5:1 -o m");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--range '5:1'"), std::string::npos) << r.err;

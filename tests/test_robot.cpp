@@ -75,6 +75,29 @@ TEST(Kr6, InverseKinematicsReproducesEveryPose) {
   EXPECT_LT((*near - home).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST(Kr6, JointAxesAreTheDescriptionsAxes) {
+  // kr6-r900-sixx.md: at q = 0 the joint origins lie at (0,0,400), (25,0,400), (480,0,400),
+  // (480,0,435), (900,0,435), (980,0,435) with axes -z, +y, +y, -x, +y, -x; the DH z axis is the
+  // description's axis times the joint's sign.
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  const JointAxes ax = joint_axes(m, Joints::Zero());
+  const Eigen::Vector3d origin[6] = {{0, 0, 400},   {25, 0, 400},  {480, 0, 400},
+                                     {480, 0, 435}, {900, 0, 435}, {980, 0, 435}};
+  const Eigen::Vector3d axis[6] = {{0, 0, -1}, {0, 1, 0}, {0, 1, 0},
+                                   {-1, 0, 0}, {0, 1, 0}, {-1, 0, 0}};
+  for (std::size_t i = 0; i < 6; ++i) {
+    const Eigen::Vector3d d = ax.direction[i];
+    EXPECT_NEAR((d - m.rows[i].sign * axis[i]).norm(), 0, 1e-12) << "joint " << i + 1;
+    const Eigen::Vector3d off = origin[i] - ax.point[i];
+    EXPECT_NEAR((off - off.dot(d) * d).norm(), 0, 1e-9) << "joint " << i + 1 << " axis point";
+  }
+  EXPECT_NEAR((ax.flange.translation() - Eigen::Vector3d(980, 0, 435)).norm(), 0, 1e-9);
+  // A link frame carries the points of its link: link 6 is the flange less the flange transform.
+  Joints q;
+  q << 10, -80, 70, 20, 30, 40;
+  EXPECT_TRUE(link_frame(m, q, 6).isApprox(forward_kinematics(m, q) * m.flange.inverse(), 1e-12));
+}
+
 TEST(Kr6, UnreachablePosesHaveNoSolution) {
   const RobotModel m = robot_preset("kr6-r900-sixx");
   Eigen::Isometry3d far = Eigen::Isometry3d::Identity();

@@ -164,6 +164,16 @@ TEST_F(Figures, NoTextLeavesTheCanvas) {
         render_per_point(g.e, &g.e, "Deviations per point (Figure 9)", st, path("pp.png")));
     all.push_back(render_boxplot(g.e, &g.e, "Distribution (Figure 10)", st, path("bp.png")));
     all.push_back(render_path(path3, "Measurement path (Figure 7)", st, path("path.png")));
+    // And in the pixels: the outermost row and column of every figure are white.
+    for (const char* f : {"m.png", "pp.png", "bp.png", "path.png"}) {
+      const cv::Mat img = read(f);
+      for (int x = 0; x < img.cols; ++x)
+        for (int y : {0, img.rows - 1})
+          ASSERT_TRUE(at(img, x, y) == (Rgb{255, 255, 255})) << f << " " << x << "," << y;
+      for (int y = 0; y < img.rows; ++y)
+        for (int x : {0, img.cols - 1})
+          ASSERT_TRUE(at(img, x, y) == (Rgb{255, 255, 255})) << f << " " << x << "," << y;
+    }
     for (const auto& L : all) {
       EXPECT_EQ(L.width, static_cast<int>(std::lround(w * dpi)));
       for (const auto& t : L.texts)

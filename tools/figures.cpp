@@ -57,6 +57,8 @@ PointResults read_point_results(const std::string& path) {
     r.e.col(i) = vec(q["e_mm"], where + ".e_mm");
     if (r.has_after)
       r.e_after.col(i) = vec(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
+    if (q.contains("inlier") && !q["inlier"].is_boolean())
+      throw InputError(where + ".inlier: expected true or false");
     r.inlier.push_back(q.value("inlier", true));
   }
   return r;
@@ -113,13 +115,19 @@ std::optional<std::pair<double, double>> StyleOptions::colour_range() const {
 
 std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
                                const std::string& components, const StyleOptions& st,
-                               const std::string& dir) {
+                               const std::string& dir, bool draw) {
   std::vector<MapView> vs;
   std::vector<Component> cs;
   for (const auto& v : split(views == "all" ? "xy,xz,yz,3d" : views)) vs.push_back(parse_view(v));
   for (const auto& c : split(components == "all" ? "x,y,z,eps" : components))
     cs.push_back(parse_component(c));
   const bool pick = views != "all" && components != "all";
+  if (pick)  // every pair named must be drawable before the first file is written
+    for (Component c : cs)
+      for (MapView v : vs)
+        if (!visible_in(c, v))
+          throw InputError("--view " + view_name(v) + " --component " + components + ": the " +
+                           component_name(c) + " lines are perpendicular to that view");
   const FigureStyle style = st.style();
   std::vector<MapFile> out;
   for (Component c : cs)
@@ -150,8 +158,9 @@ std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
         if (after) name.insert(c == Component::Eps ? name.size() : 1, "'");
         ms.title = name + (after ? " after compensation" : " before compensation");
         f.title = ms.title;
-        f.layout = render_map(r.p, after ? r.e_after : r.e, ms, style,
-                              (std::filesystem::path(dir) / f.file).string());
+        if (draw)
+          f.layout = render_map(r.p, after ? r.e_after : r.e, ms, style,
+                                (std::filesystem::path(dir) / f.file).string());
         out.push_back(f);
       }
     }

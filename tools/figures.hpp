@@ -40,8 +40,9 @@ struct MapFile {
 
 /// The accuracy maps for every view x component asked ("all" skips the lines a view cannot
 /// show), before and (for a compensation) after, each pair on one colour range.
+/// With draw false, only the list of files it would write (their layouts empty).
 std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
                                const std::string& components, const StyleOptions& st,
-                               const std::string& dir);
+                               const std::string& dir, bool draw = true);
 
 }  // namespace coreg::cli

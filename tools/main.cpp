@@ -1,6 +1,7 @@
 // coreg: accuracy analysis and compensation for cooperating industrial robots.
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -41,6 +42,10 @@ int main(int argc, char** argv) {
     return runners.at(app.get_subcommands().front()->get_name())();
   } catch (const coreg::InputError& e) {
     std::cerr << "coreg: error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const nlohmann::json::exception& e) {
+    // A JSON input with a value of the wrong type where coreg reads it without a check of its own.
+    std::cerr << "coreg: error: a JSON input holds a value of the wrong type: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::exception& e) {
     std::cerr << "coreg: internal error: " << e.what() << "\n";

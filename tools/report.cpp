@@ -122,18 +122,9 @@ int run(const ReportOptions& o) {
   check_output((dir / "index.html").string(), {o.compensation, o.plan}, "-o");
   const FigureStyle style = o.style.style();  // bad flags fail before anything is made
   o.style.colour_range();
-  make_output_folder(dir.string());
-  const auto maps = draw_maps(r, "all", "all", o.style, o.output);
-  render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
-                   (dir / "per_point.png").string());
-  render_boxplot(r.e, &r.e_after, "Distribution before and after compensation (Figure 10)", style,
-                 (dir / "boxplot.png").string());
-  if (plan) {
-    Eigen::Matrix3Xd P(3, static_cast<Eigen::Index>(plan->points.size()));
-    for (std::size_t i = 0; i < plan->points.size(); ++i)
-      P.col(static_cast<Eigen::Index>(i)) = plan->points[i].p_b_t;
-    render_path(P, "Measurement path (Figure 7)", style, (dir / "path.png").string());
-  }
+  // The page first (every value read from the JSON), then the figures, then the page is written:
+  // a bad value fails before any file is made.
+  const auto maps = draw_maps(r, "all", "all", o.style, o.output, false);
   const nlohmann::json& j = r.json;
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8><title>" << esc(o.title)
@@ -193,6 +184,18 @@ int run(const ReportOptions& o) {
     << esc(j.value("coreg_version", std::string("?"))) << ": <code>"
     << esc(j.value("command", std::string("?"))) << "</code><br>This report made by coreg "
     << COREG_VERSION << ": <code>" << esc(command_line()) << "</code></p>\n</body></html>\n";
+  make_output_folder(dir.string());
+  draw_maps(r, "all", "all", o.style, o.output, true);
+  render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
+                   (dir / "per_point.png").string());
+  render_boxplot(r.e, &r.e_after, "Distribution before and after compensation (Figure 10)", style,
+                 (dir / "boxplot.png").string());
+  if (plan) {
+    Eigen::Matrix3Xd P(3, static_cast<Eigen::Index>(plan->points.size()));
+    for (std::size_t i = 0; i < plan->points.size(); ++i)
+      P.col(static_cast<Eigen::Index>(i)) = plan->points[i].p_b_t;
+    render_path(P, "Measurement path (Figure 7)", style, (dir / "path.png").string());
+  }
   write_file_atomic((dir / "index.html").string(), [&](std::ostream& f) { f << h.str(); });
   std::cerr << "wrote " << (dir / "index.html").string() << " with "
             << maps.size() + 2 + (plan ? 1 : 0) << " figures\n";

@@ -44,10 +44,13 @@ void write_pretty_json(const std::string& path, const nlohmann::json& j) {
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
-/// e = p_T - p_W in B_T for measured points in S.
+/// e = p_T - p_W (Eq. 3) in B_T for measured points in S.
 Eigen::Matrix3Xd deviations_b_t(const Cell& cell, const Measurement& m) {
-  const Eigen::Isometry3d B_T_T_S = cell.tool.S_T_B.inverse();
-  return B_T_T_S * m.tool_s - B_T_T_S * m.workpiece_s;
+  Pairs p;
+  p.ids = m.ids;
+  p.source = cell.tool.S_T_B.inverse() * m.tool_s;
+  p.target = cell.tool.S_T_B.inverse() * m.workpiece_s;
+  return cooperative_errors(p);
 }
 
 int run(const SimulateOptions& o) {
@@ -105,6 +108,33 @@ int run(const SimulateOptions& o) {
     B_corr =
         transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
     predicted = j.value("after", nlohmann::json());
+    if (!predicted.is_object() || !predicted.contains("eps") || !predicted["eps"].is_object() ||
+        !predicted["eps"].value("mean", nlohmann::json()).is_number())
+      throw InputError(o.compensation, 0, "after.eps.mean",
+                       "missing: expected the JSON written by coreg compensate --json");
+  }
+
+  // Closed loop, Eq. 6 for every point: the workpiece robot's reflector target
+  // inverse(B_T_T'_B_W) * p, reached by IK nearest the plan's joints. Computed before anything
+  // is written, so that a compensation that leaves too few points writes nothing.
+  std::vector<std::string> ids2, skipped;
+  std::vector<Joints> qt2, qw2;
+  if (B_corr) {
+    const Eigen::Isometry3d W_T_T = B_corr->inverse();
+    for (const auto& p : plan.points) {
+      const auto q =
+          reflector_ik(believed.workpiece, W_T_T * p.p_b_t, p.workpiece, believed.joint_margin_deg);
+      if (!q) {
+        skipped.push_back(p.id);
+        continue;
+      }
+      ids2.push_back(p.id);
+      qt2.push_back(p.tool);
+      qw2.push_back(*q);
+    }
+    if (ids2.size() < 3)
+      throw InputError(o.compensation + ": the compensated workpiece targets leave " +
+                       std::to_string(ids2.size()) + " reachable points");
   }
 
   make_output_folder(dir.string());
@@ -228,28 +258,6 @@ int run(const SimulateOptions& o) {
   std::cerr << stats_table("Measured: e = p_T - p_W, frame B_T", before, false);
 
   if (B_corr) {
-    // Eq. 6 for every point: the workpiece robot's reflector target inverse(B_T_T'_B_W) * p,
-    // reached by IK nearest the plan's joints.
-    const Eigen::Isometry3d W_T_T = B_corr->inverse();
-    std::vector<std::string> ids2, skipped;
-    std::vector<Joints> qt2, qw2;
-    for (const auto& p : plan.points) {
-      const IkSolutions s = inverse_kinematics(believed.workpiece.model,
-                                               flange_target(believed.workpiece, W_T_T * p.p_b_t),
-                                               believed.joint_margin_deg);
-      auto q = nearest_solution(s, p.workpiece);
-      if (q) q = round_joints(*q);
-      if (!q || !within_limits(believed.workpiece.model, *q, believed.joint_margin_deg)) {
-        skipped.push_back(p.id);
-        continue;
-      }
-      ids2.push_back(p.id);
-      qt2.push_back(p.tool);
-      qw2.push_back(*q);
-    }
-    if (ids2.size() < 3)
-      throw InputError(o.compensation + ": the compensated workpiece targets leave " +
-                       std::to_string(ids2.size()) + " reachable points");
     const Measurement m2 = measure(truth, ids2, qt2, qw2, 3);
     write_points(file("tool_compensated.csv"), ids2, m2.tool_s,
                  "tool robot reflector, measured again (closed loop), frame S, mm; " + origin,
@@ -276,11 +284,10 @@ int run(const SimulateOptions& o) {
     write_json(file("closed_loop.json"), cl);
     std::cerr << stats_table("Closed loop, measured: e = p_T - p_W with Eq. 6, frame B_T", after,
                              true);
-    if (predicted.is_object() && predicted.contains("eps"))
-      std::cerr << std::fixed << std::setprecision(4) << "mean eps' predicted by compensate "
-                << predicted["eps"].value("mean", 0.0) << " mm, measured " << after.eps.mean
-                << " mm; measured reduction " << std::setprecision(1)
-                << 100.0 * reduction(before, after) << " %\n";
+    std::cerr << std::fixed << std::setprecision(4) << "mean eps' predicted by compensate "
+              << predicted["eps"]["mean"].get<double>() << " mm, measured " << after.eps.mean
+              << " mm; measured reduction " << std::setprecision(1)
+              << 100.0 * reduction(before, after) << " %\n";
     for (const auto& id : skipped)
       std::cerr << "skipped " << id << ": its Eq. 6 target is out of the workpiece robot's reach\n";
   }

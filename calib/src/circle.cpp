@@ -96,7 +96,12 @@ CircleFit fit_circle(const Eigen::Matrix3Xd& p, const std::string& what) {
   lm.parameters.xtol = 1e-15;
   lm.parameters.ftol = 1e-15;
   lm.parameters.maxfev = 2000;
-  lm.minimize(x);
+  const Eigen::LevenbergMarquardtSpace::Status status = lm.minimize(x);
+  if (status == Eigen::LevenbergMarquardtSpace::TooManyFunctionEvaluation ||
+      status == Eigen::LevenbergMarquardtSpace::ImproperInputParameters || !x.allFinite())
+    throw InputError(what + ": the circle fit did not converge (Levenberg-Marquardt status " +
+                     std::to_string(static_cast<int>(status)) + " after " +
+                     std::to_string(lm.nfev) + " evaluations)");
   CircleFit c;
   c.n = static_cast<std::size_t>(n);
   c.centre = x.head<3>();

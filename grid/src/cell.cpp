@@ -22,6 +22,21 @@ Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
   return out;
 }
 
+// A misspelt key must not be silently ignored (a "simulatoin" section would give perfect robots).
+void only_keys(const nlohmann::json& j, std::initializer_list<const char*> keys,
+               const std::string& where) {
+  if (!j.is_object()) return;
+  for (const auto& item : j.items()) {
+    bool ok = false;
+    for (const char* k : keys) ok = ok || item.key() == k;
+    if (!ok) {
+      std::string list;
+      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      throw InputError(where + ": unknown key '" + item.key() + "' (expected " + list + ")");
+    }
+  }
+}
+
 const nlohmann::json& at(const nlohmann::json& j, const char* key, const std::string& where) {
   if (!j.is_object()) throw InputError(where + ": expected an object");
   if (!j.contains(key)) throw InputError(where + ": " + key + ": missing");
@@ -39,7 +54,9 @@ Eigen::Matrix3d orientation_from_json(const nlohmann::json& v, const std::string
     R = rotation_from_deg(vec3(v["rotation_deg"], where + ".rotation_deg"));
   if (v.contains("kuka_abc")) {
     const Eigen::Vector3d abc = vec3(v["kuka_abc"], where + ".kuka_abc");
-    const Eigen::Matrix3d K = rotation_from_deg(Eigen::Vector3d(abc.z(), abc.y(), abc.x()));
+    Eigen::Matrix<double, 6, 1> xyzabc;
+    xyzabc << 0, 0, 0, abc.x(), abc.y(), abc.z();
+    const Eigen::Matrix3d K = pose_from_kuka(xyzabc).linear();
     if (v.contains("rotation_deg") && (K - R).cwiseAbs().maxCoeff() > 1e-9)
       throw InputError(where + ": rotation_deg and kuka_abc describe different rotations");
     R = K;
@@ -55,6 +72,7 @@ nlohmann::json orientation_to_json(const Eigen::Matrix3d& R) {
 CellRobot robot_from_cell_json(const nlohmann::json& j, const std::string& where,
                                const std::string& folder) {
   if (!j.is_object()) throw InputError(where + ": expected an object");
+  only_keys(j, {"model", "S_T_B", "F_T_R", "reflector_orientation", "reference_joints_deg"}, where);
   CellRobot r;
   const auto& m = at(j, "model", where);
   if (m.is_string()) {
@@ -140,13 +158,18 @@ Cell cell_from_json(const nlohmann::json& j, const std::string& where, const std
   c.source = where;
   try {
     if (!j.is_object()) throw InputError(where + ": expected a JSON object (a cell)");
+    only_keys(
+        j, {"name", "robots", "box", "joint_margin_deg", "simulation", "coreg_version", "command"},
+        where);
     c.name = j.value("name", std::string("cell"));
     const auto& robots = at(j, "robots", where);
     c.tool = robot_from_cell_json(at(robots, "tool", where + ": robots"), where + ": robots.tool",
                                   folder);
     c.workpiece = robot_from_cell_json(at(robots, "workpiece", where + ": robots"),
                                        where + ": robots.workpiece", folder);
+    only_keys(robots, {"tool", "workpiece"}, where + ": robots");
     const auto& box = at(j, "box", where);
+    only_keys(box, {"min_mm", "max_mm", "step_mm"}, where + ": box");
     c.box.min_mm = vec3(at(box, "min_mm", where + ": box"), where + ": box.min_mm");
     c.box.max_mm = vec3(at(box, "max_mm", where + ": box"), where + ": box.max_mm");
     const auto& step = at(box, "step_mm", where + ": box");

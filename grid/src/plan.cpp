@@ -41,13 +41,30 @@ Eigen::Vector3d point_in_base(const Cell& cell, Role r, const Eigen::Vector3d& p
   return r == Role::Tool ? p_b_t : Eigen::Vector3d(cell.B_T_T_B_W().inverse() * p_b_t);
 }
 
+std::optional<Joints> reflector_ik(const CellRobot& r, const Eigen::Vector3d& p_b,
+                                   const Joints& reference, double margin_deg) {
+  auto q =
+      nearest_solution(inverse_kinematics(r.model, flange_target(r, p_b), margin_deg), reference);
+  if (!q) return q;
+  *q = round_joints(*q);
+  if (!within_limits(r.model, *q, margin_deg)) return std::nullopt;  // rounded over the edge
+  return q;
+}
+
 Plan make_plan(const Cell& cell, double margin_deg,
                const std::function<void(std::size_t, std::size_t)>& progress) {
   const MeasurementBox& b = cell.box;
+  if (!(b.step_mm > 0)) throw InputError(cell.source + ": box step must be positive");
   int n[3];
+  double total = 1;
   for (int k = 0; k < 3; ++k) {
     // A box side that is not a whole number of steps ends at the last step inside it.
-    n[k] = static_cast<int>(std::floor((b.max_mm[k] - b.min_mm[k]) / b.step_mm + 1e-9));
+    const double steps = std::floor((b.max_mm[k] - b.min_mm[k]) / b.step_mm + 1e-9);
+    total *= steps + 1;
+    if (steps > 1e4 || total > 1e7)
+      throw InputError(cell.source + ": a step of " + format_number(b.step_mm) +
+                       " mm makes more than 10^7 grid points (or 10^4 along one axis)");
+    n[k] = static_cast<int>(steps);
   }
   Plan plan;
   plan.source = cell.source;
@@ -63,20 +80,8 @@ Plan make_plan(const Cell& cell, double margin_deg,
       for (int j = 0; j <= n[0]; ++j) {
         const int ix = toggle ? j : n[0] - j;
         const Eigen::Vector3d p = b.min_mm + b.step_mm * Eigen::Vector3d(ix, iy, iz);
-        const IkSolutions st =
-            inverse_kinematics(cell.tool.model, flange_target(cell.tool, p), margin_deg);
-        const IkSolutions sw = inverse_kinematics(
-            cell.workpiece.model, flange_target(cell.workpiece, W_T_T * p), margin_deg);
-        auto pick = [margin_deg](const RobotModel& m, const IkSolutions& s,
-                                 const Joints& ref) -> std::optional<Joints> {
-          auto q = nearest_solution(s, ref);
-          if (!q) return q;
-          *q = round_joints(*q);
-          if (!within_limits(m, *q, margin_deg)) return std::nullopt;  // rounded over the edge
-          return q;
-        };
-        const auto qt = pick(cell.tool.model, st, prev_t);
-        const auto qw = pick(cell.workpiece.model, sw, prev_w);
+        const auto qt = reflector_ik(cell.tool, p, prev_t, margin_deg);
+        const auto qw = reflector_ik(cell.workpiece, W_T_T * p, prev_w, margin_deg);
         if (!qt) ++plan.counts.tool_unreachable;
         if (!qw) ++plan.counts.workpiece_unreachable;
         if (qt && qw) {
@@ -169,7 +174,6 @@ Plan read_plan(const std::string& path) {
 }
 
 void check_plan_against_cell(const Plan& plan, const Cell& cell, double tolerance_mm) {
-  const Eigen::Isometry3d W_T_T = cell.B_T_T_B_W().inverse();
   for (const auto& p : plan.points)
     for (Role r : {Role::Tool, Role::Workpiece}) {
       const CellRobot& robot = cell.robot(r);
@@ -179,7 +183,7 @@ void check_plan_against_cell(const Plan& plan, const Cell& cell, double toleranc
         throw InputError(plan.source, p.line, field,
                          "point " + p.id + " is outside the joint limits of the " + role_name(r) +
                              " robot of cell '" + cell.name + "'");
-      const Eigen::Vector3d want = r == Role::Tool ? p.p_b_t : Eigen::Vector3d(W_T_T * p.p_b_t);
+      const Eigen::Vector3d want = point_in_base(cell, r, p.p_b_t);
       const Eigen::Vector3d got = (forward_kinematics(robot.model, q) * robot.F_T_R).translation();
       const double d = (got - want).norm();
       if (d > tolerance_mm) {

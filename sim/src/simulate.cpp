@@ -5,6 +5,7 @@
 
 #include "coreg/calib/circle.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {
@@ -58,7 +59,7 @@ RobotSimulation robot_sim_from_json(const nlohmann::json& j, const std::string& 
     for (const char* k : known) ok = ok || item.key() == k;
     if (!ok) throw InputError(where + ": unknown key '" + item.key() + "'");
   }
-  r.repeatability_mm = non_negative(j, "repeatability_mm", 0.0, where);
+  r.repeatability_mm = non_negative(j, "repeatability_mm", r.repeatability_mm, where);
   r.dh_length_sigma_mm = non_negative(j, "dh_length_sigma_mm", 0.0, where);
   r.dh_angle_sigma_deg = non_negative(j, "dh_angle_sigma_deg", 0.0, where);
   r.joint_offset_sigma_deg = non_negative(j, "joint_offset_sigma_deg", 0.0, where);
@@ -267,6 +268,8 @@ Measurement measure(const TrueCell& t, const std::vector<std::string>& ids,
   m.workpiece_s.resize(3, n);
   m.tool_true.resize(3, n);
   m.workpiece_true.resize(3, n);
+  if (tool_q.size() != ids.size() || workpiece_q.size() != ids.size())
+    throw std::invalid_argument("measure: one joint set per id and robot is needed");
   Rng rng(t.seed, stream);
   const double sd_tracker = t.spec.tracker_noise_mm;
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -331,6 +334,11 @@ Eigen::Matrix3Xd measure_sweep(const TrueCell& t, Role role, const SweepSpec& sw
   for (std::size_t i = 0; i < sw.angles_deg.size(); ++i) {
     Joints q = sw.q0;
     q[sw.joint - 1] = sw.angles_deg[i];
+    if (!within_limits(r.model, q))
+      throw InputError("sweep " + sw.name + " of the " + role_name(role) + " robot: A" +
+                       std::to_string(sw.joint) + " = " + format_number(sw.angles_deg[i]) +
+                       " deg is outside the joint limits of " + r.model.name +
+                       " (the sweeps are laid out for the KR 6 R900 sixx)");
     const Joints ql = q + gravity_deflection(r, s, q);
     const Eigen::Vector3d p =
         sw.link == 0 ? Eigen::Vector3d((forward_kinematics(r.model, ql) * r.F_T_R).translation())

@@ -3,6 +3,7 @@
 // path order, with the joint values that put each robot's reflector there.
 #include <Eigen/Core>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,11 @@ Plan make_plan(const Cell& cell, double margin_deg,
 /// The flange pose that puts robot r's reflector at `p` (in r's own base frame) in its
 /// measuring orientation: B_T_F = [B_R_R, p] * inverse(F_T_R).
 Eigen::Isometry3d flange_target(const CellRobot& r, const Eigen::Vector3d& p_b);
+
+/// Joints that put robot r's reflector at p_b (its base frame) in its measuring orientation: the
+/// IK solution nearest `reference`, rounded to kJointDecimals, within the limits less the margin.
+std::optional<Joints> reflector_ik(const CellRobot& r, const Eigen::Vector3d& p_b,
+                                   const Joints& reference, double margin_deg);
 
 /// The plan point in robot r's base frame (the workpiece robot's through the nominal B_T_T_B_W,
 /// or the one given).
