@@ -22,17 +22,8 @@ struct ApplyOptions {
 
 int run(const ApplyOptions& o) {
   check_output(o.output, {o.compensation, o.poses}, "-o");
-  const nlohmann::json j = read_json_file(o.compensation);
-  if (!j.is_object() || !j.contains("B_T_T_B_W_corrected"))
-    throw InputError(o.compensation, 0, "B_T_T_B_W_corrected",
-                     "missing: expected the JSON written by coreg compensate --json");
-  const std::string term = j.value("termination", std::string("converged"));
-  if (term != "converged" && term != "max_iterations")
-    throw InputError(o.compensation, 0, "termination",
-                     "'" + term + "': this compensation is not usable");
   // Eq. 6: B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P.
-  const Eigen::Isometry3d B_corr =
-      transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
+  const Eigen::Isometry3d B_corr = read_compensation(o.compensation).B_T_T_B_W_corrected;
   const PoseList poses = read_poses(o.poses, text_format(o.format), o.format.id_column);
   const Eigen::Isometry3d B_inv = B_corr.inverse();
   std::ostringstream csv;

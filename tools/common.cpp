@@ -284,6 +284,23 @@ namespace coreg::cli {
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
 
+CompensationFile read_compensation(const std::string& path) {
+  CompensationFile c;
+  c.json = read_json_file(path);
+  for (const char* key : {"B_T_T_B_W_corrected", "B_T_T_B_W"})
+    if (!c.json.is_object() || !c.json.contains(key))
+      throw InputError(path, 0, key,
+                       "missing: expected the JSON written by coreg compensate --json");
+  const auto& t = c.json.value("termination", nlohmann::json("converged"));
+  const std::string term = t.is_string() ? t.get<std::string>() : t.dump();
+  if (term != "converged" && term != "max_iterations")
+    throw InputError(path, 0, "termination", "'" + term + "': this compensation is not usable");
+  c.B_T_T_B_W = transform_from_json(c.json["B_T_T_B_W"], path + ": B_T_T_B_W");
+  c.B_T_T_B_W_corrected =
+      transform_from_json(c.json["B_T_T_B_W_corrected"], path + ": B_T_T_B_W_corrected");
+  return c;
+}
+
 void make_output_folder(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

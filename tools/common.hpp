@@ -93,6 +93,16 @@ class Progress {
   int shown_ = -1;
 };
 
+/// A usable compensation (the JSON of coreg compensate --json): the base transform it was made
+/// with and the corrected one (Eq. 5). Throws InputError naming the file and key when one is
+/// missing or the fit ended without a usable transform.
+struct CompensationFile {
+  nlohmann::json json;
+  Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();
+};
+CompensationFile read_compensation(const std::string& path);
+
 /// Creates the output folder (and its parents) when missing; InputError when it cannot.
 void make_output_folder(const std::string& dir);
 

@@ -90,23 +90,15 @@ int run(const SimulateOptions& o) {
   std::optional<Eigen::Isometry3d> B_corr;
   nlohmann::json predicted;
   if (!o.compensation.empty()) {
-    const nlohmann::json j = read_json_file(o.compensation);
-    if (!j.is_object() || !j.contains("B_T_T_B_W_corrected") || !j.contains("B_T_T_B_W"))
-      throw InputError(o.compensation, 0, "B_T_T_B_W_corrected",
-                       "missing: expected the JSON written by coreg compensate --json");
-    const std::string term = j.value("termination", std::string("converged"));
-    if (term != "converged" && term != "max_iterations")
-      throw InputError(o.compensation, 0, "termination",
-                       "'" + term + "': this compensation is not usable");
-    const Eigen::Isometry3d used =
-        transform_from_json(j["B_T_T_B_W"], o.compensation + ": B_T_T_B_W");
+    const CompensationFile cf = read_compensation(o.compensation);
+    const nlohmann::json& j = cf.json;
+    const Eigen::Isometry3d& used = cf.B_T_T_B_W;
     const Eigen::Isometry3d nominal = believed.B_T_T_B_W();
     if ((used.matrix() - nominal.matrix()).cwiseAbs().maxCoeff() > 1e-6)
       throw InputError(o.compensation, 0, "B_T_T_B_W",
                        "differs from the nominal base transform of cell '" + believed.name + "' (" +
                            pose_line(nominal) + "): was it computed for another cell?");
-    B_corr =
-        transform_from_json(j["B_T_T_B_W_corrected"], o.compensation + ": B_T_T_B_W_corrected");
+    B_corr = cf.B_T_T_B_W_corrected;
     predicted = j.value("after", nlohmann::json());
     if (!predicted.is_object() || !predicted.contains("eps") || !predicted["eps"].is_object() ||
         !predicted["eps"].value("mean", nlohmann::json()).is_number())
