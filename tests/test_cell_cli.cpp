@@ -72,8 +72,9 @@ TEST_F(CellCli, TheClosedLoopMeasuresWhatCompensatePredicted) {
   const auto cl = json("sim/closed_loop.json");
   const double predicted = cl["after_predicted"]["eps"]["mean"];
   const double measured = cl["after_measured"]["eps"]["mean"];
-  // The second measurement has its own scatter: the same size, other numbers.
-  EXPECT_NEAR(measured, predicted, 0.1 * predicted);
+  // The second measurement has its own scatter (about 0.024 mm per axis of e, over 511 points
+  // a few um on the mean eps) and joints rounded anew: measured 0.4050 against 0.4082 predicted.
+  EXPECT_NEAR(measured, predicted, 0.015);
   EXPECT_NEAR(cl["after_measured"]["y"]["mean"].get<double>(), 0.0, 0.05);
   EXPECT_GE(cl["reduction_measured"].get<double>(), 0.85);
   EXPECT_LE(cl["reduction_measured"].get<double>(), 0.95);

@@ -263,7 +263,8 @@ TEST(Simulator, BadSimulationSectionsNameTheKey) {
     return std::string("no error");
   };
   EXPECT_EQ(message({{"tracker_noise", 0.01}}),
-            "cell.json: simulation: unknown key 'tracker_noise'");
+            "cell.json: simulation: unknown key 'tracker_noise' (expected T_C, tracker_noise_mm, "
+            "outlier_fraction, outlier_min_mm, outlier_max_mm, decimals, robots)");
   EXPECT_EQ(message({{"robots", {{"tool", {{"repeatability_mm", -1}}}}}}),
             "cell.json: simulation: robots.tool: repeatability_mm: expected a finite number >= 0");
   EXPECT_EQ(message({{"outlier_fraction", 0.7}}),

@@ -57,21 +57,6 @@ void add_format(CLI::App& cmd, FormatFlags& f, const std::string& prefix, const 
       ->group(group);
 }
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (const char c : s) {
-    if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
 }  // namespace
 
 TextFormat text_format(const FormatFlags& f) {
@@ -299,6 +284,21 @@ CompensationFile read_compensation(const std::string& path) {
   c.B_T_T_B_W_corrected =
       transform_from_json(c.json["B_T_T_B_W_corrected"], path + ": B_T_T_B_W_corrected");
   return c;
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (const char c : s) {
+    if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
 }
 
 void make_output_folder(const std::string& dir) {

@@ -103,6 +103,9 @@ struct CompensationFile {
 };
 CompensationFile read_compensation(const std::string& path);
 
+/// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
+std::vector<std::string> split_list(const std::string& s);
+
 /// Creates the output folder (and its parents) when missing; InputError when it cannot.
 void make_output_folder(const std::string& dir);
 

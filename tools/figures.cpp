@@ -5,32 +5,11 @@
 
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg::cli {
-namespace {
-
-Eigen::Vector3d vec(const nlohmann::json& v, const std::string& where) {
-  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
-    throw InputError(where + ": expected 3 numbers");
-  return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s + ",") {
-    if (c == ',') {
-      if (!cur.empty()) out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  return out;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 PointResults read_point_results(const std::string& path) {
   PointResults r;
@@ -53,10 +32,10 @@ PointResults read_point_results(const std::string& path) {
     if (!q.is_object() || !q.contains("id") || !q.contains("p_T_mm") || !q.contains("e_mm"))
       throw InputError(where + ": expected id, p_T_mm and e_mm");
     r.ids.push_back(q["id"].is_string() ? q["id"].get<std::string>() : q["id"].dump());
-    r.p.col(i) = vec(q["p_T_mm"], where + ".p_T_mm");
-    r.e.col(i) = vec(q["e_mm"], where + ".e_mm");
+    r.p.col(i) = json_vec3(q["p_T_mm"], where + ".p_T_mm");
+    r.e.col(i) = json_vec3(q["e_mm"], where + ".e_mm");
     if (r.has_after)
-      r.e_after.col(i) = vec(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
+      r.e_after.col(i) = json_vec3(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
     if (q.contains("inlier") && !q["inlier"].is_boolean())
       throw InputError(where + ".inlier: expected true or false");
     r.inlier.push_back(q.value("inlier", true));
@@ -118,8 +97,9 @@ std::vector<MapFile> draw_maps(const PointResults& r, const std::string& views,
                                const std::string& dir, bool draw) {
   std::vector<MapView> vs;
   std::vector<Component> cs;
-  for (const auto& v : split(views == "all" ? "xy,xz,yz,3d" : views)) vs.push_back(parse_view(v));
-  for (const auto& c : split(components == "all" ? "x,y,z,eps" : components))
+  for (const auto& v : split_list(views == "all" ? "xy,xz,yz,3d" : views))
+    vs.push_back(parse_view(v));
+  for (const auto& c : split_list(components == "all" ? "x,y,z,eps" : components))
     cs.push_back(parse_component(c));
   const bool pick = views != "all" && components != "all";
   if (pick)  // every pair named must be drawable before the first file is written

@@ -4,38 +4,12 @@
 #include <fstream>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {
 namespace {
-
-Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
-  if (!v.is_array() || v.size() != 3)
-    throw InputError(where + ": expected an array of 3 numbers, got " + v.dump());
-  Eigen::Vector3d out;
-  for (int i = 0; i < 3; ++i) {
-    if (!v[static_cast<std::size_t>(i)].is_number())
-      throw InputError(where + ": expected numbers, got " + v.dump());
-    out[i] = v[static_cast<std::size_t>(i)].get<double>();
-  }
-  return out;
-}
-
-// A misspelt key must not be silently ignored (a "simulatoin" section would give perfect robots).
-void only_keys(const nlohmann::json& j, std::initializer_list<const char*> keys,
-               const std::string& where) {
-  if (!j.is_object()) return;
-  for (const auto& item : j.items()) {
-    bool ok = false;
-    for (const char* k : keys) ok = ok || item.key() == k;
-    if (!ok) {
-      std::string list;
-      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
-      throw InputError(where + ": unknown key '" + item.key() + "' (expected " + list + ")");
-    }
-  }
-}
 
 const nlohmann::json& at(const nlohmann::json& j, const char* key, const std::string& where) {
   if (!j.is_object()) throw InputError(where + ": expected an object");
@@ -51,9 +25,9 @@ Eigen::Matrix3d orientation_from_json(const nlohmann::json& v, const std::string
                      "{\"kuka_abc\": [A, B, C]} (deg)");
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   if (v.contains("rotation_deg"))
-    R = rotation_from_deg(vec3(v["rotation_deg"], where + ".rotation_deg"));
+    R = rotation_from_deg(json_vec3(v["rotation_deg"], where + ".rotation_deg"));
   if (v.contains("kuka_abc")) {
-    const Eigen::Vector3d abc = vec3(v["kuka_abc"], where + ".kuka_abc");
+    const Eigen::Vector3d abc = json_vec3(v["kuka_abc"], where + ".kuka_abc");
     Eigen::Matrix<double, 6, 1> xyzabc;
     xyzabc << 0, 0, 0, abc.x(), abc.y(), abc.z();
     const Eigen::Matrix3d K = pose_from_kuka(xyzabc).linear();
@@ -72,7 +46,8 @@ nlohmann::json orientation_to_json(const Eigen::Matrix3d& R) {
 CellRobot robot_from_cell_json(const nlohmann::json& j, const std::string& where,
                                const std::string& folder) {
   if (!j.is_object()) throw InputError(where + ": expected an object");
-  only_keys(j, {"model", "S_T_B", "F_T_R", "reflector_orientation", "reference_joints_deg"}, where);
+  json_only_keys(j, {"model", "S_T_B", "F_T_R", "reflector_orientation", "reference_joints_deg"},
+                 where);
   CellRobot r;
   const auto& m = at(j, "model", where);
   if (m.is_string()) {
@@ -158,7 +133,7 @@ Cell cell_from_json(const nlohmann::json& j, const std::string& where, const std
   c.source = where;
   try {
     if (!j.is_object()) throw InputError(where + ": expected a JSON object (a cell)");
-    only_keys(
+    json_only_keys(
         j, {"name", "robots", "box", "joint_margin_deg", "simulation", "coreg_version", "command"},
         where);
     c.name = j.value("name", std::string("cell"));
@@ -167,11 +142,11 @@ Cell cell_from_json(const nlohmann::json& j, const std::string& where, const std
                                   folder);
     c.workpiece = robot_from_cell_json(at(robots, "workpiece", where + ": robots"),
                                        where + ": robots.workpiece", folder);
-    only_keys(robots, {"tool", "workpiece"}, where + ": robots");
+    json_only_keys(robots, {"tool", "workpiece"}, where + ": robots");
     const auto& box = at(j, "box", where);
-    only_keys(box, {"min_mm", "max_mm", "step_mm"}, where + ": box");
-    c.box.min_mm = vec3(at(box, "min_mm", where + ": box"), where + ": box.min_mm");
-    c.box.max_mm = vec3(at(box, "max_mm", where + ": box"), where + ": box.max_mm");
+    json_only_keys(box, {"min_mm", "max_mm", "step_mm"}, where + ": box");
+    c.box.min_mm = json_vec3(at(box, "min_mm", where + ": box"), where + ": box.min_mm");
+    c.box.max_mm = json_vec3(at(box, "max_mm", where + ": box"), where + ": box.max_mm");
     const auto& step = at(box, "step_mm", where + ": box");
     if (!step.is_number()) throw InputError(where + ": box.step_mm: expected a number (mm)");
     c.box.step_mm = step.get<double>();

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 
@@ -36,18 +37,6 @@ Eigen::Isometry3d rigid_from_matrix(const Eigen::Matrix4d& M, const std::string&
   T.linear() = svd.matrixU() * svd.matrixV().transpose();
   T.translation() = M.topRightCorner<3, 1>();
   return T;
-}
-
-Eigen::Vector3d vec3(const nlohmann::json& v, const std::string& where) {
-  if (!v.is_array() || v.size() != 3) throw InputError(where + ": expected an array of 3 numbers");
-  Eigen::Vector3d out;
-  for (int i = 0; i < 3; ++i) {
-    if (!v[static_cast<std::size_t>(i)].is_number())
-      throw InputError(where + "[" + std::to_string(i) + "]: not a number");
-    out[i] = v[static_cast<std::size_t>(i)].get<double>();
-  }
-  if (!out.allFinite()) throw InputError(where + ": not finite");
-  return out;
 }
 
 bool is_transform_object(const nlohmann::json& v) {
@@ -148,8 +137,8 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
   if (v->contains("translation_mm") || v->contains("rotation_deg")) {
     if (!v->contains("translation_mm") || !v->contains("rotation_deg"))
       throw InputError(where + ": \"translation_mm\" and \"rotation_deg\" go together");
-    from_angles = pose_from_deg(vec3((*v)["translation_mm"], where + ": translation_mm"),
-                                vec3((*v)["rotation_deg"], where + ": rotation_deg"));
+    from_angles = pose_from_deg(json_vec3((*v)["translation_mm"], where + ": translation_mm"),
+                                json_vec3((*v)["rotation_deg"], where + ": rotation_deg"));
   }
   if (from_matrix && from_angles) {
     const double d = (from_matrix->matrix() - from_angles->matrix()).cwiseAbs().maxCoeff();

@@ -5,6 +5,7 @@
 
 #include "coreg/calib/circle.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 
@@ -44,21 +45,11 @@ RobotSimulation robot_sim_from_json(const nlohmann::json& j, const std::string& 
   RobotSimulation r;
   if (j.is_null()) return r;
   if (!j.is_object()) throw InputError(where + ": expected an object");
-  static const char* known[] = {"repeatability_mm",
-                                "dh_length_sigma_mm",
-                                "dh_angle_sigma_deg",
-                                "joint_offset_sigma_deg",
-                                "reflector_offset_sigma_mm",
-                                "compliance_deg_per_Nm",
-                                "link_mass_kg",
-                                "payload_kg",
-                                "dh_deltas",
-                                "reflector_offset_mm"};
-  for (const auto& item : j.items()) {
-    bool ok = false;
-    for (const char* k : known) ok = ok || item.key() == k;
-    if (!ok) throw InputError(where + ": unknown key '" + item.key() + "'");
-  }
+  json_only_keys(j,
+                 {"repeatability_mm", "dh_length_sigma_mm", "dh_angle_sigma_deg",
+                  "joint_offset_sigma_deg", "reflector_offset_sigma_mm", "compliance_deg_per_Nm",
+                  "link_mass_kg", "payload_kg", "dh_deltas", "reflector_offset_mm"},
+                 where);
   r.repeatability_mm = non_negative(j, "repeatability_mm", r.repeatability_mm, where);
   r.dh_length_sigma_mm = non_negative(j, "dh_length_sigma_mm", 0.0, where);
   r.dh_angle_sigma_deg = non_negative(j, "dh_angle_sigma_deg", 0.0, where);
@@ -84,8 +75,7 @@ RobotSimulation robot_sim_from_json(const nlohmann::json& j, const std::string& 
     r.has_dh_deltas = true;
   }
   if (j.contains("reflector_offset_mm")) {
-    const auto v = numbers<3>(j["reflector_offset_mm"], where + ": reflector_offset_mm");
-    r.reflector_offset_mm = {v[0], v[1], v[2]};
+    r.reflector_offset_mm = json_vec3(j["reflector_offset_mm"], where + ": reflector_offset_mm");
     r.has_reflector_offset = true;
   }
   return r;
@@ -163,18 +153,10 @@ SimulationSpec simulation_from_json(const nlohmann::json& j, const std::string& 
   SimulationSpec s;
   if (j.is_null()) return s;
   if (!j.is_object()) throw InputError(where + ": expected an object");
-  static const char* known[] = {"T_C",
-                                "tracker_noise_mm",
-                                "outlier_fraction",
-                                "outlier_min_mm",
-                                "outlier_max_mm",
-                                "decimals",
-                                "robots"};
-  for (const auto& item : j.items()) {
-    bool ok = false;
-    for (const char* k : known) ok = ok || item.key() == k;
-    if (!ok) throw InputError(where + ": unknown key '" + item.key() + "'");
-  }
+  json_only_keys(j,
+                 {"T_C", "tracker_noise_mm", "outlier_fraction", "outlier_min_mm", "outlier_max_mm",
+                  "decimals", "robots"},
+                 where);
   if (j.contains("T_C")) s.T_C = transform_from_json(j["T_C"], where + ": T_C");
   s.tracker_noise_mm = non_negative(j, "tracker_noise_mm", s.tracker_noise_mm, where);
   s.outlier_fraction = non_negative(j, "outlier_fraction", 0.0, where);
@@ -192,9 +174,7 @@ SimulationSpec simulation_from_json(const nlohmann::json& j, const std::string& 
   if (j.contains("robots")) {
     const auto& r = j["robots"];
     if (!r.is_object()) throw InputError(where + ": robots: expected an object");
-    for (const auto& item : r.items())
-      if (item.key() != "tool" && item.key() != "workpiece")
-        throw InputError(where + ": robots: unknown robot '" + item.key() + "'");
+    json_only_keys(r, {"tool", "workpiece"}, where + ": robots");
     if (r.contains("tool")) s.tool = robot_sim_from_json(r["tool"], where + ": robots.tool");
     if (r.contains("workpiece"))
       s.workpiece = robot_sim_from_json(r["workpiece"], where + ": robots.workpiece");

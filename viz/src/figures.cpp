@@ -112,6 +112,51 @@ struct Axes {
   }
 };
 
+// The range of the points (and, for an oblique view, of their bounding box's corners, which it
+// draws) along the view's directions u and w.
+void view_bounds(const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u, const Eigen::Vector3d& w,
+                 bool box, double& u0, double& u1, double& v0, double& v1) {
+  u0 = v0 = 1e300, u1 = v1 = -1e300;
+  auto take = [&](const Eigen::Vector3d& q) {
+    u0 = std::min(u0, u.dot(q)), u1 = std::max(u1, u.dot(q));
+    v0 = std::min(v0, w.dot(q)), v1 = std::max(v1, w.dot(q));
+  };
+  for (Eigen::Index i = 0; i < points.cols(); ++i) take(points.col(i));
+  if (!box) return;
+  const Eigen::Vector3d a = points.rowwise().minCoeff(), b = points.rowwise().maxCoeff();
+  for (int m = 0; m < 8; ++m)
+    take({(m & 1) ? b.x() : a.x(), (m & 2) ? b.y() : a.y(), (m & 4) ? b.z() : a.z()});
+}
+
+// Equal scale along u and w: the range [u0, u1] x [v0, v1] centred in the pixel area, as large as
+// it fits; the axes and the projection pixel = P * (p, 1).
+struct ViewFit {
+  Axes ax;
+  Eigen::Matrix<double, 2, 4> P;
+  cv::Point2d px(const Eigen::Vector3d& p) const {
+    const Eigen::Vector2d q = P * p.homogeneous();
+    return {q.x(), q.y()};
+  }
+};
+ViewFit fit_view(const Eigen::Vector3d& u, const Eigen::Vector3d& w, double u0, double u1,
+                 double v0, double v1, double left, double right, double top, double bottom) {
+  const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
+  const double cx = (left + right) / 2, cy = (top + bottom) / 2;
+  const double um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
+  ViewFit f;
+  f.ax.box = {static_cast<int>(std::lround(cx - k * (um - u0))),
+              static_cast<int>(std::lround(cy - k * (v1 - vm))),
+              static_cast<int>(std::lround(cx + k * (u1 - um))),
+              static_cast<int>(std::lround(cy + k * (vm - v0)))};
+  f.ax.u0 = um - (cx - f.ax.box.x0) / k, f.ax.u1 = um + (f.ax.box.x1 - cx) / k;
+  f.ax.v0 = vm - (f.ax.box.y1 - cy) / k, f.ax.v1 = vm + (cy - f.ax.box.y0) / k;
+  f.P.block<1, 3>(0, 0) = k * u.transpose();
+  f.P(0, 3) = cx - k * um;
+  f.P.block<1, 3>(1, 0) = -k * w.transpose();
+  f.P(1, 3) = cy + k * vm;
+  return f;
+}
+
 void draw_axes(Canvas& c, const Axes& a, const std::string& ulabel, const std::string& vlabel,
                bool uticks = true, int vticks = 6) {
   c.rect(a.box, kAxis, 0.8);
@@ -359,22 +404,10 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   // Bounds in the view: the points, widened by the longest line the colour range allows, so
   // that maps with the same points, scale and range have the same geometry (before | after).
   const Eigen::Matrix3Xd ends = points + L;
-  double u0 = 1e300, u1 = -1e300, v0 = 1e300, v1 = -1e300;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double a = u.dot(points.col(i)), b = w.dot(points.col(i));
-    u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
-  }
+  double u0, u1, v0, v1;
+  view_bounds(points, u, w, s.view == MapView::Oblique, u0, u1, v0, v1);
   const double reach = scale * std::max({std::abs(hi), std::abs(lo), val.maxCoeff()});
   u0 -= reach, u1 += reach, v0 -= reach, v1 += reach;
-  if (s.view == MapView::Oblique) {  // the bounding box drawn as depth cue
-    const Eigen::Vector3d a = points.rowwise().minCoeff(), b = points.rowwise().maxCoeff();
-    for (int m = 0; m < 8; ++m) {
-      const Eigen::Vector3d q((m & 1) ? b.x() : a.x(), (m & 2) ? b.y() : a.y(),
-                              (m & 4) ? b.z() : a.z());
-      u0 = std::min(u0, u.dot(q)), u1 = std::max(u1, u.dot(q));
-      v0 = std::min(v0, w.dot(q)), v1 = std::max(v1, w.dot(q));
-    }
-  }
   const double pad = (s.view == MapView::Oblique ? 0.12 : 0.05) * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
   // Title first: the plot area starts below it.
@@ -400,29 +433,13 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   const double bar_x0 = W - room.bar_block(c);
   const double top = title_bottom + 10 * c.pt(), bottom = H - room.below(c, !oblique),
                left = room.left(c), right = bar_x0 - 14 * c.pt();
-  const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
-  const double cx = (left + right) / 2, cy = (top + bottom) / 2;
-  const double um = (u0 + u1) / 2, vm = (v0 + v1) / 2;
-  Axes ax;
-  ax.box = {static_cast<int>(std::lround(cx - k * (um - u0))),
-            static_cast<int>(std::lround(cy - k * (v1 - vm))),
-            static_cast<int>(std::lround(cx + k * (u1 - um))),
-            static_cast<int>(std::lround(cy + k * (vm - v0)))};
-  ax.u0 = um - (cx - ax.box.x0) / k, ax.u1 = um + (ax.box.x1 - cx) / k;
-  ax.v0 = vm - (ax.box.y1 - cy) / k, ax.v1 = vm + (cy - ax.box.y0) / k;
+  const ViewFit fit = fit_view(u, w, u0, u1, v0, v1, left, right, top, bottom);
+  const Axes& ax = fit.ax;
   c.layout.plot = ax.box;
-  // pixel = projection * (p, 1)
-  Eigen::Matrix<double, 2, 4> P;
-  P.block<1, 3>(0, 0) = k * u.transpose();
-  P(0, 3) = cx - k * um;
-  P.block<1, 3>(1, 0) = -k * w.transpose();
-  P(1, 3) = cy + k * vm;
+  const Eigen::Matrix<double, 2, 4>& P = fit.P;
   c.layout.projection = P;
   c.layout.scale = scale;
-  auto px = [&](const Eigen::Vector3d& p) {
-    const Eigen::Vector2d q = P * p.homogeneous();
-    return cv::Point2d(q.x(), q.y());
-  };
+  auto px = [&](const Eigen::Vector3d& p) { return fit.px(p); };
   if (oblique) {
     c.rect(ax.box, kAxis, 0.8);
     draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
@@ -588,23 +605,16 @@ FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
                 " points, oblique view (azimuth -60 deg, elevation 25 deg), frame B_T");
   const Room room(c);
   const double bar_x0 = W - room.bar_block(c);
-  double u0 = 1e300, u1 = -1e300, v0 = 1e300, v1 = -1e300;
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const double a = u.dot(points.col(i)), b = w.dot(points.col(i));
-    u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
-  }
+  double u0, u1, v0, v1;
+  view_bounds(points, u, w, true, u0, u1, v0, v1);
   const double pad = 0.12 * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
   const double top = title_bottom + 10 * c.pt(), bottom = H - 8 * c.pt(), left = Room(c).left(c),
                right = bar_x0 - 14 * c.pt();
-  const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
-  const double cx = (left + right) / 2, cy = (top + bottom) / 2, um = (u0 + u1) / 2,
-               vm = (v0 + v1) / 2;
-  auto px = [&](const Eigen::Vector3d& p) {
-    return cv::Point2d(cx + k * (u.dot(p) - um), cy - k * (w.dot(p) - vm));
-  };
-  c.layout.plot = {static_cast<int>(cx - k * (um - u0)), static_cast<int>(cy - k * (v1 - vm)),
-                   static_cast<int>(cx + k * (u1 - um)), static_cast<int>(cy + k * (vm - v0))};
+  const ViewFit fit = fit_view(u, w, u0, u1, v0, v1, left, right, top, bottom);
+  auto px = [&](const Eigen::Vector3d& p) { return fit.px(p); };
+  c.layout.plot = fit.ax.box;
+  c.layout.projection = fit.P;
   c.rect(c.layout.plot, kAxis, 0.8);
   draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
   const auto n = points.cols();
