@@ -1,5 +1,9 @@
 coreg_library(registration SOURCES src/pairs.cpp src/statistics.cpp src/geometry.cpp
-              src/estimation.cpp src/compensation.cpp src/result_json.cpp)
-target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE pcl_registration pcl_sample_consensus pcl_search pcl_kdtree pcl_common)
+              src/estimation.cpp src/cloud.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp)
+target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE pcl_registration pcl_features pcl_filters pcl_sample_consensus pcl_search pcl_kdtree pcl_common)
 target_include_directories(coreg_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(coreg_registration PRIVATE ${PCL_DEFINITIONS})
+# PCL's NDT, GICP and Eigen's SVD, instantiated here, trip GCC 12's flow warnings at -O2
+# (false positives inside the library headers).
+set_source_files_properties(src/cloud.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-use-after-free;-Wno-maybe-uninitialized;-Wno-array-bounds")

@@ -36,24 +36,6 @@ double number(std::string s) {
   return std::stod(s);
 }
 
-// Horn (1987): the rotation is the eigenvector of the largest eigenvalue of a 4x4 matrix.
-Eigen::Isometry3d horn(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
-  const Eigen::Vector3d ca = a.rowwise().mean();
-  const Eigen::Vector3d cb = b.rowwise().mean();
-  const Eigen::Matrix3d S = (a.colwise() - ca) * (b.colwise() - cb).transpose();
-  Eigen::Matrix4d N;
-  N << S(0, 0) + S(1, 1) + S(2, 2), S(1, 2) - S(2, 1), S(2, 0) - S(0, 2), S(0, 1) - S(1, 0),
-      S(1, 2) - S(2, 1), S(0, 0) - S(1, 1) - S(2, 2), S(0, 1) + S(1, 0), S(2, 0) + S(0, 2),
-      S(2, 0) - S(0, 2), S(0, 1) + S(1, 0), -S(0, 0) + S(1, 1) - S(2, 2), S(1, 2) + S(2, 1),
-      S(0, 1) - S(1, 0), S(2, 0) + S(0, 2), S(1, 2) + S(2, 1), -S(0, 0) - S(1, 1) + S(2, 2);
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(N);
-  const Eigen::Vector4d q = es.eigenvectors().col(3);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
-  T.translation() = cb - T.linear() * ca;
-  return T;
-}
-
 TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
   if (!fs::exists(kFile))
     GTEST_SKIP() << "skipped: " << kFile << " is missing (../shared/datasets not present)";
@@ -78,7 +60,7 @@ TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
     D.col(i) = d[static_cast<std::size_t>(i)];
     M.col(i) = m[static_cast<std::size_t>(i)];
   }
-  const Eigen::Isometry3d T = horn(D, M);
+  const Eigen::Isometry3d T = test::horn(D, M);
   const Eigen::Matrix3Xd e = M - T * D;
   const Eigen::VectorXd eps = e.colwise().norm().transpose();
 

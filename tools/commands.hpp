@@ -14,4 +14,6 @@ Runner add_simulate(CLI::App& app);
 Runner add_map(CLI::App& app);
 Runner add_report(CLI::App& app);
 Runner add_calibrate(CLI::App& app);
+Runner add_register(CLI::App& app);
+Runner add_compare(CLI::App& app);
 }  // namespace coreg::cli

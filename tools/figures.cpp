@@ -43,14 +43,20 @@ PointResults read_point_results(const std::string& path) {
   return r;
 }
 
-void StyleOptions::add_to(CLI::App& cmd) {
+void StyleOptions::add_to(CLI::App& cmd, Flags which) {
   cmd.add_option("--size", size, "figure size WxH (inches), e.g. 8x6")->capture_default_str();
   cmd.add_option("--dpi", dpi, "pixels per inch; text and lines scale with it")
       ->check(CLI::Range(30.0, 1200.0))
       ->capture_default_str();
+  if (which == Flags::Size) return;
   cmd.add_option("--colormap", colormap, "heat map: viridis, turbo, plasma or jet")
       ->check(CLI::IsMember({"viridis", "turbo", "plasma", "jet"}))
       ->capture_default_str();
+  if (which == Flags::Colour) {
+    cmd.add_option("--range", range,
+                   "LO:HI: the colour scale (mm), e.g. 0:2 (default: 0 to the largest value)");
+    return;
+  }
   cmd.add_option("--range", range,
                  "LO:HI: the colour scale of every accuracy map (mm), e.g. 0:8 (default: 0 to "
                  "the largest value, shared by the before and after maps)");

@@ -26,7 +26,10 @@ PointResults read_point_results(const std::string& path);
 struct StyleOptions {
   std::string size = "8x6", colormap = "viridis", range;
   double dpi = 150, scale = 0;
-  void add_to(CLI::App& cmd);
+  /// Which flags: all (accuracy maps), no --scale (colour but no deviation lines), or only
+  /// --size and --dpi (no colour scale).
+  enum class Flags { Maps, Colour, Size };
+  void add_to(CLI::App& cmd, Flags which = Flags::Maps);
   FigureStyle style() const;
   /// The --range LO:HI, if given (mm).
   std::optional<std::pair<double, double>> colour_range() const;

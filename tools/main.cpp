@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   runners["apply"] = add_apply(app);
   runners["map"] = add_map(app);
   runners["report"] = add_report(app);
+  runners["register"] = add_register(app);
+  runners["compare"] = add_compare(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

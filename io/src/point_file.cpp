@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
 #include "pcl_reader.hpp"
 
 namespace coreg {
@@ -169,18 +170,96 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
   const std::string ext = ext_of(path);
   if (ext == ".pcd" || ext == ".ply") {
     PointSet ps = detail::read_pcl_points(path, ext == ".pcd");
-    for (std::size_t i = 0; i < ps.size(); ++i)
+    const std::size_t n = ps.size();
+    std::vector<Eigen::Index> keep;
+    keep.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      bool finite = true;
       for (Eigen::Index k = 0; k < 3; ++k) {
-        const double v = ps.xyz(k, static_cast<Eigen::Index>(i));
-        if (!std::isfinite(v))
+        const double v = ps.xyz(k, c);
+        if (std::isfinite(v)) continue;
+        finite = false;
+        if (!options.drop_nonfinite)
           throw InputError(
               path, 0, std::string(1, static_cast<char>('x' + k)),
               "point " + std::to_string(i + 1) + " is not finite (" + format_number(v) + ")");
       }
+      if (finite) keep.push_back(c);
+    }
+    if (keep.empty())
+      throw InputError(path, 0, "", "none of the " + std::to_string(n) + " points is finite");
+    if (keep.size() < n) {
+      ps.nonfinite_removed = n - keep.size();
+      ps.xyz = Eigen::Matrix3Xd(ps.xyz(Eigen::all, keep));
+      if (ps.has_normals()) ps.normals = Eigen::Matrix3Xd(ps.normals(Eigen::all, keep));
+      std::vector<std::size_t> lines;
+      for (Eigen::Index c : keep) lines.push_back(ps.lines[static_cast<std::size_t>(c)]);
+      ps.lines = std::move(lines);
+    }
+    // Normals with a NaN (PCL marks points where it could not estimate one) are no normals.
+    if (ps.has_normals() && !ps.normals.allFinite()) ps.normals.resize(3, 0);
     ps.xyz *= options.unit_to_mm;
     return ps;
   }
   return read_text_points(path, options);
+}
+
+PointFileFormat parse_point_format(const std::string& name, const std::string& option_name) {
+  if (name == "pcd") return PointFileFormat::Pcd;
+  if (name == "ply") return PointFileFormat::Ply;
+  if (name == "csv") return PointFileFormat::Csv;
+  throw InputError(option_name + ": '" + name + "' is not one of pcd, ply, csv");
+}
+
+PointFileFormat point_format_of(const std::string& path) {
+  const std::string ext = ext_of(path);
+  if (ext == ".pcd") return PointFileFormat::Pcd;
+  if (ext == ".ply") return PointFileFormat::Ply;
+  return PointFileFormat::Csv;
+}
+
+void write_points(const std::string& path, const PointSet& ps, PointFileFormat format,
+                  double mm_per_unit, const std::string& comment) {
+  const std::size_t n = ps.size();
+  const bool normals = ps.has_normals();
+  auto value = [&](std::size_t i, int k) {
+    const auto c = static_cast<Eigen::Index>(i);
+    return k < 3 ? ps.xyz(k, c) / mm_per_unit : ps.normals(k - 3, c);
+  };
+  const int nf = normals ? 6 : 3;
+  write_file_atomic(path, [&](std::ostream& out) {
+    if (format == PointFileFormat::Csv) {
+      if (!comment.empty()) out << "# " << comment << '\n';
+      out << (normals ? "id,x,y,z,normal_x,normal_y,normal_z\n" : "id,x,y,z\n");
+      for (std::size_t i = 0; i < n; ++i) {
+        out << (ps.has_ids() ? ps.ids[i] : std::to_string(i + 1));
+        for (int k = 0; k < nf; ++k) out << ',' << format_number(value(i, k));
+        out << '\n';
+      }
+      return;
+    }
+    if (format == PointFileFormat::Pcd) {
+      std::string header = detail::pcd_header_double(n, normals);
+      if (!comment.empty()) header = "# " + comment + "\n" + header;
+      out << header;
+    } else {
+      out << "ply\nformat binary_little_endian 1.0\n";
+      if (!comment.empty()) out << "comment " << comment << '\n';
+      out << "element vertex " << n << '\n';
+      for (const char* f : {"x", "y", "z", "nx", "ny", "nz"}) {
+        if (f[0] == 'n' && !normals) break;
+        out << "property double " << f << '\n';
+      }
+      out << "end_header\n";
+    }
+    std::vector<double> row(static_cast<std::size_t>(nf));
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < nf; ++k) row[static_cast<std::size_t>(k)] = value(i, k);
+      out.write(reinterpret_cast<const char*>(row.data()),
+                static_cast<std::streamsize>(row.size() * sizeof(double)));
+    }
+  });
 }
 
 PoseList read_poses(const std::string& path, const TextFormat& format,

@@ -1,6 +1,9 @@
 #include "coreg/registration/estimation.hpp"
 // First: it defines PCL_NO_PRECOMPILE, so that PCL's templates are instantiated for PointXYZD.
 #include "pcl_point.hpp"
+// clang-format off
+#include "icp_termination.hpp"
+// clang-format on
 
 #include <pcl/console/print.h>
 #include <pcl/registration/correspondence_rejection_distance.h>
@@ -195,40 +198,8 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
       icp.align(aligned);
       f.iterations = icp.iterations();
       f.T = to_iso(icp.getFinalTransformation());
-      using State = pcl::registration::DefaultConvergenceCriteria<double>::ConvergenceState;
-      const auto crit = icp.getConvergeCriteria();
-      const State state =
-          crit ? crit->getConvergenceState() : State::CONVERGENCE_CRITERIA_NOT_CONVERGED;
-      const std::string its = " after " + std::to_string(f.iterations) + " iterations";
-      switch (state) {
-        case State::CONVERGENCE_CRITERIA_TRANSFORM:
-          f.termination = Termination::Converged;
-          f.detail =
-              "ICP: the last step moved less than the translation and rotation epsilons" + its;
-          break;
-        case State::CONVERGENCE_CRITERIA_ABS_MSE:
-          f.termination = Termination::Converged;
-          f.detail = "ICP: the mean squared error stopped changing (absolute)" + its;
-          break;
-        case State::CONVERGENCE_CRITERIA_REL_MSE:
-          f.termination = Termination::Converged;
-          f.detail = "ICP: the mean squared error stopped changing (relative)" + its;
-          break;
-        case State::CONVERGENCE_CRITERIA_ITERATIONS:
-        case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
-          f.termination = Termination::MaxIterations;
-          f.detail = "ICP stopped at its iteration cap (" + std::to_string(es.icp.max_iterations) +
-                     ") before it converged";
-          break;
-        case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
-          f.termination = Termination::TooFewCorrespondences;
-          f.detail =
-              "ICP found fewer than 3 correspondences within the maximum correspondence distance";
-          break;
-        default:
-          f.termination = Termination::Failed;
-          f.detail = "ICP did not converge";
-      }
+      detail::icp_termination<double>(icp.getConvergeCriteria(), "ICP", f.iterations,
+                                      es.icp.max_iterations, f.termination, f.detail);
       return f;
     }
   }

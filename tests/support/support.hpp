@@ -3,6 +3,7 @@
 // and their difference.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <random>
@@ -60,6 +61,24 @@ inline ::testing::AssertionResult near_transform(const Eigen::Isometry3d& actual
     << expected.matrix() << "\nrotation difference " << dr << " (tolerance " << rot_tol
     << "), translation difference " << dt << " (tolerance " << trans_tol << ")";
   return ::testing::AssertionFailure() << o.str();
+}
+
+// Horn (1987): the rotation is the eigenvector of the largest eigenvalue of a 4x4 matrix.
+inline Eigen::Isometry3d horn(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
+  const Eigen::Vector3d ca = a.rowwise().mean();
+  const Eigen::Vector3d cb = b.rowwise().mean();
+  const Eigen::Matrix3d S = (a.colwise() - ca) * (b.colwise() - cb).transpose();
+  Eigen::Matrix4d N;
+  N << S(0, 0) + S(1, 1) + S(2, 2), S(1, 2) - S(2, 1), S(2, 0) - S(0, 2), S(0, 1) - S(1, 0),
+      S(1, 2) - S(2, 1), S(0, 0) - S(1, 1) - S(2, 2), S(0, 1) + S(1, 0), S(2, 0) + S(0, 2),
+      S(2, 0) - S(0, 2), S(0, 1) + S(1, 0), -S(0, 0) + S(1, 1) - S(2, 2), S(1, 2) + S(2, 1),
+      S(0, 1) - S(1, 0), S(2, 0) + S(0, 2), S(1, 2) + S(2, 1), -S(0, 0) - S(1, 1) + S(2, 2);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(N);
+  const Eigen::Vector4d q = es.eigenvectors().col(3);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).toRotationMatrix();
+  T.translation() = cb - T.linear() * ca;
+  return T;
 }
 
 /// Angle of the rotation between two transforms, in degrees.

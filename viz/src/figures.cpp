@@ -284,6 +284,67 @@ struct Room {
   }
 };
 
+// A map's plot area below the title: equal scale along u and w, room for ticks and labels and
+// the colour bar's block at the right; the axes (oblique: the points' bounding box) drawn.
+struct MapArea {
+  ViewFit fit;
+  double bar_x0 = 0;
+  cv::Point2d px(const Eigen::Vector3d& p) const { return fit.px(p); }
+  /// The colour bar beside the plot area.
+  void colorbar(Canvas& c, ColorMapKind cm, double lo, double hi, const std::string& label) const {
+    draw_colorbar(c,
+                  {static_cast<int>(std::lround(bar_x0)), fit.ax.box.y0,
+                   static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), fit.ax.box.y1},
+                  cm, lo, hi, label);
+  }
+};
+MapArea map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u,
+                 const Eigen::Vector3d& w, double u0, double u1, double v0, double v1,
+                 double title_bottom, bool oblique, const std::string& unit) {
+  const Room room(c);
+  MapArea a;
+  a.bar_x0 = c.width() - room.bar_block(c);
+  const double top = title_bottom + 10 * c.pt(), bottom = c.height() - room.below(c, !oblique),
+               left = room.left(c), right = a.bar_x0 - 14 * c.pt();
+  a.fit = fit_view(u, w, u0, u1, v0, v1, left, right, top, bottom);
+  c.layout.plot = a.fit.ax.box;
+  c.layout.projection = a.fit.P;
+  if (oblique) {
+    c.rect(a.fit.ax.box, kAxis, 0.8);
+    draw_box_axes(
+        c, [&](const Eigen::Vector3d& p) { return a.fit.px(p); }, points.rowwise().minCoeff(),
+        points.rowwise().maxCoeff());
+  } else {
+    draw_axes(c, a.fit.ax, std::string(axis_name(u)) + " (" + unit + ")",
+              std::string(axis_name(w)) + " (" + unit + ")");
+  }
+  return a;
+}
+
+// Indices in the order of increasing value (ties in index order): what is drawn last is on top.
+std::vector<Eigen::Index> ascending(const Eigen::VectorXd& v) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(v.size()));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Eigen::Index a, Eigen::Index b) { return v[a] < v[b]; });
+  return order;
+}
+
+// One box-and-whisker at xc (half width hw, data units) on the axes.
+void draw_box(Canvas& c, const Axes& ax, double xc, double hw, const BoxStats& b, const Rgb& col,
+              const Rgb& median, double dot_pt) {
+  const cv::Point2d p1 = ax.px(xc - hw, b.q3), p2 = ax.px(xc + hw, b.q1);
+  c.rect({static_cast<int>(p1.x), static_cast<int>(p1.y), static_cast<int>(p2.x) + 1,
+          static_cast<int>(p2.y) + 1},
+         col, 1.2);
+  c.line(ax.px(xc - hw, b.median), ax.px(xc + hw, b.median), median, 1.8);
+  c.line(ax.px(xc, b.q3), ax.px(xc, b.whisker_hi), col, 1.0);
+  c.line(ax.px(xc, b.q1), ax.px(xc, b.whisker_lo), col, 1.0);
+  c.line(ax.px(xc - hw / 2, b.whisker_hi), ax.px(xc + hw / 2, b.whisker_hi), col, 1.0);
+  c.line(ax.px(xc - hw / 2, b.whisker_lo), ax.px(xc + hw / 2, b.whisker_lo), col, 1.0);
+  for (double o : b.outliers) c.dot(ax.px(xc, o), dot_pt, col);
+}
+
 }  // namespace
 
 int FigureStyle::width_px() const {
@@ -428,38 +489,16 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
                 " mm); colour = " + coloured + ", " + colormap_name(style.colormap) + "; " +
                 std::to_string(points.cols()) + " points");
   // Plot area: equal scale in both directions, room for ticks, labels and the colour bar.
-  const int W = c.width(), H = c.height();
-  const Room room(c);
-  const double bar_x0 = W - room.bar_block(c);
-  const double top = title_bottom + 10 * c.pt(), bottom = H - room.below(c, !oblique),
-               left = room.left(c), right = bar_x0 - 14 * c.pt();
-  const ViewFit fit = fit_view(u, w, u0, u1, v0, v1, left, right, top, bottom);
-  const Axes& ax = fit.ax;
-  c.layout.plot = ax.box;
-  const Eigen::Matrix<double, 2, 4>& P = fit.P;
-  c.layout.projection = P;
+  const MapArea area = map_area(c, points, u, w, u0, u1, v0, v1, title_bottom, oblique, "mm, B_T");
   c.layout.scale = scale;
-  auto px = [&](const Eigen::Vector3d& p) { return fit.px(p); };
-  if (oblique) {
-    c.rect(ax.box, kAxis, 0.8);
-    draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
-  } else {
-    draw_axes(c, ax, std::string(axis_name(u)) + " (mm, B_T)",
-              std::string(axis_name(w)) + " (mm, B_T)");
-  }
+  auto px = [&](const Eigen::Vector3d& p) { return area.px(p); };
   // Points, then lines from the smallest value up, so that the largest stay on top.
   for (Eigen::Index i = 0; i < points.cols(); ++i) c.dot(px(points.col(i)), 1.3, kGrey);
-  std::vector<Eigen::Index> order(static_cast<std::size_t>(points.cols()));
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](Eigen::Index a, Eigen::Index b) { return val[a] < val[b]; });
+  const std::vector<Eigen::Index> order = ascending(val);
   for (Eigen::Index i : order)
     c.line(px(points.col(i)), px(ends.col(i)), colormap(style.colormap, (val[i] - lo) / (hi - lo)),
            1.4);
-  draw_colorbar(c,
-                {static_cast<int>(std::lround(bar_x0)), ax.box.y0,
-                 static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), ax.box.y1},
-                style.colormap, lo, hi, coloured + " (mm)");
+  area.colorbar(c, style.colormap, lo, hi, coloured + " (mm)");
   c.save(png);
   return c.layout;
 }
@@ -572,19 +611,9 @@ FigureLayout render_boxplot(const Eigen::Matrix3Xd& before, const Eigen::Matrix3
     c.text(component_name(static_cast<Component>(k)), ax.px(k + 0.5, ax.v0).x,
            ax.box.y1 + 4 * c.pt(), kLabelPt, Anchor::Middle, Anchor::Start);
     for (int which = 0; which < (after ? 2 : 1); ++which) {
-      const BoxStats b = box_stats(values(which ? *after : before, k));
       const double xc = k + (after ? (which ? 0.68 : 0.32) : 0.5), hw = after ? 0.13 : 0.2;
       const Rgb col = which ? kAfter : kBefore;
-      const cv::Point2d p1 = ax.px(xc - hw, b.q3), p2 = ax.px(xc + hw, b.q1);
-      c.rect({static_cast<int>(p1.x), static_cast<int>(p1.y), static_cast<int>(p2.x) + 1,
-              static_cast<int>(p2.y) + 1},
-             col, 1.2);
-      c.line(ax.px(xc - hw, b.median), ax.px(xc + hw, b.median), col, 1.8);
-      c.line(ax.px(xc, b.q3), ax.px(xc, b.whisker_hi), col, 1.0);
-      c.line(ax.px(xc, b.q1), ax.px(xc, b.whisker_lo), col, 1.0);
-      c.line(ax.px(xc - hw / 2, b.whisker_hi), ax.px(xc + hw / 2, b.whisker_hi), col, 1.0);
-      c.line(ax.px(xc - hw / 2, b.whisker_lo), ax.px(xc + hw / 2, b.whisker_lo), col, 1.0);
-      for (double o : b.outliers) c.dot(ax.px(xc, o), 1.6, col);
+      draw_box(c, ax, xc, hw, box_stats(values(which ? *after : before, k)), col, col, 1.6);
     }
   }
   legend(c, ax.box.x1, ax.box.y0, after != nullptr, 3);
@@ -631,6 +660,92 @@ FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& t,
                 {static_cast<int>(std::lround(bar_x0)), c.layout.plot.y0,
                  static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), c.layout.plot.y1},
                 style.colormap, 1, static_cast<double>(n), "point index (path order)");
+  c.save(png);
+  return c.layout;
+}
+
+FigureLayout render_cloud_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                              const CloudMapSettings& s, const FigureStyle& style,
+                              const std::string& png) {
+  if (points.cols() == 0 || points.cols() != values.size())
+    throw InputError("a cloud map needs points and one value per point");
+  if (!values.allFinite()) throw InputError("a cloud map needs finite values");
+  Canvas c(style);
+  Eigen::Vector3d u, w;
+  view_basis(s.view, u, w);
+  double lo = 0, hi = values.maxCoeff();
+  if (s.range) std::tie(lo, hi) = *s.range;
+  if (!(hi > lo)) hi = lo + 1e-3;
+  const bool oblique = s.view == MapView::Oblique;
+  double u0, u1, v0, v1;
+  view_bounds(points, u, w, oblique, u0, u1, v0, v1);
+  const double pad = (oblique ? 0.12 : 0.04) * std::max({u1 - u0, v1 - v0, 1e-9});
+  u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
+  const std::string view =
+      oblique ? "oblique view (azimuth -60 deg, elevation 25 deg)" : "view " + view_name(s.view);
+  const double title_bottom =
+      title(c, (s.title.empty() ? std::string("Point cloud") : s.title) + ", " + view,
+            std::to_string(points.cols()) + " points; colour = " + s.value_label + ", " +
+                colormap_name(style.colormap) + (s.range ? "" : ", 0 to the largest value"));
+  const MapArea area = map_area(c, points, u, w, u0, u1, v0, v1, title_bottom, oblique, "mm");
+  auto px = [&](const Eigen::Vector3d& p) { return area.px(p); };
+  const std::vector<Eigen::Index> order = ascending(values);
+  // Dots shrink for dense clouds so that the colours stay apart.
+  const double r = points.cols() > 20000 ? 0.45 : points.cols() > 2000 ? 0.8 : 1.4;
+  for (Eigen::Index i : order)
+    c.dot(px(points.col(i)), r, colormap(style.colormap, (values[i] - lo) / (hi - lo)));
+  area.colorbar(c, style.colormap, lo, hi, s.value_label);
+  c.save(png);
+  return c.layout;
+}
+
+FigureLayout render_box_panels(const std::vector<BoxPanel>& panels, const std::string& t,
+                               const FigureStyle& style, const std::string& png) {
+  if (panels.empty() || panels.front().groups.empty()) throw InputError("no groups to plot");
+  Canvas c(style);
+  const int W = c.width(), H = c.height();
+  const double title_bottom = title(
+      c, t,
+      "boxes: quartiles (linear interpolation), median; whiskers: the extreme data within 1.5 "
+      "IQR; dots: beyond");
+  const Room room(c);
+  const double label_h = c.text_size("Ag", kTickPt).height + 6 * c.pt();
+  const double top = title_bottom + 8 * c.pt(), bottom = H - 6 * c.pt();
+  const double gap = 10 * c.pt();
+  const auto np = static_cast<double>(panels.size());
+  const double ph = (bottom - top - (np - 1) * gap) / np - label_h;
+  for (std::size_t k = 0; k < panels.size(); ++k) {
+    const BoxPanel& p = panels[k];
+    double lo = 1e300, hi = -1e300;
+    for (const auto& g : p.groups)
+      for (double v : g.values)
+        if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+    if (lo > hi) lo = 0, hi = 1;
+    lo = std::min(lo, 0.0);
+    const double pad = 0.06 * (hi - lo + 1e-9);
+    Axes ax;
+    const double y0 = top + static_cast<double>(k) * (ph + label_h + gap);
+    ax.box = {static_cast<int>(room.left(c)), static_cast<int>(y0),
+              static_cast<int>(W - 8 * c.pt()), static_cast<int>(y0 + ph)};
+    const auto ng = static_cast<double>(p.groups.size());
+    ax.u0 = 0, ax.u1 = ng, ax.v0 = lo - pad, ax.v1 = hi + pad;
+    if (k == 0) c.layout.plot = ax.box;
+    draw_axes(c, ax, "", p.ylabel, false, 6);
+    for (std::size_t g = 0; g < p.groups.size(); ++g) {
+      const double xc = static_cast<double>(g) + 0.5, hw = 0.25;
+      c.text(p.groups[g].label, ax.px(xc, ax.v0).x, ax.box.y1 + 3 * c.pt(), kTickPt, Anchor::Middle,
+             Anchor::Start);
+      std::vector<double> v;
+      for (double x : p.groups[g].values)
+        if (std::isfinite(x)) v.push_back(x);
+      if (v.empty()) {
+        c.text("n/a", ax.px(xc, 0).x, (ax.box.y0 + ax.box.y1) / 2.0, kTickPt, Anchor::Middle,
+               Anchor::Middle, kGrey);
+        continue;
+      }
+      draw_box(c, ax, xc, hw, box_stats(v), kBefore, kAfter, 1.4);
+    }
+  }
   c.save(png);
   return c.layout;
 }

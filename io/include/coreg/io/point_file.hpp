@@ -18,6 +18,10 @@ struct PointReadOptions {
   std::string id_column;
   /// Factor that turns the file's unit into mm: 1 for mm, 1000 for m.
   double unit_to_mm = 1.0;
+  /// PCD and PLY: leave out (and count in PointSet::nonfinite_removed) points with a NaN or
+  /// infinite coordinate, as organised clouds mark missing depths; otherwise such a point is an
+  /// error. Text files never hold NaN points (an error either way).
+  bool drop_nonfinite = false;
 };
 
 /// Parses "mm" or "m" into the factor to mm; throws InputError otherwise.
@@ -26,6 +30,19 @@ double unit_factor(const std::string& unit, const std::string& option_name);
 /// Reads points by file ending: .pcd and .ply through PCL, anything else as text.
 /// Every coordinate must be finite; ids must be unique. Throws InputError otherwise.
 PointSet read_points(const std::string& path, const PointReadOptions& options);
+
+enum class PointFileFormat { Pcd, Ply, Csv };
+/// "pcd", "ply", "csv"; throws InputError naming the option otherwise.
+PointFileFormat parse_point_format(const std::string& name, const std::string& option_name);
+/// The format a file name's ending names (.pcd, .ply; anything else: CSV).
+PointFileFormat point_format_of(const std::string& path);
+
+/// Writes points (mm) divided by `mm_per_unit` (1000 writes metres), atomically (see
+/// output_file.hpp): PCD and PLY binary with double x, y, z (and normal_x, normal_y, normal_z
+/// when the set has normals); CSV "id,x,y,z[,normal_x,normal_y,normal_z]" with the shortest
+/// digits that read back exactly, ids from the set or 1..N.
+void write_points(const std::string& path, const PointSet& points, PointFileFormat format,
+                  double mm_per_unit, const std::string& comment);
 
 /// Tool-robot target poses for Eq. 6: a text file with an id and X, Y, Z (mm), A, B, C (deg)
 /// (KUKA convention). Columns: header names X,Y,Z,A,B,C (and an id column as for points) or,

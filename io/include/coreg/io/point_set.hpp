@@ -13,9 +13,17 @@ struct PointSet {
   std::vector<std::string> ids;    ///< one per point, or empty when the source had no ids
   std::vector<std::size_t> lines;  ///< 1-based line (text) or point index (PCD/PLY) per point
   std::string source;              ///< file name, for messages
+  /// Unit normals in the file (PCD/PLY fields normal_x, normal_y, normal_z), one column per
+  /// point, or empty when the file has none.
+  Eigen::Matrix3Xd normals;
+  /// Points left out because a coordinate was NaN or infinite (PointReadOptions::drop_nonfinite).
+  std::size_t nonfinite_removed = 0;
+  /// "text", "pcd" or "ply": how the file was read.
+  std::string format = "text";
 
   std::size_t size() const { return static_cast<std::size_t>(xyz.cols()); }
   bool has_ids() const { return !ids.empty(); }
+  bool has_normals() const { return normals.cols() > 0; }
 };
 
 }  // namespace coreg

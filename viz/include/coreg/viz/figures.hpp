@@ -105,4 +105,30 @@ FigureLayout render_boxplot(const Eigen::Matrix3Xd& before, const Eigen::Matrix3
 FigureLayout render_path(const Eigen::Matrix3Xd& points, const std::string& title,
                          const FigureStyle& style, const std::string& png);
 
+struct CloudMapSettings {
+  MapView view = MapView::XY;
+  std::string title;                               ///< e.g. "Distance to the target after icp"
+  std::string value_label = "distance (mm)";       ///< the colour bar's label
+  std::optional<std::pair<double, double>> range;  ///< colour range; default 0 .. max value
+};
+
+/// A point cloud (mm) seen along a view, each point a dot coloured by its value (e.g. the
+/// distance to a registration target), largest on top, equal scale, with a colour bar.
+FigureLayout render_cloud_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                              const CloudMapSettings& s, const FigureStyle& style,
+                              const std::string& png);
+
+/// Box plots of named groups of values, in panels stacked one above the other (e.g. residuals
+/// and errors against truth per method). A group without values draws "n/a".
+struct BoxGroup {
+  std::string label;
+  std::vector<double> values;
+};
+struct BoxPanel {
+  std::string ylabel;  ///< with its unit, e.g. "held-out residual (mm)"
+  std::vector<BoxGroup> groups;
+};
+FigureLayout render_box_panels(const std::vector<BoxPanel>& panels, const std::string& title,
+                               const FigureStyle& style, const std::string& png);
+
 }  // namespace coreg

@@ -1,0 +1,96 @@
+#pragma once
+// Registration of whole point clouds with no known pairing, through PCL's registration classes:
+// ICP, ICP with Levenberg-Marquardt, point-to-plane ICP, generalized ICP and the normal
+// distributions transform. Coordinates stay doubles in mm outside; PCL's float clouds are
+// shifted to the target's centroid first (so that clouds far from the origin keep their
+// accuracy) and the transform shifted back. Termination is said as it was: PCL calls a run that
+// stopped at its iteration cap "converged", coreg does not.
+#include <Eigen/Geometry>
+#include <limits>
+#include <string>
+
+#include "coreg/registration/estimation.hpp"
+
+namespace coreg {
+
+enum class CloudMethod {
+  Icp,           ///< pcl::IterativeClosestPoint (point to point, SVD)
+  IcpNonLinear,  ///< pcl::IterativeClosestPointNonLinear (point to point, Levenberg-Marquardt)
+  PointToPlane,  ///< pcl::IterativeClosestPointWithNormals (linear least squares point to plane)
+  Gicp,          ///< pcl::GeneralizedIterativeClosestPoint (plane to plane, BFGS)
+  Ndt,           ///< pcl::NormalDistributionsTransform (Newton on voxel Gaussians)
+};
+/// "icp", "icp-nl", "point-to-plane", "gicp", "ndt"; throws InputError otherwise.
+CloudMethod parse_cloud_method(const std::string& name);
+std::string cloud_method_name(CloudMethod m);
+/// Whether the method has a correspondence step that PCL's rejectors can thin out.
+bool cloud_method_rejects(CloudMethod m);
+
+struct CloudSettings {
+  CloudMethod method = CloudMethod::Icp;
+  int max_iterations = 50;
+  /// Source points farther than this (mm) from their nearest target point are not
+  /// correspondences (and not inliers); infinity keeps every nearest neighbour.
+  double max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
+  /// PCL's transformation epsilon: ICP, ICP-NL, point-to-plane and NDT stop when the last step's
+  /// squared translation is at most this (mm^2); GICP when no translation entry of the transform
+  /// changed by more than this (mm).
+  double transformation_epsilon = 1e-6;
+  /// PCL's rotation epsilon. ICP family and NDT: the cosine of the last step's rotation angle
+  /// must be at least this (0: ICP uses 1 - transformation_epsilon, NDT ignores the rotation).
+  /// GICP: no rotation-matrix entry may change by more than this (0: 1e-6).
+  double rotation_epsilon = 0;
+  /// PCL's Euclidean fitness epsilon (ICP family): stop when the mean squared error changes by
+  /// less than this share of itself between iterations; 0 leaves it out.
+  double fitness_epsilon = 0;
+  bool reciprocal = false;       ///< ICP family: only mutual nearest neighbours are correspondences
+  double voxel_mm = 0;           ///< voxel-grid leaf (mm) both clouds are thinned to first; 0: none
+  int normal_neighbours = 20;    ///< point-to-plane: neighbours per estimated normal
+  int gicp_neighbours = 20;      ///< GICP: neighbours per covariance (PCL's k_correspondences)
+  double ndt_resolution_mm = 0;  ///< NDT voxel size (mm); 0: 1/10 of the target's diagonal
+  double ndt_step_size_mm = 0;   ///< NDT largest Newton step (mm); 0: the resolution
+  double ndt_outlier_ratio = 0.55;
+  RejectionSettings rejection;  ///< ICP family only
+  /// A result with fewer source points within max_correspondence_distance than this share is
+  /// flagged (low_overlap).
+  double min_inlier_fraction = 0.3;
+  int threads = 0;  ///< normal estimation threads; 0: all cores
+  void validate() const;
+};
+
+struct CloudResult {
+  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< target = T * source
+  Termination termination = Termination::Failed;
+  std::string detail;
+  int iterations = 0;
+  std::size_t source_used = 0, target_used = 0;  ///< points after the voxel grid
+  bool normals_estimated = false;                ///< point-to-plane: normals were estimated
+  double ndt_resolution_mm = 0, ndt_step_size_mm = 0;
+  /// Evaluated on every source point (not thinned) moved by T, against every target point:
+  /// distance to its nearest target point (mm).
+  Eigen::VectorXd distance_mm;
+  /// PCL's getFitnessScore(max_correspondence_distance): the mean squared distance over the
+  /// source points whose nearest target point lies within the distance (mm^2).
+  double fitness_mm2 = 0;
+  std::size_t inliers = 0;     ///< source points within max_correspondence_distance
+  double inlier_fraction = 0;  ///< inliers / source points (what Open3D calls fitness)
+  double inlier_rmse_mm = 0;   ///< sqrt(fitness): RMS distance of the inliers
+  bool low_overlap = false;    ///< inlier_fraction < CloudSettings::min_inlier_fraction
+  double seconds = 0;          ///< time in PCL's align (and normal estimation), wall clock
+  bool usable() const {
+    return termination == Termination::Converged || termination == Termination::MaxIterations;
+  }
+};
+
+/// Registers `source` onto `target` (3xN, mm; normals 3xN or empty) from `initial`. Too few or
+/// degenerate points (coincident, collinear) are outcomes, not exceptions; bad settings throw
+/// InputError.
+CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
+                            const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
+                            const Eigen::Isometry3d& initial, const CloudSettings& settings);
+
+/// For each point, the distance (mm) to its nearest target point, found with a k-d tree
+/// (PCL's KdTreeFLANN on centred floats) and measured in double precision.
+Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target);
+
+}  // namespace coreg

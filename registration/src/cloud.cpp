@@ -1,0 +1,484 @@
+#include "coreg/registration/cloud.hpp"
+
+#include <pcl/common/common.h>
+#include <pcl/console/print.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/correspondence_rejection_distance.h>
+#include <pcl/registration/correspondence_rejection_median_distance.h>
+#include <pcl/registration/correspondence_rejection_sample_consensus.h>
+#include <pcl/registration/correspondence_rejection_trimmed.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/icp.h>
+#include <pcl/registration/icp_nl.h>
+#include <pcl/registration/ndt.h>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/registration/geometry.hpp"
+#include "icp_termination.hpp"
+
+namespace coreg {
+namespace {
+
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+using NormalCloud = pcl::PointCloud<pcl::PointNormal>;
+using Matrix4f = Eigen::Matrix4f;
+
+// PCL keeps nr_iterations_ to itself; every method here reads it through this.
+template <typename Base>
+class Counted : public Base {
+ public:
+  int iterations() const { return this->nr_iterations_; }
+};
+
+// GICP decides convergence inside its loop and calls a run at its cap "converged". This one
+// watches each step through the estimator hook and keeps the step's size in PCL's own measure
+// (the largest entry change over its epsilon: below 1 is converged) and its pair count.
+class Gicp : public pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> {
+ public:
+  Gicp() {
+    auto inner = rigid_transformation_estimation_;
+    rigid_transformation_estimation_ =
+        [this, inner](const PointCloudSource& cs, const pcl::Indices& is,
+                      const PointCloudTarget& ct, const pcl::Indices& it, Matrix4& T) {
+          last_pairs = is.size();
+          const Matrix4 before = T;
+          inner(cs, is, ct, it, T);
+          last_step = 0;
+          for (int k = 0; k < 4; ++k)
+            for (int l = 0; l < 4; ++l) {
+              const double eps = k < 3 && l < 3 ? rotation_epsilon_ : transformation_epsilon_;
+              last_step =
+                  std::max(last_step, std::abs(static_cast<double>(before(k, l) - T(k, l))) / eps);
+            }
+        };
+  }
+  int iterations() const { return nr_iterations_; }
+  std::size_t last_pairs = 0;
+  double last_step = -1;
+};
+
+// NDT's last Newton step is in transformation_ when align returns.
+class Ndt : public pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> {
+ public:
+  int iterations() const { return nr_iterations_; }
+  Eigen::Matrix4f last_step() const { return transformation_; }
+};
+
+Eigen::Isometry3d to_iso(const Eigen::Matrix4d& M) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.matrix() = M;
+  return T;
+}
+
+Eigen::Isometry3d shift(const Eigen::Vector3d& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = t;
+  return T;
+}
+
+Cloud::Ptr to_cloud(const Eigen::Matrix3Xd& p, const Eigen::Vector3d& c) {
+  Cloud::Ptr out(new Cloud);
+  out->resize(static_cast<std::size_t>(p.cols()));
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    const Eigen::Vector3f q = (p.col(i) - c).cast<float>();
+    (*out)[static_cast<std::size_t>(i)] = pcl::PointXYZ(q.x(), q.y(), q.z());
+  }
+  out->width = static_cast<std::uint32_t>(p.cols());
+  out->height = 1;
+  out->is_dense = true;
+  return out;
+}
+
+Eigen::Matrix3Xd from_cloud(const Cloud& cloud) {
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(cloud.size()));
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    out.col(static_cast<Eigen::Index>(i)) = cloud[i].getVector3fMap().cast<double>();
+  return out;
+}
+
+// The voxel grid's cell count must fit PCL's 32-bit index, or PCL warns and hands the cloud
+// back unfiltered.
+Cloud::Ptr thin(const Cloud::Ptr& in, double leaf, const std::string& what) {
+  if (leaf <= 0) return in;
+  Eigen::Vector4f lo, hi;
+  pcl::getMinMax3D(*in, lo, hi);
+  double cells = 1;
+  for (int k = 0; k < 3; ++k) cells *= std::floor((hi[k] - lo[k]) / leaf) + 1;
+  if (cells > 2147483647.0)
+    throw InputError("--voxel " + format_number(leaf) + " mm is too small for the " + what +
+                     " cloud (" + format_number(static_cast<double>((hi - lo).head<3>().norm())) +
+                     " mm across): PCL's voxel grid holds at most 2^31 cells");
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(in);
+  const auto l = static_cast<float>(leaf);
+  grid.setLeafSize(l, l, l);
+  Cloud::Ptr out(new Cloud);
+  grid.filter(*out);
+  return out;
+}
+
+NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& normals, int k,
+                              int threads, bool& estimated) {
+  NormalCloud::Ptr out(new NormalCloud);
+  out->resize(xyz->size());
+  if (normals.cols() == static_cast<Eigen::Index>(xyz->size())) {
+    for (std::size_t i = 0; i < xyz->size(); ++i) {
+      auto& p = (*out)[i];
+      p.getVector3fMap() = (*xyz)[i].getVector3fMap();
+      p.getNormalVector3fMap() = normals.col(static_cast<Eigen::Index>(i)).cast<float>();
+    }
+    return out;
+  }
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::PointNormal> ne;
+  ne.setNumberOfThreads(static_cast<unsigned>(threads));
+  ne.setInputCloud(xyz);
+  ne.setKSearch(k);
+  ne.compute(*out);
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < xyz->size(); ++i) {
+    auto& p = (*out)[i];
+    p.getVector3fMap() = (*xyz)[i].getVector3fMap();
+    if (!std::isfinite(p.normal_x)) {
+      // Too few neighbours for a plane: the point still takes part, with no plane to pull to.
+      p.normal_x = p.normal_y = p.normal_z = 0;
+      ++bad;
+    }
+  }
+  if (bad == xyz->size())
+    throw InputError("no normal could be estimated from " + std::to_string(k) +
+                     " neighbours: the cloud is too small or flat in a way PCL cannot fit");
+  estimated = true;
+  return out;
+}
+
+template <typename Reg, typename Point>
+void add_rejector(Reg& reg, const RejectionSettings& r) {
+  switch (r.kind) {
+    case RejectKind::None:
+      return;
+    case RejectKind::Distance: {
+      auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorDistance>();
+      rej->setMaximumDistance(static_cast<float>(r.value));
+      reg.addCorrespondenceRejector(rej);
+      return;
+    }
+    case RejectKind::Median: {
+      auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorMedianDistance>();
+      rej->setMedianFactor(r.value);
+      reg.addCorrespondenceRejector(rej);
+      return;
+    }
+    case RejectKind::Ransac: {
+      auto rej =
+          std::make_shared<pcl::registration::CorrespondenceRejectorSampleConsensus<Point>>();
+      rej->setInlierThreshold(r.value);
+      rej->setMaximumIterations(r.ransac_iterations);
+      rej->setRefineModel(false);
+      reg.addCorrespondenceRejector(rej);
+      return;
+    }
+    case RejectKind::Trimmed: {
+      auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorTrimmed>();
+      rej->setOverlapRatio(static_cast<float>(r.value));
+      rej->setMinCorrespondences(3);
+      reg.addCorrespondenceRejector(rej);
+      return;
+    }
+  }
+}
+
+template <typename Reg>
+void set_common(Reg& reg, const CloudSettings& s) {
+  reg.setMaximumIterations(s.max_iterations);
+  reg.setMaxCorrespondenceDistance(s.max_correspondence_distance_mm);
+  reg.setTransformationEpsilon(s.transformation_epsilon);
+}
+
+// The ICP family: PCL's convergence criteria say why it stopped.
+template <typename Reg, typename Point>
+void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
+             const typename pcl::PointCloud<Point>::Ptr& tgt, const Matrix4f& guess,
+             const CloudSettings& s, const std::string& name, CloudResult& r, Eigen::Matrix4d& T) {
+  set_common(reg, s);
+  if (s.rotation_epsilon > 0) reg.setTransformationRotationEpsilon(s.rotation_epsilon);
+  reg.setEuclideanFitnessEpsilon(s.fitness_epsilon > 0 ? s.fitness_epsilon
+                                                       : -std::numeric_limits<double>::max());
+  reg.setUseReciprocalCorrespondences(s.reciprocal);
+  add_rejector<Reg, Point>(reg, s.rejection);
+  reg.setInputSource(src);
+  reg.setInputTarget(tgt);
+  pcl::PointCloud<Point> aligned;
+  reg.align(aligned, guess);
+  r.iterations = reg.iterations();
+  T = reg.getFinalTransformation().template cast<double>();
+  detail::icp_termination<float>(reg.getConvergeCriteria(), name, r.iterations, s.max_iterations,
+                                 r.termination, r.detail);
+}
+
+std::string its(int n) {
+  return " after " + std::to_string(n) + " iterations";
+}
+
+}  // namespace
+
+CloudMethod parse_cloud_method(const std::string& name) {
+  if (name == "icp") return CloudMethod::Icp;
+  if (name == "icp-nl") return CloudMethod::IcpNonLinear;
+  if (name == "point-to-plane") return CloudMethod::PointToPlane;
+  if (name == "gicp") return CloudMethod::Gicp;
+  if (name == "ndt") return CloudMethod::Ndt;
+  throw InputError("--method: '" + name +
+                   "' is not one of icp, icp-nl, point-to-plane, gicp, ndt, pairs");
+}
+
+std::string cloud_method_name(CloudMethod m) {
+  switch (m) {
+    case CloudMethod::Icp:
+      return "icp";
+    case CloudMethod::IcpNonLinear:
+      return "icp-nl";
+    case CloudMethod::PointToPlane:
+      return "point-to-plane";
+    case CloudMethod::Gicp:
+      return "gicp";
+    case CloudMethod::Ndt:
+      return "ndt";
+  }
+  return "?";
+}
+
+bool cloud_method_rejects(CloudMethod m) {
+  return m == CloudMethod::Icp || m == CloudMethod::IcpNonLinear || m == CloudMethod::PointToPlane;
+}
+
+void CloudSettings::validate() const {
+  if (max_iterations < 1) throw InputError("--max-iterations: must be at least 1");
+  if (!(max_correspondence_distance_mm > 0))
+    throw InputError("--max-correspondence-distance: must be positive (mm)");
+  if (!(transformation_epsilon >= 0) || !std::isfinite(transformation_epsilon))
+    throw InputError("--transformation-epsilon: must be finite and not negative");
+  if (!(rotation_epsilon >= 0 && rotation_epsilon <= 1))
+    throw InputError("--rotation-epsilon: must lie in [0, 1]");
+  if (!(fitness_epsilon >= 0) || !std::isfinite(fitness_epsilon))
+    throw InputError("--fitness-epsilon: must be finite and not negative");
+  if (!(voxel_mm >= 0) || !std::isfinite(voxel_mm))
+    throw InputError("--voxel: must be finite and not negative (mm)");
+  if (normal_neighbours < 3) throw InputError("--normal-neighbours: must be at least 3");
+  if (gicp_neighbours < 3) throw InputError("--gicp-neighbours: must be at least 3");
+  if (!(ndt_resolution_mm >= 0) || !std::isfinite(ndt_resolution_mm))
+    throw InputError("--ndt-resolution: must be finite and not negative (mm)");
+  if (!(ndt_step_size_mm >= 0) || !std::isfinite(ndt_step_size_mm))
+    throw InputError("--ndt-step-size: must be finite and not negative (mm)");
+  if (!(ndt_outlier_ratio > 0 && ndt_outlier_ratio < 1))
+    throw InputError("--ndt-outlier-ratio: must lie in (0, 1)");
+  if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
+    throw InputError("--min-inlier-fraction: must lie in [0, 1]");
+  if (threads < 0) throw InputError("--threads: must not be negative");
+  if (rejection.kind != RejectKind::None && !cloud_method_rejects(method))
+    throw InputError("--reject: " + cloud_method_name(method) +
+                     " has no correspondence step PCL's rejectors can thin out; use icp, "
+                     "icp-nl or point-to-plane");
+  rejection.validate();
+}
+
+Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target) {
+  const Eigen::Vector3d c = target.rowwise().mean();
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(to_cloud(target, c));
+  Eigen::VectorXd d(points.cols());
+  pcl::Indices idx(1);
+  std::vector<float> sq(1);
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const Eigen::Vector3f q = (points.col(i) - c).cast<float>();
+    if (tree.nearestKSearch(pcl::PointXYZ(q.x(), q.y(), q.z()), 1, idx, sq) < 1) {
+      d[i] = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    d[i] = (points.col(i) - target.col(idx[0])).norm();
+  }
+  return d;
+}
+
+CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
+                            const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
+                            const Eigen::Isometry3d& initial, const CloudSettings& s) {
+  s.validate();
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  CloudResult r;
+  for (const auto* cloud : {&source, &target}) {
+    const GeometryCheck g = check_geometry(*cloud, cloud == &source ? "the source" : "the target");
+    if (!g.ok()) {
+      r.termination = g.kind == GeometryKind::TooFew ? Termination::TooFewCorrespondences
+                                                     : Termination::Degenerate;
+      r.detail = g.message;
+      return r;
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d c = target.rowwise().mean();
+  Cloud::Ptr src = thin(to_cloud(source, c), s.voxel_mm, "source");
+  Cloud::Ptr tgt = thin(to_cloud(target, c), s.voxel_mm, "target");
+  r.source_used = src->size();
+  r.target_used = tgt->size();
+  if (s.voxel_mm > 0)
+    for (const auto* cloud : {src.get(), tgt.get()}) {
+      const GeometryCheck g = check_geometry(
+          from_cloud(*cloud), cloud == src.get() ? "the thinned source" : "the thinned target");
+      if (!g.ok()) {
+        r.termination = Termination::Degenerate;
+        r.detail = g.message + " (after the voxel grid of " + format_number(s.voxel_mm) + " mm)";
+        return r;
+      }
+    }
+  const Eigen::Isometry3d guess = shift(-c) * initial * shift(c);
+  const Matrix4f guess_f = guess.matrix().cast<float>();
+  const int threads = s.threads > 0
+                          ? s.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  const std::string name = cloud_method_name(s.method);
+  switch (s.method) {
+    case CloudMethod::Icp: {
+      Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, "ICP", r, T);
+      break;
+    }
+    case CloudMethod::IcpNonLinear: {
+      Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, "ICP-NL", r, T);
+      break;
+    }
+    case CloudMethod::PointToPlane: {
+      // File normals are used as they are unless the voxel grid moved the points.
+      const Eigen::Matrix3Xd none;
+      bool est_s = false, est_t = false;
+      auto srcn = with_normals(src, s.voxel_mm > 0 ? none : source_normals, s.normal_neighbours,
+                               threads, est_s);
+      auto tgtn = with_normals(tgt, s.voxel_mm > 0 ? none : target_normals, s.normal_neighbours,
+                               threads, est_t);
+      r.normals_estimated = est_s || est_t;
+      Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, "point-to-plane ICP", r,
+                                               T);
+      break;
+    }
+    case CloudMethod::Gicp: {
+      Gicp g;
+      set_common(g, s);
+      g.setRotationEpsilon(s.rotation_epsilon > 0 ? s.rotation_epsilon : 1e-6);
+      g.setCorrespondenceRandomness(s.gicp_neighbours);
+      if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(src->size(), tgt->size())) {
+        r.termination = Termination::TooFewCorrespondences;
+        r.detail = "GICP needs more points than --gicp-neighbours (" +
+                   std::to_string(s.gicp_neighbours) + ") in each cloud";
+        return r;
+      }
+      g.setInputSource(src);
+      g.setInputTarget(tgt);
+      Cloud aligned;
+      g.align(aligned, guess_f);
+      r.iterations = g.iterations();
+      T = g.getFinalTransformation().cast<double>();
+      if (g.last_pairs < 4) {
+        r.termination = Termination::TooFewCorrespondences;
+        r.detail =
+            "GICP found fewer than 4 correspondences within the maximum correspondence "
+            "distance";
+      } else if (!g.hasConverged()) {
+        r.termination = Termination::Failed;
+        r.detail = "GICP's optimiser failed" + its(r.iterations);
+      } else if (g.last_step >= 1) {
+        r.termination = Termination::MaxIterations;
+        r.detail = "GICP stopped at its iteration cap (" + std::to_string(s.max_iterations) +
+                   ") before it converged";
+      } else {
+        r.termination = Termination::Converged;
+        r.detail =
+            "GICP: the last step changed no entry of the transform by more than the "
+            "epsilons" +
+            its(r.iterations);
+      }
+      break;
+    }
+    case CloudMethod::Ndt: {
+      Ndt ndt;
+      const double diag = (target.rowwise().maxCoeff() - target.rowwise().minCoeff()).norm();
+      r.ndt_resolution_mm = s.ndt_resolution_mm > 0 ? s.ndt_resolution_mm : diag / 10;
+      r.ndt_step_size_mm = s.ndt_step_size_mm > 0 ? s.ndt_step_size_mm : r.ndt_resolution_mm;
+      set_common(ndt, s);
+      if (s.rotation_epsilon > 0) ndt.setTransformationRotationEpsilon(s.rotation_epsilon);
+      ndt.setResolution(static_cast<float>(r.ndt_resolution_mm));
+      ndt.setStepSize(r.ndt_step_size_mm);
+      ndt.setOulierRatio(  // sic: PCL 1.13 spells it so
+          s.ndt_outlier_ratio);
+      ndt.setInputSource(src);
+      ndt.setInputTarget(tgt);
+      Cloud aligned;
+      ndt.align(aligned, guess_f);
+      r.iterations = ndt.iterations();
+      T = ndt.getFinalTransformation().cast<double>();
+      const Eigen::Matrix4f step = ndt.last_step();
+      const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
+      const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
+      const bool small = (s.transformation_epsilon <= 0 || t2 <= s.transformation_epsilon) &&
+                         (s.rotation_epsilon <= 0 || cos_angle >= s.rotation_epsilon) &&
+                         (s.transformation_epsilon > 0 || s.rotation_epsilon > 0);
+      if (!T.allFinite() || !ndt.hasConverged()) {
+        r.termination = Termination::Failed;
+        r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations);
+      } else if (r.iterations >= s.max_iterations && !small) {
+        r.termination = Termination::MaxIterations;
+        r.detail = "NDT stopped at its iteration cap (" + std::to_string(s.max_iterations) +
+                   ") before it converged";
+      } else {
+        r.termination = Termination::Converged;
+        r.detail = r.iterations < s.max_iterations && !small
+                       ? "NDT: the gradient vanished" + its(r.iterations)
+                       : "NDT: the last step moved less than the epsilons" + its(r.iterations);
+      }
+      break;
+    }
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!T.allFinite() || std::abs(T.topLeftCorner<3, 3>().determinant() - 1) > 1e-3) {
+    r.termination = Termination::Failed;
+    r.detail = name + " returned no rigid transform (" + r.detail + ")";
+    return r;
+  }
+  // PCL's float arithmetic leaves the rotation orthonormal to about 1e-7; make it exact.
+  Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  R = svd.matrixU() * svd.matrixV().transpose();
+  T.topLeftCorner<3, 3>() = R;
+  r.T_target_source = shift(c) * to_iso(T) * shift(-c);
+  // Fitness on the full clouds, in double precision.
+  r.distance_mm = nearest_distances(r.T_target_source * source, target);
+  double sum = 0;
+  for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
+    if (r.distance_mm[i] <= s.max_correspondence_distance_mm) {
+      sum += r.distance_mm[i] * r.distance_mm[i];
+      ++r.inliers;
+    }
+  r.fitness_mm2 = r.inliers ? sum / static_cast<double>(r.inliers) : 0;
+  r.inlier_rmse_mm = std::sqrt(r.fitness_mm2);
+  r.inlier_fraction = static_cast<double>(r.inliers) / static_cast<double>(source.cols());
+  r.low_overlap = r.inlier_fraction < s.min_inlier_fraction;
+  if (r.inliers == 0) {
+    r.termination = Termination::TooFewCorrespondences;
+    r.detail =
+        "no source point lies within the maximum correspondence distance of the target "
+        "after " +
+        name + " (" + r.detail + ")";
+  }
+  return r;
+}
+
+}  // namespace coreg

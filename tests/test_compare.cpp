@@ -1,0 +1,187 @@
+// coreg compare and the validation behind it. References: leave-one-out residuals recomputed
+// here with Horn's closed form, rotations of known angle, and the simulator's truth for the
+// shipped paper cell.
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/registration/validation.hpp"
+#include "support/cli.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+
+TEST(Validation, TransformErrorIsTheAngleAndTheDistance) {
+  for (double deg : {1e-7, 1e-3, 0.5, 30.0, 179.0}) {
+    const Eigen::Vector3d axis = Eigen::Vector3d(1, -2, 0.5).normalized();
+    Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+    truth.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    truth.translation() = Eigen::Vector3d(10, 20, 30);
+    Eigen::Isometry3d est = truth;
+    est.linear() =
+        Eigen::AngleAxisd(deg * test::kPi / 180, axis).toRotationMatrix() * truth.linear();
+    est.translation() += Eigen::Vector3d(3, 4, 12);  // 13 mm
+    const TransformError e = transform_error(est, truth);
+    EXPECT_NEAR(e.rotation_deg, deg, 1e-12 + 1e-9 * deg);
+    EXPECT_NEAR(e.translation_mm, 13.0, 1e-12);
+  }
+}
+
+TEST(Validation, FoldsAreBalancedAndSeeded) {
+  const auto a = make_folds(103, 5, 7), b = make_folds(103, 5, 7), c = make_folds(103, 5, 8);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  std::map<int, int> size;
+  for (int f : a) ++size[f];
+  ASSERT_EQ(size.size(), 5u);
+  for (const auto& [f, n] : size) EXPECT_TRUE(n == 20 || n == 21) << "fold " << f << ": " << n;
+  EXPECT_THROW(make_folds(4, 5, 1), InputError);
+  EXPECT_THROW(make_folds(10, 1, 1), InputError);
+}
+
+class Compare : public test::FolderTest {
+ protected:
+  static std::string csv(const Eigen::Matrix3Xd& p) {
+    std::string s = "id,x,y,z\n";
+    for (Eigen::Index i = 0; i < p.cols(); ++i)
+      s += "P" + std::to_string(i) + "," + format_number(p(0, i)) + "," + format_number(p(1, i)) +
+           "," + format_number(p(2, i)) + "\n";
+    return s;
+  }
+  // The rows of compare's CSV by method and seed, each column by name.
+  std::map<std::string, std::map<std::string, std::string>> rows(const std::string& file) const {
+    const TextTable t = read_text_table(path(file), {});
+    std::map<std::string, std::map<std::string, std::string>> out;
+    for (const TextRow& r : t.rows) {
+      std::map<std::string, std::string> m;
+      for (std::size_t k = 0; k < t.header.size(); ++k) m[t.header[k]] = r.fields.at(k);
+      out[m["method"] + "#" + m["seed"]] = m;
+    }
+    return out;
+  }
+};
+
+TEST_F(Compare, HeldOutResidualsAreLeaveOneOutWhenEveryPairIsAFold) {
+  std::mt19937_64 g(3);
+  const Eigen::Index n = 12;
+  const Eigen::Matrix3Xd s = test::random_points(g, n, 200);
+  const Eigen::Isometry3d T = test::random_transform(g, 20, 100);
+  Eigen::Matrix3Xd t = T * s;
+  for (Eigen::Index i = 0; i < n; ++i)
+    t.col(i) +=
+        Eigen::Vector3d(test::uniform(g, -1, 1), test::uniform(g, -1, 1), test::uniform(g, -1, 1)) *
+        0.3;
+  write("s.csv", csv(s));
+  write("t.csv", csv(t));
+  const auto r = coreg("compare s.csv t.csv --methods svd,dq --folds 12 --csv out.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Leave one out, by brute force with Horn's quaternion fit.
+  double sum = 0, sq = 0, mx = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    std::vector<Eigen::Index> keep;
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (k != i) keep.push_back(k);
+    const Eigen::Isometry3d Ti = test::horn(s(Eigen::all, keep), t(Eigen::all, keep));
+    const double d = (Ti * s.col(i) - t.col(i)).norm();
+    sum += d, sq += d * d, mx = std::max(mx, d);
+  }
+  const auto m = rows("out.csv");
+  for (const std::string method : {"svd", "dq"}) {
+    const auto& row = m.at(method + "#1");
+    EXPECT_NEAR(std::stod(row.at("heldout_mean_mm")), sum / n, 1e-9) << method;
+    EXPECT_NEAR(std::stod(row.at("heldout_rms_mm")), std::sqrt(sq / n), 1e-9) << method;
+    EXPECT_NEAR(std::stod(row.at("heldout_max_mm")), mx, 1e-9) << method;
+    // The held-out residuals are larger than the fitted ones: the fit saw its own points.
+    EXPECT_GT(std::stod(row.at("heldout_rms_mm")), std::stod(row.at("residual_rms_mm")));
+  }
+}
+
+// The paper cell with 5 % gross outliers: the rejecting methods find the truth, the plain
+// ones are pulled off it, on every seed.
+TEST_F(Compare, RejectingMethodsBeatPlainOnesOnThePaperCellWithOutliers) {
+  const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/";
+  const auto r = coreg("compare " + d + "tool.csv " + d + "workpiece.csv --into " + d +
+                       "tool_base.json --truth " + d +
+                       "truth.json --truth-key C_ideal_B_T --outliers 0.05 --seeds 3 "
+                       "--csv out.csv --json out.json --chart chart.png");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("svd+median:3"), std::string::npos) << r.out;
+  const auto m = rows("out.csv");
+  ASSERT_EQ(m.size(), 18u);  // 6 default methods x 3 seeds
+  for (int seed = 1; seed <= 3; ++seed) {
+    const std::string k = "#" + std::to_string(seed);
+    for (const std::string plain : {"svd", "dq", "lm"})
+      for (const std::string rej : {"svd+median:3", "svd+trimmed:0.9"}) {
+        SCOPED_TRACE(plain + " vs " + rej + k);
+        EXPECT_LT(std::stod(m.at(rej + k).at("translation_error_mm")),
+                  0.1 * std::stod(m.at(plain + k).at("translation_error_mm")));
+        EXPECT_LT(std::stod(m.at(rej + k).at("rotation_error_deg")),
+                  0.1 * std::stod(m.at(plain + k).at("rotation_error_deg")));
+      }
+    // Without outliers the fit agrees with the ideal T_C to 0.006 mm; with them rejected, the
+    // median rejection stays within 0.05 mm, and 26 of 511 pairs (5 %) are outliers.
+    EXPECT_LT(std::stod(m.at("svd+median:3" + k).at("translation_error_mm")), 0.05);
+    EXPECT_LE(std::stoi(m.at("svd+median:3" + k).at("inliers")), 511 - 26);
+  }
+  const auto j = nlohmann::json::parse(test::slurp(path("out.json")));
+  EXPECT_EQ(j["rows"].size(), 18u);
+  EXPECT_EQ(j["problem"], "pairs");
+  EXPECT_TRUE(exists("chart.png"));
+}
+
+TEST_F(Compare, CloudsFromAPerturbedStart) {
+  std::mt19937_64 g(5);
+  Eigen::Matrix3Xd s(3, 3000);
+  for (Eigen::Index i = 0; i < s.cols(); ++i) {  // a bumpy, asymmetric closed surface
+    const Eigen::Vector3d u = test::random_unit(g);
+    s.col(i) = Eigen::Vector3d(120 * u.x(), 80 * u.y(), 50 * u.z()) *
+               (1 + 0.12 * std::sin(3 * u.x() + 1) * std::cos(2 * u.y()));
+  }
+  const Eigen::Isometry3d T = test::random_transform(g, 10, 20);
+  auto xyz = [](const Eigen::Matrix3Xd& p) {
+    std::string out = "x,y,z\n";
+    for (Eigen::Index i = 0; i < p.cols(); ++i)
+      out += format_number(p(0, i)) + "," + format_number(p(1, i)) + "," + format_number(p(2, i)) +
+             "\n";
+    return out;
+  };
+  write("s.csv", xyz(s));
+  write("t.csv", xyz(T * s));
+  std::ofstream(path("truth.txt")) << T.matrix().format(Eigen::IOFormat(Eigen::FullPrecision));
+  const auto r = coreg(
+      "compare s.csv t.csv --methods icp,point-to-plane,gicp --truth truth.txt --initial-error 3,5 "
+      "--seeds 2 --max-correspondence-distance 30 --transformation-epsilon 1e-10 --max-iterations "
+      "100 --csv out.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto m = rows("out.csv");
+  ASSERT_EQ(m.size(), 6u);
+  for (const auto& [key, row] : m) {
+    EXPECT_EQ(row.at("termination"), "converged") << key;
+    EXPECT_LT(std::stod(row.at("rotation_error_deg")), 0.01) << key;
+    EXPECT_LT(std::stod(row.at("translation_error_mm")), 0.05) << key;
+    EXPECT_EQ(row.at("heldout_rms_mm"), "") << key;  // no folds for clouds
+  }
+}
+
+TEST_F(Compare, BadRequestsAreRefused) {
+  write("s.csv", "id,x,y,z\nA,0,0,0\nB,1,0,0\nC,0,1,0\nD,0,0,1\n");
+  auto r = coreg("compare s.csv s.csv --methods svd,bogus");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("'bogus'"), std::string::npos) << r.err;
+  r = coreg("compare s.csv s.csv --initial-error 5,5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("paired problem"), std::string::npos) << r.err;
+  r = coreg("compare s.csv s.csv --methods ndt+median:3 --problem clouds");
+  EXPECT_EQ(r.code, 2);
+  r = coreg("compare s.csv s.csv --folds 9 --csv s.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("is an input file"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace coreg

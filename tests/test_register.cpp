@@ -1,0 +1,312 @@
+// coreg register and the cloud registration behind it. References: transforms built here (the
+// target is the source moved by a known T), PCL's own test expectation on bun0 -> bun4, Horn's
+// closed form for known pairs, and distances computed here by brute force.
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/point_file.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/registration/cloud.hpp"
+#include "support/cli.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+
+const std::string kPcl = std::string(COREG_SHARED_DATASETS) + "/pcl";
+
+// A closed, bumpy, asymmetric surface (mm): an ellipsoid 240 x 160 x 100 mm with ripples, so
+// that every one of the six degrees of freedom is fixed by the shape.
+Eigen::Matrix3Xd bumpy_surface(Eigen::Index n, std::uint64_t seed) {
+  std::mt19937_64 g(seed);
+  Eigen::Matrix3Xd p(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d u = test::random_unit(g);
+    const double r =
+        1 + 0.12 * std::sin(3 * u.x() + 1) * std::cos(2 * u.y()) + 0.08 * u.z() * u.x();
+    p.col(i) = Eigen::Vector3d(120 * u.x(), 80 * u.y(), 50 * u.z()) * r;
+  }
+  return p;
+}
+
+Eigen::Isometry3d known_motion() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() =
+      Eigen::AngleAxisd(4.0 * test::kPi / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())
+          .toRotationMatrix();
+  T.translation() = Eigen::Vector3d(6, -4, 3);
+  return T;
+}
+
+struct Case {
+  CloudMethod method;
+  double rot_tol, trans_tol_mm;
+};
+
+TEST(RegisterClouds, EveryMethodRecoversAKnownMotion) {
+  const Eigen::Matrix3Xd src = bumpy_surface(4000, 1);
+  const Eigen::Isometry3d T = known_motion();
+  const Eigen::Matrix3Xd tgt = T * src;
+  const Eigen::Matrix3Xd none;
+  // Exact correspondences exist: ICP and point-to-plane land on them (float precision); PCL's
+  // float Levenberg-Marquardt in icp-nl takes ever shorter steps and meets the epsilon about
+  // 2e-4 rad short; GICP and NDT fit local planes and Gaussians and stop within their models'
+  // bias (NDT at 15 mm voxels: about 0.4 deg coarser with 30 mm).
+  for (const Case& c :
+       {Case{CloudMethod::Icp, 1e-5, 1e-3}, Case{CloudMethod::IcpNonLinear, 5e-4, 2e-2},
+        Case{CloudMethod::PointToPlane, 1e-5, 1e-3}, Case{CloudMethod::Gicp, 1e-4, 1e-2},
+        Case{CloudMethod::Ndt, 2e-3, 0.3}}) {
+    CloudSettings s;
+    s.method = c.method;
+    s.max_iterations = 100;
+    s.transformation_epsilon = 1e-10;
+    s.max_correspondence_distance_mm = 30;
+    s.ndt_resolution_mm = 15;
+    const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    SCOPED_TRACE(cloud_method_name(c.method) + ": " + r.detail);
+    ASSERT_TRUE(r.usable());
+    EXPECT_TRUE(test::near_transform(r.T_target_source, T, c.rot_tol, c.trans_tol_mm));
+    // The fitness is PCL's formula over the distances, checked by brute force.
+    double sum = 0;
+    for (Eigen::Index i = 0; i < src.cols(); ++i) {
+      const Eigen::Vector3d q = r.T_target_source * src.col(i);
+      const double d = (tgt.colwise() - q).colwise().norm().minCoeff();
+      EXPECT_NEAR(r.distance_mm[i], d, 1e-9);
+      sum += d * d;
+    }
+    EXPECT_NEAR(r.fitness_mm2, sum / static_cast<double>(src.cols()), 1e-9 + 1e-9 * sum);
+    EXPECT_EQ(r.inliers, static_cast<std::size_t>(src.cols()));
+  }
+}
+
+TEST(RegisterClouds, FarFromTheOriginKeepsItsAccuracy) {
+  // 1e6 mm away: PCL's floats would hold 0.06 mm there; the shift to the centroid keeps the
+  // result as good as near the origin.
+  const Eigen::Vector3d far(1e6, -2e6, 5e5);
+  const Eigen::Matrix3Xd src = bumpy_surface(3000, 2).colwise() + far;
+  Eigen::Isometry3d T = known_motion();
+  T.translation() += far - T.linear() * far;  // the same motion about the far centre
+  const Eigen::Matrix3Xd tgt = T * src;
+  CloudSettings s;
+  s.transformation_epsilon = 1e-10;
+  s.max_iterations = 100;
+  const Eigen::Matrix3Xd none;
+  const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+  ASSERT_TRUE(r.usable()) << r.detail;
+  // Where the motion moves the cloud's points, it is right to 1e-3 mm.
+  const Eigen::Matrix3Xd diff = r.T_target_source * src - tgt;
+  EXPECT_LT(diff.colwise().norm().maxCoeff(), 1e-3);
+}
+
+TEST(RegisterClouds, TheIterationCapIsNotCalledConvergence) {
+  const Eigen::Matrix3Xd src = bumpy_surface(2000, 3);
+  const Eigen::Matrix3Xd tgt = known_motion() * src;
+  const Eigen::Matrix3Xd none;
+  for (CloudMethod m : {CloudMethod::Icp, CloudMethod::IcpNonLinear, CloudMethod::PointToPlane,
+                        CloudMethod::Gicp, CloudMethod::Ndt}) {
+    CloudSettings s;
+    s.method = m;
+    s.max_iterations = 2;
+    s.transformation_epsilon = 1e-12;
+    s.rotation_epsilon = 1 - 1e-15;
+    const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    EXPECT_EQ(r.termination, Termination::MaxIterations)
+        << cloud_method_name(m) << ": " << r.detail;
+    EXPECT_EQ(r.iterations, 2) << cloud_method_name(m);
+  }
+}
+
+TEST(RegisterClouds, FailuresAreSaidAsTheyAre) {
+  const Eigen::Matrix3Xd src = bumpy_surface(500, 4);
+  const Eigen::Matrix3Xd none;
+  Eigen::Matrix3Xd far = src;
+  far.row(0).array() += 10000;  // 10 m away: no correspondence within 5 mm
+  CloudSettings s;
+  s.max_correspondence_distance_mm = 5;
+  for (CloudMethod m : {CloudMethod::Icp, CloudMethod::Gicp}) {
+    s.method = m;
+    const CloudResult r = register_clouds(src, none, far, none, Eigen::Isometry3d::Identity(), s);
+    EXPECT_EQ(r.termination, Termination::TooFewCorrespondences)
+        << cloud_method_name(m) << ": " << r.detail;
+  }
+  // Collinear and coincident clouds fix no rigid transform.
+  Eigen::Matrix3Xd line(3, 50);
+  for (Eigen::Index i = 0; i < 50; ++i)
+    line.col(i) = Eigen::Vector3d(1, 2, 3) * static_cast<double>(i);
+  s.method = CloudMethod::Icp;
+  s.max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
+  CloudResult r = register_clouds(line, none, src, none, Eigen::Isometry3d::Identity(), s);
+  EXPECT_EQ(r.termination, Termination::Degenerate) << r.detail;
+  EXPECT_NE(r.detail.find("on one line"), std::string::npos) << r.detail;
+  const Eigen::Matrix3Xd same = Eigen::Matrix3Xd::Constant(3, 20, 7.0);
+  r = register_clouds(src, none, same, none, Eigen::Isometry3d::Identity(), s);
+  EXPECT_EQ(r.termination, Termination::Degenerate) << r.detail;
+  // Rejection where PCL has no correspondence step is refused, not ignored.
+  s.method = CloudMethod::Ndt;
+  s.rejection = parse_rejection("median:3");
+  EXPECT_THROW(register_clouds(src, none, src, none, Eigen::Isometry3d::Identity(), s), InputError);
+}
+
+// ---- the command line ----
+
+class Register : public test::FolderTest {};
+
+// An ASCII PCD with x y z, for NaN handling (NaN is how organised clouds mark missing depth).
+std::string ascii_pcd(const Eigen::Matrix3Xd& p, std::size_t nan_every) {
+  std::ostringstream s;
+  const auto n = static_cast<std::size_t>(p.cols());
+  s << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << n
+    << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n << "\nDATA ascii\n";
+  s.precision(9);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (nan_every && i % nan_every == 0) {
+      s << "nan nan nan\n";
+      continue;
+    }
+    const auto c = static_cast<Eigen::Index>(i);
+    s << p(0, c) << ' ' << p(1, c) << ' ' << p(2, c) << '\n';
+  }
+  return s.str();
+}
+
+TEST_F(Register, WritesEveryOutputAndReadsThemBack) {
+  const Eigen::Matrix3Xd src = bumpy_surface(1500, 5);
+  const Eigen::Isometry3d T = known_motion();
+  write("src.pcd", ascii_pcd(src, 10));  // every 10th point NaN: 150 left out
+  write("tgt.pcd", ascii_pcd(T * src, 0));
+  const auto r = coreg(
+      "register src.pcd tgt.pcd --transformation-epsilon 1e-10 --max-iterations 100 "
+      "--max-correspondence-distance 20 --json r.json -o moved.ply --distances d.csv --map m.png");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("150 points with a NaN or infinite coordinate left out, 1350 kept"),
+            std::string::npos)
+      << r.err;
+  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
+  EXPECT_EQ(j["termination"], "converged");
+  EXPECT_EQ(j["source"]["nonfinite_removed"], 150);
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) M(i, k) = j["T_target_source"]["matrix"][i][k].get<double>();
+  Eigen::Isometry3d got;
+  got.matrix() = M;
+  // The ascii PCD holds floats: 9 digits of 150 mm.
+  EXPECT_TRUE(test::near_transform(got, T, 1e-5, 1e-3));
+  // stdout holds the same 4x4 matrix.
+  std::istringstream out(r.out);
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) {
+      double v = 0;
+      out >> v;
+      EXPECT_NEAR(v, M(i, k), 1e-12);
+    }
+  // The registered cloud is the kept source moved by the result, in double precision.
+  PointReadOptions keep_finite;
+  keep_finite.drop_nonfinite = true;
+  const PointSet src_read = read_points(path("src.pcd"), keep_finite);
+  const PointSet moved = read_points(path("moved.ply"), {});
+  ASSERT_EQ(moved.size(), 1350u);
+  EXPECT_LT((moved.xyz - got * src_read.xyz).cwiseAbs().maxCoeff(), 1e-9);
+  // Distances: brute force against the target file's points.
+  const PointSet tgt_read = read_points(path("tgt.pcd"), {});
+  const TextTable d = read_text_table(path("d.csv"), {});
+  ASSERT_EQ(d.rows.size(), 1350u);
+  for (std::size_t i = 0; i < d.rows.size(); i += 97) {
+    const Eigen::Vector3d q = moved.xyz.col(static_cast<Eigen::Index>(i));
+    const double brute = (tgt_read.xyz.colwise() - q).colwise().norm().minCoeff();
+    EXPECT_NEAR(std::stod(d.rows[i].fields[4]), brute, 1e-6);
+  }
+  EXPECT_TRUE(exists("m.png"));
+}
+
+TEST_F(Register, PairsMatchHornsClosedForm) {
+  std::mt19937_64 g(11);
+  const Eigen::Matrix3Xd src = test::random_points(g, 40, 300);
+  const Eigen::Isometry3d T = test::random_transform(g, 30, 200);
+  Eigen::Matrix3Xd tgt = T * src;
+  for (Eigen::Index i = 0; i < tgt.cols(); ++i)
+    tgt.col(i) +=
+        Eigen::Vector3d(test::uniform(g, -1, 1), test::uniform(g, -1, 1), test::uniform(g, -1, 1)) *
+        0.05;
+  auto csv = [](const Eigen::Matrix3Xd& p, bool reversed) {
+    std::string s = "id,x,y,z\n";
+    for (Eigen::Index k = 0; k < p.cols(); ++k) {
+      const Eigen::Index i = reversed ? p.cols() - 1 - k : k;
+      s += "P" + std::to_string(i) + "," + format_number(p(0, i)) + "," + format_number(p(1, i)) +
+           "," + format_number(p(2, i)) + "\n";
+    }
+    return s;
+  };
+  write("a.csv", csv(src, false));
+  write("b.csv", csv(tgt, true));  // other order: pairing by id
+  const auto r = coreg("register a.csv b.csv --method pairs --json r.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
+  Eigen::Isometry3d got;
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k)
+      got.matrix()(i, k) = j["T_target_source"]["matrix"][i][k].get<double>();
+  EXPECT_TRUE(test::near_transform(got, test::horn(src, tgt), 1e-12, 1e-9));
+}
+
+TEST_F(Register, NothingIsWrittenWhenItFailsOrWouldOverwriteAnInput) {
+  const Eigen::Matrix3Xd src = bumpy_surface(300, 6);
+  write("src.pcd", ascii_pcd(src, 0));
+  Eigen::Matrix3Xd far = src;
+  far.row(2).array() += 5000;
+  write("far.pcd", ascii_pcd(far, 0));
+  auto r = coreg("register src.pcd far.pcd --max-correspondence-distance 1 --json r.json -o o.pcd");
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("too_few_correspondences"), std::string::npos) << r.err;
+  EXPECT_FALSE(exists("r.json"));
+  EXPECT_FALSE(exists("o.pcd"));
+  const std::string before = test::slurp(path("src.pcd"));
+  r = coreg("register src.pcd src.pcd -o src.pcd");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("is an input file"), std::string::npos) << r.err;
+  EXPECT_EQ(test::slurp(path("src.pcd")), before);
+  // All-NaN input is an error that names the file.
+  write("nan.pcd", ascii_pcd(src, 1));
+  r = coreg("register nan.pcd src.pcd");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nan.pcd"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("none of the 300 points is finite"), std::string::npos) << r.err;
+}
+
+// PCL's own registration test: bun0 -> bun4 with IterativeClosestPoint, 50 iterations,
+// transformation epsilon 1e-8, maximum correspondence distance 0.05, expects this within 1e-3.
+TEST_F(Register, MatchesPclsOwnTestOnTheBunny) {
+  const std::string b0 = kPcl + "/bun0.pcd", b4 = kPcl + "/bun4.pcd";
+  if (!fs::exists(b0) || !fs::exists(b4))
+    GTEST_SKIP() << "skipped: " << kPcl << " is missing (../shared/datasets not present)";
+  // The files are in metres; read as they are, the lengths are PCL's numbers.
+  const auto r = coreg("register '" + b0 + "' '" + b4 +
+                       "' --max-iterations 50 --transformation-epsilon 1e-8 "
+                       "--max-correspondence-distance 0.05 --json r.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const double expected[3][4] = {{0.8806, 0.0365, -0.4724, 0.03453},
+                                 {-0.02354, 0.9992, 0.03326, -0.001519},
+                                 {0.4732, -0.01817, 0.8808, 0.04116}};
+  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 4; ++k)
+      EXPECT_NEAR(j["T_target_source"]["matrix"][i][k].get<double>(), expected[i][k], 1e-3)
+          << "element (" << i << ", " << k << ")";
+  // In mm (--unit m) the same registration, translation scaled.
+  const auto rm = coreg("register '" + b0 + "' '" + b4 +
+                        "' --unit m --max-iterations 50 --transformation-epsilon 1e-2 "
+                        "--max-correspondence-distance 50 --json rm.json");
+  ASSERT_EQ(rm.code, 0) << rm.err;
+  const auto jm = nlohmann::json::parse(test::slurp(path("rm.json")));
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 4; ++k)
+      EXPECT_NEAR(jm["T_target_source"]["matrix"][i][k].get<double>(),
+                  expected[i][k] * (k == 3 ? 1000 : 1), k == 3 ? 1.0 : 1e-3);
+}
+
+}  // namespace
+}  // namespace coreg

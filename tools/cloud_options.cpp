@@ -1,0 +1,103 @@
+#include "cloud_options.hpp"
+
+namespace coreg::cli {
+
+void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g) {
+  CloudSettings& s = settings;
+  cmd.add_option("--max-iterations", s.max_iterations,
+                 "iteration cap (PCL's setMaximumIterations); a run that reaches it is reported "
+                 "as max_iterations, not as converged")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--max-correspondence-distance", s.max_correspondence_distance_mm,
+                 "source points farther than this (mm) from their nearest target point are not "
+                 "correspondences, and not inliers in the fitness (PCL's "
+                 "setMaxCorrespondenceDistance; default: no limit, which lets far points pull)")
+      ->group(g);
+  cmd.add_option("--transformation-epsilon", s.transformation_epsilon,
+                 "PCL's setTransformationEpsilon: icp, icp-nl, point-to-plane and ndt converge "
+                 "when the last step's squared translation is at most this (mm^2); gicp when no "
+                 "translation entry changed by more than this (mm)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--rotation-epsilon", s.rotation_epsilon,
+                 "PCL's rotation epsilon: icp family and ndt need the cosine of the last step's "
+                 "angle to be at least this (0: icp uses 1 - transformation epsilon, ndt ignores "
+                 "rotation); gicp needs no rotation-matrix entry to change by more than this "
+                 "(0: 1e-6)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--fitness-epsilon", s.fitness_epsilon,
+                 "PCL's setEuclideanFitnessEpsilon (icp family): converged when the mean squared "
+                 "error changes by less than this share of itself (0: not used)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_flag("--reciprocal", s.reciprocal,
+               "icp family: only mutual nearest neighbours are correspondences (PCL's "
+               "setUseReciprocalCorrespondences)")
+      ->group(g);
+  cmd.add_option("--voxel", s.voxel_mm,
+                 "thin both clouds with PCL's VoxelGrid of this leaf size (mm) before "
+                 "registering; fitness, distances and the registered cloud use every point (0: "
+                 "no thinning)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--normal-neighbours", s.normal_neighbours,
+                 "point-to-plane: neighbours per normal (PCL's NormalEstimationOMP, k search) "
+                 "where a file has no normals or --voxel moved the points")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--gicp-neighbours", s.gicp_neighbours,
+                 "gicp: neighbours per local covariance (PCL's setCorrespondenceRandomness)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--ndt-resolution", s.ndt_resolution_mm,
+                 "ndt: voxel size of the target's Gaussians (mm; 0: a tenth of the target's "
+                 "bounding-box diagonal)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--ndt-step-size", s.ndt_step_size_mm,
+                 "ndt: largest Newton step of the More-Thuente line search (mm; 0: the resolution)")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--ndt-outlier-ratio", s.ndt_outlier_ratio,
+                 "ndt: share of the points taken to be outliers in the score (PCL's "
+                 "setOulierRatio)")
+      ->capture_default_str()
+      ->group(g);
+  if (with_reject)
+    cmd.add_option(
+           "--reject", reject,
+           "icp, icp-nl, point-to-plane, pairs: correspondence rejection through PCL's "
+           "rejectors, each ICP iteration: none; distance:<mm> (CorrespondenceRejectorDistance); "
+           "median:<factor> (above factor x the median distance, "
+           "CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC consensus, "
+           "CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest ratio, "
+           "CorrespondenceRejectorTrimmed)")
+        ->capture_default_str()
+        ->group(g);
+  cmd.add_option("--ransac-iterations", s.rejection.ransac_iterations,
+                 "ransac: random 3-point samples per rejection")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--min-inlier-fraction", s.min_inlier_fraction,
+                 "flag (warning, 'low_overlap' in the JSON) a result with fewer source points "
+                 "within the maximum correspondence distance than this share")
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--threads", s.threads, "threads for normal estimation (0: every core)")
+      ->capture_default_str()
+      ->group(g);
+}
+
+CloudSettings CloudOptions::read(CloudMethod method) const {
+  CloudSettings s = settings;
+  s.method = method;
+  const RejectionSettings r = parse_rejection(reject);
+  s.rejection.kind = r.kind;
+  s.rejection.value = r.value;
+  s.validate();
+  return s;
+}
+
+}  // namespace coreg::cli

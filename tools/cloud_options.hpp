@@ -1,0 +1,21 @@
+#pragma once
+// The flags of point-cloud registration (coreg register and coreg compare): PCL's parameters with
+// PCL's meaning, in mm.
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "coreg/registration/cloud.hpp"
+
+namespace coreg::cli {
+
+struct CloudOptions {
+  CloudSettings settings;
+  std::string reject = "none";
+  /// Adds every flag; `with_reject` false leaves --reject to the caller (compare takes it per
+  /// method).
+  void add_to(CLI::App& cmd, bool with_reject, const std::string& group);
+  /// The settings for `method` (validated), --reject applied.
+  CloudSettings read(CloudMethod method) const;
+};
+
+}  // namespace coreg::cli
