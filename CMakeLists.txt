@@ -39,6 +39,7 @@ add_subdirectory(tools)
 if(COREG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  add_subdirectory(bench)
 endif()
 
 # ---- install and package config ------------------------------------------------------------

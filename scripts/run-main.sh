@@ -3,6 +3,7 @@
 # ships in datasets/paper-cell: analysis (Table 1), compensation (T_C, Eq. 5, Table 2), the
 # corrected workpiece robot targets (Eq. 6), and the closed loop: the simulated cell measured
 # again with the correction applied, and the report with every figure (out/paper-cell/report/);
+# the estimators compared on the same pairs with outliers (out/paper-cell/compare.*);
 # then the whole paper from the calibration sweeps on (out/paper-cell/calibrated/).
 # Results go to out/paper-cell/ (or the folder given).
 set -euo pipefail
@@ -24,6 +25,11 @@ set -x
 "$coreg" simulate --cell paper --plan "$data/plan.csv" --seed 472 \
   --compensation "$out/compensation.json" -o "$out/closed-loop"
 "$coreg" report --compensation "$out/compensation.json" --plan "$data/plan.csv" -o "$out/report"
+# Which estimator to trust: every method side by side on the same pairs with 5 % gross outliers
+# over 5 seeds, errors against the simulator's ideal C and 5-fold held-out residuals.
+"$coreg" compare "$data/tool.csv" "$data/workpiece.csv" --into "$data/tool_base.json" \
+  --truth "$data/truth.json" --truth-key C_ideal_B_T --outliers 0.05 --seeds 5 \
+  --csv "$out/compare.csv" --json "$out/compare.json" --chart "$out/compare.png"
 # The whole paper end to end (sections 4.2 and 4.3): calibrate both robots' bases and reflectors
 # from the shipped sweeps, Eq. 7, plan and measure again with the calibrated cell (the simulated
 # robots stay the paper cell's), compensate and report.

@@ -103,6 +103,25 @@ TEST(RegisterClouds, FarFromTheOriginKeepsItsAccuracy) {
   EXPECT_LT(diff.colwise().norm().maxCoeff(), 1e-3);
 }
 
+TEST(RegisterClouds, OneThreadOrTwoGiveTheSameBytes) {
+  const Eigen::Matrix3Xd src = bumpy_surface(20000, 7);  // above the threshold for threads
+  const Eigen::Matrix3Xd tgt = known_motion() * bumpy_surface(20000, 8);
+  const Eigen::Matrix3Xd none;
+  for (CloudMethod m : {CloudMethod::Icp, CloudMethod::PointToPlane}) {
+    CloudSettings s;
+    s.method = m;
+    s.max_correspondence_distance_mm = 20;
+    s.threads = 1;
+    const CloudResult a = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    s.threads = 2;
+    const CloudResult b = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    ASSERT_TRUE(a.usable()) << a.detail;
+    EXPECT_EQ(a.T_target_source.matrix(), b.T_target_source.matrix()) << cloud_method_name(m);
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(a.distance_mm, b.distance_mm);
+  }
+}
+
 TEST(RegisterClouds, TheIterationCapIsNotCalledConvergence) {
   const Eigen::Matrix3Xd src = bumpy_surface(2000, 3);
   const Eigen::Matrix3Xd tgt = known_motion() * src;

@@ -85,7 +85,10 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
                  "within the maximum correspondence distance than this share")
       ->capture_default_str()
       ->group(g);
-  cmd.add_option("--threads", s.threads, "threads for normal estimation (0: every core)")
+  cmd.add_option(
+         "--threads", s.threads,
+         "threads for the nearest-neighbour queries and normal estimation (0: every core; the "
+         "result does not depend on it)")
       ->capture_default_str()
       ->group(g);
 }

@@ -6,6 +6,7 @@
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
+#include <pcl/registration/correspondence_estimation.h>
 #include <pcl/registration/correspondence_rejection_distance.h>
 #include <pcl/registration/correspondence_rejection_median_distance.h>
 #include <pcl/registration/correspondence_rejection_sample_consensus.h>
@@ -14,6 +15,7 @@
 #include <pcl/registration/icp.h>
 #include <pcl/registration/icp_nl.h>
 #include <pcl/registration/ndt.h>
+#include <pcl/registration/transformation_estimation.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -70,6 +72,140 @@ class Ndt : public pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXY
  public:
   int iterations() const { return nr_iterations_; }
   Eigen::Matrix4f last_step() const { return transformation_; }
+};
+
+// Runs body(begin, end) over [0, n) split into `threads` contiguous blocks.
+template <typename Body>
+void parallel_blocks(std::size_t n, int threads, const Body& body) {
+  const auto t = static_cast<std::size_t>(std::max(1, threads));
+  if (t == 1 || n < 4096) {
+    body(std::size_t{0}, n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (std::size_t k = 1; k < t; ++k) pool.emplace_back(body, n * k / t, n * (k + 1) / t);
+  body(std::size_t{0}, n / t);
+  for (auto& th : pool) th.join();
+}
+
+// PCL's correspondence estimation (nearest target point of every source point within the
+// distance), with the queries split over threads. Each query is PCL's own; the result is the
+// same list in the same order for any thread count.
+template <typename Point>
+class ParallelCorrespondences
+    : public pcl::registration::CorrespondenceEstimation<Point, Point, float> {
+  using Base = pcl::registration::CorrespondenceEstimation<Point, Point, float>;
+
+ public:
+  explicit ParallelCorrespondences(int threads) : threads_(threads) {}
+  void determineCorrespondences(pcl::Correspondences& out, double max_distance) override {
+    if (!this->initCompute()) return;
+    const pcl::Indices& idx = *this->indices_;
+    const double max_sq = max_distance * max_distance;
+    std::vector<pcl::Correspondence> all(idx.size());
+    std::vector<char> ok(idx.size(), 0);
+    parallel_blocks(idx.size(), threads_, [&](std::size_t b, std::size_t e) {
+      pcl::Indices nn(1);
+      std::vector<float> d(1);
+      for (std::size_t i = b; i < e; ++i) {
+        this->tree_->nearestKSearch((*this->input_)[idx[i]], 1, nn, d);
+        if (d[0] > max_sq) continue;
+        all[i] = pcl::Correspondence(idx[i], nn[0], d[0]);
+        ok[i] = 1;
+      }
+    });
+    out.clear();
+    out.reserve(idx.size());
+    for (std::size_t i = 0; i < idx.size(); ++i)
+      if (ok[i]) out.push_back(all[i]);
+    this->deinitCompute();
+  }
+  typename pcl::registration::CorrespondenceEstimationBase<Point, Point, float>::Ptr clone()
+      const override {
+    return std::make_shared<ParallelCorrespondences>(*this);
+  }
+
+ private:
+  int threads_;
+};
+
+// The closed-form point-to-point step of ICP (Arun/Umeyama, no scale) in one streaming pass in
+// double precision: PCL's TransformationEstimationSVD copies every pair into float matrices
+// first, and on large clouds that copy (its allocations and page faults) costs as much as the
+// nearest-neighbour search. Same solution, fewer round-offs. Fewer than 3 pairs: identity, as
+// PCL's (ICP checks the count before it calls this).
+class StreamingSvd
+    : public pcl::registration::TransformationEstimation<pcl::PointXYZ, pcl::PointXYZ, float> {
+ public:
+  using Cloud3 = pcl::PointCloud<pcl::PointXYZ>;
+  void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, Matrix4& T) const override {
+    solve(
+        s.size(),
+        [&](std::size_t i) {
+          return std::pair{i, i};
+        },
+        s, t, T);
+  }
+  void estimateRigidTransformation(const Cloud3& s, const pcl::Indices& is, const Cloud3& t,
+                                   Matrix4& T) const override {
+    solve(
+        is.size(),
+        [&](std::size_t i) {
+          return std::pair{static_cast<std::size_t>(is[i]), i};
+        },
+        s, t, T);
+  }
+  void estimateRigidTransformation(const Cloud3& s, const pcl::Indices& is, const Cloud3& t,
+                                   const pcl::Indices& it, Matrix4& T) const override {
+    solve(
+        is.size(),
+        [&](std::size_t i) {
+          return std::pair{static_cast<std::size_t>(is[i]), static_cast<std::size_t>(it[i])};
+        },
+        s, t, T);
+  }
+  void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, const pcl::Correspondences& c,
+                                   Matrix4& T) const override {
+    solve(
+        c.size(),
+        [&](std::size_t i) {
+          return std::pair{static_cast<std::size_t>(c[i].index_query),
+                           static_cast<std::size_t>(c[i].index_match)};
+        },
+        s, t, T);
+  }
+
+ private:
+  static Eigen::Vector3d v(const pcl::PointXYZ& p) { return {p.x, p.y, p.z}; }
+  template <typename Pair>
+  static void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T) {
+    T.setIdentity();
+    if (n < 3) return;
+    // Sums about the first pair's points, so that the covariance keeps its digits.
+    const auto [s0, t0] = pair(0);
+    const Eigen::Vector3d a0 = v(s[s0]);
+    const Eigen::Vector3d b0 = v(t[t0]);
+    Eigen::Vector3d sa = Eigen::Vector3d::Zero(), sb = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d sab = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto [si, ti] = pair(i);
+      const Eigen::Vector3d a = v(s[si]) - a0;
+      const Eigen::Vector3d b = v(t[ti]) - b0;
+      sa += a;
+      sb += b;
+      sab.noalias() += b * a.transpose();
+    }
+    const double w = 1.0 / static_cast<double>(n);
+    const Eigen::Vector3d ma = sa * w, mb = sb * w;
+    const Eigen::Matrix3d H = sab * w - mb * ma.transpose();
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+    const Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
+    const Eigen::Vector3d tr = (mb + b0) - R * (ma + a0);
+    T.topLeftCorner<3, 3>() = R.cast<float>();
+    T.topRightCorner<3, 1>() = tr.cast<float>();
+  }
 };
 
 Eigen::Isometry3d to_iso(const Eigen::Matrix4d& M) {
@@ -206,12 +342,16 @@ void set_common(Reg& reg, const CloudSettings& s) {
 template <typename Reg, typename Point>
 void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
              const typename pcl::PointCloud<Point>::Ptr& tgt, const Matrix4f& guess,
-             const CloudSettings& s, const std::string& name, CloudResult& r, Eigen::Matrix4d& T) {
+             const CloudSettings& s, int threads, const std::string& name, CloudResult& r,
+             Eigen::Matrix4d& T) {
   set_common(reg, s);
   if (s.rotation_epsilon > 0) reg.setTransformationRotationEpsilon(s.rotation_epsilon);
   reg.setEuclideanFitnessEpsilon(s.fitness_epsilon > 0 ? s.fitness_epsilon
                                                        : -std::numeric_limits<double>::max());
   reg.setUseReciprocalCorrespondences(s.reciprocal);
+  // Reciprocal search is PCL's own (it queries both ways); the one-way search runs in parallel.
+  if (!s.reciprocal)
+    reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(threads));
   add_rejector<Reg, Point>(reg, s.rejection);
   reg.setInputSource(src);
   reg.setInputTarget(tgt);
@@ -289,21 +429,26 @@ void CloudSettings::validate() const {
   rejection.validate();
 }
 
-Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target) {
+Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
+                                  int threads) {
   const Eigen::Vector3d c = target.rowwise().mean();
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(to_cloud(target, c));
   Eigen::VectorXd d(points.cols());
-  pcl::Indices idx(1);
-  std::vector<float> sq(1);
-  for (Eigen::Index i = 0; i < points.cols(); ++i) {
-    const Eigen::Vector3f q = (points.col(i) - c).cast<float>();
-    if (tree.nearestKSearch(pcl::PointXYZ(q.x(), q.y(), q.z()), 1, idx, sq) < 1) {
-      d[i] = std::numeric_limits<double>::infinity();
-      continue;
-    }
-    d[i] = (points.col(i) - target.col(idx[0])).norm();
-  }
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  parallel_blocks(
+      static_cast<std::size_t>(points.cols()), threads, [&](std::size_t b, std::size_t e) {
+        pcl::Indices idx(1);
+        std::vector<float> sq(1);
+        for (auto i = static_cast<Eigen::Index>(b); i < static_cast<Eigen::Index>(e); ++i) {
+          const Eigen::Vector3f q = (points.col(i) - c).cast<float>();
+          if (tree.nearestKSearch(pcl::PointXYZ(q.x(), q.y(), q.z()), 1, idx, sq) < 1) {
+            d[i] = std::numeric_limits<double>::infinity();
+            continue;
+          }
+          d[i] = (points.col(i) - target.col(idx[0])).norm();
+        }
+      });
   return d;
 }
 
@@ -348,12 +493,13 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, "ICP", r, T);
+      icp.setTransformationEstimation(std::make_shared<StreamingSvd>());
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads, "ICP", r, T);
       break;
     }
     case CloudMethod::IcpNonLinear: {
       Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, "ICP-NL", r, T);
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads, "ICP-NL", r, T);
       break;
     }
     case CloudMethod::PointToPlane: {
@@ -366,8 +512,8 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                                threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
-      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, "point-to-plane ICP", r,
-                                               T);
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, threads,
+                                               "point-to-plane ICP", r, T);
       break;
     }
     case CloudMethod::Gicp: {
@@ -460,7 +606,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   T.topLeftCorner<3, 3>() = R;
   r.T_target_source = shift(c) * to_iso(T) * shift(-c);
   // Fitness on the full clouds, in double precision.
-  r.distance_mm = nearest_distances(r.T_target_source * source, target);
+  r.distance_mm = nearest_distances(r.T_target_source * source, target, threads);
   double sum = 0;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
     if (r.distance_mm[i] <= s.max_correspondence_distance_mm) {

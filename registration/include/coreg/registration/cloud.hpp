@@ -54,7 +54,9 @@ struct CloudSettings {
   /// A result with fewer source points within max_correspondence_distance than this share is
   /// flagged (low_overlap).
   double min_inlier_fraction = 0.3;
-  int threads = 0;  ///< normal estimation threads; 0: all cores
+  /// Threads for the nearest-neighbour queries and normal estimation; 0: all cores. The result
+  /// does not depend on it.
+  int threads = 0;
   void validate() const;
 };
 
@@ -90,7 +92,9 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                             const Eigen::Isometry3d& initial, const CloudSettings& settings);
 
 /// For each point, the distance (mm) to its nearest target point, found with a k-d tree
-/// (PCL's KdTreeFLANN on centred floats) and measured in double precision.
-Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target);
+/// (PCL's KdTreeFLANN on centred floats) and measured in double precision; `threads` 0: all
+/// cores (the result does not depend on it).
+Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
+                                  int threads = 0);
 
 }  // namespace coreg

@@ -1,0 +1,157 @@
+// coreg's registration against stock PCL in one process, on the same files with the same
+// parameters: time (median of repeats) and how far the transforms differ.
+//
+//   register_vs_pcl SOURCE TARGET MAX_ITERATIONS MAX_CORRESPONDENCE_M EPSILON_M2 REPEATS
+//
+// Files in metres. coreg: read_points (NaN left out) + register_clouds, lengths in mm. PCL:
+// loadPCDFile + removeNaNFromPointCloud + IterativeClosestPoint<PointXYZ, PointXYZ>::align.
+#include <pcl/common/io.h>
+#include <pcl/console/print.h>
+#include <pcl/filters/filter.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/icp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "coreg/io/point_file.hpp"
+#include "coreg/registration/cloud.hpp"
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Stock PCL's ICP, only its iteration count read out.
+class CountedIcp : public pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> {
+ public:
+  int iterations() const { return nr_iterations_; }
+};
+
+std::string state_name(CountedIcp& icp) {
+  using C = pcl::registration::DefaultConvergenceCriteria<float>;
+  switch (icp.getConvergeCriteria()->getConvergenceState()) {
+    case C::CONVERGENCE_CRITERIA_ITERATIONS:
+      return "stopped at the iteration cap; PCL says converged";
+    case C::CONVERGENCE_CRITERIA_TRANSFORM:
+      return "transformation epsilon";
+    case C::CONVERGENCE_CRITERIA_ABS_MSE:
+      return "absolute MSE";
+    case C::CONVERGENCE_CRITERIA_REL_MSE:
+      return "relative MSE";
+    default:
+      return icp.hasConverged() ? "converged" : "not converged";
+  }
+}
+
+struct Timed {
+  double total = 0, align = 0;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  std::string state;
+  int iterations = 0;
+};
+
+Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double mcd, double eps) {
+  const auto t0 = std::chrono::steady_clock::now();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr s(new pcl::PointCloud<pcl::PointXYZ>);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr t(new pcl::PointCloud<pcl::PointXYZ>);
+  if (pcl::io::loadPCDFile(src, *s) < 0 || pcl::io::loadPCDFile(tgt, *t) < 0)
+    throw std::runtime_error("PCL cannot read the files");
+  pcl::Indices idx;
+  s->is_dense = false;
+  t->is_dense = false;
+  pcl::removeNaNFromPointCloud(*s, *s, idx);
+  pcl::removeNaNFromPointCloud(*t, *t, idx);
+  const auto t1 = std::chrono::steady_clock::now();
+  CountedIcp icp;
+  icp.setMaximumIterations(iters);
+  icp.setMaxCorrespondenceDistance(mcd);
+  icp.setTransformationEpsilon(eps);
+  icp.setInputSource(s);
+  icp.setInputTarget(t);
+  pcl::PointCloud<pcl::PointXYZ> out;
+  icp.align(out);
+  Timed r;
+  r.align = seconds_since(t1);
+  r.total = seconds_since(t0);
+  r.T = icp.getFinalTransformation().cast<double>();
+  r.state = state_name(icp);
+  r.iterations = icp.iterations();
+  return r;
+}
+
+Timed run_coreg(const std::string& src, const std::string& tgt, int iters, double mcd, double eps) {
+  const auto t0 = std::chrono::steady_clock::now();
+  coreg::PointReadOptions o;
+  o.unit_to_mm = 1000;
+  o.drop_nonfinite = true;
+  const coreg::PointSet s = coreg::read_points(src, o);
+  const coreg::PointSet t = coreg::read_points(tgt, o);
+  coreg::CloudSettings cs;
+  cs.max_iterations = iters;
+  cs.max_correspondence_distance_mm = mcd * 1000;
+  cs.transformation_epsilon = eps * 1e6;
+  const auto t1 = std::chrono::steady_clock::now();
+  const coreg::CloudResult r =
+      coreg::register_clouds(s.xyz, s.normals, t.xyz, t.normals, Eigen::Isometry3d::Identity(), cs);
+  Timed out;
+  out.align = seconds_since(t1);
+  out.total = seconds_since(t0);
+  out.T = r.T_target_source.matrix();
+  out.T.topRightCorner<3, 1>() /= 1000;  // mm -> m, as PCL's
+  out.state = coreg::termination_name(r.termination);
+  out.iterations = r.iterations;
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 7) {
+    std::cerr << "usage: register_vs_pcl SOURCE TARGET MAX_ITERATIONS MAX_CORRESPONDENCE_M "
+                 "EPSILON_M2 REPEATS\n";
+    return 2;
+  }
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  const std::string src = argv[1], tgt = argv[2];
+  const int iters = std::stoi(argv[3]);
+  const double mcd = std::stod(argv[4]), eps = std::stod(argv[5]);
+  const int repeats = std::max(1, std::stoi(argv[6]));
+  std::vector<double> pt, pa, ct, ca;
+  Timed p, c;
+  // Alternate, so that both see the same cache and clock conditions.
+  for (int k = 0; k < repeats; ++k) {
+    p = run_pcl(src, tgt, iters, mcd, eps);
+    c = run_coreg(src, tgt, iters, mcd, eps);
+    pt.push_back(p.total), pa.push_back(p.align), ct.push_back(c.total), ca.push_back(c.align);
+  }
+  const Eigen::Matrix3d dR = c.T.topLeftCorner<3, 3>() * p.T.topLeftCorner<3, 3>().transpose();
+  const double angle = std::atan2(
+      0.5 * Eigen::Vector3d(dR(2, 1) - dR(1, 2), dR(0, 2) - dR(2, 0), dR(1, 0) - dR(0, 1)).norm(),
+      0.5 * (dR.trace() - 1));
+  const double dt = (c.T.topRightCorner<3, 1>() - p.T.topRightCorner<3, 1>()).norm();
+  std::printf("%s -> %s, %d iterations, max correspondence %g m, epsilon %g m^2, %d repeats\n",
+              src.c_str(), tgt.c_str(), iters, mcd, eps, repeats);
+  std::printf("  stock PCL ICP   : %8.3f s end to end, %8.3f s align (%s after %d iterations)\n",
+              median(pt), median(pa), p.state.c_str(), p.iterations);
+  std::printf("  coreg icp       : %8.3f s end to end, %8.3f s align (%s after %d iterations)\n",
+              median(ct), median(ca), c.state.c_str(), c.iterations);
+  std::printf("  ratio PCL/coreg : %8.2f end to end, %8.2f align, %8.2f per iteration\n",
+              median(pt) / median(ct), median(pa) / median(ca),
+              median(pa) / median(ca) * c.iterations / std::max(1, p.iterations));
+  std::printf("  difference      : rotation %.3g rad, translation %.3g m\n", angle, dt);
+  return 0;
+}
