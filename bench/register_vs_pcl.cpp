@@ -80,6 +80,7 @@ Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double 
   icp.setMaximumIterations(iters);
   icp.setMaxCorrespondenceDistance(mcd);
   icp.setTransformationEpsilon(eps);
+  icp.setTransformationRotationEpsilon(1 - eps);  // what PCL takes when none is set
   icp.setInputSource(s);
   icp.setInputTarget(t);
   pcl::PointCloud<pcl::PointXYZ> out;
@@ -103,7 +104,8 @@ Timed run_coreg(const std::string& src, const std::string& tgt, int iters, doubl
   coreg::CloudSettings cs;
   cs.max_iterations = iters;
   cs.max_correspondence_distance_mm = mcd * 1000;
-  cs.transformation_epsilon = eps * 1e6;
+  cs.transformation_epsilon = eps * 1e6;  // m^2 -> mm^2
+  cs.rotation_epsilon = 1 - eps;          // the same cosine as PCL's
   const auto t1 = std::chrono::steady_clock::now();
   const coreg::CloudResult r =
       coreg::register_clouds(s.xyz, s.normals, t.xyz, t.normals, Eigen::Isometry3d::Identity(), cs);

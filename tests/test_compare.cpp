@@ -178,6 +178,16 @@ TEST_F(Compare, BadRequestsAreRefused) {
   EXPECT_NE(r.err.find("paired problem"), std::string::npos) << r.err;
   r = coreg("compare s.csv s.csv --methods ndt+median:3 --problem clouds");
   EXPECT_EQ(r.code, 2);
+  r = coreg("compare s.csv s.csv --methods svd,svd");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("listed twice"), std::string::npos) << r.err;
+  r = coreg("compare s.csv s.csv --truth-key C_ideal_B_T");
+  EXPECT_EQ(r.code, 2);
+  // Nothing usable is exit 3: every pair lies on one line.
+  write("line.csv", "id,x,y,z\nA,0,0,0\nB,1,0,0\nC,2,0,0\nD,3,0,0\n");
+  r = coreg("compare line.csv line.csv --methods svd,dq --folds 2");
+  EXPECT_EQ(r.code, 3) << r.out << r.err;
+  EXPECT_NE(r.out.find("degenerate"), std::string::npos) << r.out;
   r = coreg("compare s.csv s.csv --folds 9 --csv s.csv");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("is an input file"), std::string::npos) << r.err;

@@ -140,6 +140,29 @@ TEST(RegisterClouds, TheIterationCapIsNotCalledConvergence) {
   }
 }
 
+TEST(RegisterClouds, ConvergingOnTheLastIterationAllowedIsConvergence) {
+  // PCL tests its cap before its epsilons; a run whose last allowed step met them converged.
+  const Eigen::Matrix3Xd src = bumpy_surface(2000, 9);
+  const Eigen::Matrix3Xd tgt = known_motion() * src;
+  const Eigen::Matrix3Xd none;
+  CloudSettings s;
+  s.max_correspondence_distance_mm = 30;
+  s.max_iterations = 200;
+  const CloudResult free_run =
+      register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+  ASSERT_EQ(free_run.termination, Termination::Converged) << free_run.detail;
+  ASSERT_GT(free_run.iterations, 1);
+  s.max_iterations = free_run.iterations;
+  const CloudResult capped =
+      register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+  EXPECT_EQ(capped.termination, Termination::Converged) << capped.detail;
+  EXPECT_EQ(capped.T_target_source.matrix(), free_run.T_target_source.matrix());
+  s.max_iterations = free_run.iterations - 1;
+  const CloudResult short_run =
+      register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+  EXPECT_EQ(short_run.termination, Termination::MaxIterations) << short_run.detail;
+}
+
 TEST(RegisterClouds, FailuresAreSaidAsTheyAre) {
   const Eigen::Matrix3Xd src = bumpy_surface(500, 4);
   const Eigen::Matrix3Xd none;
@@ -165,6 +188,11 @@ TEST(RegisterClouds, FailuresAreSaidAsTheyAre) {
   const Eigen::Matrix3Xd same = Eigen::Matrix3Xd::Constant(3, 20, 7.0);
   r = register_clouds(src, none, same, none, Eigen::Isometry3d::Identity(), s);
   EXPECT_EQ(r.termination, Termination::Degenerate) << r.detail;
+  // Coordinates PCL's float search cannot hold are bad input, not "collinear".
+  Eigen::Matrix3Xd huge = src;
+  huge(0, 3) = 1e20;
+  EXPECT_THROW(register_clouds(huge, none, src, none, Eigen::Isometry3d::Identity(), s),
+               InputError);
   // Rejection where PCL has no correspondence step is refused, not ignored.
   s.method = CloudMethod::Ndt;
   s.rejection = parse_rejection("median:3");
@@ -242,6 +270,44 @@ TEST_F(Register, WritesEveryOutputAndReadsThemBack) {
   EXPECT_TRUE(exists("m.png"));
 }
 
+TEST_F(Register, PcdOutputReadsBackAndLinksStayLinks) {
+  const Eigen::Matrix3Xd src = bumpy_surface(800, 12);
+  write("src.pcd", ascii_pcd(src, 0));
+  write("tgt.pcd", ascii_pcd(known_motion() * src, 0));
+  write("real.txt", "old\n");
+  std::filesystem::create_symlink("real.txt", path("link.txt"));
+  const auto r = coreg(
+      "register src.pcd tgt.pcd --max-correspondence-distance 20 -o moved.pcd --matrix link.txt "
+      "--distances D.CSV");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const PointSet moved = read_points(path("moved.pcd"), {});
+  ASSERT_EQ(moved.size(), 800u);
+  EXPECT_TRUE(std::filesystem::is_symlink(path("link.txt")));
+  EXPECT_NE(test::slurp(path("real.txt")), "old\n");
+  // The same through the moved file: registering it again moves it by (almost) nothing.
+  const auto again =
+      coreg("register moved.pcd tgt.pcd --max-correspondence-distance 20 --json j.json");
+  ASSERT_EQ(again.code, 0) << again.err;
+  const auto j = nlohmann::json::parse(test::slurp(path("j.json")));
+  EXPECT_LT(std::abs(j["T_target_source"]["translation_mm"][0].get<double>()), 1e-3);
+}
+
+TEST_F(Register, NanRowsInTextAreLeftOutAndOrderPairingRefusesThem) {
+  write("a.csv", "x,y,z\n0,0,0\nnan,nan,nan\n100,0,0\n0,100,0\n0,0,100\n");
+  write("b.csv", "x,y,z\n1,0,0\n101,0,0\n1,100,0\n1,0,100\n");
+  auto r = coreg("register a.csv b.csv --json j.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("1 points with a NaN"), std::string::npos) << r.err;
+  r = coreg("register a.csv b.csv --method pairs --pair-by order");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("no longer line up"), std::string::npos) << r.err;
+  // An infinity is not a missing point.
+  write("inf.csv", "x,y,z\n0,0,0\n1e400,0,0\n100,0,0\n0,100,0\n");
+  r = coreg("register inf.csv b.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("inf.csv:3"), std::string::npos) << r.err;
+}
+
 TEST_F(Register, PairsMatchHornsClosedForm) {
   std::mt19937_64 g(11);
   const Eigen::Matrix3Xd src = test::random_points(g, 40, 300);
@@ -284,6 +350,14 @@ TEST_F(Register, NothingIsWrittenWhenItFailsOrWouldOverwriteAnInput) {
   EXPECT_FALSE(exists("r.json"));
   EXPECT_FALSE(exists("o.pcd"));
   const std::string before = test::slurp(path("src.pcd"));
+  // A missing output folder is found before any work, so no other output is written.
+  r = coreg("register src.pcd far.pcd --matrix m.txt --map nofolder/m.png");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nofolder"), std::string::npos) << r.err;
+  EXPECT_FALSE(exists("m.txt"));
+  r = coreg("register src.pcd far.pcd --matrix same.txt --distances same.txt");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("writes the same file"), std::string::npos) << r.err;
   r = coreg("register src.pcd src.pcd -o src.pcd");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("is an input file"), std::string::npos) << r.err;

@@ -22,9 +22,10 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
       ->group(g);
   cmd.add_option("--rotation-epsilon", s.rotation_epsilon,
                  "PCL's rotation epsilon: icp family and ndt need the cosine of the last step's "
-                 "angle to be at least this (0: icp uses 1 - transformation epsilon, ndt ignores "
-                 "rotation); gicp needs no rotation-matrix entry to change by more than this "
-                 "(0: 1e-6)")
+                 "angle to be at least this (0: the icp family uses 1 - 1e-8, a turn of 1.4e-4 "
+                 "rad; ndt ignores rotation); gicp needs no rotation-matrix entry to change by "
+                 "more than this (0: 1e-6). The icp family also stops when the mean squared "
+                 "error changes by less than 1e-12 mm^2 (PCL's absolute MSE criterion)")
       ->capture_default_str()
       ->group(g);
   cmd.add_option("--fitness-epsilon", s.fitness_epsilon,
@@ -68,8 +69,9 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
   if (with_reject)
     cmd.add_option(
            "--reject", reject,
-           "icp, icp-nl, point-to-plane, pairs: correspondence rejection through PCL's "
-           "rejectors, each ICP iteration: none; distance:<mm> (CorrespondenceRejectorDistance); "
+           "correspondence rejection through PCL's rejectors: icp, icp-nl and point-to-plane "
+           "in each iteration; pairs in fit-reject rounds (at most 20) as coreg compensate: "
+           "none; distance:<mm> (CorrespondenceRejectorDistance); "
            "median:<factor> (above factor x the median distance, "
            "CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC consensus, "
            "CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest ratio, "

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
@@ -43,10 +44,12 @@ void add_format(CLI::App& cmd, FormatFlags& f, const std::string& prefix, const 
   };
   cmd.add_option("--" + prefix + "columns", f.columns, help(kColumnsHelp))->group(group);
   cmd.add_option("--" + prefix + "id-column", f.id_column, help(kIdHelp))->group(group);
-  cmd.add_option("--" + prefix + "unit", f.unit, help(kUnitHelp))
+  cmd.add_option("--" + prefix + "unit", f.unit,
+                 help(kUnitHelp) + (which.empty() ? " (default: mm)" : ""))
       ->check(CLI::IsMember({"mm", "m"}))
       ->group(group);
-  cmd.add_option("--" + prefix + "delimiter", f.delimiter, help(kDelimHelp))
+  cmd.add_option("--" + prefix + "delimiter", f.delimiter,
+                 help(kDelimHelp) + (which.empty() ? " (default: auto)" : ""))
       ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}))
       ->group(group);
   cmd.add_option("--" + prefix + "decimal", f.decimal, help(kDecimalHelp))
@@ -76,10 +79,17 @@ TextFormat text_format(const FormatFlags& f) {
   return t;
 }
 
-void FormatOptions::add_to(CLI::App& cmd, const std::vector<std::string>& file_flags) {
+void FormatOptions::add_to(CLI::App& cmd, const std::vector<std::string>& file_flags,
+                           bool positional) {
   add_format(cmd, all, "", "File format (every input file)", "");
-  for (const auto& f : file_flags)
-    add_format(cmd, per_file[f], f + "-", "File format of --" + f, "--" + f);
+  for (const auto& f : file_flags) {
+    std::string name = "--" + f;
+    if (positional) {
+      name = f;
+      for (char& ch : name) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    }
+    add_format(cmd, per_file[f], f + "-", "File format of " + name, name);
+  }
 }
 
 PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
@@ -219,6 +229,24 @@ void check_output(const std::string& path, const std::vector<std::string>& input
                   const std::string& flag) {
   if (path.empty() || path == "-") return;
   check_not_an_input(path, inputs, flag);
+}
+
+void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                   const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [path, flag] = outputs[i];
+    if (path.empty() || path == "-") continue;
+    check_output(path, inputs, flag);
+    const fs::path p(path);
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir))
+      throw InputError(flag + " " + path + ": the folder " + dir.string() + " does not exist");
+    for (std::size_t k = 0; k < i; ++k)
+      if (outputs[k].first == path)
+        throw InputError(flag + " " + path + ": " + outputs[k].second +
+                         " writes the same file; give each output its own name");
+  }
 }
 
 void write_json(const std::string& path, nlohmann::json j) {

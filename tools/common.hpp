@@ -29,7 +29,8 @@ TextFormat text_format(const FormatFlags& f);
 struct FormatOptions {
   FormatFlags all;
   std::map<std::string, FormatFlags> per_file;
-  void add_to(CLI::App& cmd, const std::vector<std::string>& file_flags);
+  /// `positional`: the files are arguments named by the flags in capitals (SOURCE, TARGET).
+  void add_to(CLI::App& cmd, const std::vector<std::string>& file_flags, bool positional = false);
   PointReadOptions for_file(const std::string& file_flag) const;
 };
 
@@ -71,6 +72,10 @@ std::string stats_table(const std::string& title, const DeviationStats& s, bool 
 
 /// "t = (x, y, z) mm, r = (alpha, beta, gamma) deg".
 std::string pose_line(const Eigen::Isometry3d& T);
+
+/// Checks every (path, flag) before any work: not an input, its folder exists, no two the same.
+void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
+                   const std::vector<std::string>& inputs);
 
 /// Checks an output path against the inputs; "" and "-" are not files.
 void check_output(const std::string& path, const std::vector<std::string>& inputs,

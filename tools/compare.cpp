@@ -58,6 +58,7 @@ struct Row {
   double held_mean = kNaN, held_rms = kNaN, held_max = kNaN, held_median = kNaN;
   int held_failed = 0;
   std::size_t inliers = 0, n = 0;
+  bool low_overlap = false;
   double seconds = 0;
   std::vector<double> residuals;  // held-out (pairs) or distances of inliers (clouds)
 };
@@ -82,6 +83,8 @@ std::vector<Spec> parse_specs(const std::string& list, bool paired) {
                          " has no correspondence step to reject from");
     }
     s.rejection.validate();
+    for (const Spec& seen : out)
+      if (seen.label == s.label) throw InputError("--methods: '" + item + "' is listed twice");
     out.push_back(s);
   }
   if (out.empty()) throw InputError("--methods: no method given");
@@ -148,9 +151,9 @@ nlohmann::json jnum(double v) {
 
 int run(const CompareOptions& o) {
   std::vector<std::string> inputs = {o.source, o.target, o.truth, o.into, o.initial};
-  check_output(o.csv, inputs, "--csv");
-  check_output(o.json, inputs, "--json");
-  check_output(o.chart, inputs, "--chart");
+  check_outputs({{o.csv, "--csv"}, {o.json, "--json"}, {o.chart, "--chart"}}, inputs);
+  if (!o.truth_key.empty() && o.truth.empty())
+    throw InputError("--truth-key: give the file with --truth");
   if (o.seeds < 1) throw InputError("--seeds: must be at least 1");
   if (o.noise_mm < 0 || !std::isfinite(o.noise_mm)) throw InputError("--noise: must be >= 0 (mm)");
   if (!(o.outliers >= 0 && o.outliers < 1)) throw InputError("--outliers: must lie in [0, 1)");
@@ -192,6 +195,10 @@ int run(const CompareOptions& o) {
   }
   const Eigen::Isometry3d start =
       o.initial.empty() ? Eigen::Isometry3d::Identity() : read_transform(o.initial);
+  if (paired && o.pairing.by() == PairBy::Order && (src.nonfinite_removed || tgt.nonfinite_removed))
+    throw InputError(
+        "--pair-by order: points with NaN coordinates were left out, so the rows no "
+        "longer line up; pair by id");
   Pairs pairs;
   if (paired)
     pairs = pair_points(src, tgt, o.pairing.by(), o.pairing.allow_unpaired, "SOURCE", "TARGET");
@@ -244,7 +251,9 @@ int run(const CompareOptions& o) {
       if (paired) {
         EstimationSettings es;
         es.method = parse_method(sp.name);
-        es.rejection = sp.rejection;
+        es.rejection.kind = sp.rejection.kind;
+        es.rejection.value = sp.rejection.value;
+        es.rejection.ransac_iterations = o.cloud.settings.rejection.ransac_iterations;
         const RegistrationResult r = estimate_rigid(pairs.source, target, es);
         row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         row.termination = termination_name(r.termination);
@@ -269,7 +278,8 @@ int run(const CompareOptions& o) {
       } else {
         const CloudSettings cs = [&] {
           CloudSettings s = o.cloud.read(parse_cloud_method(sp.name));
-          s.rejection = sp.rejection;
+          s.rejection.kind = sp.rejection.kind;
+          s.rejection.value = sp.rejection.value;
           return s;
         }();
         const CloudResult r = register_clouds(src.xyz, src.normals, target, tgt.normals, guess, cs);
@@ -285,6 +295,7 @@ int run(const CompareOptions& o) {
           row.res_mean = all.mean, row.res_rms = all.rms, row.res_max = all.max;
           row.inlier_rms = r.inlier_rmse_mm;
           row.inliers = r.inliers;
+          row.low_overlap = r.low_overlap;
           for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
             if (r.distance_mm[i] <= cs.max_correspondence_distance_mm)
               row.residuals.push_back(r.distance_mm[i]);
@@ -349,10 +360,14 @@ int run(const CompareOptions& o) {
                      "-fold cross-validation"
                : "")
     << '\n';
-  for (const Row& r : rows)
+  for (const Row& r : rows) {
     if (r.termination != "converged")
       t << "  " << r.method << ", seed " << r.seed << ": " << r.termination << ": " << r.detail
         << '\n';
+    if (r.low_overlap)
+      t << "  " << r.method << ", seed " << r.seed << ": low overlap: " << r.inliers << " of "
+        << r.n << " source points within the maximum correspondence distance\n";
+  }
   (o.json == "-" ? std::cerr : std::cout) << t.str();
 
   if (!o.csv.empty())
@@ -360,14 +375,14 @@ int run(const CompareOptions& o) {
       f << "method,seed,termination,iterations,rotation_error_deg,translation_error_mm,"
            "residual_mean_mm,residual_rms_mm,residual_max_mm,inlier_rms_mm,heldout_mean_mm,"
            "heldout_rms_mm,heldout_max_mm,heldout_median_mm,heldout_failed_folds,inliers,n,"
-           "seconds\n";
+           "low_overlap,seconds\n";
       for (const Row& r : rows)
         f << r.method << ',' << r.seed << ',' << r.termination << ',' << r.iterations << ','
           << num(r.rot_err) << ',' << num(r.trans_err) << ',' << num(r.res_mean) << ','
           << num(r.res_rms) << ',' << num(r.res_max) << ',' << num(r.inlier_rms) << ','
           << num(r.held_mean) << ',' << num(r.held_rms) << ',' << num(r.held_max) << ','
           << num(r.held_median) << ',' << r.held_failed << ',' << r.inliers << ',' << r.n << ','
-          << format_number(r.seconds) << '\n';
+          << (r.low_overlap ? 1 : 0) << ',' << format_number(r.seconds) << '\n';
     });
   if (!o.json.empty()) {
     nlohmann::json j;
@@ -434,6 +449,13 @@ int run(const CompareOptions& o) {
                           std::to_string(o.seeds) + (o.seeds == 1 ? " seed" : " seeds"),
                       st, o.chart);
   }
+  const bool any = std::any_of(rows.begin(), rows.end(), [](const Row& r) {
+    return r.termination == "converged" || r.termination == "max_iterations";
+  });
+  if (!any) {
+    std::cerr << "coreg: compare: no method gave a transform\n";
+    return kNoResult;
+  }
   return kOk;
 }
 
@@ -467,7 +489,9 @@ Runner add_compare(CLI::App& app) {
                   "trimmed:<ratio>")
       ->group("Problem");
   cmd->add_option("--truth", o->truth,
-                  "the true T_target_source (transform file), for rotation and translation errors")
+                  "the true T_target_source (transform file), for the rotation error (angle of R "
+                  "R_true^T, deg) and the translation error (|t - t_true|, at the source frame's "
+                  "origin, mm)")
       ->check(CLI::ExistingFile)
       ->group("Problem");
   cmd->add_option("--truth-key", o->truth_key,
@@ -492,10 +516,12 @@ Runner add_compare(CLI::App& app) {
   cmd->add_option("--noise", o->noise_mm,
                   "add Gaussian noise of this standard deviation (mm, per axis) to the target "
                   "points, drawn anew for each seed")
+      ->capture_default_str()
       ->group("Perturbation");
   cmd->add_option("--outliers", o->outliers,
                   "move this share of the target points (0 to 1) by a random direction and a "
                   "distance from --outlier-distance, drawn anew for each seed")
+      ->capture_default_str()
       ->group("Perturbation");
   cmd->add_option("--outlier-distance", o->outlier_distance,
                   "LO:HI, how far outliers move (mm; default: 2 % to 10 % of the target's "
@@ -518,7 +544,7 @@ Runner add_compare(CLI::App& app) {
                   "distances (clouds) over every seed, and the errors against the truth")
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Size);
-  o->format.add_to(*cmd, {"source", "target"});
+  o->format.add_to(*cmd, {"source", "target"}, true);
   return [o]() { return run(*o); };
 }
 

@@ -1,4 +1,5 @@
 // coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, or known pairs.
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
@@ -59,8 +60,11 @@ std::string matrix_text(const Eigen::Isometry3d& T) {
 PointFileFormat output_format(const RegisterOptions& o, const PointSet& src) {
   if (!o.output_format.empty()) return parse_point_format(o.output_format, "--output-format");
   const auto dot = o.output.rfind('.');
-  const std::string ext = dot == std::string::npos ? "" : o.output.substr(dot);
-  if (ext == ".pcd" || ext == ".ply" || ext == ".csv") return point_format_of(o.output);
+  std::string ext = dot == std::string::npos ? "" : o.output.substr(dot);
+  for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (ext == ".pcd") return PointFileFormat::Pcd;
+  if (ext == ".ply") return PointFileFormat::Ply;
+  if (ext == ".csv") return PointFileFormat::Csv;
   return src.format == "pcd"   ? PointFileFormat::Pcd
          : src.format == "ply" ? PointFileFormat::Ply
                                : PointFileFormat::Csv;
@@ -151,17 +155,22 @@ nlohmann::json parameters_json(const CloudSettings& s, const std::string& method
 
 int run(const RegisterOptions& o) {
   const std::vector<std::string> inputs = {o.source, o.target, o.initial};
-  for (const auto& [path, flag] : {std::pair{o.json, "--json"},
-                                   {o.matrix, "--matrix"},
-                                   {o.output, "-o"},
-                                   {o.distances, "--distances"},
-                                   {o.map, "--map"}})
-    check_output(path, inputs, flag);
+  check_outputs({{o.json, "--json"},
+                 {o.matrix, "--matrix"},
+                 {o.output, "-o"},
+                 {o.distances, "--distances"},
+                 {o.map, "--map"}},
+                inputs);
   const bool pairs = o.method == "pairs";
   const CloudMethod cm = pairs ? CloudMethod::Icp : parse_cloud_method(o.method);
   CloudSettings cs = o.cloud.read(cm);
   if (pairs && !o.initial.empty())
     throw InputError("--initial: pairs is a closed-form fit and takes no initial guess");
+  if (pairs && cs.voxel_mm > 0) throw InputError("--voxel: pairs keeps every pair");
+  if (pairs && std::isfinite(cs.max_correspondence_distance_mm))
+    throw InputError(
+        "--max-correspondence-distance: pairs has its pairs; reject far ones with "
+        "--reject distance:<mm>");
   const FigureStyle style = o.style.style();
   const MapView view = parse_view(o.view);
 
@@ -169,6 +178,10 @@ int run(const RegisterOptions& o) {
   ro_s.drop_nonfinite = ro_t.drop_nonfinite = true;
   const PointSet src = read_points(o.source, ro_s);
   const PointSet tgt = read_points(o.target, ro_t);
+  if (pairs && o.pairing.by() == PairBy::Order && (src.nonfinite_removed || tgt.nonfinite_removed))
+    throw InputError("--pair-by order: points with NaN coordinates were left out of " +
+                     (src.nonfinite_removed ? o.source : o.target) +
+                     ", so the rows no longer line up; pair by id");
   const Eigen::Isometry3d initial =
       o.initial.empty() ? Eigen::Isometry3d::Identity() : read_transform(o.initial);
   for (const PointSet* p : {&src, &tgt})
@@ -197,9 +210,13 @@ int run(const RegisterOptions& o) {
               : "")
       << '\n';
   log << "termination: " << termination_name(r.termination) << " (" << r.detail << ")\n";
-  log << std::setprecision(6) << "fitness " << format_number(r.fitness)
-      << " mm^2 (mean squared distance of the source points " << within
-      << " the target, PCL's getFitnessScore)\n";
+  if (pairs)
+    log << "fitness " << format_number(r.fitness)
+        << " mm^2 (mean squared residual of the inlier pairs)\n";
+  else
+    log << "fitness " << format_number(r.fitness)
+        << " mm^2 (mean squared distance of the source points " << within
+        << " the target: PCL's getFitnessScore formula)\n";
   log << "inliers " << r.inliers << " of " << r.distance.size() << " ("
       << format_fixed(100 * r.inlier_fraction, 1) << " %), inlier RMSE "
       << format_number(r.inlier_rmse) << " mm, " << format_fixed(r.seconds, 3) << " s\n";
@@ -355,7 +372,7 @@ Runner add_register(CLI::App& app) {
       ->capture_default_str()
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Colour);
-  o->format.add_to(*cmd, {"source", "target"});
+  o->format.add_to(*cmd, {"source", "target"}, true);
   return [o]() { return run(*o); };
 }
 

@@ -14,7 +14,20 @@ namespace coreg {
 namespace fs = std::filesystem;
 
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
-  const fs::path target(path);
+  std::error_code ec0;
+  fs::path target(path);
+  // A symbolic link stays a link: the file it names is replaced.
+  if (fs::is_symlink(target, ec0)) target = fs::weakly_canonical(target, ec0);
+  const fs::file_status st = fs::status(target, ec0);
+  if (fs::exists(st) && !fs::is_regular_file(st) && !fs::is_directory(st)) {
+    // A device or a pipe (/dev/stdout, /dev/null, a FIFO) cannot be renamed over: write to it.
+    std::ofstream out(target, std::ios::binary);
+    if (!out) throw InputError(path + ": cannot write: " + std::strerror(errno));
+    write(out);
+    out.flush();
+    if (!out) throw InputError(path + ": write failed: " + std::strerror(errno));
+    return;
+  }
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   if (!fs::is_directory(dir))
     throw InputError(path + ": the folder " + dir.string() + " does not exist");

@@ -101,8 +101,10 @@ std::string pcd_header_double(std::size_t n, bool normals) {
   cloud.point_step = static_cast<pcl::uindex_t>(8 * nf);
   cloud.row_step = static_cast<pcl::uindex_t>(cloud.point_step * n);
   cloud.is_dense = true;
+  // PCL's writer adds the DATA line after the header it generates.
   return pcl::PCDWriter().generateHeaderBinary(cloud, Eigen::Vector4f::Zero(),
-                                               Eigen::Quaternionf::Identity());
+                                               Eigen::Quaternionf::Identity()) +
+         "DATA binary\n";
 }
 
 }  // namespace coreg::detail

@@ -140,13 +140,32 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
   ps.xyz.resize(3, static_cast<Eigen::Index>(table.rows.size()));
   ps.lines.reserve(table.rows.size());
   if (L.id) ps.ids.reserve(table.rows.size());
+  Eigen::Index n = 0;
   for (std::size_t r = 0; r < table.rows.size(); ++r) {
     const TextRow& row = table.rows[r];
+    if (o.drop_nonfinite) {
+      // "nan" marks a missing point (as organised clouds do): left out and counted. An
+      // infinity or an overflow such as 1e400 stays an error.
+      bool missing = false;
+      for (std::size_t k = 0; k < 3; ++k) {
+        std::string f = field_at(table, row, L.xyz[k], L.names[k]);
+        f.erase(
+            std::remove_if(f.begin(), f.end(), [](unsigned char ch) { return std::isspace(ch); }),
+            f.end());
+        f = lower(f);
+        if (f == "nan" || f == "+nan" || f == "-nan") missing = true;
+      }
+      if (missing) {
+        ++ps.nonfinite_removed;
+        continue;
+      }
+    }
     for (std::size_t k = 0; k < 3; ++k)
-      ps.xyz(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(r)) =
+      ps.xyz(static_cast<Eigen::Index>(k), n) =
           parse_number(field_at(table, row, L.xyz[k], L.names[k]), fmt, path, row.line,
                        L.names[k]) *
           o.unit_to_mm;
+    ++n;
     if (L.id) {
       const std::string& id = field_at(table, row, *L.id, L.id_name);
       if (id.empty()) throw InputError(path, row.line, L.id_name, "empty id");
@@ -154,6 +173,10 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
     }
     ps.lines.push_back(row.line);
   }
+  if (n == 0)
+    throw InputError(path, 0, "",
+                     "none of the " + std::to_string(table.rows.size()) + " points is finite");
+  ps.xyz.conservativeResize(3, n);
   if (L.id) check_unique_ids(ps.ids, ps.lines, path, L.id_name);
   return ps;
 }

@@ -38,7 +38,16 @@ template <typename Base>
 class Counted : public Base {
  public:
   int iterations() const { return this->nr_iterations_; }
+  /// The ICP family keeps its last incremental step in transformation_.
+  Eigen::Matrix4f last_step() const { return this->transformation_; }
 };
+
+// The ICP family's rotation threshold: --rotation-epsilon, or cos(1.4e-4 rad) (PCL would take
+// 1 - transformation epsilon, a cosine from a squared length).
+constexpr double kIcpRotationEpsilon = 1 - 1e-8;
+double icp_rotation_epsilon(const CloudSettings& s) {
+  return s.rotation_epsilon > 0 ? s.rotation_epsilon : kIcpRotationEpsilon;
+}
 
 // GICP decides convergence inside its loop and calls a run at its cap "converged". This one
 // watches each step through the estimator hook and keeps the step's size in PCL's own measure
@@ -273,6 +282,9 @@ NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& nor
     }
     return out;
   }
+  if (static_cast<std::size_t>(k) >= xyz->size())
+    throw InputError("--normal-neighbours " + std::to_string(k) + ": the cloud has only " +
+                     std::to_string(xyz->size()) + " points");
   pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::PointNormal> ne;
   ne.setNumberOfThreads(static_cast<unsigned>(threads));
   ne.setInputCloud(xyz);
@@ -345,7 +357,7 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
              const CloudSettings& s, int threads, const std::string& name, CloudResult& r,
              Eigen::Matrix4d& T) {
   set_common(reg, s);
-  if (s.rotation_epsilon > 0) reg.setTransformationRotationEpsilon(s.rotation_epsilon);
+  reg.setTransformationRotationEpsilon(icp_rotation_epsilon(s));
   reg.setEuclideanFitnessEpsilon(s.fitness_epsilon > 0 ? s.fitness_epsilon
                                                        : -std::numeric_limits<double>::max());
   reg.setUseReciprocalCorrespondences(s.reciprocal);
@@ -359,12 +371,26 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   reg.align(aligned, guess);
   r.iterations = reg.iterations();
   T = reg.getFinalTransformation().template cast<double>();
+  // PCL tests its cap before the epsilons: a last step that also met them converged.
+  const Eigen::Matrix4f step = reg.last_step();
+  const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
+  const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
+  const bool small = t2 <= s.transformation_epsilon && cos_angle >= icp_rotation_epsilon(s);
   detail::icp_termination<float>(reg.getConvergeCriteria(), name, r.iterations, s.max_iterations,
-                                 r.termination, r.detail);
+                                 small, r.termination, r.detail);
 }
 
 std::string its(int n) {
   return " after " + std::to_string(n) + " iterations";
+}
+
+constexpr double kMaxSpanMm = 1e15;
+
+double median_of(const Eigen::VectorXd& v) {
+  std::vector<double> x(v.data(), v.data() + v.size());
+  const std::size_t m = x.size() / 2;
+  std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m), x.end());
+  return x[m];
 }
 
 }  // namespace
@@ -421,7 +447,11 @@ void CloudSettings::validate() const {
     throw InputError("--ndt-outlier-ratio: must lie in (0, 1)");
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     throw InputError("--min-inlier-fraction: must lie in [0, 1]");
-  if (threads < 0) throw InputError("--threads: must not be negative");
+  if (threads < 0 || threads > 1024) throw InputError("--threads: must lie in 0 .. 1024");
+  if (method == CloudMethod::Ndt && transformation_epsilon <= 0 && rotation_epsilon <= 0)
+    throw InputError(
+        "--transformation-epsilon, --rotation-epsilon: NDT needs one of them above 0, "
+        "or it never converges");
   if (rejection.kind != RejectKind::None && !cloud_method_rejects(method))
     throw InputError("--reject: " + cloud_method_name(method) +
                      " has no correspondence step PCL's rejectors can thin out; use icp, "
@@ -458,6 +488,21 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   s.validate();
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   CloudResult r;
+  if (!source.allFinite() || !target.allFinite())
+    throw InputError("register_clouds: the clouds hold NaN or infinite coordinates");
+  const Eigen::Vector3d c =
+      target.cols() > 0 ? Eigen::Vector3d(target.rowwise().mean()) : Eigen::Vector3d::Zero();
+  // PCL searches in float and squares distances: spans beyond 1e15 mm would overflow it.
+  for (const bool is_source : {true, false}) {
+    if (source.cols() == 0 || target.cols() == 0) break;
+    const Eigen::Matrix3Xd moved = is_source ? Eigen::Matrix3Xd(initial * source) : target;
+    const double span = (moved.colwise() - c).cwiseAbs().maxCoeff();
+    if (!(span <= kMaxSpanMm))
+      throw InputError(std::string(is_source ? "the source" : "the target") + " reaches " +
+                       format_number(span) +
+                       " mm from the target's centroid: more than the 1e15 mm PCL's float "
+                       "search can hold");
+  }
   for (const auto* cloud : {&source, &target}) {
     const GeometryCheck g = check_geometry(*cloud, cloud == &source ? "the source" : "the target");
     if (!g.ok()) {
@@ -468,7 +513,10 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d c = target.rowwise().mean();
+  const int threads = s.threads > 0
+                          ? s.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const double median_before = median_of(nearest_distances(initial * source, target, threads));
   Cloud::Ptr src = thin(to_cloud(source, c), s.voxel_mm, "source");
   Cloud::Ptr tgt = thin(to_cloud(target, c), s.voxel_mm, "target");
   r.source_used = src->size();
@@ -485,9 +533,6 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     }
   const Eigen::Isometry3d guess = shift(-c) * initial * shift(c);
   const Matrix4f guess_f = guess.matrix().cast<float>();
-  const int threads = s.threads > 0
-                          ? s.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   const std::string name = cloud_method_name(s.method);
   switch (s.method) {
@@ -579,7 +624,15 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                          (s.transformation_epsilon > 0 || s.rotation_epsilon > 0);
       if (!T.allFinite() || !ndt.hasConverged()) {
         r.termination = Termination::Failed;
-        r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations);
+        r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations) +
+                   ": at a resolution of " + format_number(r.ndt_resolution_mm) +
+                   " mm too few target voxels may hold enough points; try a larger "
+                   "--ndt-resolution";
+      } else if (r.iterations == 0) {
+        // PCL returns at once when the score's gradient is zero: no source point is near a voxel.
+        r.termination = Termination::TooFewCorrespondences;
+        r.detail = "NDT found no source point near the target's voxels (resolution " +
+                   format_number(r.ndt_resolution_mm) + " mm)";
       } else if (r.iterations >= s.max_iterations && !small) {
         r.termination = Termination::MaxIterations;
         r.detail = "NDT stopped at its iteration cap (" + std::to_string(s.max_iterations) +
@@ -617,6 +670,15 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   r.inlier_rmse_mm = std::sqrt(r.fitness_mm2);
   r.inlier_fraction = static_cast<double>(r.inliers) / static_cast<double>(source.cols());
   r.low_overlap = r.inlier_fraction < s.min_inlier_fraction;
+  // A run that ends farther from the target than it started diverged, whatever PCL says.
+  const double median_after = median_of(r.distance_mm);
+  if (median_after > 1.5 * median_before + 1e-9) {
+    r.termination = Termination::Failed;
+    r.detail = name + " diverged: the median distance to the target grew from " +
+               format_number(median_before) + " to " + format_number(median_after) + " mm (" +
+               r.detail + ")";
+    return r;
+  }
   if (r.inliers == 0) {
     r.termination = Termination::TooFewCorrespondences;
     r.detail =

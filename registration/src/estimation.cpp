@@ -47,6 +47,7 @@ constexpr int kLmRestarts = 5;
 class IcpD : public pcl::IterativeClosestPoint<PointXYZD, PointXYZD, double> {
  public:
   int iterations() const { return nr_iterations_; }
+  Matrix4 last_step() const { return transformation_; }
 
  protected:
   void transformCloud(const PointCloudSource& input, PointCloudSource& output,
@@ -198,8 +199,13 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
       icp.align(aligned);
       f.iterations = icp.iterations();
       f.T = to_iso(icp.getFinalTransformation());
+      const Matrix4 step = icp.last_step();
+      const double eps_mm = es.icp.translation_epsilon_mm;
+      const bool small = step.topRightCorner<3, 1>().squaredNorm() <= eps_mm * eps_mm &&
+                         0.5 * (step.topLeftCorner<3, 3>().trace() - 1) >=
+                             std::cos(es.icp.rotation_epsilon_deg * kPi / 180.0);
       detail::icp_termination<double>(icp.getConvergeCriteria(), "ICP", f.iterations,
-                                      es.icp.max_iterations, f.termination, f.detail);
+                                      es.icp.max_iterations, small, f.termination, f.detail);
       return f;
     }
   }

@@ -1,6 +1,8 @@
 #pragma once
 // What PCL's ICP convergence state means, in coreg's terms (private to coreg_registration).
 // PCL's ICP calls a run "converged" when it stopped at its iteration cap; this says which it was.
+// PCL tests the cap before the epsilons, so `last_step_small` says whether the last step met
+// them as well (then the run converged at the cap).
 #include <pcl/registration/default_convergence_criteria.h>
 #include <string>
 
@@ -11,7 +13,7 @@ namespace coreg::detail {
 template <typename Scalar>
 void icp_termination(typename pcl::registration::DefaultConvergenceCriteria<Scalar>::Ptr crit,
                      const std::string& name, int iterations, int max_iterations,
-                     Termination& termination, std::string& detail) {
+                     bool last_step_small, Termination& termination, std::string& detail) {
   using State = typename pcl::registration::DefaultConvergenceCriteria<Scalar>::ConvergenceState;
   const State state =
       crit ? crit->getConvergenceState() : State::CONVERGENCE_CRITERIA_NOT_CONVERGED;
@@ -30,6 +32,15 @@ void icp_termination(typename pcl::registration::DefaultConvergenceCriteria<Scal
       detail = name + ": the mean squared error stopped changing (relative)" + its;
       break;
     case State::CONVERGENCE_CRITERIA_ITERATIONS:
+      if (last_step_small) {
+        termination = Termination::Converged;
+        detail = name +
+                 ": the last step, at the iteration cap, moved less than the translation "
+                 "and rotation epsilons" +
+                 its;
+        break;
+      }
+      [[fallthrough]];
     case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
       termination = Termination::MaxIterations;
       detail = name + " stopped at its iteration cap (" + std::to_string(max_iterations) +

@@ -9,7 +9,9 @@ namespace coreg {
 
 /// Writes through a temporary file in the target's folder and renames it into place only when
 /// `write` returned and the stream is good, so an interrupted or failed run leaves any existing
-/// file as it was. Throws InputError when the folder is not writable.
+/// file as it was. A symbolic link is followed (the file it names is replaced, the link kept); a
+/// device or pipe such as /dev/stdout is written in place. Throws InputError when the folder is
+/// not writable.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
 
 /// Throws InputError when `output` names the same file as one of `inputs`.

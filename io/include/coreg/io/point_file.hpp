@@ -18,9 +18,9 @@ struct PointReadOptions {
   std::string id_column;
   /// Factor that turns the file's unit into mm: 1 for mm, 1000 for m.
   double unit_to_mm = 1.0;
-  /// PCD and PLY: leave out (and count in PointSet::nonfinite_removed) points with a NaN or
-  /// infinite coordinate, as organised clouds mark missing depths; otherwise such a point is an
-  /// error. Text files never hold NaN points (an error either way).
+  /// Leave out (and count in PointSet::nonfinite_removed) points with a NaN coordinate, as
+  /// organised clouds mark missing depths (PCD and PLY: also infinite ones; text: the field
+  /// "nan"); otherwise such a point is an error. A file with no point left is an error.
   bool drop_nonfinite = false;
 };
 

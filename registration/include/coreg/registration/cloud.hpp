@@ -37,7 +37,8 @@ struct CloudSettings {
   /// changed by more than this (mm).
   double transformation_epsilon = 1e-6;
   /// PCL's rotation epsilon. ICP family and NDT: the cosine of the last step's rotation angle
-  /// must be at least this (0: ICP uses 1 - transformation_epsilon, NDT ignores the rotation).
+  /// must be at least this (0: the ICP family uses 1 - 1e-8, a turn of 1.4e-4 rad; NDT ignores
+  /// the rotation).
   /// GICP: no rotation-matrix entry may change by more than this (0: 1e-6).
   double rotation_epsilon = 0;
   /// PCL's Euclidean fitness epsilon (ICP family): stop when the mean squared error changes by
@@ -71,8 +72,9 @@ struct CloudResult {
   /// Evaluated on every source point (not thinned) moved by T, against every target point:
   /// distance to its nearest target point (mm).
   Eigen::VectorXd distance_mm;
-  /// PCL's getFitnessScore(max_correspondence_distance): the mean squared distance over the
-  /// source points whose nearest target point lies within the distance (mm^2).
+  /// PCL's getFitnessScore formula: the mean squared distance over the source points whose
+  /// nearest target point lies within max_correspondence_distance (mm^2). (PCL itself compares
+  /// the squared distance with the limit it is given.)
   double fitness_mm2 = 0;
   std::size_t inliers = 0;     ///< source points within max_correspondence_distance
   double inlier_fraction = 0;  ///< inliers / source points (what Open3D calls fitness)
@@ -85,8 +87,9 @@ struct CloudResult {
 };
 
 /// Registers `source` onto `target` (3xN, mm; normals 3xN or empty) from `initial`. Too few or
-/// degenerate points (coincident, collinear) are outcomes, not exceptions; bad settings throw
-/// InputError.
+/// degenerate points (coincident, collinear), no correspondences, and a run that ends with a
+/// larger median distance than it started (diverged: 1.5 x) are outcomes, not exceptions; bad
+/// settings, non-finite coordinates and spans beyond 1e15 mm throw InputError.
 CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
                             const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
                             const Eigen::Isometry3d& initial, const CloudSettings& settings);
