@@ -1,10 +1,13 @@
 // coreg's registration against stock PCL in one process, on the same files with the same
-// parameters: time (median of repeats) and how far the transforms differ.
+// parameters: time (median of repeats, the two alternating) and how far the transforms differ.
+// "registration" is PCL's align plus its fitness score, against coreg's register_clouds (which
+// also checks the geometry and reports the fitness and every point's distance).
 //
 //   register_vs_pcl SOURCE TARGET MAX_ITERATIONS MAX_CORRESPONDENCE_M EPSILON_M2 REPEATS
 //
 // Files in metres. coreg: read_points (NaN left out) + register_clouds, lengths in mm. PCL:
-// loadPCDFile + removeNaNFromPointCloud + IterativeClosestPoint<PointXYZ, PointXYZ>::align.
+// loadPCDFile + removeNaNFromPointCloud + IterativeClosestPoint<PointXYZ, PointXYZ>::align +
+// getFitnessScore (PCL compares squared distances with its argument: mcd^2 is coreg's limit).
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/filters/filter.h>
@@ -85,6 +88,9 @@ Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double 
   icp.setInputTarget(t);
   pcl::PointCloud<pcl::PointXYZ> out;
   icp.align(out);
+  // coreg reports the fitness of every result; a PCL user asks for it too.
+  volatile double fitness = icp.getFitnessScore(mcd * mcd);
+  (void)fitness;
   Timed r;
   r.align = seconds_since(t1);
   r.total = seconds_since(t0);
@@ -147,13 +153,16 @@ int main(int argc, char** argv) {
   const double dt = (c.T.topRightCorner<3, 1>() - p.T.topRightCorner<3, 1>()).norm();
   std::printf("%s -> %s, %d iterations, max correspondence %g m, epsilon %g m^2, %d repeats\n",
               src.c_str(), tgt.c_str(), iters, mcd, eps, repeats);
-  std::printf("  stock PCL ICP   : %8.3f s end to end, %8.3f s align (%s after %d iterations)\n",
-              median(pt), median(pa), p.state.c_str(), p.iterations);
-  std::printf("  coreg icp       : %8.3f s end to end, %8.3f s align (%s after %d iterations)\n",
-              median(ct), median(ca), c.state.c_str(), c.iterations);
-  std::printf("  ratio PCL/coreg : %8.2f end to end, %8.2f align, %8.2f per iteration\n",
-              median(pt) / median(ct), median(pa) / median(ca),
-              median(pa) / median(ca) * c.iterations / std::max(1, p.iterations));
+  std::printf(
+      "  stock PCL ICP   : %10.2f ms end to end, %10.2f ms registration (%s after %d iterations)\n",
+      1e3 * median(pt), 1e3 * median(pa), p.state.c_str(), p.iterations);
+  std::printf(
+      "  coreg icp       : %10.2f ms end to end, %10.2f ms registration (%s after %d iterations)\n",
+      1e3 * median(ct), 1e3 * median(ca), c.state.c_str(), c.iterations);
+  std::printf(
+      "  ratio PCL/coreg : %10.2f end to end,    %10.2f registration,    %.2f per iteration\n",
+      median(pt) / median(ct), median(pa) / median(ca),
+      median(pa) / median(ca) * c.iterations / std::max(1, p.iterations));
   std::printf("  difference      : rotation %.3g rad, translation %.3g m\n", angle, dt);
   return 0;
 }

@@ -16,6 +16,7 @@
 #include <pcl/registration/icp_nl.h>
 #include <pcl/registration/ndt.h>
 #include <pcl/registration/transformation_estimation.h>
+#include <pcl/search/kdtree.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -459,11 +460,14 @@ void CloudSettings::validate() const {
   rejection.validate();
 }
 
-Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
-                                  int threads) {
-  const Eigen::Vector3d c = target.rowwise().mean();
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setInputCloud(to_cloud(target, c));
+namespace {
+using TargetTree = pcl::search::KdTree<pcl::PointXYZ>;
+
+// Distances (mm, double) of the points to their nearest target point, found in `tree` (built on
+// the target centred at c).
+Eigen::VectorXd distances_in(const TargetTree& tree, const Eigen::Vector3d& c,
+                             const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
+                             int threads) {
   Eigen::VectorXd d(points.cols());
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   parallel_blocks(
@@ -480,6 +484,15 @@ Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::M
         }
       });
   return d;
+}
+}  // namespace
+
+Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
+                                  int threads) {
+  const Eigen::Vector3d c = target.rowwise().mean();
+  TargetTree tree;
+  tree.setInputCloud(to_cloud(target, c));
+  return distances_in(tree, c, points, target, threads);
 }
 
 CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
@@ -516,9 +529,20 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   const int threads = s.threads > 0
                           ? s.threads
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const double median_before = median_of(nearest_distances(initial * source, target, threads));
+  // One k-d tree of the whole target: the distances before and after, and PCL's ICP search.
+  const Cloud::Ptr target_cloud = to_cloud(target, c);
+  const auto full_tree = std::make_shared<TargetTree>();
+  full_tree->setInputCloud(target_cloud);
+  // The divergence check looks at an even sample of the source (at most 1 in 16, at least 64).
+  std::vector<Eigen::Index> sample;
+  const Eigen::Index stride =
+      std::max<Eigen::Index>(1, std::min<Eigen::Index>(16, source.cols() / 64));
+  for (Eigen::Index i = 0; i < source.cols(); i += stride) sample.push_back(i);
+  const Eigen::Matrix3Xd sampled = source(Eigen::all, sample);
+  const double median_before =
+      median_of(distances_in(*full_tree, c, initial * sampled, target, threads));
   Cloud::Ptr src = thin(to_cloud(source, c), s.voxel_mm, "source");
-  Cloud::Ptr tgt = thin(to_cloud(target, c), s.voxel_mm, "target");
+  Cloud::Ptr tgt = thin(target_cloud, s.voxel_mm, "target");
   r.source_used = src->size();
   r.target_used = tgt->size();
   if (s.voxel_mm > 0)
@@ -539,6 +563,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
       icp.setTransformationEstimation(std::make_shared<StreamingSvd>());
+      if (tgt == target_cloud) icp.setSearchMethodTarget(full_tree, true);
       run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads, "ICP", r, T);
       break;
     }
@@ -659,7 +684,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   T.topLeftCorner<3, 3>() = R;
   r.T_target_source = shift(c) * to_iso(T) * shift(-c);
   // Fitness on the full clouds, in double precision.
-  r.distance_mm = nearest_distances(r.T_target_source * source, target, threads);
+  r.distance_mm = distances_in(*full_tree, c, r.T_target_source * source, target, threads);
   double sum = 0;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
     if (r.distance_mm[i] <= s.max_correspondence_distance_mm) {
@@ -671,7 +696,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   r.inlier_fraction = static_cast<double>(r.inliers) / static_cast<double>(source.cols());
   r.low_overlap = r.inlier_fraction < s.min_inlier_fraction;
   // A run that ends farther from the target than it started diverged, whatever PCL says.
-  const double median_after = median_of(r.distance_mm);
+  const double median_after = median_of(Eigen::VectorXd(r.distance_mm(sample)));
   if (median_after > 1.5 * median_before + 1e-9) {
     r.termination = Termination::Failed;
     r.detail = name + " diverged: the median distance to the target grew from " +
