@@ -164,5 +164,9 @@ int main(int argc, char** argv) {
       median(pt) / median(ct), median(pa) / median(ca),
       median(pa) / median(ca) * c.iterations / std::max(1, p.iterations));
   std::printf("  difference      : rotation %.3g rad, translation %.3g m\n", angle, dt);
+  std::printf("T coreg");
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) std::printf(" %.17g", c.T(i, k));
+  std::printf("\n");
   return 0;
 }

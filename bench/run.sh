@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# coreg's registration against stock PCL, in one run on this machine: the bunny pair with PCL's
-# own test parameters and the Kinect frame pair (about 271,500 points each). Builds the bench
-# into build/ (or $COREG_BUILD_DIR) first. Needs ../shared/datasets/pcl.
+# coreg's registration against stock PCL (same process) and Open3D (python3-open3d, when
+# installed), in one run on this machine: the bunny pair with PCL's own test parameters and the
+# Kinect frame pair (about 271,500 points each, 30 iterations, 0.05 m, point to point). Builds
+# the bench into build/ (or $COREG_BUILD_DIR) first. Needs ../shared/datasets/pcl.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${COREG_BUILD_DIR:-$root/build}
@@ -12,7 +13,30 @@ if [ ! -d "$data" ]; then
 fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOREG_BUILD_TESTS=ON >/dev/null
 cmake --build "$build" --target register_vs_pcl coreg >/dev/null
+py=${COREG_PYTHON:-/usr/bin/python3}  # Debian's, where apt-get puts python3-open3d
+have_open3d=0
+"$py" -c "import open3d, numpy" 2>/dev/null && have_open3d=1
 echo "# $(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
-"$build/bench/register_vs_pcl" "$data/bun0.pcd" "$data/bun4.pcd" 50 0.05 1e-8 101
-"$build/bench/register_vs_pcl" "$data/kinect_frame_20121214T142255.814212.pcd" \
+pair() {  # SOURCE TARGET ITERATIONS MCD EPS REPEATS
+  local out
+  out=$("$build/bench/register_vs_pcl" "$@")
+  grep -v '^T coreg' <<<"$out"
+  if [ "$have_open3d" = 1 ]; then
+    local o3d
+    o3d=$("$py" "$root/bench/open3d_icp.py" "$1" "$2" "$3" "$4" "$(( $6 < 3 ? $6 : 3 ))")
+    echo "  $(head -1 <<<"$o3d")"
+    "$py" - "$(grep '^T coreg' <<<"$out" | cut -d' ' -f3-)" "$(grep '^T ' <<<"$o3d" | cut -d' ' -f2-)" <<'PY'
+import sys, numpy as np
+a = np.array(sys.argv[1].split(), float).reshape(4, 4)
+b = np.array(sys.argv[2].split(), float).reshape(4, 4)
+d = a[:3, :3] @ b[:3, :3].T
+ang = np.arctan2(0.5 * np.linalg.norm([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]]),
+                 0.5 * (np.trace(d) - 1))
+print(f"  coreg vs open3d : rotation {ang:.3g} rad, translation {np.linalg.norm(a[:3, 3] - b[:3, 3]):.3g} m")
+PY
+  fi
+}
+pair "$data/bun0.pcd" "$data/bun4.pcd" 50 0.05 1e-8 101
+pair "$data/kinect_frame_20121214T142255.814212.pcd" \
   "$data/kinect_frame_20121214T142256.068683.pcd" 30 0.05 1e-8 3
+[ "$have_open3d" = 1 ] || echo "(Open3D left out: apt-get install -y python3-open3d python3-numpy)"
