@@ -487,14 +487,6 @@ Eigen::VectorXd distances_in(const TargetTree& tree, const Eigen::Vector3d& c,
 }
 }  // namespace
 
-Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
-                                  int threads) {
-  const Eigen::Vector3d c = target.rowwise().mean();
-  TargetTree tree;
-  tree.setInputCloud(to_cloud(target, c));
-  return distances_in(tree, c, points, target, threads);
-}
-
 CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
                             const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
                             const Eigen::Isometry3d& initial, const CloudSettings& s) {

@@ -94,10 +94,4 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                             const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
                             const Eigen::Isometry3d& initial, const CloudSettings& settings);
 
-/// For each point, the distance (mm) to its nearest target point, found with a k-d tree
-/// (PCL's KdTreeFLANN on centred floats) and measured in double precision; `threads` 0: all
-/// cores (the result does not depend on it).
-Eigen::VectorXd nearest_distances(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
-                                  int threads = 0);
-
 }  // namespace coreg
