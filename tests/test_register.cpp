@@ -53,14 +53,16 @@ TEST(RegisterClouds, EveryMethodRecoversAKnownMotion) {
   const Eigen::Isometry3d T = known_motion();
   const Eigen::Matrix3Xd tgt = T * src;
   const Eigen::Matrix3Xd none;
-  // Exact correspondences exist: ICP and point-to-plane land on them (float precision); PCL's
+  // Exact correspondences exist: ICP and point-to-plane land on them to PCL's float resolution
+  // (a 240 mm cloud holds about 1.5e-5 mm; measured 2e-6 and 3e-7 mm, 7e-9 and 2e-8 rad); PCL's
   // float Levenberg-Marquardt in icp-nl takes ever shorter steps and meets the epsilon about
   // 2e-4 rad short; GICP and NDT fit local planes and Gaussians and stop within their models'
-  // bias (NDT at 15 mm voxels: about 0.4 deg coarser with 30 mm).
+  // bias (measured: icp-nl 1.8e-4 rad, 4.7e-3 mm; GICP 9e-6 rad, 1.6e-3 mm; NDT at 15 mm voxels
+  // 1.6e-3 rad, 0.08 mm, and about 0.4 deg at 30 mm).
   for (const Case& c :
-       {Case{CloudMethod::Icp, 1e-5, 1e-3}, Case{CloudMethod::IcpNonLinear, 5e-4, 2e-2},
-        Case{CloudMethod::PointToPlane, 1e-5, 1e-3}, Case{CloudMethod::Gicp, 1e-4, 1e-2},
-        Case{CloudMethod::Ndt, 2e-3, 0.3}}) {
+       {Case{CloudMethod::Icp, 1e-7, 2e-5}, Case{CloudMethod::IcpNonLinear, 5e-4, 1e-2},
+        Case{CloudMethod::PointToPlane, 1e-7, 2e-5}, Case{CloudMethod::Gicp, 3e-5, 5e-3},
+        Case{CloudMethod::Ndt, 3e-3, 0.15}}) {
     CloudSettings s;
     s.method = c.method;
     s.max_iterations = 100;
@@ -98,9 +100,10 @@ TEST(RegisterClouds, FarFromTheOriginKeepsItsAccuracy) {
   const Eigen::Matrix3Xd none;
   const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
   ASSERT_TRUE(r.usable()) << r.detail;
-  // Where the motion moves the cloud's points, it is right to 1e-3 mm.
+  // Where the motion moves the cloud's points, it is right to PCL's float resolution of the
+  // centred cloud (2e-5 mm; measured 4e-6 mm), not of the 1e6 mm coordinates (0.06 mm).
   const Eigen::Matrix3Xd diff = r.T_target_source * src - tgt;
-  EXPECT_LT(diff.colwise().norm().maxCoeff(), 1e-3);
+  EXPECT_LT(diff.colwise().norm().maxCoeff(), 2e-5);
 }
 
 TEST(RegisterClouds, OneThreadOrTwoGiveTheSameBytes) {
@@ -289,7 +292,8 @@ TEST_F(Register, PcdOutputReadsBackAndLinksStayLinks) {
       coreg("register moved.pcd tgt.pcd --max-correspondence-distance 20 --json j.json");
   ASSERT_EQ(again.code, 0) << again.err;
   const auto j = nlohmann::json::parse(test::slurp(path("j.json")));
-  EXPECT_LT(std::abs(j["T_target_source"]["translation_mm"][0].get<double>()), 1e-3);
+  // Float resolution of the centred cloud (measured 1.7e-6 mm).
+  EXPECT_LT(std::abs(j["T_target_source"]["translation_mm"][0].get<double>()), 2e-5);
 }
 
 TEST_F(Register, NanRowsInTextAreLeftOutAndOrderPairingRefusesThem) {
