@@ -25,17 +25,12 @@
 
 #include "coreg/io/point_file.hpp"
 #include "coreg/registration/cloud.hpp"
+#include "coreg/registration/statistics.hpp"
 
 namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // Stock PCL's ICP, only its iteration count read out.
@@ -155,14 +150,14 @@ int main(int argc, char** argv) {
               src.c_str(), tgt.c_str(), iters, mcd, eps, repeats);
   std::printf(
       "  stock PCL ICP   : %10.2f ms end to end, %10.2f ms registration (%s after %d iterations)\n",
-      1e3 * median(pt), 1e3 * median(pa), p.state.c_str(), p.iterations);
+      1e3 * coreg::median(pt), 1e3 * coreg::median(pa), p.state.c_str(), p.iterations);
   std::printf(
       "  coreg icp       : %10.2f ms end to end, %10.2f ms registration (%s after %d iterations)\n",
-      1e3 * median(ct), 1e3 * median(ca), c.state.c_str(), c.iterations);
+      1e3 * coreg::median(ct), 1e3 * coreg::median(ca), c.state.c_str(), c.iterations);
   std::printf(
       "  ratio PCL/coreg : %10.2f end to end,    %10.2f registration,    %.2f per iteration\n",
-      median(pt) / median(ct), median(pa) / median(ca),
-      median(pa) / median(ca) * c.iterations / std::max(1, p.iterations));
+      coreg::median(pt) / coreg::median(ct), coreg::median(pa) / coreg::median(ca),
+      coreg::median(pa) / coreg::median(ca) * c.iterations / std::max(1, p.iterations));
   std::printf("  difference      : rotation %.3g rad, translation %.3g m\n", angle, dt);
   std::printf("T coreg");
   for (int i = 0; i < 4; ++i)

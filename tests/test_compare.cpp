@@ -9,6 +9,7 @@
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/text_table.hpp"
+#include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"
 #include "support/cli.hpp"
 #include "support/support.hpp"
@@ -30,6 +31,13 @@ TEST(Validation, TransformErrorIsTheAngleAndTheDistance) {
     EXPECT_NEAR(e.rotation_deg, deg, 1e-12 + 1e-9 * deg);
     EXPECT_NEAR(e.translation_mm, 13.0, 1e-12);
   }
+}
+
+TEST(Validation, MedianIsTheMiddleOrTheMeanOfTheTwoMiddleValues) {
+  EXPECT_EQ(median({3, 1, 2}), 2);
+  EXPECT_EQ(median({4, 1, 3, 2}), 2.5);
+  EXPECT_EQ(median({7}), 7);
+  EXPECT_TRUE(std::isnan(median({})));
 }
 
 TEST(Validation, FoldsAreBalancedAndSeeded) {

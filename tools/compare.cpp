@@ -19,6 +19,7 @@
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/registration/pairs.hpp"
+#include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"
 #include "coreg/sim/simulate.hpp"
 #include "coreg/viz/figures.hpp"
@@ -104,9 +105,7 @@ Stats stats_of(std::vector<double> v) {
   s.mean = sum / n;
   s.rms = std::sqrt(sq / n);
   s.max = *std::max_element(v.begin(), v.end());
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size();
-  s.median = m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+  s.median = median(std::move(v));
   return s;
 }
 

@@ -25,6 +25,7 @@
 #include "coreg/io/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/geometry.hpp"
+#include "coreg/registration/statistics.hpp"
 #include "icp_termination.hpp"
 
 namespace coreg {
@@ -388,10 +389,7 @@ std::string its(int n) {
 constexpr double kMaxSpanMm = 1e15;
 
 double median_of(const Eigen::VectorXd& v) {
-  std::vector<double> x(v.data(), v.data() + v.size());
-  const std::size_t m = x.size() / 2;
-  std::nth_element(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(m), x.end());
-  return x[m];
+  return median(std::vector<double>(v.data(), v.data() + v.size()));
 }
 
 }  // namespace

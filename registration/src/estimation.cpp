@@ -23,6 +23,7 @@
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/pairs.hpp"
+#include "coreg/registration/statistics.hpp"
 
 namespace coreg {
 namespace {
@@ -268,12 +269,6 @@ std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const Reject
   return in;
 }
 
-double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 }  // namespace
 
 std::size_t RegistrationResult::n_inliers() const {
@@ -510,7 +505,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   // Why each pair was left out, in the terms of its rejector.
   const double med =
       rj.kind == RejectKind::Median
-          ? median_of(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n))
+          ? median(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n))
           : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     if (res.inlier[i]) continue;

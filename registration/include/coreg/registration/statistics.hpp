@@ -2,6 +2,7 @@
 // The statistics of the paper's Tables 1 and 2, for every report, figure and comparison.
 #include <Eigen/Core>
 #include <cstddef>
+#include <vector>
 
 namespace coreg {
 
@@ -20,6 +21,9 @@ struct DeviationStats {
 /// Statistics of deviation vectors e (3xN, mm). Mean and sample sigma are computed with a
 /// two-pass algorithm in double precision. Requires N >= 1.
 DeviationStats deviation_stats(const Eigen::Matrix3Xd& e);
+
+/// The middle value (the mean of the two middle values for an even count); NaN when empty.
+double median(std::vector<double> v);
 
 /// 1 - mean(eps_after) / mean(eps_before).
 double reduction(const DeviationStats& before, const DeviationStats& after);
