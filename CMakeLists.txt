@@ -11,6 +11,12 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(BUILD_SHARED_LIBS "Build coreg's libraries as shared libraries" ON)
 option(COREG_WERROR "Treat warnings in coreg's own targets as errors" ON)
 option(COREG_BUILD_TESTS "Build the tests" ON)
+option(COREG_BUILD_BENCH "Build the benchmarks (with the tests)" ON)
+# Sanitizer builds (scripts/run-sanitized-tests.sh, scripts/run-fuzz.sh): every coreg target,
+# tests included, with AddressSanitizer and UndefinedBehaviorSanitizer, any finding fatal.
+option(COREG_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# libFuzzer targets in fuzz/ (clang only); implies the sanitizers and coverage instrumentation.
+option(COREG_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -19,6 +25,18 @@ include(CoregTargets)
 
 # Installed binaries find coreg's shared libraries next to them.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+if(COREG_SANITIZE OR COREG_FUZZ)
+  set(coreg_sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  if(COREG_FUZZ)
+    if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+      message(FATAL_ERROR "COREG_FUZZ needs clang (CXX=clang++), found ${CMAKE_CXX_COMPILER_ID}")
+    endif()
+    list(APPEND coreg_sanitizers -fsanitize=fuzzer-no-link)
+  endif()
+  add_compile_options(${coreg_sanitizers})
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -39,7 +57,12 @@ add_subdirectory(tools)
 if(COREG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
-  add_subdirectory(bench)
+  if(COREG_BUILD_BENCH)
+    add_subdirectory(bench)
+  endif()
+endif()
+if(COREG_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- install and package config ------------------------------------------------------------

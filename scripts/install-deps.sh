@@ -8,6 +8,7 @@ packages=(
   libgtest-dev libgmock-dev
   libopencv-dev libopencv-contrib-dev fonts-dejavu-core zlib1g-dev  # figures: OpenCV, freetype text
   mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI
+  clang libclang-rt-14-dev llvm  # libFuzzer and the sanitizers' runtimes (scripts/run-fuzz.sh)
 )
 sudo=()
 if [[ $(id -u) -ne 0 ]]; then sudo=(sudo); fi

@@ -284,8 +284,8 @@ TEST_F(Cli, DegenerateGeometryEndsWithoutATransform) {
   EXPECT_EQ(r2.code, 3);
   EXPECT_EQ(
       r2.err,
-      "coreg: compensate: no compensation: too_few_correspondences: source: 2 points; a rigid "
-      "transform needs at least 3\n");
+      "coreg: compensate: no compensation: degenerate: source: the 2 points lie on one line (RMS "
+      "spread across it 0 mm, along it 5 mm); the rotation about that line is undetermined\n");
 }
 
 TEST_F(Cli, FrameAndOutputMistakesAreCaught) {

@@ -54,6 +54,32 @@ TEST(Estimation, LmRecoversRandomTransforms) {
   }
 }
 
+// 1e6 mm from the origin (a tracker's frame far from the cell), every estimator keeps one part
+// in a billion: each point lands within 1e-9 of its distance from the origin (here 2.3e-3 mm;
+// double round-off of the coordinates alone is 5e-10 mm), the rotation within 1e-9 rad.
+TEST(Estimation, FarFromTheOriginToOnePartInABillion) {
+  std::mt19937_64 g(20261215);
+  const Eigen::Vector3d far(1e6, -2e6, 5e5);
+  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
+    for (const Eigen::Index n : {6, 50, 2000}) {
+      for (int trial = 0; trial < 5; ++trial) {
+        // The motion of a cell: a few degrees and millimetres about the far centre.
+        Eigen::Isometry3d T = test::random_transform(g, m == Method::Icp ? 0.5 : 30, 20);
+        T.translation() += far - T.linear() * far;
+        const Eigen::Matrix3Xd s = test::random_points(g, n, 500).colwise() + far;
+        const Eigen::Matrix3Xd t = T * s;
+        const RegistrationResult r = estimate_rigid(s, t, with(m));
+        ASSERT_TRUE(r.usable()) << method_name(m) << " n=" << n << ": " << r.detail;
+        const Eigen::Matrix3Xd d = r.T_target_source * s - t;
+        const double rel = (d.colwise().norm().array() / t.colwise().norm().array()).maxCoeff();
+        EXPECT_LT(rel, 1e-9) << method_name(m) << " n=" << n << " trial " << trial;
+        EXPECT_LT((r.T_target_source.linear() - T.linear()).cwiseAbs().maxCoeff(), 1e-9)
+            << method_name(m) << " n=" << n << " trial " << trial;
+      }
+    }
+  }
+}
+
 TEST(Estimation, ReversedInputsGiveTheInverse) {
   std::mt19937_64 g(7);
   for (const Method m : {Method::Svd, Method::DualQuaternion}) {
@@ -129,7 +155,8 @@ TEST(Estimation, DegenerateGeometryIsReportedNotSolved) {
     EXPECT_EQ(b.termination, Termination::Degenerate);
     EXPECT_NE(b.detail.find("coincide"), std::string::npos) << b.detail;
     const auto c = estimate_rigid(two, two, with(m));
-    EXPECT_EQ(c.termination, Termination::TooFewCorrespondences);
+    EXPECT_EQ(c.termination, Termination::Degenerate) << method_name(m);
+    EXPECT_NE(c.detail.find("the 2 points lie on one line"), std::string::npos) << c.detail;
     for (const auto* r : {&a, &b, &c}) {
       EXPECT_FALSE(r->usable());
       EXPECT_TRUE(r->T_target_source.matrix().allFinite());

@@ -7,6 +7,7 @@
 #include <map>
 #include <optional>
 
+#include "cloud_file.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/output_file.hpp"
 #include "pcl_reader.hpp"
@@ -125,7 +126,8 @@ const std::string& field_at(const TextTable& table, const TextRow& row, std::siz
   if (index >= row.fields.size())
     throw InputError(table.source, row.line, name,
                      "missing: the row has " + std::to_string(row.fields.size()) +
-                         " fields, column " + std::to_string(index + 1) + " is needed");
+                         (row.fields.size() == 1 ? " field" : " fields") + ", column " +
+                         std::to_string(index + 1) + " is needed");
   return row.fields[index];
 }
 
@@ -192,7 +194,8 @@ double unit_factor(const std::string& unit, const std::string& option_name) {
 PointSet read_points(const std::string& path, const PointReadOptions& options) {
   const std::string ext = ext_of(path);
   if (ext == ".pcd" || ext == ".ply") {
-    PointSet ps = detail::read_pcl_points(path, ext == ".pcd");
+    detail::CloudFile cf = ext == ".pcd" ? detail::read_pcd(path) : detail::read_ply(path);
+    PointSet& ps = cf.points;
     const std::size_t n = ps.size();
     std::vector<Eigen::Index> keep;
     keep.reserve(n);
@@ -205,8 +208,10 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
         finite = false;
         if (!options.drop_nonfinite)
           throw InputError(
-              path, 0, std::string(1, static_cast<char>('x' + k)),
-              "point " + std::to_string(i + 1) + " is not finite (" + format_number(v) + ")");
+              path, cf.lines_are_lines ? ps.lines[i] : 0,
+              std::string(1, static_cast<char>('x' + k)),
+              (cf.lines_are_lines ? std::string("the value") : "point " + std::to_string(i + 1)) +
+                  " is not finite (" + format_number(v) + ")");
       }
       if (finite) keep.push_back(c);
     }
@@ -223,7 +228,7 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
     // Normals with a NaN (PCL marks points where it could not estimate one) are no normals.
     if (ps.has_normals() && !ps.normals.allFinite()) ps.normals.resize(3, 0);
     ps.xyz *= options.unit_to_mm;
-    return ps;
+    return std::move(ps);
   }
   return read_text_points(path, options);
 }

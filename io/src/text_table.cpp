@@ -53,9 +53,22 @@ std::vector<std::string> split(std::string_view line, char delimiter) {
   return out;
 }
 
+bool looks_numeric_text(std::string_view s);
+
 char detect_delimiter(std::string_view line) {
   if (line.find(';') != std::string_view::npos) return ';';
-  if (line.find('\t') != std::string_view::npos) return '\t';
+  if (line.find('\t') != std::string_view::npos) {
+    // Tabs and blanks mixed between numbers ("1.5\t2.5   3.5") are whitespace columns; a tab
+    // file keeps its tabs ("Point name\tX\tY").
+    const auto fields = split(line, ' ');
+    const bool numbers = std::all_of(fields.begin(), fields.end(),
+                                     [](const std::string& f) { return looks_numeric_text(f); });
+    const auto tab_fields = split(line, '\t');
+    const bool inner_blank =
+        std::any_of(tab_fields.begin(), tab_fields.end(),
+                    [](const std::string& f) { return f.find(' ') != std::string::npos; });
+    return numbers && inner_blank ? ' ' : '\t';
+  }
   if (line.find(',') != std::string_view::npos) return ',';
   return ' ';
 }
@@ -75,6 +88,11 @@ bool read_double(std::string_view s, bool comma, double& value) {
   }
   const auto r = fast_float::from_chars(s.data(), s.data() + s.size(), value);
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
+}
+
+bool looks_numeric_text(std::string_view s) {
+  double v = 0;
+  return read_double(s, false, v) || read_double(s, true, v);
 }
 
 bool uses_comma(std::string_view s, const TextFormat& format) {
@@ -109,8 +127,13 @@ double parse_number(const std::string& text, const TextFormat& format, const std
   if (trim(text).empty()) throw InputError(file, line, field, "empty, expected a number");
   if (!read_double(text, uses_comma(text, format), v))
     throw InputError(file, line, field, "'" + text + "' is not a number");
-  if (!std::isfinite(v))
+  if (!std::isfinite(v)) {
+    // fast_float reads 1e400 as infinity; only a spelt-out nan or inf is one.
+    const std::string l = lower(std::string(trim(text)));
+    if (l.find("nan") == std::string::npos && l.find("inf") == std::string::npos)
+      throw InputError(file, line, field, "'" + text + "' is out of the range of a double");
     throw InputError(file, line, field, "'" + text + "' is not a finite number");
+  }
   return v;
 }
 
@@ -128,8 +151,17 @@ TextTable read_text_table(const std::string& path, const TextFormat& format_in) 
     std::string_view line(raw);
     if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    for (const char c : line)
+      if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+        throw InputError(path, line_no, "",
+                         "holds a binary byte (" +
+                             std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
+                             "): not a text file");
     const std::string_view t = trim(line);
     if (t.empty() || t.front() == '#') continue;
+    if (std::count(t.begin(), t.end(), '"') % 2 != 0)
+      throw InputError(path, line_no, "",
+                       "a quote (\") is not closed; fields in quotes end with a quote");
     if (first) {
       if (format.delimiter == 0) format.delimiter = detect_delimiter(t);
       table.delimiter = format.delimiter;

@@ -1,12 +1,12 @@
 #include "coreg/io/transform_file.hpp"
 
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <optional>
-#include <regex>
 #include <sstream>
 
 #include "coreg/io/error.hpp"
@@ -44,15 +44,42 @@ bool is_transform_object(const nlohmann::json& v) {
 }
 
 Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
-  // KRL form: {X 1.0, Y 2.0, Z 3.0, A 4.0, B 5.0, C 6.0} (E6POS, FRAME, POS).
-  if (text.find('{') != std::string::npos) {
-    static const std::regex item(
-        R"(\b([XYZABCxyzabc])\s+([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?))");
+  // KRL form: {X 1.0, Y 2.0, Z 3.0, A 4.0, B 5.0, C 6.0} (E6POS, FRAME, POS; an optional
+  // "E6POS:" type prefix; other components such as S, T and E1 are ignored).
+  if (const auto open = text.find('{'); open != std::string::npos) {
+    const auto close = text.find('}', open);
+    if (close == std::string::npos)
+      throw InputError(path, 0, "", "the KRL frame's '{' is not closed by '}'");
+    std::size_t line =
+        1 + static_cast<std::size_t>(
+                std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(open), '\n'));
+    std::string body = text.substr(open + 1, close - open - 1);
+    if (const auto colon = body.find(':'); colon != std::string::npos) body.erase(0, colon + 1);
     std::map<char, double> v;
-    for (auto it = std::sregex_iterator(text.begin(), text.end(), item);
-         it != std::sregex_iterator(); ++it)
-      v[static_cast<char>(std::toupper(static_cast<unsigned char>((*it)[1].str()[0])))] =
-          std::stod((*it)[2].str());
+    TextFormat fmt;
+    fmt.decimal = Decimal::Point;
+    std::size_t start = 0;
+    while (start <= body.size()) {
+      const std::size_t end = std::min(body.find(',', start), body.size());
+      const std::string item = body.substr(start, end - start);
+      const std::size_t item_line =
+          line + static_cast<std::size_t>(std::count(item.begin(), item.end(), '\n'));
+      std::istringstream words(item);
+      std::string name, value, extra;
+      words >> name >> value;
+      if (!name.empty()) {
+        if (value.empty() || (words >> extra))
+          throw InputError(path, item_line, name,
+                           "expected NAME VALUE in the KRL frame, found '" + item + "'");
+        if (name.size() == 1 && std::string("XYZABCxyzabc").find(name) != std::string::npos) {
+          const char key = static_cast<char>(std::toupper(static_cast<unsigned char>(name[0])));
+          if (v.count(key)) throw InputError(path, item_line, name, "given twice in the KRL frame");
+          v[key] = parse_number(value, fmt, path, item_line, std::string(1, key));
+        }
+      }
+      line = item_line;
+      start = end + 1;
+    }
     Eigen::Matrix<double, 6, 1> p;
     const char keys[6] = {'X', 'Y', 'Z', 'A', 'B', 'C'};
     for (int k = 0; k < 6; ++k) {
@@ -153,7 +180,8 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
 nlohmann::json parse_json(const std::string& text, const std::string& path) {
   try {
     return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number such as 1e400.
     throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
   }
 }

@@ -15,9 +15,9 @@ GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& 
     g.message = what + ": non-finite coordinates";
     return g;
   }
-  if (g.n < 3) {
+  if (g.n == 0) {
     g.kind = GeometryKind::TooFew;
-    g.message = what + ": " + std::to_string(g.n) + " points; a rigid transform needs at least 3";
+    g.message = what + ": no points; a rigid transform needs at least 3 not on one line";
     return g;
   }
   const Eigen::Vector3d c = points.rowwise().mean();
@@ -28,9 +28,11 @@ GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& 
   g.spread_mm = Eigen::Vector3d(std::sqrt(ev[2]), std::sqrt(ev[1]), std::sqrt(ev[0]));
   if (g.spread_mm[0] <= 1e-9) {
     g.kind = GeometryKind::Coincident;
-    g.message = what + ": all " + std::to_string(g.n) + " points coincide (RMS spread " +
-                format_number(g.spread_mm[0]) + " mm)";
-  } else if (g.spread_mm[1] <= 1e-6 * g.spread_mm[0]) {
+    g.message =
+        what + ": " +
+        (g.n == 1 ? std::string("the one point") : "all " + std::to_string(g.n) + " points") +
+        " coincide (RMS spread " + format_number(g.spread_mm[0]) + " mm)";
+  } else if (g.n < 3 || g.spread_mm[1] <= 1e-6 * g.spread_mm[0]) {
     g.kind = GeometryKind::Collinear;
     g.message = what + ": the " + std::to_string(g.n) +
                 " points lie on one line (RMS spread across it " + format_number(g.spread_mm[1]) +

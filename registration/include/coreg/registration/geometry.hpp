@@ -18,10 +18,11 @@ struct GeometryCheck {
   bool ok() const { return kind == GeometryKind::Ok; }
 };
 
-/// At least 3 points, not all at one place (spread_1 <= 1e-9 mm), not on one line
-/// (spread_2 / spread_1 <= 1e-6: the spreads come from the eigenvalues of the scatter, whose
-/// round-off leaves exactly collinear points a spread ratio of about 1e-8). Coplanar points are
-/// fine for a rigid fit. `what` names the set.
+/// No points is TooFew; one point is Coincident and two distinct points Collinear (degenerate,
+/// not merely few: no number of copies of them fixes the rotation). Otherwise: not all at one place
+/// (spread_1 <= 1e-9 mm), not on one line (spread_2 / spread_1 <= 1e-6: the spreads come from the
+/// eigenvalues of the scatter, whose round-off leaves exactly collinear points a spread ratio of
+/// about 1e-8). Coplanar points are fine for a rigid fit. `what` names the set.
 GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& what);
 
 }  // namespace coreg

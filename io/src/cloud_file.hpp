@@ -1,0 +1,29 @@
+#pragma once
+// PCD and PLY files, checked before anything is parsed (private to coreg_io).
+//
+// PCL's own readers trust the header: an empty PCD file crashes loadPCDFile, a PLY header with
+// 2^32+1 vertices aborts on an assert, WIDTH -5 throws std::length_error, a huge POINTS count
+// allocates gigabytes, an ASCII row "foo bar baz" loads as (0, 0, 0) and a truncated header loads
+// as 0 points, all with success. So coreg reads the header itself, checks every field, every count
+// against what the file's size can hold, and only then touches the data: ASCII and binary rows
+// directly (a memcpy per field), binary_compressed PCD through PCL's LZF decompressor.
+#include <string>
+
+#include "coreg/io/point_set.hpp"
+
+namespace coreg::detail {
+
+struct CloudFile {
+  /// x, y, z (and normal_x, normal_y, normal_z or nx, ny, nz when all three are present) of every
+  /// point as the file holds them (NaN included), in the file's unit; no ids.
+  PointSet points;
+  /// True when points.lines are line numbers (ASCII data), false when they are point numbers.
+  bool lines_are_lines = false;
+};
+
+/// Throws InputError naming the file, the header line (or the byte offset of binary data) and the
+/// field for every inconsistency; see cloud_file.cpp for the list.
+CloudFile read_pcd(const std::string& path);
+CloudFile read_ply(const std::string& path);
+
+}  // namespace coreg::detail
