@@ -224,6 +224,30 @@ std::string ascii_pcd(const Eigen::Matrix3Xd& p, std::size_t nan_every) {
   return s.str();
 }
 
+// The binary's outputs, not only the library's matrices: every byte of the matrix, the moved
+// cloud and the distances is the same with 1 thread and with 2 (the JSON differs in its run time).
+TEST_F(Register, OneThreadOrTwoWriteTheSameBytes) {
+  const Eigen::Matrix3Xd src = bumpy_surface(30000, 11);  // above the threshold for threads
+  write("src.pcd", ascii_pcd(src, 0));
+  write("tgt.pcd", ascii_pcd(known_motion() * bumpy_surface(30000, 12), 0));
+  for (const char* method : {"icp", "point-to-plane"}) {
+    for (const char* t : {"1", "2"}) {
+      const auto r = coreg(std::string("register src.pcd tgt.pcd --method ") + method +
+                           " --max-correspondence-distance 20 --threads " + t + " --matrix m" + t +
+                           ".txt -o moved" + t + ".pcd --distances d" + t + ".csv");
+      ASSERT_EQ(r.code, 0) << r.err;
+    }
+    for (const char* f : {"m%.txt", "moved%.pcd", "d%.csv"}) {
+      std::string a(f), b(f);
+      a.replace(a.find('%'), 1, "1");
+      b.replace(b.find('%'), 1, "2");
+      const std::string bytes = test::slurp(path(a));
+      EXPECT_GT(bytes.size(), 40u) << a;
+      EXPECT_EQ(bytes, test::slurp(path(b))) << method << ": " << a << " vs " << b;
+    }
+  }
+}
+
 TEST_F(Register, WritesEveryOutputAndReadsThemBack) {
   const Eigen::Matrix3Xd src = bumpy_surface(1500, 5);
   const Eigen::Isometry3d T = known_motion();
