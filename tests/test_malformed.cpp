@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <random>
 #include <set>
+#include <utility>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/point_file.hpp"
@@ -22,8 +23,11 @@ namespace fs = std::filesystem;
 const std::string kCorpus = std::string(COREG_SOURCE_DIR) + "/tests/corpus";
 
 struct Case {
+  Case(std::string f, std::string m, std::string fl = "")
+      : file(std::move(f)), message(std::move(m)), flags(std::move(fl)) {}
   std::string file;     ///< in tests/corpus/malformed
   std::string message;  ///< what follows "coreg: error: FILE" on stderr
+  std::string flags;    ///< more flags for the command
 };
 
 std::ostream& operator<<(std::ostream& o, const Case& c) {
@@ -44,6 +48,8 @@ const Case kPointFiles[] = {
     {"unclosed-quote.csv", ":2: a quote (\") is not closed; fields in quotes end with a quote"},
     {"binary-garbage.csv", ":1: holds a binary byte (0): not a text file"},
     {"all-nan.csv", ": none of the 2 points is finite"},
+    {"metres-beyond-double.csv",
+     ":2: field 'x': 1e+306 times 1000 is out of the range of a double in mm", "--unit m"},
     // PCD
     {"empty.pcd", ": the file is empty"},
     {"truncated-header.pcd", ":10: the header ends without a DATA line (truncated file?)"},
@@ -123,6 +129,11 @@ const Case kPointFiles[] = {
      "float, double or int8 ... float64)"},
     {"no-vertex.ply", ": field 'element': the file has no element vertex"},
     {"no-z.ply", ":4: field 'element': element vertex has no property z"},
+    {"ascii-two-rows-on-one-line.ply",
+     ":9: the row of element vertex has more values than its 3 properties give"},
+    {"ascii-row-split-over-lines.ply",
+     ":9: field 'z': missing: the row of element vertex ends after 2 values"},
+    {"vertical-tab.ply", ":9: holds a binary byte (11): not ASCII data"},
     {"face-list-truncated.ply",
      ": the binary data ends in row 1 of the 1 of element face (truncated file?)"},
 };
@@ -173,7 +184,8 @@ class MalformedTransforms : public Malformed {};
 
 TEST_P(MalformedPoints, RefusedWithExactMessageAndNothingWritten) {
   expect_refused("register " + GetParam().file +
-                 " good.csv --json out.json -o out.csv --distances d.csv --matrix m.txt");
+                 " good.csv --json out.json -o out.csv --distances d.csv --matrix m.txt " +
+                 GetParam().flags);
 }
 
 TEST_P(MalformedTransforms, RefusedWithExactMessageAndNothingWritten) {

@@ -223,7 +223,8 @@ void store(PointSet& ps, std::size_t i, std::size_t k, double v) {
 // Data rows of ASCII text, as a stream of tokens with their line numbers.
 class Tokens {
  public:
-  Tokens(std::string_view data, std::size_t first_line) : d_(data), line_(first_line) {}
+  Tokens(const std::string& path, std::string_view data, std::size_t first_line)
+      : path_(path), d_(data), line_(first_line) {}
   /// The next token, or false at the end of the data.
   bool next(std::string_view& tok, std::size_t& line) {
     while (i_ < d_.size()) {
@@ -231,7 +232,7 @@ class Tokens {
       if (c == '\n') {
         ++line_;
         ++i_;
-      } else if (blank(c)) {
+      } else if (c == ' ' || c == '\t' || c == '\r') {
         ++i_;
       } else {
         break;
@@ -239,19 +240,26 @@ class Tokens {
     }
     if (i_ >= d_.size()) return false;
     const std::size_t j = i_;
-    while (i_ < d_.size() && !blank(d_[i_]) && d_[i_] != '\n') ++i_;
+    while (i_ < d_.size() && d_[i_] != ' ' && d_[i_] != '\t' && d_[i_] != '\r' && d_[i_] != '\n') {
+      if (static_cast<unsigned char>(d_[i_]) < 0x20)
+        throw InputError(path_, line_, "",
+                         "holds a binary byte (" + str(static_cast<unsigned char>(d_[i_])) +
+                             "): not ASCII data");
+      ++i_;
+    }
     tok = d_.substr(j, i_ - j);
     line = line_;
     return true;
   }
   /// True when the current line has no further token.
   bool at_line_end() {
-    while (i_ < d_.size() && blank(d_[i_])) ++i_;
+    while (i_ < d_.size() && (d_[i_] == ' ' || d_[i_] == '\t' || d_[i_] == '\r')) ++i_;
     return i_ >= d_.size() || d_[i_] == '\n';
   }
   std::size_t line() const { return line_; }
 
  private:
+  const std::string& path_;
   std::string_view d_;
   std::size_t i_ = 0;
   std::size_t line_;
@@ -435,7 +443,7 @@ CloudFile read_pcd(const std::string& path) {
       if (wf[k]) col[k] = value_of_field[static_cast<std::size_t>(wf[k] - fields.data())];
     out.points = make_points(path, n_pts, want.normals(), "pcd");
     out.lines_are_lines = true;
-    Tokens tok(data, h.line + 1);
+    Tokens tok(path, data, h.line + 1);
     std::string_view t;
     std::size_t line = 0;
     const std::size_t nv = field_of_value.size();
@@ -713,18 +721,32 @@ CloudFile read_ply(const std::string& path) {
   };
 
   if (ascii) {
-    Tokens tok(data, h.line + 1);
+    Tokens tok(path, data, h.line + 1);
     std::string_view t;
     std::size_t line = 0;
     for (const PlyElement& e : elements) {
       const bool is_vertex = &e == &vertex;
       if (e.props.empty()) continue;  // rows without values take no text
       for (u64 i = 0; i < e.count; ++i) {
+        // One row a line, as for PCD: a row split over lines, or two on one, is refused.
+        std::size_t row_line = 0;
+        std::size_t taken = 0;
         auto value = [&](const std::string& name) {
-          if (!tok.next(t, line))
+          if (!tok.next(t, line)) {
+            if (taken > 0)
+              throw InputError(path, row_line, name,
+                               "missing: the row of element " + e.name + " ends after " +
+                                   std::to_string(taken) + " values");
             throw InputError(path, 0, "",
                              "the data ends in row " + str(i + 1) + " of the " + str(e.count) +
                                  " of element " + e.name + " (truncated file?)");
+          }
+          if (taken == 0) row_line = line;
+          if (line != row_line)
+            throw InputError(path, row_line, name,
+                             "missing: the row of element " + e.name + " ends after " +
+                                 std::to_string(taken) + " values");
+          ++taken;
           return number_or_throw(t, path, line, name);
         };
         for (std::size_t k = 0; k < e.props.size(); ++k) {
@@ -734,13 +756,17 @@ CloudFile read_ply(const std::string& path) {
             for (u64 j = 0; j < len; ++j) value(p.name);
           } else {
             const double v = value(p.name);
-            if (is_vertex) {
-              row[k] = v;
-              if (k == 0) out.points.lines[static_cast<std::size_t>(i)] = line;
-            }
+            if (is_vertex) row[k] = v;
           }
         }
-        if (is_vertex) keep_row(static_cast<std::size_t>(i));
+        if (!tok.at_line_end())
+          throw InputError(path, row_line, "",
+                           "the row of element " + e.name + " has more values than its " +
+                               std::to_string(e.props.size()) + " properties give");
+        if (is_vertex) {
+          out.points.lines[static_cast<std::size_t>(i)] = row_line;
+          keep_row(static_cast<std::size_t>(i));
+        }
       }
     }
     if (tok.next(t, line))

@@ -121,6 +121,17 @@ void check_unique_ids(const std::vector<std::string>& ids, const std::vector<std
   }
 }
 
+// A finite coordinate in the file's unit, in mm; 1e306 m is no finite number of mm.
+double to_mm(double v, double unit_to_mm, const std::string& path, std::size_t line,
+             const std::string& field) {
+  const double mm = v * unit_to_mm;
+  if (std::isfinite(v) && !std::isfinite(mm))
+    throw InputError(path, line, field,
+                     format_number(v) + " times " + format_number(unit_to_mm) +
+                         " is out of the range of a double in mm");
+  return mm;
+}
+
 const std::string& field_at(const TextTable& table, const TextRow& row, std::size_t index,
                             const std::string& name) {
   if (index >= row.fields.size())
@@ -162,11 +173,12 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
         continue;
       }
     }
-    for (std::size_t k = 0; k < 3; ++k)
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::string& f = field_at(table, row, L.xyz[k], L.names[k]);
       ps.xyz(static_cast<Eigen::Index>(k), n) =
-          parse_number(field_at(table, row, L.xyz[k], L.names[k]), fmt, path, row.line,
-                       L.names[k]) *
-          o.unit_to_mm;
+          to_mm(parse_number(f, fmt, path, row.line, L.names[k]), o.unit_to_mm, path, row.line,
+                L.names[k]);
+    }
     ++n;
     if (L.id) {
       const std::string& id = field_at(table, row, *L.id, L.id_name);
@@ -227,7 +239,12 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
     }
     // Normals with a NaN (PCL marks points where it could not estimate one) are no normals.
     if (ps.has_normals() && !ps.normals.allFinite()) ps.normals.resize(3, 0);
-    ps.xyz *= options.unit_to_mm;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      for (Eigen::Index k = 0; k < 3; ++k) {
+        double& v = ps.xyz(k, static_cast<Eigen::Index>(i));
+        v = to_mm(v, options.unit_to_mm, path, cf.lines_are_lines ? ps.lines[i] : 0,
+                  std::string(1, static_cast<char>('x' + k)));
+      }
     return std::move(ps);
   }
   return read_text_points(path, options);

@@ -143,3 +143,7 @@ put(M, "broken.json", '{"matrix": [[1, 0, 0, 0], [0, 1')
 put(M, "matrix-not-numbers.json", '{"matrix": [[1, 0, 0, "a"], [0, 1, 0, 0], [0, 0, 1, 0], '
     '[0, 0, 0, 1]]}')
 put(M, "number-overflow.json", '{"translation_mm": [1e400, 0, 0], "rotation_deg": [0, 0, 0]}')
+put(M, "ascii-two-rows-on-one-line.ply", ply() + b"1.5 2.5 3.5 4.5 5.5 6.5\n")
+put(M, "ascii-row-split-over-lines.ply", ply() + b"1.5 2.5\n3.5\n4.5 5.5 6.5\n")
+put(M, "vertical-tab.ply", ply() + b"1.5 2.5\x0b3.5\n4.5 5.5 6.5\n")
+put(M, "metres-beyond-double.csv", "x,y,z\n1e306,0,0\n")

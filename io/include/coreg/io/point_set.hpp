@@ -11,7 +11,8 @@ namespace coreg {
 struct PointSet {
   Eigen::Matrix3Xd xyz;            ///< coordinates in mm, one column per point
   std::vector<std::string> ids;    ///< one per point, or empty when the source had no ids
-  std::vector<std::size_t> lines;  ///< 1-based line (text) or point index (PCD/PLY) per point
+  std::vector<std::size_t> lines;  ///< 1-based line (text, ASCII PCD/PLY) or point number
+                                   ///< (binary PCD/PLY) per point
   std::string source;              ///< file name, for messages
   /// Unit normals in the file (PCD/PLY fields normal_x, normal_y, normal_z), one column per
   /// point, or empty when the file has none.
