@@ -109,6 +109,31 @@ TEST(Kr6, UnreachablePosesHaveNoSolution) {
   EXPECT_THROW(inverse_kinematics(robot_preset("ur10"), far), std::exception);
 }
 
+// A joint whose limits lie whole turns away gets its value moved there by whole turns, however
+// many: a robot file may give such limits (10^12 turns here took the IK a stepping loop of 10^12
+// steps per solution).
+TEST(Kr6, LimitsManyTurnsAwayAreReachedByWholeTurns) {
+  const RobotModel m = robot_preset("kr6-r900-sixx");
+  const Joints q = J(12, -80, 100, 30, 45, -60);
+  const Eigen::Isometry3d T = forward_kinematics(m, q);
+  for (const double turns : {10.0, 1e12}) {
+    RobotModel far = m;
+    far.rows[0].min_deg += 360 * turns;
+    far.rows[0].max_deg += 360 * turns;
+    const auto s =
+        nearest_solution(inverse_kinematics(far, T), J(12 + 360 * turns, -80, 100, 30, 45, -60));
+    ASSERT_TRUE(s) << turns;
+    // 360e12 deg holds A1 to 0.0625 deg.
+    EXPECT_NEAR((*s)[0] - 360 * turns, 12, turns > 100 ? 0.07 : 1e-9) << turns;
+    EXPECT_LT(((*s).tail<5>() - q.tail<5>()).cwiseAbs().maxCoeff(), 1e-9) << turns;
+  }
+  // Limits as far away as a double goes: an answer all the same.
+  RobotModel farthest = m;
+  farthest.rows[0].min_deg = -1e300;
+  farthest.rows[0].max_deg = -0.99e300;
+  EXPECT_EQ(inverse_kinematics(farthest, T).all.size(), 8u);
+}
+
 TEST(Kr6, DescriptionRoundTripsThroughJson) {
   const RobotModel m = robot_preset("kr6-r900-sixx");
   const RobotModel back = robot_from_json(robot_to_json(m), "test");

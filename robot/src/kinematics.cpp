@@ -30,6 +30,13 @@ double wrap_pi(double a) {
   return std::remainder(a, 2 * kPi);
 }
 
+// Turns of 360 deg to move a joint value by, toward a limit `to_near` (> 0) away, without going
+// past the other limit `to_far` away: the fewest that reach the near limit, at most as many as
+// stay short of the far one (none when even one would pass it).
+double whole_turns(double to_near, double to_far) {
+  return std::max(0.0, std::min(std::ceil(to_near / 360), std::floor(to_far / 360)));
+}
+
 // One Gauss-Newton step on the pose error, with a central-difference Jacobian: the closed form
 // loses digits near the stretched-arm singularity (acos of a number next to 1); this step brings
 // FK(IK(T)) back to T to round-off. Kept only when it makes the error smaller.
@@ -209,16 +216,19 @@ IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& T, 
                p.signs[static_cast<std::size_t>(i)] / kDeg;
       q = polish(m, T, q);
       out.all.push_back(q);
-      // Whole turns that bring a joint into its limits (A6 of the KR 6 turns +-350 deg).
+      // Whole turns that bring a joint into its limits (A6 of the KR 6 turns +-350 deg): as
+      // many as take it to the limit without passing the other one, counted rather than
+      // stepped, since a model's limits may lie any number of turns away.
       Joints best = q;
       bool ok = true;
       for (int i = 0; i < 6; ++i) {
         const DhRow& r = m.rows[static_cast<std::size_t>(i)];
+        const double lo = r.min_deg + margin, hi = r.max_deg - margin;
         double v = q[i];
-        while (v > r.max_deg - margin && v - 360 >= r.min_deg + margin) v -= 360;
-        while (v < r.min_deg + margin && v + 360 <= r.max_deg - margin) v += 360;
+        if (v > hi) v -= 360 * whole_turns(v - hi, v - lo);
+        if (v < lo) v += 360 * whole_turns(lo - v, hi - v);
         best[i] = v;
-        ok = ok && v >= r.min_deg + margin && v <= r.max_deg - margin;
+        ok = ok && v >= lo && v <= hi;
       }
       if (ok) out.in_limits.push_back(best);
     }
