@@ -36,12 +36,23 @@ if(COREG_SANITIZE OR COREG_FUZZ)
   endif()
   add_compile_options(${coreg_sanitizers})
   add_link_options(-fsanitize=address,undefined)
+  # Eigen stops trusting glibc's 16-byte aligned malloc when it sees __SANITIZE_ADDRESS__ and
+  # switches to its own offset allocator; Debian's PCL (built without ASan) allocates with plain
+  # malloc, so an Eigen buffer allocated in PCL and freed in coreg (or the other way round) would
+  # be a heap-buffer-overflow. Keep coreg's Eigen on PCL's allocator.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consensus registration)
+# Debian's PCL is built as C++14, where Eigen gives PCL's classes (PointCloud among them) an
+# operator new and delete of their own (malloc, free); as C++17 Eigen leaves them out. Template
+# code that PCL and coreg both instantiate is one function at run time (the deleter of a
+# shared_ptr to a PointCloud that PCL allocated is coreg's), so coreg's code that includes PCL is
+# compiled as PCL's was.
+list(APPEND PCL_DEFINITIONS -DEIGEN_HAS_CXX17_OVERALIGN=0)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
 find_package(ZLIB REQUIRED)
 

@@ -6,6 +6,12 @@ function(coreg_warnings target)
   if(COREG_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
+  # GCC's flow analysis sees through the sanitizers' instrumentation poorly and reports
+  # uninitialised reads that are not there (its manual says so; std::regex's NFA trips it). The
+  # plain build keeps the warning.
+  if(COREG_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endfunction()
 
 # coreg_library(name SOURCES ...): a library target coreg_<name>, alias coreg::<name>, with its

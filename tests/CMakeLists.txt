@@ -24,15 +24,23 @@ coreg_test(test_paper_cell test_paper_cell.cpp)
 coreg_test(test_io test_io.cpp)
 target_link_libraries(test_io PRIVATE pcl_io pcl_common)
 target_include_directories(test_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(test_io PRIVATE ${PCL_DEFINITIONS})
 coreg_test(test_cli test_cli.cpp)
 add_dependencies(test_cli coreg)
 coreg_test(test_ipa test_ipa.cpp)
 add_dependencies(test_ipa coreg)
 
 # find_package(coreg) works for a consumer: install, build examples/consumer against it, run it.
+# A sanitized coreg takes a sanitized consumer (ASan's runtime must be loaded first, and Eigen
+# must allocate as coreg's does), built with the same compiler.
+set(consumer_flags "")
+if(COREG_SANITIZE OR COREG_FUZZ)
+  string(JOIN " " consumer_flags ${coreg_sanitizers} -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 add_test(NAME install_and_consume
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DCXX=${CMAKE_CXX_COMPILER}
+                 "-DCXX_FLAGS=${consumer_flags}" -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer.cmake)
 
 # Every example in docs/cli.md runs as written.
 add_test(NAME docs_examples
@@ -60,3 +68,4 @@ coreg_test(test_malformed test_malformed.cpp)
 add_dependencies(test_malformed coreg)
 target_link_libraries(test_malformed PRIVATE pcl_io pcl_common)
 target_include_directories(test_malformed SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(test_malformed PRIVATE ${PCL_DEFINITIONS})

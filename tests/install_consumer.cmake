@@ -1,13 +1,18 @@
 # Installs coreg into a scratch prefix, builds examples/consumer against it and runs it.
-# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=...
+# -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DCXX=compiler] [-DCXX_FLAGS=flags]
 file(REMOVE_RECURSE "${WORK_DIR}")
 execute_process(COMMAND ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${WORK_DIR}/prefix"
                 RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
   message(FATAL_ERROR "install failed: ${rc}")
 endif()
+set(compiler "")
+if(CXX)
+  set(compiler -DCMAKE_CXX_COMPILER=${CXX})
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/examples/consumer" -B "${WORK_DIR}/build"
                         -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release
+                        ${compiler} "-DCMAKE_CXX_FLAGS=${CXX_FLAGS}"
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc)
   message(FATAL_ERROR "configuring the consumer failed:\n${out}\n${err}")
