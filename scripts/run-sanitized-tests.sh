@@ -13,11 +13,7 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOREG_
   -DCOREG_BUILD_TESTS=ON -DCOREG_BUILD_BENCH=OFF
 cmake --build "$build" --parallel "$(nproc)"
 built=$(date +%s)
-# alloc_dealloc_mismatch=0: Debian's PCL 1.13 itself allocates with Eigen's aligned operator new
-# (malloc) and frees with a sized operator delete inside one of its own functions
-# (CorrespondenceRejectorMedianDistance::setSourcePoints); both ends are in libpcl_registration,
-# which coreg cannot rebuild. Every other ASan check stays on and fatal.
-export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0:alloc_dealloc_mismatch=0
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0
 export LSAN_OPTIONS=print_suppressions=0
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 # Suppressions (each entry with its reason) only where a file exists: the runtimes refuse a
