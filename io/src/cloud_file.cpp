@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "coreg/io/error.hpp"
+#include "number.hpp"
 
 namespace coreg::detail {
 namespace {
@@ -112,13 +113,6 @@ u64 parse_count(std::string_view w, u64 max, const std::string& path, std::size_
 }
 
 enum class Number { Ok, NotNumber, OutOfRange };
-
-bool spells_nonfinite(std::string_view s) {
-  std::string l(s);
-  std::transform(l.begin(), l.end(), l.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return l.find("nan") != std::string::npos || l.find("inf") != std::string::npos;
-}
 
 // One number token; "nan" and "inf" are numbers here (the caller counts or refuses them), 1e400 is
 // not: it is out of range, never silently infinite.

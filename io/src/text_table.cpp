@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "coreg/io/error.hpp"
+#include "number.hpp"
 
 namespace coreg {
 namespace {
@@ -128,9 +129,7 @@ double parse_number(const std::string& text, const TextFormat& format, const std
   if (!read_double(text, uses_comma(text, format), v))
     throw InputError(file, line, field, "'" + text + "' is not a number");
   if (!std::isfinite(v)) {
-    // fast_float reads 1e400 as infinity; only a spelt-out nan or inf is one.
-    const std::string l = lower(std::string(trim(text)));
-    if (l.find("nan") == std::string::npos && l.find("inf") == std::string::npos)
+    if (!detail::spells_nonfinite(text))
       throw InputError(file, line, field, "'" + text + "' is out of the range of a double");
     throw InputError(file, line, field, "'" + text + "' is not a finite number");
   }
