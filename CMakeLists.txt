@@ -55,6 +55,8 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consens
 list(APPEND PCL_DEFINITIONS -DEIGEN_HAS_CXX17_OVERALIGN=0)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
 find_package(ZLIB REQUIRED)
+# Header-only k-d tree of coreg's nearest-neighbour search (registration/src/nearest.cpp).
+find_package(nanoflann 1.4 REQUIRED)
 
 add_subdirectory(io)
 add_subdirectory(registration)

@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libpcl-dev libflann-dev
+  libeigen3-dev libpcl-dev libflann-dev libnanoflann-dev
   libcli11-dev nlohmann-json3-dev libfast-float-dev
   libgtest-dev libgmock-dev
   libopencv-dev libopencv-contrib-dev fonts-dejavu-core zlib1g-dev  # figures: OpenCV, freetype text

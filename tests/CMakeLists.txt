@@ -20,6 +20,7 @@ function(coreg_test name)
 endfunction()
 
 coreg_test(test_registration test_registration.cpp)
+coreg_test(test_nearest test_nearest.cpp)
 coreg_test(test_paper_cell test_paper_cell.cpp)
 coreg_test(test_io test_io.cpp)
 target_link_libraries(test_io PRIVATE pcl_io pcl_common)

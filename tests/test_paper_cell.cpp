@@ -29,7 +29,8 @@ Errors tc_error(const CompensationResult& r, const testcell::Cell& c) {
           test::angle_between_deg(r.T_C, c.T_C)};
 }
 
-const Method kMethods[] = {Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp};
+const Method kMethods[] = {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm,
+                           Method::Icp};
 
 TEST(PaperCell, HasThePapersGridAndFigure4Order) {
   const Eigen::Matrix3Xd g = testcell::paper_grid();

@@ -1,4 +1,4 @@
-// Property tests of the rigid estimators (svd, dq, lm, icp), rejection and statistics.
+// Property tests of the rigid estimators (kabsch, svd, dq, lm, icp), rejection and statistics.
 #include <algorithm>
 #include <numeric>
 
@@ -22,7 +22,7 @@ EstimationSettings with(Method m) {
 // transform back to 1e-9 (points within 500 mm: 1e-9 mm is 1e-12 relative, 4000 x round-off).
 TEST(Estimation, ClosedFormsRecoverRandomTransforms) {
   std::mt19937_64 g(20240101);
-  for (const Method m : {Method::Svd, Method::DualQuaternion}) {
+  for (const Method m : {Method::Kabsch, Method::Svd, Method::DualQuaternion}) {
     for (const Eigen::Index n : {3, 4, 10, 100, 1000, 10000}) {
       for (int trial = 0; trial < 20; ++trial) {
         const Eigen::Isometry3d T = test::random_transform(g, trial == 0 ? 180.0 : 179.9, 1000);
@@ -60,7 +60,8 @@ TEST(Estimation, LmRecoversRandomTransforms) {
 TEST(Estimation, FarFromTheOriginToOnePartInABillion) {
   std::mt19937_64 g(20261215);
   const Eigen::Vector3d far(1e6, -2e6, 5e5);
-  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
+  for (const Method m :
+       {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
     for (const Eigen::Index n : {6, 50, 2000}) {
       for (int trial = 0; trial < 5; ++trial) {
         // The motion of a cell: a few degrees and millimetres about the far centre.
@@ -82,7 +83,7 @@ TEST(Estimation, FarFromTheOriginToOnePartInABillion) {
 
 TEST(Estimation, ReversedInputsGiveTheInverse) {
   std::mt19937_64 g(7);
-  for (const Method m : {Method::Svd, Method::DualQuaternion}) {
+  for (const Method m : {Method::Kabsch, Method::Svd, Method::DualQuaternion}) {
     const Eigen::Isometry3d T = test::random_transform(g, 150, 800);
     Eigen::Matrix3Xd s = test::random_points(g, 200, 400);
     Eigen::Matrix3Xd t = T * s;
@@ -107,7 +108,7 @@ TEST(Estimation, ShuffledPairsChangeNothing) {
     s2.col(i) = s.col(perm[static_cast<std::size_t>(i)]);
     t2.col(i) = t.col(perm[static_cast<std::size_t>(i)]);
   }
-  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+  for (const Method m : {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm}) {
     const auto a = estimate_rigid(s, t, with(m));
     const auto b = estimate_rigid(s2, t2, with(m));
     ASSERT_EQ(a.termination, Termination::Converged) << a.detail;
@@ -122,7 +123,7 @@ TEST(Estimation, PlanarAndReflectedInputsGiveAProperRotation) {
   Eigen::Matrix3Xd s = test::random_points(g, 50, 300);
   s.row(2).setZero();  // coplanar
   const Eigen::Isometry3d T = test::random_transform(g, 170, 500);
-  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+  for (const Method m : {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm}) {
     const auto r = estimate_rigid(s, T * s, with(m));
     ASSERT_TRUE(r.usable()) << method_name(m) << r.detail;
     EXPECT_NEAR(r.T_target_source.linear().determinant(), 1.0, 1e-12) << method_name(m);
@@ -133,7 +134,7 @@ TEST(Estimation, PlanarAndReflectedInputsGiveAProperRotation) {
   Eigen::Matrix3Xd s3 = test::random_points(g, 50, 300);
   Eigen::Matrix3Xd mirrored = s3;
   mirrored.row(0) *= -1.0;
-  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm}) {
+  for (const Method m : {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm}) {
     const auto r = estimate_rigid(s3, mirrored, with(m));
     ASSERT_TRUE(r.usable()) << method_name(m);
     EXPECT_NEAR(r.T_target_source.linear().determinant(), 1.0, 1e-12) << method_name(m);
@@ -147,7 +148,8 @@ TEST(Estimation, DegenerateGeometryIsReportedNotSolved) {
   Eigen::Matrix3Xd same = Eigen::Matrix3Xd::Constant(3, 10, 5.0);
   Eigen::Matrix3Xd two(3, 2);
   two << 0, 1, 0, 1, 0, 1;
-  for (const Method m : {Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
+  for (const Method m :
+       {Method::Kabsch, Method::Svd, Method::DualQuaternion, Method::Lm, Method::Icp}) {
     const auto a = estimate_rigid(line, line, with(m));
     EXPECT_EQ(a.termination, Termination::Degenerate) << method_name(m);
     EXPECT_NE(a.detail.find("lie on one line"), std::string::npos) << a.detail;

@@ -164,13 +164,14 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
   method = default_method;
   cmd.add_option(
          "--method", method,
-         "how the rigid transform is estimated from the pairs, each through PCL: svd "
+         "how the rigid transform is estimated from the pairs: kabsch (coreg's closed form: one "
+         "pass in double precision, 3x3 SVD; the fastest), or through PCL: svd "
          "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
          "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), "
          "icp "
          "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
          "paper)")
-      ->check(CLI::IsMember({"svd", "dq", "lm", "icp"}))
+      ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}))
       ->capture_default_str()
       ->group(g);
   cmd.add_option(

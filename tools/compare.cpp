@@ -73,10 +73,12 @@ std::vector<Spec> parse_specs(const std::string& list, bool paired) {
     s.name = item.substr(0, plus);
     if (plus != std::string::npos) s.rejection = parse_rejection(item.substr(plus + 1));
     if (paired) {
-      if (s.name != "svd" && s.name != "dq" && s.name != "lm" && s.name != "icp")
-        throw InputError("--methods: '" + item +
-                         "': a paired problem takes svd, dq, lm or icp, each with an optional "
-                         "+rejection (e.g. svd+median:3)");
+      if (s.name != "kabsch" && s.name != "svd" && s.name != "dq" && s.name != "lm" &&
+          s.name != "icp")
+        throw InputError(
+            "--methods: '" + item +
+            "': a paired problem takes kabsch, svd, dq, lm or icp, each with an optional "
+            "+rejection (e.g. svd+median:3)");
     } else {
       const CloudMethod m = parse_cloud_method(s.name);
       if (s.rejection.kind != RejectKind::None && !cloud_method_rejects(m))

@@ -336,9 +336,10 @@ Runner add_register(CLI::App& app) {
       ->check(CLI::ExistingFile)
       ->group("Method");
   cmd->add_option("--estimator", o->estimator,
-                  "pairs: svd (TransformationEstimationSVD), dq (dual quaternion) or lm "
+                  "pairs: kabsch (coreg's one-pass closed form), svd "
+                  "(TransformationEstimationSVD), dq (dual quaternion) or lm "
                   "(Levenberg-Marquardt)")
-      ->check(CLI::IsMember({"svd", "dq", "lm"}))
+      ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm"}))
       ->capture_default_str()
       ->group("Method");
   o->pairing.add_to(*cmd);

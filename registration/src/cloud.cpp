@@ -27,6 +27,8 @@
 #include "coreg/registration/geometry.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "icp_termination.hpp"
+#include "moments.hpp"
+#include "nearest.hpp"
 
 namespace coreg {
 namespace {
@@ -85,50 +87,63 @@ class Ndt : public pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXY
   Eigen::Matrix4f last_step() const { return transformation_; }
 };
 
-// Runs body(begin, end) over [0, n) split into `threads` contiguous blocks.
-template <typename Body>
-void parallel_blocks(std::size_t n, int threads, const Body& body) {
-  const auto t = static_cast<std::size_t>(std::max(1, threads));
-  if (t == 1 || n < 4096) {
-    body(std::size_t{0}, n);
-    return;
+using detail::NearestIndex;
+using detail::parallel_blocks;
+
+// x, y, z of every point of a PCL cloud, for a NearestIndex.
+template <typename Point>
+std::vector<float> xyz_of(const pcl::PointCloud<Point>& cloud) {
+  std::vector<float> xyz(3 * cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    xyz[3 * i] = cloud[i].x;
+    xyz[3 * i + 1] = cloud[i].y;
+    xyz[3 * i + 2] = cloud[i].z;
   }
-  std::vector<std::thread> pool;
-  for (std::size_t k = 1; k < t; ++k) pool.emplace_back(body, n * k / t, n * (k + 1) / t);
-  body(std::size_t{0}, n / t);
-  for (auto& th : pool) th.join();
+  return xyz;
 }
 
-// PCL's correspondence estimation (nearest target point of every source point within the
-// distance), with the queries split over threads. Each query is PCL's own; the result is the
-// same list in the same order for any thread count.
+// The nearest target point of every source point within the distance, as PCL's
+// CorrespondenceEstimation finds it (same pairs in the same order, by source index), on coreg's
+// own index: a nanoflann k-d tree built once per target (or handed in), queried in Morton order
+// of the source from `threads` threads, its buffers kept from one iteration to the next. The
+// result does not depend on the thread count. PCL's own search tree is never built.
 template <typename Point>
 class ParallelCorrespondences
     : public pcl::registration::CorrespondenceEstimation<Point, Point, float> {
   using Base = pcl::registration::CorrespondenceEstimation<Point, Point, float>;
 
  public:
-  explicit ParallelCorrespondences(int threads) : threads_(threads) {}
+  // `index`, when given, was built on the points of `indexed` (the target, in that order).
+  ParallelCorrespondences(int threads, std::shared_ptr<const NearestIndex> index,
+                          const pcl::PointCloud<Point>* indexed)
+      : threads_(threads), index_(std::move(index)), indexed_(indexed) {}
   void determineCorrespondences(pcl::Correspondences& out, double max_distance) override {
-    if (!this->initCompute()) return;
-    const pcl::Indices& idx = *this->indices_;
-    const double max_sq = max_distance * max_distance;
-    std::vector<pcl::Correspondence> all(idx.size());
-    std::vector<char> ok(idx.size(), 0);
-    parallel_blocks(idx.size(), threads_, [&](std::size_t b, std::size_t e) {
-      pcl::Indices nn(1);
-      std::vector<float> d(1);
-      for (std::size_t i = b; i < e; ++i) {
-        this->tree_->nearestKSearch((*this->input_)[idx[i]], 1, nn, d);
-        if (d[0] > max_sq) continue;
-        all[i] = pcl::Correspondence(idx[i], nn[0], d[0]);
-        ok[i] = 1;
-      }
-    });
     out.clear();
+    if (!this->target_) return;
+    if (!index_ || indexed_ != this->target_.get()) {
+      index_ = std::make_shared<const NearestIndex>(xyz_of(*this->target_));
+      indexed_ = this->target_.get();
+    }
+    if (!pcl::PCLBase<Point>::initCompute()) return;
+    const pcl::Indices& idx = *this->indices_;
+    const pcl::PointCloud<Point>& src = *this->input_;
+    const auto query = [&](std::size_t i, float q[3]) {
+      const Point& p = src[static_cast<std::size_t>(idx[i])];
+      q[0] = p.x;
+      q[1] = p.y;
+      q[2] = p.z;
+    };
+    // ICP moves the source rigidly: the order found on its first position stays a good one.
+    if (visit_.size() != idx.size()) {
+      std::vector<float> xyz(3 * idx.size());
+      for (std::size_t i = 0; i < idx.size(); ++i) query(i, &xyz[3 * i]);
+      visit_ = detail::morton_order(xyz);
+    }
+    index_->nearest_all(idx.size(), query, visit_,
+                        detail::search_bound(max_distance * max_distance), threads_, nn_, d2_);
     out.reserve(idx.size());
     for (std::size_t i = 0; i < idx.size(); ++i)
-      if (ok[i]) out.push_back(all[i]);
+      if (nn_[i] >= 0) out.emplace_back(idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]);
     this->deinitCompute();
   }
   typename pcl::registration::CorrespondenceEstimationBase<Point, Point, float>::Ptr clone()
@@ -138,6 +153,11 @@ class ParallelCorrespondences
 
  private:
   int threads_;
+  std::shared_ptr<const NearestIndex> index_;
+  const pcl::PointCloud<Point>* indexed_;
+  std::vector<std::uint32_t> visit_;
+  std::vector<std::int64_t> nn_;
+  std::vector<float> d2_;
 };
 
 // The closed-form point-to-point step of ICP (Arun/Umeyama, no scale) in one streaming pass in
@@ -187,35 +207,25 @@ class StreamingSvd
   }
 
  private:
-  static Eigen::Vector3d v(const pcl::PointXYZ& p) { return {p.x, p.y, p.z}; }
   template <typename Pair>
   static void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T) {
     T.setIdentity();
     if (n < 3) return;
     // Sums about the first pair's points, so that the covariance keeps its digits.
     const auto [s0, t0] = pair(0);
-    const Eigen::Vector3d a0 = v(s[s0]);
-    const Eigen::Vector3d b0 = v(t[t0]);
-    Eigen::Vector3d sa = Eigen::Vector3d::Zero(), sb = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d sab = Eigen::Matrix3d::Zero();
+    const double a0[3] = {s[s0].x, s[s0].y, s[s0].z};
+    const double b0[3] = {t[t0].x, t[t0].y, t[t0].z};
+    detail::PairMoments m;
     for (std::size_t i = 0; i < n; ++i) {
       const auto [si, ti] = pair(i);
-      const Eigen::Vector3d a = v(s[si]) - a0;
-      const Eigen::Vector3d b = v(t[ti]) - b0;
-      sa += a;
-      sb += b;
-      sab.noalias() += b * a.transpose();
+      const pcl::PointXYZ &p = s[si], &q = t[ti];
+      const double a[3] = {p.x - a0[0], p.y - a0[1], p.z - a0[2]};
+      const double b[3] = {q.x - b0[0], q.y - b0[1], q.z - b0[2]};
+      m.add(a, b);
     }
-    const double w = 1.0 / static_cast<double>(n);
-    const Eigen::Vector3d ma = sa * w, mb = sb * w;
-    const Eigen::Matrix3d H = sab * w - mb * ma.transpose();
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
-    const Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
-    const Eigen::Vector3d tr = (mb + b0) - R * (ma + a0);
-    T.topLeftCorner<3, 3>() = R.cast<float>();
-    T.topRightCorner<3, 1>() = tr.cast<float>();
+    T = m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]))
+            .matrix()
+            .cast<float>();
   }
 };
 
@@ -353,19 +363,24 @@ void set_common(Reg& reg, const CloudSettings& s) {
 }
 
 // The ICP family: PCL's convergence criteria say why it stopped.
+// `index`: a NearestIndex on tgt's points, or null.
 template <typename Reg, typename Point>
 void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
              const typename pcl::PointCloud<Point>::Ptr& tgt, const Matrix4f& guess,
-             const CloudSettings& s, int threads, const std::string& name, CloudResult& r,
-             Eigen::Matrix4d& T) {
+             const CloudSettings& s, int threads, std::shared_ptr<const NearestIndex> index,
+             const std::string& name, CloudResult& r, Eigen::Matrix4d& T) {
   set_common(reg, s);
   reg.setTransformationRotationEpsilon(icp_rotation_epsilon(s));
   reg.setEuclideanFitnessEpsilon(s.fitness_epsilon > 0 ? s.fitness_epsilon
                                                        : -std::numeric_limits<double>::max());
   reg.setUseReciprocalCorrespondences(s.reciprocal);
-  // Reciprocal search is PCL's own (it queries both ways); the one-way search runs in parallel.
-  if (!s.reciprocal)
-    reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(threads));
+  // Reciprocal search is PCL's own (it queries both ways); the one-way search is coreg's, and
+  // PCL's k-d tree of the target (which nothing else here reads) is handed over unbuilt.
+  if (!s.reciprocal) {
+    reg.setCorrespondenceEstimation(
+        std::make_shared<ParallelCorrespondences<Point>>(threads, std::move(index), tgt.get()));
+    reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
+  }
   add_rejector<Reg, Point>(reg, s.rejection);
   reg.setInputSource(src);
   reg.setInputTarget(tgt);
@@ -459,28 +474,29 @@ void CloudSettings::validate() const {
 }
 
 namespace {
-using TargetTree = pcl::search::KdTree<pcl::PointXYZ>;
-
-// Distances (mm, double) of the points to their nearest target point, found in `tree` (built on
-// the target centred at c).
-Eigen::VectorXd distances_in(const TargetTree& tree, const Eigen::Vector3d& c,
+// Distances (mm, double) of the points to their nearest target point, found in `index` (built
+// on the target centred at c).
+Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c,
                              const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
                              int threads) {
+  const auto n = static_cast<std::size_t>(points.cols());
+  std::vector<std::int64_t> nn;
+  std::vector<float> d2;
+  index.nearest_all(
+      n,
+      [&](std::size_t i, float q[3]) {
+        const Eigen::Vector3f p = (points.col(static_cast<Eigen::Index>(i)) - c).cast<float>();
+        q[0] = p.x();
+        q[1] = p.y();
+        q[2] = p.z();
+      },
+      {}, std::numeric_limits<float>::infinity(), threads, nn, d2);
   Eigen::VectorXd d(points.cols());
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  parallel_blocks(
-      static_cast<std::size_t>(points.cols()), threads, [&](std::size_t b, std::size_t e) {
-        pcl::Indices idx(1);
-        std::vector<float> sq(1);
-        for (auto i = static_cast<Eigen::Index>(b); i < static_cast<Eigen::Index>(e); ++i) {
-          const Eigen::Vector3f q = (points.col(i) - c).cast<float>();
-          if (tree.nearestKSearch(pcl::PointXYZ(q.x(), q.y(), q.z()), 1, idx, sq) < 1) {
-            d[i] = std::numeric_limits<double>::infinity();
-            continue;
-          }
-          d[i] = (points.col(i) - target.col(idx[0])).norm();
-        }
-      });
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    const auto k = nn[static_cast<std::size_t>(i)];
+    d[i] = k < 0 ? std::numeric_limits<double>::infinity()
+                 : (points.col(i) - target.col(static_cast<Eigen::Index>(k))).norm();
+  }
   return d;
 }
 }  // namespace
@@ -519,10 +535,10 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   const int threads = s.threads > 0
                           ? s.threads
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  // One k-d tree of the whole target: the distances before and after, and PCL's ICP search.
+  // One k-d tree of the whole target: the distances before and after, and the ICP search when
+  // no voxel grid thins the target.
   const Cloud::Ptr target_cloud = to_cloud(target, c);
-  const auto full_tree = std::make_shared<TargetTree>();
-  full_tree->setInputCloud(target_cloud);
+  const auto full_tree = std::make_shared<const NearestIndex>(xyz_of(*target_cloud));
   // The divergence check looks at an even sample of the source (at most 1 in 16, at least 64).
   std::vector<Eigen::Index> sample;
   const Eigen::Index stride =
@@ -553,13 +569,15 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
       icp.setTransformationEstimation(std::make_shared<StreamingSvd>());
-      if (tgt == target_cloud) icp.setSearchMethodTarget(full_tree, true);
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads, "ICP", r, T);
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads,
+                                            tgt == target_cloud ? full_tree : nullptr, "ICP", r, T);
       break;
     }
     case CloudMethod::IcpNonLinear: {
       Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads, "ICP-NL", r, T);
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads,
+                                            tgt == target_cloud ? full_tree : nullptr, "ICP-NL", r,
+                                            T);
       break;
     }
     case CloudMethod::PointToPlane: {
@@ -572,7 +590,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                                threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
-      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, threads,
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, threads, nullptr,
                                                "point-to-plane ICP", r, T);
       break;
     }

@@ -120,6 +120,12 @@ Fit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const Estima
   Fit f;
   Matrix4 M = Matrix4::Identity();
   switch (es.method) {
+    case Method::Kabsch: {
+      f.T = kabsch(s, t);
+      f.termination = Termination::Converged;
+      f.detail = "closed-form solution (one pass in double precision, 3x3 SVD)";
+      return f;
+    }
     case Method::Svd: {
       pcl::registration::TransformationEstimationSVD<PointXYZD, PointXYZD, double> est;
       est.estimateRigidTransformation(*detail::to_cloud(s), *detail::to_cloud(t), M);
@@ -276,15 +282,18 @@ std::size_t RegistrationResult::n_inliers() const {
 }
 
 Method parse_method(const std::string& name) {
+  if (name == "kabsch") return Method::Kabsch;
   if (name == "svd") return Method::Svd;
   if (name == "dq") return Method::DualQuaternion;
   if (name == "lm") return Method::Lm;
   if (name == "icp") return Method::Icp;
-  throw InputError("--method: '" + name + "' is not one of svd, dq, lm, icp");
+  throw InputError("--method: '" + name + "' is not one of kabsch, svd, dq, lm, icp");
 }
 
 std::string method_name(Method m) {
   switch (m) {
+    case Method::Kabsch:
+      return "kabsch";
     case Method::Svd:
       return "svd";
     case Method::DualQuaternion:

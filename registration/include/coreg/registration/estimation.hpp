@@ -11,6 +11,7 @@
 namespace coreg {
 
 enum class Method {
+  Kabsch,          ///< coreg's: one pass in double precision, then a 3x3 SVD (see kabsch())
   Svd,             ///< pcl::registration::TransformationEstimationSVD (Umeyama, closed form)
   DualQuaternion,  ///< pcl::registration::TransformationEstimationDualQuaternion (Walker, closed
                    ///< form)
@@ -18,7 +19,7 @@ enum class Method {
   Icp,             ///< pcl::IterativeClosestPoint: nearest-neighbour correspondences, ids ignored
 };
 
-/// "svd", "dq", "lm", "icp".
+/// "kabsch", "svd", "dq", "lm", "icp".
 Method parse_method(const std::string& name);
 std::string method_name(Method m);
 
@@ -88,6 +89,15 @@ struct EstimationSettings {
   IcpSettings icp;
   RejectionSettings rejection;
 };
+
+/// The least-squares rigid transform T (no scale, no reflection) with target_i ~ T * source_i:
+/// the pairs' moments summed in one pass in double precision about the first pair, then the SVD
+/// of the 3x3 covariance (Arun, Huang and Blostein 1987; Umeyama 1991). `threads` <= 0: the
+/// machine's cores; the result is the same for any count. No geometry check: a degenerate set
+/// gives one of its many minimisers (estimate_rigid checks first). Throws std::invalid_argument
+/// on sizes that differ or no pairs.
+Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                         int threads = 0);
 
 /// Estimates T with target_i = T * source_i from paired points (3xN, mm). Rejection picks the
 /// pairs that take part; the method estimates T from them (ICP re-pairs them by nearest

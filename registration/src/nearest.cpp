@@ -1,0 +1,128 @@
+#include "nearest.hpp"
+
+#include <nanoflann.hpp>
+
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <utility>
+
+namespace coreg::detail {
+namespace {
+
+// nanoflann's view of the points: x, y, z of each in turn.
+struct Points {
+  const std::vector<float>* xyz;
+  std::size_t kdtree_get_point_count() const { return xyz->size() / 3; }
+  float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return (*xyz)[3 * i + d]; }
+  template <typename Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+
+// One nearest neighbour below a bound; the first one met at the smallest distance stays.
+struct NearestBelow {
+  float worst;
+  std::uint32_t index = 0;
+  bool found = false;
+  float worstDist() const { return worst; }
+  bool full() const { return true; }
+  bool addPoint(float d, std::uint32_t i) {
+    if (d < worst) {
+      worst = d;
+      index = i;
+      found = true;
+    }
+    return true;
+  }
+};
+
+// Spreads the low 21 bits of v to every third bit.
+std::uint64_t spread(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+}  // namespace
+
+struct NearestIndex::Tree {
+  using Index = nanoflann::KDTreeSingleIndexAdaptor<
+      nanoflann::L2_Simple_Adaptor<float, Points, float, std::uint32_t>, Points, 3, std::uint32_t>;
+  Points points;
+  Index index;
+  explicit Tree(const std::vector<float>& xyz)
+      : points{&xyz}, index(3, points, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {}
+};
+
+std::vector<std::uint32_t> morton_order(const std::vector<float>& xyz) {
+  const std::size_t n = xyz.size() / 3;
+  float lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = std::numeric_limits<float>::max();
+    hi[d] = std::numeric_limits<float>::lowest();
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t d = 0; d < 3; ++d) {
+      lo[d] = std::min(lo[d], xyz[3 * i + d]);
+      hi[d] = std::max(hi[d], xyz[3 * i + d]);
+    }
+  double scale[3];
+  for (int d = 0; d < 3; ++d) {
+    const double span = static_cast<double>(hi[d]) - static_cast<double>(lo[d]);
+    scale[d] = span > 0 ? 2097151.0 / span : 0.0;
+  }
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint64_t code = 0;
+    for (std::size_t d = 0; d < 3; ++d) {
+      const double u =
+          (static_cast<double>(xyz[3 * i + d]) - static_cast<double>(lo[d])) * scale[d];
+      code |= spread(static_cast<std::uint64_t>(std::clamp(u, 0.0, 2097151.0))) << d;
+    }
+    keyed[i] = {code, static_cast<std::uint32_t>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = keyed[i].second;
+  return order;
+}
+
+float search_bound(double max_sq) {
+  if (!(max_sq >= 0)) return 0.0f;
+  if (max_sq >= static_cast<double>(std::numeric_limits<float>::max()))
+    return std::numeric_limits<float>::infinity();
+  const auto f = static_cast<float>(max_sq);
+  // The search keeps d < bound: the bound is the smallest float above max_sq.
+  return static_cast<double>(f) > max_sq
+             ? f
+             : std::nextafter(f, std::numeric_limits<float>::infinity());
+}
+
+NearestIndex::NearestIndex(std::vector<float> xyz) {
+  order_ = morton_order(xyz);
+  xyz_.resize(xyz.size());
+  for (std::size_t k = 0; k < order_.size(); ++k)
+    for (std::size_t d = 0; d < 3; ++d) xyz_[3 * k + d] = xyz[3 * order_[k] + d];
+  tree_ = std::make_unique<Tree>(xyz_);
+}
+
+NearestIndex::~NearestIndex() = default;
+
+std::int64_t NearestIndex::nearest(const float q[3], float bound, float& d2) const {
+  NearestBelow best{bound};
+  if (!order_.empty()) tree_->index.findNeighbors(best, q, nanoflann::SearchParams());
+  if (!best.found) {
+    d2 = std::numeric_limits<float>::infinity();
+    return -1;
+  }
+  d2 = best.worst;
+  return order_[best.index];
+}
+
+}  // namespace coreg::detail
