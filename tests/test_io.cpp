@@ -3,13 +3,18 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <random>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/id_index.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/pose.hpp"
+#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "support/support.hpp"
 
@@ -149,6 +154,60 @@ TEST_F(Files, PcdInEveryEncodingAndPly) {
   EXPECT_EQ(error_of(base + "_nan.pcd"), base + "_nan.pcd: field 'x': point 3 is not finite (nan)");
   const auto empty = write("e.pcd", "");
   EXPECT_EQ(error_of(empty), empty + ": the file is empty");
+}
+
+// The scanner reads in 1 MiB blocks: rows that straddle a block's end, a line longer than a
+// block and a last line without a newline come out as a plain split of the whole text gives them.
+TEST_F(Files, RowsAcrossReadBlocksAreWhole) {
+  std::string text = "id,x,y,z\n";
+  std::vector<std::array<std::string, 4>> expected;
+  std::mt19937_64 g(11);
+  for (int i = 0; i < 60000; ++i) {
+    // A long id now and then, so that the block ends fall inside rows of every kind.
+    std::string id = "P" + std::to_string(i);
+    if (i == 30000) id += std::string(1500000, 'x');
+    if (i % 977 == 0) id += std::string(static_cast<std::size_t>(g() % 300), 'y');
+    const std::array<std::string, 4> row{id, std::to_string(i) + ".25", std::to_string(-i),
+                                         std::to_string(g() % 1000) + ".5"};
+    text += row[0] + "," + row[1] + "," + row[2] + "," + row[3] + (i + 1 < 60000 ? "\n" : "");
+    expected.push_back(row);
+  }
+  ASSERT_GT(text.size(), std::size_t{3} << 20);
+  const TextTable t = read_text_table(write("blocks.csv", text), {});
+  ASSERT_EQ(t.rows.size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    ASSERT_EQ(t.rows[i].line, i + 2);
+    ASSERT_EQ(t.rows[i].fields.size(), 4u) << "row " << i;
+    for (std::size_t k = 0; k < 4; ++k) ASSERT_EQ(t.rows[i].fields[k], expected[i][k]) << i;
+  }
+  const PointSet ps = read_points((dir_ / "blocks.csv").string(), {});
+  ASSERT_EQ(ps.size(), expected.size());
+  EXPECT_EQ(ps.ids[30000].size(), 1500006u);
+  EXPECT_EQ(ps.xyz(0, 59999), 59999.25);
+  EXPECT_EQ(ps.lines.back(), 60001u);
+}
+
+// IdIndex against std::map: every lookup, and the duplicate a reader reports (the one whose
+// second copy comes first), on ids with many near-equal spellings.
+TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
+  std::mt19937_64 g(12);
+  for (const std::size_t n : {0, 1, 7, 5000}) {
+    std::vector<std::string> ids;
+    for (std::size_t i = 0; i < n; ++i) ids.push_back("p" + std::to_string(g() % (3 * n + 1)));
+    std::map<std::string, std::size_t> first;
+    std::pair<std::size_t, std::size_t> dup{IdIndex::npos, IdIndex::npos};
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto [it, fresh] = first.emplace(ids[j], j);
+      if (!fresh && dup.second == IdIndex::npos) dup = {it->second, j};
+    }
+    const IdIndex index(ids);
+    EXPECT_EQ(index.duplicate(), dup) << "n=" << n;
+    for (std::size_t q = 0; q < 3 * n + 5; ++q) {
+      const std::string id = "p" + std::to_string(q);
+      const auto it = first.find(id);
+      EXPECT_EQ(index.find(id), it == first.end() ? IdIndex::npos : it->second) << id;
+    }
+  }
 }
 
 TEST(Pose, AnglesFollowConventions) {

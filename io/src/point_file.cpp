@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
-#include <map>
+#include <functional>
+#include <memory>
 #include <optional>
 
 #include "cloud_file.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/id_index.hpp"
 #include "coreg/io/output_file.hpp"
 #include "pcl_reader.hpp"
 
@@ -59,7 +62,7 @@ struct Layout {
 };
 
 Layout choose_layout(const TextTable& table, const std::vector<std::string>& columns,
-                     const std::string& id_spec, std::size_t n_first,
+                     const std::string& id_spec, std::size_t n_first, std::size_t first_line,
                      const std::array<std::string, 3>& axes, std::size_t no_header_fields) {
   Layout L;
   L.names = axes;
@@ -84,7 +87,7 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
     L.xyz = {1, 2, 3};
     if (id_spec.empty()) L.id = 0;
   } else {
-    throw InputError(table.source, table.rows.front().line, "",
+    throw InputError(table.source, first_line, "",
                      "cannot tell which columns hold " + axes[0] + ", " + axes[1] + ", " + axes[2] +
                          " in a row of " + std::to_string(n_first) +
                          " fields without a header; give --columns");
@@ -109,16 +112,14 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
   return L;
 }
 
+// The error names the duplicate whose second copy comes first in the file.
 void check_unique_ids(const std::vector<std::string>& ids, const std::vector<std::size_t>& lines,
                       const std::string& source, const std::string& id_name) {
-  std::map<std::string, std::size_t> seen;
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    const auto [it, fresh] = seen.emplace(ids[i], lines[i]);
-    if (!fresh)
-      throw InputError(
-          source, lines[i], id_name,
-          "id '" + ids[i] + "' appears twice (first on line " + std::to_string(it->second) + ")");
-  }
+  const auto [first, second] = IdIndex(ids).duplicate();
+  if (second != IdIndex::npos)
+    throw InputError(source, lines[second], id_name,
+                     "id '" + ids[second] + "' appears twice (first on line " +
+                         std::to_string(lines[first]) + ")");
 }
 
 // A finite coordinate in the file's unit, in mm; 1e306 m is no finite number of mm.
@@ -132,6 +133,31 @@ double to_mm(double v, double unit_to_mm, const std::string& path, std::size_t l
   return mm;
 }
 
+// "nan", "+nan" or "-nan" in any case, blanks anywhere: the text's mark of a missing point.
+bool marks_missing(std::string_view f) {
+  char c[5];
+  std::size_t n = 0;
+  for (const char ch : f) {
+    if (std::isspace(static_cast<unsigned char>(ch))) continue;
+    if (n == sizeof c) return false;
+    c[n++] = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  }
+  std::string_view v(c, n);
+  if (!v.empty() && (v.front() == '+' || v.front() == '-')) v.remove_prefix(1);
+  return v == "nan";
+}
+
+std::string_view field_at(const std::string& source, std::size_t line,
+                          const std::vector<std::string_view>& fields, std::size_t index,
+                          const std::string& name) {
+  if (index >= fields.size())
+    throw InputError(source, line, name,
+                     "missing: the row has " + std::to_string(fields.size()) +
+                         (fields.size() == 1 ? " field" : " fields") + ", column " +
+                         std::to_string(index + 1) + " is needed");
+  return fields[index];
+}
+
 const std::string& field_at(const TextTable& table, const TextRow& row, std::size_t index,
                             const std::string& name) {
   if (index >= row.fields.size())
@@ -142,56 +168,74 @@ const std::string& field_at(const TextTable& table, const TextRow& row, std::siz
   return row.fields[index];
 }
 
+// Newlines in the file: at least as many as it has rows, so that the points can be allocated
+// once (a pass over a file in the page cache costs a few ms).
+std::size_t count_lines(const std::string& path) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  std::vector<char> buf(std::size_t{1} << 20);
+  std::size_t lines = 1;
+  for (;;) {
+    const std::size_t got = std::fread(buf.data(), 1, buf.size(), in.get());
+    lines += static_cast<std::size_t>(std::count(buf.data(), buf.data() + got, '\n'));
+    if (got < buf.size()) break;
+  }
+  return lines;
+}
+
+// The rows as the scanner hands them over: no table, no allocation a row (ids of more than the
+// 15 characters a std::string holds in place aside).
 PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
-  const TextTable table = read_text_table(path, o.text);
-  TextFormat fmt = o.text;
-  fmt.delimiter = table.delimiter;
-  const Layout L = choose_layout(table, o.columns, o.id_column, table.rows.front().fields.size(),
-                                 {"x", "y", "z"}, 4);
+  const std::size_t capacity = count_lines(path);
   PointSet ps;
   ps.source = path;
-  ps.xyz.resize(3, static_cast<Eigen::Index>(table.rows.size()));
-  ps.lines.reserve(table.rows.size());
-  if (L.id) ps.ids.reserve(table.rows.size());
+  ps.xyz.resize(3, static_cast<Eigen::Index>(capacity));
+  ps.lines.reserve(capacity);
+  std::optional<Layout> L;
+  TextFormat fmt = o.text;
   Eigen::Index n = 0;
-  for (std::size_t r = 0; r < table.rows.size(); ++r) {
-    const TextRow& row = table.rows[r];
-    if (o.drop_nonfinite) {
-      // "nan" marks a missing point (as organised clouds do): left out and counted. An
-      // infinity or an overflow such as 1e400 stays an error.
-      bool missing = false;
-      for (std::size_t k = 0; k < 3; ++k) {
-        std::string f = field_at(table, row, L.xyz[k], L.names[k]);
-        f.erase(
-            std::remove_if(f.begin(), f.end(), [](unsigned char ch) { return std::isspace(ch); }),
-            f.end());
-        f = lower(f);
-        if (f == "nan" || f == "+nan" || f == "-nan") missing = true;
-      }
-      if (missing) {
-        ++ps.nonfinite_removed;
-        continue;
-      }
-    }
-    for (std::size_t k = 0; k < 3; ++k) {
-      const std::string& f = field_at(table, row, L.xyz[k], L.names[k]);
-      ps.xyz(static_cast<Eigen::Index>(k), n) =
-          to_mm(parse_number(f, fmt, path, row.line, L.names[k]), o.unit_to_mm, path, row.line,
-                L.names[k]);
-    }
-    ++n;
-    if (L.id) {
-      const std::string& id = field_at(table, row, *L.id, L.id_name);
-      if (id.empty()) throw InputError(path, row.line, L.id_name, "empty id");
-      ps.ids.push_back(id);
-    }
-    ps.lines.push_back(row.line);
-  }
+  const TextScan scan = scan_text_table(
+      path, o.text,
+      [&](const TextScan& sc, std::size_t line, const std::vector<std::string_view>& fields) {
+        if (!L) {
+          TextTable head;
+          head.source = sc.source;
+          head.delimiter = sc.delimiter;
+          head.header = sc.header;
+          L = choose_layout(head, o.columns, o.id_column, fields.size(), line, {"x", "y", "z"}, 4);
+          fmt.delimiter = sc.delimiter;
+          if (L->id) ps.ids.reserve(capacity);
+        }
+        if (o.drop_nonfinite) {
+          // "nan" marks a missing point (as organised clouds do): left out and counted. An
+          // infinity or an overflow such as 1e400 stays an error.
+          bool missing = false;
+          for (std::size_t k = 0; k < 3; ++k)
+            missing |= marks_missing(field_at(path, line, fields, L->xyz[k], L->names[k]));
+          if (missing) {
+            ++ps.nonfinite_removed;
+            return;
+          }
+        }
+        if (n == ps.xyz.cols())  // only if a line changed under us
+          ps.xyz.conservativeResize(3, 2 * n + 1);
+        for (std::size_t k = 0; k < 3; ++k) {
+          const std::string_view f = field_at(path, line, fields, L->xyz[k], L->names[k]);
+          ps.xyz(static_cast<Eigen::Index>(k), n) = to_mm(
+              parse_number(f, fmt, path, line, L->names[k]), o.unit_to_mm, path, line, L->names[k]);
+        }
+        ++n;
+        if (L->id) {
+          const std::string_view id = field_at(path, line, fields, *L->id, L->id_name);
+          if (id.empty()) throw InputError(path, line, L->id_name, "empty id");
+          ps.ids.emplace_back(id);
+        }
+        ps.lines.push_back(line);
+      });
   if (n == 0)
-    throw InputError(path, 0, "",
-                     "none of the " + std::to_string(table.rows.size()) + " points is finite");
+    throw InputError(path, 0, "", "none of the " + std::to_string(scan.rows) + " points is finite");
   ps.xyz.conservativeResize(3, n);
-  if (L.id) check_unique_ids(ps.ids, ps.lines, path, L.id_name);
+  if (L->id) check_unique_ids(ps.ids, ps.lines, path, L->id_name);
   return ps;
 }
 

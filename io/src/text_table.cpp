@@ -7,8 +7,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+#include <cstring>
+#include <memory>
 
 #include "coreg/io/error.hpp"
 #include "number.hpp"
@@ -16,31 +16,47 @@
 namespace coreg {
 namespace {
 
+// std::isspace in the C locale, inlined: blank, \t, \n, \v, \f, \r.
+inline bool is_space(char c) {
+  return c == ' ' || (c >= '\t' && c <= '\r');
+}
+
 std::string_view trim(std::string_view s) {
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
-  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
+  while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
   return s;
 }
 
-std::string unquote(std::string_view s) {
+std::string_view unquote(std::string_view s) {
   s = trim(s);
   if (s.size() >= 2 && s.front() == '"' && s.back() == '"') s = s.substr(1, s.size() - 2);
-  return std::string(s);
+  return s;
 }
 
-std::vector<std::string> split(std::string_view line, char delimiter) {
-  std::vector<std::string> out;
+// The fields of a line, trimmed and unquoted, as views into it; `out` keeps its capacity.
+// `quotes`: whether the line holds a '"' (without, a delimiter always ends a field).
+void split_into(std::string_view line, char delimiter, std::vector<std::string_view>& out,
+                bool quotes = true) {
+  out.clear();
   if (delimiter == ' ') {
     std::size_t i = 0;
     while (i < line.size()) {
-      while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      while (i < line.size() && is_space(line[i])) ++i;
       if (i >= line.size()) break;
       std::size_t j = i;
-      while (j < line.size() && !std::isspace(static_cast<unsigned char>(line[j]))) ++j;
+      while (j < line.size() && !is_space(line[j])) ++j;
       out.push_back(unquote(line.substr(i, j - i)));
       i = j;
     }
-    return out;
+    return;
+  }
+  if (!quotes) {
+    for (;;) {
+      const std::size_t end = line.find(delimiter);
+      out.push_back(trim(line.substr(0, end)));
+      if (end == std::string_view::npos) return;
+      line.remove_prefix(end + 1);
+    }
   }
   std::size_t start = 0;
   bool quoted = false;
@@ -51,6 +67,11 @@ std::vector<std::string> split(std::string_view line, char delimiter) {
       start = i + 1;
     }
   }
+}
+
+std::vector<std::string_view> split(std::string_view line, char delimiter) {
+  std::vector<std::string_view> out;
+  split_into(line, delimiter, out);
   return out;
 }
 
@@ -63,11 +84,11 @@ char detect_delimiter(std::string_view line) {
     // file keeps its tabs ("Point name\tX\tY").
     const auto fields = split(line, ' ');
     const bool numbers = std::all_of(fields.begin(), fields.end(),
-                                     [](const std::string& f) { return looks_numeric_text(f); });
+                                     [](std::string_view f) { return looks_numeric_text(f); });
     const auto tab_fields = split(line, '\t');
     const bool inner_blank =
         std::any_of(tab_fields.begin(), tab_fields.end(),
-                    [](const std::string& f) { return f.find(' ') != std::string::npos; });
+                    [](std::string_view f) { return f.find(' ') != std::string_view::npos; });
     return numbers && inner_blank ? ' ' : '\t';
   }
   if (line.find(',') != std::string_view::npos) return ',';
@@ -80,7 +101,7 @@ bool read_double(std::string_view s, bool comma, double& value) {
   s = trim(s);
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return false;
-  std::array<char, 64> buf{};
+  std::array<char, 64> buf;  // only for a decimal comma
   if (comma) {
     if (s.size() >= buf.size() || s.find('.') != std::string_view::npos) return false;
     std::copy(s.begin(), s.end(), buf.begin());
@@ -117,71 +138,118 @@ std::string lower(std::string s) {
 
 }  // namespace
 
-bool looks_numeric(const std::string& text, const TextFormat& format) {
+bool looks_numeric(std::string_view text, const TextFormat& format) {
   double v = 0;
   return read_double(text, uses_comma(text, format), v);
 }
 
-double parse_number(const std::string& text, const TextFormat& format, const std::string& file,
+double parse_number(std::string_view text, const TextFormat& format, const std::string& file,
                     std::size_t line, const std::string& field) {
   double v = 0;
   if (trim(text).empty()) throw InputError(file, line, field, "empty, expected a number");
   if (!read_double(text, uses_comma(text, format), v))
-    throw InputError(file, line, field, "'" + text + "' is not a number");
+    throw InputError(file, line, field, "'" + std::string(text) + "' is not a number");
   if (!std::isfinite(v)) {
-    if (!detail::spells_nonfinite(text))
-      throw InputError(file, line, field, "'" + text + "' is out of the range of a double");
-    throw InputError(file, line, field, "'" + text + "' is not a finite number");
+    if (!detail::spells_nonfinite(std::string(text)))
+      throw InputError(file, line, field,
+                       "'" + std::string(text) + "' is out of the range of a double");
+    throw InputError(file, line, field, "'" + std::string(text) + "' is not a finite number");
   }
   return v;
 }
 
-TextTable read_text_table(const std::string& path, const TextFormat& format_in) {
-  std::ifstream in(path, std::ios::binary);
+TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
+                         const TextRowVisitor& visit) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
-  TextTable table;
-  table.source = path;
+  TextScan scan;
+  scan.source = path;
   TextFormat format = format_in;
-  std::string raw;
   std::size_t line_no = 0;
   bool first = true;
-  while (std::getline(in, raw)) {
+  std::vector<std::string_view> fields;
+  const auto one_line = [&](std::string_view line) {
     ++line_no;
-    std::string_view line(raw);
     if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    for (const char c : line)
+    std::size_t quotes = 0;
+    for (const char c : line) {
       if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
         throw InputError(path, line_no, "",
                          "holds a binary byte (" +
                              std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
                              "): not a text file");
+      quotes += c == '"';
+    }
     const std::string_view t = trim(line);
-    if (t.empty() || t.front() == '#') continue;
-    if (std::count(t.begin(), t.end(), '"') % 2 != 0)
+    if (t.empty() || t.front() == '#') return;
+    if (quotes % 2 != 0)
       throw InputError(path, line_no, "",
                        "a quote (\") is not closed; fields in quotes end with a quote");
     if (first) {
       if (format.delimiter == 0) format.delimiter = detect_delimiter(t);
-      table.delimiter = format.delimiter;
+      scan.delimiter = format.delimiter;
     }
-    std::vector<std::string> fields = split(t, format.delimiter);
+    split_into(t, format.delimiter, fields, quotes > 0);
     if (first) {
       first = false;
       bool header = format.header == HeaderMode::Yes;
       if (format.header == HeaderMode::Auto)
         header = std::none_of(fields.begin(), fields.end(),
-                              [&](const std::string& f) { return looks_numeric(f, format); });
+                              [&](std::string_view f) { return looks_numeric(f, format); });
       if (header) {
-        table.header = std::move(fields);
-        continue;
+        scan.header.assign(fields.begin(), fields.end());
+        return;
       }
     }
-    table.rows.push_back({line_no, std::move(fields)});
+    visit(scan, line_no, fields);
+    ++scan.rows;
+  };
+  // Blocks of 1 MiB; a line that runs over a block's end is carried into the next.
+  constexpr std::size_t kBlock = std::size_t{1} << 20;
+  std::string buf;
+  std::size_t begin = 0;   // the unread part of buf starts here
+  std::size_t search = 0;  // and holds no newline before here
+  bool eof = false;
+  while (!eof) {
+    buf.erase(0, begin);
+    search -= begin;
+    begin = 0;
+    const std::size_t have = buf.size();
+    buf.resize(have + kBlock);
+    const std::size_t got = std::fread(buf.data() + have, 1, kBlock, in.get());
+    buf.resize(have + got);
+    if (got < kBlock) {
+      if (std::ferror(in.get())) throw InputError(path, line_no, "", "read error");
+      eof = true;
+    }
+    for (;;) {
+      const void* nl = std::memchr(buf.data() + search, '\n', buf.size() - search);
+      if (!nl) {
+        search = buf.size();
+        break;
+      }
+      const auto end = static_cast<std::size_t>(static_cast<const char*>(nl) - buf.data());
+      one_line(std::string_view(buf.data() + begin, end - begin));
+      begin = search = end + 1;
+    }
   }
-  if (in.bad()) throw InputError(path, line_no, "", "read error");
-  if (table.rows.empty())
+  if (begin < buf.size()) one_line(std::string_view(buf.data() + begin, buf.size() - begin));
+  if (scan.rows == 0)
     throw InputError(path, 0, "", line_no == 0 ? "the file is empty" : "the file has no data rows");
+  return scan;
+}
+
+TextTable read_text_table(const std::string& path, const TextFormat& format) {
+  TextTable table;
+  const TextScan scan = scan_text_table(
+      path, format,
+      [&](const TextScan&, std::size_t line, const std::vector<std::string_view>& fields) {
+        table.rows.push_back({line, std::vector<std::string>(fields.begin(), fields.end())});
+      });
+  table.source = scan.source;
+  table.delimiter = scan.delimiter;
+  table.header = scan.header;
   return table;
 }
 

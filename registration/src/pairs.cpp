@@ -1,9 +1,9 @@
 #include "coreg/registration/pairs.hpp"
 
 #include <algorithm>
-#include <unordered_map>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/id_index.hpp"
 
 namespace coreg {
 namespace {
@@ -39,22 +39,20 @@ Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, boo
       throw InputError((s == &source ? source_flag : target_flag) + " " + s->source +
                        ": has no id column, so points cannot be paired by id; name it with "
                        "--id-column, or pair by file order with --pair-by order");
-  std::unordered_map<std::string, std::size_t> in_target;
-  in_target.reserve(target.size());
-  for (std::size_t j = 0; j < target.size(); ++j) in_target.emplace(target.ids[j], j);
+  const IdIndex in_target(target.ids);
   std::vector<std::size_t> si;
   std::vector<std::size_t> ti;
   std::vector<std::string> only_source;
   std::vector<bool> used(target.size(), false);
   for (std::size_t i = 0; i < source.size(); ++i) {
-    const auto it = in_target.find(source.ids[i]);
-    if (it == in_target.end()) {
+    const std::size_t j = in_target.find(source.ids[i]);
+    if (j == IdIndex::npos) {
       only_source.push_back(source.ids[i]);
       continue;
     }
     si.push_back(i);
-    ti.push_back(it->second);
-    used[it->second] = true;
+    ti.push_back(j);
+    used[j] = true;
   }
   std::vector<std::string> only_target;
   for (std::size_t j = 0; j < target.size(); ++j)
@@ -72,6 +70,7 @@ Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, boo
     report->only_in_source = only_source;
     report->only_in_target = only_target;
   }
+  p.ids.reserve(si.size());
   p.source.resize(3, static_cast<Eigen::Index>(si.size()));
   p.target.resize(3, static_cast<Eigen::Index>(si.size()));
   for (std::size_t k = 0; k < si.size(); ++k) {

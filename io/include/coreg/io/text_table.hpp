@@ -2,7 +2,9 @@
 // Delimited text as tracker software and scripts write it: CSV, TSV, ';' with decimal commas,
 // whitespace-separated columns; an optional header row; '#' comment lines; CRLF line ends.
 #include <cstddef>
+#include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace coreg {
@@ -35,13 +37,31 @@ struct TextTable {
 /// Reads a whole table. Throws InputError for an unreadable or empty file.
 TextTable read_text_table(const std::string& path, const TextFormat& format);
 
+/// What scan_text_table has found before the first data row: the file, its delimiter and its
+/// header (empty when it has none); `rows` counts the rows passed on so far.
+struct TextScan {
+  std::string source;
+  char delimiter = ',';
+  std::vector<std::string> header;
+  std::size_t rows = 0;
+};
+/// One data row: its 1-based line and its fields, trimmed and unquoted, as views that are valid
+/// only during the call (no allocation a row).
+using TextRowVisitor =
+    std::function<void(const TextScan&, std::size_t line, const std::vector<std::string_view>&)>;
+
+/// read_text_table without the table: the same rows, checks and messages, each row handed to
+/// `visit` as it is read, the file read in blocks (memory does not grow with its size).
+TextScan scan_text_table(const std::string& path, const TextFormat& format,
+                         const TextRowVisitor& visit);
+
 /// Parses one field as a finite number. Throws InputError naming file, line and field for text
 /// that is not a number, for NaN and for infinities.
-double parse_number(const std::string& text, const TextFormat& format, const std::string& file,
+double parse_number(std::string_view text, const TextFormat& format, const std::string& file,
                     std::size_t line, const std::string& field);
 
 /// True when the text is a number (finite or not) in the given format.
-bool looks_numeric(const std::string& text, const TextFormat& format);
+bool looks_numeric(std::string_view text, const TextFormat& format);
 
 /// A column given by the user: a header name (case-insensitive) or a 1-based index.
 /// Returns the 0-based index or throws InputError listing the header.
