@@ -20,6 +20,7 @@ struct CompensateOptions {
   BaseOptions bases;
   MethodOptions method;
   std::string json, per_point;
+  bool no_json_points = false;
 };
 
 int run(const CompensateOptions& o) {
@@ -69,7 +70,8 @@ int run(const CompensateOptions& o) {
                  "poorly determined\n";
   if (!o.json.empty()) {
     nlohmann::json j = compensation_to_json(r, pairs, es);
-    j["points"] = points_to_json(pairs, r.e_before, &r.e_after, &r.fit.inlier);
+    if (!o.no_json_points)
+      j["points"] = points_to_json(pairs, r.e_before, &r.e_after, &r.fit.inlier);
     j["tool_file"] = o.tool;
     j["workpiece_file"] = o.workpiece;
     j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},
@@ -115,6 +117,10 @@ Runner add_compensate(CLI::App& app) {
          "--json", o->json,
          "write the result (T_C, B_T_T_B_W_corrected, before, after, rejected, ...) as JSON "
          "to this file ('-': stdout, the tables go to stderr)")
+      ->group("Outputs");
+  cmd->add_flag("--no-json-points", o->no_json_points,
+                "leave the per-pair array (\"points\") out of --json: about 360 bytes a pair, "
+                "360 MB for a million; map and report need it (or read --per-point)")
       ->group("Outputs");
   cmd->add_option("--per-point", o->per_point,
                   "write per pair: id, e before, e after (mm) and inlier (1/0) to this CSV file")

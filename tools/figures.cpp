@@ -18,7 +18,7 @@ PointResults read_point_results(const std::string& path) {
   if (!r.json.is_object() || !r.json.contains("points") || !r.json["points"].is_array())
     throw InputError(path, 0, "points",
                      "missing: expected the JSON of coreg analyze --json (two robots) or coreg "
-                     "compensate --json, version 0.1.0 or later");
+                     "compensate --json (without --no-json-points), version 0.1.0 or later");
   const auto& pts = r.json["points"];
   const auto n = static_cast<Eigen::Index>(pts.size());
   if (n == 0) throw InputError(path, 0, "points", "empty");
