@@ -54,7 +54,9 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search sample_consens
 # compiled as PCL's was.
 list(APPEND PCL_DEFINITIONS -DEIGEN_HAS_CXX17_OVERALIGN=0)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
-find_package(ZLIB REQUIRED)
+# PNG files are written with libpng itself: OpenCV's imgcodecs would load about 140 shared
+# libraries (GDAL, HEIF, DICOM, ...) into every coreg run, 0.1 s and 40 MB before main().
+find_package(PNG REQUIRED)
 # Header-only k-d tree of coreg's nearest-neighbour search (registration/src/nearest.cpp).
 find_package(nanoflann 1.4 REQUIRED)
 

@@ -3,10 +3,10 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libpcl-dev libflann-dev libnanoflann-dev
+  libeigen3-dev libpcl-dev libflann-dev libnanoflann-dev liblzf-dev
   libcli11-dev nlohmann-json3-dev libfast-float-dev
   libgtest-dev libgmock-dev
-  libopencv-dev libopencv-contrib-dev fonts-dejavu-core zlib1g-dev  # figures: OpenCV, freetype text
+  libopencv-dev libopencv-contrib-dev fonts-dejavu-core libpng-dev  # figures: OpenCV, freetype text, libpng
   mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI
   clang libclang-rt-14-dev llvm  # libFuzzer and the sanitizers' runtimes (scripts/run-fuzz.sh)
 )

@@ -9,6 +9,7 @@
 #include <map>
 #include <random>
 
+#include "../io/src/pcd_header.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
 #include "coreg/io/output_file.hpp"
@@ -208,6 +209,32 @@ TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
       EXPECT_EQ(index.find(id), it == first.end() ? IdIndex::npos : it->second) << id;
     }
   }
+}
+
+// coreg writes its binary PCD header itself (coreg_io does not link PCL); byte for byte PCL's.
+TEST(PcdHeader, IsPclsOwn) {
+  for (const bool normals : {false, true})
+    for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{4294967295u}}) {
+      pcl::PCLPointCloud2 cloud;
+      for (const char* name : {"x", "y", "z", "normal_x", "normal_y", "normal_z"}) {
+        if (!normals && cloud.fields.size() == 3) break;
+        pcl::PCLPointField f;
+        f.name = name;
+        f.offset = static_cast<pcl::uindex_t>(8 * cloud.fields.size());
+        f.datatype = pcl::PCLPointField::FLOAT64;
+        f.count = 1;
+        cloud.fields.push_back(f);
+      }
+      cloud.width = static_cast<pcl::uindex_t>(n);
+      cloud.height = 1;
+      cloud.point_step = static_cast<pcl::uindex_t>(8 * cloud.fields.size());
+      cloud.row_step = static_cast<pcl::uindex_t>(cloud.point_step * n);
+      cloud.is_dense = true;
+      const std::string pcl = pcl::PCDWriter().generateHeaderBinary(
+                                  cloud, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity()) +
+                              "DATA binary\n";
+      EXPECT_EQ(detail::pcd_header_double(n, normals), pcl) << n << " " << normals;
+    }
 }
 
 TEST(Pose, AnglesFollowConventions) {

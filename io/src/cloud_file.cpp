@@ -1,7 +1,7 @@
 #include "cloud_file.hpp"
 
 #include <fast_float/fast_float.h>
-#include <pcl/io/lzf.h>
+#include <lzf.h>
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -516,7 +516,7 @@ CloudFile read_pcd(const std::string& path) {
                        "a compressed block of " + str(packed) + " bytes cannot unpack to " +
                            str(unpacked) + " (LZF expands at most 88 times)");
     inflated.resize(unpacked);
-    const unsigned got = pcl::lzfDecompress(bytes + 8, packed, inflated.data(), unpacked);
+    const unsigned got = lzf_decompress(bytes + 8, packed, inflated.data(), unpacked);
     if (got != unpacked)
       throw InputError(path, data_line, "DATA",
                        "the compressed data is corrupt (LZF gave " + std::to_string(got) + " of " +

@@ -13,7 +13,7 @@
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
 #include "coreg/io/output_file.hpp"
-#include "pcl_reader.hpp"
+#include "pcd_header.hpp"
 
 namespace coreg {
 namespace {

@@ -1,11 +1,11 @@
 #include "canvas.hpp"
 
-#include <zlib.h>
+#include <png.h>
 
 #include <cmath>
+#include <csetjmp>
 #include <cstdio>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "coreg/io/error.hpp"
@@ -21,8 +21,30 @@ int ipx(double v) {
   return static_cast<int>(std::lround(v));
 }
 
-void put_u32(std::string& s, std::uint32_t v) {
-  for (int k = 3; k >= 0; --k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+void append_png(png_structp png, png_bytep data, png_size_t n) {
+  static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), n);
+}
+
+// An 8-bit RGB PNG of the BGR rows (libpng), with a pHYs chunk of `ppm` pixels a metre. Only
+// plain locals here: libpng reports errors by longjmp.
+bool encode_png(png_bytepp rows, std::uint32_t width, std::uint32_t height, std::uint32_t ppm,
+                std::string* out) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  if (!png) return false;
+  png_infop info = png_create_info_struct(png);
+  if (!info || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return false;
+  }
+  png_set_write_fn(png, out, append_png, nullptr);
+  png_set_IHDR(png, info, width, height, 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_pHYs(png, info, ppm, ppm, PNG_RESOLUTION_METER);
+  png_set_compression_level(png, 6);
+  png_set_rows(png, info, rows);
+  png_write_png(png, info, PNG_TRANSFORM_BGR, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return true;
 }
 
 }  // namespace
@@ -113,21 +135,14 @@ void Canvas::set(int x, int y, const Rgb& c) {
 }
 
 void Canvas::save(const std::string& path) const {
-  std::vector<unsigned char> png;
-  if (!cv::imencode(".png", img_, png)) throw InputError(path + ": PNG encoding failed");
-  // pHYs after IHDR (8-byte signature + 25-byte IHDR chunk): pixels per metre, unit 1.
+  std::vector<png_bytep> rows(static_cast<std::size_t>(img_.rows));
+  for (int y = 0; y < img_.rows; ++y)
+    rows[static_cast<std::size_t>(y)] = const_cast<png_bytep>(img_.ptr<png_byte>(y));  // read only
+  std::string out;
   const auto ppm = static_cast<std::uint32_t>(std::lround(dpi_ / 0.0254));
-  std::string chunk;
-  put_u32(chunk, 9);
-  std::string body = "pHYs";
-  put_u32(body, ppm);
-  put_u32(body, ppm);
-  body.push_back('\1');
-  chunk += body;
-  put_u32(chunk, static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(body.data()),
-                                                  static_cast<uInt>(body.size()))));
-  std::string out(png.begin(), png.end());
-  out.insert(33, chunk);
+  if (!encode_png(rows.data(), static_cast<std::uint32_t>(img_.cols),
+                  static_cast<std::uint32_t>(img_.rows), ppm, &out))
+    throw InputError(path + ": PNG encoding failed");
   write_file_atomic(path, [&](std::ostream& f) {
     f.write(out.data(), static_cast<std::streamsize>(out.size()));
   });
