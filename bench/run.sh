@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# coreg's registration against stock PCL (same process) and Open3D (python3-open3d, when
-# installed), in one run on this machine: the bunny pair with PCL's own test parameters and the
-# Kinect frame pair (about 271,500 points each, 30 iterations, 0.05 m, point to point). Builds
-# the bench into build/ (or $COREG_BUILD_DIR) first. Needs ../shared/datasets/pcl.
+# coreg against its peers, in one run on this machine, each line with both times, their ratio
+# and how far the results differ:
+#  1. registration: coreg's ICP against stock PCL (same process) and Open3D (python3-open3d,
+#     when installed) on the bunny pair with PCL's own test parameters and on the Kinect frame
+#     pair (about 271,500 points each, 30 iterations, 0.05 m, point to point), and the
+#     `coreg register` command end to end on the Kinect pair;
+#  2. paired estimation on 1e6 pairs: coreg's kabsch against PCL's SVD estimator, Eigen::umeyama
+#     and the memory-bound limit; reading 1e6 points of text against PCL's ASCII PCD reader;
+#  3. `coreg compensate` end to end on 1e6 pairs from CSV against a numpy script, peak memory.
+# Builds the bench into build/ (or $COREG_BUILD_DIR) first. Needs ../shared/datasets/pcl.
+# COREG_BENCH_PAIRS (1000000) sets the size of parts 2 and 3.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${COREG_BUILD_DIR:-$root/build}
@@ -12,7 +19,10 @@ if [ ! -d "$data" ]; then
   exit 2
 fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOREG_BUILD_TESTS=ON >/dev/null
-cmake --build "$build" --target register_vs_pcl coreg >/dev/null
+cmake --build "$build" --target register_vs_pcl paired_and_text coreg >/dev/null
+scratch=$(mktemp -d "${TMPDIR:-/tmp}/coreg-bench.XXXXXX")
+trap 'rm -rf "$scratch"' EXIT
+pairs=${COREG_BENCH_PAIRS:-1000000}
 py=${COREG_PYTHON:-/usr/bin/python3}  # Debian's, where apt-get puts python3-open3d
 have_open3d=0
 "$py" -c "import open3d, numpy" 2>/dev/null && have_open3d=1
@@ -37,6 +47,21 @@ PY
   fi
 }
 pair "$data/bun0.pcd" "$data/bun4.pcd" 50 0.05 1e-8 101
-pair "$data/kinect_frame_20121214T142255.814212.pcd" \
-  "$data/kinect_frame_20121214T142256.068683.pcd" 30 0.05 1e-8 3
+k1=$data/kinect_frame_20121214T142255.814212.pcd
+k2=$data/kinect_frame_20121214T142256.068683.pcd
+pair "$k1" "$k2" 30 0.05 1e-8 3
 [ "$have_open3d" = 1 ] || echo "(Open3D left out: apt-get install -y python3-open3d python3-numpy)"
+# The command a user runs, end to end (start-up, reading, registration, output).
+t0=$(date +%s.%N)
+"$build/tools/coreg" register "$k1" "$k2" --method icp --max-iterations 30 \
+  --max-correspondence-distance 0.05 --transformation-epsilon 1e-8 --json "$scratch/kinect.json" \
+  >/dev/null 2>&1
+t1=$(date +%s.%N)
+"$py" - "$scratch/kinect.json" "$t0" "$t1" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"  coreg register --method icp, the command end to end: {float(sys.argv[3]) - float(sys.argv[2]):.2f} s "
+      f"({j['termination']} after {j['iterations']} iterations, registration {j['runtime_s']:.2f} s)")
+PY
+"$build/bench/paired_and_text" "$pairs" 11 "$scratch"
+"$py" "$root/bench/compensate_vs_numpy.py" "$build/tools/coreg" "$pairs" 3 "$scratch"
