@@ -30,13 +30,19 @@ int run(const CompensateOptions& o) {
   check_output(o.per_point, inputs, "--per-point");
   const EstimationSettings es = o.method.read();
   const Frames frames = resolve_frames(o.bases.read(), true);
-  const PointSet tool = read_points(o.tool, o.format.for_file("tool"));
-  const PointSet work = read_points(o.workpiece, o.format.for_file("workpiece"));
   PairingReport unpaired;
-  Pairs pairs = pair_points(tool, work, o.pairing.by(), o.pairing.allow_unpaired, "--tool",
-                            "--workpiece", &unpaired);
-  pairs.source = frames.B_T_T_S * pairs.source;
-  pairs.target = frames.B_T_T_S * pairs.target;
+  Pairs pairs;
+  {
+    // The files' points live only until they are paired (a million pairs: 128 MB).
+    PointSet tool = read_points(o.tool, o.format.for_file("tool"));
+    PointSet work = read_points(o.workpiece, o.format.for_file("workpiece"));
+    pairs = pair_points(std::move(tool), std::move(work), o.pairing.by(), o.pairing.allow_unpaired,
+                        "--tool", "--workpiece", &unpaired);
+  }
+  if (frames.B_T_T_S.matrix() != Eigen::Matrix4d::Identity()) {  // --frame B_T: no copy
+    pairs.source = frames.B_T_T_S * pairs.source;
+    pairs.target = frames.B_T_T_S * pairs.target;
+  }
   for (const auto& id : unpaired.only_in_source)
     std::cerr << "skipped: " << id << " only in --tool\n";
   for (const auto& id : unpaired.only_in_target)

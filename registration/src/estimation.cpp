@@ -440,16 +440,21 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   auto fit_inliers = [&]() -> bool {
     const std::size_t k =
         static_cast<std::size_t>(std::count(res.inlier.begin(), res.inlier.end(), true));
-    const Eigen::Matrix3Xd si = select_columns(s, res.inlier);
-    const Eigen::Matrix3Xd ti = select_columns(t, res.inlier);
-    const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
-    if (!g.ok()) {
-      fit = Fit{};
-      fit.termination = k < 3 ? Termination::TooFewCorrespondences : Termination::Degenerate;
-      fit.detail = g.message;
-      return false;
+    if (k == n) {
+      // Every pair: checked above already, and no copy of a million pairs.
+      fit = fit_pairs(s, t, settings);
+    } else {
+      const Eigen::Matrix3Xd si = select_columns(s, res.inlier);
+      const Eigen::Matrix3Xd ti = select_columns(t, res.inlier);
+      const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
+      if (!g.ok()) {
+        fit = Fit{};
+        fit.termination = k < 3 ? Termination::TooFewCorrespondences : Termination::Degenerate;
+        fit.detail = g.message;
+        return false;
+      }
+      fit = fit_pairs(si, ti, settings);
     }
-    fit = fit_pairs(si, ti, settings);
     return fit.termination == Termination::Converged ||
            fit.termination == Termination::MaxIterations;
   };

@@ -16,22 +16,27 @@ std::string list_ids(const std::vector<std::string>& ids) {
   return s;
 }
 
-}  // namespace
-
-Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, bool allow_unpaired,
-                  const std::string& source_flag, const std::string& target_flag,
-                  PairingReport* report) {
+// `take_source`/`take_target`: the same sets, whose coordinates and ids may be moved into the
+// pairs (null: copied).
+Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& source,
+                const PointSet& target, PairBy by, bool allow_unpaired,
+                const std::string& source_flag, const std::string& target_flag,
+                PairingReport* report) {
   Pairs p;
   if (by == PairBy::Order) {
     if (source.size() != target.size())
       throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
                        " points, " + target_flag + " " + target.source + " has " +
                        std::to_string(target.size()) + "; pairing by order needs the same number");
-    p.source = source.xyz;
-    p.target = target.xyz;
-    p.ids.reserve(source.size());
-    for (std::size_t i = 0; i < source.size(); ++i)
-      p.ids.push_back(source.has_ids() ? source.ids[i] : std::to_string(i + 1));
+    if (take_source && take_source->has_ids()) {
+      p.ids = std::move(take_source->ids);
+    } else {
+      p.ids.reserve(source.size());
+      for (std::size_t i = 0; i < source.size(); ++i)
+        p.ids.push_back(source.has_ids() ? source.ids[i] : std::to_string(i + 1));
+    }
+    p.source = take_source ? std::move(take_source->xyz) : source.xyz;
+    p.target = take_target ? std::move(take_target->xyz) : target.xyz;
     return p;
   }
   for (const auto* s : {&source, &target})
@@ -70,15 +75,38 @@ Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, boo
     report->only_in_source = only_source;
     report->only_in_target = only_target;
   }
+  p.target.resize(3, static_cast<Eigen::Index>(si.size()));
+  for (std::size_t k = 0; k < si.size(); ++k)
+    p.target.col(static_cast<Eigen::Index>(k)) = target.xyz.col(static_cast<Eigen::Index>(ti[k]));
+  if (take_source && si.size() == source.size()) {
+    // Every source point paired, in its order: its coordinates and ids are the pairs'.
+    p.source = std::move(take_source->xyz);
+    p.ids = std::move(take_source->ids);
+    return p;
+  }
   p.ids.reserve(si.size());
   p.source.resize(3, static_cast<Eigen::Index>(si.size()));
-  p.target.resize(3, static_cast<Eigen::Index>(si.size()));
   for (std::size_t k = 0; k < si.size(); ++k) {
     p.source.col(static_cast<Eigen::Index>(k)) = source.xyz.col(static_cast<Eigen::Index>(si[k]));
-    p.target.col(static_cast<Eigen::Index>(k)) = target.xyz.col(static_cast<Eigen::Index>(ti[k]));
     p.ids.push_back(source.ids[si[k]]);
   }
   return p;
+}
+
+}  // namespace
+
+Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, bool allow_unpaired,
+                  const std::string& source_flag, const std::string& target_flag,
+                  PairingReport* report) {
+  return pair_impl(nullptr, nullptr, source, target, by, allow_unpaired, source_flag, target_flag,
+                   report);
+}
+
+Pairs pair_points(PointSet&& source, PointSet&& target, PairBy by, bool allow_unpaired,
+                  const std::string& source_flag, const std::string& target_flag,
+                  PairingReport* report) {
+  return pair_impl(&source, &target, source, target, by, allow_unpaired, source_flag, target_flag,
+                   report);
 }
 
 Eigen::Matrix3Xd select_columns(const Eigen::Matrix3Xd& m, const std::vector<bool>& keep) {

@@ -31,6 +31,12 @@ struct PairingReport {
 Pairs pair_points(const PointSet& source, const PointSet& target, PairBy by, bool allow_unpaired,
                   const std::string& source_flag, const std::string& target_flag,
                   PairingReport* report = nullptr);
+/// The same, taking the sets' coordinates and ids into the pairs instead of copying them where
+/// it can (by order; by id when every source point has a partner); the sets are left valid but
+/// unspecified.
+Pairs pair_points(PointSet&& source, PointSet&& target, PairBy by, bool allow_unpaired,
+                  const std::string& source_flag, const std::string& target_flag,
+                  PairingReport* report = nullptr);
 
 /// The columns of `m` whose flag in `keep` is set, in order.
 Eigen::Matrix3Xd select_columns(const Eigen::Matrix3Xd& m, const std::vector<bool>& keep);
