@@ -83,8 +83,9 @@ int main(int argc, char** argv) {
   const Eigen::Isometry3d T(Eigen::Translation3d(3.4, 2.3, 2.7) *
                             Eigen::AngleAxisd(0.004, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()));
   for (long i = 0; i < n; ++i) {
-    s.col(i) = Eigen::Vector3d(u(g), u(g), u(g)) + Eigen::Vector3d(2000, 0, 0);
-    t.col(i) = T * s.col(i) + Eigen::Vector3d(e(g), e(g), e(g));
+    for (int k = 0; k < 3; ++k) s(k, i) = u(g) + (k == 0 ? 2000 : 0);  // x, y, z in turn
+    t.col(i) = T * s.col(i);
+    for (int k = 0; k < 3; ++k) t(k, i) += e(g);
   }
 
   // --- paired estimation ---

@@ -13,7 +13,6 @@ namespace coreg {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
 constexpr double kGravity = 9.80665;  // m/s^2
 /// RP = mean + 3 sd of the distance of an isotropic 3-D Gaussian (per-axis sd s) to its mean:
 /// the distance is Maxwell distributed, mean 2 s sqrt(2/pi), sd s sqrt(3 - 8/pi).
@@ -116,7 +115,7 @@ TrueRobot make_true_robot(const CellRobot& nominal, const Eigen::Isometry3d& S_T
     row.d_mm += t.dh_deltas[i][2];
     row.theta0_deg += t.dh_deltas[i][3];
   }
-  const Eigen::Vector3d drawn(rng.normal(), rng.normal(), rng.normal());
+  const Eigen::Vector3d drawn = rng.normal3();
   t.reflector_offset_mm = s.has_reflector_offset
                               ? s.reflector_offset_mm
                               : Eigen::Vector3d(s.reflector_offset_sigma_mm * drawn);
@@ -143,9 +142,16 @@ double Rng::normal() {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
 }
 
+Eigen::Vector3d Rng::normal3() {
+  const double z = normal();
+  const double y = normal();
+  const double x = normal();
+  return {x, y, z};
+}
+
 Eigen::Vector3d Rng::unit() {
   Eigen::Vector3d v = Eigen::Vector3d::Zero();
-  while (v.norm() < 1e-6) v = Eigen::Vector3d(normal(), normal(), normal());
+  while (v.norm() < 1e-6) v = normal3();
   return v.normalized();
 }
 
@@ -259,8 +265,8 @@ Measurement measure(const TrueCell& t, const std::vector<std::string>& ids,
       const RobotSimulation& s = t.spec.robot(role);
       const Joints& q = role == Role::Tool ? tool_q[k] : workpiece_q[k];
       const Eigen::Vector3d p = true_reflector(r, s, q);
-      const Eigen::Vector3d scatter(rng.normal(), rng.normal(), rng.normal());
-      const Eigen::Vector3d noise(rng.normal(), rng.normal(), rng.normal());
+      const Eigen::Vector3d scatter = rng.normal3();
+      const Eigen::Vector3d noise = rng.normal3();
       // Repeatability is the robot's, in its base frame; the tracker's noise is in S.
       const Eigen::Vector3d measured =
           p + r.S_T_B.linear() * (s.repeatability_mm / kRpPerSigma * scatter) + sd_tracker * noise;
@@ -323,8 +329,8 @@ Eigen::Matrix3Xd measure_sweep(const TrueCell& t, Role role, const SweepSpec& sw
     const Eigen::Vector3d p =
         sw.link == 0 ? Eigen::Vector3d((forward_kinematics(r.model, ql) * r.F_T_R).translation())
                      : Eigen::Vector3d(link_frame(r.model, ql, sw.link) * sw.local);
-    const Eigen::Vector3d scatter(rng.normal(), rng.normal(), rng.normal());
-    const Eigen::Vector3d noise(rng.normal(), rng.normal(), rng.normal());
+    const Eigen::Vector3d scatter = rng.normal3();
+    const Eigen::Vector3d noise = rng.normal3();
     out.col(static_cast<Eigen::Index>(i)) =
         r.S_T_B * p + r.S_T_B.linear() * (s.repeatability_mm / kRpPerSigma * scatter) +
         t.spec.tracker_noise_mm * noise;

@@ -32,10 +32,15 @@ inline Eigen::Vector3d random_unit(std::mt19937_64& g) {
 inline Eigen::Isometry3d random_transform(std::mt19937_64& g, double max_angle_deg,
                                           double max_translation) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(uniform(g, 0, max_angle_deg) * kPi / 180, random_unit(g))
-                   .toRotationMatrix();
-  T.translation() =
-      Eigen::Vector3d(uniform(g, -1, 1), uniform(g, -1, 1), uniform(g, -1, 1)) * max_translation;
+  // Axis, then angle; translation z, y, x: one order on every compiler (the order GCC gave the
+  // one-expression forms, whose arguments C++ may evaluate in any order).
+  const Eigen::Vector3d axis = random_unit(g);
+  const double angle = uniform(g, 0, max_angle_deg) * kPi / 180;
+  T.linear() = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  const double z = uniform(g, -1, 1);
+  const double y = uniform(g, -1, 1);
+  const double x = uniform(g, -1, 1);
+  T.translation() = Eigen::Vector3d(x, y, z) * max_translation;
   return T;
 }
 

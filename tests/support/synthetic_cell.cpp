@@ -31,7 +31,10 @@ struct Rng {
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
   }
   Eigen::Vector3d unit() {
-    Eigen::Vector3d v(normal(), normal(), normal());
+    const double z = normal();  // z, y, x: one order on every compiler (GCC's before)
+    const double y = normal();
+    const double x = normal();
+    Eigen::Vector3d v(x, y, z);
     return v.normalized();
   }
 };

@@ -92,6 +92,10 @@ class Rng {
   double uniform();  ///< [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   double normal();  ///< standard normal (Box-Muller)
+  /// Three standard normals, drawn z first, then y, then x: a fixed order on every compiler (the
+  /// order GCC gave `Vector3d(normal(), normal(), normal())`, whose arguments C++ may evaluate in
+  /// any order, when the shipped datasets were written).
+  Eigen::Vector3d normal3();
   Eigen::Vector3d unit();
 
  private:
