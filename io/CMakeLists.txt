@@ -6,3 +6,6 @@ coreg_library(io SOURCES src/pose.cpp src/json_fields.cpp src/text_table.cpp src
 find_package(liblzf REQUIRED)
 target_link_libraries(coreg_io PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE FastFloat::fast_float liblzf::liblzf)
+# The scanner's per-byte loop (control bytes, quotes) vectorises at -O3 (GCC 12's -O2 leaves it
+# scalar: about 400 instructions a CSV row).
+set_source_files_properties(src/text_table.cpp PROPERTIES COMPILE_OPTIONS -O3)

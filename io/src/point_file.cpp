@@ -1,9 +1,11 @@
 #include "coreg/io/point_file.hpp"
 
+#include <fast_float/fast_float.h>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -177,7 +179,11 @@ std::size_t count_lines(const std::string& path) {
   std::size_t lines = 1;
   for (;;) {
     const std::size_t got = std::fread(buf.data(), 1, buf.size(), in.get());
-    lines += static_cast<std::size_t>(std::count(buf.data(), buf.data() + got, '\n'));
+    for (const char* p = buf.data();
+         (p = static_cast<const char*>(
+              std::memchr(p, '\n', static_cast<std::size_t>(buf.data() + got - p))));
+         ++p)
+      ++lines;
     if (got < buf.size()) break;
   }
   return lines;
@@ -193,6 +199,8 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
   ps.lines.reserve(capacity);
   std::optional<Layout> L;
   TextFormat fmt = o.text;
+  // Fields are trimmed already; with a forced decimal comma every number goes to parse_number.
+  const bool plain = o.text.decimal != Decimal::Comma;
   Eigen::Index n = 0;
   const TextScan scan = scan_text_table(
       path, o.text,
@@ -221,8 +229,13 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           ps.xyz.conservativeResize(3, 2 * n + 1);
         for (std::size_t k = 0; k < 3; ++k) {
           const std::string_view f = field_at(path, line, fields, L->xyz[k], L->names[k]);
-          ps.xyz(static_cast<Eigen::Index>(k), n) = to_mm(
-              parse_number(f, fmt, path, line, L->names[k]), o.unit_to_mm, path, line, L->names[k]);
+          // A plain finite number in the C locale is read at once; anything else (a decimal
+          // comma, a '+', an error to report) goes the long way round.
+          double v = 0;
+          const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), v);
+          if (!(plain && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v)))
+            v = parse_number(f, fmt, path, line, L->names[k]);
+          ps.xyz(static_cast<Eigen::Index>(k), n) = to_mm(v, o.unit_to_mm, path, line, L->names[k]);
         }
         ++n;
         if (L->id) {

@@ -172,15 +172,21 @@ TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
     ++line_no;
     if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    std::size_t quotes = 0;
+    // One branch-free pass (the compiler vectorises it); the byte is looked for only if any.
+    unsigned control = 0, quotes = 0;
     for (const char c : line) {
-      if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
-        throw InputError(path, line_no, "",
-                         "holds a binary byte (" +
-                             std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
-                             "): not a text file");
-      quotes += c == '"';
+      const auto u = static_cast<unsigned char>(c);
+      control |= static_cast<unsigned>(u < 0x20) & static_cast<unsigned>(u != '\t');
+      quotes += static_cast<unsigned>(u == '"');
     }
+    if (control)
+      for (const char c : line)
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+          throw InputError(
+              path, line_no, "",
+              "holds a binary byte (" +
+                  std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
+                  "): not a text file");
     const std::string_view t = trim(line);
     if (t.empty() || t.front() == '#') return;
     if (quotes % 2 != 0)
