@@ -9,5 +9,7 @@ target_include_directories(coreg_registration SYSTEM PRIVATE
 target_compile_definitions(coreg_registration PRIVATE ${PCL_DEFINITIONS})
 # PCL's NDT, GICP and Eigen's SVD, instantiated here, trip GCC 12's flow warnings at -O2
 # (false positives inside the library headers).
-set_source_files_properties(src/cloud.cpp PROPERTIES COMPILE_OPTIONS
-                            "-Wno-use-after-free;-Wno-maybe-uninitialized;-Wno-array-bounds")
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/cloud.cpp PROPERTIES COMPILE_OPTIONS
+                              "-Wno-use-after-free;-Wno-maybe-uninitialized;-Wno-array-bounds")
+endif()

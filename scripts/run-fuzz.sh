@@ -1,18 +1,17 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (fuzz/, clang with ASan and UBSan) into build-fuzz/ (or
-# $COREG_FUZZ_BUILD_DIR) and runs each for $COREG_FUZZ_SECONDS (60) seconds, two at a time, on a
-# scratch copy of its seed corpus (tests/fuzz-corpus/<target>/). Prints one line per target and
-# exits non-zero when any target found a crash, a leak, a timeout or an out-of-memory.
-# Arguments: the targets to run (default: all).
+# Builds the libFuzzer targets (fuzz/, in the sanitized clang tree of scripts/sanitized-build.sh:
+# build-fuzz/, or $COREG_FUZZ_BUILD_DIR) and runs each for $COREG_FUZZ_SECONDS (60) seconds, two
+# at a time, on a scratch copy of its seed corpus (tests/fuzz-corpus/<target>/). Prints one line
+# per target and exits non-zero when any target found a crash, a leak, a timeout or an
+# out-of-memory. Arguments: the targets to run (default: all).
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-build=${COREG_FUZZ_BUILD_DIR:-$root/build-fuzz}
+source "$(dirname "$0")/sanitized-build.sh"
+root=$sanitized_root
+build=$sanitized_dir
 seconds=${COREG_FUZZ_SECONDS:-60}
 parallel=${COREG_FUZZ_JOBS:-2}
 
-CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCOREG_FUZZ=ON -DCOREG_BUILD_TESTS=OFF
-cmake --build "$build" --target coreg_fuzz --parallel "$(nproc)"
+sanitized_build coreg_fuzz
 
 # fuzz/CMakeLists.txt writes one line per target: name, binary, dictionary (or "-"), tab-separated.
 declare -A binary dict
