@@ -157,7 +157,7 @@ TEST_F(Files, PcdInEveryEncodingAndPly) {
   EXPECT_EQ(error_of(empty), empty + ": the file is empty");
 }
 
-// The scanner reads in 1 MiB blocks: rows that straddle a block's end, a line longer than a
+// The scanner reads in 64 KiB blocks: rows that straddle a block's end, a line longer than a
 // block and a last line without a newline come out as a plain split of the whole text gives them.
 TEST_F(Files, RowsAcrossReadBlocksAreWhole) {
   std::string text = "id,x,y,z\n";

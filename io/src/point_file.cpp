@@ -16,6 +16,7 @@
 #include "coreg/io/id_index.hpp"
 #include "coreg/io/output_file.hpp"
 #include "pcd_header.hpp"
+#include "read_block.hpp"
 
 namespace coreg {
 namespace {
@@ -175,7 +176,7 @@ const std::string& field_at(const TextTable& table, const TextRow& row, std::siz
 std::size_t count_lines(const std::string& path) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
-  std::vector<char> buf(std::size_t{1} << 20);
+  std::vector<char> buf(detail::read_block(in.get()));
   std::size_t lines = 1;
   for (;;) {
     const std::size_t got = std::fread(buf.data(), 1, buf.size(), in.get());

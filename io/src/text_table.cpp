@@ -12,6 +12,7 @@
 
 #include "coreg/io/error.hpp"
 #include "number.hpp"
+#include "read_block.hpp"
 
 namespace coreg {
 namespace {
@@ -211,8 +212,10 @@ TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
     visit(scan, line_no, fields);
     ++scan.rows;
   };
-  // Blocks of 1 MiB; a line that runs over a block's end is carried into the next.
-  constexpr std::size_t kBlock = std::size_t{1} << 20;
+  // Blocks of 64 KiB, or one block of the file's size when it is smaller (a small file, as a
+  // fuzzer makes a million of, costs no big buffer); a line that runs over a block's end is
+  // carried into the next.
+  const std::size_t block = detail::read_block(in.get());
   std::string buf;
   std::size_t begin = 0;   // the unread part of buf starts here
   std::size_t search = 0;  // and holds no newline before here
@@ -222,10 +225,10 @@ TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
     search -= begin;
     begin = 0;
     const std::size_t have = buf.size();
-    buf.resize(have + kBlock);
-    const std::size_t got = std::fread(buf.data() + have, 1, kBlock, in.get());
+    buf.resize(have + block);
+    const std::size_t got = std::fread(buf.data() + have, 1, block, in.get());
     buf.resize(have + got);
-    if (got < kBlock) {
+    if (got < block) {
       if (std::ferror(in.get())) throw InputError(path, line_no, "", "read error");
       eof = true;
     }
