@@ -5,6 +5,7 @@
 
 #include "coreg/registration/estimation.hpp"
 #include "moments.hpp"
+#include "nearest.hpp"
 
 namespace coreg {
 
@@ -35,15 +36,12 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
     part[k] = m;
   };
   // Threads only pay off once the pairs no longer fit in the cache.
-  const std::size_t workers =
-      n < (std::size_t{1} << 17) ? 1 : std::min(blocks, static_cast<std::size_t>(threads));
-  const auto work = [&](std::size_t w) {
-    for (std::size_t k = blocks * w / workers; k < blocks * (w + 1) / workers; ++k) sum_block(k);
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t w = 1; w < workers; ++w) pool.emplace_back(work, w);
-  work(0);
-  for (auto& th : pool) th.join();
+  detail::parallel_blocks(
+      blocks, n < (std::size_t{1} << 17) ? 1 : threads,
+      [&](std::size_t b, std::size_t e) {
+        for (std::size_t k = b; k < e; ++k) sum_block(k);
+      },
+      1);
   detail::PairMoments all;
   for (const auto& m : part) all.merge(m);
   return all.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));

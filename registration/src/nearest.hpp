@@ -53,11 +53,11 @@ class NearestIndex {
 };
 
 // Runs body(begin, end) over [0, n) split into `threads` contiguous blocks, one a thread (one
-// block in all below 4096 items, where starting threads costs more than it saves).
+// block in all below `min_items` items, where starting threads costs more than it saves).
 template <typename Body>
-void parallel_blocks(std::size_t n, int threads, const Body& body) {
+void parallel_blocks(std::size_t n, int threads, const Body& body, std::size_t min_items = 4096) {
   const auto t = static_cast<std::size_t>(std::max(1, threads));
-  if (t == 1 || n < 4096) {
+  if (t == 1 || n < min_items) {
     body(std::size_t{0}, n);
     return;
   }
