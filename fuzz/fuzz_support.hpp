@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <set>
 #include <string>
+#include <string_view>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/point_file.hpp"
@@ -110,7 +111,7 @@ inline TextFormat text_format(std::uint8_t b) {
 
 /// Line numbers (or PCD/PLY point indices) start at 1 and grow strictly; ids, when present, are
 /// one per row, non-empty and unique.
-inline void check_rows(const std::vector<std::size_t>& lines, const std::vector<std::string>& ids,
+inline void check_rows(const std::vector<std::size_t>& lines, const IdList& ids,
                        std::size_t n, const char* what) {
   const std::string w(what);
   check(n > 0, w + ": read without error but holds no rows");
@@ -122,7 +123,7 @@ inline void check_rows(const std::vector<std::size_t>& lines, const std::vector<
   if (ids.empty()) return;
   check(ids.size() == n,
         w + ": " + std::to_string(ids.size()) + " ids for " + std::to_string(n) + " rows");
-  const std::set<std::string> unique(ids.begin(), ids.end());
+  const std::set<std::string_view> unique(ids.begin(), ids.end());
   check(unique.size() == ids.size(), w + ": ids are not unique");
 }
 

@@ -4,6 +4,7 @@
 #include <pcl/point_types.h>
 
 #include <array>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -12,6 +13,7 @@
 #include "../io/src/pcd_header.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
+#include "coreg/io/id_list.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/pose.hpp"
@@ -188,6 +190,124 @@ TEST_F(Files, RowsAcrossReadBlocksAreWhole) {
   EXPECT_EQ(ps.lines.back(), 60001u);
 }
 
+// The one-pass reading of common rows against the general path on every row: random files
+// with rows of every kind (clean ones, and blanks around fields, signs, "nan", "inf", 1e400,
+// decimal commas, quotes, comments, missing, extra and empty fields, CR, control bytes,
+// duplicate ids) in every delimiter, with and without header, ids and unit: the same points,
+// ids, lines and counts to the bit, or the same error.
+TEST_F(Files, FastRowsReadAsTheGeneralPathReads) {
+  std::mt19937_64 g(2026);
+  const std::vector<std::string> odd = {
+      " 1.5", "1.5 ", "+2",  "nan", "-NaN",   "inf", "1e400", "1,5", "\"3\"", "",      "1.5e",
+      "0x10", "1\t",  "\t2", "4 5", "1e-400", "-0",  ".5",    "5.",  "1e5",   "1\x01", "#7"};
+  int errors = 0, files = 0;
+  for (int f = 0; f < 400; ++f) {
+    const char delim = ",;\t "[g() % 4];
+    const bool header = g() % 2;
+    const int layout = static_cast<int>(g() % 3);  // id,x,y,z | x,y,z | z,extra,id,y,x
+    std::vector<std::string> names = layout == 0 ? std::vector<std::string>{"id", "x", "y", "z"}
+                                     : layout == 1
+                                         ? std::vector<std::string>{"x", "y", "z"}
+                                         : std::vector<std::string>{"z", "w", "id", "y", "x"};
+    const std::string d(1, delim);
+    std::string text;
+    if (header) {
+      for (std::size_t k = 0; k < names.size(); ++k) text += (k ? d : "") + names[k];
+      text += "\n";
+    }
+    const int rows = 1 + static_cast<int>(g() % 12);
+    for (int r = 0; r < rows; ++r) {
+      std::vector<std::string> fields;
+      for (const auto& nm : names) {
+        if (nm == "id")
+          fields.push_back("P" + std::to_string(g() % 40));
+        else if (nm == "w")
+          fields.push_back(g() % 2 ? "w" : "");
+        else
+          fields.push_back(std::to_string(static_cast<int>(g() % 2000) - 1000) + "." +
+                           std::to_string(g() % 10000));
+      }
+      const unsigned kind = static_cast<unsigned>(g() % 10);
+      if (kind == 0) fields[g() % fields.size()] = odd[g() % odd.size()];
+      if (kind == 1) fields.pop_back();
+      if (kind == 2) fields.push_back(g() % 2 ? "9" : " x ");
+      std::string line;
+      for (std::size_t k = 0; k < fields.size(); ++k) line += (k ? d : "") + fields[k];
+      if (kind == 3) line = (g() % 2 ? "# " : "  ") + line;
+      if (kind == 4) line += "\r";
+      if (kind == 5) line = g() % 2 ? "" : "   ";
+      if (kind == 6) line = " " + line + " ";
+      text += line + (r + 1 < rows || g() % 2 ? "\n" : "");
+    }
+    const std::string path = write("f" + std::to_string(f) + ".csv", text);
+    PointReadOptions fast, general;
+    fast.unit_to_mm = general.unit_to_mm = g() % 4 == 0 ? 1000.0 : 1.0;
+    fast.drop_nonfinite = general.drop_nonfinite = g() % 2;
+    if (layout == 2 && !header) fast.columns = general.columns = {"5", "4", "1"};
+    if (layout == 2 && !header) fast.id_column = general.id_column = "3";
+    general.fast_rows = false;
+    std::string e_fast, e_general;
+    PointSet a, b;
+    try {
+      a = read_points(path, fast);
+    } catch (const InputError& e) {
+      e_fast = e.what();
+    }
+    try {
+      b = read_points(path, general);
+    } catch (const InputError& e) {
+      e_general = e.what();
+    }
+    ++files;
+    ASSERT_EQ(e_fast, e_general) << text;
+    if (!e_fast.empty()) {
+      ++errors;
+      continue;
+    }
+    ASSERT_EQ(a.size(), b.size()) << text;
+    for (Eigen::Index c = 0; c < a.xyz.cols(); ++c)
+      for (Eigen::Index k = 0; k < 3; ++k)
+        ASSERT_EQ(std::memcmp(&a.xyz(k, c), &b.xyz(k, c), sizeof(double)), 0) << text;
+    EXPECT_EQ(a.ids, b.ids) << text;
+    EXPECT_EQ(a.lines, b.lines) << text;
+    EXPECT_EQ(a.nonfinite_removed, b.nonfinite_removed) << text;
+  }
+  // Both outcomes are exercised.
+  EXPECT_GT(errors, files / 5);
+  EXPECT_LT(errors, files * 4 / 5);
+}
+
+// IdList against the std::vector<std::string> it replaces: the same ids in the same order, empty
+// and long ids (past std::string's 15 in-place characters) included, and its size in bytes.
+TEST(IdList, HoldsWhatAVectorOfStringsHolds) {
+  std::mt19937_64 g(7);
+  std::vector<std::string> ids;
+  IdList list;
+  std::size_t chars = 0;
+  for (std::size_t i = 0; i < 3000; ++i) {
+    std::string id(g() % 40, 'a');
+    for (char& c : id) c = static_cast<char>('!' + g() % 94);
+    chars += id.size();
+    ids.push_back(id);
+    list.push_back(id);
+  }
+  ASSERT_EQ(list.size(), ids.size());
+  EXPECT_EQ(list.chars(), chars);
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(list[i], ids[i]) << i;
+  EXPECT_EQ(list.to_strings(), ids);
+  EXPECT_TRUE(list == ids);
+  EXPECT_EQ(IdList(ids), list);
+  std::size_t i = 0;
+  for (std::string_view id : list) EXPECT_EQ(id, ids[i++]);
+  EXPECT_EQ(i, ids.size());
+  EXPECT_EQ(std::distance(list.begin(), list.end()), static_cast<std::ptrdiff_t>(ids.size()));
+  EXPECT_TRUE(IdList().empty());
+  EXPECT_TRUE((IdList{"a", "", "bc"} == std::vector<std::string>{"a", "", "bc"}));
+  EXPECT_FALSE((IdList{"ab", "c"} == IdList{"a", "bc"}));
+  EXPECT_TRUE(list.fits(IdList::max_chars - list.chars()));
+  EXPECT_FALSE(list.fits(IdList::max_chars - list.chars() + 1));
+}
+
 // IdIndex against std::map: every lookup, and the duplicate a reader reports (the one whose
 // second copy comes first), on ids with many near-equal spellings.
 TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
@@ -201,7 +321,8 @@ TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
       const auto [it, fresh] = first.emplace(ids[j], j);
       if (!fresh && dup.second == IdIndex::npos) dup = {it->second, j};
     }
-    const IdIndex index(ids);
+    const IdList list(ids);
+    const IdIndex index(list);
     EXPECT_EQ(index.duplicate(), dup) << "n=" << n;
     for (std::size_t q = 0; q < 3 * n + 5; ++q) {
       const std::string id = "p" + std::to_string(q);

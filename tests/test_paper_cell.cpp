@@ -125,7 +125,7 @@ TEST(PaperCell, RansacAndMedianRejectExactlyTheMovedPairs) {
         const CompensationResult r = compensate(p, c.B_T_T_B_W, es);
         ASSERT_EQ(r.fit.termination, Termination::Converged) << spec << " " << r.fit.detail;
         std::vector<std::string> rejected;
-        for (const auto& rp : r.fit.rejected) rejected.push_back(p.ids[rp.index]);
+        for (const auto& rp : r.fit.rejected) rejected.emplace_back(p.ids[rp.index]);
         std::sort(rejected.begin(), rejected.end());
         EXPECT_EQ(rejected, moved) << spec << " " << method_name(m) << " seed " << seed;
         const Errors e = tc_error(r, c);

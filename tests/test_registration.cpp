@@ -1,7 +1,10 @@
 // Property tests of the rigid estimators (kabsch, svd, dq, lm, icp), rejection and statistics.
 #include <algorithm>
+#include <map>
 #include <numeric>
 
+#include "coreg/io/error.hpp"
+#include "coreg/registration/compensation.hpp"
 #include "coreg/registration/estimation.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/registration/statistics.hpp"
@@ -280,6 +283,125 @@ TEST(Statistics, SigmaIsStableFarFromZero) {
   for (Eigen::Index i = 0; i < 4; ++i)
     e.col(i) = Eigen::Vector3d::Constant(1e8 + static_cast<double>(i));
   EXPECT_NEAR(deviation_stats(e).x.std, std::sqrt(5.0 / 3.0), 1e-7);
+}
+
+// Statistics of deviations that are not stored, over a mask, are the stored ones' over the
+// selected columns, to the last bit; compensate without its per-pair deviations has the same
+// statistics, and with them e' = p_T - inverse(C) p_W column by column.
+TEST(Statistics, StreamedAndMaskedAreTheStoredOnes) {
+  std::mt19937_64 g(31);
+  const Eigen::Matrix3Xd e = test::random_points(g, 1001, 3.0);
+  std::vector<bool> keep(1001);
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = g() % 3 != 0;
+  const auto col = [&](std::size_t i) {
+    return Eigen::Vector3d(e.col(static_cast<Eigen::Index>(i)));
+  };
+  const DeviationStats a = deviation_stats_of(1001, col, &keep);
+  const DeviationStats b = deviation_stats(select_columns(e, keep));
+  EXPECT_EQ(a.n, b.n);
+  for (const auto& [x, y] : {std::pair{a.x, b.x}, {a.y, b.y}, {a.z, b.z}, {a.eps, b.eps}}) {
+    EXPECT_EQ(x.mean, y.mean);
+    EXPECT_EQ(x.min, y.min);
+    EXPECT_EQ(x.max, y.max);
+    EXPECT_EQ(x.std, y.std);
+  }
+  std::vector<bool> none(1001, false);
+  EXPECT_THROW(deviation_stats_of(1001, col, &none), std::invalid_argument);
+
+  Pairs p;
+  p.source = test::random_points(g, 500, 400.0);
+  const Eigen::Isometry3d C = test::random_transform(g, 2.0, 5.0);
+  p.target = C * p.source + test::random_points(g, 500, 0.05);
+  for (int i = 0; i < 500; ++i) p.ids.push_back(std::to_string(i));
+  const Eigen::Isometry3d B = test::random_transform(g, 30.0, 1000.0);
+  const CompensationResult kept = compensate(p, B, with(Method::Kabsch), true);
+  const CompensationResult lean = compensate(p, B, with(Method::Kabsch), false);
+  ASSERT_TRUE(kept.fit.usable());
+  EXPECT_EQ(lean.e_before.cols(), 0);
+  EXPECT_EQ(lean.e_after.cols(), 0);
+  EXPECT_EQ(kept.T_C.matrix(), lean.T_C.matrix());
+  EXPECT_EQ(kept.before.eps.mean, lean.before.eps.mean);
+  EXPECT_EQ(kept.after.eps.std, lean.after.eps.std);
+  EXPECT_EQ(kept.after_all.z.max, lean.after_all.z.max);
+  const Eigen::Isometry3d Ci = kept.fit.T_target_source.inverse();
+  for (Eigen::Index i = 0; i < 500; ++i) {
+    EXPECT_EQ(kept.e_before.col(i), p.source.col(i) - p.target.col(i));
+    EXPECT_LT((kept.e_after.col(i) - (p.source.col(i) - Ci * p.target.col(i))).norm(), 1e-12);
+  }
+  EXPECT_EQ(kept.before.eps.mean, deviation_stats(kept.e_before).eps.mean);
+  EXPECT_EQ(kept.after.eps.mean,
+            deviation_stats(select_columns(kept.e_after, kept.fit.inlier)).eps.mean);
+}
+
+// Pairing by id against a brute-force join (std::map): the source's order, every coordinate,
+// the unpaired ids; the same whether the sets are copied or moved in (moved: a bijection is
+// permuted in place, a partial match copied).
+TEST(Pairing, ByIdIsTheJoinAMapMakes) {
+  std::mt19937_64 g(5);
+  for (const bool partial : {false, true}) {
+    for (const std::size_t n : {1u, 2u, 7u, 3000u}) {
+      PointSet src, tgt;
+      src.source = "tool.csv";
+      tgt.source = "workpiece.csv";
+      src.xyz = test::random_points(g, static_cast<Eigen::Index>(n), 100.0);
+      std::vector<std::size_t> order(n);
+      std::iota(order.begin(), order.end(), 0);
+      std::shuffle(order.begin(), order.end(), g);
+      std::vector<std::size_t> kept_order;
+      for (std::size_t k = 0; k < n; ++k)
+        if (!partial || order[k] % 4 != 1) kept_order.push_back(order[k]);
+      tgt.xyz.resize(3, static_cast<Eigen::Index>(kept_order.size() + (partial ? 1 : 0)));
+      for (std::size_t i = 0; i < n; ++i) src.ids.push_back("P-" + std::to_string(i));
+      std::map<std::string, Eigen::Vector3d> by_id;
+      for (std::size_t k = 0; k < kept_order.size(); ++k) {
+        const std::string id = "P-" + std::to_string(kept_order[k]);
+        tgt.ids.push_back(id);
+        const Eigen::Vector3d v = test::random_points(g, 1, 100.0).col(0);
+        tgt.xyz.col(static_cast<Eigen::Index>(k)) = v;
+        by_id[id] = v;
+      }
+      if (partial) {
+        tgt.ids.push_back("only-in-target");
+        tgt.xyz.col(tgt.xyz.cols() - 1).setZero();
+      }
+      PairingReport copied_report, moved_report;
+      const Pairs copied =
+          pair_points(src, tgt, PairBy::Id, partial, "--tool", "--workpiece", &copied_report);
+      PointSet src2 = src, tgt2 = tgt;
+      const Pairs moved = pair_points(std::move(src2), std::move(tgt2), PairBy::Id, partial,
+                                      "--tool", "--workpiece", &moved_report);
+      std::vector<std::string> only_source;
+      Eigen::Index k = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::string id(src.ids[i]);
+        const auto it = by_id.find(id);
+        if (it == by_id.end()) {
+          only_source.push_back(id);
+          continue;
+        }
+        ASSERT_LT(k, copied.source.cols());
+        EXPECT_EQ(copied.ids[static_cast<std::size_t>(k)], id);
+        EXPECT_EQ(copied.source.col(k), src.xyz.col(static_cast<Eigen::Index>(i)));
+        EXPECT_EQ(copied.target.col(k), it->second);
+        ++k;
+      }
+      EXPECT_EQ(copied.source.cols(), k);
+      EXPECT_EQ(copied.target.cols(), k);
+      EXPECT_EQ(copied.size(), static_cast<std::size_t>(k));
+      EXPECT_EQ(moved.ids, copied.ids);
+      EXPECT_EQ(moved.source, copied.source);
+      EXPECT_EQ(moved.target, copied.target);
+      EXPECT_EQ(copied_report.only_in_source, only_source);
+      EXPECT_EQ(moved_report.only_in_source, only_source);
+      const std::vector<std::string> only_target =
+          partial ? std::vector<std::string>{"only-in-target"} : std::vector<std::string>{};
+      EXPECT_EQ(copied_report.only_in_target, only_target);
+      EXPECT_EQ(moved_report.only_in_target, only_target);
+      if (partial) {
+        EXPECT_THROW(pair_points(src, tgt, PairBy::Id, false, "--tool", "--workpiece"), InputError);
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -22,8 +22,7 @@ struct AnalyzeOptions {
   std::string json, per_point;
 };
 
-void write_per_point(const std::string& path, const std::vector<std::string>& ids,
-                     const Eigen::Matrix3Xd& e) {
+void write_per_point(const std::string& path, const IdList& ids, const Eigen::Matrix3Xd& e) {
   write_file_atomic(path, [&](std::ostream& out) {
     out << "id,e_x,e_y,e_z,eps\n";
     for (std::size_t i = 0; i < ids.size(); ++i) {

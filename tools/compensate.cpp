@@ -1,4 +1,5 @@
 // coreg compensate: C from the pairs, T_C (conventions.md), Eq. 5, and the Table 2 residuals.
+#include <future>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -33,9 +34,19 @@ int run(const CompensateOptions& o) {
   PairingReport unpaired;
   Pairs pairs;
   {
-    // The files' points live only until they are paired (a million pairs: 128 MB).
-    PointSet tool = read_points(o.tool, o.format.for_file("tool"));
-    PointSet work = read_points(o.workpiece, o.format.for_file("workpiece"));
+    // The two files are read at the same time (the workpiece's on a second thread; a bad tool
+    // file is reported first), and their points live only until they are paired.
+    auto work_read = std::async(std::launch::async, [&] {
+      return read_points(o.workpiece, o.format.for_file("workpiece"));
+    });
+    PointSet tool;
+    try {
+      tool = read_points(o.tool, o.format.for_file("tool"));
+    } catch (...) {
+      work_read.wait();
+      throw;
+    }
+    PointSet work = work_read.get();
     pairs = pair_points(std::move(tool), std::move(work), o.pairing.by(), o.pairing.allow_unpaired,
                         "--tool", "--workpiece", &unpaired);
   }
@@ -48,7 +59,9 @@ int run(const CompensateOptions& o) {
   for (const auto& id : unpaired.only_in_target)
     std::cerr << "skipped: " << id << " only in --workpiece\n";
 
-  const CompensationResult r = compensate(pairs, *frames.B_T_T_B_W, es);
+  // The deviations of every pair are kept only for the outputs that list them.
+  const bool per_pair = !o.per_point.empty() || (!o.json.empty() && !o.no_json_points);
+  const CompensationResult r = compensate(pairs, *frames.B_T_T_B_W, es, per_pair);
   if (!r.fit.usable()) {
     std::cerr << "coreg: compensate: no compensation: " << termination_name(r.fit.termination)
               << ": " << r.fit.detail << "\n";

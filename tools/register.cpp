@@ -39,7 +39,7 @@ struct Outcome {
   int iterations = 0;
   Eigen::VectorXd distance;  // per source point (pairs: per pair) (mm)
   std::vector<bool> inlier;
-  std::vector<std::string> ids;
+  IdList ids;
   Eigen::Matrix3Xd moved;  // the source points (pairs: paired source points) moved by T
   double fitness = 0, inlier_rmse = 0, inlier_fraction = 0;
   std::size_t inliers = 0, source_used = 0, target_used = 0;

@@ -47,7 +47,7 @@ void write_pretty_json(const std::string& path, const nlohmann::json& j) {
 /// e = p_T - p_W (Eq. 3) in B_T for measured points in S.
 Eigen::Matrix3Xd deviations_b_t(const Cell& cell, const Measurement& m) {
   Pairs p;
-  p.ids = m.ids;
+  p.ids = IdList(m.ids);
   p.source = cell.tool.S_T_B.inverse() * m.tool_s;
   p.target = cell.tool.S_T_B.inverse() * m.workpiece_s;
   return cooperative_errors(p);

@@ -116,12 +116,12 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
 }
 
 // The error names the duplicate whose second copy comes first in the file.
-void check_unique_ids(const std::vector<std::string>& ids, const std::vector<std::size_t>& lines,
+void check_unique_ids(const IdList& ids, const std::vector<std::size_t>& lines,
                       const std::string& source, const std::string& id_name) {
   const auto [first, second] = IdIndex(ids).duplicate();
   if (second != IdIndex::npos)
     throw InputError(source, lines[second], id_name,
-                     "id '" + ids[second] + "' appears twice (first on line " +
+                     "id '" + std::string(ids[second]) + "' appears twice (first on line " +
                          std::to_string(lines[first]) + ")");
 }
 
@@ -190,10 +190,86 @@ std::size_t count_lines(const std::string& path) {
   return lines;
 }
 
-// The rows as the scanner hands them over: no table, no allocation a row (ids of more than the
-// 15 characters a std::string holds in place aside).
+// The common data row read in one pass, without splitting it: fields separated by one ',', ';'
+// or tab (or by runs of blanks and tabs), no quotes, no control bytes, no blanks around a
+// field, plain finite numbers. Such a row reads exactly as the general path reads it; for any
+// other (a comment, a decimal comma, "nan", a '+', a missing field, ...) parse() returns false
+// and changes nothing, and the general path reads it with its checks and messages.
+class FastRows {
+ public:
+  static constexpr signed char kSkip = -1, kId = 3;
+
+  // Columns: role[c] is 0..2 (x, y, z), kId or kSkip; columns past role.size() are ignored.
+  FastRows(char delimiter, std::vector<signed char> role, double unit_to_mm)
+      : delimiter_(delimiter), role_(std::move(role)), unit_to_mm_(unit_to_mm) {}
+
+  bool parse(std::string_view line, double xyz[3], std::string_view& id) const {
+    unsigned bad = 0;
+    for (const char c : line) {
+      const auto u = static_cast<unsigned char>(c);
+      bad |= (static_cast<unsigned>(u < 0x20) & static_cast<unsigned>(u != '\t')) |
+             static_cast<unsigned>(u == '"');
+    }
+    if (bad) return false;
+    const char* p = line.data();
+    const char* const end = p + line.size();
+    const bool blanks = delimiter_ == ' ';
+    const auto is_blank = [](char c) { return c == ' ' || c == '\t'; };
+    if (blanks)
+      while (p < end && is_blank(*p)) ++p;
+    // Not a blank line, a comment or a field with a blank before it.
+    if (p == end || *p == '#' || is_blank(*p)) return false;
+    for (std::size_t c = 0; c < role_.size(); ++c) {
+      if (c > 0) {
+        // The previous field ended at a delimiter (or at a blank).
+        if (p == end) return false;
+        if (blanks) {
+          while (p < end && is_blank(*p)) ++p;
+          if (p == end) return false;
+        } else {
+          ++p;
+        }
+      }
+      const signed char r = role_[c];
+      if (r >= 0 && r < 3) {
+        double v = 0;
+        const auto res = fast_float::from_chars(p, end, v);
+        if (res.ec != std::errc() || !std::isfinite(v)) return false;
+        const double mm = v * unit_to_mm_;
+        if (!std::isfinite(mm)) return false;
+        xyz[r] = mm;
+        p = res.ptr;
+      } else {
+        const char* q = p;
+        if (blanks) {
+          while (p < end && !is_blank(*p)) ++p;
+        } else {
+          while (p < end && *p != delimiter_) ++p;
+        }
+        if (r == kId) {
+          // Not empty, no blank around it (the general path trims).
+          if (p == q || is_blank(*q) || is_blank(p[-1])) return false;
+          id = std::string_view(q, static_cast<std::size_t>(p - q));
+        }
+      }
+      // A field ends at the line's end or at a delimiter (a blank).
+      if (p != end && !(blanks ? is_blank(*p) : *p == delimiter_)) return false;
+    }
+    return true;
+  }
+
+ private:
+  char delimiter_;
+  std::vector<signed char> role_;
+  double unit_to_mm_;
+};
+
+// The rows as the scanner hands them over: no table, no allocation a row.
 PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
   const std::size_t capacity = count_lines(path);
+  std::error_code size_error;
+  std::uintmax_t file_size = std::filesystem::file_size(path, size_error);
+  if (size_error) file_size = 0;
   PointSet ps;
   ps.source = path;
   ps.xyz.resize(3, static_cast<Eigen::Index>(capacity));
@@ -203,6 +279,19 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
   // Fields are trimmed already; with a forced decimal comma every number goes to parse_number.
   const bool plain = o.text.decimal != Decimal::Comma;
   Eigen::Index n = 0;
+  std::optional<FastRows> fast;
+  const auto add = [&](const double xyz[3], std::string_view id, std::size_t line) {
+    if (n == ps.xyz.cols())  // only if a line changed under us
+      ps.xyz.conservativeResize(3, 2 * n + 1);
+    for (Eigen::Index k = 0; k < 3; ++k) ps.xyz(k, n) = xyz[k];
+    ++n;
+    if (L->id) {
+      if (!ps.ids.fits(id.size()))
+        throw InputError(path, line, L->id_name, "the ids of this file exceed 4 GiB");
+      ps.ids.push_back(id);
+    }
+    ps.lines.push_back(line);
+  };
   const TextScan scan = scan_text_table(
       path, o.text,
       [&](const TextScan& sc, std::size_t line, const std::vector<std::string_view>& fields) {
@@ -213,7 +302,18 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           head.header = sc.header;
           L = choose_layout(head, o.columns, o.id_column, fields.size(), line, {"x", "y", "z"}, 4);
           fmt.delimiter = sc.delimiter;
-          if (L->id) ps.ids.reserve(capacity);
+          // The ids' characters: at most the file's size (address space only: pages that are
+          // not written take no memory).
+          if (L->id) ps.ids.reserve(capacity, std::min<std::uintmax_t>(file_size, 1u << 30));
+          if (plain && o.fast_rows) {
+            std::size_t last = std::max({L->xyz[0], L->xyz[1], L->xyz[2], L->id.value_or(0)});
+            if (last < 256) {
+              std::vector<signed char> role(last + 1, FastRows::kSkip);
+              for (std::size_t k = 0; k < 3; ++k) role[L->xyz[k]] = static_cast<signed char>(k);
+              if (L->id) role[*L->id] = FastRows::kId;
+              fast.emplace(sc.delimiter, std::move(role), o.unit_to_mm);
+            }
+          }
         }
         if (o.drop_nonfinite) {
           // "nan" marks a missing point (as organised clouds do): left out and counted. An
@@ -226,8 +326,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
             return;
           }
         }
-        if (n == ps.xyz.cols())  // only if a line changed under us
-          ps.xyz.conservativeResize(3, 2 * n + 1);
+        double xyz[3];
         for (std::size_t k = 0; k < 3; ++k) {
           const std::string_view f = field_at(path, line, fields, L->xyz[k], L->names[k]);
           // A plain finite number in the C locale is read at once; anything else (a decimal
@@ -236,15 +335,21 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), v);
           if (!(plain && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v)))
             v = parse_number(f, fmt, path, line, L->names[k]);
-          ps.xyz(static_cast<Eigen::Index>(k), n) = to_mm(v, o.unit_to_mm, path, line, L->names[k]);
+          xyz[k] = to_mm(v, o.unit_to_mm, path, line, L->names[k]);
         }
-        ++n;
+        std::string_view id;
         if (L->id) {
-          const std::string_view id = field_at(path, line, fields, *L->id, L->id_name);
+          id = field_at(path, line, fields, *L->id, L->id_name);
           if (id.empty()) throw InputError(path, line, L->id_name, "empty id");
-          ps.ids.emplace_back(id);
         }
-        ps.lines.push_back(line);
+        add(xyz, id, line);
+      },
+      [&](std::size_t line, std::string_view text) {
+        double xyz[3];
+        std::string_view id;
+        if (!fast || !fast->parse(text, xyz, id)) return false;
+        add(xyz, id, line);
+        return true;
       });
   if (n == 0)
     throw InputError(path, 0, "", "none of the " + std::to_string(scan.rows) + " points is finite");
@@ -336,7 +441,10 @@ void write_points(const std::string& path, const PointSet& ps, PointFileFormat f
       if (!comment.empty()) out << "# " << comment << '\n';
       out << (normals ? "id,x,y,z,normal_x,normal_y,normal_z\n" : "id,x,y,z\n");
       for (std::size_t i = 0; i < n; ++i) {
-        out << (ps.has_ids() ? ps.ids[i] : std::to_string(i + 1));
+        if (ps.has_ids())
+          out << ps.ids[i];
+        else
+          out << i + 1;
         for (int k = 0; k < nf; ++k) out << ',' << format_number(value(i, k));
         out << '\n';
       }

@@ -160,7 +160,7 @@ double parse_number(std::string_view text, const TextFormat& format, const std::
 }
 
 TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
-                         const TextRowVisitor& visit) {
+                         const TextRowVisitor& visit, const TextLineHook& fast) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
   TextScan scan;
@@ -173,6 +173,10 @@ TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
     ++line_no;
     if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (!first && fast && fast(line_no, line)) {
+      ++scan.rows;
+      return;
+    }
     // One branch-free pass (the compiler vectorises it); the byte is looked for only if any.
     unsigned control = 0, quotes = 0;
     for (const char c : line) {

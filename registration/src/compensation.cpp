@@ -44,19 +44,36 @@ Eigen::Isometry3d workpiece_target(const Eigen::Isometry3d& T_C, const Eigen::Is
 }
 
 CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
-                              const EstimationSettings& settings) {
+                              const EstimationSettings& settings, bool keep_deviations) {
   CompensationResult r;
   r.B_T_T_B_W = B;
-  r.e_before = cooperative_errors(pairs);
-  if (pairs.size() > 0) r.before = deviation_stats(r.e_before);
-  r.fit = estimate_rigid(pairs.source, pairs.target, settings);
+  const std::size_t n = pairs.size();
+  const Eigen::Matrix3Xd& p_T = pairs.source;
+  const Eigen::Matrix3Xd& p_W = pairs.target;
+  auto e = [&](std::size_t i) -> Eigen::Vector3d {
+    const auto c = static_cast<Eigen::Index>(i);
+    return p_T.col(c) - p_W.col(c);
+  };
+  if (keep_deviations) r.e_before = cooperative_errors(pairs);
+  if (n > 0) r.before = deviation_stats_of(n, e);
+  r.fit = estimate_rigid(p_T, p_W, settings);
   if (!r.fit.usable()) return r;
   const Eigen::Isometry3d& C = r.fit.T_target_source;
   r.T_C = compensation_from_c(C, B);
   r.B_T_T_B_W_corrected = B * r.T_C;
-  r.e_after = pairs.source - C.inverse() * pairs.target;
-  r.after_all = deviation_stats(r.e_after);
-  r.after = deviation_stats(select_columns(r.e_after, r.fit.inlier));
+  const Eigen::Isometry3d C_inv = C.inverse();
+  const Eigen::Matrix3d R = C_inv.linear();
+  const Eigen::Vector3d d = C_inv.translation();
+  auto e_after = [&](std::size_t i) -> Eigen::Vector3d {
+    const auto c = static_cast<Eigen::Index>(i);
+    return p_T.col(c) - (R * p_W.col(c) + d);
+  };
+  if (keep_deviations) {
+    r.e_after.resize(3, static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < n; ++i) r.e_after.col(static_cast<Eigen::Index>(i)) = e_after(i);
+  }
+  r.after_all = deviation_stats_of(n, e_after);
+  r.after = deviation_stats_of(n, e_after, &r.fit.inlier);
   r.reduction = reduction(r.before, r.after);
   return r;
 }

@@ -422,17 +422,29 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     return res;
   }
 
-  // Work in coordinates shifted by the source centroid (the same shift for both sets, so that
-  // the iterative methods still start from the identity): PCL's estimators and FLANN see
-  // numbers of the size of the workspace, not of the distance to the tracker.
-  const Eigen::Vector3d c = source.rowwise().mean();
-  const Eigen::Matrix3Xd s = source.colwise() - c;
-  const Eigen::Matrix3Xd t = target.colwise() - c;
+  // PCL's estimators compute in float: they work in coordinates shifted by the source centroid
+  // (the same shift for both sets, so that the iterative methods still start from the
+  // identity), numbers of the size of the workspace, not of the distance to the tracker.
+  // coreg's kabsch accumulates in double about its first pair: no shifted copies of its pairs.
+  const bool shift = settings.method != Method::Kabsch;
+  const Eigen::Vector3d c =
+      shift ? Eigen::Vector3d(source.rowwise().mean()) : Eigen::Vector3d::Zero();
+  Eigen::Matrix3Xd shifted_source, shifted_target;
+  if (shift) {
+    shifted_source = source.colwise() - c;
+    shifted_target = target.colwise() - c;
+  }
+  const Eigen::Matrix3Xd& s = shift ? shifted_source : source;
+  const Eigen::Matrix3Xd& t = shift ? shifted_target : target;
   auto uncentre = [&](const Eigen::Isometry3d& Tc) {
     return Eigen::Translation3d(c) * Tc * Eigen::Translation3d(-c);
   };
   auto residuals = [&](const Eigen::Isometry3d& Tc) -> Eigen::VectorXd {
-    return (Tc * s - t).colwise().norm().transpose();
+    const Eigen::Matrix3d R = Tc.linear();
+    const Eigen::Vector3d d = Tc.translation();
+    Eigen::VectorXd r(s.cols());
+    for (Eigen::Index i = 0; i < s.cols(); ++i) r[i] = (R * s.col(i) + d - t.col(i)).norm();
+    return r;
   };
 
   const RejectionSettings& rj = settings.rejection;
@@ -507,12 +519,10 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   res.residual_mm = residuals(fit.T);
   double ss = 0;
   std::size_t k = 0;
-  std::vector<double> inlier_res;
   for (std::size_t i = 0; i < n; ++i)
     if (res.inlier[i]) {
       ss += res.residual_mm[static_cast<Eigen::Index>(i)] *
             res.residual_mm[static_cast<Eigen::Index>(i)];
-      inlier_res.push_back(res.residual_mm[static_cast<Eigen::Index>(i)]);
       ++k;
     }
   res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));

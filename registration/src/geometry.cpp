@@ -1,5 +1,7 @@
 #include "coreg/registration/geometry.hpp"
 
+#include <algorithm>
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
@@ -21,8 +23,15 @@ GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& 
     return g;
   }
   const Eigen::Vector3d c = points.rowwise().mean();
-  const Eigen::Matrix3Xd d = points.colwise() - c;
-  const Eigen::Matrix3d scatter = d * d.transpose() / static_cast<double>(g.n);
+  // The centred scatter, a block of columns at a time: no centred copy of a million points.
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  constexpr Eigen::Index kBlock = 4096;
+  for (Eigen::Index b = 0; b < points.cols(); b += kBlock) {
+    const Eigen::Matrix3Xd d =
+        points.middleCols(b, std::min(kBlock, points.cols() - b)).colwise() - c;
+    sum.noalias() += d * d.transpose();
+  }
+  const Eigen::Matrix3d scatter = sum / static_cast<double>(g.n);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter, Eigen::EigenvaluesOnly);
   const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
   g.spread_mm = Eigen::Vector3d(std::sqrt(ev[2]), std::sqrt(ev[1]), std::sqrt(ev[0]));

@@ -1,6 +1,7 @@
 #include "coreg/registration/pairs.hpp"
 
 #include <algorithm>
+#include <cstdint>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
@@ -23,6 +24,9 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
                 const std::string& source_flag, const std::string& target_flag,
                 PairingReport* report) {
   Pairs p;
+  // The sets' line numbers serve their readers' messages only.
+  if (take_source) take_source->lines = {};
+  if (take_target) take_target->lines = {};
   if (by == PairBy::Order) {
     if (source.size() != target.size())
       throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
@@ -33,7 +37,10 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
     } else {
       p.ids.reserve(source.size());
       for (std::size_t i = 0; i < source.size(); ++i)
-        p.ids.push_back(source.has_ids() ? source.ids[i] : std::to_string(i + 1));
+        if (source.has_ids())
+          p.ids.push_back(source.ids[i]);
+        else
+          p.ids.push_back(std::to_string(i + 1));
     }
     p.source = take_source ? std::move(take_source->xyz) : source.xyz;
     p.target = take_target ? std::move(take_target->xyz) : target.xyz;
@@ -44,24 +51,31 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
       throw InputError((s == &source ? source_flag : target_flag) + " " + s->source +
                        ": has no id column, so points cannot be paired by id; name it with "
                        "--id-column, or pair by file order with --pair-by order");
-  const IdIndex in_target(target.ids);
-  std::vector<std::size_t> si;
-  std::vector<std::size_t> ti;
+  // partner[i]: the target index of source point i, or kNone. The index and the target's ids are
+  // gone before any coordinates are gathered, so that pairing a million points by id costs the
+  // two files and 4 bytes a point, not a copy of either.
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  std::vector<std::uint32_t> partner(source.size(), kNone);
   std::vector<std::string> only_source;
-  std::vector<bool> used(target.size(), false);
-  for (std::size_t i = 0; i < source.size(); ++i) {
-    const std::size_t j = in_target.find(source.ids[i]);
-    if (j == IdIndex::npos) {
-      only_source.push_back(source.ids[i]);
-      continue;
-    }
-    si.push_back(i);
-    ti.push_back(j);
-    used[j] = true;
-  }
   std::vector<std::string> only_target;
-  for (std::size_t j = 0; j < target.size(); ++j)
-    if (!used[j]) only_target.push_back(target.ids[j]);
+  std::size_t matched = 0;
+  {
+    const IdIndex in_target(target.ids);
+    std::vector<bool> used(target.size(), false);
+    for (std::size_t i = 0; i < source.size(); ++i) {
+      const std::size_t j = in_target.find(source.ids[i]);
+      if (j == IdIndex::npos) {
+        only_source.emplace_back(source.ids[i]);
+        continue;
+      }
+      partner[i] = static_cast<std::uint32_t>(j);
+      used[j] = true;
+      ++matched;
+    }
+    if (matched < target.size())
+      for (std::size_t j = 0; j < target.size(); ++j)
+        if (!used[j]) only_target.emplace_back(target.ids[j]);
+  }
   if ((!only_source.empty() || !only_target.empty()) && !allow_unpaired) {
     std::string msg = "points without a partner (pair them, or skip them with --allow-unpaired):";
     if (!only_source.empty())
@@ -72,23 +86,51 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
     throw InputError(msg);
   }
   if (report) {
-    report->only_in_source = only_source;
-    report->only_in_target = only_target;
+    report->only_in_source = std::move(only_source);
+    report->only_in_target = std::move(only_target);
   }
-  p.target.resize(3, static_cast<Eigen::Index>(si.size()));
-  for (std::size_t k = 0; k < si.size(); ++k)
-    p.target.col(static_cast<Eigen::Index>(k)) = target.xyz.col(static_cast<Eigen::Index>(ti[k]));
-  if (take_source && si.size() == source.size()) {
+  const auto m = static_cast<Eigen::Index>(matched);
+  if (take_target && matched == source.size() && matched == target.size()) {
+    // A bijection: the target's columns are put into the source's order in place, one cycle of
+    // the permutation at a time.
+    take_target->ids = IdList();
+    p.target = std::move(take_target->xyz);
+    std::vector<bool> done(matched, false);
+    for (std::size_t start = 0; start < matched; ++start) {
+      if (done[start]) continue;
+      const Eigen::Vector3d first = p.target.col(static_cast<Eigen::Index>(start));
+      std::size_t k = start;
+      while (true) {
+        done[k] = true;
+        const std::size_t j = partner[k];
+        if (j == start) {
+          p.target.col(static_cast<Eigen::Index>(k)) = first;
+          break;
+        }
+        p.target.col(static_cast<Eigen::Index>(k)) = p.target.col(static_cast<Eigen::Index>(j));
+        k = j;
+      }
+    }
+  } else {
+    p.target.resize(3, m);
+    Eigen::Index k = 0;
+    for (std::size_t i = 0; i < source.size(); ++i)
+      if (partner[i] != kNone)
+        p.target.col(k++) = target.xyz.col(static_cast<Eigen::Index>(partner[i]));
+  }
+  if (take_source && matched == source.size()) {
     // Every source point paired, in its order: its coordinates and ids are the pairs'.
     p.source = std::move(take_source->xyz);
     p.ids = std::move(take_source->ids);
     return p;
   }
-  p.ids.reserve(si.size());
-  p.source.resize(3, static_cast<Eigen::Index>(si.size()));
-  for (std::size_t k = 0; k < si.size(); ++k) {
-    p.source.col(static_cast<Eigen::Index>(k)) = source.xyz.col(static_cast<Eigen::Index>(si[k]));
-    p.ids.push_back(source.ids[si[k]]);
+  p.ids.reserve(matched);
+  p.source.resize(3, m);
+  Eigen::Index k = 0;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    if (partner[i] == kNone) continue;
+    p.source.col(k++) = source.xyz.col(static_cast<Eigen::Index>(i));
+    p.ids.push_back(source.ids[i]);
   }
   return p;
 }

@@ -42,8 +42,7 @@ nlohmann::json settings_to_json(const EstimationSettings& s) {
   return j;
 }
 
-nlohmann::json registration_to_json(const RegistrationResult& r,
-                                    const std::vector<std::string>& ids) {
+nlohmann::json registration_to_json(const RegistrationResult& r, const IdList& ids) {
   nlohmann::json j;
   j["method"] = method_name(r.method);
   j["termination"] = termination_name(r.termination);

@@ -22,6 +22,10 @@ struct PointReadOptions {
   /// organised clouds mark missing depths (PCD and PLY: also infinite ones; text: the field
   /// "nan"); otherwise such a point is an error. A file with no point left is an error.
   bool drop_nonfinite = false;
+  /// Text: read the common row (plain numbers, one delimiter, no quotes) in one pass. false
+  /// sends every row through the general path; the result is the same (a test holds them to
+  /// it), only slower.
+  bool fast_rows = true;
 };
 
 /// Parses "mm" or "m" into the factor to mm; throws InputError otherwise.
@@ -48,7 +52,7 @@ void write_points(const std::string& path, const PointSet& points, PointFileForm
 /// (KUKA convention). Columns: header names X,Y,Z,A,B,C (and an id column as for points) or,
 /// without header, 7 fields id,X,Y,Z,A,B,C.
 struct PoseList {
-  std::vector<std::string> ids;
+  IdList ids;
   std::vector<std::size_t> lines;
   std::vector<Eigen::Matrix<double, 6, 1>> xyzabc;
   std::string source;

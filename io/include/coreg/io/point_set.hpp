@@ -6,11 +6,13 @@
 #include <string>
 #include <vector>
 
+#include "coreg/io/id_list.hpp"
+
 namespace coreg {
 
 struct PointSet {
   Eigen::Matrix3Xd xyz;            ///< coordinates in mm, one column per point
-  std::vector<std::string> ids;    ///< one per point, or empty when the source had no ids
+  IdList ids;                      ///< one per point, or empty when the source had no ids
   std::vector<std::size_t> lines;  ///< 1-based line (text, ASCII PCD/PLY) or point number
                                    ///< (binary PCD/PLY) per point
   std::string source;              ///< file name, for messages

@@ -50,10 +50,18 @@ struct TextScan {
 using TextRowVisitor =
     std::function<void(const TextScan&, std::size_t line, const std::vector<std::string_view>&)>;
 
+/// A reader's shortcut for the rows after the first: the line (1-based number, text without
+/// its line end) before it is checked or split. Returning true takes the line as a data row
+/// the hook has read itself; false leaves it to the checks, the split and `visit`. A hook may
+/// only take lines that those would pass on unchanged as a row, and must read them as `visit`
+/// would.
+using TextLineHook = std::function<bool(std::size_t line, std::string_view text)>;
+
 /// read_text_table without the table: the same rows, checks and messages, each row handed to
-/// `visit` as it is read, the file read in blocks (memory does not grow with its size).
+/// `visit` as it is read (or taken by `fast`), the file read in blocks (memory does not grow
+/// with its size).
 TextScan scan_text_table(const std::string& path, const TextFormat& format,
-                         const TextRowVisitor& visit);
+                         const TextRowVisitor& visit, const TextLineHook& fast = nullptr);
 
 /// Parses one field as a finite number. Throws InputError naming file, line and field for text
 /// that is not a number, for NaN and for infinities.

@@ -49,17 +49,19 @@ struct CompensationResult {
   Eigen::Isometry3d T_C = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();  ///< Eq. 5
-  Eigen::Matrix3Xd e_before;                                              ///< Eq. 3, every pair
-  Eigen::Matrix3Xd e_after;  ///< e'_i = p_T,i - inverse(C) * p_W,i, every pair
-  DeviationStats before;     ///< over every pair (Table 1)
-  DeviationStats after;      ///< over the inliers (Table 2)
-  DeviationStats after_all;  ///< over every pair, rejected ones included
-  double reduction = 0;      ///< 1 - mean(eps') / mean(eps), over the inliers
+  Eigen::Matrix3Xd e_before;  ///< Eq. 3, every pair (empty unless keep_deviations)
+  Eigen::Matrix3Xd e_after;   ///< e'_i = p_T,i - inverse(C) * p_W,i, every pair (likewise)
+  DeviationStats before;      ///< over every pair (Table 1)
+  DeviationStats after;       ///< over the inliers (Table 2)
+  DeviationStats after_all;   ///< over every pair, rejected ones included
+  double reduction = 0;       ///< 1 - mean(eps') / mean(eps), over the inliers
 };
 
 /// Fits C from pairs (source p_T, target p_W, both in B_T) and derives T_C, Eq. 5 and the
 /// residuals. When fit.usable() is false the transforms stay identity and must not be used.
+/// Without `keep_deviations`, e_before and e_after stay empty (the statistics are the same):
+/// 48 MB less for a million pairs.
 CompensationResult compensate(const Pairs& pairs_in_b_t, const Eigen::Isometry3d& B_T_T_B_W,
-                              const EstimationSettings& settings);
+                              const EstimationSettings& settings, bool keep_deviations = true);
 
 }  // namespace coreg

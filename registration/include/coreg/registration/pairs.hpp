@@ -13,9 +13,9 @@ enum class PairBy { Id, Order };
 
 /// Corresponding points: column i of `source` belongs with column i of `target`.
 struct Pairs {
-  Eigen::Matrix3Xd source;       ///< mm
-  Eigen::Matrix3Xd target;       ///< mm
-  std::vector<std::string> ids;  ///< the shared id, or the 1-based position when paired by order
+  Eigen::Matrix3Xd source;  ///< mm
+  Eigen::Matrix3Xd target;  ///< mm
+  IdList ids;               ///< the shared id, or the 1-based position when paired by order
   std::size_t size() const { return ids.size(); }
 };
 

@@ -15,8 +15,7 @@ nlohmann::json settings_to_json(const EstimationSettings& s);
 
 /// The fit part of a result: method, termination, detail, iterations, rounds, n_pairs,
 /// n_inliers, rms_inliers_mm, rejected (ids) and rejected_detail ({id, residual_mm, reason}).
-nlohmann::json registration_to_json(const RegistrationResult& r,
-                                    const std::vector<std::string>& ids);
+nlohmann::json registration_to_json(const RegistrationResult& r, const IdList& ids);
 
 /// Everything compensate writes (the keys of issue "paired analysis and compensation"):
 /// registration_to_json plus T_C, C_B_T, B_T_T_B_W, B_T_T_B_W_corrected, before, after,
