@@ -111,8 +111,9 @@ inline TextFormat text_format(std::uint8_t b) {
 
 /// Line numbers (or PCD/PLY point indices) start at 1 and grow strictly; ids, when present, are
 /// one per row, non-empty and unique.
-inline void check_rows(const std::vector<std::size_t>& lines, const IdList& ids,
-                       std::size_t n, const char* what) {
+template <typename Line>
+void check_rows(const std::vector<Line>& lines, const IdList& ids, std::size_t n,
+                const char* what) {
   const std::string w(what);
   check(n > 0, w + ": read without error but holds no rows");
   check(lines.size() == n, w + ": " + std::to_string(lines.size()) + " line numbers for " +

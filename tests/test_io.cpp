@@ -58,7 +58,7 @@ TEST_F(Files, CsvWithHeaderIdsAndComments) {
   ASSERT_EQ(s.size(), 2u);
   EXPECT_EQ(s.ids, (std::vector<std::string>{"P1", "P2"}));
   EXPECT_EQ(s.xyz.col(0), Eigen::Vector3d(1.5, -2, 300));
-  EXPECT_EQ(s.lines, (std::vector<std::size_t>{3, 6}));
+  EXPECT_EQ(s.lines, (std::vector<std::uint32_t>{3, 6}));
   // A UTF-8 byte-order mark (as spreadsheet exports write) is not part of the first header name.
   const auto bom = write("bom.csv", "\xEF\xBB\xBFid,x,y,z\nP1,1,2,3\n");
   EXPECT_EQ(read_points(bom, {}).ids, (std::vector<std::string>{"P1"}));

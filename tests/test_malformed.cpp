@@ -235,7 +235,7 @@ TEST(Corpus, QuirksReadRight) {
   o.drop_nonfinite = true;
   EXPECT_EQ(read_points(kCorpus + "/quirks/nan-rows.pcd", o).nonfinite_removed, 1u);
   EXPECT_EQ(read_points(kCorpus + "/quirks/nan-rows.pcd", o).lines,
-            (std::vector<std::size_t>{12, 14}));
+            (std::vector<std::uint32_t>{12, 14}));
   const auto bom = read_points(kCorpus + "/quirks/bom-crlf-no-final-newline.csv", {});
   EXPECT_EQ(bom.ids, (std::vector<std::string>{"P1", "P2"}));
 }

@@ -204,6 +204,7 @@ PointSet make_points(const std::string& path, std::size_t n, bool normals, const
   ps.xyz.resize(3, static_cast<Eigen::Index>(n));
   if (normals) ps.normals.resize(3, static_cast<Eigen::Index>(n));
   ps.lines.resize(n);
+  if (n > 0) line_number(n, path);  // point numbers 1..n
   return ps;
 }
 
@@ -453,7 +454,7 @@ CloudFile read_pcd(const std::string& path) {
                            "the data ends after " + points_text(p) + " of the " +
                                std::to_string(n_pts) + " the header gives (truncated file?)");
         }
-        if (v == 0) out.points.lines[p] = line;
+        if (v == 0) out.points.lines[p] = line_number(line, path);
         if (line != out.points.lines[p])
           throw InputError(path, out.points.lines[p], fields[field_of_value[v]].name,
                            "missing: the row has " + std::to_string(v) + " of the " +
@@ -536,7 +537,7 @@ CloudFile read_pcd(const std::string& path) {
     for (std::size_t p = 0; p < n_pts; ++p)
       store(out.points, p, k, load(bytes + base + p * stride, f.scalar, false));
   }
-  for (std::size_t p = 0; p < n_pts; ++p) out.points.lines[p] = p + 1;
+  for (std::size_t p = 0; p < n_pts; ++p) out.points.lines[p] = static_cast<std::uint32_t>(p + 1);
   return out;
 }
 
@@ -758,7 +759,7 @@ CloudFile read_ply(const std::string& path) {
                            "the row of element " + e.name + " has more values than its " +
                                std::to_string(e.props.size()) + " properties give");
         if (is_vertex) {
-          out.points.lines[static_cast<std::size_t>(i)] = row_line;
+          out.points.lines[static_cast<std::size_t>(i)] = line_number(row_line, path);
           keep_row(static_cast<std::size_t>(i));
         }
       }
@@ -794,7 +795,7 @@ CloudFile read_ply(const std::string& path) {
             off += e.props[k].scalar.size;
           }
           keep_row(i);
-          out.points.lines[i] = i + 1;
+          out.points.lines[i] = static_cast<std::uint32_t>(i + 1);
         }
       }
       pos += e.count * fixed;

@@ -7,11 +7,20 @@
 // as 0 points, all with success. So coreg reads the header itself, checks every field, every count
 // against what the file's size can hold, and only then touches the data: ASCII and binary rows
 // directly (a memcpy per field), binary_compressed PCD through PCL's LZF decompressor.
+#include <cstdint>
 #include <string>
 
+#include "coreg/io/error.hpp"
 #include "coreg/io/point_set.hpp"
 
 namespace coreg::detail {
+
+/// A line or point number as PointSet::lines holds it; InputError past 2^32 - 1.
+inline std::uint32_t line_number(std::size_t line, const std::string& path) {
+  if (line > 0xffffffffu)
+    throw InputError(path, 0, "", "more than 4294967295 lines or points: more than coreg reads");
+  return static_cast<std::uint32_t>(line);
+}
 
 struct CloudFile {
   /// x, y, z (and normal_x, normal_y, normal_z or nx, ny, nz when all three are present) of every

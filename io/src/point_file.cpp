@@ -116,8 +116,9 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
 }
 
 // The error names the duplicate whose second copy comes first in the file.
-void check_unique_ids(const IdList& ids, const std::vector<std::size_t>& lines,
-                      const std::string& source, const std::string& id_name) {
+template <typename Line>
+void check_unique_ids(const IdList& ids, const std::vector<Line>& lines, const std::string& source,
+                      const std::string& id_name) {
   const auto [first, second] = IdIndex(ids).duplicate();
   if (second != IdIndex::npos)
     throw InputError(source, lines[second], id_name,
@@ -290,7 +291,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
         throw InputError(path, line, L->id_name, "the ids of this file exceed 4 GiB");
       ps.ids.push_back(id);
     }
-    ps.lines.push_back(line);
+    ps.lines.push_back(detail::line_number(line, path));
   };
   const TextScan scan = scan_text_table(
       path, o.text,
@@ -396,7 +397,7 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
       ps.nonfinite_removed = n - keep.size();
       ps.xyz = Eigen::Matrix3Xd(ps.xyz(Eigen::all, keep));
       if (ps.has_normals()) ps.normals = Eigen::Matrix3Xd(ps.normals(Eigen::all, keep));
-      std::vector<std::size_t> lines;
+      std::vector<std::uint32_t> lines;
       for (Eigen::Index c : keep) lines.push_back(ps.lines[static_cast<std::size_t>(c)]);
       ps.lines = std::move(lines);
     }

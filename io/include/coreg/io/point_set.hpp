@@ -3,6 +3,7 @@
 // the source file each point came from.
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -11,11 +12,12 @@
 namespace coreg {
 
 struct PointSet {
-  Eigen::Matrix3Xd xyz;            ///< coordinates in mm, one column per point
-  IdList ids;                      ///< one per point, or empty when the source had no ids
-  std::vector<std::size_t> lines;  ///< 1-based line (text, ASCII PCD/PLY) or point number
-                                   ///< (binary PCD/PLY) per point
-  std::string source;              ///< file name, for messages
+  Eigen::Matrix3Xd xyz;  ///< coordinates in mm, one column per point
+  IdList ids;            ///< one per point, or empty when the source had no ids
+  /// 1-based line (text, ASCII PCD/PLY) or point number (binary PCD/PLY) per point; a file of
+  /// more than 2^32 - 1 lines or points is refused.
+  std::vector<std::uint32_t> lines;
+  std::string source;  ///< file name, for messages
   /// Unit normals in the file (PCD/PLY fields normal_x, normal_y, normal_z), one column per
   /// point, or empty when the file has none.
   Eigen::Matrix3Xd normals;
