@@ -44,18 +44,30 @@ def run(cmd):
     return wall, proc.stdout
 
 
+# The child of a fork starts as a copy of its parent, and Linux keeps the larger resident size
+# of the two across exec: forked from this script (which holds the arrays above) every child
+# would report this script's size. So a fresh interpreter of about 10 MB forks and waits for
+# the command, and prints the peak the kernel recorded for it.
+PEAK = """
+import os, sys
+pid = os.fork()
+if pid == 0:
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    os.execv(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(status, usage.ru_maxrss)
+"""
+
+
 def peak_mb(cmd):
-    """Peak resident memory of one run of cmd (MB), from the kernel's rusage of the child."""
-    pid = os.fork()
-    if pid == 0:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        os.dup2(devnull, 2)
-        os.execv(cmd[0], cmd)
-    _, status, usage = os.wait4(pid, 0)
-    if status != 0:
-        sys.exit(f"compensate_vs_numpy: {cmd[0]} failed (status {status})")
-    return usage.ru_maxrss / 1024.0
+    """Peak resident memory of one run of cmd (MB of 1e6 bytes), from the kernel's rusage."""
+    out = subprocess.run([sys.executable, "-c", PEAK, *cmd], capture_output=True, text=True,
+                         check=True).stdout.split()
+    if out[0] != "0":
+        sys.exit(f"compensate_vs_numpy: {cmd[0]} failed (status {out[0]})")
+    return int(out[1]) * 1024 / 1e6  # ru_maxrss is in KiB
 
 
 coreg_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--frame", "B_T",
