@@ -324,11 +324,20 @@ TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
     const IdList list(ids);
     const IdIndex index(list);
     EXPECT_EQ(index.duplicate(), dup) << "n=" << n;
+    IdList queries;
     for (std::size_t q = 0; q < 3 * n + 5; ++q) {
       const std::string id = "p" + std::to_string(q);
+      queries.push_back(id);
       const auto it = first.find(id);
       EXPECT_EQ(index.find(id), it == first.end() ? IdIndex::npos : it->second) << id;
     }
+    // The batched lookup answers every key as find() does, in order.
+    std::size_t next = 0;
+    index.find_each(queries, [&](std::size_t i, std::size_t j) {
+      EXPECT_EQ(i, next++);
+      EXPECT_EQ(j, index.find(queries[i])) << queries[i];
+    });
+    EXPECT_EQ(next, queries.size());
   }
 }
 

@@ -62,16 +62,15 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
   {
     const IdIndex in_target(target.ids);
     std::vector<bool> used(target.size(), false);
-    for (std::size_t i = 0; i < source.size(); ++i) {
-      const std::size_t j = in_target.find(source.ids[i]);
+    in_target.find_each(source.ids, [&](std::size_t i, std::size_t j) {
       if (j == IdIndex::npos) {
         only_source.emplace_back(source.ids[i]);
-        continue;
+        return;
       }
       partner[i] = static_cast<std::uint32_t>(j);
       used[j] = true;
       ++matched;
-    }
+    });
     if (matched < target.size())
       for (std::size_t j = 0; j < target.size(); ++j)
         if (!used[j]) only_target.emplace_back(target.ids[j]);

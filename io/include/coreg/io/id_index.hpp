@@ -27,8 +27,9 @@ class IdIndex {
     while (slots < 2 * ids.size()) slots <<= 1;
     mask_ = slots - 1;
     slot_.assign(slots, kEmpty);
+    Ahead ahead(*this, ids);
     for (std::size_t j = 0; j < ids.size(); ++j) {
-      std::size_t h = hash(ids[j]) & mask_;
+      std::size_t h = ahead.next(j);
       for (; slot_[h] != kEmpty; h = (h + 1) & mask_)
         if (ids_[slot_[h]] == ids[j]) break;
       if (slot_[h] == kEmpty) {
@@ -40,12 +41,18 @@ class IdIndex {
   }
 
   /// The index of the (first) id equal to `id`, or npos.
-  std::size_t find(std::string_view id) const {
-    for (std::size_t h = hash(id) & mask_; slot_[h] != kEmpty; h = (h + 1) & mask_)
-      if (ids_[slot_[h]] == id) return slot_[h];
-    return npos;
+  std::size_t find(std::string_view id) const { return find_from(id, hash(id) & mask_); }
+
+  /// find() of every key in turn: found(i, index or npos). A million lookups are bound by cache
+  /// misses (table slot, then the id's offsets, then its characters), so the keys ahead have
+  /// theirs fetched while this one is compared.
+  template <typename Found>
+  void find_each(const IdList& keys, Found&& found) const {
+    Ahead ahead(*this, keys);
+    for (std::size_t i = 0; i < keys.size(); ++i) found(i, find_from(keys[i], ahead.next(i)));
   }
 
+  /// {i, j}: ids[j] == ids[i], i < j, with the smallest such j; {npos, npos} when all differ.
   /// {i, j}: ids[j] == ids[i], i < j, with the smallest such j; {npos, npos} when all differ.
   std::pair<std::size_t, std::size_t> duplicate() const { return duplicate_; }
 
@@ -56,6 +63,48 @@ class IdIndex {
   // such ids std::hash keeps neighbours near each other in the table, and lookups in id order
   // hit the cache.
   static std::size_t hash(std::string_view s) { return std::hash<std::string_view>()(s); }
+
+  std::size_t find_from(std::string_view id, std::size_t h) const {
+    for (; slot_[h] != kEmpty; h = (h + 1) & mask_)
+      if (ids_[slot_[h]] == id) return slot_[h];
+    return npos;
+  }
+
+  // The home slots of keys[i] in turn (next(i), i = 0, 1, ...), each hashed kAhead keys before
+  // it is asked for and its slot prefetched then; kAhead / 2 keys ahead the id in that slot has
+  // its offsets prefetched, kAhead / 4 ahead its characters.
+  class Ahead {
+   public:
+    static constexpr std::size_t kAhead = 16;
+    Ahead(const IdIndex& index, const IdList& keys) : index_(index), keys_(keys) {
+      for (std::size_t i = 0; i < kAhead && i < keys.size(); ++i) start(i);
+    }
+    std::size_t next(std::size_t i) {
+      const std::size_t h = home_[i % kAhead];
+      touch(i + kAhead / 2, false);
+      touch(i + kAhead / 4, true);
+      if (i + kAhead < keys_.size()) start(i + kAhead);
+      return h;
+    }
+
+   private:
+    void start(std::size_t i) {
+      home_[i % kAhead] = hash(keys_[i]) & index_.mask_;
+      __builtin_prefetch(index_.slot_.data() + home_[i % kAhead]);
+    }
+    void touch(std::size_t i, bool chars) {
+      if (i >= keys_.size()) return;
+      const std::uint32_t s = index_.slot_[home_[i % kAhead]];
+      if (s == kEmpty) return;
+      if (chars)
+        index_.ids_.prefetch_chars(s);
+      else
+        index_.ids_.prefetch_offsets(s);
+    }
+    const IdIndex& index_;
+    const IdList& keys_;
+    std::size_t home_[kAhead] = {};
+  };
 
   const IdList& ids_;
   std::size_t mask_ = 0;

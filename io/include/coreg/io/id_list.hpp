@@ -90,6 +90,12 @@ class IdList {
     return {chars_.data() + begin, ends_[i] - begin};
   }
 
+  /// Hints that id i is read soon: its end offsets, or (reading them) its characters.
+  void prefetch_offsets(std::size_t i) const { __builtin_prefetch(ends_.data() + (i ? i - 1 : 0)); }
+  void prefetch_chars(std::size_t i) const {
+    __builtin_prefetch(chars_.data() + (i ? ends_[i - 1] : 0));
+  }
+
   /// Appends `id`; std::length_error when all ids together would exceed max_chars (readers
   /// check first, see fits()).
   void push_back(std::string_view id) {
