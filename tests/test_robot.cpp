@@ -134,6 +134,115 @@ TEST(Kr6, LimitsManyTurnsAwayAreReachedByWholeTurns) {
   EXPECT_EQ(inverse_kinematics(farthest, T).all.size(), 8u);
 }
 
+// Rows with Hayati's tilt beta, in both conventions: forward kinematics is the product of the
+// elementary motions that DhConvention names, and each joint axis of joint_axes moves the flange
+// as a central difference of forward kinematics does.
+TEST(Kinematics, TiltedRowsAreTheProductsTheyName) {
+  std::mt19937_64 g(17);
+  const double deg = 3.14159265358979323846 / 180;
+  auto R = [](const Eigen::Vector3d& axis, double a) {
+    return Eigen::Isometry3d(Eigen::AngleAxisd(a, axis));
+  };
+  auto T = [](double x, double y, double z) {
+    return Eigen::Isometry3d(Eigen::Translation3d(x, y, z));
+  };
+  for (const DhConvention c : {DhConvention::Modified, DhConvention::Standard}) {
+    for (int trial = 0; trial < 50; ++trial) {
+      RobotModel m = robot_preset("kr6-r900-sixx");
+      m.convention = c;
+      for (auto& r : m.rows) {
+        r = {test::uniform(g, -500, 500),
+             test::uniform(g, -180, 180),
+             test::uniform(g, -500, 500),
+             test::uniform(g, -180, 180),
+             trial % 2 ? 1.0 : -1.0,
+             -170,
+             170,
+             trial % 3 ? test::uniform(g, -5, 5) : 0.0};
+      }
+      m.flange = T(1, 2, 3) * R(Eigen::Vector3d::UnitX(), 0.3);
+      Joints q;
+      for (int i = 0; i < 6; ++i) q[i] = test::uniform(g, -170, 170);
+      Eigen::Isometry3d ref = Eigen::Isometry3d::Identity();
+      for (std::size_t i = 0; i < 6; ++i) {
+        const DhRow& r = m.rows[i];
+        const double th = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * deg;
+        const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                              Z = Eigen::Vector3d::UnitZ();
+        if (c == DhConvention::Modified)
+          ref = ref * R(X, r.alpha_deg * deg) * T(r.a_mm, 0, 0) * R(Y, r.beta_deg * deg) *
+                R(Z, th) * T(0, 0, r.d_mm);
+        else
+          ref = ref * R(Z, th) * T(0, 0, r.d_mm) * T(r.a_mm, 0, 0) * R(X, r.alpha_deg * deg) *
+                R(Y, r.beta_deg * deg);
+      }
+      ref = ref * m.flange;
+      ASSERT_TRUE(test::near_transform(forward_kinematics(m, q), ref, 1e-12, 1e-9)) << trial;
+      const JointAxes ax = joint_axes(m, q);
+      EXPECT_TRUE(test::near_transform(ax.flange, ref, 1e-12, 1e-9));
+      for (std::size_t i = 0; i < 6; ++i) {
+        const double h = 1e-5;  // deg
+        Joints a = q, b = q;
+        a[static_cast<Eigen::Index>(i)] += h;
+        b[static_cast<Eigen::Index>(i)] -= h;
+        const Eigen::Vector3d dp =
+            (forward_kinematics(m, a).translation() - forward_kinematics(m, b).translation()) /
+            (2 * h);
+        const Eigen::Vector3d w = ax.direction[i] * (m.rows[i].sign * deg);
+        EXPECT_LT((dp - w.cross(ax.flange.translation() - ax.point[i])).norm(), 1e-6)
+            << "joint " << i + 1 << ", trial " << trial;
+      }
+    }
+  }
+}
+
+// A calibrated model (rows a little off the OPW geometry, tilts included) keeps the nominal
+// closed form as its start; the Gauss-Newton steps bring every solution onto the model's own
+// forward kinematics.
+TEST(Kr6, InverseKinematicsOfACalibratedModelIsItsOwn) {
+  RobotModel m = robot_preset("kr6-r900-sixx");
+  std::mt19937_64 g(8);
+  for (auto& r : m.rows) {
+    r.a_mm += test::uniform(g, -1, 1);
+    r.d_mm += test::uniform(g, -1, 1);
+    r.alpha_deg += test::uniform(g, -0.1, 0.1);
+    r.theta0_deg += test::uniform(g, -0.1, 0.1);
+    r.beta_deg = test::uniform(g, -0.1, 0.1);
+  }
+  double worst_mm = 0, worst_rot = 0;
+  int found = 0, tried = 0;
+  for (int trial = 0; trial < 1000; ++trial) {
+    Joints q;
+    for (int i = 0; i < 6; ++i) {
+      const auto& r = m.rows[static_cast<std::size_t>(i)];
+      q[i] = test::uniform(g, r.min_deg + 5, r.max_deg - 5);
+    }
+    if (std::abs(q[4]) < 5) continue;  // away from the wrist singularity
+    const Eigen::Isometry3d T = forward_kinematics(m, q);
+    // Away from the shoulder singularity too: with the wrist centre within a few mm of the A1
+    // axis, the nominal closed form's A1 is anywhere (5 of 1000 poses here, all within 13 mm).
+    const Eigen::Vector3d c = T.translation() - 80 * T.linear().col(2);
+    if (std::hypot(c.x(), c.y()) < 25) continue;
+    const IkSolutions s = inverse_kinematics(m, T);
+    ASSERT_FALSE(s.in_limits.empty()) << q.transpose();
+    bool same = false;  // the configuration the pose came from, up to whole turns (A4, A6)
+    for (const Joints& sol : s.all) {
+      const Eigen::Isometry3d Ts = forward_kinematics(m, sol);
+      worst_mm = std::max(worst_mm, (Ts.translation() - T.translation()).norm());
+      worst_rot = std::max(worst_rot, (Ts.linear() - T.linear()).cwiseAbs().maxCoeff());
+      Joints d = sol - q;
+      for (int i = 0; i < 6; ++i) d[i] = std::remainder(d[i], 360.0);
+      same = same || d.cwiseAbs().maxCoeff() < 1e-6;
+    }
+    found += same;
+    ++tried;
+  }
+  EXPECT_LT(worst_mm, 1e-9);
+  EXPECT_LT(worst_rot, 1e-12);
+  EXPECT_EQ(found, tried);
+  EXPECT_GT(tried, 900);
+}
+
 TEST(Kr6, DescriptionRoundTripsThroughJson) {
   const RobotModel m = robot_preset("kr6-r900-sixx");
   const RobotModel back = robot_from_json(robot_to_json(m), "test");
@@ -142,6 +251,11 @@ TEST(Kr6, DescriptionRoundTripsThroughJson) {
       test::near_transform(forward_kinematics(back, q), forward_kinematics(m, q), 1e-15, 1e-12));
   ASSERT_TRUE(back.opw);
   EXPECT_EQ(back.opw->signs, m.opw->signs);
+  // A tilt is written only where it is not zero, and read back.
+  EXPECT_FALSE(robot_to_json(m)["joints"][1].contains("beta_deg"));
+  RobotModel tilted = m;
+  tilted.rows[2].beta_deg = 0.25;
+  EXPECT_EQ(robot_from_json(robot_to_json(tilted), "test").rows[2].beta_deg, 0.25);
 }
 
 // The IPA dataset's commanded probe positions (Goal x, y, z in base_link, turned 180 deg about z

@@ -13,17 +13,53 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
-Eigen::Isometry3d rx(double a) {
-  return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()));
+Eigen::Matrix3d ry(double beta) {
+  return Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY()).toRotationMatrix();
 }
-Eigen::Isometry3d rz(double a) {
-  return Eigen::Isometry3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()));
+
+// One DH row as one rigid transform, written out: Rx(alpha) Tx(a) Rz(theta) Tz(d) (modified) or
+// Rz(theta) Tz(d) Tx(a) Rx(alpha) (standard), each entry a product of the two angles' sines and
+// cosines, so that a chain costs one transform product a joint instead of four; a tilt beta
+// (DhConvention) is one more product where it is not zero.
+Eigen::Isometry3d dh_transform(DhConvention c, const DhRow& r, double theta) {
+  const double ct = std::cos(theta), st = std::sin(theta);
+  const double ca = std::cos(r.alpha_deg * kDeg), sa = std::sin(r.alpha_deg * kDeg);
+  Eigen::Isometry3d A = Eigen::Isometry3d::Identity();
+  if (c == DhConvention::Modified) {
+    A.linear() << ct, -st, 0, ca * st, ca * ct, -sa, sa * st, sa * ct, ca;
+    A.translation() << r.a_mm, -sa * r.d_mm, ca * r.d_mm;
+    if (r.beta_deg != 0) {
+      // Rx(alpha) Tx(a) Ry(beta) Rz(theta) Tz(d): the tilt turns what follows Tx(a).
+      const Eigen::Matrix3d Ra =
+          Eigen::AngleAxisd(r.alpha_deg * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      const Eigen::Matrix3d Rb = Ra * ry(r.beta_deg * kDeg);
+      const Eigen::Matrix3d Rt =
+          Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      A.linear() = Rb * Rt;
+      A.translation() = Ra.col(0) * r.a_mm + Rb.col(2) * r.d_mm;
+    }
+  } else {
+    A.linear() << ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0, sa, ca;
+    A.translation() << r.a_mm * ct, r.a_mm * st, r.d_mm;
+    if (r.beta_deg != 0) A.linear() = A.linear() * ry(r.beta_deg * kDeg);
+  }
+  return A;
 }
-Eigen::Isometry3d tx(double a) {
-  return Eigen::Isometry3d(Eigen::Translation3d(a, 0, 0));
+
+double joint_theta(const DhRow& r, const Joints& q, std::size_t i) {
+  return (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
 }
-Eigen::Isometry3d tz(double a) {
-  return Eigen::Isometry3d(Eigen::Translation3d(0, 0, a));
+
+// acos, with arguments up to 1 % past +-1 taken as a triangle 1 deg short of flat: a calibrated
+// model's arm reaches a little farther (or less far) than the nominal geometry of the closed
+// form, so that a pose near the stretched arm may lie just outside the nominal reach. The
+// solutions start from an elbow bent 1 deg either way (at the stretched arm itself the Jacobian
+// is singular and Gauss-Newton cannot leave it), are polished onto the model, and are kept only
+// if they reach the pose.
+double acos_near(double x) {
+  if (x > 1 && x <= 1.01) return kDeg;
+  if (x < -1 && x >= -1.01) return kPi - kDeg;
+  return std::acos(x);
 }
 
 double wrap_pi(double a) {
@@ -37,30 +73,47 @@ double whole_turns(double to_near, double to_far) {
   return std::max(0.0, std::min(std::ceil(to_near / 360), std::floor(to_far / 360)));
 }
 
-// One Gauss-Newton step on the pose error, with a central-difference Jacobian: the closed form
-// loses digits near the stretched-arm singularity (acos of a number next to 1); this step brings
-// FK(IK(T)) back to T to round-off. Kept only when it makes the error smaller.
-Joints polish(const RobotModel& m, const Eigen::Isometry3d& T, const Joints& q0) {
-  auto error = [&](const Joints& q) {
-    const Eigen::Isometry3d F = forward_kinematics(m, q);
-    Eigen::Matrix<double, 6, 1> e;
-    e.head<3>() = T.translation() - F.translation();
-    const Eigen::AngleAxisd aa(T.linear() * F.linear().transpose());
-    e.tail<3>() = aa.angle() * aa.axis() * 1000.0;  // rad -> mm at 1 m
-    return e;
-  };
-  const Eigen::Matrix<double, 6, 1> e0 = error(q0);
-  if (e0.norm() == 0) return q0;
-  Eigen::Matrix<double, 6, 6> Jac;
-  const double h = 1e-4;  // deg
-  for (int i = 0; i < 6; ++i) {
-    Joints a = q0, b = q0;
-    a[i] += h;
-    b[i] -= h;
-    Jac.col(i) = (error(b) - error(a)) / (2 * h);  // d(FK)/dq = -d(error)/dq
+// The pose error of flange pose F against the target T: translation (mm) and rotation vector
+// (rad, as mm at 1 m), both in the base frame.
+Eigen::Matrix<double, 6, 1> pose_error(const Eigen::Isometry3d& T, const Eigen::Isometry3d& F) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = T.translation() - F.translation();
+  const Eigen::AngleAxisd aa(T.linear() * F.linear().transpose());
+  e.tail<3>() = aa.angle() * aa.axis() * 1000.0;  // rad -> mm at 1 m
+  return e;
+}
+
+// Gauss-Newton steps on the pose error with the geometric Jacobian (joint i's axis w_i moves the
+// flange by w_i x (p_F - p_i) and turns it by w_i). The closed form loses digits near the
+// stretched-arm singularity (acos of a number next to 1), where one step brings FK(IK(T)) back to
+// T to round-off; for a calibrated model, whose rows are no longer the OPW geometry exactly, the
+// closed form of the nominal geometry is the start and a few steps converge. A step is kept only
+// when it makes the error smaller; the steps stop at 1e-9 mm, or after 20.
+Joints polish(const RobotModel& m, const Eigen::Isometry3d& T, const Joints& q_start) {
+  Joints q0 = q_start;
+  for (int step = 0; step < 20; ++step) {
+    const JointAxes ax = joint_axes(m, q0);
+    const Eigen::Matrix<double, 6, 1> e0 = pose_error(T, ax.flange);
+    if (e0.norm() == 0 || (step > 0 && e0.norm() < 1e-9)) break;
+    Eigen::Matrix<double, 6, 6> J;  // d(flange)/dq, per degree
+    for (std::size_t i = 0; i < 6; ++i) {
+      const Eigen::Vector3d w = ax.direction[i] * (m.rows[i].sign * kDeg);
+      J.col(static_cast<Eigen::Index>(i)) << w.cross(ax.flange.translation() - ax.point[i]),
+          w * 1000.0;
+    }
+    // The full step, or half of it, or a quarter, whichever first makes the error smaller.
+    const Joints dq = J.colPivHouseholderQr().solve(e0);
+    bool better = false;
+    for (double f = 1; f >= 0.25 && !better; f /= 2) {
+      const Joints q1 = q0 + f * dq;
+      if (q1.allFinite() && pose_error(T, forward_kinematics(m, q1)).norm() < e0.norm()) {
+        q0 = q1;
+        better = true;
+      }
+    }
+    if (!better) break;
   }
-  const Joints q1 = q0 + Jac.colPivHouseholderQr().solve(e0);
-  return q1.allFinite() && error(q1).norm() < e0.norm() ? q1 : q0;
+  return q0;
 }
 
 }  // namespace
@@ -71,7 +124,7 @@ void RobotModel::validate(const std::string& where) const {
     const std::string j = where + ": joint " + std::to_string(i + 1);
     if (r.sign != 1 && r.sign != -1) throw InputError(j + ": sign must be 1 or -1");
     if (!(r.min_deg < r.max_deg)) throw InputError(j + ": min_deg must be below max_deg");
-    if (!std::isfinite(r.a_mm + r.alpha_deg + r.d_mm + r.theta0_deg))
+    if (!std::isfinite(r.a_mm + r.alpha_deg + r.d_mm + r.theta0_deg + r.beta_deg))
       throw InputError(j + ": non-finite DH parameter");
   }
 }
@@ -128,14 +181,8 @@ Eigen::Isometry3d forward_kinematics(const RobotModel& m, const Joints& q) {
 Eigen::Isometry3d link_frame(const RobotModel& m, const Joints& q, int link) {
   if (link < 1 || link > 6) throw InputError("link_frame: link must be 1..6");
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (std::size_t i = 0; i < static_cast<std::size_t>(link); ++i) {
-    const DhRow& r = m.rows[i];
-    const double theta = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
-    if (m.convention == DhConvention::Modified)
-      T = T * rx(r.alpha_deg * kDeg) * tx(r.a_mm) * rz(theta) * tz(r.d_mm);
-    else
-      T = T * rz(theta) * tz(r.d_mm) * tx(r.a_mm) * rx(r.alpha_deg * kDeg);
-  }
+  for (std::size_t i = 0; i < static_cast<std::size_t>(link); ++i)
+    T = T * dh_transform(m.convention, m.rows[i], joint_theta(m.rows[i], q, i));
   return T;
 }
 
@@ -144,17 +191,21 @@ JointAxes joint_axes(const RobotModel& m, const Joints& q) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   for (std::size_t i = 0; i < 6; ++i) {
     const DhRow& r = m.rows[i];
-    const double theta = (r.sign * q[static_cast<Eigen::Index>(i)] + r.theta0_deg) * kDeg;
     if (m.convention == DhConvention::Modified) {
-      T = T * rx(r.alpha_deg * kDeg) * tx(r.a_mm);  // joint i turns about this frame's z
-      out.point[i] = T.translation();
-      out.direction[i] = T.linear().col(2);
-      T = T * rz(theta) * tz(r.d_mm);
+      // Joint i turns about the z axis of the frame after Rx(alpha) Tx(a) Ry(beta).
+      const double ca = std::cos(r.alpha_deg * kDeg), sa = std::sin(r.alpha_deg * kDeg);
+      out.point[i] = T.translation() + T.linear().col(0) * r.a_mm;
+      if (r.beta_deg == 0)
+        out.direction[i] = T.linear() * Eigen::Vector3d(0, -sa, ca);
+      else
+        out.direction[i] =
+            T.linear() * (Eigen::AngleAxisd(r.alpha_deg * kDeg, Eigen::Vector3d::UnitX()) *
+                          ry(r.beta_deg * kDeg).col(2));
     } else {
       out.point[i] = T.translation();  // joint i turns about the previous frame's z
       out.direction[i] = T.linear().col(2);
-      T = T * rz(theta) * tz(r.d_mm) * tx(r.a_mm) * rx(r.alpha_deg * kDeg);
     }
+    T = T * dh_transform(m.convention, r, joint_theta(r, q, i));
   }
   out.flange = T * m.flange;
   return out;
@@ -183,12 +234,12 @@ IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& T, 
   const double c2_2 = p.c2 * p.c2;
   const double t1a = std::atan2(c.y(), c.x()) - std::atan2(p.b, nx1 + p.a1);
   const double t1b = std::atan2(c.y(), c.x()) + std::atan2(p.b, nx1 + p.a1) - kPi;
-  const double tmp3 = std::acos((s1_2 + c2_2 - kappa_2) / (2 * std::sqrt(s1_2) * p.c2));
+  const double tmp3 = acos_near((s1_2 + c2_2 - kappa_2) / (2 * std::sqrt(s1_2) * p.c2));
   const double tmp4 = std::atan2(nx1, c.z() - p.c1);
-  const double tmp5 = std::acos((s2_2 + c2_2 - kappa_2) / (2 * std::sqrt(s2_2) * p.c2));
+  const double tmp5 = acos_near((s2_2 + c2_2 - kappa_2) / (2 * std::sqrt(s2_2) * p.c2));
   const double tmp6 = std::atan2(nx1 + 2 * p.a1, c.z() - p.c1);
-  const double tmp7 = std::acos((s1_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
-  const double tmp8 = std::acos((s2_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
+  const double tmp7 = acos_near((s1_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
+  const double tmp8 = acos_near((s2_2 - c2_2 - kappa_2) / (2 * p.c2 * std::sqrt(kappa_2)));
   const double tmp9 = std::atan2(p.a2, p.c3);
   const double arm[4][3] = {{t1a, -tmp3 + tmp4, tmp7 - tmp9},
                             {t1a, tmp3 + tmp4, -tmp7 - tmp9},
@@ -215,6 +266,7 @@ IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& T, 
         q[i] = wrap_pi(th[i] + p.offsets_deg[static_cast<std::size_t>(i)] * kDeg) *
                p.signs[static_cast<std::size_t>(i)] / kDeg;
       q = polish(m, T, q);
+      if (!(pose_error(T, forward_kinematics(m, q)).norm() < 1e-6)) continue;  // not reached
       out.all.push_back(q);
       // Whole turns that bring a joint into its limits (A6 of the KR 6 turns +-350 deg): as
       // many as take it to the limit without passing the other one, counted rather than
@@ -268,6 +320,7 @@ RobotModel robot_from_json(const nlohmann::json& j, const std::string& where) {
                    r.at("d_mm").get<double>(),   r.value("theta0_deg", 0.0),
                    r.value("sign", 1.0),         r.at("min_deg").get<double>(),
                    r.at("max_deg").get<double>()};
+      m.rows[i].beta_deg = r.value("beta_deg", 0.0);
     }
     if (j.contains("flange")) m.flange = transform_from_json(j["flange"], where + ": flange");
     if (j.contains("opw")) {
@@ -304,6 +357,8 @@ nlohmann::json robot_to_json(const RobotModel& m) {
                            {"sign", r.sign},
                            {"min_deg", r.min_deg},
                            {"max_deg", r.max_deg}});
+  for (std::size_t i = 0; i < 6; ++i)
+    if (m.rows[i].beta_deg != 0) j["joints"][i]["beta_deg"] = m.rows[i].beta_deg;
   j["flange"] = transform_to_json(m.flange);
   if (m.opw) {
     const auto& p = *m.opw;

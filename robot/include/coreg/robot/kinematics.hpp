@@ -14,9 +14,11 @@ namespace coreg {
 
 using Joints = Eigen::Matrix<double, 6, 1>;  ///< A1..A6 (deg)
 
+/// Each row's transform, with Hayati's tilt beta (zero in every preset) for the rows whose axis
+/// is parallel to the next one, where DH alone cannot describe a small misalignment.
 enum class DhConvention {
-  Modified,  ///< Craig: T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)
-  Standard,  ///< T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
+  Modified,  ///< Craig: T_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Ry(beta_{i-1}) Rz(theta_i) Tz(d_i)
+  Standard,  ///< T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) Ry(beta_i)
 };
 
 /// One DH row; theta_i = sign * q_i + theta0. For the modified convention a and alpha are
@@ -29,6 +31,7 @@ struct DhRow {
   double sign = 1;
   double min_deg = -180;
   double max_deg = 180;
+  double beta_deg = 0;  ///< Hayati's tilt about y (see DhConvention)
 };
 
 /// OPW parameters (mm, deg), in the layout of Brandstoetter et al.: q = (theta + offset) * sign.
@@ -77,14 +80,16 @@ Eigen::Isometry3d link_frame(const RobotModel& m, const Joints& q_deg, int link)
 bool within_limits(const RobotModel& m, const Joints& q_deg, double margin_deg = 0);
 
 struct IkSolutions {
-  std::vector<Joints> all;        ///< every analytic solution (up to 8), before limits
+  std::vector<Joints> all;        ///< every solution (up to 8) that reaches the pose, before limits
   std::vector<Joints> in_limits;  ///< those within the joint limits (less the margin)
   bool reachable() const { return !in_limits.empty(); }
 };
 
-/// All OPW solutions for a flange pose (each polished by one Gauss-Newton step); each joint is
-/// brought into its limits by whole turns
-/// where that is possible. Throws InputError when the model has no OPW parameters.
+/// All OPW solutions for a flange pose, each polished by Gauss-Newton steps on the model's own
+/// forward kinematics (the closed form is the nominal OPW geometry's; a calibrated model's rows
+/// differ a little) and kept when it reaches the pose to 1e-6 (mm, and rad as mm at 1 m); each
+/// joint is brought into its limits by whole turns where that is possible. Throws InputError when
+/// the model has no OPW parameters.
 IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& B_T_F,
                                double margin_deg = 0);
 
