@@ -57,6 +57,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
 # PNG files are written with libpng itself: OpenCV's imgcodecs would load about 140 shared
 # libraries (GDAL, HEIF, DICOM, ...) into every coreg run, 0.1 s and 40 MB before main().
 find_package(PNG REQUIRED)
+# Levenberg-Marquardt of the kinematic calibration (calib/src/kinematic.cpp).
+find_package(Ceres 2 REQUIRED)
 # Header-only k-d tree of coreg's nearest-neighbour search (registration/src/nearest.cpp).
 find_package(nanoflann 1.4 REQUIRED)
 

@@ -5,6 +5,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libpcl-dev libflann-dev libnanoflann-dev liblzf-dev
   libcli11-dev nlohmann-json3-dev libfast-float-dev
+  libceres-dev  # Levenberg-Marquardt of the kinematic calibration
   libgtest-dev libgmock-dev
   libopencv-dev libopencv-contrib-dev fonts-dejavu-core libpng-dev  # figures: OpenCV, freetype text, libpng
   mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI

@@ -16,33 +16,13 @@ namespace fs = std::filesystem;
 
 const std::string kFile = std::string(COREG_SHARED_DATASETS) + "/ipa-ur10/measurements_grid.csv";
 
-std::vector<std::string> split(const std::string& line, char d) {
-  std::vector<std::string> f;
-  std::string cur;
-  for (const char c : line) {
-    if (c == d) {
-      f.push_back(cur);
-      cur.clear();
-    } else if (c != '\r') {
-      cur += c;
-    }
-  }
-  f.push_back(cur);
-  return f;
-}
-
-double number(std::string s) {
-  std::replace(s.begin(), s.end(), ',', '.');
-  return std::stod(s);
-}
-
 TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
   if (!fs::exists(kFile))
     GTEST_SKIP() << "skipped: " << kFile << " is missing (../shared/datasets not present)";
   std::ifstream in(kFile);
   std::string line;
   std::getline(in, line);
-  const auto header = split(line, ';');
+  const auto header = test::split_fields(line, ';');
   auto col = [&](const std::string& name) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
@@ -50,9 +30,11 @@ TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
   std::vector<Eigen::Vector3d> d, m;
   while (std::getline(in, line)) {
     if (line.empty()) continue;
-    const auto f = split(line, ';');
-    d.emplace_back(number(f[gx]) * 1000, number(f[gx + 1]) * 1000, number(f[gx + 2]) * 1000);
-    m.emplace_back(number(f[mx]), number(f[mx + 1]), number(f[mx + 2]));
+    const auto f = test::split_fields(line, ';');
+    d.emplace_back(test::comma_number(f[gx]) * 1000, test::comma_number(f[gx + 1]) * 1000,
+                   test::comma_number(f[gx + 2]) * 1000);
+    m.emplace_back(test::comma_number(f[mx]), test::comma_number(f[mx + 1]),
+                   test::comma_number(f[mx + 2]));
   }
   const auto n = static_cast<Eigen::Index>(d.size());
   Eigen::Matrix3Xd D(3, n), M(3, n);

@@ -177,7 +177,8 @@ Runner add_calibrate(CLI::App& app) {
       "calibrate",
       "Calibrations by circle fits (paper sections 3.1, 4.2): a robot's base frame from its A1\n"
       "and A2 circles, a reflector's offset from a wrist sweep, the base-to-base transform\n"
-      "(Eq. 7), and a cell with the calibrated values. Sweep files: CSV with a header and the\n"
+      "(Eq. 7), and a cell with the calibrated values; and a robot's kinematic calibration\n"
+      "(section 2.4) from tracker measurements. Sweep files: CSV with a header and the\n"
       "columns x, y, z (tracker frame S, mm) and angle_deg (the swept joint, deg).");
   cmd->require_subcommand(1);
   CLI::App* base = cmd->add_subcommand(
@@ -227,7 +228,10 @@ Runner add_calibrate(CLI::App& app) {
   cell->add_option("--workpiece-reflector", o->workpiece_reflector, "JSON of calibrate reflector")
       ->check(CLI::ExistingFile);
   cell->add_option("-o,--output", o->output, "the cell file to write")->required();
-  return [o, base, refl, pair]() {
+  Runner kinematics;
+  CLI::App* kin = add_calibrate_kinematics(*cmd, kinematics);
+  return [o, base, refl, pair, kin, kinematics]() {
+    if (kin->parsed()) return kinematics();
     if (base->parsed()) return run_base(*o);
     if (refl->parsed()) return run_reflector(*o);
     if (pair->parsed()) return run_pair(*o);

@@ -14,6 +14,8 @@ Runner add_simulate(CLI::App& app);
 Runner add_map(CLI::App& app);
 Runner add_report(CLI::App& app);
 Runner add_calibrate(CLI::App& app);
+/// `calibrate kinematics` (calibrate_kinematics.cpp): its subcommand, and its runner in `run`.
+CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run);
 Runner add_register(CLI::App& app);
 Runner add_compare(CLI::App& app);
 }  // namespace coreg::cli

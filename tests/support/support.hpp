@@ -5,10 +5,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cstdint>
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace coreg::test {
 
@@ -89,6 +91,24 @@ inline Eigen::Isometry3d horn(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd&
 /// Angle of the rotation between two transforms, in degrees.
 inline double angle_between_deg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180 / kPi;
+}
+
+/// The fields of a delimited line, '\r' dropped (the IPA dataset's ';' lines, read without coreg).
+inline std::vector<std::string> split_fields(const std::string& line, char delimiter) {
+  std::vector<std::string> f(1);
+  for (const char c : line) {
+    if (c == delimiter)
+      f.emplace_back();
+    else if (c != '\r')
+      f.back() += c;
+  }
+  return f;
+}
+
+/// A number written with a decimal comma or point.
+inline double comma_number(std::string s) {
+  std::replace(s.begin(), s.end(), ',', '.');
+  return std::stod(s);
 }
 
 }  // namespace coreg::test

@@ -1,0 +1,106 @@
+#pragma once
+// Kinematic calibration of one serial robot from tracker measurements of a point on its flange
+// (the paper's section 2.4, beyond its rigid T_C): the base pose in the tracker frame, the
+// flange -> point offset and the robot's geometric parameters (DH deltas of every row, joint
+// zero offsets, Hayati's tilt for parallel axes), by Levenberg-Marquardt (Ceres) with an
+// analytic Jacobian. Parameters the data cannot separate are found from the Jacobian at the
+// start (each column against the span of those kept before it) and fixed at their nominal
+// values; the report lists them and why.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "coreg/robot/kinematics.hpp"
+
+namespace coreg {
+
+/// Where each of the 39 parameters lives in the parameter vector: the base's rotation vector
+/// (rad, applied on the left of the start's rotation) and translation (mm), the flange -> point
+/// offset (mm, flange frame), then for joint j (0-based) the deltas of its row: a (mm),
+/// alpha (rad), d (mm), theta0 (rad), beta (rad).
+namespace kinematic_index {
+constexpr int kBaseRotation = 0, kBaseTranslation = 3, kTool = 6, kJoints = 9, kPerJoint = 5;
+constexpr int kCount = kJoints + 6 * kPerJoint;
+constexpr int joint(int j, int k) {
+  return kJoints + kPerJoint * j + k;
+}  ///< k: a, alpha, d, theta, beta
+}  // namespace kinematic_index
+
+enum class ParameterStatus {
+  Free,       ///< identified
+  Redundant,  ///< the data cannot tell it from the parameters kept before it: fixed at nominal
+  Fixed,      ///< held by the model (base + offset only; beta where axes are not parallel)
+};
+std::string status_name(ParameterStatus s);  ///< "free", "redundant", "fixed"
+
+struct KinematicParameter {
+  std::string name;  ///< "base.rx", "tool.z", "J2.theta0", "J3.beta", ...
+  std::string unit;  ///< "deg" or "mm"
+  double value =
+      0;  ///< base: the pose's rotation vector / translation; tool: the offset; DH: the delta
+  double uncertainty = 0;  ///< standard uncertainty from the fit (0 unless free)
+  ParameterStatus status = ParameterStatus::Free;
+  std::string why;  ///< for redundant and fixed ones
+};
+
+struct KinematicSettings {
+  bool geometric = true;  ///< false: the base and the point offset only (9 parameters)
+  /// A column whose part outside the span of the columns kept before it is below this share of
+  /// its norm is redundant: the data could tell it from those only with its error magnified by
+  /// more than 1 / tolerance. 1e-3 leaves the IPA UR10's 25 parameters with condition 32 (1e-6
+  /// keeps two more, condition 9,066, with a wrist twist of -15 deg and the same held-out error).
+  double redundancy_tolerance = 1e-3;
+  int max_iterations = 100;
+  int threads = 1;  ///< cross-validation fits this many folds at a time; a fit uses one
+  Eigen::Vector3d tool_start = Eigen::Vector3d::Zero();  ///< flange -> point guess (mm)
+};
+
+struct ResidualSummary {
+  std::size_t n = 0;
+  double mean = 0, rms = 0, max = 0;  ///< of |measured - predicted| (mm)
+};
+ResidualSummary summarize_residuals(const Eigen::Matrix3Xd& measured,
+                                    const Eigen::Matrix3Xd& predicted);
+
+struct KinematicCalibration {
+  RobotModel robot;  ///< the nominal model with the identified deltas in its rows
+  Eigen::Isometry3d S_T_B = Eigen::Isometry3d::Identity();  ///< base in the tracker frame
+  Eigen::Vector3d tool = Eigen::Vector3d::Zero();           ///< flange -> point (mm)
+  std::vector<KinematicParameter> parameters;               ///< all 39, in kinematic_index order
+  int n_free = 0;
+  double condition_number = 0;  ///< of the free parameters' Jacobian, columns scaled to unit norm
+  ResidualSummary start, fit;   ///< on the fitting points: at the start and after the fit
+  int iterations = 0;
+  bool converged = false;   ///< false: stopped at the iteration cap or failed (see termination)
+  std::string termination;  ///< Ceres's message
+};
+
+/// The fit. q: joint values (deg), measured: the points (tracker frame, mm), one column a
+/// sample. The start is the nominal model, with the base and point offset found by alternating
+/// a rigid fit (base) and a linear solve (base translation and offset). Throws InputError for
+/// fewer than 10 samples, sizes that differ or non-finite values.
+KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& measured,
+                                          const KinematicSettings& settings);
+
+/// The points a calibration predicts for joint values q (tracker frame, mm).
+Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q);
+
+/// Held-out accuracy by k-fold cross-validation: the samples' groups (for instance all rows of
+/// one commanded position) are dealt into `folds` folds by a seeded shuffle, each fold predicted
+/// by a calibration fitted on the others. The summary is over every sample, each predicted once.
+struct CrossValidation {
+  int folds = 0;
+  std::uint64_t seed = 0;
+  std::size_t groups = 0;
+  ResidualSummary held_out;
+  std::vector<ResidualSummary> per_fold;
+  bool all_converged = true;
+};
+CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& measured,
+                                          const std::vector<std::size_t>& group, int folds,
+                                          std::uint64_t seed, const KinematicSettings& settings);
+
+}  // namespace coreg

@@ -1,0 +1,530 @@
+#include "coreg/calib/kinematic.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <future>
+#include <iomanip>
+#include <memory>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/registration/estimation.hpp"
+
+namespace coreg {
+namespace {
+namespace ki = kinematic_index;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+using Vec = Eigen::Matrix<double, ki::kCount, 1>;
+using Jac = Eigen::Matrix<double, 3, ki::kCount>;
+
+Eigen::Matrix3d rot(int axis, double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+}
+
+// The point of the chain in the base frame for joint values q (deg) and parameters x, and its
+// derivative by every parameter of the chain and the offset (the base columns stay zero). Each
+// parameter is one elementary motion of the chain: a rotation about a frame's axis through its
+// origin moves the point by axis x (point - origin), a translation along an axis by the axis.
+struct ChainPoint {
+  Eigen::Vector3d p;
+  Jac d;
+};
+ChainPoint chain_point(const RobotModel& m, const Joints& q, const Vec& x) {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  struct Motion {
+    int index;
+    bool rotation;
+    Eigen::Vector3d axis, origin;
+  };
+  Motion motion[6 * ki::kPerJoint];
+  int n = 0;
+  auto turn = [&](int index, int axis, double angle) {
+    motion[n++] = {index, true, R.col(axis), t};
+    R = R * rot(axis, angle);
+  };
+  auto move = [&](int index, int axis, double length) {
+    motion[n++] = {index, false, R.col(axis), t};
+    t += R.col(axis) * length;
+  };
+  for (int j = 0; j < 6; ++j) {
+    const DhRow& r = m.rows[static_cast<std::size_t>(j)];
+    const double a = r.a_mm + x[ki::joint(j, 0)];
+    const double alpha = r.alpha_deg * kDeg + x[ki::joint(j, 1)];
+    const double d = r.d_mm + x[ki::joint(j, 2)];
+    const double theta = (r.sign * q[j] + r.theta0_deg) * kDeg + x[ki::joint(j, 3)];
+    const double beta = r.beta_deg * kDeg + x[ki::joint(j, 4)];
+    if (m.convention == DhConvention::Modified) {  // Rx(alpha) Tx(a) Ry(beta) Rz(theta) Tz(d)
+      turn(ki::joint(j, 1), 0, alpha);
+      move(ki::joint(j, 0), 0, a);
+      turn(ki::joint(j, 4), 1, beta);
+      turn(ki::joint(j, 3), 2, theta);
+      move(ki::joint(j, 2), 2, d);
+    } else {  // Rz(theta) Tz(d) Tx(a) Rx(alpha) Ry(beta)
+      turn(ki::joint(j, 3), 2, theta);
+      move(ki::joint(j, 2), 2, d);
+      move(ki::joint(j, 0), 0, a);
+      turn(ki::joint(j, 1), 0, alpha);
+      turn(ki::joint(j, 4), 1, beta);
+    }
+  }
+  const Eigen::Matrix3d Rf = R * m.flange.linear();
+  const Eigen::Vector3d u(x[ki::kTool], x[ki::kTool + 1], x[ki::kTool + 2]);
+  ChainPoint out;
+  out.p = t + R * m.flange.translation() + Rf * u;
+  out.d.setZero();
+  out.d.block<3, 3>(0, ki::kTool) = Rf;
+  for (int k = 0; k < n; ++k) {
+    const Motion& mo = motion[k];
+    out.d.col(mo.index) = mo.rotation ? Eigen::Vector3d(mo.axis.cross(out.p - mo.origin)) : mo.axis;
+  }
+  return out;
+}
+
+// The base: S_T_B = [exp(w) R0 | t0 + dt], w = x[0..2], dt = x[3..5].
+struct Base {
+  Eigen::Matrix3d R0;
+  Eigen::Vector3d t0;
+};
+
+Eigen::Matrix3d exp_rotation(const double* w) {
+  Eigen::Matrix3d R;
+  ceres::AngleAxisToRotationMatrix(w, R.data());  // column-major, as Eigen's
+  return R;
+}
+
+// The predicted point in the tracker frame, and its derivative by every parameter.
+Eigen::Vector3d predict(const RobotModel& m, const Base& b, const Joints& q, const Vec& x,
+                        Jac* jac) {
+  const ChainPoint c = chain_point(m, q, x);
+  const Eigen::Vector3d pb = b.R0 * c.p;
+  const Eigen::Matrix3d Rw = exp_rotation(x.data() + ki::kBaseRotation);
+  const Eigen::Vector3d t = b.t0 + x.segment<3>(ki::kBaseTranslation);
+  if (jac) {
+    using J3 = ceres::Jet<double, 3>;
+    J3 w[3], p[3], out[3];
+    for (int k = 0; k < 3; ++k) {
+      w[k] = J3(x[ki::kBaseRotation + k], k);
+      p[k] = J3(pb[k]);
+    }
+    ceres::AngleAxisRotatePoint(w, p, out);
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) (*jac)(r, ki::kBaseRotation + k) = out[r].v[k];
+    jac->block<3, 3>(0, ki::kBaseTranslation).setIdentity();
+    const Eigen::Matrix3d RS = Rw * b.R0;
+    jac->rightCols<ki::kCount - ki::kTool>() = RS * c.d.rightCols<ki::kCount - ki::kTool>();
+  }
+  return Rw * pb + t;
+}
+
+class PointCost final : public ceres::SizedCostFunction<3, ki::kCount> {
+ public:
+  PointCost(const RobotModel& m, const Base& b, const Joints& q, const Eigen::Vector3d& p)
+      : m_(m), b_(b), q_(q), p_(p) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const Eigen::Map<const Vec> x(parameters[0]);
+    Jac J;
+    const bool want = jacobians && jacobians[0];
+    const Eigen::Vector3d e = predict(m_, b_, q_, x, want ? &J : nullptr) - p_;
+    for (int k = 0; k < 3; ++k) residuals[k] = e[k];
+    if (want) {
+      Eigen::Map<Eigen::Matrix<double, 3, ki::kCount, Eigen::RowMajor>> out(jacobians[0]);
+      out = J;
+    }
+    return true;
+  }
+
+ private:
+  const RobotModel& m_;
+  const Base& b_;
+  Joints q_;
+  Eigen::Vector3d p_;
+};
+
+struct Meta {
+  std::string name, unit;
+  bool angle;
+};
+std::vector<Meta> parameter_meta() {
+  std::vector<Meta> v(ki::kCount);
+  const char* xyz[] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    v[static_cast<std::size_t>(ki::kBaseRotation + k)] = {std::string("base.r") + xyz[k], "deg",
+                                                          true};
+    v[static_cast<std::size_t>(ki::kBaseTranslation + k)] = {std::string("base.") + xyz[k], "mm",
+                                                             false};
+    v[static_cast<std::size_t>(ki::kTool + k)] = {std::string("tool.") + xyz[k], "mm", false};
+  }
+  const char* dh[] = {"a", "alpha", "d", "theta0", "beta"};
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < ki::kPerJoint; ++k)
+      v[static_cast<std::size_t>(ki::joint(j, k))] = {"J" + std::to_string(j + 1) + "." + dh[k],
+                                                      (k == 0 || k == 2) ? "mm" : "deg",
+                                                      k != 0 && k != 2};
+  return v;
+}
+
+// The order in which columns are offered to the identifiability test: the base and the offset
+// first (a robot's first joint offset and length are the base's rotation and height), then each
+// joint from the base outward, its zero offset and lengths before its twist and tilt.
+std::vector<int> priority() {
+  std::vector<int> v;
+  for (int k = 0; k < ki::kJoints; ++k) v.push_back(k);
+  for (int j = 0; j < 6; ++j)
+    for (const int k : {3, 2, 0, 1, 4}) v.push_back(ki::joint(j, k));
+  return v;
+}
+
+Eigen::MatrixXd stacked_jacobian(const RobotModel& m, const Base& b, const std::vector<Joints>& q,
+                                 const Vec& x) {
+  Eigen::MatrixXd J(3 * static_cast<Eigen::Index>(q.size()), ki::kCount);
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    Jac Ji;
+    predict(m, b, q[i], x, &Ji);
+    J.middleRows<3>(3 * static_cast<Eigen::Index>(i)) = Ji;
+  }
+  return J;
+}
+
+// Which parameters the data can separate: each column, in priority order, against the span of
+// the columns kept before it (Gram-Schmidt, twice for round-off). Marks the others redundant and
+// names the kept parameters that account for them.
+void find_redundant(const Eigen::MatrixXd& J, std::vector<KinematicParameter>& par,
+                    double tolerance) {
+  std::vector<int> kept;
+  Eigen::MatrixXd Q(J.rows(), 0);
+  for (const int c : priority()) {
+    KinematicParameter& p = par[static_cast<std::size_t>(c)];
+    if (p.status != ParameterStatus::Free) continue;
+    const Eigen::VectorXd col = J.col(c);
+    const double norm = col.norm();
+    Eigen::VectorXd v = col;
+    for (int pass = 0; pass < 2; ++pass) v -= Q * (Q.transpose() * v);
+    if (norm > 0 && v.norm() > tolerance * norm) {
+      kept.push_back(c);
+      Q.conservativeResize(Eigen::NoChange, Q.cols() + 1);
+      Q.col(Q.cols() - 1) = v / v.norm();
+      continue;
+    }
+    p.status = ParameterStatus::Redundant;
+    if (norm == 0) {
+      p.why = "does not move the measured point";
+      continue;
+    }
+    // The combination of kept columns that makes it: the largest contributions.
+    Eigen::MatrixXd K(J.rows(), static_cast<Eigen::Index>(kept.size()));
+    for (std::size_t k = 0; k < kept.size(); ++k)
+      K.col(static_cast<Eigen::Index>(k)) = J.col(kept[k]);
+    const Eigen::VectorXd w = K.colPivHouseholderQr().solve(col);
+    std::vector<std::pair<double, int>> share;
+    for (std::size_t k = 0; k < kept.size(); ++k)
+      share.emplace_back(std::abs(w[static_cast<Eigen::Index>(k)]) * J.col(kept[k]).norm() / norm,
+                         kept[k]);
+    std::sort(share.rbegin(), share.rend());
+    p.why = "a combination of";
+    for (std::size_t k = 0; k < share.size() && k < 3 && share[k].first > 1e-3; ++k)
+      p.why += (k ? ", " : " ") + par[static_cast<std::size_t>(share[k].second)].name;
+    std::ostringstream share_text;
+    share_text << std::setprecision(2) << v.norm() / norm;
+    p.why += " (apart from " + share_text.str() + " of its size)";
+  }
+}
+
+// Start: nominal rows; the base by a rigid fit of the chain's points to the measured ones, then
+// the base translation and the offset by linear least squares at that rotation, alternated.
+void start_pose(const RobotModel& m, const std::vector<Joints>& q, const Eigen::Matrix3Xd& meas,
+                const Eigen::Vector3d& tool_start, Base& b, Vec& x) {
+  x.setZero();
+  x.segment<3>(ki::kTool) = tool_start;
+  const auto n = static_cast<Eigen::Index>(q.size());
+  std::vector<Eigen::Isometry3d> F(q.size());
+  for (std::size_t i = 0; i < q.size(); ++i) F[i] = forward_kinematics(m, q[i]);
+  Eigen::Vector3d u = tool_start;
+  Eigen::Isometry3d S = Eigen::Isometry3d::Identity();
+  for (int round = 0; round < 20; ++round) {
+    Eigen::Matrix3Xd pb(3, n);
+    for (Eigen::Index i = 0; i < n; ++i) pb.col(i) = F[static_cast<std::size_t>(i)] * u;
+    S = kabsch(pb, meas, 1);
+    // meas_i = R (F_i.R u + F_i.t) + t: normal equations in (u, t).
+    Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Isometry3d& Fi = F[static_cast<std::size_t>(i)];
+      Eigen::Matrix<double, 3, 6> A;
+      A << S.linear() * Fi.linear(), Eigen::Matrix3d::Identity();
+      N += A.transpose() * A;
+      rhs += A.transpose() * (meas.col(i) - S.linear() * Fi.translation());
+    }
+    // A ridge toward the start offset: where the data cannot tell the offset from the base
+    // translation (a grid measured at one flange orientation), the offset stays the start's.
+    const double ridge = 1e-9 * N.trace();
+    N.topLeftCorner<3, 3>() += ridge * Eigen::Matrix3d::Identity();
+    rhs.head<3>() += ridge * tool_start;
+    const Eigen::Matrix<double, 6, 1> s = N.ldlt().solve(rhs);
+    const double change = (s.head<3>() - u).norm();
+    u = s.head<3>();
+    S.translation() = s.tail<3>();
+    if (change < 1e-9) break;
+  }
+  b.R0 = S.linear();
+  b.t0 = S.translation();
+  x.segment<3>(ki::kTool) = u;
+}
+
+RobotModel apply_rows(const RobotModel& nominal, const Vec& x) {
+  RobotModel m = nominal;
+  for (int j = 0; j < 6; ++j) {
+    DhRow& r = m.rows[static_cast<std::size_t>(j)];
+    r.a_mm += x[ki::joint(j, 0)];
+    r.alpha_deg += x[ki::joint(j, 1)] / kDeg;
+    r.d_mm += x[ki::joint(j, 2)];
+    r.theta0_deg += x[ki::joint(j, 3)] / kDeg;
+    r.beta_deg += x[ki::joint(j, 4)] / kDeg;
+  }
+  return m;
+}
+
+void check_input(const std::vector<Joints>& q, const Eigen::Matrix3Xd& meas) {
+  if (static_cast<Eigen::Index>(q.size()) != meas.cols())
+    throw InputError("calibrate kinematics: " + std::to_string(q.size()) + " joint rows but " +
+                     std::to_string(meas.cols()) + " measured points");
+  if (q.size() < 10)
+    throw InputError("calibrate kinematics: " + std::to_string(q.size()) +
+                     " samples; at least 10 are needed");
+  for (std::size_t i = 0; i < q.size(); ++i)
+    if (!q[i].allFinite() || !meas.col(static_cast<Eigen::Index>(i)).allFinite())
+      throw InputError("calibrate kinematics: sample " + std::to_string(i + 1) +
+                       " holds a non-finite value");
+}
+
+}  // namespace
+
+std::string status_name(ParameterStatus s) {
+  switch (s) {
+    case ParameterStatus::Free:
+      return "free";
+    case ParameterStatus::Redundant:
+      return "redundant";
+    case ParameterStatus::Fixed:
+      return "fixed";
+  }
+  return "?";
+}
+
+ResidualSummary summarize_residuals(const Eigen::Matrix3Xd& measured,
+                                    const Eigen::Matrix3Xd& predicted) {
+  ResidualSummary s;
+  s.n = static_cast<std::size_t>(measured.cols());
+  if (s.n == 0) return s;
+  double sum = 0, sq = 0;
+  for (Eigen::Index i = 0; i < measured.cols(); ++i) {
+    const double e = (measured.col(i) - predicted.col(i)).norm();
+    sum += e;
+    sq += e * e;
+    s.max = std::max(s.max, e);
+  }
+  s.mean = sum / static_cast<double>(s.n);
+  s.rms = std::sqrt(sq / static_cast<double>(s.n));
+  return s;
+}
+
+KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& meas,
+                                          const KinematicSettings& settings) {
+  check_input(q, meas);
+  Base b;
+  Vec x;
+  start_pose(nominal, q, meas, settings.tool_start, b, x);
+
+  const std::vector<Meta> meta = parameter_meta();
+  std::vector<KinematicParameter> par(ki::kCount);
+  for (std::size_t k = 0; k < par.size(); ++k) {
+    par[k].name = meta[k].name;
+    par[k].unit = meta[k].unit;
+  }
+  for (int j = 0; j < 6; ++j) {
+    const DhRow& r = nominal.rows[static_cast<std::size_t>(j)];
+    for (int k = 0; k < ki::kPerJoint; ++k) {
+      KinematicParameter& p = par[static_cast<std::size_t>(ki::joint(j, k))];
+      if (!settings.geometric) {
+        p.status = ParameterStatus::Fixed;
+        p.why = "base + offset model";
+      } else if (k == 4 && std::abs(std::remainder(r.alpha_deg, 180.0)) > 1) {
+        p.status = ParameterStatus::Fixed;
+        p.why = "the row's axes are not parallel (alpha " + format_number(r.alpha_deg) +
+                " deg): a and alpha describe their misalignment";
+      }
+    }
+  }
+  find_redundant(stacked_jacobian(nominal, b, q, x), par, settings.redundancy_tolerance);
+
+  KinematicCalibration out;
+  Eigen::Matrix3Xd pred(3, meas.cols());
+  for (std::size_t i = 0; i < q.size(); ++i)
+    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, q[i], x, nullptr);
+  out.start = summarize_residuals(meas, pred);
+
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  for (std::size_t i = 0; i < q.size(); ++i)
+    problem.AddResidualBlock(
+        new PointCost(nominal, b, q[i], meas.col(static_cast<Eigen::Index>(i))), nullptr, x.data());
+  std::vector<int> constant;
+  for (int k = 0; k < ki::kCount; ++k)
+    if (par[static_cast<std::size_t>(k)].status != ParameterStatus::Free) constant.push_back(k);
+  if (!constant.empty())
+    problem.SetManifold(x.data(), new ceres::SubsetManifold(ki::kCount, constant));
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = settings.max_iterations;
+  so.num_threads = 1;
+  so.function_tolerance = 1e-14;
+  so.gradient_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  out.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.termination = summary.message;
+
+  for (std::size_t i = 0; i < q.size(); ++i)
+    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, q[i], x, nullptr);
+  out.fit = summarize_residuals(meas, pred);
+
+  // Standard uncertainties: sigma^2 (J'J)^-1 over the free parameters at the solution.
+  const Eigen::MatrixXd J = stacked_jacobian(nominal, b, q, x);
+  std::vector<int> free;
+  for (int k = 0; k < ki::kCount; ++k)
+    if (par[static_cast<std::size_t>(k)].status == ParameterStatus::Free) free.push_back(k);
+  out.n_free = static_cast<int>(free.size());
+  Eigen::MatrixXd Jf(J.rows(), out.n_free);
+  for (std::size_t k = 0; k < free.size(); ++k)
+    Jf.col(static_cast<Eigen::Index>(k)) = J.col(free[k]);
+  double ssr = 0;
+  for (Eigen::Index i = 0; i < meas.cols(); ++i) ssr += (meas.col(i) - pred.col(i)).squaredNorm();
+  const double dof = static_cast<double>(J.rows() - out.n_free);
+  const Eigen::MatrixXd N = Jf.transpose() * Jf;
+  const Eigen::MatrixXd cov =
+      N.ldlt().solve(Eigen::MatrixXd::Identity(N.rows(), N.cols())) * (dof > 0 ? ssr / dof : 0.0);
+  const Eigen::VectorXd scale = N.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd Ns = scale.asDiagonal() * N * scale.asDiagonal();
+  const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ns).eigenvalues();
+  out.condition_number = ev.size() ? std::sqrt(ev.maxCoeff() / ev.minCoeff()) : 0;
+
+  const Eigen::Matrix3d Rw = exp_rotation(x.data() + ki::kBaseRotation);
+  out.S_T_B.linear() = Rw * b.R0;
+  out.S_T_B.translation() = b.t0 + x.segment<3>(ki::kBaseTranslation);
+  out.tool = x.segment<3>(ki::kTool);
+  out.robot = apply_rows(nominal, x);
+  const Eigen::AngleAxisd aa(out.S_T_B.linear());
+  const Eigen::Vector3d rv = aa.angle() * aa.axis();
+  for (int k = 0; k < ki::kCount; ++k) {
+    KinematicParameter& p = par[static_cast<std::size_t>(k)];
+    const double to_unit = meta[static_cast<std::size_t>(k)].angle ? 1 / kDeg : 1.0;
+    if (k < ki::kBaseTranslation)
+      p.value = rv[k] / kDeg;
+    else if (k < ki::kTool)
+      p.value = out.S_T_B.translation()[k - ki::kBaseTranslation];
+    else
+      p.value = x[k] * to_unit;
+    const auto it = std::find(free.begin(), free.end(), k);
+    if (it != free.end()) {
+      const auto f = static_cast<Eigen::Index>(it - free.begin());
+      p.uncertainty = std::sqrt(std::max(0.0, cov(f, f))) * to_unit;
+    }
+  }
+  out.parameters = std::move(par);
+  return out;
+}
+
+Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q) {
+  Eigen::Matrix3Xd p(3, static_cast<Eigen::Index>(q.size()));
+  for (std::size_t i = 0; i < q.size(); ++i)
+    p.col(static_cast<Eigen::Index>(i)) = c.S_T_B * (forward_kinematics(c.robot, q[i]) * c.tool);
+  return p;
+}
+
+CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& meas,
+                                          const std::vector<std::size_t>& group, int folds,
+                                          std::uint64_t seed, const KinematicSettings& settings) {
+  check_input(q, meas);
+  if (group.size() != q.size())
+    throw InputError("calibrate kinematics: a group is needed for every sample");
+  std::vector<std::size_t> ids(group);
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  if (folds < 2 || static_cast<std::size_t>(folds) > ids.size())
+    throw InputError("calibrate kinematics: --folds " + std::to_string(folds) +
+                     " needs between 2 and the number of groups (" + std::to_string(ids.size()) +
+                     ")");
+  // A seeded Fisher-Yates shuffle of the groups, dealt round-robin (portable: no std
+  // distribution).
+  std::mt19937_64 g(seed);
+  for (std::size_t i = ids.size(); i > 1; --i) std::swap(ids[i - 1], ids[g() % i]);
+  std::vector<std::pair<std::size_t, int>> fold_of;  // (group, fold), sorted by group
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    fold_of.emplace_back(ids[i], static_cast<int>(i % static_cast<std::size_t>(folds)));
+  std::sort(fold_of.begin(), fold_of.end());
+  std::vector<int> fold(q.size());
+  for (std::size_t i = 0; i < q.size(); ++i)
+    fold[i] = std::lower_bound(fold_of.begin(), fold_of.end(), std::make_pair(group[i], 0))->second;
+
+  CrossValidation cv;
+  cv.folds = folds;
+  cv.seed = seed;
+  cv.groups = ids.size();
+  // Each fold on its own (folds at a time: settings.threads), results in fold order.
+  auto run_fold = [&](int f) {
+    std::vector<Joints> qt, qh;
+    std::vector<Eigen::Index> ti, hi;
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      (fold[i] == f ? qh : qt).push_back(q[i]);
+      (fold[i] == f ? hi : ti).push_back(static_cast<Eigen::Index>(i));
+    }
+    Eigen::Matrix3Xd mt(3, static_cast<Eigen::Index>(ti.size()));
+    Eigen::Matrix3Xd mh(3, static_cast<Eigen::Index>(hi.size()));
+    for (std::size_t k = 0; k < ti.size(); ++k)
+      mt.col(static_cast<Eigen::Index>(k)) = meas.col(ti[k]);
+    for (std::size_t k = 0; k < hi.size(); ++k)
+      mh.col(static_cast<Eigen::Index>(k)) = meas.col(hi[k]);
+    const KinematicCalibration c = calibrate_kinematics(nominal, qt, mt, settings);
+    return std::make_tuple(c.converged, mh, predict_points(c, qh));
+  };
+  std::vector<std::future<std::tuple<bool, Eigen::Matrix3Xd, Eigen::Matrix3Xd>>> running;
+  std::vector<std::tuple<bool, Eigen::Matrix3Xd, Eigen::Matrix3Xd>> done;
+  const int workers = std::max(1, settings.threads);
+  for (int f = 0; f < folds; ++f) {
+    running.push_back(std::async(std::launch::async, run_fold, f));
+    if (static_cast<int>(running.size()) == workers || f + 1 == folds) {
+      for (auto& r : running) done.push_back(r.get());
+      running.clear();
+    }
+  }
+  Eigen::Matrix3Xd all_meas(3, meas.cols()), all_pred(3, meas.cols());
+  Eigen::Index filled = 0;
+  for (const auto& [converged, mh, ph] : done) {
+    cv.all_converged = cv.all_converged && converged;
+    cv.per_fold.push_back(summarize_residuals(mh, ph));
+    all_meas.middleCols(filled, mh.cols()) = mh;
+    all_pred.middleCols(filled, ph.cols()) = ph;
+    filled += mh.cols();
+  }
+  cv.held_out = summarize_residuals(all_meas, all_pred);
+  return cv;
+}
+
+}  // namespace coreg

@@ -1,0 +1,253 @@
+// Kinematic calibration (issue 8): noise-free recovery of every identifiable parameter, the
+// identifiability analysis against the redundancies that the geometry implies, and held-out
+// accuracy on the Fraunhofer IPA UR10 measured by a laser tracker.
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "coreg/calib/kinematic.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "support/cli.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+namespace fs = std::filesystem;
+namespace ki = kinematic_index;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+struct Data {
+  std::vector<Joints> q;
+  Eigen::Matrix3Xd p;
+};
+
+// Random configurations within the limits, measured exactly through a perturbed "true" robot, a
+// base pose and a point offset.
+Data synthetic(const RobotModel& truth, const Eigen::Isometry3d& S_T_B, const Eigen::Vector3d& u,
+               std::size_t n, std::mt19937_64& g) {
+  Data d;
+  d.p.resize(3, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    Joints q;
+    for (int k = 0; k < 6; ++k) {
+      const DhRow& r = truth.rows[static_cast<std::size_t>(k)];
+      q[k] = test::uniform(g, std::max(r.min_deg, -170.0), std::min(r.max_deg, 170.0));
+    }
+    d.q.push_back(q);
+    d.p.col(static_cast<Eigen::Index>(i)) = S_T_B * (forward_kinematics(truth, q) * u);
+  }
+  return d;
+}
+
+const KinematicParameter& param(const KinematicCalibration& c, const std::string& name) {
+  for (const auto& p : c.parameters)
+    if (p.name == name) return p;
+  throw std::runtime_error("no parameter " + name);
+}
+
+// Noise-free data with only geometric errors: every parameter the analysis keeps is recovered to
+// 1e-6 (mm, deg), the residual vanishes, and the redundancies are those of the geometry.
+TEST(KinematicCalibration, NoiseFreeDataGiveEveryIdentifiableParameterBack) {
+  for (const std::string robot : {"ur10", "kr6-r900-sixx"}) {
+    const RobotModel nominal = robot_preset(robot);
+    std::mt19937_64 g(robot == "ur10" ? 11 : 12);
+    const Eigen::Isometry3d S_T_B =
+        Eigen::Translation3d(2000, -1500, 300) *
+        Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.1, 0.2, 1).normalized());
+    const Eigen::Vector3d u(3, -2, 110);
+    // Which parameters are identifiable: the analysis on the nominal robot.
+    Data probe = synthetic(nominal, S_T_B, u, 300, g);
+    KinematicSettings s;
+    s.tool_start = Eigen::Vector3d(0, 0, 100);
+    const KinematicCalibration plain = calibrate_kinematics(nominal, probe.q, probe.p, s);
+    EXPECT_LT(plain.fit.max, 1e-9) << robot;  // the nominal robot is its own best model
+    // Perturb only those, so that the truth lies in the identified model.
+    RobotModel truth = nominal;
+    std::map<std::string, double> want;
+    for (int j = 0; j < 6; ++j) {
+      DhRow& r = truth.rows[static_cast<std::size_t>(j)];
+      const char* dh[] = {"a", "alpha", "d", "theta0", "beta"};
+      for (int k = 0; k < ki::kPerJoint; ++k) {
+        const std::string name = "J" + std::to_string(j + 1) + "." + dh[k];
+        if (param(plain, name).status != ParameterStatus::Free) continue;
+        const double v = test::uniform(g, -1, 1) * ((k == 0 || k == 2) ? 0.8 : 0.05);
+        want[name] = v;
+        double* field[] = {&r.a_mm, &r.alpha_deg, &r.d_mm, &r.theta0_deg, &r.beta_deg};
+        *field[k] += v;
+      }
+    }
+    const Data d = synthetic(truth, S_T_B, u, 300, g);
+    const KinematicCalibration c = calibrate_kinematics(nominal, d.q, d.p, s);
+    EXPECT_TRUE(c.converged) << c.termination;
+    EXPECT_GT(c.start.mean, 0.3) << robot;
+    EXPECT_LT(c.fit.max, 1e-7) << robot;
+    for (const auto& [name, v] : want)
+      EXPECT_NEAR(param(c, name).value, v, 1e-6) << robot << " " << name;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(c.tool[k], u[k], 1e-6) << robot;
+    EXPECT_TRUE(test::near_transform(c.S_T_B, S_T_B, 1e-9, 1e-6)) << robot;
+    // The calibrated model, through coreg's forward kinematics, predicts the points.
+    EXPECT_LT((predict_points(c, d.q) - d.p).colwise().norm().maxCoeff(), 1e-7) << robot;
+    // What the geometry makes redundant with a position-only measurement: the first joint's
+    // offset and length (and with the modified convention its row's a and alpha, which place
+    // the first axis) are the base's; the last joint's zero offset and length (and with the
+    // standard convention its a and alpha, which come after the last axis) move the point as
+    // the offset does.
+    std::vector<std::string> redundant = {"J1.theta0", "J1.d", "J6.theta0", "J6.d"};
+    for (const char* n : {"J1.a", "J1.alpha", "J6.a", "J6.alpha"})
+      if ((n[1] == '1') == (nominal.convention == DhConvention::Modified)) redundant.push_back(n);
+    for (const std::string& name : redundant)
+      EXPECT_EQ(param(c, name).status, ParameterStatus::Redundant) << robot << " " << name;
+    EXPECT_EQ(param(c, "J2.theta0").status, ParameterStatus::Free) << robot;
+    std::cerr << robot << ": " << c.n_free << " free parameters, condition " << c.condition_number
+              << ", " << c.iterations << " iterations\n";
+    for (const auto& p : c.parameters)
+      if (p.status != ParameterStatus::Free)
+        std::cerr << "  " << p.name << ": " << status_name(p.status) << ", " << p.why << "\n";
+  }
+}
+
+// The IPA UR10 (../shared/datasets/ipa-ur10): 5 folds by commanded position; the held-out mean
+// error after the full calibration is at most 0.42 mm and at most 0.55 of the base + offset
+// fit's (issue 8; a scipy fit of 23 geometric parameters reached 0.40 against 0.75 mm).
+const std::string kIpa = std::string(COREG_SHARED_DATASETS) + "/ipa-ur10/measurements_grid.csv";
+
+TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
+  if (!fs::exists(kIpa))
+    GTEST_SKIP() << "skipped: " << kIpa << " is missing (../shared/datasets not present)";
+  std::ifstream in(kIpa);
+  std::string line;
+  std::getline(in, line);
+  const auto header = test::split_fields(line, ';');
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t gx = col("Goal x"), j1 = col("shoulder_pan_joint"), mx = col("measurement_x");
+  std::vector<Joints> q;
+  std::vector<Eigen::Vector3d> p;
+  std::vector<std::size_t> group;
+  std::map<std::string, std::size_t> groups;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto f = test::split_fields(line, ';');
+    Joints qi;
+    for (int k = 0; k < 6; ++k)
+      qi[k] = test::comma_number(f[j1 + static_cast<std::size_t>(k)]) / kDeg;
+    q.push_back(qi);
+    p.emplace_back(test::comma_number(f[mx]), test::comma_number(f[mx + 1]),
+                   test::comma_number(f[mx + 2]));
+    const std::string key = f[gx] + ";" + f[gx + 1] + ";" + f[gx + 2];
+    group.push_back(groups.emplace(key, groups.size()).first->second);
+  }
+  ASSERT_EQ(q.size(), 11911u);
+  EXPECT_EQ(groups.size(), 619u);
+  Eigen::Matrix3Xd P(3, static_cast<Eigen::Index>(p.size()));
+  for (std::size_t i = 0; i < p.size(); ++i) P.col(static_cast<Eigen::Index>(i)) = p[i];
+  const RobotModel ur10 = robot_preset("ur10");
+  KinematicSettings s;
+  s.tool_start = Eigen::Vector3d(0, 0, 100);
+  KinematicSettings base = s;
+  base.geometric = false;
+  const CrossValidation full = cross_validate_kinematics(ur10, q, P, group, 5, 1, s);
+  const CrossValidation rigid = cross_validate_kinematics(ur10, q, P, group, 5, 1, base);
+  std::cerr << "IPA UR10, 5 folds by position: held-out mean " << full.held_out.mean << " mm (rms "
+            << full.held_out.rms << ", max " << full.held_out.max << "), base + offset "
+            << rigid.held_out.mean << " mm (rms " << rigid.held_out.rms << ", max "
+            << rigid.held_out.max << ")\n";
+  EXPECT_TRUE(full.all_converged);
+  EXPECT_EQ(full.held_out.n, q.size());
+  EXPECT_LE(full.held_out.mean, 0.42);
+  EXPECT_LE(full.held_out.mean, 0.55 * rigid.held_out.mean);
+  const KinematicCalibration c = calibrate_kinematics(ur10, q, P, s);
+  std::cerr << "all points: " << c.n_free << " free, condition " << c.condition_number
+            << ", fit mean " << c.fit.mean << " mm, " << c.iterations << " iterations\n";
+  for (const auto& pr : c.parameters)
+    std::cerr << "  " << pr.name << " " << pr.value << " +- " << pr.uncertainty << " " << pr.unit
+              << " " << status_name(pr.status) << " " << pr.why << "\n";
+}
+
+// The command: joints (rad) and measured points (m) in two files paired by id, the rows in a
+// different order; the model it writes is a robot description that coreg reads again, and its
+// rows, base and offset reproduce the measurements. Bad input names file, line and field, exits
+// with 2 and writes nothing.
+class CalibrateKinematicsCli : public test::FolderTest {};
+
+TEST_F(CalibrateKinematicsCli, WritesARobotThatPredictsTheMeasurements) {
+  const RobotModel nominal = robot_preset("kr6-r900-sixx");
+  RobotModel truth = nominal;
+  truth.rows[1].theta0_deg += 0.03;
+  truth.rows[2].a_mm += 0.4;
+  truth.rows[3].alpha_deg -= 0.02;
+  std::mt19937_64 g(5);
+  const Eigen::Isometry3d S_T_B =
+      Eigen::Translation3d(1500, 200, -300) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d u(0, 0, 37);
+  const Data d = synthetic(truth, S_T_B, u, 120, g);
+  std::string joints = "id;A1;A2;A3;A4;A5;A6;pos\n", meas = "id,x,y,z\n";
+  for (std::size_t i = 0; i < d.q.size(); ++i) {
+    joints += "P" + std::to_string(i);
+    for (int k = 0; k < 6; ++k) {
+      std::string v = format_number(d.q[i][k] * kDeg);
+      std::replace(v.begin(), v.end(), '.', ',');  // decimal commas, as the IPA file
+      joints += ";" + v;
+    }
+    joints += ";" + std::to_string(i / 4) + "\n";
+  }
+  for (std::size_t r = d.q.size(); r-- > 0;) {
+    const Eigen::Vector3d p = d.p.col(static_cast<Eigen::Index>(r)) / 1000;
+    meas += "P" + std::to_string(r) + "," + format_number(p.x()) + "," + format_number(p.y()) +
+            "," + format_number(p.z()) + "\n";
+  }
+  write("joints.csv", joints);
+  write("points.csv", meas);
+  const std::string common =
+      "calibrate kinematics --robot kr6-r900-sixx --joints joints.csv --joint-columns "
+      "A1,A2,A3,A4,A5,A6 --joint-unit rad --measured points.csv --measured-unit m --id-column id "
+      "--tool-offset 0,0,30 ";
+  const auto r = coreg(common + "--folds 3 --fold-by pos --json cal.json -o model.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json cal = nlohmann::json::parse(test::slurp(path("cal.json")));
+  EXPECT_LT(cal["fit"]["calibrated"]["max"].get<double>(), 1e-6);
+  EXPECT_GT(cal["fit"]["nominal"]["mean"].get<double>(), 0.1);
+  EXPECT_EQ(cal["held_out"]["points"], "held-out");
+  EXPECT_EQ(cal["held_out"]["groups"].get<int>(), 30);
+  EXPECT_LT(cal["held_out"]["full"]["max"].get<double>(), 1e-6);
+  EXPECT_GT(cal["held_out"]["base_only"]["mean"].get<double>(), 0.1);
+  EXPECT_TRUE(cal["converged"].get<bool>());
+  const RobotModel back = load_robot(path("model.json"));
+  const Eigen::Isometry3d S = transform_from_json(cal["S_T_B"], "cal.json");
+  const Eigen::Vector3d t(cal["tool_mm"][0].get<double>(), cal["tool_mm"][1].get<double>(),
+                          cal["tool_mm"][2].get<double>());
+  double worst = 0;
+  for (std::size_t i = 0; i < d.q.size(); ++i)
+    worst = std::max(
+        worst, (S * (forward_kinematics(back, d.q[i]) * t) - d.p.col(static_cast<Eigen::Index>(i)))
+                   .norm());
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_NEAR(back.rows[2].a_mm - nominal.rows[2].a_mm, 0.4, 1e-6);
+  EXPECT_TRUE(back.opw.has_value());  // the closed form's start, for IK with the model
+  // Bad input: a joint value that is not a number, an id the points do not hold, a missing
+  // column; nothing written.
+  write("bad.csv", "id;A1;A2;A3;A4;A5;A6;pos\nP0;0;0;x;0;0;0;0\n");
+  test::Run b = coreg(
+      "calibrate kinematics --joints bad.csv --joint-columns A1,A2,A3,A4,A5,A6 "
+      "--measured points.csv --id-column id -o out.json");
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("bad.csv:2: field 'A3': 'x' is not a number"), std::string::npos) << b.err;
+  write("bad2.csv", "id;A1;A2;A3;A4;A5;A6;pos\nQ9;0;0;0;0;0;0;0\n");
+  b = coreg(
+      "calibrate kinematics --joints bad2.csv --joint-columns A1,A2,A3,A4,A5,A6 "
+      "--measured points.csv --id-column id -o out.json");
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("'Q9' is not in points.csv"), std::string::npos) << b.err;
+  b = coreg(
+      "calibrate kinematics --joints joints.csv --joint-columns A1,A2,A3,A4,A5,A7 "
+      "--measured points.csv --id-column id -o out.json");
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("A7"), std::string::npos) << b.err;
+  EXPECT_FALSE(exists("out.json"));
+}
+
+}  // namespace
+}  // namespace coreg
