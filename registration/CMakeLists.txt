@@ -1,5 +1,5 @@
 coreg_library(registration SOURCES src/pairs.cpp src/statistics.cpp src/geometry.cpp
-              src/estimation.cpp src/cloud.cpp src/nearest.cpp src/kabsch.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp)
+              src/estimation.cpp src/cloud.cpp src/nearest.cpp src/kabsch.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp src/uncertainty.cpp)
 target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE pcl_registration pcl_features pcl_filters pcl_sample_consensus pcl_search pcl_kdtree pcl_common)
 target_include_directories(coreg_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # Header-only and private: its include path, not its target, so that coreg's exported targets

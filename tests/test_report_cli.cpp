@@ -59,6 +59,13 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
   EXPECT_NE(html.find("-5.8465"), std::string::npos);
   EXPECT_NE(html.find("0.3905"), std::string::npos);
   EXPECT_NE(html.find(fixed4(j["T_C"]["translation_mm"][0].get<double>())), std::string::npos);
+  // T_C's uncertainty as the compensation JSON gives it.
+  EXPECT_NE(html.find("the rotation is within " +
+                      fixed4(j["T_C_uncertainty"]["bootstrap"]["rotation_deg"].get<double>())),
+            std::string::npos);
+  EXPECT_NE(
+      html.find("translation (" + fixed4(j["T_C_uncertainty"]["std_deg_mm"][3].get<double>())),
+      std::string::npos);
   EXPECT_NE(html.find("KUKA X, Y, Z, A, B, C"), std::string::npos);
   EXPECT_NE(html.find("coreg report --compensation comp.json"), std::string::npos);
   EXPECT_NE(html.find("coreg compensate"), std::string::npos);

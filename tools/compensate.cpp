@@ -10,6 +10,7 @@
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/result_json.hpp"
+#include "coreg/registration/uncertainty.hpp"
 
 namespace coreg::cli {
 namespace {
@@ -22,7 +23,40 @@ struct CompensateOptions {
   MethodOptions method;
   std::string json, per_point;
   bool no_json_points = false;
+  int bootstrap = 200;
+  std::uint64_t seed = 1;
 };
+
+// T_C's uncertainty: the parameters (w, v) of a small motion E with T_C' = E T_C, frame B_W.
+nlohmann::json uncertainty_json(const RigidUncertainty& u) {
+  const double deg = 180.0 / 3.14159265358979323846;
+  auto six = [&](const Eigen::Matrix<double, 6, 1>& x) {
+    return nlohmann::json{x[0] * deg, x[1] * deg, x[2] * deg, x[3], x[4], x[5]};
+  };
+  nlohmann::json cov = nlohmann::json::array();
+  for (int r = 0; r < 6; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < 6; ++c) row.push_back(u.covariance(r, c));
+    cov.push_back(row);
+  }
+  nlohmann::json j = {
+      {"what",
+       "T_C' = E * T_C (frame B_W), E x = exp(w) x + v; parameters (w_x, w_y, w_z, v_x, v_y, v_z)"},
+      {"pairs", u.n},
+      {"sigma_mm", u.sigma_mm},
+      {"covariance_rad_mm", cov},
+      {"std_deg_mm", six(u.std_dev)}};
+  if (u.bootstrap > 0)
+    j["bootstrap"] = {{"resamples", u.bootstrap},
+                      {"seed", u.seed},
+                      {"level", u.level},
+                      {"what", "percentile intervals of least-squares refits of resampled inliers"},
+                      {"lower_deg_mm", six(u.lower)},
+                      {"upper_deg_mm", six(u.upper)},
+                      {"rotation_deg", u.rotation_deg},
+                      {"translation_mm", u.translation_mm}};
+  return j;
+}
 
 int run(const CompensateOptions& o) {
   std::vector<std::string> inputs = {o.tool, o.workpiece};
@@ -82,6 +116,17 @@ int run(const CompensateOptions& o) {
   out << "B_T_T'_B_W (Eq. 5):         " << pose_line(r.B_T_T_B_W_corrected) << '\n';
   out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
       << " %\n";
+  const RigidUncertainty u =
+      rigid_uncertainty(pairs.source, pairs.target, &r.fit.inlier, r.fit.T_target_source,
+                        r.B_T_T_B_W, o.bootstrap, o.seed, 0.95);
+  const double deg = 180.0 / 3.14159265358979323846;
+  out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * deg << " ry "
+      << u.std_dev[1] * deg << " rz " << u.std_dev[2] * deg << " deg, x " << u.std_dev[3] << " y "
+      << u.std_dev[4] << " z " << u.std_dev[5] << " mm (from the fit, " << u.n << " inliers)\n";
+  if (u.bootstrap > 0)
+    out << "T_C bootstrap 95 %:         rotation within " << u.rotation_deg
+        << " deg, translation within " << u.translation_mm << " mm (" << u.bootstrap
+        << " resamples, seed " << u.seed << ")\n";
   if (r.fit.termination == Termination::MaxIterations)
     std::cerr << "warning: " << r.fit.detail << "\n";
   if (r.fit.geometry.nearly_collinear)
@@ -89,6 +134,7 @@ int run(const CompensateOptions& o) {
                  "poorly determined\n";
   if (!o.json.empty()) {
     nlohmann::json j = compensation_to_json(r, pairs, es);
+    j["T_C_uncertainty"] = uncertainty_json(u);
     if (!o.no_json_points)
       j["points"] = points_to_json(pairs, r.e_before, &r.e_after, &r.fit.inlier);
     j["tool_file"] = o.tool;
@@ -143,6 +189,15 @@ Runner add_compensate(CLI::App& app) {
       ->group("Outputs");
   cmd->add_option("--per-point", o->per_point,
                   "write per pair: id, e before, e after (mm) and inlier (1/0) to this CSV file")
+      ->group("Outputs");
+  cmd->add_option("--bootstrap", o->bootstrap,
+                  "resamples of the inlier pairs for T_C's 95 % bootstrap intervals (0: none; "
+                  "the covariance from the fit is always given)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str()
+      ->group("Outputs");
+  cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")
+      ->capture_default_str()
       ->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);

@@ -156,6 +156,22 @@ int run(const ReportOptions& o) {
                        j.value("B_T_T_B_W_corrected", nlohmann::json::object()), "")
     << transform_block("B_T T<sub>B_W</sub> (given)",
                        j.value("B_T_T_B_W", nlohmann::json::object()), "");
+  const auto unc = j.value("T_C_uncertainty", nlohmann::json::object());
+  const auto sd = unc.value("std_deg_mm", nlohmann::json::array());
+  if (sd.is_array() && sd.size() == 6) {
+    h << "<p>T<sub>C</sub> standard uncertainty (from the fit over the inliers, "
+      << unc.value("pairs", 0) << " pairs; a motion applied on the left, frame B_W): rotation ("
+      << num(sd[0], 4) << ", " << num(sd[1], 4) << ", " << num(sd[2], 4) << ") deg, translation ("
+      << num(sd[3], 4) << ", " << num(sd[4], 4) << ", " << num(sd[5], 4) << ") mm.";
+    const auto bs = unc.value("bootstrap", nlohmann::json::object());
+    if (!bs.empty())
+      h << " Bootstrap (" << bs.value("resamples", 0) << " resamples, seed " << bs.value("seed", 0)
+        << "): with " << num(nlohmann::json(100 * bs.value("level", 0.0)), 0)
+        << " % confidence the rotation is within "
+        << num(bs.value("rotation_deg", nlohmann::json()), 4) << " deg and the translation within "
+        << num(bs.value("translation_mm", nlohmann::json()), 4) << " mm of the estimate.";
+    h << " These are figures on the fitting points.</p>\n";
+  }
   h << "<h2>Rejected pairs</h2>\n";
   const auto rej = j.value("rejected_detail", nlohmann::json::array());
   if (rej.empty()) {

@@ -1,0 +1,42 @@
+#pragma once
+// How well paired points fix a rigid transform: the covariance of its six parameters from the
+// fit (Gauss-Newton at the solution, isotropic residuals) and a seeded bootstrap over the pairs
+// (percentile intervals), both for T itself or for a conjugate inverse(A) T A, as T_C is of C.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+namespace coreg {
+
+/// Parameters (w, v) of a small rigid motion E x = exp(w) x + v (w: rotation vector, rad; v: mm)
+/// that takes the estimate to a nearby transform, T' = E * T, in the frame T maps into.
+struct RigidUncertainty {
+  std::size_t n = 0;    ///< pairs
+  double sigma_mm = 0;  ///< per-coordinate residual standard deviation, sqrt(SSR / (3n - 6))
+  /// Covariance of (w_x, w_y, w_z, v_x, v_y, v_z): sigma^2 (J^T J)^-1 (rad, mm).
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> std_dev =
+      Eigen::Matrix<double, 6, 1>::Zero();  ///< its diagonal's roots
+  int bootstrap = 0;                        ///< resamples (0: none)
+  std::uint64_t seed = 0;
+  double level = 0.95;  ///< of the intervals
+  /// Percentile interval of each parameter over the resamples' fits (rad, mm).
+  Eigen::Matrix<double, 6, 1> lower = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> upper = Eigen::Matrix<double, 6, 1>::Zero();
+  double rotation_deg = 0;    ///< the level's quantile of the resamples' rotation angle from T
+  double translation_mm = 0;  ///< likewise of |v|
+};
+
+/// The uncertainty of T (target_i = T source_i, fitted by least squares) from the pairs with
+/// keep[i] (all when null), reported for inverse(A) T A. Each bootstrap resample draws as many
+/// of those pairs with replacement (a portable generator seeded with `seed`) and refits them by
+/// least squares. Throws std::invalid_argument for fewer than 3 pairs.
+RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                   const std::vector<bool>* keep, const Eigen::Isometry3d& T,
+                                   const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
+                                   double level = 0.95);
+
+/// (w, v) of E = T' * inverse(T): the motion that takes T to T'.
+Eigen::Matrix<double, 6, 1> motion_between(const Eigen::Isometry3d& T, const Eigen::Isometry3d& T2);
+
+}  // namespace coreg

@@ -1,0 +1,124 @@
+#include "coreg/registration/uncertainty.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "moments.hpp"
+
+namespace coreg {
+namespace {
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d S;
+  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return S;
+}
+
+// The value below which the share p of the sorted values lies (linear between neighbours).
+double quantile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  const double at = p * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(at));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (at - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 6, 1> motion_between(const Eigen::Isometry3d& T,
+                                           const Eigen::Isometry3d& T2) {
+  const Eigen::Isometry3d E = T2 * T.inverse();
+  const Eigen::AngleAxisd aa(E.linear());
+  Eigen::Matrix<double, 6, 1> x;
+  x.head<3>() = aa.angle() * aa.axis();
+  x.tail<3>() = E.translation();
+  return x;
+}
+
+RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                   const std::vector<bool>* keep, const Eigen::Isometry3d& T,
+                                   const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
+                                   double level) {
+  if (source.cols() != target.cols())
+    throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
+  std::vector<Eigen::Index> use;
+  for (Eigen::Index i = 0; i < source.cols(); ++i)
+    if (!keep || (*keep)[static_cast<std::size_t>(i)]) use.push_back(i);
+  if (use.size() < 3) throw std::invalid_argument("rigid_uncertainty: fewer than 3 pairs");
+  RigidUncertainty u;
+  u.n = use.size();
+  u.bootstrap = bootstrap;
+  u.seed = seed;
+  u.level = level;
+
+  // Gauss-Newton at the solution: d(E T s)/d(w, v) = [-[T s]x, I]; the points about their
+  // centroid for the sums' accuracy, then moved back (the motion about the origin).
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const Eigen::Index i : use) c += T * source.col(i);
+  c /= static_cast<double>(use.size());
+  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+  double ssr = 0;
+  for (const Eigen::Index i : use) {
+    const Eigen::Vector3d q = T * source.col(i);
+    Eigen::Matrix<double, 3, 6> J;
+    J << -skew(q - c), Eigen::Matrix3d::Identity();
+    N += J.transpose() * J;
+    ssr += (target.col(i) - q).squaredNorm();
+  }
+  const double dof = 3.0 * static_cast<double>(use.size()) - 6.0;
+  u.sigma_mm = dof > 0 ? std::sqrt(ssr / dof) : 0.0;
+  // About the centroid c: E_c x = exp(w)(x - c) + c + v_c, so v = v_c + (I - exp(w)) c, to
+  // first order v = v_c + [c]x w.
+  Eigen::Matrix<double, 6, 6> toOrigin = Eigen::Matrix<double, 6, 6>::Identity();
+  toOrigin.bottomLeftCorner<3, 3>() = skew(c);
+  const Eigen::Matrix<double, 6, 6> cov_c =
+      N.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity()) * (u.sigma_mm * u.sigma_mm);
+  const Eigen::Matrix<double, 6, 6> cov = toOrigin * cov_c * toOrigin.transpose();
+  // For inverse(A) T A: w' = R_A^T w, v' = R_A^T (v + w x t_A).
+  const Eigen::Matrix3d Rt = A.linear().transpose();
+  Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Zero();
+  M.topLeftCorner<3, 3>() = Rt;
+  M.bottomLeftCorner<3, 3>() = -Rt * skew(A.translation());
+  M.bottomRightCorner<3, 3>() = Rt;
+  u.covariance = M * cov * M.transpose();
+  u.std_dev = u.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+
+  if (bootstrap > 0) {
+    const Eigen::Isometry3d TA = A.inverse() * T * A;
+    std::mt19937_64 g(seed);
+    std::vector<std::vector<double>> par(6);
+    std::vector<double> angle, shift;
+    const double* s = source.data();
+    const double* t = target.data();
+    const Eigen::Index r0 = use.front();
+    const double a0[3] = {s[3 * r0], s[3 * r0 + 1], s[3 * r0 + 2]};
+    const double b0[3] = {t[3 * r0], t[3 * r0 + 1], t[3 * r0 + 2]};
+    for (int b = 0; b < bootstrap; ++b) {
+      detail::PairMoments m;
+      for (std::size_t k = 0; k < use.size(); ++k) {
+        const Eigen::Index i = use[g() % use.size()];
+        const double a[3] = {s[3 * i] - a0[0], s[3 * i + 1] - a0[1], s[3 * i + 2] - a0[2]};
+        const double bb[3] = {t[3 * i] - b0[0], t[3 * i + 1] - b0[1], t[3 * i + 2] - b0[2]};
+        m.add(a, bb);
+      }
+      const Eigen::Isometry3d Tb =
+          m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));
+      const Eigen::Matrix<double, 6, 1> x = motion_between(TA, A.inverse() * Tb * A);
+      for (int k = 0; k < 6; ++k) par[static_cast<std::size_t>(k)].push_back(x[k]);
+      angle.push_back(x.head<3>().norm() * 180.0 / 3.14159265358979323846);
+      shift.push_back(x.tail<3>().norm());
+    }
+    const double tail = (1 - level) / 2;
+    for (int k = 0; k < 6; ++k) {
+      u.lower[k] = quantile(par[static_cast<std::size_t>(k)], tail);
+      u.upper[k] = quantile(par[static_cast<std::size_t>(k)], 1 - tail);
+    }
+    u.rotation_deg = quantile(angle, level);
+    u.translation_mm = quantile(shift, level);
+  }
+  return u;
+}
+
+}  // namespace coreg

@@ -1,0 +1,63 @@
+// The uncertainty of a rigid fit (registration/uncertainty.hpp) against the spread of the
+// estimates themselves: seeded trials with Gaussian noise of known size on known transforms.
+#include <random>
+
+#include "coreg/registration/estimation.hpp"
+#include "coreg/registration/uncertainty.hpp"
+#include "support/support.hpp"
+
+namespace coreg {
+namespace {
+
+// Over 400 trials (200 points in a 600 mm box, noise 0.05 mm a coordinate) the covariance from
+// the fit is the trials' own covariance of the estimate (each standard deviation within 10 %),
+// and the 90 % bootstrap intervals (300 resamples) contain the truth in about 90 % of the trials
+// (binomial sd 1.5 % each; 86.5 to 91 % here, 85 to 88.5 % with 40 points, where the percentile
+// bootstrap's small-sample narrowness shows), for T itself and for a conjugate inverse(A) T A.
+TEST(Uncertainty, CovarianceAndBootstrapHoldTheirShare) {
+  std::mt19937_64 g(31);
+  std::normal_distribution<double> noise(0, 0.05);  // the test's own numbers; any spread works
+  const Eigen::Isometry3d truth = test::random_transform(g, 30, 200);
+  const Eigen::Isometry3d A = test::random_transform(g, 120, 1500);
+  const Eigen::Matrix3Xd src = test::random_points(g, 200, 300);
+  for (const bool conj : {false, true}) {
+    const Eigen::Isometry3d Au = conj ? A : Eigen::Isometry3d::Identity();
+    const Eigen::Isometry3d truth_c = Au.inverse() * truth * Au;
+    const int trials = 400;
+    std::vector<Eigen::Matrix<double, 6, 1>> err;
+    Eigen::Matrix<double, 6, 6> predicted = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> inside = Eigen::Matrix<double, 6, 1>::Zero();
+    double sigma = 0;
+    for (int t = 0; t < trials; ++t) {
+      Eigen::Matrix3Xd dst = truth * src;
+      for (Eigen::Index i = 0; i < dst.size(); ++i) dst.data()[i] += noise(g);
+      const Eigen::Isometry3d est = kabsch(src, dst, 1);
+      const RigidUncertainty u =
+          rigid_uncertainty(src, dst, nullptr, est, Au, 300, static_cast<std::uint64_t>(t), 0.9);
+      ASSERT_EQ(u.n, 200u);
+      const Eigen::Isometry3d est_c = Au.inverse() * est * Au;
+      // The motion from the estimate to the truth, where the bootstrap's spread should hold it.
+      const Eigen::Matrix<double, 6, 1> x = motion_between(est_c, truth_c);
+      err.push_back(motion_between(truth_c, est_c));
+      predicted += u.covariance / trials;
+      sigma += u.sigma_mm / trials;
+      for (int k = 0; k < 6; ++k) inside[k] += (-x[k] >= u.lower[k] && -x[k] <= u.upper[k]) ? 1 : 0;
+    }
+    Eigen::Matrix<double, 6, 6> empirical = Eigen::Matrix<double, 6, 6>::Zero();
+    for (const auto& e : err) empirical += e * e.transpose() / trials;
+    EXPECT_NEAR(sigma, 0.05, 0.003) << conj;
+    EXPECT_NEAR(inside.mean() / trials, 0.9, 0.025) << conj;
+    for (int k = 0; k < 6; ++k) {
+      EXPECT_NEAR(std::sqrt(predicted(k, k) / empirical(k, k)), 1.0, 0.1) << conj << " " << k;
+      EXPECT_NEAR(inside[k] / trials, 0.9, 0.05) << conj << " " << k;
+    }
+  }
+  // Too few pairs.
+  EXPECT_THROW(
+      rigid_uncertainty(Eigen::Matrix3Xd::Zero(3, 2), Eigen::Matrix3Xd::Zero(3, 2), nullptr,
+                        Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), 10, 1),
+      std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace coreg
