@@ -5,13 +5,15 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
-#include <future>
+#include <exception>
 #include <iomanip>
 #include <memory>
 #include <numeric>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/text_table.hpp"
@@ -457,13 +459,8 @@ Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector
   return p;
 }
 
-CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
-                                          const Eigen::Matrix3Xd& meas,
-                                          const std::vector<std::size_t>& group, int folds,
-                                          std::uint64_t seed, const KinematicSettings& settings) {
-  check_input(q, meas);
-  if (group.size() != q.size())
-    throw InputError("calibrate kinematics: a group is needed for every sample");
+std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int folds,
+                                 std::uint64_t seed) {
   std::vector<std::size_t> ids(group);
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
@@ -479,21 +476,39 @@ CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::
   for (std::size_t i = 0; i < ids.size(); ++i)
     fold_of.emplace_back(ids[i], static_cast<int>(i % static_cast<std::size_t>(folds)));
   std::sort(fold_of.begin(), fold_of.end());
-  std::vector<int> fold(q.size());
-  for (std::size_t i = 0; i < q.size(); ++i)
+  std::vector<int> fold(group.size());
+  for (std::size_t i = 0; i < group.size(); ++i)
     fold[i] = std::lower_bound(fold_of.begin(), fold_of.end(), std::make_pair(group[i], 0))->second;
+  return fold;
+}
 
+CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& meas,
+                                          const std::vector<std::size_t>& group, int folds,
+                                          std::uint64_t seed, const KinematicSettings& settings) {
+  check_input(q, meas);
+  if (group.size() != q.size())
+    throw InputError("calibrate kinematics: a group is needed for every sample");
   CrossValidation cv;
+  cv.fold = kinematic_folds(group, folds, seed);
   cv.folds = folds;
   cv.seed = seed;
-  cv.groups = ids.size();
-  // Each fold on its own (folds at a time: settings.threads), results in fold order.
+  {
+    std::vector<std::size_t> ids(group);
+    std::sort(ids.begin(), ids.end());
+    cv.groups = static_cast<std::size_t>(std::unique(ids.begin(), ids.end()) - ids.begin());
+  }
+  cv.predicted.resize(3, meas.cols());
+  cv.per_fold.resize(static_cast<std::size_t>(folds));
+  std::vector<char> converged(static_cast<std::size_t>(folds), 1);
+  // Each fold on its own, `settings.threads` workers taking the next fold as they finish; every
+  // fold writes only its own samples' columns, so the result is that of any thread count.
   auto run_fold = [&](int f) {
     std::vector<Joints> qt, qh;
     std::vector<Eigen::Index> ti, hi;
     for (std::size_t i = 0; i < q.size(); ++i) {
-      (fold[i] == f ? qh : qt).push_back(q[i]);
-      (fold[i] == f ? hi : ti).push_back(static_cast<Eigen::Index>(i));
+      (cv.fold[i] == f ? qh : qt).push_back(q[i]);
+      (cv.fold[i] == f ? hi : ti).push_back(static_cast<Eigen::Index>(i));
     }
     Eigen::Matrix3Xd mt(3, static_cast<Eigen::Index>(ti.size()));
     Eigen::Matrix3Xd mh(3, static_cast<Eigen::Index>(hi.size()));
@@ -502,28 +517,32 @@ CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::
     for (std::size_t k = 0; k < hi.size(); ++k)
       mh.col(static_cast<Eigen::Index>(k)) = meas.col(hi[k]);
     const KinematicCalibration c = calibrate_kinematics(nominal, qt, mt, settings);
-    return std::make_tuple(c.converged, mh, predict_points(c, qh));
+    const Eigen::Matrix3Xd ph = predict_points(c, qh);
+    for (std::size_t k = 0; k < hi.size(); ++k)
+      cv.predicted.col(hi[k]) = ph.col(static_cast<Eigen::Index>(k));
+    cv.per_fold[static_cast<std::size_t>(f)] = summarize_residuals(mh, ph);
+    converged[static_cast<std::size_t>(f)] = c.converged ? 1 : 0;
   };
-  std::vector<std::future<std::tuple<bool, Eigen::Matrix3Xd, Eigen::Matrix3Xd>>> running;
-  std::vector<std::tuple<bool, Eigen::Matrix3Xd, Eigen::Matrix3Xd>> done;
-  const int workers = std::max(1, settings.threads);
-  for (int f = 0; f < folds; ++f) {
-    running.push_back(std::async(std::launch::async, run_fold, f));
-    if (static_cast<int>(running.size()) == workers || f + 1 == folds) {
-      for (auto& r : running) done.push_back(r.get());
-      running.clear();
+  std::atomic<int> next{0};
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(folds));
+  auto worker = [&]() {
+    for (int f = next++; f < folds; f = next++) {
+      try {
+        run_fold(f);
+      } catch (...) {
+        errors[static_cast<std::size_t>(f)] = std::current_exception();
+      }
     }
-  }
-  Eigen::Matrix3Xd all_meas(3, meas.cols()), all_pred(3, meas.cols());
-  Eigen::Index filled = 0;
-  for (const auto& [converged, mh, ph] : done) {
-    cv.all_converged = cv.all_converged && converged;
-    cv.per_fold.push_back(summarize_residuals(mh, ph));
-    all_meas.middleCols(filled, mh.cols()) = mh;
-    all_pred.middleCols(filled, ph.cols()) = ph;
-    filled += mh.cols();
-  }
-  cv.held_out = summarize_residuals(all_meas, all_pred);
+  };
+  const int workers = std::min(folds, std::max(1, settings.threads));
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (const char c : converged) cv.all_converged = cv.all_converged && c != 0;
+  cv.held_out = summarize_residuals(meas, cv.predicted);
   return cv;
 }
 

@@ -97,7 +97,15 @@ struct CrossValidation {
   ResidualSummary held_out;
   std::vector<ResidualSummary> per_fold;
   bool all_converged = true;
+  std::vector<int> fold;       ///< each sample's fold (0 .. folds-1), from kinematic_folds
+  Eigen::Matrix3Xd predicted;  ///< each sample as the fit without its fold predicts it (S, mm)
 };
+
+/// The fold of each sample: the distinct groups in a seeded Fisher-Yates shuffle
+/// (std::mt19937_64, no std distribution: the same on every platform), dealt round-robin.
+/// Throws InputError unless 2 <= folds <= the number of groups.
+std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int folds,
+                                 std::uint64_t seed);
 CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
                                           const Eigen::Matrix3Xd& measured,
                                           const std::vector<std::size_t>& group, int folds,
