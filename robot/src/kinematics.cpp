@@ -288,6 +288,14 @@ IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& T, 
   return out;
 }
 
+std::optional<Joints> inverse_kinematics_from(const RobotModel& m, const Eigen::Isometry3d& T,
+                                              const Joints& start, double margin_deg) {
+  const Joints q = polish(m, T, start);
+  if (!(pose_error(T, forward_kinematics(m, q)).norm() < 1e-6) || !within_limits(m, q, margin_deg))
+    return std::nullopt;
+  return q;
+}
+
 std::optional<Joints> nearest_solution(const IkSolutions& s, const Joints& ref) {
   std::optional<Joints> best;
   double d_best = 0;

@@ -93,6 +93,12 @@ struct IkSolutions {
 IkSolutions inverse_kinematics(const RobotModel& m, const Eigen::Isometry3d& B_T_F,
                                double margin_deg = 0);
 
+/// The solution reached from `start` by the same Gauss-Newton steps (the configuration a small
+/// correction of a known pose continues: a calibrated model driven a little off a measured
+/// configuration), if it reaches the pose to 1e-6 and lies within the limits less the margin.
+std::optional<Joints> inverse_kinematics_from(const RobotModel& m, const Eigen::Isometry3d& B_T_F,
+                                              const Joints& start, double margin_deg = 0);
+
 /// The solution within limits nearest to `reference` (largest joint difference), if any.
 std::optional<Joints> nearest_solution(const IkSolutions& s, const Joints& reference);
 
