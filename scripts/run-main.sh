@@ -4,7 +4,8 @@
 # corrected workpiece robot targets (Eq. 6), and the closed loop: the simulated cell measured
 # again with the correction applied, and the report with every figure (out/paper-cell/report/);
 # the estimators compared on the same pairs with outliers (out/paper-cell/compare.*);
-# then the whole paper from the calibration sweeps on (out/paper-cell/calibrated/).
+# then the whole paper from the calibration sweeps on (out/paper-cell/calibrated/), and both
+# robots kinematically calibrated from the paired grid (out/paper-cell/kinematic/).
 # Results go to out/paper-cell/ (or the folder given).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -52,3 +53,13 @@ done
   --tool-base "$cal/tool_base.json" --workpiece-base "$cal/workpiece_base.json" \
   --method icp --reject median:3 --json "$cal/compensation.json"
 "$coreg" report --compensation "$cal/compensation.json" --plan "$cal/plan.csv" -o "$cal/report"
+# Beyond the paper's rigid T_C (section 2.4): both robots' kinematics calibrated from the same
+# paired grid, the relative error they leave beside the rigid T_C's (held-out), and the closed
+# loop: the simulated robots driven by the calibrated models along the corrected plan.
+kin="$out/kinematic"
+mkdir -p "$kin"
+"$coreg" calibrate cooperative --cell paper --plan "$data/plan.csv" --tool "$data/tool.csv" \
+  --workpiece "$data/workpiece.csv" --json "$kin/cooperative.json" \
+  --corrected-plan "$kin/plan.csv" -o "$kin/cell.json"
+"$coreg" simulate --cell paper --plan-cell "$kin/cell.json" --plan "$kin/plan.csv" --seed 472 \
+  -o "$kin/closed-loop"

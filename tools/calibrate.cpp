@@ -230,8 +230,11 @@ Runner add_calibrate(CLI::App& app) {
   cell->add_option("-o,--output", o->output, "the cell file to write")->required();
   Runner kinematics;
   CLI::App* kin = add_calibrate_kinematics(*cmd, kinematics);
-  return [o, base, refl, pair, kin, kinematics]() {
+  Runner cooperative;
+  CLI::App* coop = add_calibrate_cooperative(*cmd, cooperative);
+  return [o, base, refl, pair, kin, kinematics, coop, cooperative]() {
     if (kin->parsed()) return kinematics();
+    if (coop->parsed()) return cooperative();
     if (base->parsed()) return run_base(*o);
     if (refl->parsed()) return run_reflector(*o);
     if (pair->parsed()) return run_pair(*o);

@@ -16,6 +16,40 @@
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg::cli {
+
+nlohmann::json summary_json(const ResidualSummary& s) {
+  return {{"n", s.n}, {"mean", s.mean}, {"rms", s.rms}, {"max", s.max}};
+}
+
+void print_summary(const std::string& what, const ResidualSummary& s) {
+  std::cerr << std::fixed << std::setprecision(4) << what << ": mean " << s.mean << " mm, rms "
+            << s.rms << " mm, max " << s.max << " mm (" << s.n << " points)\n";
+}
+
+nlohmann::json calibration_json(const KinematicCalibration& c) {
+  nlohmann::json cal;
+  cal["S_T_B"] = transform_to_json(c.S_T_B);
+  cal["tool_mm"] = {c.tool.x(), c.tool.y(), c.tool.z()};
+  cal["n_free"] = c.n_free;
+  cal["condition_number"] = c.condition_number;
+  cal["iterations"] = c.iterations;
+  cal["converged"] = c.converged;
+  cal["termination"] = c.termination;
+  cal["fit"] = {{"points", "fitting"},
+                {"nominal", summary_json(c.start)},
+                {"calibrated", summary_json(c.fit)}};
+  nlohmann::json params = nlohmann::json::array();
+  for (const auto& p : c.parameters) {
+    nlohmann::json pj = {
+        {"name", p.name}, {"unit", p.unit}, {"value", p.value}, {"status", status_name(p.status)}};
+    if (p.status == ParameterStatus::Free) pj["uncertainty"] = p.uncertainty;
+    if (!p.why.empty()) pj["why"] = p.why;
+    params.push_back(pj);
+  }
+  cal["parameters"] = params;
+  return cal;
+}
+
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
@@ -106,15 +140,6 @@ Samples read_samples(const KinOptions& o) {
   return s;
 }
 
-nlohmann::json summary_json(const ResidualSummary& s) {
-  return {{"n", s.n}, {"mean", s.mean}, {"rms", s.rms}, {"max", s.max}};
-}
-
-void print_summary(const std::string& what, const ResidualSummary& s) {
-  std::cerr << std::fixed << std::setprecision(4) << what << ": mean " << s.mean << " mm, rms "
-            << s.rms << " mm, max " << s.max << " mm (" << s.n << " points)\n";
-}
-
 int run_kinematics(const KinOptions& o) {
   check_output(o.output, {o.joints, o.measured, o.robot}, "-o");
   if (!o.json.empty()) check_output(o.json, {o.joints, o.measured, o.robot, o.output}, "--json");
@@ -143,31 +168,12 @@ int run_kinematics(const KinOptions& o) {
 
   nlohmann::json j = robot_to_json(c.robot);
   j["name"] = nominal.name + "-calibrated";
-  nlohmann::json cal;
+  nlohmann::json cal = calibration_json(c);
   cal["what"] = "kinematic calibration by coreg calibrate kinematics (" + o.model +
                 " model); residuals in mm";
   cal["nominal_robot"] = o.robot;
-  cal["S_T_B"] = transform_to_json(c.S_T_B);
-  cal["tool_mm"] = {c.tool.x(), c.tool.y(), c.tool.z()};
   cal["samples"] = s.q.size();
-  cal["n_free"] = c.n_free;
-  cal["condition_number"] = c.condition_number;
-  cal["iterations"] = c.iterations;
-  cal["converged"] = c.converged;
-  cal["termination"] = c.termination;
   cal["redundancy_tolerance"] = o.tolerance;
-  cal["fit"] = {{"points", "fitting"},
-                {"nominal", summary_json(c.start)},
-                {"calibrated", summary_json(c.fit)}};
-  nlohmann::json params = nlohmann::json::array();
-  for (const auto& p : c.parameters) {
-    nlohmann::json pj = {
-        {"name", p.name}, {"unit", p.unit}, {"value", p.value}, {"status", status_name(p.status)}};
-    if (p.status == ParameterStatus::Free) pj["uncertainty"] = p.uncertainty;
-    if (!p.why.empty()) pj["why"] = p.why;
-    params.push_back(pj);
-  }
-  cal["parameters"] = params;
 
   if (o.folds > 0) {
     KinematicSettings base = ks;

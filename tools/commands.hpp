@@ -2,6 +2,13 @@
 // One function pair per subcommand: add_x() declares its flags, and the returned callable runs it.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace coreg {
+struct KinematicCalibration;
+struct ResidualSummary;
+}  // namespace coreg
 
 namespace coreg::cli {
 using Runner = std::function<int()>;
@@ -16,6 +23,13 @@ Runner add_report(CLI::App& app);
 Runner add_calibrate(CLI::App& app);
 /// `calibrate kinematics` (calibrate_kinematics.cpp): its subcommand, and its runner in `run`.
 CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run);
+/// `calibrate cooperative` (calibrate_cooperative.cpp), likewise.
+CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run);
+/// A calibration's JSON (base, offset, parameters with status and uncertainty, fit residuals),
+/// a residual summary's {n, mean, rms, max} and its line on stderr (calibrate_kinematics.cpp).
+nlohmann::json calibration_json(const KinematicCalibration& c);
+nlohmann::json summary_json(const ResidualSummary& s);
+void print_summary(const std::string& what, const ResidualSummary& s);
 Runner add_register(CLI::App& app);
 Runner add_compare(CLI::App& app);
 }  // namespace coreg::cli
