@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`coreg compensate --method kabsch --no-json-points --bootstrap 0` end to end against bench/numpy_kabsch.py on the same two
+"""`coreg compensate --method kabsch --no-json-points --bootstrap 0 --folds 0` end to end against bench/numpy_kabsch.py on the same two
 `id,x,y,z` CSV files of PAIRS points (the workpiece file in another order, so that pairing by id
 is real work): wall time (median of alternating repeats), peak resident memory of each process
 (getrusage of the child), the ratio, and how far the transforms differ.
@@ -72,7 +72,7 @@ def peak_mb(cmd):
 
 coreg_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--frame", "B_T",
              "--base", base, "--method", "kabsch", "--json", out, "--no-json-points",
-             "--bootstrap", "0"]  # the numpy script has no uncertainty; the covariance stays
+             "--bootstrap", "0", "--folds", "0"]  # the numpy script has no uncertainty; the covariance stays
 numpy_cmd = [sys.executable, os.path.join(here, "numpy_kabsch.py"), tool, work]
 wc_cmd = ["/usr/bin/wc", "-l", tool, work]
 tc, tn, tw = [], [], []

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "coreg/calib/cooperative.hpp"
+#include "coreg/io/transform_file.hpp"
 #include "coreg/registration/uncertainty.hpp"
 #include "coreg/sim/simulate.hpp"
 #include "support/cli.hpp"
@@ -219,6 +220,44 @@ TEST_F(CooperativeCli, CalibratesTheShippedCellAndTheClosedLoopMeets) {
   r = coreg(args + "-o " + d + "tool.csv");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("tool.csv"), std::string::npos) << r.err;
+}
+
+// compensate --folds: with as many folds as pairs (leave-one-out, where the shuffle does not
+// matter) the held-out e' of each pair is that of Horn's quaternion fit of the other 510 pairs.
+TEST_F(CooperativeCli, CompensateHeldOutIsLeaveOneOutByHorn) {
+  const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/";
+  const auto r = coreg("compensate --tool " + d + "tool.csv --workpiece " + d +
+                       "workpiece.csv --tool-base " + d + "tool_base.json --workpiece-base " + d +
+                       "workpiece_base.json --method kabsch --folds 511 --json comp.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Held-out: e' of each pair with C fitted without its fold (511 folds"),
+            std::string::npos)
+      << r.out;
+  const nlohmann::json j = nlohmann::json::parse(test::slurp(path("comp.json")));
+  EXPECT_EQ(j["after_points"], "fitting");
+  EXPECT_EQ(j["held_out"]["points"], "held-out");
+  const Eigen::Isometry3d B_T_T_S =
+      transform_from_json(nlohmann::json::parse(test::slurp(d + "tool_base.json")), "tool_base")
+          .inverse();
+  const Eigen::Matrix3Xd pt = B_T_T_S * read_xyz(d + "tool.csv");
+  const Eigen::Matrix3Xd pw = B_T_T_S * read_xyz(d + "workpiece.csv");
+  const Eigen::Index n = pt.cols();
+  ASSERT_EQ(n, 511);
+  Eigen::Matrix3Xd e(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Matrix3Xd a(3, n - 1), b(3, n - 1);
+    a << pt.leftCols(i), pt.rightCols(n - 1 - i);
+    b << pw.leftCols(i), pw.rightCols(n - 1 - i);
+    const Eigen::Isometry3d C = test::horn(a, b);
+    e.col(i) = pt.col(i) - C.inverse() * pw.col(i);
+  }
+  const DeviationStats s = deviation_stats(e);
+  const auto& h = j["held_out"]["stats"];
+  EXPECT_NEAR(h["eps"]["mean"].get<double>(), s.eps.mean, 1e-9);
+  EXPECT_NEAR(h["eps"]["max"].get<double>(), s.eps.max, 1e-9);
+  EXPECT_NEAR(h["x"]["std"].get<double>(), s.x.std, 1e-9);
+  EXPECT_NEAR(h["z"]["min"].get<double>(), s.z.min, 1e-9);
+  EXPECT_GT(s.eps.mean, j["after"]["eps"]["mean"].get<double>());  // held-out is the harder test
 }
 
 }  // namespace

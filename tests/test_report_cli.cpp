@@ -66,6 +66,12 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
   EXPECT_NE(
       html.find("translation (" + fixed4(j["T_C_uncertainty"]["std_deg_mm"][3].get<double>())),
       std::string::npos);
+  // Fitting and held-out figures, each said to be what it is.
+  EXPECT_NE(html.find("These are figures on the fitting points."), std::string::npos);
+  EXPECT_NE(html.find("Held-out points: e' of each pair with C fitted without its fold (5 folds"),
+            std::string::npos);
+  EXPECT_NE(html.find(">" + fixed4(j["held_out"]["stats"]["eps"]["mean"].get<double>()) + "<"),
+            std::string::npos);
   EXPECT_NE(html.find("KUKA X, Y, Z, A, B, C"), std::string::npos);
   EXPECT_NE(html.find("coreg report --compensation comp.json"), std::string::npos);
   EXPECT_NE(html.find("coreg compensate"), std::string::npos);

@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -11,6 +12,7 @@
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/result_json.hpp"
 #include "coreg/registration/uncertainty.hpp"
+#include "coreg/registration/validation.hpp"
 
 namespace coreg::cli {
 namespace {
@@ -25,6 +27,8 @@ struct CompensateOptions {
   bool no_json_points = false;
   int bootstrap = 200;
   std::uint64_t seed = 1;
+  int folds = 5;
+  std::uint64_t fold_seed = 1;
 };
 
 // T_C's uncertainty: the parameters (w, v) of a small motion E with T_C' = E T_C, frame B_W.
@@ -127,6 +131,28 @@ int run(const CompensateOptions& o) {
     out << "T_C bootstrap 95 %:         rotation within " << u.rotation_deg
         << " deg, translation within " << u.translation_mm << " mm (" << u.bootstrap
         << " resamples, seed " << u.seed << ")\n";
+  // Held-out: every pair predicted by a C fitted (with the same method and rejection) on the
+  // folds without it.
+  std::optional<DeviationStats> held_out;
+  int failed_folds = 0;
+  if (o.folds > 0) {
+    const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, o.folds, o.fold_seed);
+    failed_folds = cv.failed;
+    std::vector<Eigen::Index> ok;
+    for (Eigen::Index i = 0; i < cv.source_residual.cols(); ++i)
+      if (cv.source_residual.col(i).allFinite()) ok.push_back(i);
+    if (!ok.empty()) {
+      held_out = deviation_stats(cv.source_residual(Eigen::all, ok));
+      out << '\n'
+          << stats_table("Held-out: e' of each pair with C fitted without its fold (" +
+                             std::to_string(o.folds) + " folds, seed " +
+                             std::to_string(o.fold_seed) + "), every pair",
+                         *held_out, true);
+    }
+    if (cv.failed > 0)
+      std::cerr << "warning: " << cv.failed << " of " << o.folds << " folds gave no usable fit ("
+                << cv.detail << "); their pairs are left out\n";
+  }
   if (r.fit.termination == Termination::MaxIterations)
     std::cerr << "warning: " << r.fit.detail << "\n";
   if (r.fit.geometry.nearly_collinear)
@@ -135,6 +161,14 @@ int run(const CompensateOptions& o) {
   if (!o.json.empty()) {
     nlohmann::json j = compensation_to_json(r, pairs, es);
     j["T_C_uncertainty"] = uncertainty_json(u);
+    j["after_points"] = "fitting";
+    if (held_out)
+      j["held_out"] = {{"points", "held-out"},
+                       {"what", "e' of each pair with C fitted without its fold, every pair"},
+                       {"folds", o.folds},
+                       {"seed", o.fold_seed},
+                       {"failed_folds", failed_folds},
+                       {"stats", stats_to_json(*held_out)}};
     if (!o.no_json_points)
       j["points"] = points_to_json(pairs, r.e_before, &r.e_after, &r.fit.inlier);
     j["tool_file"] = o.tool;
@@ -197,6 +231,15 @@ Runner add_compensate(CLI::App& app) {
       ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")
+      ->capture_default_str()
+      ->group("Outputs");
+  cmd->add_option("--folds", o->folds,
+                  "k-fold cross-validation (0: none): the Table 2 statistics of every pair "
+                  "predicted by a C fitted without its fold, beside those on the fitting points")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str()
+      ->group("Outputs");
+  cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")
       ->capture_default_str()
       ->group("Outputs");
   o->pairing.add_to(*cmd);

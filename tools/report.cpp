@@ -149,7 +149,12 @@ int run(const ReportOptions& o) {
     << stats_table(j.value("after", nlohmann::json::object()), true, 1);
   h << "<p>Reduction of the mean &epsilon;: <b>"
     << num(nlohmann::json(100.0 * j.value("reduction", 0.0)), 1)
-    << " %</b> (the paper: 93.4 %).</p>\n";
+    << " %</b> (the paper: 93.4 %). These are figures on the fitting points.</p>\n";
+  const auto ho = j.value("held_out", nlohmann::json::object());
+  if (ho.contains("stats"))
+    h << "<h2>Held-out points: e' of each pair with C fitted without its fold ("
+      << ho.value("folds", 0) << " folds, seed " << ho.value("seed", 0) << ")</h2>\n"
+      << stats_table(ho["stats"], true, 1);
   h << "<h2>Transforms</h2>\n"
     << transform_block("T<sub>C</sub>", j.value("T_C", nlohmann::json::object()), "frame B_W")
     << transform_block("B_T T'<sub>B_W</sub> (Eq. 5, corrected)",

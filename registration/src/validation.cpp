@@ -48,6 +48,8 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
   cv.folds = k;
   cv.residual_mm =
       Eigen::VectorXd::Constant(source.cols(), std::numeric_limits<double>::quiet_NaN());
+  cv.source_residual =
+      Eigen::Matrix3Xd::Constant(3, source.cols(), std::numeric_limits<double>::quiet_NaN());
   for (int f = 0; f < k; ++f) {
     std::vector<Eigen::Index> train, test;
     for (std::size_t i = 0; i < n; ++i)
@@ -58,8 +60,11 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
       if (cv.failed++ == 0) cv.detail = "fold " + std::to_string(f + 1) + ": " + r.detail;
       continue;
     }
-    for (Eigen::Index i : test)
+    const Eigen::Isometry3d inv = r.T_target_source.inverse();
+    for (Eigen::Index i : test) {
       cv.residual_mm[i] = (r.T_target_source * source.col(i) - target.col(i)).norm();
+      cv.source_residual.col(i) = source.col(i) - inv * target.col(i);
+    }
   }
   return cv;
 }

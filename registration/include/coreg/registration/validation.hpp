@@ -25,6 +25,9 @@ struct CrossValidation {
   /// Per pair |T_f * source_i - target_i| (mm), T_f fitted (with the settings' rejection) on
   /// every fold but pair i's; NaN where that fit gave no usable transform.
   Eigen::VectorXd residual_mm;
+  /// Per pair source_i - inverse(T_f) * target_i (mm, source frame): for compensate's pairs the
+  /// held-out e'_i of Table 2; NaN where the fold's fit failed.
+  Eigen::Matrix3Xd source_residual;
   int folds = 0;
   int failed = 0;      ///< folds whose fit gave no usable transform
   std::string detail;  ///< why the first failed fold failed
