@@ -1,6 +1,7 @@
 // Kinematic calibration (issue 8): noise-free recovery of every identifiable parameter, the
 // identifiability analysis against the redundancies that the geometry implies, and held-out
 // accuracy on the Fraunhofer IPA UR10 measured by a laser tracker.
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -103,8 +104,80 @@ TEST(KinematicCalibration, NoiseFreeDataGiveEveryIdentifiableParameterBack) {
     std::cerr << robot << ": " << c.n_free << " free parameters, condition " << c.condition_number
               << ", " << c.iterations << " iterations\n";
     for (const auto& p : c.parameters)
-      if (p.status != ParameterStatus::Free)
+      if (p.status != ParameterStatus::Free && p.why.rfind("not modelled", 0) != 0)
         std::cerr << "  " << p.name << ": " << status_name(p.status) << ", " << p.why << "\n";
+  }
+}
+
+// Noise-free data from a robot with geometric errors, joint compliance under gravity and a
+// thermal drift and scale, the deflections written out here from their definition (each joint
+// turned by c_tip x the lever of the point's weight about its axis + c_link x that of the next
+// axis point; the point moved by k dT + s dT (R p_B)): every identifiable term back to 1e-6.
+TEST(KinematicCalibration, NoiseFreeComplianceAndThermalTermsComeBack) {
+  for (const std::string robot : {"ur10", "kr6-r900-sixx"}) {
+    const RobotModel nominal = robot_preset(robot);
+    std::mt19937_64 g(robot == "ur10" ? 21 : 22);
+    const Eigen::Isometry3d S_T_B =
+        Eigen::Translation3d(1800, 900, -200) * Eigen::AngleAxisd(-1.2, Eigen::Vector3d::UnitZ());
+    const Eigen::Vector3d u(2, 1, 95);
+    KinematicSettings s;
+    s.tool_start = u;  // the levers' point
+    s.compliance = s.thermal = true;
+    Data probe = synthetic(nominal, S_T_B, u, 400, g);
+    std::vector<double> temp;
+    for (std::size_t i = 0; i < probe.q.size(); ++i) temp.push_back(test::uniform(g, 20, 26));
+    const KinematicCalibration plain = calibrate_kinematics(nominal, probe.q, probe.p, s, &temp);
+    // The truth: a geometric error and every free compliance and thermal term.
+    RobotModel truth = nominal;
+    truth.rows[2].a_mm += 0.5;
+    truth.rows[1].theta0_deg -= 0.02;
+    std::map<std::string, double> want;  // in the parameters' units
+    std::array<double, 12> c{};          // rad per m
+    for (int j = 0; j < 6; ++j)
+      for (int k = 0; k < 2; ++k) {
+        const std::string name =
+            "J" + std::to_string(j + 1) + (k == 0 ? ".compliance_tip" : ".compliance_link");
+        if (param(plain, name).status != ParameterStatus::Free) continue;
+        want[name] = test::uniform(g, -0.1, 0.1);
+        c[static_cast<std::size_t>(2 * j + k)] = want[name] * kDeg;
+      }
+    const Eigen::Vector3d drift(0.05, -0.03, 0.08);  // mm/K
+    const double scale = 20e-6;                      // per K
+    for (int k = 0; k < 3; ++k) want[std::string("thermal.") + "xyz"[k]] = drift[k];
+    want["thermal.scale"] = scale * 1e6;
+    double mean_t = 0;
+    for (const double t : temp) mean_t += t / static_cast<double>(temp.size());
+    Data d = probe;
+    for (std::size_t i = 0; i < d.q.size(); ++i) {
+      const JointAxes ax = joint_axes(nominal, d.q[i]);
+      const Eigen::Vector3d tip = ax.flange * u, down(0, 0, -1);
+      Joints q = d.q[i];
+      for (std::size_t j = 0; j < 6; ++j) {
+        const Eigen::Vector3d next = j < 5 ? ax.point[j + 1] : ax.flange.translation();
+        const double lt = ax.direction[j].dot((tip - ax.point[j]).cross(down)) / 1000;
+        const double ll = ax.direction[j].dot((next - ax.point[j]).cross(down)) / 1000;
+        q[static_cast<Eigen::Index>(j)] +=
+            nominal.rows[j].sign * (c[2 * j] * lt + c[2 * j + 1] * ll) / kDeg;
+      }
+      const double dT = temp[i] - mean_t;
+      const Eigen::Vector3d pb = forward_kinematics(truth, q) * u;
+      d.p.col(static_cast<Eigen::Index>(i)) =
+          (1 + scale * dT) * (S_T_B.linear() * pb) + S_T_B.translation() + drift * dT;
+    }
+    const KinematicCalibration fit = calibrate_kinematics(nominal, d.q, d.p, s, &temp);
+    EXPECT_TRUE(fit.converged) << robot << " " << fit.termination;
+    EXPECT_LT(fit.fit.max, 1e-7) << robot;
+    EXPECT_NEAR(fit.reference_temperature, mean_t, 1e-12);
+    for (const auto& [name, v] : want)
+      EXPECT_NEAR(param(fit, name).value, v, 1e-6) << robot << " " << name;
+    EXPECT_LT((predict_points(fit, d.q, &temp) - d.p).colwise().norm().maxCoeff(), 1e-7) << robot;
+    // A lever that is zero by the geometry (a vertical first axis, a point on the axis) is
+    // found so, not fitted to round-off.
+    EXPECT_EQ(param(fit, "J1.compliance_tip").status, ParameterStatus::Redundant) << robot;
+    EXPECT_EQ(param(fit, "J1.compliance_tip").why, "does not move the measured point");
+    EXPECT_GE(want.size(), 8u) << robot;
+    std::cerr << robot << ": " << want.size() - 4 << " compliance terms free, " << fit.n_free
+              << " parameters, condition " << fit.condition_number << "\n";
   }
 }
 
@@ -123,8 +196,10 @@ TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
   auto col = [&](const std::string& name) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
-  const std::size_t gx = col("Goal x"), j1 = col("shoulder_pan_joint"), mx = col("measurement_x");
+  const std::size_t gx = col("Goal x"), j1 = col("shoulder_pan_joint"), mx = col("measurement_x"),
+                    tc = col("measurement_temperature");
   std::vector<Joints> q;
+  std::vector<double> temperature;
   std::vector<Eigen::Vector3d> p;
   std::vector<std::size_t> group;
   std::map<std::string, std::size_t> groups;
@@ -135,6 +210,7 @@ TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
     for (int k = 0; k < 6; ++k)
       qi[k] = test::comma_number(f[j1 + static_cast<std::size_t>(k)]) / kDeg;
     q.push_back(qi);
+    temperature.push_back(test::comma_number(f[tc]));
     p.emplace_back(test::comma_number(f[mx]), test::comma_number(f[mx + 1]),
                    test::comma_number(f[mx + 2]));
     const std::string key = f[gx] + ";" + f[gx + 1] + ";" + f[gx + 2];
@@ -151,6 +227,25 @@ TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
   base.geometric = false;
   const CrossValidation full = cross_validate_kinematics(ur10, q, P, group, 5, 1, s);
   const CrossValidation rigid = cross_validate_kinematics(ur10, q, P, group, 5, 1, base);
+  // Beyond the geometry, on the same folds: joint compliance under gravity, and thermal drift and
+  // scale on the recorded temperature (22.9 to 23.7 deg C over 12.4 h). Compliance buys 4.5 %
+  // held-out (0.401 -> 0.383 mm); the thermal terms about 0.001 mm (0.383 -> 0.381) and their
+  // scale comes out at an unphysical ~380 ppm/K: what the temperature tracks is a slow drift,
+  // which a linear temperature term takes up only in part. Each term must not make the held-out
+  // error worse, and compliance must buy at least 3 %.
+  KinematicSettings comp = s;
+  comp.compliance = true;
+  KinematicSettings both = comp;
+  both.thermal = true;
+  const CrossValidation with_c = cross_validate_kinematics(ur10, q, P, group, 5, 1, comp);
+  const CrossValidation with_ct =
+      cross_validate_kinematics(ur10, q, P, group, 5, 1, both, &temperature);
+  std::cerr << "held-out mean with compliance " << with_c.held_out.mean << " mm (rms "
+            << with_c.held_out.rms << "), with compliance and thermal terms "
+            << with_ct.held_out.mean << " mm (rms " << with_ct.held_out.rms << ")\n";
+  EXPECT_TRUE(with_c.all_converged && with_ct.all_converged);
+  EXPECT_LE(with_c.held_out.mean, 0.97 * full.held_out.mean);
+  EXPECT_LE(with_ct.held_out.mean, with_c.held_out.mean);
   std::cerr << "IPA UR10, 5 folds by position: held-out mean " << full.held_out.mean << " mm (rms "
             << full.held_out.rms << ", max " << full.held_out.max << "), base + offset "
             << rigid.held_out.mean << " mm (rms " << rigid.held_out.rms << ", max "

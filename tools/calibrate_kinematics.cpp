@@ -56,7 +56,8 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct KinOptions {
   std::string robot = "kr6-r900-sixx", joints, measured, output, json, joint_unit = "deg",
-              measured_unit = "mm", id_column, fold_by, model = "full";
+              measured_unit = "mm", id_column, fold_by, model = "full", temperature_column;
+  bool compliance = false;
   std::string joint_columns = "a1,a2,a3,a4,a5,a6", measured_columns = "x,y,z";
   std::vector<double> tool_start = {0, 0, 0};
   int folds = 0, threads = 0, max_iterations = 100;
@@ -66,6 +67,7 @@ struct KinOptions {
 
 struct Samples {
   std::vector<Joints> q;
+  std::vector<double> temperature;
   Eigen::Matrix3Xd p;
   std::vector<std::size_t> group;
   std::size_t groups = 0;
@@ -90,6 +92,10 @@ Samples read_samples(const KinOptions& o) {
       fold_cols.push_back(resolve_column(t, c, "--fold-by"));
   const std::size_t id_col =
       o.id_column.empty() ? 0 : resolve_column(t, o.id_column, "--id-column");
+  const std::size_t temp_col =
+      o.temperature_column.empty()
+          ? 0
+          : resolve_column(t, o.temperature_column, "--temperature-column");
 
   PointReadOptions po;
   po.columns = split_list(o.measured_columns);
@@ -118,6 +124,12 @@ Samples read_samples(const KinOptions& o) {
       q[k] = parse_number(r.fields[c], fmt, o.joints, r.line, name) * to_deg;
     }
     s.q.push_back(q);
+    if (!o.temperature_column.empty()) {
+      if (temp_col >= r.fields.size())
+        throw InputError(o.joints, r.line, o.temperature_column, "missing");
+      s.temperature.push_back(
+          parse_number(r.fields[temp_col], fmt, o.joints, r.line, o.temperature_column));
+    }
     Eigen::Index at = static_cast<Eigen::Index>(i);
     if (!o.id_column.empty()) {
       if (id_col >= r.fields.size()) throw InputError(o.joints, r.line, o.id_column, "missing");
@@ -155,8 +167,13 @@ int run_kinematics(const KinOptions& o) {
   ks.threads = o.threads > 0 ? o.threads
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   ks.tool_start = Eigen::Vector3d(o.tool_start[0], o.tool_start[1], o.tool_start[2]);
+  ks.compliance = o.compliance;
+  ks.thermal = !o.temperature_column.empty();
+  if (!ks.geometric && (ks.compliance || ks.thermal))
+    throw InputError("--model base: --compliance and --temperature-column need --model full");
+  const std::vector<double>* temps = ks.thermal ? &s.temperature : nullptr;
 
-  const KinematicCalibration c = calibrate_kinematics(nominal, s.q, s.p, ks);
+  const KinematicCalibration c = calibrate_kinematics(nominal, s.q, s.p, ks, temps);
   std::cerr << "calibrate kinematics: " << s.q.size() << " samples, " << c.n_free
             << " free parameters (model " << o.model << "), condition number " << std::fixed
             << std::setprecision(1) << c.condition_number << ", " << c.iterations
@@ -174,10 +191,17 @@ int run_kinematics(const KinOptions& o) {
   cal["nominal_robot"] = o.robot;
   cal["samples"] = s.q.size();
   cal["redundancy_tolerance"] = o.tolerance;
+  cal["terms"] = {
+      {"geometric", ks.geometric}, {"compliance", ks.compliance}, {"thermal", ks.thermal}};
+  if (ks.thermal) {
+    cal["temperature_column"] = o.temperature_column;
+    cal["reference_temperature"] = c.reference_temperature;
+  }
 
   if (o.folds > 0) {
     KinematicSettings base = ks;
     base.geometric = false;
+    base.compliance = base.thermal = false;
     const CrossValidation rigid =
         cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, base);
     print_summary("held-out points, base + offset", rigid.held_out);
@@ -187,9 +211,18 @@ int run_kinematics(const KinOptions& o) {
                         {"groups", s.groups},
                         {"base_only", summary_json(rigid.held_out)}};
     bool converged = rigid.all_converged;
+    if (ks.geometric && (ks.compliance || ks.thermal)) {
+      KinematicSettings geo = ks;
+      geo.compliance = geo.thermal = false;
+      const CrossValidation g =
+          cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, geo);
+      print_summary("held-out points, geometric parameters only", g.held_out);
+      h["geometric"] = summary_json(g.held_out);
+      converged = converged && g.all_converged;
+    }
     if (ks.geometric) {
       const CrossValidation full =
-          cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, ks);
+          cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, ks, temps);
       print_summary("held-out points, calibrated", full.held_out);
       h["full"] = summary_json(full.held_out);
       converged = converged && full.all_converged;
@@ -243,6 +276,14 @@ CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
                 "start of the flange -> point offset x,y,z (mm, flange frame)")
       ->expected(3)
       ->delimiter(',');
+  k->add_flag("--compliance", o->compliance,
+              "also identify joint compliance under gravity (base z up): per joint, a yield "
+              "(deg per m) of the measured point's lever and of the next axis's (a payload, the "
+              "link's own mass); not part of the written robot, reported in the calibration");
+  k->add_option("--temperature-column", o->temperature_column,
+                "a column of --joints with each sample's temperature (any unit, e.g. deg C): "
+                "also identify a thermal drift of the point (mm per unit) and a thermal scale of "
+                "the arm (ppm per unit), linear in the departure from the mean");
   k->add_option("--folds", o->folds,
                 "k-fold cross-validation (0: none): held-out errors of the base + offset fit and "
                 "of the full one")

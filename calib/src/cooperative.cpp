@@ -25,6 +25,7 @@ RobotCalibrationResult calibrate_robot(const CellRobot& r, const std::vector<Joi
   if (s.folds > 0) {
     KinematicSettings base = ks;
     base.geometric = false;
+    base.compliance = base.thermal = false;
     out.base_only = cross_validate_kinematics(r.model, q, measured, group, s.folds, s.seed, base);
     if (ks.geometric)
       out.full = cross_validate_kinematics(r.model, q, measured, group, s.folds, s.seed, ks);

@@ -41,7 +41,36 @@ struct ChainPoint {
   Eigen::Vector3d p;
   Jac d;
 };
-ChainPoint chain_point(const RobotModel& m, const Joints& q, const Vec& x) {
+
+// One sample: commanded joints, the gravity levers of its compliance terms (m, [2 j + k]) and its
+// temperature's departure from the reference.
+struct Sample {
+  Joints q;
+  std::array<double, 12> lever{};
+  double dT = 0;
+};
+
+// Levers (m) of unit weights (gravity along -z of the base) about each joint's axis at q, under
+// the nominal model: at the point `tool` on the flange, and at the next joint's axis point (the
+// flange for the last joint).
+std::array<double, 12> gravity_levers(const RobotModel& nominal, const Joints& q,
+                                      const Eigen::Vector3d& tool) {
+  const JointAxes ax = joint_axes(nominal, q);
+  const Eigen::Vector3d down = -Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d tip = ax.flange * tool;
+  std::array<double, 12> l{};
+  for (std::size_t j = 0; j < 6; ++j) {
+    const Eigen::Vector3d link = j < 5 ? ax.point[j + 1] : ax.flange.translation();
+    const Eigen::Vector3d& o = ax.point[j];
+    const Eigen::Vector3d& w = ax.direction[j];
+    l[2 * j] = w.dot((tip - o).cross(down)) / 1000;
+    l[2 * j + 1] = w.dot((link - o).cross(down)) / 1000;
+  }
+  return l;
+}
+
+ChainPoint chain_point(const RobotModel& m, const Sample& s, const Vec& x) {
+  const Joints& q = s.q;
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   struct Motion {
@@ -64,7 +93,10 @@ ChainPoint chain_point(const RobotModel& m, const Joints& q, const Vec& x) {
     const double a = r.a_mm + x[ki::joint(j, 0)];
     const double alpha = r.alpha_deg * kDeg + x[ki::joint(j, 1)];
     const double d = r.d_mm + x[ki::joint(j, 2)];
-    const double theta = (r.sign * q[j] + r.theta0_deg) * kDeg + x[ki::joint(j, 3)];
+    const auto u = static_cast<std::size_t>(2 * j);
+    const double theta = (r.sign * q[j] + r.theta0_deg) * kDeg + x[ki::joint(j, 3)] +
+                         x[ki::compliance(j, 0)] * s.lever[u] +
+                         x[ki::compliance(j, 1)] * s.lever[u + 1];
     const double beta = r.beta_deg * kDeg + x[ki::joint(j, 4)];
     if (m.convention == DhConvention::Modified) {  // Rx(alpha) Tx(a) Ry(beta) Rz(theta) Tz(d)
       turn(ki::joint(j, 1), 0, alpha);
@@ -90,6 +122,11 @@ ChainPoint chain_point(const RobotModel& m, const Joints& q, const Vec& x) {
     const Motion& mo = motion[k];
     out.d.col(mo.index) = mo.rotation ? Eigen::Vector3d(mo.axis.cross(out.p - mo.origin)) : mo.axis;
   }
+  // A compliance term turns its joint by lever x compliance: the joint's column times the lever.
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 2; ++k)
+      out.d.col(ki::compliance(j, k)) =
+          s.lever[static_cast<std::size_t>(2 * j + k)] * out.d.col(ki::joint(j, 3));
   return out;
 }
 
@@ -105,13 +142,16 @@ Eigen::Matrix3d exp_rotation(const double* w) {
   return R;
 }
 
-// The predicted point in the tracker frame, and its derivative by every parameter.
-Eigen::Vector3d predict(const RobotModel& m, const Base& b, const Joints& q, const Vec& x,
+// The predicted point in the tracker frame, and its derivative by every parameter:
+// p_S = (1 + s dT) exp(w) R0 p_B + t0 + dt + k dT (s, k: the thermal scale and drift).
+Eigen::Vector3d predict(const RobotModel& m, const Base& b, const Sample& smp, const Vec& x,
                         Jac* jac) {
-  const ChainPoint c = chain_point(m, q, x);
+  const ChainPoint c = chain_point(m, smp, x);
   const Eigen::Vector3d pb = b.R0 * c.p;
   const Eigen::Matrix3d Rw = exp_rotation(x.data() + ki::kBaseRotation);
-  const Eigen::Vector3d t = b.t0 + x.segment<3>(ki::kBaseTranslation);
+  const double grow = 1 + x[ki::kThermalScale] * smp.dT;
+  const Eigen::Vector3d t =
+      b.t0 + x.segment<3>(ki::kBaseTranslation) + x.segment<3>(ki::kThermal) * smp.dT;
   if (jac) {
     using J3 = ceres::Jet<double, 3>;
     J3 w[3], p[3], out[3];
@@ -121,17 +161,19 @@ Eigen::Vector3d predict(const RobotModel& m, const Base& b, const Joints& q, con
     }
     ceres::AngleAxisRotatePoint(w, p, out);
     for (int r = 0; r < 3; ++r)
-      for (int k = 0; k < 3; ++k) (*jac)(r, ki::kBaseRotation + k) = out[r].v[k];
+      for (int k = 0; k < 3; ++k) (*jac)(r, ki::kBaseRotation + k) = grow * out[r].v[k];
     jac->block<3, 3>(0, ki::kBaseTranslation).setIdentity();
-    const Eigen::Matrix3d RS = Rw * b.R0;
+    const Eigen::Matrix3d RS = grow * Rw * b.R0;
     jac->rightCols<ki::kCount - ki::kTool>() = RS * c.d.rightCols<ki::kCount - ki::kTool>();
+    jac->block<3, 3>(0, ki::kThermal) = smp.dT * Eigen::Matrix3d::Identity();
+    jac->col(ki::kThermalScale) = smp.dT * (Rw * pb);
   }
-  return Rw * pb + t;
+  return grow * (Rw * pb) + t;
 }
 
 class PointCost final : public ceres::SizedCostFunction<3, ki::kCount> {
  public:
-  PointCost(const RobotModel& m, const Base& b, const Joints& q, const Eigen::Vector3d& p)
+  PointCost(const RobotModel& m, const Base& b, const Sample& q, const Eigen::Vector3d& p)
       : m_(m), b_(b), q_(q), p_(p) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
@@ -150,30 +192,36 @@ class PointCost final : public ceres::SizedCostFunction<3, ki::kCount> {
  private:
   const RobotModel& m_;
   const Base& b_;
-  Joints q_;
+  Sample q_;
   Eigen::Vector3d p_;
 };
 
 struct Meta {
   std::string name, unit;
-  bool angle;
+  double to_unit = 1;  ///< from the internal value (rad, mm, 1/K) to the unit shown
 };
 std::vector<Meta> parameter_meta() {
   std::vector<Meta> v(ki::kCount);
   const char* xyz[] = {"x", "y", "z"};
   for (int k = 0; k < 3; ++k) {
     v[static_cast<std::size_t>(ki::kBaseRotation + k)] = {std::string("base.r") + xyz[k], "deg",
-                                                          true};
-    v[static_cast<std::size_t>(ki::kBaseTranslation + k)] = {std::string("base.") + xyz[k], "mm",
-                                                             false};
-    v[static_cast<std::size_t>(ki::kTool + k)] = {std::string("tool.") + xyz[k], "mm", false};
+                                                          1 / kDeg};
+    v[static_cast<std::size_t>(ki::kBaseTranslation + k)] = {std::string("base.") + xyz[k], "mm"};
+    v[static_cast<std::size_t>(ki::kTool + k)] = {std::string("tool.") + xyz[k], "mm"};
+    v[static_cast<std::size_t>(ki::kThermal + k)] = {std::string("thermal.") + xyz[k], "mm/K"};
   }
+  v[static_cast<std::size_t>(ki::kThermalScale)] = {"thermal.scale", "ppm/K", 1e6};
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 2; ++k)
+      v[static_cast<std::size_t>(ki::compliance(j, k))] = {
+          "J" + std::to_string(j + 1) + (k == 0 ? ".compliance_tip" : ".compliance_link"), "deg/m",
+          1 / kDeg};
   const char* dh[] = {"a", "alpha", "d", "theta0", "beta"};
   for (int j = 0; j < 6; ++j)
     for (int k = 0; k < ki::kPerJoint; ++k)
       v[static_cast<std::size_t>(ki::joint(j, k))] = {"J" + std::to_string(j + 1) + "." + dh[k],
                                                       (k == 0 || k == 2) ? "mm" : "deg",
-                                                      k != 0 && k != 2};
+                                                      (k == 0 || k == 2) ? 1.0 : 1 / kDeg};
   return v;
 }
 
@@ -185,10 +233,13 @@ std::vector<int> priority() {
   for (int k = 0; k < ki::kJoints; ++k) v.push_back(k);
   for (int j = 0; j < 6; ++j)
     for (const int k : {3, 2, 0, 1, 4}) v.push_back(ki::joint(j, k));
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 2; ++k) v.push_back(ki::compliance(j, k));
+  for (int k = 0; k < 4; ++k) v.push_back(ki::kThermal + k);
   return v;
 }
 
-Eigen::MatrixXd stacked_jacobian(const RobotModel& m, const Base& b, const std::vector<Joints>& q,
+Eigen::MatrixXd stacked_jacobian(const RobotModel& m, const Base& b, const std::vector<Sample>& q,
                                  const Vec& x) {
   Eigen::MatrixXd J(3 * static_cast<Eigen::Index>(q.size()), ki::kCount);
   for (std::size_t i = 0; i < q.size(); ++i) {
@@ -206,11 +257,14 @@ void find_redundant(const Eigen::MatrixXd& J, std::vector<KinematicParameter>& p
                     double tolerance) {
   std::vector<int> kept;
   Eigen::MatrixXd Q(J.rows(), 0);
+  // A column this small is round-off (a compliance whose lever is zero by the geometry: a point
+  // on the joint's own axis): no motion at all.
+  const double floor = 1e-12 * J.colwise().norm().maxCoeff();
   for (const int c : priority()) {
     KinematicParameter& p = par[static_cast<std::size_t>(c)];
     if (p.status != ParameterStatus::Free) continue;
     const Eigen::VectorXd col = J.col(c);
-    const double norm = col.norm();
+    const double norm = col.norm() > floor ? col.norm() : 0.0;
     Eigen::VectorXd v = col;
     for (int pass = 0; pass < 2; ++pass) v -= Q * (Q.transpose() * v);
     if (norm > 0 && v.norm() > tolerance * norm) {
@@ -343,8 +397,28 @@ ResidualSummary summarize_residuals(const Eigen::Matrix3Xd& measured,
 
 KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
                                           const Eigen::Matrix3Xd& meas,
-                                          const KinematicSettings& settings) {
+                                          const KinematicSettings& settings,
+                                          const std::vector<double>* temperature) {
   check_input(q, meas);
+  if (settings.thermal && (!temperature || temperature->size() != q.size()))
+    throw InputError("calibrate kinematics: the thermal terms need a temperature for every sample");
+  KinematicCalibration out;
+  out.nominal = nominal;
+  out.lever_tool = settings.tool_start;
+  std::vector<Sample> smp(q.size());
+  if (temperature && !temperature->empty()) {
+    double sum = 0;
+    for (const double t : *temperature) {
+      if (!std::isfinite(t)) throw InputError("calibrate kinematics: a non-finite temperature");
+      sum += t;
+    }
+    out.reference_temperature = sum / static_cast<double>(temperature->size());
+  }
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    smp[i].q = q[i];
+    if (settings.compliance) smp[i].lever = gravity_levers(nominal, q[i], settings.tool_start);
+    if (settings.thermal) smp[i].dT = (*temperature)[i] - out.reference_temperature;
+  }
   Base b;
   Vec x;
   start_pose(nominal, q, meas, settings.tool_start, b, x);
@@ -368,13 +442,22 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
                 " deg): a and alpha describe their misalignment";
       }
     }
+    for (int k = 0; k < 2; ++k)
+      if (!settings.compliance) {
+        par[static_cast<std::size_t>(ki::compliance(j, k))].status = ParameterStatus::Fixed;
+        par[static_cast<std::size_t>(ki::compliance(j, k))].why = "not modelled (compliance off)";
+      }
   }
-  find_redundant(stacked_jacobian(nominal, b, q, x), par, settings.redundancy_tolerance);
+  for (int k = ki::kThermal; k <= ki::kThermalScale; ++k)
+    if (!settings.thermal) {
+      par[static_cast<std::size_t>(k)].status = ParameterStatus::Fixed;
+      par[static_cast<std::size_t>(k)].why = "not modelled (no temperatures)";
+    }
+  find_redundant(stacked_jacobian(nominal, b, smp, x), par, settings.redundancy_tolerance);
 
-  KinematicCalibration out;
   Eigen::Matrix3Xd pred(3, meas.cols());
   for (std::size_t i = 0; i < q.size(); ++i)
-    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, q[i], x, nullptr);
+    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, smp[i], x, nullptr);
   out.start = summarize_residuals(meas, pred);
 
   ceres::Problem::Options po;
@@ -382,7 +465,8 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
   ceres::Problem problem(po);
   for (std::size_t i = 0; i < q.size(); ++i)
     problem.AddResidualBlock(
-        new PointCost(nominal, b, q[i], meas.col(static_cast<Eigen::Index>(i))), nullptr, x.data());
+        new PointCost(nominal, b, smp[i], meas.col(static_cast<Eigen::Index>(i))), nullptr,
+        x.data());
   std::vector<int> constant;
   for (int k = 0; k < ki::kCount; ++k)
     if (par[static_cast<std::size_t>(k)].status != ParameterStatus::Free) constant.push_back(k);
@@ -403,11 +487,11 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
   out.termination = summary.message;
 
   for (std::size_t i = 0; i < q.size(); ++i)
-    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, q[i], x, nullptr);
+    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, smp[i], x, nullptr);
   out.fit = summarize_residuals(meas, pred);
 
   // Standard uncertainties: sigma^2 (J'J)^-1 over the free parameters at the solution.
-  const Eigen::MatrixXd J = stacked_jacobian(nominal, b, q, x);
+  const Eigen::MatrixXd J = stacked_jacobian(nominal, b, smp, x);
   std::vector<int> free;
   for (int k = 0; k < ki::kCount; ++k)
     if (par[static_cast<std::size_t>(k)].status == ParameterStatus::Free) free.push_back(k);
@@ -431,11 +515,15 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
   out.S_T_B.translation() = b.t0 + x.segment<3>(ki::kBaseTranslation);
   out.tool = x.segment<3>(ki::kTool);
   out.robot = apply_rows(nominal, x);
+  for (std::size_t k = 0; k < 12; ++k)
+    out.compliance_rad_per_m[k] = x[ki::kCompliance + static_cast<Eigen::Index>(k)];
+  out.thermal_mm_per_K = x.segment<3>(ki::kThermal);
+  out.thermal_scale_per_K = x[ki::kThermalScale];
   const Eigen::AngleAxisd aa(out.S_T_B.linear());
   const Eigen::Vector3d rv = aa.angle() * aa.axis();
   for (int k = 0; k < ki::kCount; ++k) {
     KinematicParameter& p = par[static_cast<std::size_t>(k)];
-    const double to_unit = meta[static_cast<std::size_t>(k)].angle ? 1 / kDeg : 1.0;
+    const double to_unit = meta[static_cast<std::size_t>(k)].to_unit;
     if (k < ki::kBaseTranslation)
       p.value = rv[k] / kDeg;
     else if (k < ki::kTool)
@@ -452,10 +540,29 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
   return out;
 }
 
-Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q) {
+Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q,
+                                const std::vector<double>* temperature) {
+  if (temperature && temperature->size() != q.size())
+    throw InputError("calibrate kinematics: a temperature is needed for every sample");
+  const bool compliant = std::any_of(c.compliance_rad_per_m.begin(), c.compliance_rad_per_m.end(),
+                                     [](double v) { return v != 0; });
   Eigen::Matrix3Xd p(3, static_cast<Eigen::Index>(q.size()));
-  for (std::size_t i = 0; i < q.size(); ++i)
-    p.col(static_cast<Eigen::Index>(i)) = c.S_T_B * (forward_kinematics(c.robot, q[i]) * c.tool);
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    Joints qe = q[i];
+    if (compliant) {  // theta = sign q + theta0: the yield in theta is sign x yield in q
+      const std::array<double, 12> l = gravity_levers(c.nominal, q[i], c.lever_tool);
+      for (std::size_t j = 0; j < 6; ++j)
+        qe[static_cast<Eigen::Index>(j)] += c.robot.rows[j].sign *
+                                            (c.compliance_rad_per_m[2 * j] * l[2 * j] +
+                                             c.compliance_rad_per_m[2 * j + 1] * l[2 * j + 1]) /
+                                            kDeg;
+    }
+    const double dT = temperature ? (*temperature)[i] - c.reference_temperature : 0.0;
+    const Eigen::Vector3d pb = forward_kinematics(c.robot, qe) * c.tool;
+    p.col(static_cast<Eigen::Index>(i)) =
+        (1 + c.thermal_scale_per_K * dT) * (c.S_T_B.linear() * pb) + c.S_T_B.translation() +
+        c.thermal_mm_per_K * dT;
+  }
   return p;
 }
 
@@ -485,8 +592,11 @@ std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int fold
 CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
                                           const Eigen::Matrix3Xd& meas,
                                           const std::vector<std::size_t>& group, int folds,
-                                          std::uint64_t seed, const KinematicSettings& settings) {
+                                          std::uint64_t seed, const KinematicSettings& settings,
+                                          const std::vector<double>* temperature) {
   check_input(q, meas);
+  if (temperature && temperature->size() != q.size())
+    throw InputError("calibrate kinematics: a temperature is needed for every sample");
   if (group.size() != q.size())
     throw InputError("calibrate kinematics: a group is needed for every sample");
   CrossValidation cv;
@@ -506,9 +616,11 @@ CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::
   auto run_fold = [&](int f) {
     std::vector<Joints> qt, qh;
     std::vector<Eigen::Index> ti, hi;
+    std::vector<double> tt, th;
     for (std::size_t i = 0; i < q.size(); ++i) {
       (cv.fold[i] == f ? qh : qt).push_back(q[i]);
       (cv.fold[i] == f ? hi : ti).push_back(static_cast<Eigen::Index>(i));
+      if (temperature) (cv.fold[i] == f ? th : tt).push_back((*temperature)[i]);
     }
     Eigen::Matrix3Xd mt(3, static_cast<Eigen::Index>(ti.size()));
     Eigen::Matrix3Xd mh(3, static_cast<Eigen::Index>(hi.size()));
@@ -516,8 +628,9 @@ CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::
       mt.col(static_cast<Eigen::Index>(k)) = meas.col(ti[k]);
     for (std::size_t k = 0; k < hi.size(); ++k)
       mh.col(static_cast<Eigen::Index>(k)) = meas.col(hi[k]);
-    const KinematicCalibration c = calibrate_kinematics(nominal, qt, mt, settings);
-    const Eigen::Matrix3Xd ph = predict_points(c, qh);
+    const KinematicCalibration c =
+        calibrate_kinematics(nominal, qt, mt, settings, temperature ? &tt : nullptr);
+    const Eigen::Matrix3Xd ph = predict_points(c, qh, temperature ? &th : nullptr);
     for (std::size_t k = 0; k < hi.size(); ++k)
       cv.predicted.col(hi[k]) = ph.col(static_cast<Eigen::Index>(k));
     cv.per_fold[static_cast<std::size_t>(f)] = summarize_residuals(mh, ph);

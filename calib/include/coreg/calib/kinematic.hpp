@@ -7,6 +7,7 @@
 // start (each column against the span of those kept before it) and fixed at their nominal
 // values; the report lists them and why.
 #include <Eigen/Geometry>
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -19,12 +20,23 @@ namespace coreg {
 /// (rad, applied on the left of the start's rotation) and translation (mm), the flange -> point
 /// offset (mm, flange frame), then for joint j (0-based) the deltas of its row: a (mm),
 /// alpha (rad), d (mm), theta0 (rad), beta (rad).
+/// Beyond the geometry (only with KinematicSettings::compliance / thermal): per joint j two
+/// compliances (rad per m): the joint yields by c_tip * lever_tip + c_link * lever_link, the
+/// levers (m) those of the weight of the measured point and of the next joint's axis point
+/// about joint j's axis (a payload, and the distal link's own mass); a thermal drift of the
+/// measured point in the tracker frame (mm per K) and a thermal scale of the whole arm about
+/// its base (per K), both linear in the temperature's departure from the fitting samples' mean.
 namespace kinematic_index {
 constexpr int kBaseRotation = 0, kBaseTranslation = 3, kTool = 6, kJoints = 9, kPerJoint = 5;
-constexpr int kCount = kJoints + 6 * kPerJoint;
+constexpr int kGeometric = kJoints + 6 * kPerJoint;  ///< 39: base, offset, DH rows
+constexpr int kCompliance = kGeometric, kThermal = kCompliance + 12, kThermalScale = kThermal + 3;
+constexpr int kCount = kThermalScale + 1;
 constexpr int joint(int j, int k) {
   return kJoints + kPerJoint * j + k;
 }  ///< k: a, alpha, d, theta, beta
+constexpr int compliance(int j, int k) {
+  return kCompliance + 2 * j + k;
+}  ///< k: tip, link
 }  // namespace kinematic_index
 
 enum class ParameterStatus {
@@ -54,6 +66,8 @@ struct KinematicSettings {
   int max_iterations = 100;
   int threads = 1;  ///< cross-validation fits this many folds at a time; a fit uses one
   Eigen::Vector3d tool_start = Eigen::Vector3d::Zero();  ///< flange -> point guess (mm)
+  bool compliance = false;  ///< joint compliance under gravity (base z up), 2 per joint
+  bool thermal = false;     ///< thermal drift and scale; needs the samples' temperatures
 };
 
 struct ResidualSummary {
@@ -74,18 +88,29 @@ struct KinematicCalibration {
   int iterations = 0;
   bool converged = false;   ///< false: stopped at the iteration cap or failed (see termination)
   std::string termination;  ///< Ceres's message
+  // The terms beyond the geometry (zero unless modelled), for predict_points:
+  RobotModel nominal;  ///< the levers are the nominal model's at the commanded joints
+  Eigen::Vector3d lever_tool = Eigen::Vector3d::Zero();  ///< the point whose weight levers
+  std::array<double, 12> compliance_rad_per_m{};         ///< [2 j + k], k: tip, link
+  Eigen::Vector3d thermal_mm_per_K = Eigen::Vector3d::Zero();
+  double thermal_scale_per_K = 0;
+  double reference_temperature = 0;  ///< mean over the fitting samples
 };
 
 /// The fit. q: joint values (deg), measured: the points (tracker frame, mm), one column a
 /// sample. The start is the nominal model, with the base and point offset found by alternating
 /// a rigid fit (base) and a linear solve (base translation and offset). Throws InputError for
 /// fewer than 10 samples, sizes that differ or non-finite values.
+/// `temperature` (one per sample, any unit; K or deg C) is needed with settings.thermal.
 KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
                                           const Eigen::Matrix3Xd& measured,
-                                          const KinematicSettings& settings);
+                                          const KinematicSettings& settings,
+                                          const std::vector<double>* temperature = nullptr);
 
-/// The points a calibration predicts for joint values q (tracker frame, mm).
-Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q);
+/// The points a calibration predicts for joint values q (tracker frame, mm); `temperature` for a
+/// calibration with thermal terms (otherwise the reference temperature is taken).
+Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector<Joints>& q,
+                                const std::vector<double>* temperature = nullptr);
 
 /// Held-out accuracy by k-fold cross-validation: the samples' groups (for instance all rows of
 /// one commanded position) are dealt into `folds` folds by a seeded shuffle, each fold predicted
@@ -109,6 +134,7 @@ std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int fold
 CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
                                           const Eigen::Matrix3Xd& measured,
                                           const std::vector<std::size_t>& group, int folds,
-                                          std::uint64_t seed, const KinematicSettings& settings);
+                                          std::uint64_t seed, const KinematicSettings& settings,
+                                          const std::vector<double>* temperature = nullptr);
 
 }  // namespace coreg
