@@ -213,7 +213,9 @@ TEST_F(CooperativeCli, CalibratesTheShippedCellAndTheClosedLoopMeets) {
                           d + "tool.csv --workpiece short.csv --json b.json -o b_cell.json";
   r = coreg(bad);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("short.csv: 1 of the plan's 511 points are not measured (the first: 'P007'"),
+  EXPECT_NE(r.err.find("short.csv: 1 of the plan's 511 points are not measured (the first: "
+                       "'P007', " +
+                       d + "plan.csv line 12)"),
             std::string::npos)
       << r.err;
   EXPECT_FALSE(exists("b.json") || exists("b_cell.json"));

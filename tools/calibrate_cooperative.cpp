@@ -38,11 +38,11 @@ Eigen::Matrix3Xd read_in_plan_order(const std::string& path, const Plan& plan) {
     at.emplace(std::string(s.ids[static_cast<std::size_t>(i)]), i);
   Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(plan.points.size()));
   std::size_t missing = 0;
-  std::string first;
+  const PlanPoint* first = nullptr;
   for (std::size_t k = 0; k < plan.points.size(); ++k) {
     const auto it = at.find(plan.points[k].id);
     if (it == at.end()) {
-      if (missing++ == 0) first = plan.points[k].id;
+      if (missing++ == 0) first = &plan.points[k];
       continue;
     }
     out.col(static_cast<Eigen::Index>(k)) = s.xyz.col(it->second);
@@ -51,8 +51,8 @@ Eigen::Matrix3Xd read_in_plan_order(const std::string& path, const Plan& plan) {
   if (missing > 0)
     throw InputError(path + ": " + std::to_string(missing) + " of the plan's " +
                      std::to_string(plan.points.size()) + " points are not measured (the first: '" +
-                     first + "', " + plan.source + " line " + std::to_string(plan.points[0].line) +
-                     " onwards)");
+                     first->id + "', " + plan.source + " line " + std::to_string(first->line) +
+                     ")");
   if (!at.empty())
     std::cerr << "warning: " << path << ": " << at.size()
               << " points are not in the plan and are not used\n";
