@@ -2,8 +2,6 @@
 
 #include <pcl/common/common.h>
 #include <pcl/console/print.h>
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/filters/voxel_grid.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/correspondence_estimation.h>
@@ -29,6 +27,7 @@
 #include "icp_termination.hpp"
 #include "moments.hpp"
 #include "nearest.hpp"
+#include "pcl_plugin.hpp"
 
 namespace coreg {
 namespace {
@@ -273,12 +272,14 @@ Cloud::Ptr thin(const Cloud::Ptr& in, double leaf, const std::string& what) {
     throw InputError("--voxel " + format_number(leaf) + " mm is too small for the " + what +
                      " cloud (" + format_number(static_cast<double>((hi - lo).head<3>().norm())) +
                      " mm across): PCL's voxel grid holds at most 2^31 cells");
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  grid.setInputCloud(in);
-  const auto l = static_cast<float>(leaf);
-  grid.setLeafSize(l, l, l);
+  const std::vector<float> xyz = xyz_of(*in);
+  std::vector<float> thinned(xyz.size());
+  const std::size_t m =
+      pcl_plugin::voxel_grid(xyz.data(), in->size(), static_cast<float>(leaf), thinned.data());
   Cloud::Ptr out(new Cloud);
-  grid.filter(*out);
+  out->resize(m);
+  for (std::size_t i = 0; i < m; ++i)
+    (*out)[i].getVector3fMap() = Eigen::Map<const Eigen::Vector3f>(&thinned[3 * i]);
   return out;
 }
 
@@ -297,15 +298,14 @@ NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& nor
   if (static_cast<std::size_t>(k) >= xyz->size())
     throw InputError("--normal-neighbours " + std::to_string(k) + ": the cloud has only " +
                      std::to_string(xyz->size()) + " points");
-  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::PointNormal> ne;
-  ne.setNumberOfThreads(static_cast<unsigned>(threads));
-  ne.setInputCloud(xyz);
-  ne.setKSearch(k);
-  ne.compute(*out);
+  const std::vector<float> flat = xyz_of(*xyz);
+  std::vector<float> nrm(flat.size());
+  pcl_plugin::normals(flat.data(), xyz->size(), k, threads, nrm.data());
   std::size_t bad = 0;
   for (std::size_t i = 0; i < xyz->size(); ++i) {
     auto& p = (*out)[i];
     p.getVector3fMap() = (*xyz)[i].getVector3fMap();
+    p.getNormalVector3fMap() = Eigen::Map<const Eigen::Vector3f>(&nrm[3 * i]);
     if (!std::isfinite(p.normal_x)) {
       // Too few neighbours for a plane: the point still takes part, with no plane to pull to.
       p.normal_x = p.normal_y = p.normal_z = 0;
