@@ -324,6 +324,22 @@ TEST(IdIndex, FindsWhatAMapFindsAndTheFirstDuplicate) {
     const IdList list(ids);
     const IdIndex index(list);
     EXPECT_EQ(index.duplicate(), dup) << "n=" << n;
+    EXPECT_EQ(first_duplicate(list), dup) << "n=" << n;
+    // Plain numbers (the table indexed by the number), and with one spelled "0..." (the index).
+    std::vector<std::string> numbers;
+    for (const auto& id : ids) numbers.push_back(id.substr(1));
+    EXPECT_EQ(first_duplicate(IdList(numbers)), dup) << "n=" << n;
+    if (n > 0) {
+      numbers.push_back("0" + numbers[0]);
+      EXPECT_EQ(first_duplicate(IdList(numbers)), dup) << "n=" << n;
+    }
+    std::vector<std::uint32_t> values;
+    EXPECT_EQ(numeric_ids(IdList(numbers), values), n == 0);
+    EXPECT_TRUE(numeric_ids(IdList{"0", "12", "999999999"}, values));
+    EXPECT_EQ(values, (std::vector<std::uint32_t>{0, 12, 999999999}));
+    EXPECT_FALSE(numeric_ids(IdList{"1000000000"}, values));  // 10 digits: may not fit
+    EXPECT_FALSE(numeric_ids(IdList{"+1"}, values));
+    EXPECT_FALSE(numeric_ids(IdList{""}, values));
     IdList queries;
     for (std::size_t q = 0; q < 3 * n + 5; ++q) {
       const std::string id = "p" + std::to_string(q);

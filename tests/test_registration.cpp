@@ -338,70 +338,78 @@ TEST(Statistics, StreamedAndMaskedAreTheStoredOnes) {
 // permuted in place, a partial match copied).
 TEST(Pairing, ByIdIsTheJoinAMapMakes) {
   std::mt19937_64 g(5);
-  for (const bool partial : {false, true}) {
-    for (const std::size_t n : {1u, 2u, 7u, 3000u}) {
-      PointSet src, tgt;
-      src.source = "tool.csv";
-      tgt.source = "workpiece.csv";
-      src.xyz = test::random_points(g, static_cast<Eigen::Index>(n), 100.0);
-      std::vector<std::size_t> order(n);
-      std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), g);
-      std::vector<std::size_t> kept_order;
-      for (std::size_t k = 0; k < n; ++k)
-        if (!partial || order[k] % 4 != 1) kept_order.push_back(order[k]);
-      tgt.xyz.resize(3, static_cast<Eigen::Index>(kept_order.size() + (partial ? 1 : 0)));
-      for (std::size_t i = 0; i < n; ++i) src.ids.push_back("P-" + std::to_string(i));
-      std::map<std::string, Eigen::Vector3d> by_id;
-      for (std::size_t k = 0; k < kept_order.size(); ++k) {
-        const std::string id = "P-" + std::to_string(kept_order[k]);
-        tgt.ids.push_back(id);
-        const Eigen::Vector3d v = test::random_points(g, 1, 100.0).col(0);
-        tgt.xyz.col(static_cast<Eigen::Index>(k)) = v;
-        by_id[id] = v;
-      }
-      if (partial) {
-        tgt.ids.push_back("only-in-target");
-        tgt.xyz.col(tgt.xyz.cols() - 1).setZero();
-      }
-      PairingReport copied_report, moved_report;
-      const Pairs copied =
-          pair_points(src, tgt, PairBy::Id, partial, "--tool", "--workpiece", &copied_report);
-      PointSet src2 = src, tgt2 = tgt;
-      const Pairs moved = pair_points(std::move(src2), std::move(tgt2), PairBy::Id, partial,
-                                      "--tool", "--workpiece", &moved_report);
-      std::vector<std::string> only_source;
-      Eigen::Index k = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::string id(src.ids[i]);
-        const auto it = by_id.find(id);
-        if (it == by_id.end()) {
-          only_source.push_back(id);
-          continue;
+  // "P-12": through the hash index; "12": plain numbers, through the table indexed by the
+  // number (with one id of the target that is no plain number, "007", back through the index).
+  for (const std::string prefix : {"P-", "", "n"})
+    for (const bool partial : {false, true}) {
+      for (const std::size_t n : {1u, 2u, 7u, 3000u}) {
+        const std::string pre = prefix == "n" ? "" : prefix;
+        PointSet src, tgt;
+        src.source = "tool.csv";
+        tgt.source = "workpiece.csv";
+        src.xyz = test::random_points(g, static_cast<Eigen::Index>(n), 100.0);
+        std::vector<std::size_t> order(n);
+        std::iota(order.begin(), order.end(), 0);
+        std::shuffle(order.begin(), order.end(), g);
+        std::vector<std::size_t> kept_order;
+        for (std::size_t k = 0; k < n; ++k)
+          if (!partial || order[k] % 4 != 1) kept_order.push_back(order[k]);
+        tgt.xyz.resize(3, static_cast<Eigen::Index>(kept_order.size() + (partial ? 1 : 0)));
+        for (std::size_t i = 0; i < n; ++i) src.ids.push_back(pre + std::to_string(i));
+        std::map<std::string, Eigen::Vector3d> by_id;
+        for (std::size_t k = 0; k < kept_order.size(); ++k) {
+          const std::string id = pre + std::to_string(kept_order[k]);
+          tgt.ids.push_back(id);
+          const Eigen::Vector3d v = test::random_points(g, 1, 100.0).col(0);
+          tgt.xyz.col(static_cast<Eigen::Index>(k)) = v;
+          by_id[id] = v;
         }
-        ASSERT_LT(k, copied.source.cols());
-        EXPECT_EQ(copied.ids[static_cast<std::size_t>(k)], id);
-        EXPECT_EQ(copied.source.col(k), src.xyz.col(static_cast<Eigen::Index>(i)));
-        EXPECT_EQ(copied.target.col(k), it->second);
-        ++k;
-      }
-      EXPECT_EQ(copied.source.cols(), k);
-      EXPECT_EQ(copied.target.cols(), k);
-      EXPECT_EQ(copied.size(), static_cast<std::size_t>(k));
-      EXPECT_EQ(moved.ids, copied.ids);
-      EXPECT_EQ(moved.source, copied.source);
-      EXPECT_EQ(moved.target, copied.target);
-      EXPECT_EQ(copied_report.only_in_source, only_source);
-      EXPECT_EQ(moved_report.only_in_source, only_source);
-      const std::vector<std::string> only_target =
-          partial ? std::vector<std::string>{"only-in-target"} : std::vector<std::string>{};
-      EXPECT_EQ(copied_report.only_in_target, only_target);
-      EXPECT_EQ(moved_report.only_in_target, only_target);
-      if (partial) {
-        EXPECT_THROW(pair_points(src, tgt, PairBy::Id, false, "--tool", "--workpiece"), InputError);
+        const std::string extra = prefix == "P-"  ? "only-in-target"
+                                  : prefix == "n" ? "007"
+                                                  : std::to_string(3 * n + 5);
+        if (partial) {
+          tgt.ids.push_back(extra);
+          tgt.xyz.col(tgt.xyz.cols() - 1).setZero();
+        }
+        PairingReport copied_report, moved_report;
+        const Pairs copied =
+            pair_points(src, tgt, PairBy::Id, partial, "--tool", "--workpiece", &copied_report);
+        PointSet src2 = src, tgt2 = tgt;
+        const Pairs moved = pair_points(std::move(src2), std::move(tgt2), PairBy::Id, partial,
+                                        "--tool", "--workpiece", &moved_report);
+        std::vector<std::string> only_source;
+        Eigen::Index k = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::string id(src.ids[i]);
+          const auto it = by_id.find(id);
+          if (it == by_id.end()) {
+            only_source.push_back(id);
+            continue;
+          }
+          ASSERT_LT(k, copied.source.cols());
+          EXPECT_EQ(copied.ids[static_cast<std::size_t>(k)], id);
+          EXPECT_EQ(copied.source.col(k), src.xyz.col(static_cast<Eigen::Index>(i)));
+          EXPECT_EQ(copied.target.col(k), it->second);
+          ++k;
+        }
+        EXPECT_EQ(copied.source.cols(), k);
+        EXPECT_EQ(copied.target.cols(), k);
+        EXPECT_EQ(copied.size(), static_cast<std::size_t>(k));
+        EXPECT_EQ(moved.ids, copied.ids);
+        EXPECT_EQ(moved.source, copied.source);
+        EXPECT_EQ(moved.target, copied.target);
+        EXPECT_EQ(copied_report.only_in_source, only_source);
+        EXPECT_EQ(moved_report.only_in_source, only_source);
+        const std::vector<std::string> only_target =
+            partial ? std::vector<std::string>{extra} : std::vector<std::string>{};
+        EXPECT_EQ(copied_report.only_in_target, only_target);
+        EXPECT_EQ(moved_report.only_in_target, only_target);
+        if (partial) {
+          EXPECT_THROW(pair_points(src, tgt, PairBy::Id, false, "--tool", "--workpiece"),
+                       InputError);
+        }
       }
     }
-  }
 }
 
 }  // namespace

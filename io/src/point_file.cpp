@@ -119,7 +119,7 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
 template <typename Line>
 void check_unique_ids(const IdList& ids, const std::vector<Line>& lines, const std::string& source,
                       const std::string& id_name) {
-  const auto [first, second] = IdIndex(ids).duplicate();
+  const auto [first, second] = first_duplicate(ids);
   if (second != IdIndex::npos)
     throw InputError(source, lines[second], id_name,
                      "id '" + std::string(ids[second]) + "' appears twice (first on line " +

@@ -17,6 +17,32 @@ std::string list_ids(const std::vector<std::string>& ids) {
   return s;
 }
 
+// For each source id the index of the first equal target id, or `none`: through a table
+// indexed by the number itself where both sets hold numeric ids no larger than 4 entries a
+// point (16 bytes a point at most; a million lookups in id order then read it in order),
+// otherwise through an IdIndex.
+template <typename Found>
+void find_partners(const IdList& source, const IdList& target, Found&& found) {
+  std::vector<std::uint32_t> ks, kt;
+  if (numeric_ids(source, ks) && numeric_ids(target, kt)) {
+    std::uint32_t top = 0;
+    for (const auto* k : {&ks, &kt})
+      for (const std::uint32_t v : *k) top = std::max(top, v);
+    if (top <= 4 * (source.size() + target.size()) + 1024) {
+      constexpr std::uint32_t kFree = 0xffffffffu;
+      std::vector<std::uint32_t> at(std::size_t{top} + 1, kFree);
+      for (std::size_t j = 0; j < kt.size(); ++j)
+        if (at[kt[j]] == kFree) at[kt[j]] = static_cast<std::uint32_t>(j);
+      kt = {};
+      for (std::size_t i = 0; i < ks.size(); ++i)
+        found(i, at[ks[i]] == kFree ? IdIndex::npos : std::size_t{at[ks[i]]});
+      return;
+    }
+  }
+  const IdIndex in_target(target);
+  in_target.find_each(source, found);
+}
+
 // `take_source`/`take_target`: the same sets, whose coordinates and ids may be moved into the
 // pairs (null: copied).
 Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& source,
@@ -60,9 +86,8 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
   std::vector<std::string> only_target;
   std::size_t matched = 0;
   {
-    const IdIndex in_target(target.ids);
     std::vector<bool> used(target.size(), false);
-    in_target.find_each(source.ids, [&](std::size_t i, std::size_t j) {
+    find_partners(source.ids, target.ids, [&](std::size_t i, std::size_t j) {
       if (j == IdIndex::npos) {
         only_source.emplace_back(source.ids[i]);
         return;

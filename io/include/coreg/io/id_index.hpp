@@ -14,6 +14,15 @@
 
 namespace coreg {
 
+/// Ids that are all plain decimal numbers (digits only, no leading zero, at most 9 digits: equal
+/// as numbers exactly when equal as text) into `out`, as numbers; false (and `out` unspecified)
+/// for any other id. Tables indexed by the number itself then stand in for an IdIndex.
+bool numeric_ids(const IdList& ids, std::vector<std::uint32_t>& out);
+
+/// {i, j}: ids[j] == ids[i], i < j, with the smallest such j; {npos, npos} when all differ
+/// (IdIndex::duplicate(), by a table indexed by the number for numeric ids).
+std::pair<std::size_t, std::size_t> first_duplicate(const IdList& ids);
+
 class IdIndex {
  public:
   static constexpr std::size_t npos = static_cast<std::size_t>(-1);

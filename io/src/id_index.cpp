@@ -1,0 +1,40 @@
+#include "coreg/io/id_index.hpp"
+
+#include <algorithm>
+
+namespace coreg {
+
+bool numeric_ids(const IdList& ids, std::vector<std::uint32_t>& out) {
+  out.resize(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const std::string_view s = ids[i];
+    if (s.empty() || s.size() > 9 || (s[0] == '0' && s.size() > 1)) return false;
+    std::uint32_t v = 0;
+    for (const char c : s) {
+      if (c < '0' || c > '9') return false;
+      v = 10 * v + static_cast<std::uint32_t>(c - '0');
+    }
+    out[i] = v;
+  }
+  return true;
+}
+
+std::pair<std::size_t, std::size_t> first_duplicate(const IdList& ids) {
+  std::vector<std::uint32_t> k;
+  if (numeric_ids(ids, k)) {
+    std::uint32_t top = 0;
+    for (const std::uint32_t v : k) top = std::max(top, v);
+    if (top <= 4 * ids.size() + 1024) {  // at most 16 bytes a point
+      constexpr std::uint32_t kFree = 0xffffffffu;
+      std::vector<std::uint32_t> first(std::size_t{top} + 1, kFree);
+      for (std::size_t j = 0; j < k.size(); ++j) {
+        if (first[k[j]] != kFree) return {first[k[j]], j};
+        first[k[j]] = static_cast<std::uint32_t>(j);
+      }
+      return {IdIndex::npos, IdIndex::npos};
+    }
+  }
+  return IdIndex(ids).duplicate();
+}
+
+}  // namespace coreg
