@@ -1,5 +1,7 @@
 #include "coreg/registration/compensation.hpp"
 
+#include <algorithm>
+
 #include "coreg/io/error.hpp"
 
 namespace coreg {
@@ -73,7 +75,10 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
     for (std::size_t i = 0; i < n; ++i) r.e_after.col(static_cast<Eigen::Index>(i)) = e_after(i);
   }
   r.after_all = deviation_stats_of(n, e_after);
-  r.after = deviation_stats_of(n, e_after, &r.fit.inlier);
+  // Every pair an inlier (no rejection, or none rejected): the same sums in the same order.
+  const bool all_in =
+      std::all_of(r.fit.inlier.begin(), r.fit.inlier.end(), [](bool b) { return b; });
+  r.after = all_in ? r.after_all : deviation_stats_of(n, e_after, &r.fit.inlier);
   r.reduction = reduction(r.before, r.after);
   return r;
 }

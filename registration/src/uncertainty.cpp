@@ -1,5 +1,7 @@
 #include "coreg/registration/uncertainty.hpp"
 
+#include "coreg/registration/statistics.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -53,20 +55,43 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   u.seed = seed;
   u.level = level;
 
-  // Gauss-Newton at the solution: d(E T s)/d(w, v) = [-[T s]x, I]; the points about their
-  // centroid for the sums' accuracy, then moved back (the motion about the origin).
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const Eigen::Index i : use) c += T * source.col(i);
-  c /= static_cast<double>(use.size());
-  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
-  double ssr = 0;
-  for (const Eigen::Index i : use) {
-    const Eigen::Vector3d q = T * source.col(i);
-    Eigen::Matrix<double, 3, 6> J;
-    J << -skew(q - c), Eigen::Matrix3d::Identity();
-    N += J.transpose() * J;
-    ssr += (target.col(i) - q).squaredNorm();
+  // Gauss-Newton at the solution: d(E T s)/d(w, v) = [-[x]x, I] with x = T s - c, the points
+  // about their centroid c (the motion about c, moved back to the origin below). Summed over
+  // the pairs, J^T J = [tr(S) I - S, 0; 0, n I] with S = sum (x x^T): one pass of moments
+  // about the first point (for the sums' accuracy), in blocks on the machine's cores, the same
+  // on any number of them.
+  struct Moments {
+    Eigen::Vector3d s1 = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d s2 = Eigen::Matrix3d::Zero();
+    double ssr = 0;
+  };
+  const Eigen::Vector3d c0 = T * source.col(use.front());
+  const std::size_t blocks = (use.size() + detail::kStatsBlock - 1) / detail::kStatsBlock;
+  std::vector<Moments> part(blocks);
+  detail::for_each_block(blocks, [&](std::size_t b) {
+    Moments& m = part[b];
+    const std::size_t end = std::min(use.size(), (b + 1) * detail::kStatsBlock);
+    for (std::size_t k = b * detail::kStatsBlock; k < end; ++k) {
+      const Eigen::Vector3d q = T * source.col(use[k]);
+      const Eigen::Vector3d x = q - c0;
+      m.s1 += x;
+      m.s2 += x * x.transpose();
+      m.ssr += (target.col(use[k]) - q).squaredNorm();
+    }
+  });
+  Moments all;
+  for (const Moments& m : part) {
+    all.s1 += m.s1;
+    all.s2 += m.s2;
+    all.ssr += m.ssr;
   }
+  const auto count = static_cast<double>(use.size());
+  const Eigen::Vector3d c = c0 + all.s1 / count;
+  const Eigen::Matrix3d S = all.s2 - all.s1 * all.s1.transpose() / count;
+  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+  N.topLeftCorner<3, 3>() = S.trace() * Eigen::Matrix3d::Identity() - S;
+  N.bottomRightCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
+  const double ssr = all.ssr;
   const double dof = 3.0 * static_cast<double>(use.size()) - 6.0;
   u.sigma_mm = dof > 0 ? std::sqrt(ssr / dof) : 0.0;
   // About the centroid c: E_c x = exp(w)(x - c) + c + v_c, so v = v_c + (I - exp(w)) c, to

@@ -1,8 +1,10 @@
 #pragma once
 // The statistics of the paper's Tables 1 and 2, for every report, figure and comparison.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <functional>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -38,38 +40,74 @@ double median(std::vector<double> v);
 /// 1 - mean(eps_after) / mean(eps_before).
 double reduction(const DeviationStats& before, const DeviationStats& after);
 
+namespace detail {
+/// Deviations a block: the sums of each block, then of the blocks in order, so that the result
+/// is the same on any number of threads (and, below one block, that of a plain loop).
+constexpr std::size_t kStatsBlock = std::size_t{1} << 16;
+/// fn(b) for every block b < blocks, on the machine's cores when there are many.
+void for_each_block(std::size_t blocks, const std::function<void(std::size_t)>& fn);
+}  // namespace detail
+
 template <typename Deviation>
 DeviationStats deviation_stats_of(std::size_t n, const Deviation& e,
                                   const std::vector<bool>* keep) {
-  DeviationStats d;
-  double sum[4] = {0, 0, 0, 0};
-  ComponentStats* c[4] = {&d.x, &d.y, &d.z, &d.eps};
-  for (std::size_t i = 0; i < n; ++i) {
-    if (keep && !(*keep)[i]) continue;
-    const Eigen::Vector3d v = e(i);
-    const double f[4] = {v.x(), v.y(), v.z(), v.norm()};
-    for (int k = 0; k < 4; ++k) {
-      sum[k] += f[k];
-      if (d.n == 0 || f[k] < c[k]->min) c[k]->min = f[k];
-      if (d.n == 0 || f[k] > c[k]->max) c[k]->max = f[k];
+  struct Part {
+    std::size_t n = 0;
+    double sum[4] = {0, 0, 0, 0}, min[4] = {0, 0, 0, 0}, max[4] = {0, 0, 0, 0};
+    double ss[4] = {0, 0, 0, 0};
+  };
+  const std::size_t blocks = (n + detail::kStatsBlock - 1) / detail::kStatsBlock;
+  std::vector<Part> part(blocks);
+  auto range = [&](std::size_t b, auto&& body) {
+    const std::size_t end = std::min(n, (b + 1) * detail::kStatsBlock);
+    for (std::size_t i = b * detail::kStatsBlock; i < end; ++i) {
+      if (keep && !(*keep)[i]) continue;
+      const Eigen::Vector3d v = e(i);
+      const double f[4] = {v.x(), v.y(), v.z(), v.norm()};
+      body(f);
     }
-    ++d.n;
+  };
+  detail::for_each_block(blocks, [&](std::size_t b) {
+    Part& p = part[b];
+    range(b, [&](const double* f) {
+      for (int k = 0; k < 4; ++k) {
+        p.sum[k] += f[k];
+        if (p.n == 0 || f[k] < p.min[k]) p.min[k] = f[k];
+        if (p.n == 0 || f[k] > p.max[k]) p.max[k] = f[k];
+      }
+      ++p.n;
+    });
+  });
+  DeviationStats d;
+  ComponentStats* c[4] = {&d.x, &d.y, &d.z, &d.eps};
+  double sum[4] = {0, 0, 0, 0};
+  for (const Part& p : part) {
+    if (p.n == 0) continue;
+    for (int k = 0; k < 4; ++k) {
+      sum[k] += p.sum[k];
+      if (d.n == 0 || p.min[k] < c[k]->min) c[k]->min = p.min[k];
+      if (d.n == 0 || p.max[k] > c[k]->max) c[k]->max = p.max[k];
+    }
+    d.n += p.n;
   }
   if (d.n == 0) throw std::invalid_argument("deviation_stats: no deviations");
   const auto count = static_cast<double>(d.n);
-  for (int k = 0; k < 4; ++k) c[k]->mean = sum[k] / count;
+  double mean[4];
+  for (int k = 0; k < 4; ++k) mean[k] = c[k]->mean = sum[k] / count;
   if (d.n < 2) {
     for (auto* ck : c) ck->std = std::numeric_limits<double>::quiet_NaN();
     return d;
   }
   // Second pass: the squared deviations from the means.
+  detail::for_each_block(blocks, [&](std::size_t b) {
+    Part& p = part[b];
+    range(b, [&](const double* f) {
+      for (int k = 0; k < 4; ++k) p.ss[k] += (f[k] - mean[k]) * (f[k] - mean[k]);
+    });
+  });
   double ss[4] = {0, 0, 0, 0};
-  for (std::size_t i = 0; i < n; ++i) {
-    if (keep && !(*keep)[i]) continue;
-    const Eigen::Vector3d v = e(i);
-    const double f[4] = {v.x(), v.y(), v.z(), v.norm()};
-    for (int k = 0; k < 4; ++k) ss[k] += (f[k] - c[k]->mean) * (f[k] - c[k]->mean);
-  }
+  for (const Part& p : part)
+    for (int k = 0; k < 4; ++k) ss[k] += p.ss[k];
   for (int k = 0; k < 4; ++k) c[k]->std = std::sqrt(ss[k] / (count - 1));
   return d;
 }
