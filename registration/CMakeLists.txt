@@ -14,6 +14,10 @@ target_compile_definitions(coreg_pcl_plugin PRIVATE ${PCL_DEFINITIONS})
 target_compile_features(coreg_pcl_plugin PRIVATE cxx_std_17)
 coreg_warnings(coreg_pcl_plugin)
 add_dependencies(coreg_registration coreg_pcl_plugin)
+# Where the loader looks when the plugin is not beside the library that loads it (a static
+# build: the library is then part of the executable).
+target_compile_definitions(coreg_registration PRIVATE
+  COREG_PLUGIN_DIRS="${CMAKE_INSTALL_FULL_LIBDIR}:$<TARGET_FILE_DIR:coreg_pcl_plugin>")
 install(TARGETS coreg_pcl_plugin LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 target_include_directories(coreg_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 # Header-only and private: its include path, not its target, so that coreg's exported targets

@@ -45,7 +45,8 @@ DeviationStats relative(const Measurement& m, const Eigen::Isometry3d& S_T_B_T) 
 // measure again with fresh noise. The bar: a mean relative error of at most 0.1 mm and
 // a max of at most 0.3 mm, against the rigid T_C's 0.25 to 0.55 mm mean closed loop (Eq. 6 for
 // the workpiece robot; the preset's robots). The held-out e' the calibration predicts is what
-// the closed loop measures (within 0.015 mm: fresh noise on 511 points).
+// the closed loop measures (within 0.015 mm: fresh noise on 511 points; for the drawn pairs,
+// the fitting points' e').
 TEST(Cooperative, BothCalibratedRobotsMeetInTheClosedLoop) {
   const Cell cell = cell_preset("paper");
   const Plan plan = read_plan(kPlan);
@@ -65,9 +66,11 @@ TEST(Cooperative, BothCalibratedRobotsMeetInTheClosedLoop) {
     const Measurement m = measure(truth, first.ids, first.tool, first.workpiece, 2);
     CooperativeSettings s;
     s.kinematic.threads = 2;
+    s.folds = seed == 472 ? 5 : 0;  // held-out figures once (the sanitized run's time)
     const CooperativeCalibration c = calibrate_cooperative(cell, plan, m.tool_s, m.workpiece_s, s);
     ASSERT_TRUE(c.tool.fit.converged && c.workpiece.fit.converged) << seed;
-    const DeviationStats predicted = deviation_stats(c.e_kinematic_held_out);
+    const DeviationStats predicted =
+        deviation_stats(s.folds > 0 ? c.e_kinematic_held_out : c.e_kinematic_fit);
 
     std::vector<std::string> unreachable;
     const Plan corrected = corrected_plan(cell, c.calibrated, plan, &unreachable);
@@ -90,7 +93,7 @@ TEST(Cooperative, BothCalibratedRobotsMeetInTheClosedLoop) {
     const DeviationStats rig =
         relative(measure(truth, rigid.ids, rigid.tool, rigid.workpiece, 3), cell.tool.S_T_B);
     std::cerr << "seed " << seed << ": closed loop, calibrated models: mean " << kin.eps.mean
-              << " max " << kin.eps.max << " mm (" << kin.n << " points; held-out prediction "
+              << " max " << kin.eps.max << " mm (" << kin.n << " points; predicted "
               << predicted.eps.mean << " / " << predicted.eps.max << "); rigid T_C: mean "
               << rig.eps.mean << " max " << rig.eps.max << " mm; before " << c.rigid.before.eps.mean
               << " mm\n";
@@ -103,8 +106,10 @@ TEST(Cooperative, BothCalibratedRobotsMeetInTheClosedLoop) {
     EXPECT_LT(kin.eps.mean, 0.3 * rig.eps.mean) << seed;
     EXPECT_NEAR(kin.eps.mean, predicted.eps.mean, 0.015) << seed;
     // Held-out figures are not the fit's: each robot's are at least its fitting residual.
-    EXPECT_GE(c.tool.full->held_out.mean, c.tool.fit.fit.mean) << seed;
-    EXPECT_LT(c.tool.full->held_out.mean, 0.5 * c.tool.base_only->held_out.mean) << seed;
+    if (s.folds > 0) {
+      EXPECT_GE(c.tool.full->held_out.mean, c.tool.fit.fit.mean) << seed;
+      EXPECT_LT(c.tool.full->held_out.mean, 0.5 * c.tool.base_only->held_out.mean) << seed;
+    }
   }
 }
 
@@ -260,6 +265,21 @@ TEST_F(CooperativeCli, CompensateHeldOutIsLeaveOneOutByHorn) {
   EXPECT_NEAR(h["x"]["std"].get<double>(), s.x.std, 1e-9);
   EXPECT_NEAR(h["z"]["min"].get<double>(), s.z.min, 1e-9);
   EXPECT_GT(s.eps.mean, j["after"]["eps"]["mean"].get<double>());  // held-out is the harder test
+
+  // Three pairs: the default 5 folds become 3 (one a pair), whose fits of 2 pairs fail; the
+  // command says so and still gives its result. One fold holds out nothing: refused.
+  write("t3.csv", "id,x,y,z\n1,0,0,0\n2,100,0,0\n3,0,100,0\n");
+  write("w3.csv", "id,x,y,z\n1,1,0,0\n2,101,0,0\n3,1,100,0\n");
+  write("id.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  const auto r3 =
+      coreg("compensate --tool t3.csv --workpiece w3.csv --frame B_T --base id.txt --json c3.json");
+  EXPECT_EQ(r3.code, 0) << r3.err;
+  EXPECT_NE(r3.err.find("3 of 3 folds gave no usable fit"), std::string::npos) << r3.err;
+  EXPECT_TRUE(exists("c3.json"));
+  const auto r1 =
+      coreg("compensate --tool t3.csv --workpiece w3.csv --frame B_T --base id.txt --folds 1");
+  EXPECT_EQ(r1.code, 2);
+  EXPECT_NE(r1.err.find("1 fold holds out nothing"), std::string::npos) << r1.err;
 }
 
 }  // namespace

@@ -176,6 +176,22 @@ TEST(KinematicCalibration, NoiseFreeComplianceAndThermalTermsComeBack) {
     EXPECT_EQ(param(fit, "J1.compliance_tip").status, ParameterStatus::Redundant) << robot;
     EXPECT_EQ(param(fit, "J1.compliance_tip").why, "does not move the measured point");
     EXPECT_GE(want.size(), 8u) << robot;
+    // Held-out predictions do not depend on how many folds are fitted at a time.
+    std::vector<std::size_t> group(d.q.size());
+    for (std::size_t i = 0; i < group.size(); ++i) group[i] = i / 3;
+    Data noisy = d;
+    for (Eigen::Index i = 0; i < noisy.p.size(); ++i)
+      noisy.p.data()[i] += test::uniform(g, -0.05, 0.05);
+    KinematicSettings one = s, two = s;
+    one.threads = 1;
+    two.threads = 2;
+    const KinematicCrossValidation a =
+        cross_validate_kinematics(nominal, noisy.q, noisy.p, group, 4, 3, one, &temp);
+    const KinematicCrossValidation b =
+        cross_validate_kinematics(nominal, noisy.q, noisy.p, group, 4, 3, two, &temp);
+    EXPECT_EQ(a.fold, b.fold);
+    EXPECT_EQ(a.predicted, b.predicted) << robot;
+    EXPECT_EQ(a.held_out.mean, b.held_out.mean) << robot;
     std::cerr << robot << ": " << want.size() - 4 << " compliance terms free, " << fit.n_free
               << " parameters, condition " << fit.condition_number << "\n";
   }
@@ -225,8 +241,8 @@ TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
   s.tool_start = Eigen::Vector3d(0, 0, 100);
   KinematicSettings base = s;
   base.geometric = false;
-  const CrossValidation full = cross_validate_kinematics(ur10, q, P, group, 5, 1, s);
-  const CrossValidation rigid = cross_validate_kinematics(ur10, q, P, group, 5, 1, base);
+  const KinematicCrossValidation full = cross_validate_kinematics(ur10, q, P, group, 5, 1, s);
+  const KinematicCrossValidation rigid = cross_validate_kinematics(ur10, q, P, group, 5, 1, base);
   // Beyond the geometry, on the same folds: joint compliance under gravity, and thermal drift and
   // scale on the recorded temperature (22.9 to 23.7 deg C over 12.4 h). Compliance buys 4.5 %
   // held-out (0.401 -> 0.383 mm); the thermal terms about 0.001 mm (0.383 -> 0.381) and their
@@ -237,8 +253,8 @@ TEST(KinematicCalibration, IpaUr10HeldOutErrorHalvesWithTheGeometricModel) {
   comp.compliance = true;
   KinematicSettings both = comp;
   both.thermal = true;
-  const CrossValidation with_c = cross_validate_kinematics(ur10, q, P, group, 5, 1, comp);
-  const CrossValidation with_ct =
+  const KinematicCrossValidation with_c = cross_validate_kinematics(ur10, q, P, group, 5, 1, comp);
+  const KinematicCrossValidation with_ct =
       cross_validate_kinematics(ur10, q, P, group, 5, 1, both, &temperature);
   std::cerr << "held-out mean with compliance " << with_c.held_out.mean << " mm (rms "
             << with_c.held_out.rms << "), with compliance and thermal terms "

@@ -106,6 +106,10 @@ int run_cooperative(const CoopOptions& o) {
   check_plan_against_cell(plan, cell, 0.01);
   const Eigen::Matrix3Xd tool = read_in_plan_order(o.tool, plan);
   const Eigen::Matrix3Xd work = read_in_plan_order(o.workpiece, plan);
+  if (o.folds == 1 || static_cast<std::size_t>(o.folds) > plan.points.size())
+    throw InputError("--folds " + std::to_string(o.folds) +
+                     ": give 0 or between 2 and the plan's " + std::to_string(plan.points.size()) +
+                     " points");
 
   CooperativeSettings s;
   s.kinematic.redundancy_tolerance = o.tolerance;
@@ -133,11 +137,13 @@ int run_cooperative(const CoopOptions& o) {
     if (rc.base_only && rc.full) {
       print_summary("  held-out points, base + offset", rc.base_only->held_out);
       print_summary("  held-out points, calibrated", rc.full->held_out);
-      if (!rc.base_only->all_converged || !rc.full->all_converged)
+      if (!rc.base_only->all_converged || !rc.full->all_converged) {
         std::cerr << "warning: a fold's solver stopped before converging\n";
+        converged = false;
+      }
     }
   }
-  std::ostream& out = std::cout;
+  std::ostream& out = o.json == "-" ? std::cerr : std::cout;  // stdout holds the JSON then
   out << stats_table("Before compensation: e = p_T - p_W, frame B_T", c.rigid.before, false)
       << '\n';
   out << side_by_side("After compensation, fitting points: e', frame B_T",
@@ -269,7 +275,7 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
       ->capture_default_str();
   k->add_option("--json", o->json,
                 "every figure: both calibrations (parameters, residuals, held_out), T_C, the "
-                "relative errors (mm)");
+                "relative errors (mm); '-': stdout (the tables go to stderr)");
   k->add_option("--corrected-plan", o->corrected_plan,
                 "write the plan's points with joint values from the calibrated models (IK "
                 "nearest the plan's joints), for coreg program and simulate --plan-cell");

@@ -202,7 +202,7 @@ int run_kinematics(const KinOptions& o) {
     KinematicSettings base = ks;
     base.geometric = false;
     base.compliance = base.thermal = false;
-    const CrossValidation rigid =
+    const KinematicCrossValidation rigid =
         cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, base);
     print_summary("held-out points, base + offset", rigid.held_out);
     nlohmann::json h = {{"points", "held-out"},
@@ -214,14 +214,14 @@ int run_kinematics(const KinOptions& o) {
     if (ks.geometric && (ks.compliance || ks.thermal)) {
       KinematicSettings geo = ks;
       geo.compliance = geo.thermal = false;
-      const CrossValidation g =
+      const KinematicCrossValidation g =
           cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, geo);
       print_summary("held-out points, geometric parameters only", g.held_out);
       h["geometric"] = summary_json(g.held_out);
       converged = converged && g.all_converged;
     }
     if (ks.geometric) {
-      const CrossValidation full =
+      const KinematicCrossValidation full =
           cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, ks, temps);
       print_summary("held-out points, calibrated", full.held_out);
       h["full"] = summary_json(full.held_out);

@@ -135,8 +135,11 @@ int run(const CompensateOptions& o) {
   // folds without it.
   std::optional<DeviationStats> held_out;
   int failed_folds = 0;
-  if (o.folds > 0) {
-    const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, o.folds, o.fold_seed);
+  // More folds than pairs: leave-one-out (a fold a pair).
+  const int folds =
+      static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(o.folds), pairs.size()));
+  if (folds >= 2) {
+    const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, folds, o.fold_seed);
     failed_folds = cv.failed;
     std::vector<Eigen::Index> ok;
     for (Eigen::Index i = 0; i < cv.source_residual.cols(); ++i)
@@ -145,12 +148,12 @@ int run(const CompensateOptions& o) {
       held_out = deviation_stats(cv.source_residual(Eigen::all, ok));
       out << '\n'
           << stats_table("Held-out: e' of each pair with C fitted without its fold (" +
-                             std::to_string(o.folds) + " folds, seed " +
-                             std::to_string(o.fold_seed) + "), every pair",
+                             std::to_string(folds) + " folds, seed " + std::to_string(o.fold_seed) +
+                             "), every pair",
                          *held_out, true);
     }
     if (cv.failed > 0)
-      std::cerr << "warning: " << cv.failed << " of " << o.folds << " folds gave no usable fit ("
+      std::cerr << "warning: " << cv.failed << " of " << folds << " folds gave no usable fit ("
                 << cv.detail << "); their pairs are left out\n";
   }
   if (r.fit.termination == Termination::MaxIterations)
@@ -165,7 +168,7 @@ int run(const CompensateOptions& o) {
     if (held_out)
       j["held_out"] = {{"points", "held-out"},
                        {"what", "e' of each pair with C fitted without its fold, every pair"},
-                       {"folds", o.folds},
+                       {"folds", folds},
                        {"seed", o.fold_seed},
                        {"failed_folds", failed_folds},
                        {"stats", stats_to_json(*held_out)}};
@@ -234,9 +237,15 @@ Runner add_compensate(CLI::App& app) {
       ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--folds", o->folds,
-                  "k-fold cross-validation (0: none): the Table 2 statistics of every pair "
-                  "predicted by a C fitted without its fold, beside those on the fitting points")
-      ->check(CLI::Range(0, 100000))
+                  "k-fold cross-validation (0: none; at least 2; more than the pairs: one a "
+                  "pair): the Table 2 statistics of every pair predicted by a C fitted without "
+                  "its fold, beside those on the fitting points")
+      ->check(CLI::Range(0, 100000) &
+              CLI::Validator(
+                  [](std::string& v) {
+                    return v == "1" ? "1 fold holds out nothing: give 0 or at least 2" : "";
+                  },
+                  "0 or >= 2"))
       ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")

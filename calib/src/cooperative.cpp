@@ -108,8 +108,9 @@ CooperativeCalibration calibrate_cooperative(const Cell& cell, const Plan& plan,
   out.e_before = out.rigid.e_before;
   out.e_rigid_fit = out.rigid.e_after;
 
-  // The kinematic e' = delta_T - delta_W, in the calibrated B_T.
-  const Eigen::Matrix3d R_BT_S = out.calibrated.tool.S_T_B.rotation().transpose();
+  // The kinematic e' = delta_T - delta_W, in the cell's B_T as the rigid e' (the calibrated
+  // B_T is turned from it by hundredths of a degree).
+  const Eigen::Matrix3d R_BT_S = cell.tool.S_T_B.rotation().transpose();
   auto kinematic = [&](const Eigen::Matrix3Xd& pred_t, const Eigen::Matrix3Xd& pred_w) {
     return Eigen::Matrix3Xd(R_BT_S * ((tool_s - pred_t) - (workpiece_s - pred_w)));
   };

@@ -589,17 +589,16 @@ std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int fold
   return fold;
 }
 
-CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
-                                          const Eigen::Matrix3Xd& meas,
-                                          const std::vector<std::size_t>& group, int folds,
-                                          std::uint64_t seed, const KinematicSettings& settings,
-                                          const std::vector<double>* temperature) {
+KinematicCrossValidation cross_validate_kinematics(
+    const RobotModel& nominal, const std::vector<Joints>& q, const Eigen::Matrix3Xd& meas,
+    const std::vector<std::size_t>& group, int folds, std::uint64_t seed,
+    const KinematicSettings& settings, const std::vector<double>* temperature) {
   check_input(q, meas);
   if (temperature && temperature->size() != q.size())
     throw InputError("calibrate kinematics: a temperature is needed for every sample");
   if (group.size() != q.size())
     throw InputError("calibrate kinematics: a group is needed for every sample");
-  CrossValidation cv;
+  KinematicCrossValidation cv;
   cv.fold = kinematic_folds(group, folds, seed);
   cv.folds = folds;
   cv.seed = seed;

@@ -7,6 +7,8 @@
 #include <cstddef>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
+#include <string>
 
 namespace {
 
@@ -36,6 +38,9 @@ int coreg_pcl_normals_v1(const float* xyz, std::size_t n, int k, int threads, fl
     ne.setInputCloud(c);
     ne.setKSearch(k);
     ne.compute(out);
+    if (out.size() != n)
+      throw std::runtime_error("PCL returned " + std::to_string(out.size()) + " normals for " +
+                               std::to_string(n) + " points");
     for (std::size_t i = 0; i < n; ++i) {
       normals[3 * i] = out[i].normal_x;
       normals[3 * i + 1] = out[i].normal_y;
@@ -44,6 +49,10 @@ int coreg_pcl_normals_v1(const float* xyz, std::size_t n, int k, int threads, fl
     return 0;
   } catch (const std::exception& e) {
     std::strncpy(error, e.what(), error_size - 1);
+    error[error_size - 1] = 0;
+    return 1;
+  } catch (...) {
+    std::strncpy(error, "an exception that is no std::exception", error_size - 1);
     error[error_size - 1] = 0;
     return 1;
   }
@@ -67,6 +76,10 @@ int coreg_pcl_voxel_grid_v1(const float* xyz, std::size_t n, float leaf, float* 
     return 0;
   } catch (const std::exception& e) {
     std::strncpy(error, e.what(), error_size - 1);
+    error[error_size - 1] = 0;
+    return 1;
+  } catch (...) {
+    std::strncpy(error, "an exception that is no std::exception", error_size - 1);
     error[error_size - 1] = 0;
     return 1;
   }

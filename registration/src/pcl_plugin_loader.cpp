@@ -1,5 +1,6 @@
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
@@ -34,6 +35,16 @@ const Plugin& plugin() {
           (std::filesystem::path(info.dli_fname).parent_path() / kName).string();
       h = dlopen(here.c_str(), RTLD_NOW | RTLD_LOCAL);
       if (!h) tried = here + ": " + dlerror() + "; ";
+    }
+    // Then the installed and the built plugin (a static build links the library into the
+    // executable), then wherever the loader finds it.
+    const std::string dirs = COREG_PLUGIN_DIRS;
+    for (std::size_t b = 0; !h && b <= dirs.size();) {
+      const std::size_t e = std::min(dirs.find(':', b), dirs.size());
+      const std::string path = (std::filesystem::path(dirs.substr(b, e - b)) / kName).string();
+      h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+      if (!h) tried += path + ": " + dlerror() + "; ";
+      b = e + 1;
     }
     if (!h) h = dlopen(kName, RTLD_NOW | RTLD_LOCAL);
     if (!h)

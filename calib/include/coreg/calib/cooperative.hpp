@@ -6,7 +6,7 @@
 //
 // With calibrated models, robot r commanded to a point x reaches x + delta_r, delta_r its
 // model's residual (measured - predicted, frame S). The relative error of the pair after the
-// correction is e'_i = delta_T,i - delta_W,i, rotated into B_T (the calibrated tool base): the
+// correction is e'_i = delta_T,i - delta_W,i, rotated into the cell's B_T (as the rigid e'): the
 // kinematic counterpart of the rigid e'_i = p_T,i - inverse(C) p_W,i. Both are given on the
 // fitting points and, with folds, on held-out points (every point predicted by fits that did not
 // see it; the same folds for both robots and for the rigid C).
@@ -34,7 +34,7 @@ struct CooperativeSettings {
 
 struct RobotCalibrationResult {
   KinematicCalibration fit;  ///< on every point
-  std::optional<CrossValidation> base_only, full;
+  std::optional<KinematicCrossValidation> base_only, full;
 };
 
 struct CooperativeCalibration {

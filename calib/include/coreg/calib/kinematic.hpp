@@ -115,7 +115,7 @@ Eigen::Matrix3Xd predict_points(const KinematicCalibration& c, const std::vector
 /// Held-out accuracy by k-fold cross-validation: the samples' groups (for instance all rows of
 /// one commanded position) are dealt into `folds` folds by a seeded shuffle, each fold predicted
 /// by a calibration fitted on the others. The summary is over every sample, each predicted once.
-struct CrossValidation {
+struct KinematicCrossValidation {
   int folds = 0;
   std::uint64_t seed = 0;
   std::size_t groups = 0;
@@ -131,10 +131,9 @@ struct CrossValidation {
 /// Throws InputError unless 2 <= folds <= the number of groups.
 std::vector<int> kinematic_folds(const std::vector<std::size_t>& group, int folds,
                                  std::uint64_t seed);
-CrossValidation cross_validate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
-                                          const Eigen::Matrix3Xd& measured,
-                                          const std::vector<std::size_t>& group, int folds,
-                                          std::uint64_t seed, const KinematicSettings& settings,
-                                          const std::vector<double>* temperature = nullptr);
+KinematicCrossValidation cross_validate_kinematics(
+    const RobotModel& nominal, const std::vector<Joints>& q, const Eigen::Matrix3Xd& measured,
+    const std::vector<std::size_t>& group, int folds, std::uint64_t seed,
+    const KinematicSettings& settings, const std::vector<double>* temperature = nullptr);
 
 }  // namespace coreg
