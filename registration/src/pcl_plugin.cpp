@@ -23,14 +23,30 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr cloud_of(const float* xyz, std::size_t n) {
   return c;
 }
 
+// body() at the C boundary: 0, or 1 with what it threw in `error` (up to `size` bytes).
+template <typename Body>
+int guarded(char* error, std::size_t size, Body&& body) {
+  const char* what = "an exception that is no std::exception";
+  try {
+    body();
+    return 0;
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+  }
+  std::strncpy(error, what, size - 1);
+  error[size - 1] = 0;
+  return 1;
+}
+
 }  // namespace
 
 extern "C" {
 
-// 0 on success; otherwise the message of what PCL threw is in `error` (up to `error_size`).
+// Both: 0 on success; otherwise what PCL threw is in `error` (up to `error_size` bytes).
 int coreg_pcl_normals_v1(const float* xyz, std::size_t n, int k, int threads, float* normals,
                          char* error, std::size_t error_size) {
-  try {
+  return guarded(error, error_size, [&] {
     const auto c = cloud_of(xyz, n);
     pcl::PointCloud<pcl::Normal> out;
     pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne;
@@ -46,21 +62,12 @@ int coreg_pcl_normals_v1(const float* xyz, std::size_t n, int k, int threads, fl
       normals[3 * i + 1] = out[i].normal_y;
       normals[3 * i + 2] = out[i].normal_z;
     }
-    return 0;
-  } catch (const std::exception& e) {
-    std::strncpy(error, e.what(), error_size - 1);
-    error[error_size - 1] = 0;
-    return 1;
-  } catch (...) {
-    std::strncpy(error, "an exception that is no std::exception", error_size - 1);
-    error[error_size - 1] = 0;
-    return 1;
-  }
+  });
 }
 
 int coreg_pcl_voxel_grid_v1(const float* xyz, std::size_t n, float leaf, float* out, std::size_t* m,
                             char* error, std::size_t error_size) {
-  try {
+  return guarded(error, error_size, [&] {
     const auto c = cloud_of(xyz, n);
     pcl::VoxelGrid<pcl::PointXYZ> grid;
     grid.setInputCloud(c);
@@ -73,16 +80,7 @@ int coreg_pcl_voxel_grid_v1(const float* xyz, std::size_t n, float leaf, float* 
       out[3 * i + 1] = f[i].y;
       out[3 * i + 2] = f[i].z;
     }
-    return 0;
-  } catch (const std::exception& e) {
-    std::strncpy(error, e.what(), error_size - 1);
-    error[error_size - 1] = 0;
-    return 1;
-  } catch (...) {
-    std::strncpy(error, "an exception that is no std::exception", error_size - 1);
-    error[error_size - 1] = 0;
-    return 1;
-  }
+  });
 }
 
 }  // extern "C"
