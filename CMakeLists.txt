@@ -59,8 +59,6 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs freetype)
 find_package(PNG REQUIRED)
 # Levenberg-Marquardt of the kinematic calibration (calib/src/kinematic.cpp).
 find_package(Ceres 2 REQUIRED)
-# Header-only k-d tree of coreg's nearest-neighbour search (registration/src/nearest.cpp).
-find_package(nanoflann 1.4 REQUIRED)
 
 add_subdirectory(io)
 add_subdirectory(registration)

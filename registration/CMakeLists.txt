@@ -20,11 +20,10 @@ target_compile_definitions(coreg_registration PRIVATE
   COREG_PLUGIN_DIRS="${CMAKE_INSTALL_FULL_LIBDIR}:$<TARGET_FILE_DIR:coreg_pcl_plugin>")
 install(TARGETS coreg_pcl_plugin LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 target_include_directories(coreg_registration SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-# Header-only and private: its include path, not its target, so that coreg's exported targets
-# do not name it.
-target_include_directories(coreg_registration SYSTEM PRIVATE
-                           $<TARGET_PROPERTY:nanoflann::nanoflann,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_definitions(coreg_registration PRIVATE ${PCL_DEFINITIONS})
+# The search's pruning bounds and its distances must round alike (nearest.cpp): no fused
+# multiply-adds, whatever the target CPU.
+set_source_files_properties(src/nearest.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # PCL's NDT, GICP and Eigen's SVD, instantiated here, trip GCC 12's flow warnings at -O2
 # (false positives inside the library headers).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

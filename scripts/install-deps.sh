@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libpcl-dev libflann-dev libnanoflann-dev liblzf-dev
+  libeigen3-dev libpcl-dev libflann-dev liblzf-dev
   libcli11-dev nlohmann-json3-dev libfast-float-dev
   libceres-dev  # Levenberg-Marquardt of the kinematic calibration
   libgtest-dev libgmock-dev

@@ -59,7 +59,10 @@ TEST(Nearest, FindsWhatABruteForceSearchFinds) {
         ASSERT_GE(found, 0) << "n=" << n << " limit " << limit << " best " << best;
         ASSERT_LT(static_cast<std::size_t>(found), n);
         EXPECT_EQ(d2, best) << "n=" << n;
-        EXPECT_EQ(sq(xyz, static_cast<std::size_t>(found), q), best) << "n=" << n;
+        // Among equally near points, the first given.
+        std::size_t first = 0;
+        while (sq(xyz, first, q) != best) ++first;
+        EXPECT_EQ(static_cast<std::size_t>(found), first) << "n=" << n;
       }
     }
   }
@@ -104,6 +107,87 @@ TEST(Nearest, AnswersDoNotDependOnThreadsOrOrder) {
   }
   EXPECT_GT(found, 10000u);
   EXPECT_LT(found, 30000u);
+}
+
+// The first of the points nearest q below the bound, by brute force (-1: none).
+std::int64_t brute_nearest(const std::vector<float>& xyz, const float q[3], float bound) {
+  std::int64_t found = -1;
+  float best = bound;
+  for (std::size_t i = 0; i < xyz.size() / 3; ++i) {
+    const float d = sq(xyz, i, q);
+    if (d < best) {
+      best = d;
+      found = static_cast<std::int64_t>(i);
+    }
+  }
+  return found;
+}
+
+// ICP's use: the same queries moved a little (and now and then a lot) call after call, answered
+// from what the tracks kept where they can. Every answer is the brute force's, with one thread
+// or two, through clusters of more equally near points than the tracks keep, and most queries
+// are answered without a search once the steps are small.
+TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
+  std::mt19937_64 g(1216);
+  std::vector<float> xyz = test_points(g, 2000);
+  // 12 copies of one point, and 12 points on a sphere about another, for ties beyond kKept.
+  for (int k = 0; k < 12; ++k)
+    for (const float c : {3.0f, -4.0f, 5.0f}) xyz.push_back(c);
+  for (int k = 0; k < 12; ++k) {
+    const float u[3] = {k % 3 == 0 ? 1.0f : 0.0f, k % 3 == 1 ? 1.0f : 0.0f,
+                        k % 3 == 2 ? 1.0f : 0.0f};
+    const float sign = k % 6 < 3 ? 1.0f : -1.0f;
+    for (int d = 0; d < 3; ++d) xyz.push_back((d == 0 ? -7.0f : 2.0f) + sign * 0.5f * u[d]);
+  }
+  const detail::NearestIndex index(xyz);
+  std::vector<float> base = test_points(g, 1000);
+  for (int d = 0; d < 3; ++d) {
+    base[d] = std::vector<float>{3.0f, -4.0f, 5.0f}[static_cast<std::size_t>(d)] + 0.01f;
+    base[3 + d] = d == 0 ? -7.0f : 2.0f;  // the sphere's centre: 12 at one distance
+  }
+  const std::size_t n = base.size() / 3;
+  for (const double limit : {std::numeric_limits<double>::infinity(), 1.5}) {
+    const float bound = detail::search_bound(limit * limit);
+    detail::NearestIndex::Tracks one, two;
+    std::vector<std::size_t> searched;
+    for (int call = 0; call < 12; ++call) {
+      // A rotation about z and a shift growing by 0.003 a call; call 6 jumps by 10.
+      const double a = 0.0004 * call, shift = 0.003 * call + (call >= 6 ? 10.0 : 0.0);
+      const auto query = [&](std::size_t i, float q[3]) {
+        const double x = base[3 * i], y = base[3 * i + 1], z = base[3 * i + 2];
+        const bool still = i < 2;  // the two tie makers stay where they are
+        q[0] = static_cast<float>(still ? x : std::cos(a) * x - std::sin(a) * y + shift);
+        q[1] = static_cast<float>(still ? y : std::sin(a) * x + std::cos(a) * y);
+        q[2] = static_cast<float>(still ? z : z - 0.5 * shift);
+      };
+      const std::vector<std::uint32_t> visit = detail::morton_order(base);
+      std::vector<std::int64_t> i1, i2;
+      std::vector<float> d1, d2;
+      index.nearest_all(n, query, visit, bound, 1, i1, d1, &one);
+      index.nearest_all(n, query, visit, bound, 2, i2, d2, &two);
+      ASSERT_EQ(i1, i2) << "call " << call;
+      ASSERT_EQ(d1, d2) << "call " << call;
+      EXPECT_EQ(one.searched, two.searched);
+      searched.push_back(one.searched);
+      for (std::size_t i = 0; i < n; ++i) {
+        float q[3];
+        query(i, q);
+        ASSERT_EQ(i1[i], brute_nearest(xyz, q, bound))
+            << "call " << call << " query " << i << " limit " << limit;
+        if (i1[i] >= 0) {
+          EXPECT_EQ(d1[i], sq(xyz, static_cast<std::size_t>(i1[i]), q));
+        }
+      }
+      float q[3];
+      query(0, q);
+      EXPECT_EQ(i1[0], 2000) << "the first of the 12 copies";
+      query(1, q);
+      EXPECT_EQ(i1[1], 2012) << "the first of the 12 on the sphere";
+    }
+    EXPECT_EQ(searched[0], n);
+    EXPECT_LT(searched[1], n / 4) << "small steps are answered from the kept points";
+    EXPECT_GT(searched[6], n / 2) << "a jump makes most queries search again";
+  }
 }
 
 TEST(Nearest, MortonOrderIsAPermutationAlongTheCurve) {

@@ -16,7 +16,6 @@
 #include <pcl/registration/transformation_estimation.h>
 #include <pcl/search/kdtree.h>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <thread>
 
@@ -103,9 +102,11 @@ std::vector<float> xyz_of(const pcl::PointCloud<Point>& cloud) {
 
 // The nearest target point of every source point within the distance, as PCL's
 // CorrespondenceEstimation finds it (same pairs in the same order, by source index), on coreg's
-// own index: a nanoflann k-d tree built once per target (or handed in), queried in Morton order
-// of the source from `threads` threads, its buffers kept from one iteration to the next. The
-// result does not depend on the thread count. PCL's own search tree is never built.
+// own index: a k-d tree built once per target (or handed in), queried in Morton order of the
+// source from `threads` threads, its buffers and each source point's nearest target points
+// kept from one iteration to the next (a point that moved less than the margin they leave is
+// answered from them, without a search). The result does not depend on the thread count.
+// PCL's own search tree is never built.
 template <typename Point>
 class ParallelCorrespondences
     : public pcl::registration::CorrespondenceEstimation<Point, Point, float> {
@@ -122,6 +123,7 @@ class ParallelCorrespondences
     if (!index_ || indexed_ != this->target_.get()) {
       index_ = std::make_shared<const NearestIndex>(xyz_of(*this->target_));
       indexed_ = this->target_.get();
+      tracks_ = NearestIndex::Tracks{};
     }
     if (!pcl::PCLBase<Point>::initCompute()) return;
     const pcl::Indices& idx = *this->indices_;
@@ -138,8 +140,11 @@ class ParallelCorrespondences
       for (std::size_t i = 0; i < idx.size(); ++i) query(i, &xyz[3 * i]);
       visit_ = detail::morton_order(xyz);
     }
+    // ICP's steps are small: most source points' answers are among the target points kept
+    // nearest to them at their last search.
     index_->nearest_all(idx.size(), query, visit_,
-                        detail::search_bound(max_distance * max_distance), threads_, nn_, d2_);
+                        detail::search_bound(max_distance * max_distance), threads_, nn_, d2_,
+                        &tracks_);
     out.reserve(idx.size());
     for (std::size_t i = 0; i < idx.size(); ++i)
       if (nn_[i] >= 0) out.emplace_back(idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]);
@@ -155,6 +160,7 @@ class ParallelCorrespondences
   std::shared_ptr<const NearestIndex> index_;
   const pcl::PointCloud<Point>* indexed_;
   std::vector<std::uint32_t> visit_;
+  NearestIndex::Tracks tracks_;
   std::vector<std::int64_t> nn_;
   std::vector<float> d2_;
 };
