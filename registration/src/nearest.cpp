@@ -1,8 +1,11 @@
 #include "nearest.hpp"
 
+#include "coreg/io/error.hpp"
+
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <string>
 #include <utility>
 
 namespace coreg::detail {
@@ -123,7 +126,8 @@ struct NearestIndex::Tree {
       if (hi[d] - lo[d] > hi[axis] - lo[axis]) axis = d;
     if (!(hi[axis] > lo[axis])) return leaf();  // all at one place, however many
     const auto at = [&](std::uint32_t i) { return xyz[3 * i + static_cast<std::size_t>(axis)]; };
-    const float mid = lo[axis] + (hi[axis] - lo[axis]) * 0.5f;
+    // Halves first: lo + (hi - lo) / 2 overflows when the extent passes the float range.
+    const float mid = lo[axis] * 0.5f + hi[axis] * 0.5f;
     const float cut = mid > lo[axis] ? mid : hi[axis];
     const auto m = static_cast<std::size_t>(
         std::stable_partition(slots.begin() + static_cast<std::ptrdiff_t>(b),
@@ -240,6 +244,9 @@ struct NearestIndex::Tree {
 NearestIndex::NearestIndex(std::vector<float> xyz) {
   const std::vector<std::uint32_t> morton = morton_order(xyz);
   const std::size_t n = morton.size();
+  if (n > kMaxPoints)
+    throw InputError("a cloud of " + std::to_string(n) +
+                     " points: coreg's nearest-point search holds at most 2^31 - 1");
   tree_ = std::make_unique<Tree>();
   tree_->nodes.reserve(2 * (n / Tree::kLeaf + 1));
   tree_->nodes.resize(1);

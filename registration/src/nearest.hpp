@@ -31,7 +31,8 @@ float search_bound(double max_sq);
 
 class NearestIndex {
  public:
-  // `xyz`: x, y, z of each point in turn (at most 2^32 - 1 points, all finite).
+  // `xyz`: x, y, z of each point in turn (all finite); more than kMaxPoints: InputError.
+  static constexpr std::size_t kMaxPoints = 0x7fffffff;
   explicit NearestIndex(std::vector<float> xyz);
   ~NearestIndex();
   NearestIndex(const NearestIndex&) = delete;
