@@ -86,7 +86,6 @@ class Ndt : public pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXY
 };
 
 using detail::NearestIndex;
-using detail::parallel_blocks;
 
 // x, y, z of every point of a PCL cloud, for a NearestIndex.
 template <typename Point>

@@ -5,7 +5,7 @@
 
 #include "coreg/registration/estimation.hpp"
 #include "moments.hpp"
-#include "nearest.hpp"
+#include "parallel.hpp"
 
 namespace coreg {
 
@@ -36,12 +36,10 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
     part[k] = m;
   };
   // Threads only pay off once the pairs no longer fit in the cache.
-  detail::parallel_blocks(
-      blocks, n < (std::size_t{1} << 17) ? 1 : threads,
-      [&](std::size_t b, std::size_t e) {
-        for (std::size_t k = b; k < e; ++k) sum_block(k);
-      },
-      1);
+  detail::parallel_chunks(blocks, n < (std::size_t{1} << 17) ? 1 : threads, 1,
+                          [&](std::size_t b, std::size_t e) {
+                            for (std::size_t k = b; k < e; ++k) sum_block(k);
+                          });
   detail::PairMoments all;
   for (const auto& m : part) all.merge(m);
   return all.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));

@@ -14,9 +14,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
-#include <thread>
 #include <utility>
 #include <vector>
+
+#include "parallel.hpp"
 
 namespace coreg::detail {
 
@@ -87,44 +88,10 @@ class NearestIndex {
   static constexpr std::size_t kNoQuery = ~std::size_t{0};
   bool nearest_tracked(const float q[3], std::size_t k, std::size_t previous, Tracks& t,
                        std::uint32_t& slot, float& d2) const;
-  std::vector<float> xyz_;            // Morton order
+  std::vector<float> xyz_;            // in leaf order (the slots)
   std::vector<std::uint32_t> order_;  // order_[k]: the constructor's index of xyz_'s point k
   std::unique_ptr<Tree> tree_;
 };
-
-// Runs body(begin, end) over [0, n) split into `threads` contiguous blocks, one a thread (one
-// block in all below `min_items` items, where starting threads costs more than it saves).
-template <typename Body>
-void parallel_blocks(std::size_t n, int threads, const Body& body, std::size_t min_items = 4096) {
-  const auto t = static_cast<std::size_t>(std::max(1, threads));
-  if (t == 1 || n < min_items) {
-    body(std::size_t{0}, n);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (std::size_t k = 1; k < t; ++k) pool.emplace_back(body, n * k / t, n * (k + 1) / t);
-  body(std::size_t{0}, n / t);
-  for (auto& th : pool) th.join();
-}
-
-// Runs body(begin, end) over [0, n) in chunks of `chunk` items handed to `threads` threads as
-// each finishes its last (work that varies from item to item stays balanced).
-template <typename Body>
-void parallel_chunks(std::size_t n, int threads, std::size_t chunk, const Body& body) {
-  const auto t = static_cast<std::size_t>(std::max(1, threads));
-  if (t == 1 || n <= chunk) {
-    body(std::size_t{0}, n);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  const auto work = [&] {
-    for (std::size_t b; (b = next.fetch_add(chunk)) < n;) body(b, std::min(n, b + chunk));
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t k = 1; k < t; ++k) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-}
 
 template <typename Query>
 void NearestIndex::nearest_all(std::size_t n, const Query& query,

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "parallel.hpp"
+
 namespace coreg {
 
 DeviationStats deviation_stats(const Eigen::Matrix3Xd& e) {
@@ -23,13 +25,9 @@ void for_each_block(std::size_t blocks, const std::function<void(std::size_t)>& 
     for (std::size_t b = 0; b < blocks; ++b) fn(b);
     return;
   }
-  auto run = [&](std::size_t k) {
-    for (std::size_t b = blocks * k / t; b < blocks * (k + 1) / t; ++b) fn(b);
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t k = 1; k < t; ++k) pool.emplace_back(run, k);
-  run(0);
-  for (auto& th : pool) th.join();
+  parallel_chunks(blocks, static_cast<int>(t), 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t k = b; k < e; ++k) fn(k);
+  });
 }
 
 }  // namespace detail
