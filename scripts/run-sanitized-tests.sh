@@ -19,7 +19,11 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 [[ -f $supp/ubsan.supp ]] && UBSAN_OPTIONS+=":suppressions=$supp/ubsan.supp"
 cd "$sanitized_dir"
 status=0
-ctest --output-on-failure --parallel "$(nproc)" --timeout 900 || status=$?
+# The IPA UR10 calibration (5 folds of Levenberg-Marquardt on 11,911 real rows) takes 472 s
+# under ASan against 8 s plain, where ../shared/datasets exists: its numbers are checked by the
+# plain run, its code (calib/kinematic.cpp) by the other kinematic tests here.
+ctest --output-on-failure --parallel "$(nproc)" --timeout 900 \
+  --exclude-regex 'KinematicCalibration\.IpaUr10HeldOut' || status=$?
 done=$(date +%s)
 echo "sanitized build: $((built - start)) s, tests: $((done - built)) s" >&2
 exit "$status"
