@@ -3,17 +3,23 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
+#include <sys/mman.h>
+
+#include <algorithm>
 #include <array>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
+#include <sstream>
 
 #include "../io/src/pcd_header.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
 #include "coreg/io/id_list.hpp"
+#include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/pose.hpp"
@@ -483,3 +489,67 @@ TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
 
 }  // namespace
 }  // namespace coreg
+
+namespace {
+
+// The VmFlags of the mapping of /proc/self/smaps that holds address `p` ("" when none does).
+std::string vm_flags_at(const void* p) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto a = reinterpret_cast<std::uintptr_t>(p);
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    unsigned long lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream head(line);
+    if (head >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(':') > line.find(' ')) {
+      inside = lo <= a && a < hi;
+      continue;
+    }
+    if (inside && line.rfind("VmFlags:", 0) == 0) return line;
+  }
+  return "";
+}
+
+bool has_flag(const std::string& flags, const std::string& f) {
+  std::istringstream in(flags);
+  std::string w;
+  while (in >> w)
+    if (w == f) return true;
+  return false;
+}
+
+}  // namespace
+
+// The advice reaches the kernel: the mapping holding a large buffer is marked "hg" (madvise
+// MADV_HUGEPAGE) and keeps the buffer's bytes; a buffer under 2 MiB is left as it was.
+TEST(Memory, LargeBuffersAskForHugePages) {
+  if (!std::filesystem::exists("/sys/kernel/mm/transparent_hugepage/enabled") ||
+      !std::filesystem::exists("/proc/self/smaps"))
+    GTEST_SKIP() << "this kernel has no transparent huge pages (or no /proc/self/smaps)";
+  std::vector<std::uint32_t> big;
+  coreg::reserve_huge(big, std::size_t{4} << 20);  // 16 MiB
+  ASSERT_GE(big.capacity(), std::size_t{4} << 20);
+  const std::string before = vm_flags_at(big.data() + (std::size_t{2} << 20));
+  ASSERT_FALSE(before.empty());
+  EXPECT_TRUE(has_flag(before, "hg")) << before;
+  for (std::uint32_t i = 0; i < (std::uint32_t{4} << 20); ++i) big.push_back(i * 2654435761u);
+  for (std::uint32_t i = 0; i < (std::uint32_t{4} << 20); i += 4099)
+    ASSERT_EQ(big[i], i * 2654435761u);
+  // A second reserve of a vector with room already changes nothing (its pages may be in use).
+  const auto* data = big.data();
+  coreg::reserve_huge(big, 1000);
+  EXPECT_EQ(big.data(), data);
+
+  // Its own mapping, so that no earlier advice to a heap it might share can show.
+  const std::size_t small = std::size_t{1} << 20;
+  void* m = mmap(nullptr, small, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  ASSERT_NE(m, MAP_FAILED);
+  std::memset(m, 'x', small);
+  coreg::prefer_huge_pages(m, small);
+  EXPECT_FALSE(has_flag(vm_flags_at(static_cast<char*>(m) + small / 2), "hg"));
+  EXPECT_EQ(std::count(static_cast<char*>(m), static_cast<char*>(m) + small, 'x'),
+            static_cast<std::ptrdiff_t>(small));
+  munmap(m, small);
+  coreg::prefer_huge_pages(nullptr, std::size_t{1} << 30);  // nothing to advise
+}

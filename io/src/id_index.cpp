@@ -2,9 +2,12 @@
 
 #include <algorithm>
 
+#include "coreg/io/memory.hpp"
+
 namespace coreg {
 
 bool numeric_ids(const IdList& ids, std::vector<std::uint32_t>& out) {
+  reserve_huge(out, ids.size());
   out.resize(ids.size());
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const std::string_view s = ids[i];
@@ -26,7 +29,9 @@ std::pair<std::size_t, std::size_t> first_duplicate(const IdList& ids) {
     for (const std::uint32_t v : k) top = std::max(top, v);
     if (top <= 4 * ids.size() + 1024) {  // at most 16 bytes a point
       constexpr std::uint32_t kFree = 0xffffffffu;
-      std::vector<std::uint32_t> first(std::size_t{top} + 1, kFree);
+      std::vector<std::uint32_t> first;
+      reserve_huge(first, std::size_t{top} + 1);
+      first.assign(std::size_t{top} + 1, kFree);
       for (std::size_t j = 0; j < k.size(); ++j) {
         if (first[k[j]] != kFree) return {first[k[j]], j};
         first[k[j]] = static_cast<std::uint32_t>(j);

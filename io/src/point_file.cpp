@@ -14,6 +14,7 @@
 #include "cloud_file.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
+#include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "pcd_header.hpp"
 #include "read_block.hpp"
@@ -274,7 +275,9 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
   PointSet ps;
   ps.source = path;
   ps.xyz.resize(3, static_cast<Eigen::Index>(capacity));
+  prefer_huge_pages(ps.xyz.data(), sizeof(double) * static_cast<std::size_t>(ps.xyz.size()));
   ps.lines.reserve(capacity);
+  prefer_huge_pages(ps.lines.data(), sizeof(std::uint32_t) * ps.lines.capacity());
   std::optional<Layout> L;
   TextFormat fmt = o.text;
   // Fields are trimmed already; with a forced decimal comma every number goes to parse_number.

@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/memory.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/pairs.hpp"
@@ -411,7 +412,9 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   res.method = settings.method;
   const auto n = static_cast<std::size_t>(source.cols());
   res.inlier.assign(n, true);
-  res.residual_mm = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(n), std::nan(""));
+  res.residual_mm.resize(static_cast<Eigen::Index>(n));
+  prefer_huge_pages(res.residual_mm.data(), n * sizeof(double));
+  res.residual_mm.setConstant(std::nan(""));
 
   res.geometry = check_geometry(source, "source");
   if (res.geometry.ok()) res.geometry = check_geometry(target, "target");
@@ -443,6 +446,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     const Eigen::Matrix3d R = Tc.linear();
     const Eigen::Vector3d d = Tc.translation();
     Eigen::VectorXd r(s.cols());
+    prefer_huge_pages(r.data(), static_cast<std::size_t>(r.size()) * sizeof(double));
     for (Eigen::Index i = 0; i < s.cols(); ++i) r[i] = (R * s.col(i) + d - t.col(i)).norm();
     return r;
   };

@@ -5,6 +5,7 @@
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
+#include "coreg/io/memory.hpp"
 
 namespace coreg {
 namespace {
@@ -30,7 +31,9 @@ void find_partners(const IdList& source, const IdList& target, Found&& found) {
       for (const std::uint32_t v : *k) top = std::max(top, v);
     if (top <= 4 * (source.size() + target.size()) + 1024) {
       constexpr std::uint32_t kFree = 0xffffffffu;
-      std::vector<std::uint32_t> at(std::size_t{top} + 1, kFree);
+      std::vector<std::uint32_t> at;
+      reserve_huge(at, std::size_t{top} + 1);
+      at.assign(std::size_t{top} + 1, kFree);
       for (std::size_t j = 0; j < kt.size(); ++j)
         if (at[kt[j]] == kFree) at[kt[j]] = static_cast<std::uint32_t>(j);
       kt = {};
@@ -81,7 +84,9 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
   // gone before any coordinates are gathered, so that pairing a million points by id costs the
   // two files and 4 bytes a point, not a copy of either.
   constexpr std::uint32_t kNone = 0xffffffffu;
-  std::vector<std::uint32_t> partner(source.size(), kNone);
+  std::vector<std::uint32_t> partner;
+  reserve_huge(partner, source.size());
+  partner.assign(source.size(), kNone);
   std::vector<std::string> only_source;
   std::vector<std::string> only_target;
   std::size_t matched = 0;

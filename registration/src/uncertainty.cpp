@@ -1,5 +1,7 @@
 #include "coreg/registration/uncertainty.hpp"
 
+#include "coreg/io/memory.hpp"
+
 #include "coreg/registration/statistics.hpp"
 
 #include <algorithm>
@@ -46,6 +48,8 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   if (source.cols() != target.cols())
     throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
   std::vector<Eigen::Index> use;
+  reserve_huge(use, keep ? static_cast<std::size_t>(std::count(keep->begin(), keep->end(), true))
+                         : static_cast<std::size_t>(source.cols()));
   for (Eigen::Index i = 0; i < source.cols(); ++i)
     if (!keep || (*keep)[static_cast<std::size_t>(i)]) use.push_back(i);
   if (use.size() < 3) throw std::invalid_argument("rigid_uncertainty: fewer than 3 pairs");

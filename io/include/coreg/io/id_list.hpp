@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include "coreg/io/memory.hpp"
+
 namespace coreg {
 
 class IdList {
@@ -106,9 +108,14 @@ class IdList {
   /// Whether an id of `n` more characters still fits.
   bool fits(std::size_t n) const { return n <= max_chars - chars_.size(); }
 
+  /// Room for `ids` ids of `chars` characters in all (large buffers in huge pages).
   void reserve(std::size_t ids, std::size_t chars = 0) {
     ends_.reserve(ids);
-    if (chars) chars_.reserve(chars);
+    if (ends_.empty()) prefer_huge_pages(ends_.data(), ends_.capacity() * sizeof(std::uint32_t));
+    if (chars) {
+      chars_.reserve(chars);
+      if (chars_.empty()) prefer_huge_pages(chars_.data(), chars_.capacity());
+    }
   }
   /// Returns the unused capacity of both buffers.
   void shrink_to_fit() {
