@@ -153,13 +153,16 @@ int main(int argc, char** argv) {
     std::fclose(f);
     std::fclose(p);
   }
-  coreg::PointSet from_csv, from_pcd;
+  coreg::PointSet from_csv, from_csv1, from_pcd;
   pcl::PointCloud<pcl::PointXYZ> from_pcl;
   const coreg::PointReadOptions o;
+  coreg::PointReadOptions one = o;
+  one.threads = 1;
   const std::vector<double> r = race(repeats, {
                                                   [&] { from_csv = coreg::read_points(csv, o); },
                                                   [&] { from_pcd = coreg::read_points(pcd, o); },
                                                   [&] { pcl::io::loadPCDFile(pcd, from_pcl); },
+                                                  [&] { from_csv1 = coreg::read_points(csv, one); },
                                               });
   double worst_csv = 0, worst_pcl = 0;
   for (long i = 0; i < n; ++i) {
@@ -172,9 +175,13 @@ int main(int argc, char** argv) {
               pcd.c_str(), repeats);
   std::printf("  %-34s %9.2f ms\n", "PCL loadPCDFile (ASCII PCD)", 1e3 * r[2]);
   line("coreg read_points (CSV with ids)", r[0], r[2], "PCL");
+  line("coreg read_points (CSV, 1 thread)", r[3], r[2], "PCL");
   line("coreg read_points (ASCII PCD)", r[1], r[2], "PCL");
   std::printf("  difference: CSV vs PCD (coreg) %.3g mm, PCL (float) vs coreg %.3g mm\n", worst_csv,
               worst_pcl);
+  const bool same = from_csv.xyz == from_csv1.xyz && from_csv.ids == from_csv1.ids &&
+                    from_csv.lines == from_csv1.lines;
+  std::printf("  CSV on all threads vs 1 thread: %s\n", same ? "identical" : "DIFFERENT");
   std::printf("  (%zu, %zu, %zu points read)\n", from_csv.size(), from_pcd.size(), from_pcl.size());
   return 0;
 }

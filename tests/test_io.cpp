@@ -199,8 +199,9 @@ TEST_F(Files, RowsAcrossReadBlocksAreWhole) {
 // The one-pass reading of common rows against the general path on every row: random files
 // with rows of every kind (clean ones, and blanks around fields, signs, "nan", "inf", 1e400,
 // decimal commas, quotes, comments, missing, extra and empty fields, CR, control bytes,
-// duplicate ids) in every delimiter, with and without header, ids and unit: the same points,
-// ids, lines and counts to the bit, or the same error.
+// duplicate ids) in every delimiter, with and without header, ids and unit, and the same files
+// read in parts on several threads: the same points, ids, lines and counts to the bit, or the
+// same error.
 TEST_F(Files, FastRowsReadAsTheGeneralPathReads) {
   std::mt19937_64 g(2026);
   const std::vector<std::string> odd = {
@@ -221,7 +222,7 @@ TEST_F(Files, FastRowsReadAsTheGeneralPathReads) {
       for (std::size_t k = 0; k < names.size(); ++k) text += (k ? d : "") + names[k];
       text += "\n";
     }
-    const int rows = 1 + static_cast<int>(g() % 12);
+    const int rows = 1 + static_cast<int>(g() % (f % 4 == 0 ? 60 : 12));
     for (int r = 0; r < rows; ++r) {
       std::vector<std::string> fields;
       for (const auto& nm : names) {
@@ -252,8 +253,14 @@ TEST_F(Files, FastRowsReadAsTheGeneralPathReads) {
     if (layout == 2 && !header) fast.columns = general.columns = {"5", "4", "1"};
     if (layout == 2 && !header) fast.id_column = general.id_column = "3";
     general.fast_rows = false;
-    std::string e_fast, e_general;
-    PointSet a, b;
+    general.threads = fast.threads = 1;
+    // The same file in parts of a few bytes on 2 to 5 threads: parts that start on any line,
+    // rows of every kind at their starts, parts without a row.
+    PointReadOptions parts = fast;
+    parts.threads = 2 + g() % 4;
+    parts.part_bytes = 1 + g() % 24;
+    std::string e_fast, e_general, e_parts;
+    PointSet a, b, c;
     try {
       a = read_points(path, fast);
     } catch (const InputError& e) {
@@ -264,19 +271,27 @@ TEST_F(Files, FastRowsReadAsTheGeneralPathReads) {
     } catch (const InputError& e) {
       e_general = e.what();
     }
+    try {
+      c = read_points(path, parts);
+    } catch (const InputError& e) {
+      e_parts = e.what();
+    }
     ++files;
     ASSERT_EQ(e_fast, e_general) << text;
+    ASSERT_EQ(e_parts, e_general) << text;
     if (!e_fast.empty()) {
       ++errors;
       continue;
     }
-    ASSERT_EQ(a.size(), b.size()) << text;
-    for (Eigen::Index c = 0; c < a.xyz.cols(); ++c)
-      for (Eigen::Index k = 0; k < 3; ++k)
-        ASSERT_EQ(std::memcmp(&a.xyz(k, c), &b.xyz(k, c), sizeof(double)), 0) << text;
-    EXPECT_EQ(a.ids, b.ids) << text;
-    EXPECT_EQ(a.lines, b.lines) << text;
-    EXPECT_EQ(a.nonfinite_removed, b.nonfinite_removed) << text;
+    for (const PointSet* x : {&a, &c}) {
+      ASSERT_EQ(x->size(), b.size()) << text;
+      for (Eigen::Index i = 0; i < b.xyz.cols(); ++i)
+        for (Eigen::Index k = 0; k < 3; ++k)
+          ASSERT_EQ(std::memcmp(&x->xyz(k, i), &b.xyz(k, i), sizeof(double)), 0) << text;
+      EXPECT_EQ(x->ids, b.ids) << text;
+      EXPECT_EQ(x->lines, b.lines) << text;
+      EXPECT_EQ(x->nonfinite_removed, b.nonfinite_removed) << text;
+    }
   }
   // Both outcomes are exercised.
   EXPECT_GT(errors, files / 5);
@@ -553,3 +568,75 @@ TEST(Memory, LargeBuffersAskForHugePages) {
   munmap(m, small);
   coreg::prefer_huge_pages(nullptr, std::size_t{1} << 30);  // nothing to advise
 }
+
+namespace coreg {
+namespace {
+
+// A 5.8 MB file read on one thread and in parts on 2 to 4 (parts of 1 MiB, the default): every
+// point, id and line number as written, a comment line, a blank line and a "nan" row in later
+// parts included (the scanner takes over after each and counts them as one pass would).
+TEST_F(Files, LargeFileReadInPartsGivesEveryPointItsLine) {
+  std::string text = "id,x,y,z\n";
+  std::vector<std::uint32_t> lines;
+  std::vector<double> expect;
+  std::size_t line = 1;
+  const std::size_t n = 200000;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i == 120000) text += "# a comment in the second half\n", ++line;
+    if (i == 150000) text += "\n", ++line;
+    if (i == 170000) text += "x170000,nan,0,0\n", ++line;  // dropped (drop_nonfinite)
+    // Numbers with an exact binary value: the reference is the number itself.
+    const double x = static_cast<double>(i) * 0.25, y = -static_cast<double>(i % 977) * 0.5,
+                 z = 1e3 + static_cast<double>(i % 13) * 0.125;
+    text += "P" + std::to_string(i) + "," + format_number(x) + "," + format_number(y) + "," +
+            format_number(z) + "\n";
+    lines.push_back(static_cast<std::uint32_t>(++line));
+    expect.insert(expect.end(), {x, y, z});
+  }
+  const std::string path = write("large.csv", text);
+  ASSERT_GT(text.size(), std::size_t{5} << 20);
+  for (const std::size_t threads : {1, 2, 3, 4}) {
+    PointReadOptions o;
+    o.drop_nonfinite = true;
+    o.threads = threads;
+    const PointSet ps = read_points(path, o);
+    ASSERT_EQ(ps.size(), n) << threads;
+    EXPECT_EQ(ps.nonfinite_removed, 1u);
+    EXPECT_EQ(std::memcmp(ps.xyz.data(), expect.data(), expect.size() * sizeof(double)), 0)
+        << threads;
+    EXPECT_EQ(ps.lines, lines) << threads;
+    ASSERT_EQ(ps.ids.size(), n);
+    for (std::size_t i = 0; i < n; i += 997) ASSERT_EQ(ps.ids[i], "P" + std::to_string(i));
+    EXPECT_EQ(ps.ids[n - 1], "P" + std::to_string(n - 1));
+  }
+  // An error in a later part is the one a single pass reports, on its line.
+  std::string bad = text;
+  const std::size_t at = bad.find("\nP180000,") + 1;
+  bad.insert(at, "P-bad,1,2\n");
+  const std::string bad_path = write("bad.csv", bad);
+  for (const std::size_t threads : {1, 3}) {
+    PointReadOptions o;
+    o.drop_nonfinite = true;
+    o.threads = threads;
+    EXPECT_EQ(error_of(bad_path, o),
+              bad_path + ":" + std::to_string(lines[180000]) +
+                  ": field 'z': missing: the row has 3 fields, column 4 is needed")
+        << threads;
+  }
+}
+
+// A column that holds the id and x at once (--id-column 1 on a file of x,y,z): each row reads
+// its x from the text as a number, whether the row is the first or a later one.
+TEST_F(Files, AColumnCanBeIdAndCoordinate) {
+  PointReadOptions o;
+  o.id_column = "1";
+  const PointSet ps = read_points(write("a.csv", "1,2,3\n4,5,6\n"), o);
+  ASSERT_EQ(ps.size(), 2u);
+  EXPECT_EQ(ps.xyz(0, 1), 4.0);
+  EXPECT_EQ(ps.ids[1], "4");
+  const std::string p = write("b.csv", "1;1,5;,220\nP2;4;5;6\n");
+  EXPECT_EQ(error_of(p, o), p + ":2: field 'x': 'P2' is not a number");
+}
+
+}  // namespace
+}  // namespace coreg

@@ -1,9 +1,11 @@
 // coreg compensate: C from the pairs, T_C (conventions.md), Eq. 5, and the Table 2 residuals.
+#include <algorithm>
 #include <future>
 #include <iomanip>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <thread>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -74,12 +76,18 @@ int run(const CompensateOptions& o) {
   {
     // The two files are read at the same time (the workpiece's on a second thread; a bad tool
     // file is reported first), and their points live only until they are paired.
+    // Each on half the cores (a large file is read in parts, one a thread).
+    const std::size_t half = std::max(1u, std::thread::hardware_concurrency() / 2);
     auto work_read = std::async(std::launch::async, [&] {
-      return read_points(o.workpiece, o.format.for_file("workpiece"));
+      PointReadOptions ro = o.format.for_file("workpiece");
+      ro.threads = half;
+      return read_points(o.workpiece, ro);
     });
     PointSet tool;
     try {
-      tool = read_points(o.tool, o.format.for_file("tool"));
+      PointReadOptions ro = o.format.for_file("tool");
+      ro.threads = half;
+      tool = read_points(o.tool, ro);
     } catch (...) {
       work_read.wait();
       throw;

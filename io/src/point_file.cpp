@@ -2,14 +2,18 @@
 
 #include <fast_float/fast_float.h>
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
+#include <system_error>
+#include <thread>
 
 #include "cloud_file.hpp"
 #include "coreg/io/error.hpp"
@@ -173,23 +177,49 @@ const std::string& field_at(const TextTable& table, const TextRow& row, std::siz
   return row.fields[index];
 }
 
-// Newlines in the file: at least as many as it has rows, so that the points can be allocated
-// once (a pass over a file in the page cache costs a few ms).
-std::size_t count_lines(const std::string& path) {
+// The file's lines, counted (at least as many as it has rows, so that the points can be
+// allocated once; a pass over a file in the page cache costs a few ms), and where it splits into
+// `parts` parts of about equal size for as many threads: part k is [begin[k], begin[k + 1]),
+// every begin the start of a line, lines_before[k] the lines before it. begin.back() is the
+// file's size.
+struct Split {
+  std::size_t lines = 1;  // newlines + 1
+  std::vector<std::uint64_t> begin{0};
+  std::vector<std::size_t> lines_before{0};
+  std::size_t parts() const { return begin.size() - 1; }
+};
+
+Split count_lines(const std::string& path, std::size_t parts, std::uint64_t size) {
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
   std::vector<char> buf(detail::read_block(in.get()));
-  std::size_t lines = 1;
+  Split sp;
+  std::size_t k = 1;     // the part whose start is looked for: after a newline at size * k / parts
+  std::uint64_t at = 0;  // the buffer's offset in the file
+  const auto target = [&] { return size / parts * k + size % parts * k / parts; };
   for (;;) {
     const std::size_t got = std::fread(buf.data(), 1, buf.size(), in.get());
     for (const char* p = buf.data();
          (p = static_cast<const char*>(
               std::memchr(p, '\n', static_cast<std::size_t>(buf.data() + got - p))));
-         ++p)
-      ++lines;
+         ++p) {
+      ++sp.lines;
+      if (k < parts) {
+        const std::uint64_t off = at + static_cast<std::uint64_t>(p - buf.data());
+        if (off >= target()) {
+          if (off + 1 < size) {
+            sp.begin.push_back(off + 1);
+            sp.lines_before.push_back(sp.lines - 1);
+          }
+          while (k < parts && off >= target()) ++k;
+        }
+      }
+    }
+    at += got;
     if (got < buf.size()) break;
   }
-  return lines;
+  sp.begin.push_back(std::max(at, sp.begin.back()));
+  return sp;
 }
 
 // The common data row read in one pass, without splitting it: fields separated by one ',', ';'
@@ -266,37 +296,156 @@ class FastRows {
   double unit_to_mm_;
 };
 
-// The rows as the scanner hands them over: no table, no allocation a row.
+// Part k > 0 of a file read on a thread of its own, by FastRows alone: its rows go to the
+// columns (and line numbers) from `base` on, its ids to `ids`. It stops at the first line it
+// cannot take (a comment, a "nan", an error to report, ...): the scanner reads the rest of
+// the part after it, with its checks and messages, so that the points and errors are those of
+// one pass through the file.
+struct Part {
+  std::uint64_t begin = 0, end = 0;
+  std::size_t base = 0;   // lines before `begin`: the first column this part may write
+  std::size_t limit = 0;  // the most rows it may write (its lines)
+  IdList ids;
+  std::size_t rows = 0;
+  // Where the rows that FastRows did not take start (the byte, and the lines before it);
+  // `begin` until a thread has read the part.
+  std::uint64_t rest = 0;
+  std::size_t rest_lines = 0;
+  std::exception_ptr error;
+};
+constexpr std::uint64_t kDone = ~std::uint64_t{0};
+
+void read_part(const std::string& path, const FastRows& fast, bool with_ids, Part& part,
+               double* xyz, std::uint32_t* lines, const std::atomic<bool>& cancel) {
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!in || part.begin > static_cast<std::uint64_t>(std::numeric_limits<long>::max()) ||
+      std::fseek(in.get(), static_cast<long>(part.begin), SEEK_SET) != 0)
+    return;  // the scanner reads the part, and reports what is wrong
+  std::uint64_t offset = part.begin;
+  std::size_t line = part.base;
+  const auto take = [&](std::string_view text) {
+    if (!text.empty() && text.back() == '\r') text.remove_suffix(1);
+    double p[3];
+    std::string_view id;
+    if (part.rows == part.limit || line + 1 > 0xffffffffu || !fast.parse(text, p, id) ||
+        (with_ids && !part.ids.fits(id.size())))
+      return false;
+    const std::size_t c = part.base + part.rows++;
+    for (std::size_t k = 0; k < 3; ++k) xyz[3 * c + k] = p[k];
+    lines[c] = static_cast<std::uint32_t>(++line);
+    if (with_ids) part.ids.push_back(id);
+    return true;
+  };
+  const std::size_t block = std::size_t{1} << 16;
+  std::string buf;
+  std::size_t at = 0;
+  while (offset < part.end && !cancel.load(std::memory_order_relaxed)) {
+    buf.erase(0, at);
+    at = 0;
+    const std::size_t have = buf.size();
+    buf.resize(have + block);
+    const std::size_t got = std::fread(buf.data() + have, 1, block, in.get());
+    buf.resize(have + got);
+    const bool eof = got < block;
+    std::size_t search = have;
+    for (;;) {
+      if (offset >= part.end) break;
+      const void* nl = std::memchr(buf.data() + search, '\n', buf.size() - search);
+      if (!nl && !(eof && at < buf.size())) break;
+      const std::size_t stop =
+          nl ? static_cast<std::size_t>(static_cast<const char*>(nl) - buf.data()) : buf.size();
+      if (!take(std::string_view(buf.data() + at, stop - at))) {
+        part.rest = offset;
+        part.rest_lines = line;
+        return;
+      }
+      offset += stop + (nl ? 1 : 0) - at;
+      at = search = nl ? stop + 1 : stop;
+    }
+    if (eof) break;
+  }
+  part.rest = offset < part.end ? offset : kDone;
+  part.rest_lines = line;
+}
+
+// The rows as the scanner hands them over: no table, no allocation a row. A large file is read
+// in parts on several threads (Part); the result does not depend on how many.
 PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
-  const std::size_t capacity = count_lines(path);
   std::error_code size_error;
   std::uintmax_t file_size = std::filesystem::file_size(path, size_error);
   if (size_error) file_size = 0;
+  std::size_t threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t part_bytes = std::max<std::size_t>(o.part_bytes, 1);
+  threads = static_cast<std::size_t>(
+      std::max<std::uintmax_t>(1, std::min<std::uintmax_t>(threads, file_size / part_bytes)));
+  const Split split = count_lines(path, threads, file_size);
+  const std::size_t capacity = split.lines;
   PointSet ps;
   ps.source = path;
   ps.xyz.resize(3, static_cast<Eigen::Index>(capacity));
   prefer_huge_pages(ps.xyz.data(), sizeof(double) * static_cast<std::size_t>(ps.xyz.size()));
-  ps.lines.reserve(capacity);
-  prefer_huge_pages(ps.lines.data(), sizeof(std::uint32_t) * ps.lines.capacity());
+  reserve_huge(ps.lines, capacity);
+  ps.lines.resize(capacity);
   std::optional<Layout> L;
   TextFormat fmt = o.text;
   // Fields are trimmed already; with a forced decimal comma every number goes to parse_number.
   const bool plain = o.text.decimal != Decimal::Comma;
-  Eigen::Index n = 0;
   std::optional<FastRows> fast;
+
+  std::vector<Part> parts(split.parts() - 1);
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    Part& p = parts[k];
+    p.begin = p.rest = split.begin[k + 1];
+    // The last part ends where the file does (not where it ended when its lines were counted).
+    p.end = k + 1 < parts.size() ? split.begin[k + 2] : std::numeric_limits<std::uint64_t>::max();
+    p.base = p.rest_lines = split.lines_before[k + 1];
+    p.limit = (k + 2 < split.lines_before.size() ? split.lines_before[k + 2] : capacity) - p.base;
+  }
+  std::atomic<bool> cancel{false};
+  std::vector<std::thread> workers;
+  struct Join {
+    std::atomic<bool>& cancel;
+    std::vector<std::thread>& workers;
+    ~Join() {
+      cancel = true;
+      for (std::thread& t : workers) t.join();
+    }
+  } join{cancel, workers};
+  bool in_part0 = true;
+  workers.reserve(parts.size());
+  const auto start_parts = [&] {
+    if (!in_part0) return;  // the scanner has read the parts before this one itself
+    for (Part& p : parts) {
+      try {
+        workers.emplace_back([&, part = &p] {
+          try {
+            read_part(path, *fast, L->id.has_value(), *part, ps.xyz.data(), ps.lines.data(),
+                      cancel);
+          } catch (...) {
+            part->error = std::current_exception();
+          }
+        });
+      } catch (const std::system_error&) {
+        break;  // no thread: the scanner reads the part
+      }
+    }
+  };
+
+  Eigen::Index n = 0;
+  std::size_t limit = split.parts() > 1 ? split.lines_before[1] : capacity;  // columns to write
   const auto add = [&](const double xyz[3], std::string_view id, std::size_t line) {
-    if (n == ps.xyz.cols())  // only if a line changed under us
-      ps.xyz.conservativeResize(3, 2 * n + 1);
+    if (static_cast<std::size_t>(n) == limit)
+      throw InputError(path, line, "", "the file changed while it was read (it has more lines)");
     for (Eigen::Index k = 0; k < 3; ++k) ps.xyz(k, n) = xyz[k];
-    ++n;
     if (L->id) {
       if (!ps.ids.fits(id.size()))
         throw InputError(path, line, L->id_name, "the ids of this file exceed 4 GiB");
       ps.ids.push_back(id);
     }
-    ps.lines.push_back(detail::line_number(line, path));
+    ps.lines[static_cast<std::size_t>(n)] = detail::line_number(line, path);
+    ++n;
   };
-  const TextScan scan = scan_text_table(
+  TextScanner scanner(
       path, o.text,
       [&](const TextScan& sc, std::size_t line, const std::vector<std::string_view>& fields) {
         if (!L) {
@@ -311,11 +460,19 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           if (L->id) ps.ids.reserve(capacity, std::min<std::uintmax_t>(file_size, 1u << 30));
           if (plain && o.fast_rows) {
             std::size_t last = std::max({L->xyz[0], L->xyz[1], L->xyz[2], L->id.value_or(0)});
-            if (last < 256) {
+            // One role a column: a column that is x and the id as well (or x and y) goes the
+            // general way.
+            std::vector<std::size_t> used = {L->xyz[0], L->xyz[1], L->xyz[2]};
+            if (L->id) used.push_back(*L->id);
+            std::sort(used.begin(), used.end());
+            const bool distinct = std::adjacent_find(used.begin(), used.end()) == used.end();
+            if (last < 256 && distinct) {
               std::vector<signed char> role(last + 1, FastRows::kSkip);
               for (std::size_t k = 0; k < 3; ++k) role[L->xyz[k]] = static_cast<signed char>(k);
               if (L->id) role[*L->id] = FastRows::kId;
               fast.emplace(sc.delimiter, std::move(role), o.unit_to_mm);
+              // The first data row is in part 0: the other parts can be read now.
+              start_parts();
             }
           }
         }
@@ -355,9 +512,43 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
         add(xyz, id, line);
         return true;
       });
+  scanner.scan(0, parts.empty() ? std::numeric_limits<std::uint64_t>::max() : split.begin[1], 0);
+  in_part0 = false;
+  for (std::thread& t : workers) t.join();
+  workers.clear();
+  // The parts in turn: their rows moved down behind the ones before (the columns they were
+  // given start at their first line, and lines that are no rows leave gaps), then the scanner
+  // through whatever the thread left.
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    Part& p = parts[k];
+    if (p.error) std::rethrow_exception(p.error);
+    if (p.rows) {
+      const auto c = static_cast<std::size_t>(n);
+      if (c != p.base) {
+        std::memmove(ps.xyz.data() + 3 * c, ps.xyz.data() + 3 * p.base,
+                     3 * sizeof(double) * p.rows);
+        std::memmove(ps.lines.data() + c, ps.lines.data() + p.base, sizeof(std::uint32_t) * p.rows);
+      }
+      if (L->id) {
+        if (!ps.ids.fits(p.ids.chars())) {
+          std::size_t j = 0;
+          while (ps.ids.fits(p.ids[j].size())) ps.ids.push_back(p.ids[j++]);
+          throw InputError(path, ps.lines[c + j], L->id_name, "the ids of this file exceed 4 GiB");
+        }
+        ps.ids.append(p.ids);
+        p.ids = IdList();
+      }
+      n += static_cast<Eigen::Index>(p.rows);
+      scanner.count_rows(p.rows);
+    }
+    limit = p.base + p.limit;
+    if (p.rest != kDone) scanner.scan(p.rest, p.end, p.rest_lines);
+  }
+  const TextScan scan = scanner.finish();
   if (n == 0)
     throw InputError(path, 0, "", "none of the " + std::to_string(scan.rows) + " points is finite");
   ps.xyz.conservativeResize(3, n);
+  ps.lines.resize(static_cast<std::size_t>(n));
   if (L->id) check_unique_ids(ps.ids, ps.lines, path, L->id_name);
   return ps;
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <memory>
 
 #include "coreg/io/error.hpp"
@@ -159,98 +160,163 @@ double parse_number(std::string_view text, const TextFormat& format, const std::
   return v;
 }
 
-TextScan scan_text_table(const std::string& path, const TextFormat& format_in,
-                         const TextRowVisitor& visit, const TextLineHook& fast) {
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> in(std::fopen(path.c_str(), "rb"), &std::fclose);
-  if (!in) throw InputError(path, 0, "", "cannot open the file");
+struct TextScanner::State {
+  std::string path;
+  TextFormat format;
+  TextRowVisitor visit;
+  TextLineHook fast;
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> in{nullptr, &std::fclose};
   TextScan scan;
-  scan.source = path;
-  TextFormat format = format_in;
-  std::size_t line_no = 0;
-  bool first = true;
+  std::size_t line_no = 0;   // lines scanned so far (the last one's number)
+  bool first = true;         // no data row or header seen yet
+  std::uint64_t offset = 0;  // where the line being scanned starts
+  std::uint64_t end = 0;     // no line that starts here or later is scanned
   std::vector<std::string_view> fields;
-  const auto one_line = [&](std::string_view line) {
-    ++line_no;
-    if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (!first && fast && fast(line_no, line)) {
-      ++scan.rows;
+  std::string buf;
+
+  void one_line(std::string_view line);
+};
+
+void TextScanner::State::one_line(std::string_view line) {
+  ++line_no;
+  if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  if (!first && fast && fast(line_no, line)) {
+    ++scan.rows;
+    return;
+  }
+  // One branch-free pass (the compiler vectorises it); the byte is looked for only if any.
+  unsigned control = 0, quotes = 0;
+  for (const char c : line) {
+    const auto u = static_cast<unsigned char>(c);
+    control |= static_cast<unsigned>(u < 0x20) & static_cast<unsigned>(u != '\t');
+    quotes += static_cast<unsigned>(u == '"');
+  }
+  if (control)
+    for (const char c : line)
+      if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+        throw InputError(path, line_no, "",
+                         "holds a binary byte (" +
+                             std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
+                             "): not a text file");
+  const std::string_view t = trim(line);
+  if (t.empty() || t.front() == '#') return;
+  if (quotes % 2 != 0)
+    throw InputError(path, line_no, "",
+                     "a quote (\") is not closed; fields in quotes end with a quote");
+  if (first) {
+    if (format.delimiter == 0) format.delimiter = detect_delimiter(t);
+    scan.delimiter = format.delimiter;
+  }
+  split_into(t, format.delimiter, fields, quotes > 0);
+  if (first) {
+    first = false;
+    bool header = format.header == HeaderMode::Yes;
+    if (format.header == HeaderMode::Auto)
+      header = std::none_of(fields.begin(), fields.end(),
+                            [&](std::string_view f) { return looks_numeric(f, format); });
+    if (header) {
+      scan.header.assign(fields.begin(), fields.end());
       return;
     }
-    // One branch-free pass (the compiler vectorises it); the byte is looked for only if any.
-    unsigned control = 0, quotes = 0;
-    for (const char c : line) {
-      const auto u = static_cast<unsigned char>(c);
-      control |= static_cast<unsigned>(u < 0x20) & static_cast<unsigned>(u != '\t');
-      quotes += static_cast<unsigned>(u == '"');
-    }
-    if (control)
-      for (const char c : line)
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
-          throw InputError(
-              path, line_no, "",
-              "holds a binary byte (" +
-                  std::to_string(static_cast<unsigned>(static_cast<unsigned char>(c))) +
-                  "): not a text file");
-    const std::string_view t = trim(line);
-    if (t.empty() || t.front() == '#') return;
-    if (quotes % 2 != 0)
-      throw InputError(path, line_no, "",
-                       "a quote (\") is not closed; fields in quotes end with a quote");
-    if (first) {
-      if (format.delimiter == 0) format.delimiter = detect_delimiter(t);
-      scan.delimiter = format.delimiter;
-    }
-    split_into(t, format.delimiter, fields, quotes > 0);
-    if (first) {
-      first = false;
-      bool header = format.header == HeaderMode::Yes;
-      if (format.header == HeaderMode::Auto)
-        header = std::none_of(fields.begin(), fields.end(),
-                              [&](std::string_view f) { return looks_numeric(f, format); });
-      if (header) {
-        scan.header.assign(fields.begin(), fields.end());
-        return;
-      }
-    }
-    visit(scan, line_no, fields);
-    ++scan.rows;
-  };
+  }
+  visit(scan, line_no, fields);
+  ++scan.rows;
+}
+
+TextScanner::TextScanner(const std::string& path, const TextFormat& format, TextRowVisitor visit,
+                         TextLineHook fast)
+    : s_(std::make_unique<State>()) {
+  s_->path = path;
+  s_->format = format;
+  s_->visit = std::move(visit);
+  s_->fast = std::move(fast);
+  s_->in.reset(std::fopen(path.c_str(), "rb"));
+  if (!s_->in) throw InputError(path, 0, "", "cannot open the file");
+  s_->scan.source = path;
+}
+
+TextScanner::~TextScanner() = default;
+
+std::uint64_t TextScanner::line_start() const {
+  return s_->offset;
+}
+std::size_t TextScanner::line_number() const {
+  return s_->line_no;
+}
+void TextScanner::stop_before(std::uint64_t offset) {
+  s_->end = std::min(s_->end, offset);
+}
+
+void TextScanner::scan(std::uint64_t begin, std::uint64_t end, std::size_t lines_before) {
+  State& st = *s_;
+  std::FILE* in = st.in.get();
+  st.line_no = lines_before;
+  st.offset = begin;
+  st.end = end;
+  if (begin >= end) return;
+  if (begin > static_cast<std::uint64_t>(std::numeric_limits<long>::max()) ||
+      std::fseek(in, static_cast<long>(begin), SEEK_SET) != 0)
+    throw InputError(st.path, lines_before + 1, "", "cannot seek in the file");
   // Blocks of 64 KiB, or one block of the file's size when it is smaller (a small file, as a
   // fuzzer makes a million of, costs no big buffer); a line that runs over a block's end is
   // carried into the next.
-  const std::size_t block = detail::read_block(in.get());
-  std::string buf;
-  std::size_t begin = 0;   // the unread part of buf starts here
+  const std::size_t block = detail::read_block(in);
+  std::string& buf = st.buf;
+  buf.clear();
+  std::size_t at = 0;      // the unread part of buf starts here (at file offset st.offset)
   std::size_t search = 0;  // and holds no newline before here
   bool eof = false;
   while (!eof) {
-    buf.erase(0, begin);
-    search -= begin;
-    begin = 0;
+    buf.erase(0, at);
+    search -= at;
+    at = 0;
     const std::size_t have = buf.size();
     buf.resize(have + block);
-    const std::size_t got = std::fread(buf.data() + have, 1, block, in.get());
+    const std::size_t got = std::fread(buf.data() + have, 1, block, in);
     buf.resize(have + got);
     if (got < block) {
-      if (std::ferror(in.get())) throw InputError(path, line_no, "", "read error");
+      if (std::ferror(in)) throw InputError(st.path, st.line_no, "", "read error");
       eof = true;
     }
     for (;;) {
+      if (st.offset >= st.end) return;
       const void* nl = std::memchr(buf.data() + search, '\n', buf.size() - search);
       if (!nl) {
         search = buf.size();
         break;
       }
-      const auto end = static_cast<std::size_t>(static_cast<const char*>(nl) - buf.data());
-      one_line(std::string_view(buf.data() + begin, end - begin));
-      begin = search = end + 1;
+      const auto stop = static_cast<std::size_t>(static_cast<const char*>(nl) - buf.data());
+      st.one_line(std::string_view(buf.data() + at, stop - at));
+      st.offset += stop + 1 - at;
+      at = search = stop + 1;
     }
   }
-  if (begin < buf.size()) one_line(std::string_view(buf.data() + begin, buf.size() - begin));
-  if (scan.rows == 0)
-    throw InputError(path, 0, "", line_no == 0 ? "the file is empty" : "the file has no data rows");
-  return scan;
+  if (at < buf.size() && st.offset < st.end) {
+    st.one_line(std::string_view(buf.data() + at, buf.size() - at));
+    st.offset += buf.size() - at;
+  }
+}
+
+TextScan TextScanner::finish() const {
+  if (s_->scan.rows == 0)
+    throw InputError(s_->path, 0, "",
+                     s_->line_no == 0 ? "the file is empty" : "the file has no data rows");
+  return s_->scan;
+}
+
+const TextScan& TextScanner::progress() const {
+  return s_->scan;
+}
+void TextScanner::count_rows(std::size_t rows) {
+  s_->scan.rows += rows;
+}
+
+TextScan scan_text_table(const std::string& path, const TextFormat& format,
+                         const TextRowVisitor& visit, const TextLineHook& fast) {
+  TextScanner scanner(path, format, visit, fast);
+  scanner.scan(0, std::numeric_limits<std::uint64_t>::max(), 0);
+  return scanner.finish();
 }
 
 TextTable read_text_table(const std::string& path, const TextFormat& format) {

@@ -105,6 +105,14 @@ class IdList {
     chars_.append(id.data(), id.size());
     ends_.push_back(static_cast<std::uint32_t>(chars_.size()));
   }
+  /// Appends all of `other`'s ids; std::length_error when they do not fit (see fits()).
+  void append(const IdList& other) {
+    if (!fits(other.chars())) throw std::length_error("IdList: more than 4 GiB of id characters");
+    const auto base = static_cast<std::uint32_t>(chars_.size());
+    chars_.append(other.chars_);
+    ends_.reserve(ends_.size() + other.ends_.size());
+    for (const std::uint32_t e : other.ends_) ends_.push_back(base + e);
+  }
   /// Whether an id of `n` more characters still fits.
   bool fits(std::size_t n) const { return n <= max_chars - chars_.size(); }
 

@@ -26,6 +26,10 @@ struct PointReadOptions {
   /// sends every row through the general path; the result is the same (a test holds them to
   /// it), only slower.
   bool fast_rows = true;
+  /// Text: threads that read a large file's parts at once (0: one a core); each part has at
+  /// least `part_bytes` bytes. The result is the same on any number (a test holds them to it).
+  std::size_t threads = 0;
+  std::size_t part_bytes = std::size_t{1} << 20;
 };
 
 /// Parses "mm" or "m" into the factor to mm; throws InputError otherwise.

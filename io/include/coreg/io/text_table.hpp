@@ -2,7 +2,9 @@
 // Delimited text as tracker software and scripts write it: CSV, TSV, ';' with decimal commas,
 // whitespace-separated columns; an optional header row; '#' comment lines; CRLF line ends.
 #include <cstddef>
+#include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -62,6 +64,39 @@ using TextLineHook = std::function<bool(std::size_t line, std::string_view text)
 /// with its size).
 TextScan scan_text_table(const std::string& path, const TextFormat& format,
                          const TextRowVisitor& visit, const TextLineHook& fast = nullptr);
+
+/// scan_text_table by parts, for a reader that reads a file's parts on several threads: scan()
+/// goes through the lines that start in a byte range, with the same checks, messages and state
+/// (header, delimiter, rows) from one call to the next. A range must start at the start of a
+/// line, and the first must start at byte 0.
+class TextScanner {
+ public:
+  TextScanner(const std::string& path, const TextFormat& format, TextRowVisitor visit,
+              TextLineHook fast = nullptr);
+  ~TextScanner();
+  TextScanner(const TextScanner&) = delete;
+  TextScanner& operator=(const TextScanner&) = delete;
+
+  /// Scans the lines that start at `begin` or later and before `end` (or before the file's end);
+  /// `lines_before` is the number of lines before `begin`.
+  void scan(std::uint64_t begin, std::uint64_t end, std::size_t lines_before);
+  /// During a scan (from `visit`): ends it before the first line that starts at `offset` or later.
+  void stop_before(std::uint64_t offset);
+  /// The byte where the line being scanned starts (after a scan: where it stopped).
+  std::uint64_t line_start() const;
+  /// The number of the line being scanned (after a scan: of the last one scanned).
+  std::size_t line_number() const;
+  /// The header, delimiter and rows so far.
+  const TextScan& progress() const;
+  /// Counts rows another reader took (a part read on another thread).
+  void count_rows(std::size_t rows);
+  /// The scan's result; throws InputError for a file that is empty or has no data rows.
+  TextScan finish() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
+};
 
 /// Parses one field as a finite number. Throws InputError naming file, line and field for text
 /// that is not a number, for NaN and for infinities.
