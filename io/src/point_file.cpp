@@ -339,14 +339,15 @@ void read_part(const std::string& path, const FastRows& fast, bool with_ids, Par
   const std::size_t block = std::size_t{1} << 16;
   std::string buf;
   std::size_t at = 0;
-  while (offset < part.end && !cancel.load(std::memory_order_relaxed)) {
+  bool eof = false;
+  while (!eof && offset < part.end && !cancel.load(std::memory_order_relaxed)) {
     buf.erase(0, at);
     at = 0;
     const std::size_t have = buf.size();
     buf.resize(have + block);
     const std::size_t got = std::fread(buf.data() + have, 1, block, in.get());
     buf.resize(have + got);
-    const bool eof = got < block;
+    eof = got < block;
     std::size_t search = have;
     for (;;) {
       if (offset >= part.end) break;
@@ -362,9 +363,9 @@ void read_part(const std::string& path, const FastRows& fast, bool with_ids, Par
       offset += stop + (nl ? 1 : 0) - at;
       at = search = nl ? stop + 1 : stop;
     }
-    if (eof) break;
   }
-  part.rest = offset < part.end ? offset : kDone;
+  // Past its end or at the file's: nothing left for the scanner (cancelled: it is not asked).
+  part.rest = offset < part.end && !eof ? offset : kDone;
   part.rest_lines = line;
 }
 

@@ -170,7 +170,6 @@ struct TextScanner::State {
   std::size_t line_no = 0;   // lines scanned so far (the last one's number)
   bool first = true;         // no data row or header seen yet
   std::uint64_t offset = 0;  // where the line being scanned starts
-  std::uint64_t end = 0;     // no line that starts here or later is scanned
   std::vector<std::string_view> fields;
   std::string buf;
 
@@ -238,22 +237,11 @@ TextScanner::TextScanner(const std::string& path, const TextFormat& format, Text
 
 TextScanner::~TextScanner() = default;
 
-std::uint64_t TextScanner::line_start() const {
-  return s_->offset;
-}
-std::size_t TextScanner::line_number() const {
-  return s_->line_no;
-}
-void TextScanner::stop_before(std::uint64_t offset) {
-  s_->end = std::min(s_->end, offset);
-}
-
 void TextScanner::scan(std::uint64_t begin, std::uint64_t end, std::size_t lines_before) {
   State& st = *s_;
   std::FILE* in = st.in.get();
   st.line_no = lines_before;
   st.offset = begin;
-  st.end = end;
   if (begin >= end) return;
   if (begin > static_cast<std::uint64_t>(std::numeric_limits<long>::max()) ||
       std::fseek(in, static_cast<long>(begin), SEEK_SET) != 0)
@@ -280,7 +268,7 @@ void TextScanner::scan(std::uint64_t begin, std::uint64_t end, std::size_t lines
       eof = true;
     }
     for (;;) {
-      if (st.offset >= st.end) return;
+      if (st.offset >= end) return;
       const void* nl = std::memchr(buf.data() + search, '\n', buf.size() - search);
       if (!nl) {
         search = buf.size();
@@ -292,7 +280,7 @@ void TextScanner::scan(std::uint64_t begin, std::uint64_t end, std::size_t lines
       at = search = stop + 1;
     }
   }
-  if (at < buf.size() && st.offset < st.end) {
+  if (at < buf.size() && st.offset < end) {
     st.one_line(std::string_view(buf.data() + at, buf.size() - at));
     st.offset += buf.size() - at;
   }
@@ -305,9 +293,6 @@ TextScan TextScanner::finish() const {
   return s_->scan;
 }
 
-const TextScan& TextScanner::progress() const {
-  return s_->scan;
-}
 void TextScanner::count_rows(std::size_t rows) {
   s_->scan.rows += rows;
 }

@@ -80,14 +80,6 @@ class TextScanner {
   /// Scans the lines that start at `begin` or later and before `end` (or before the file's end);
   /// `lines_before` is the number of lines before `begin`.
   void scan(std::uint64_t begin, std::uint64_t end, std::size_t lines_before);
-  /// During a scan (from `visit`): ends it before the first line that starts at `offset` or later.
-  void stop_before(std::uint64_t offset);
-  /// The byte where the line being scanned starts (after a scan: where it stopped).
-  std::uint64_t line_start() const;
-  /// The number of the line being scanned (after a scan: of the last one scanned).
-  std::size_t line_number() const;
-  /// The header, delimiter and rows so far.
-  const TextScan& progress() const;
   /// Counts rows another reader took (a part read on another thread).
   void count_rows(std::size_t rows);
   /// The scan's result; throws InputError for a file that is empty or has no data rows.
