@@ -8,6 +8,8 @@
 // Files in metres. coreg: read_points (NaN left out) + register_clouds, lengths in mm. PCL:
 // loadPCDFile + removeNaNFromPointCloud + IterativeClosestPoint<PointXYZ, PointXYZ>::align +
 // getFitnessScore (PCL compares squared distances with its argument: mcd^2 is coreg's limit).
+// Then, once and untimed, PCL's ICP with Scalar = double for coreg's iteration count: how far
+// coreg is from PCL's own algorithm in double, and how far PCL's float answer is from that.
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/filters/filter.h>
@@ -33,14 +35,17 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Stock PCL's ICP, only its iteration count read out.
-class CountedIcp : public pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> {
+// Stock PCL's ICP, only its iteration count read out. Scalar float is what PCL users run;
+// double is the same algorithm summing its pairs in double, as coreg does.
+template <typename Scalar>
+class CountedIcp : public pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ, Scalar> {
  public:
-  int iterations() const { return nr_iterations_; }
+  int iterations() const { return this->nr_iterations_; }
 };
 
-std::string state_name(CountedIcp& icp) {
-  using C = pcl::registration::DefaultConvergenceCriteria<float>;
+template <typename Scalar>
+std::string state_name(CountedIcp<Scalar>& icp) {
+  using C = pcl::registration::DefaultConvergenceCriteria<Scalar>;
   switch (icp.getConvergeCriteria()->getConvergenceState()) {
     case C::CONVERGENCE_CRITERIA_ITERATIONS:
       return "stopped at the iteration cap; PCL says converged";
@@ -62,6 +67,7 @@ struct Timed {
   int iterations = 0;
 };
 
+template <typename Scalar>
 Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double mcd, double eps) {
   const auto t0 = std::chrono::steady_clock::now();
   pcl::PointCloud<pcl::PointXYZ>::Ptr s(new pcl::PointCloud<pcl::PointXYZ>);
@@ -74,7 +80,7 @@ Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double 
   pcl::removeNaNFromPointCloud(*s, *s, idx);
   pcl::removeNaNFromPointCloud(*t, *t, idx);
   const auto t1 = std::chrono::steady_clock::now();
-  CountedIcp icp;
+  CountedIcp<Scalar> icp;
   icp.setMaximumIterations(iters);
   icp.setMaxCorrespondenceDistance(mcd);
   icp.setTransformationEpsilon(eps);
@@ -89,7 +95,7 @@ Timed run_pcl(const std::string& src, const std::string& tgt, int iters, double 
   Timed r;
   r.align = seconds_since(t1);
   r.total = seconds_since(t0);
-  r.T = icp.getFinalTransformation().cast<double>();
+  r.T = icp.getFinalTransformation().template cast<double>();
   r.state = state_name(icp);
   r.iterations = icp.iterations();
   return r;
@@ -137,15 +143,13 @@ int main(int argc, char** argv) {
   Timed p, c;
   // Alternate, so that both see the same cache and clock conditions.
   for (int k = 0; k < repeats; ++k) {
-    p = run_pcl(src, tgt, iters, mcd, eps);
+    p = run_pcl<float>(src, tgt, iters, mcd, eps);
     c = run_coreg(src, tgt, iters, mcd, eps);
     pt.push_back(p.total), pa.push_back(p.align), ct.push_back(c.total), ca.push_back(c.align);
   }
-  const Eigen::Matrix3d dR = c.T.topLeftCorner<3, 3>() * p.T.topLeftCorner<3, 3>().transpose();
-  const double angle = std::atan2(
-      0.5 * Eigen::Vector3d(dR(2, 1) - dR(1, 2), dR(0, 2) - dR(2, 0), dR(1, 0) - dR(0, 1)).norm(),
-      0.5 * (dR.trace() - 1));
-  const double dt = (c.T.topRightCorner<3, 1>() - p.T.topRightCorner<3, 1>()).norm();
+  // Once, apart from the timings: PCL's ICP in double for as many iterations as coreg took
+  // (no epsilon stop), to tell how much of the difference to coreg is PCL's float arithmetic.
+  const Timed pd = run_pcl<double>(src, tgt, c.iterations, mcd, 0);
   std::printf("%s -> %s, %d iterations, max correspondence %g m, epsilon %g m^2, %d repeats\n",
               src.c_str(), tgt.c_str(), iters, mcd, eps, repeats);
   std::printf(
@@ -158,7 +162,22 @@ int main(int argc, char** argv) {
       "  ratio PCL/coreg : %10.2f end to end,    %10.2f registration,    %.2f per iteration\n",
       coreg::median(pt) / coreg::median(ct), coreg::median(pa) / coreg::median(ca),
       coreg::median(pa) / coreg::median(ca) * c.iterations / std::max(1, p.iterations));
-  std::printf("  difference      : rotation %.3g rad, translation %.3g m\n", angle, dt);
+  const auto difference = [](const Timed& a, const Timed& b) {
+    const Eigen::Matrix3d dR = a.T.topLeftCorner<3, 3>() * b.T.topLeftCorner<3, 3>().transpose();
+    const double angle = std::atan2(
+        0.5 * Eigen::Vector3d(dR(2, 1) - dR(1, 2), dR(0, 2) - dR(2, 0), dR(1, 0) - dR(0, 1)).norm(),
+        0.5 * (dR.trace() - 1));
+    std::printf("rotation %.3g rad, translation %.3g m", angle,
+                (a.T.topRightCorner<3, 1>() - b.T.topRightCorner<3, 1>()).norm());
+  };
+  std::printf("  difference      : ");
+  difference(c, p);
+  std::printf("\n  PCL in double   : %10.2f ms registration, %d iterations as coreg; to coreg ",
+              1e3 * pd.align, pd.iterations);
+  difference(c, pd);
+  std::printf(", to PCL in float ");
+  difference(pd, p);
+  std::printf("\n");
   std::printf("T coreg");
   for (int i = 0; i < 4; ++i)
     for (int k = 0; k < 4; ++k) std::printf(" %.17g", c.T(i, k));
