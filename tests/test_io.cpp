@@ -4,10 +4,14 @@
 #include <pcl/point_types.h>
 
 #include <sys/mman.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -568,6 +572,26 @@ TEST(Memory, LargeBuffersAskForHugePages) {
   munmap(m, small);
   coreg::prefer_huge_pages(nullptr, std::size_t{1} << 30);  // nothing to advise
 }
+
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+// Once a block of 8 MiB is freed, a block of 4 MiB still gets a mapping of its own (glibc would
+// have raised its threshold past 4 MiB and served it from the heap, kept after its free), and
+// gives it back when it is freed.
+TEST(Memory, LargeBlocksStayMappingsOfTheirOwn) {
+  coreg::release_large_blocks_when_freed();
+  auto* eight = static_cast<volatile char*>(std::malloc(std::size_t{8} << 20));
+  ASSERT_NE(eight, nullptr);
+  eight[12345] = 'x';
+  std::free(const_cast<char*>(eight));
+  const std::size_t mapped = mallinfo2().hblkhd;
+  auto* four = static_cast<volatile char*>(std::malloc(std::size_t{4} << 20));
+  ASSERT_NE(four, nullptr);
+  four[12345] = 'y';
+  EXPECT_GE(mallinfo2().hblkhd, mapped + (std::size_t{4} << 20));
+  std::free(const_cast<char*>(four));
+  EXPECT_EQ(mallinfo2().hblkhd, mapped);
+}
+#endif
 
 namespace coreg {
 namespace {

@@ -334,15 +334,16 @@ TEST(Statistics, StreamedAndMaskedAreTheStoredOnes) {
 }
 
 // Pairing by id against a brute-force join (std::map): the source's order, every coordinate,
-// the unpaired ids; the same whether the sets are copied or moved in (moved: a bijection is
-// permuted in place, a partial match copied).
+// the unpaired ids; the same whether the sets are copied or moved in. 150,000 points are
+// gathered in several chunks on every core.
 TEST(Pairing, ByIdIsTheJoinAMapMakes) {
   std::mt19937_64 g(5);
   // "P-12": through the hash index; "12": plain numbers, through the table indexed by the
   // number (with one id of the target that is no plain number, "007", back through the index).
   for (const std::string prefix : {"P-", "", "n"})
     for (const bool partial : {false, true}) {
-      for (const std::size_t n : {1u, 2u, 7u, 3000u}) {
+      for (const std::size_t n : {1u, 2u, 7u, 3000u, 150000u}) {
+        if (n > 3000 && prefix != "") continue;
         const std::string pre = prefix == "n" ? "" : prefix;
         PointSet src, tgt;
         src.source = "tool.csv";

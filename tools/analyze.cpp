@@ -5,6 +5,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -34,6 +35,7 @@ void write_per_point(const std::string& path, const IdList& ids, const Eigen::Ma
 }
 
 int run_cooperative(const AnalyzeOptions& o) {
+  release_large_blocks_when_freed();  // as compensate
   const std::vector<std::string> inputs = {o.tool, o.workpiece, o.bases.tool_base,
                                            o.bases.workpiece_base, o.bases.base};
   check_output(o.json, inputs, "--json");
@@ -76,6 +78,7 @@ int run_cooperative(const AnalyzeOptions& o) {
 }
 
 int run_single(const AnalyzeOptions& o) {
+  release_large_blocks_when_freed();
   const std::vector<std::string> inputs = {o.measured, o.desired};
   check_output(o.json, inputs, "--json");
   check_output(o.per_point, inputs, "--per-point");

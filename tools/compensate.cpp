@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/result_json.hpp"
@@ -65,6 +66,7 @@ nlohmann::json uncertainty_json(const RigidUncertainty& u) {
 }
 
 int run(const CompensateOptions& o) {
+  release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
   std::vector<std::string> inputs = {o.tool, o.workpiece};
   for (const auto& f : o.bases.files()) inputs.push_back(f);
   check_output(o.json, inputs, "--json");

@@ -1,6 +1,9 @@
 #include "coreg/io/memory.hpp"
 
 #include <sys/mman.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <cstdint>
 
@@ -18,6 +21,13 @@ void prefer_huge_pages(void* data, std::size_t bytes) noexcept {
 #else
   (void)data;
   (void)bytes;
+#endif
+}
+
+void release_large_blocks_when_freed() noexcept {
+#if defined(__GLIBC__)
+  // A threshold the program sets is never moved by glibc again.
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
 #endif
 }
 

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <thread>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/id_index.hpp"
 #include "coreg/io/memory.hpp"
+#include "parallel.hpp"
 
 namespace coreg {
 namespace {
@@ -82,7 +84,7 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
                        "--id-column, or pair by file order with --pair-by order");
   // partner[i]: the target index of source point i, or kNone. The index and the target's ids are
   // gone before any coordinates are gathered, so that pairing a million points by id costs the
-  // two files and 4 bytes a point, not a copy of either.
+  // two files, 4 bytes a point and the target's coordinates once more.
   constexpr std::uint32_t kNone = 0xffffffffu;
   std::vector<std::uint32_t> partner;
   reserve_huge(partner, source.size());
@@ -119,34 +121,28 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
     report->only_in_target = std::move(only_target);
   }
   const auto m = static_cast<Eigen::Index>(matched);
-  if (take_target && matched == source.size() && matched == target.size()) {
-    // A bijection: the target's columns are put into the source's order in place, one cycle of
-    // the permutation at a time.
-    take_target->ids = IdList();
-    p.target = std::move(take_target->xyz);
-    std::vector<bool> done(matched, false);
-    for (std::size_t start = 0; start < matched; ++start) {
-      if (done[start]) continue;
-      const Eigen::Vector3d first = p.target.col(static_cast<Eigen::Index>(start));
-      std::size_t k = start;
-      while (true) {
-        done[k] = true;
-        const std::size_t j = partner[k];
-        if (j == start) {
-          p.target.col(static_cast<Eigen::Index>(k)) = first;
-          break;
-        }
-        p.target.col(static_cast<Eigen::Index>(k)) = p.target.col(static_cast<Eigen::Index>(j));
-        k = j;
-      }
-    }
+  // The target's columns gathered into the source's order (its ids gone first). Not in place:
+  // following a permutation's cycles reads one column after another at addresses known only
+  // from the last (about 70 ns each here, a million in a row); a gather knows every address at
+  // once, and the copy is the size the ids were.
+  if (take_target) take_target->ids = IdList();
+  p.target.resize(3, m);
+  prefer_huge_pages(p.target.data(), sizeof(double) * 3 * matched);
+  const Eigen::Matrix3Xd& from = target.xyz;
+  if (matched == source.size()) {
+    detail::parallel_chunks(matched,
+                            static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                            std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
+                              for (std::size_t i = b; i < e; ++i)
+                                p.target.col(static_cast<Eigen::Index>(i)) =
+                                    from.col(static_cast<Eigen::Index>(partner[i]));
+                            });
   } else {
-    p.target.resize(3, m);
     Eigen::Index k = 0;
     for (std::size_t i = 0; i < source.size(); ++i)
-      if (partner[i] != kNone)
-        p.target.col(k++) = target.xyz.col(static_cast<Eigen::Index>(partner[i]));
+      if (partner[i] != kNone) p.target.col(k++) = from.col(static_cast<Eigen::Index>(partner[i]));
   }
+  if (take_target) take_target->xyz = Eigen::Matrix3Xd();
   if (take_source && matched == source.size()) {
     // Every source point paired, in its order: its coordinates and ids are the pairs'.
     p.source = std::move(take_source->xyz);

@@ -12,6 +12,16 @@ namespace coreg {
 /// under 2 MiB are left alone (a huge page would mostly hold nothing).
 void prefer_huge_pages(void* data, std::size_t bytes) noexcept;
 
+/// Makes every heap block of 1 MiB or more a mapping of its own, returned to the kernel when it
+/// is freed. glibc does so above its mmap threshold, but raises that threshold to the size of
+/// each such block freed (up to 32 MiB): once the readers' first large buffer is gone, buffers
+/// of a few MiB come from the heap and stay resident after they are freed (in `coreg
+/// compensate` 5-12 MB more at its peak). Process-wide and for good, so a command that reads
+/// and pairs large files calls it, not the library: a loop that allocates a large block each
+/// pass (PCL's ICP copies its correspondences every iteration) would pay the kernel's page
+/// faults for each. Nothing outside glibc.
+void release_large_blocks_when_freed() noexcept;
+
 /// v.reserve(n), a large new buffer in huge pages (prefer_huge_pages()); nothing when v has
 /// room for n already.
 template <typename T, typename A>
