@@ -12,3 +12,7 @@ target_include_directories(paired_and_text SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(paired_and_text PRIVATE ${PCL_DEFINITIONS})
 coreg_warnings(paired_and_text)
 target_compile_options(paired_and_text PRIVATE -Wno-array-bounds)
+if(BUILD_SHARED_LIBS)  # the registration's PCL half, opened at run time
+  add_dependencies(register_vs_pcl coreg_registration_pcl)
+  add_dependencies(paired_and_text coreg_registration_pcl)
+endif()

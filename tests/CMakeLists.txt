@@ -16,6 +16,10 @@ function(coreg_test name)
     COREG_SHARED_DATASETS="${PROJECT_SOURCE_DIR}/../shared/datasets"
     COREG_BINARY="$<TARGET_FILE:coreg>")
   coreg_warnings(${name})
+  if(BUILD_SHARED_LIBS)  # the registration's PCL half, opened at run time
+    add_dependencies(${name} coreg_registration_pcl)
+    target_compile_definitions(${name} PRIVATE COREG_PCL_MODULE)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 

@@ -2,6 +2,7 @@
 // the cell's truth, and every kind of bad input with the exact message it prints.
 #include <nlohmann/json.hpp>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -87,6 +88,37 @@ TEST_F(Cli, CompensateRecoversTcWithEveryMethodAndWritesTheDocumentedKeys) {
     EXPECT_GT(j["reduction"].get<double>(), 0.999999);
   }
 }
+
+#ifdef COREG_PCL_MODULE
+// PCL is opened when a command first asks for one of its estimators or rejectors, not at
+// start-up (the dynamic loader's own list of the files it opens, LD_DEBUG=files).
+TEST_F(Cli, PclIsLoadedOnlyWhenAskedFor) {
+  cell();
+  ASSERT_EQ(setenv("LD_DEBUG", "files", 1), 0);
+  const auto kabsch = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+                            " --method kabsch --reject distance:0.5 --json k.json");
+  const auto svd = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+                         " --method svd --json s.json");
+  const auto version = coreg("--version");
+  unsetenv("LD_DEBUG");
+  ASSERT_EQ(kabsch.code, 0) << kabsch.err;
+  ASSERT_EQ(svd.code, 0) << svd.err;
+  ASSERT_EQ(version.code, 0) << version.err;
+  ASSERT_NE(version.err.find("libcoreg_registration.so"), std::string::npos) << version.err;
+  EXPECT_EQ(version.err.find("libpcl_"), std::string::npos) << version.err;
+  // coreg's Kabsch runs without PCL; PCL's distance rejector opens it.
+  EXPECT_NE(kabsch.err.find("libcoreg_registration_pcl.so"), std::string::npos);
+  EXPECT_NE(kabsch.err.find("libpcl_registration"), std::string::npos);
+  EXPECT_NE(svd.err.find("libcoreg_registration_pcl.so"), std::string::npos);
+  ASSERT_EQ(setenv("LD_DEBUG", "files", 1), 0);
+  const auto plain = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +
+                           " --method kabsch --json p.json");
+  unsetenv("LD_DEBUG");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_EQ(plain.err.find("libpcl_"), std::string::npos) << plain.err;
+  EXPECT_EQ(json("p.json")["T_C"], json("k.json")["T_C"]);  // nothing rejected in the cell
+}
+#endif
 
 TEST_F(Cli, CompensateRejectsTheMovedPairsAndListsThem) {
   testcell::Settings s;

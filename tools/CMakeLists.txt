@@ -2,4 +2,7 @@ add_executable(coreg main.cpp common.cpp analyze.cpp compensate.cpp apply.cpp gr
 target_link_libraries(coreg PRIVATE coreg::registration coreg::grid coreg::sim coreg::viz coreg::calib coreg::io CLI11::CLI11)
 target_compile_definitions(coreg PRIVATE COREG_VERSION="${PROJECT_VERSION}")
 coreg_warnings(coreg)
+if(BUILD_SHARED_LIBS)  # the registration's PCL half, opened at run time
+  add_dependencies(coreg coreg_registration_pcl)
+endif()
 install(TARGETS coreg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,7 +1,8 @@
+// Cloud registration through PCL (register_clouds() of cloud.hpp), the backend's half
+// (pcl_backend.hpp): in libcoreg_registration_pcl.so, loaded when a command first registers.
 #include "coreg/registration/cloud.hpp"
 
 #include <pcl/common/common.h>
-#include <pcl/console/print.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/correspondence_estimation.h>
@@ -26,6 +27,7 @@
 #include "icp_termination.hpp"
 #include "moments.hpp"
 #include "nearest.hpp"
+#include "pcl_backend.hpp"
 #include "pcl_plugin.hpp"
 
 namespace coreg {
@@ -414,70 +416,6 @@ double median_of(const Eigen::VectorXd& v) {
 
 }  // namespace
 
-CloudMethod parse_cloud_method(const std::string& name) {
-  if (name == "icp") return CloudMethod::Icp;
-  if (name == "icp-nl") return CloudMethod::IcpNonLinear;
-  if (name == "point-to-plane") return CloudMethod::PointToPlane;
-  if (name == "gicp") return CloudMethod::Gicp;
-  if (name == "ndt") return CloudMethod::Ndt;
-  throw InputError("--method: '" + name +
-                   "' is not one of icp, icp-nl, point-to-plane, gicp, ndt, pairs");
-}
-
-std::string cloud_method_name(CloudMethod m) {
-  switch (m) {
-    case CloudMethod::Icp:
-      return "icp";
-    case CloudMethod::IcpNonLinear:
-      return "icp-nl";
-    case CloudMethod::PointToPlane:
-      return "point-to-plane";
-    case CloudMethod::Gicp:
-      return "gicp";
-    case CloudMethod::Ndt:
-      return "ndt";
-  }
-  return "?";
-}
-
-bool cloud_method_rejects(CloudMethod m) {
-  return m == CloudMethod::Icp || m == CloudMethod::IcpNonLinear || m == CloudMethod::PointToPlane;
-}
-
-void CloudSettings::validate() const {
-  if (max_iterations < 1) throw InputError("--max-iterations: must be at least 1");
-  if (!(max_correspondence_distance_mm > 0))
-    throw InputError("--max-correspondence-distance: must be positive (mm)");
-  if (!(transformation_epsilon >= 0) || !std::isfinite(transformation_epsilon))
-    throw InputError("--transformation-epsilon: must be finite and not negative");
-  if (!(rotation_epsilon >= 0 && rotation_epsilon <= 1))
-    throw InputError("--rotation-epsilon: must lie in [0, 1]");
-  if (!(fitness_epsilon >= 0) || !std::isfinite(fitness_epsilon))
-    throw InputError("--fitness-epsilon: must be finite and not negative");
-  if (!(voxel_mm >= 0) || !std::isfinite(voxel_mm))
-    throw InputError("--voxel: must be finite and not negative (mm)");
-  if (normal_neighbours < 3) throw InputError("--normal-neighbours: must be at least 3");
-  if (gicp_neighbours < 3) throw InputError("--gicp-neighbours: must be at least 3");
-  if (!(ndt_resolution_mm >= 0) || !std::isfinite(ndt_resolution_mm))
-    throw InputError("--ndt-resolution: must be finite and not negative (mm)");
-  if (!(ndt_step_size_mm >= 0) || !std::isfinite(ndt_step_size_mm))
-    throw InputError("--ndt-step-size: must be finite and not negative (mm)");
-  if (!(ndt_outlier_ratio > 0 && ndt_outlier_ratio < 1))
-    throw InputError("--ndt-outlier-ratio: must lie in (0, 1)");
-  if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
-    throw InputError("--min-inlier-fraction: must lie in [0, 1]");
-  if (threads < 0 || threads > 1024) throw InputError("--threads: must lie in 0 .. 1024");
-  if (method == CloudMethod::Ndt && transformation_epsilon <= 0 && rotation_epsilon <= 0)
-    throw InputError(
-        "--transformation-epsilon, --rotation-epsilon: NDT needs one of them above 0, "
-        "or it never converges");
-  if (rejection.kind != RejectKind::None && !cloud_method_rejects(method))
-    throw InputError("--reject: " + cloud_method_name(method) +
-                     " has no correspondence step PCL's rejectors can thin out; use icp, "
-                     "icp-nl or point-to-plane");
-  rejection.validate();
-}
-
 namespace {
 // Distances (mm, double) of the points to their nearest target point, found in `index` (built
 // on the target centred at c).
@@ -506,11 +444,11 @@ Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c
 }
 }  // namespace
 
-CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
-                            const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
-                            const Eigen::Isometry3d& initial, const CloudSettings& s) {
-  s.validate();
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
+                                        const Eigen::Matrix3Xd& source_normals,
+                                        const Eigen::Matrix3Xd& target,
+                                        const Eigen::Matrix3Xd& target_normals,
+                                        const Eigen::Isometry3d& initial, const CloudSettings& s) {
   CloudResult r;
   if (!source.allFinite() || !target.allFinite())
     throw InputError("register_clouds: the clouds hold NaN or infinite coordinates");

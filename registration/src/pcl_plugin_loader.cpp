@@ -1,12 +1,10 @@
 #include <dlfcn.h>
 
-#include <algorithm>
 #include <cstring>
-#include <filesystem>
-#include <mutex>
 #include <stdexcept>
 #include <string>
 
+#include "pcl_backend.hpp"
 #include "pcl_plugin.hpp"
 
 namespace coreg::pcl_plugin {
@@ -22,36 +20,11 @@ struct Plugin {
   VoxelFn voxel = nullptr;
 };
 
-// The plugin next to the library this function is in (the build tree's registration/, or the
-// installed lib/), else wherever the loader finds it.
+// The plugin beside libcoreg_registration (the build tree's registration/, or the installed
+// lib/), else wherever the loader finds it (pcl_backend.hpp's open_module).
 const Plugin& plugin() {
   static const Plugin p = [] {
-    std::string tried;
-    void* h = nullptr;
-    static const int anchor = 0;  // an object of this library, for dladdr
-    Dl_info info;
-    if (dladdr(&anchor, &info) != 0 && info.dli_fname) {
-      const std::string here =
-          (std::filesystem::path(info.dli_fname).parent_path() / kName).string();
-      h = dlopen(here.c_str(), RTLD_NOW | RTLD_LOCAL);
-      if (!h) tried = here + ": " + dlerror() + "; ";
-    }
-    // Then the installed and the built plugin (a static build links the library into the
-    // executable), then wherever the loader finds it.
-    const std::string dirs = COREG_PLUGIN_DIRS;
-    for (std::size_t b = 0; !h && b <= dirs.size();) {
-      const std::size_t e = std::min(dirs.find(':', b), dirs.size());
-      const std::string path = (std::filesystem::path(dirs.substr(b, e - b)) / kName).string();
-      h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-      if (!h) tried += path + ": " + dlerror() + "; ";
-      b = e + 1;
-    }
-    if (!h) h = dlopen(kName, RTLD_NOW | RTLD_LOCAL);
-    if (!h)
-      throw std::runtime_error("cannot load " + std::string(kName) +
-                               " (PCL's normal estimation "
-                               "and voxel grid): " +
-                               tried + dlerror());
+    void* h = detail::open_module(kName, "PCL's normal estimation and voxel grid");
     Plugin q;
     // dlsym's object pointers to function pointers (POSIX guarantees that they convert).
     void* fn = dlsym(h, "coreg_pcl_normals_v1");

@@ -1,0 +1,69 @@
+#include "pcl_backend.hpp"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+namespace coreg {
+namespace detail {
+
+void* open_module(const std::string& name, const std::string& what) {
+  std::string tried;
+  void* h = nullptr;
+  static const int anchor = 0;  // an object of this library, for dladdr
+  Dl_info info;
+  if (dladdr(&anchor, &info) != 0 && info.dli_fname) {
+    const std::string here = (std::filesystem::path(info.dli_fname).parent_path() / name).string();
+    h = dlopen(here.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) tried = std::string(dlerror()) + "; ";
+  }
+  // Then the installed and the built folder (a static build links this library into the
+  // executable), then wherever the loader finds it.
+  const std::string dirs = COREG_PLUGIN_DIRS;
+  for (std::size_t b = 0; !h && b <= dirs.size();) {
+    const std::size_t e = std::min(dirs.find(':', b), dirs.size());
+    const std::string path = (std::filesystem::path(dirs.substr(b, e - b)) / name).string();
+    h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) tried += std::string(dlerror()) + "; ";
+    b = e + 1;
+  }
+  if (!h) h = dlopen(name.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!h) throw std::runtime_error("cannot load " + name + " (" + what + "): " + tried + dlerror());
+  return h;
+}
+
+const PclBackend& pcl_backend() {
+  static const PclBackend* const b = [] {
+#ifdef COREG_PCL_LINKED
+    return coreg_pcl_backend_v1();
+#else
+    constexpr const char* kName = "libcoreg_registration_pcl.so";
+    void* h = open_module(kName, "PCL's estimators, rejectors and cloud registration");
+    using Get = const PclBackend* (*)();
+    Get get = nullptr;
+    // dlsym's object pointer to a function pointer (POSIX guarantees that it converts).
+    void* fn = dlsym(h, "coreg_pcl_backend_v1");
+    std::memcpy(&get, &fn, sizeof fn);
+    if (!get)
+      throw std::runtime_error(std::string(kName) +
+                               " lacks coreg_pcl_backend_v1: another coreg's?");
+    return get();
+#endif
+  }();
+  return *b;
+}
+
+}  // namespace detail
+
+CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
+                            const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
+                            const Eigen::Isometry3d& initial, const CloudSettings& s) {
+  s.validate();
+  return detail::pcl_backend().register_clouds(source, source_normals, target, target_normals,
+                                               initial, s);
+}
+
+}  // namespace coreg
