@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "../registration/src/nearest.hpp"
@@ -188,6 +189,45 @@ TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
     EXPECT_LT(searched[1], n / 4) << "small steps are answered from the kept points";
     EXPECT_GT(searched[6], n / 2) << "a jump makes most queries search again";
   }
+}
+
+// Tracks kept in one index are dropped by another, even one built in the same place after the
+// first is gone: its slots would name other points.
+TEST(Nearest, TracksOfAnotherIndexAreNotRead) {
+  std::mt19937_64 g(1217);
+  const std::vector<float> a = test_points(g, 3000);
+  std::vector<float> b = a;
+  for (float& v : b) v = v * 1.01f + 0.37f;  // another cloud, the same size
+  const std::vector<float> base = test_points(g, 800);
+  const std::size_t n = base.size() / 3;
+  const auto query = [&](std::size_t i, float q[3]) {
+    for (std::size_t d = 0; d < 3; ++d) q[d] = base[3 * i + d];
+  };
+  const std::vector<std::uint32_t> visit = detail::morton_order(base);
+  const float bound = detail::search_bound(std::numeric_limits<double>::infinity());
+  std::optional<detail::NearestIndex> index;
+  index.emplace(a);
+  const void* place = &*index;
+  const std::uint64_t first = index->id();
+  detail::NearestIndex::Tracks tracks;
+  std::vector<std::int64_t> found;
+  std::vector<float> d2;
+  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  EXPECT_EQ(tracks.searched, n);
+  index.reset();
+  index.emplace(b);
+  ASSERT_EQ(&*index, place) << "the second index is built where the first was";
+  EXPECT_NE(index->id(), first);
+  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  EXPECT_EQ(tracks.searched, n) << "every query searches the new index";
+  for (std::size_t i = 0; i < n; ++i) {
+    float q[3];
+    query(i, q);
+    ASSERT_EQ(found[i], brute_nearest(b, q, bound)) << "query " << i;
+  }
+  // Handed back to the same index, they are read (no query moved).
+  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  EXPECT_EQ(tracks.searched, 0u);
 }
 
 TEST(Nearest, MortonOrderIsAPermutationAlongTheCurve) {

@@ -242,6 +242,8 @@ struct NearestIndex::Tree {
 };
 
 NearestIndex::NearestIndex(std::vector<float> xyz) {
+  static std::atomic<std::uint64_t> made{0};
+  id_ = ++made;
   const std::vector<std::uint32_t> morton = morton_order(xyz);
   const std::size_t n = morton.size();
   if (n > kMaxPoints)

@@ -64,7 +64,12 @@ class NearestIndex {
     std::vector<unsigned char> valid;
     float bound = 0;           // the bound the kept points were searched with
     std::size_t searched = 0;  // queries searched in the last call (the rest: kept)
+    std::uint64_t index = 0;   // the id() of the index the slots are in (0: none yet)
   };
+
+  // This index among every NearestIndex of the process (never 0, never reused): Tracks kept
+  // in one index are dropped, not read, by another, even one built at the same address.
+  std::uint64_t id() const { return id_; }
 
   // nearest() for n queries (query(i, q) fills q[0..2] for query i), run over `threads` threads
   // in Morton order of the queries (`visit`, from morton_order, or empty for 0..n-1); index[i]
@@ -90,6 +95,7 @@ class NearestIndex {
                        std::uint32_t& slot, float& d2) const;
   std::vector<float> xyz_;            // in leaf order (the slots)
   std::vector<std::uint32_t> order_;  // order_[k]: the constructor's index of xyz_'s point k
+  std::uint64_t id_ = 0;
   std::unique_ptr<Tree> tree_;
 };
 
@@ -100,12 +106,13 @@ void NearestIndex::nearest_all(std::size_t n, const Query& query,
                                Tracks* tracks) const {
   index.resize(n);
   d2.resize(n);
-  if (tracks && (tracks->valid.size() != n || tracks->bound != bound)) {
+  if (tracks && (tracks->valid.size() != n || tracks->bound != bound || tracks->index != id_)) {
     tracks->slots.assign(n * Tracks::kKept, kNone);
     tracks->r2.assign(n, 0.0f);
     tracks->at.assign(3 * n, 0.0f);
     tracks->valid.assign(n, 0);
     tracks->bound = bound;
+    tracks->index = id_;
   }
   const bool ordered = visit.size() == n;
   std::atomic<std::size_t> searched{0};
