@@ -7,7 +7,8 @@
 // TransformationEstimationSVD<PointXYZ, PointXYZ> (what a PCL user calls; float clouds built
 // beforehand, not timed) and Eigen::umeyama, on PAIRS noisy pairs 2 m from the origin; the
 // memory-bound limit is one pass summing the same 6 x PAIRS doubles. Text: the same PAIRS points
-// written as `id,x,y,z` CSV and as ASCII PCD into SCRATCH_DIR, read by coreg::read_points and by
+// written as `id,x,y,z` CSV and as ASCII PCD into SCRATCH_DIR, read by coreg::read_points (the
+// CSV in parts on every core, and on one thread, which must give the same bits) and by
 // pcl::io::loadPCDFile.
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
