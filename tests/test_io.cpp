@@ -573,11 +573,22 @@ TEST(Memory, LargeBuffersAskForHugePages) {
   coreg::prefer_huge_pages(nullptr, std::size_t{1} << 30);  // nothing to advise
 }
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__GLIBC__)
+// AddressSanitizer's allocator stands in for glibc's (GCC says so by __SANITIZE_ADDRESS__, clang
+// by __has_feature).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kGlibcMalloc = false;
+#elif defined(__has_feature)
+constexpr bool kGlibcMalloc = !__has_feature(address_sanitizer);
+#else
+constexpr bool kGlibcMalloc = true;
+#endif
+
 // Once a block of 8 MiB is freed, a block of 4 MiB still gets a mapping of its own (glibc would
 // have raised its threshold past 4 MiB and served it from the heap, kept after its free), and
 // gives it back when it is freed.
 TEST(Memory, LargeBlocksStayMappingsOfTheirOwn) {
+  if (!kGlibcMalloc) GTEST_SKIP() << "AddressSanitizer's allocator is not glibc's malloc";
   coreg::release_large_blocks_when_freed();
   auto* eight = static_cast<volatile char*>(std::malloc(std::size_t{8} << 20));
   ASSERT_NE(eight, nullptr);
