@@ -123,8 +123,7 @@ class ParallelCorrespondences
     if (!this->target_) return;
     if (!index_ || indexed_ != this->target_.get()) {
       index_ = std::make_shared<const NearestIndex>(xyz_of(*this->target_));
-      indexed_ = this->target_.get();
-      tracks_ = NearestIndex::Tracks{};
+      indexed_ = this->target_.get();  // tracks_ of the old index are dropped by the new one
     }
     if (!pcl::PCLBase<Point>::initCompute()) return;
     const pcl::Indices& idx = *this->indices_;

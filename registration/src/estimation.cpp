@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/memory.hpp"

@@ -124,7 +124,7 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
   // The target's columns gathered into the source's order (its ids gone first). Not in place:
   // following a permutation's cycles reads one column after another at addresses known only
   // from the last (about 70 ns each here, a million in a row); a gather knows every address at
-  // once, and the copy is the size the ids were.
+  // once, at the cost of the target's coordinates once more while it runs.
   if (take_target) take_target->ids = IdList();
   p.target.resize(3, m);
   prefer_huge_pages(p.target.data(), sizeof(double) * 3 * matched);
