@@ -124,8 +124,24 @@ TEST_F(Files, ErrorsNameFileLineAndField) {
   const auto inf = write("inf.csv", "id,x,y,z\nP1,1,-inf,3\n");
   EXPECT_EQ(error_of(inf), inf + ":2: field 'y': '-inf' is not a finite number");
   const auto shortrow = write("short.csv", "id,x,y,z\nP1,1,2\n");
-  EXPECT_EQ(error_of(shortrow),
-            shortrow + ":2: field 'z': missing: the row has 3 fields, column 4 is needed");
+  const std::string shifted =
+      ": the row has 3 fields, the header 4: a delimiter too many or too few (or one inside a "
+      "field without quotes)";
+  EXPECT_EQ(error_of(shortrow), shortrow + ":2" + shifted);
+  // A field too many would shift every column after it: refused, on the fast path (a later
+  // row) as on the general one.
+  const auto longrow = write("long.csv", "id,x,y,z\nP1,1,2,3\nP2,1,7,2,3\nP3,1,2,3\n");
+  EXPECT_EQ(error_of(longrow),
+            longrow + ":3: the row has 5 fields, the header 4: a delimiter too many or too few "
+                      "(or one inside a field without quotes)");
+  const auto blanks = write("blanks.txt", "1 2 3\n4 5 6 7\n");
+  EXPECT_EQ(error_of(blanks),
+            blanks + ":2: the row has 4 fields, the first row 3: a delimiter too many or too "
+                     "few (or one inside a field without quotes)");
+  // A column beyond every row is named as such.
+  PointReadOptions far;
+  far.columns = {"2", "3", "9"};
+  EXPECT_EQ(error_of(bad, far), bad + ":2: field 'z': missing: the row has 4 fields, column 9 is needed");
   const auto empty = write("empty.csv", "");
   EXPECT_EQ(error_of(empty), empty + ": the file is empty");
   const auto only_header = write("h.csv", "# nothing measured\nid,x,y,z\n");
@@ -632,7 +648,8 @@ TEST_F(Files, LargeFileReadInPartsGivesEveryPointItsLine) {
     o.threads = threads;
     EXPECT_EQ(error_of(bad_path, o),
               bad_path + ":" + std::to_string(lines[180000]) +
-                  ": field 'z': missing: the row has 3 fields, column 4 is needed")
+                  ": the row has 3 fields, the header 4: a delimiter too many or too few (or one "
+                  "inside a field without quotes)")
         << threads;
   }
 }
@@ -646,7 +663,7 @@ TEST_F(Files, AColumnCanBeIdAndCoordinate) {
   ASSERT_EQ(ps.size(), 2u);
   EXPECT_EQ(ps.xyz(0, 1), 4.0);
   EXPECT_EQ(ps.ids[1], "4");
-  const std::string p = write("b.csv", "1;1,5;,220\nP2;4;5;6\n");
+  const std::string p = write("b.csv", "1;1,5;,220\nP2;4;5\n");
   EXPECT_EQ(error_of(p, o), p + ":2: field 'x': 'P2' is not a number");
 }
 

@@ -43,8 +43,15 @@ const Case kPointFiles[] = {
     {"out-of-range.csv", ":2: field 'x': '1e400' is out of the range of a double"},
     {"infinite.csv", ":2: field 'y': '-inf' is not a finite number"},
     {"duplicate-ids.csv", ":4: field 'id': id 'P1' appears twice (first on line 2)"},
-    {"mixed-delimiters.csv", ":3: field 'x': missing: the row has 1 field, column 2 is needed"},
-    {"short-row.csv", ":3: field 'z': missing: the row has 3 fields, column 4 is needed"},
+    {"mixed-delimiters.csv",
+     ":3: the row has 1 fields, the header 4: a delimiter too many or too few (or one inside a "
+     "field without quotes)"},
+    {"short-row.csv",
+     ":3: the row has 3 fields, the header 4: a delimiter too many or too few (or one inside a "
+     "field without quotes)"},
+    {"long-row.csv",
+     ":3: the row has 5 fields, the header 4: a delimiter too many or too few (or one inside a "
+     "field without quotes)"},
     {"unclosed-quote.csv", ":2: a quote (\") is not closed; fields in quotes end with a quote"},
     {"binary-garbage.csv", ":1: holds a binary byte (0): not a text file"},
     {"all-nan.csv", ": none of the 2 points is finite"},

@@ -1,7 +1,11 @@
 #include "coreg/io/output_file.hpp"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -12,6 +16,65 @@
 
 namespace coreg {
 namespace fs = std::filesystem;
+namespace {
+
+// The temporary files being written, for the signal handler: fixed slots, so that the handler
+// touches no allocator. A slot is 0 free, 1 being filled or emptied, 2 holding a path.
+constexpr int kSlots = 64;
+constexpr std::size_t kPathBytes = 4096;
+struct Slot {
+  std::atomic<int> state{0};
+  char path[kPathBytes];
+};
+Slot g_slots[kSlots];
+
+// Holds one temporary file's path in a slot while it is written (none when every slot is
+// taken or the path is too long: the file is then only not cleaned up on a signal).
+class TempRegistration {
+ public:
+  explicit TempRegistration(const std::string& path) {
+    if (path.size() >= kPathBytes) return;
+    for (int i = 0; i < kSlots; ++i) {
+      int free = 0;
+      if (!g_slots[i].state.compare_exchange_strong(free, 1)) continue;
+      std::memcpy(g_slots[i].path, path.c_str(), path.size() + 1);
+      g_slots[i].state.store(2);
+      slot_ = i;
+      return;
+    }
+  }
+  ~TempRegistration() {
+    if (slot_ < 0) return;
+    g_slots[slot_].state.store(1);
+    g_slots[slot_].state.store(0);
+  }
+  TempRegistration(const TempRegistration&) = delete;
+  TempRegistration& operator=(const TempRegistration&) = delete;
+
+ private:
+  int slot_ = -1;
+};
+
+extern "C" void remove_temporaries_and_reraise(int sig) {
+  for (Slot& s : g_slots)
+    if (s.state.load() == 2) ::unlink(s.path);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+}  // namespace
+
+void remove_temporary_files_on_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = remove_temporaries_and_reraise;
+  sigemptyset(&sa.sa_mask);
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    struct sigaction old {};
+    // A signal the caller's parent ignores (nohup) stays ignored.
+    if (sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    sigaction(sig, &sa, nullptr);
+  }
+}
 
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write) {
   std::error_code ec0;
@@ -34,6 +97,7 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
   if (fs::is_directory(target)) throw InputError(path + ": is a folder, expected a file name");
   const fs::path tmp =
       dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  const TempRegistration registered(tmp.string());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out)

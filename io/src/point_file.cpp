@@ -139,7 +139,7 @@ double to_mm(double v, double unit_to_mm, const std::string& path, std::size_t l
     throw InputError(path, line, field,
                      format_number(v) + " times " + format_number(unit_to_mm) +
                          " is out of the range of a double in mm");
-  return mm;
+  return within(mm, kMaxCoordinateMm, "mm", "coordinate", path, line, field);
 }
 
 // "nan", "+nan" or "-nan" in any case, blanks anywhere: the text's mark of a missing point.
@@ -231,9 +231,10 @@ class FastRows {
  public:
   static constexpr signed char kSkip = -1, kId = 3;
 
-  // Columns: role[c] is 0..2 (x, y, z), kId or kSkip; columns past role.size() are ignored.
-  FastRows(char delimiter, std::vector<signed char> role, double unit_to_mm)
-      : delimiter_(delimiter), role_(std::move(role)), unit_to_mm_(unit_to_mm) {}
+  // Columns: role[c] is 0..2 (x, y, z), kId or kSkip; columns past role.size() are only
+  // counted: a row must have `width` fields (the header's), as the general path checks.
+  FastRows(char delimiter, std::vector<signed char> role, double unit_to_mm, std::size_t width)
+      : delimiter_(delimiter), role_(std::move(role)), unit_to_mm_(unit_to_mm), width_(width) {}
 
   bool parse(std::string_view line, double xyz[3], std::string_view& id) const {
     unsigned bad = 0;
@@ -268,7 +269,7 @@ class FastRows {
         const auto res = fast_float::from_chars(p, end, v);
         if (res.ec != std::errc() || !std::isfinite(v)) return false;
         const double mm = v * unit_to_mm_;
-        if (!std::isfinite(mm)) return false;
+        if (!(std::fabs(mm) <= kMaxCoordinateMm)) return false;  // the general path says why
         xyz[r] = mm;
         p = res.ptr;
       } else {
@@ -287,13 +288,29 @@ class FastRows {
       // A field ends at the line's end or at a delimiter (a blank).
       if (p != end && !(blanks ? is_blank(*p) : *p == delimiter_)) return false;
     }
-    return true;
+    return fields_from(p, end) + role_.size() == width_;
   }
 
  private:
+  // The fields after the ones read, from `p` (the line's end, or the delimiter after the last
+  // field read).
+  std::size_t fields_from(const char* p, const char* end) const {
+    if (delimiter_ != ' ') return static_cast<std::size_t>(std::count(p, end, delimiter_));
+    std::size_t n = 0;
+    const auto is_blank = [](char c) { return c == ' ' || c == '\t'; };
+    while (p < end) {
+      while (p < end && is_blank(*p)) ++p;
+      if (p == end) break;
+      ++n;
+      while (p < end && !is_blank(*p)) ++p;
+    }
+    return n;
+  }
+
   char delimiter_;
   std::vector<signed char> role_;
   double unit_to_mm_;
+  std::size_t width_;
 };
 
 // Part k > 0 of a file read on a thread of its own, by FastRows alone: its rows go to the
@@ -471,7 +488,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
               std::vector<signed char> role(last + 1, FastRows::kSkip);
               for (std::size_t k = 0; k < 3; ++k) role[L->xyz[k]] = static_cast<signed char>(k);
               if (L->id) role[*L->id] = FastRows::kId;
-              fast.emplace(sc.delimiter, std::move(role), o.unit_to_mm);
+              fast.emplace(sc.delimiter, std::move(role), o.unit_to_mm, fields.size());
               // The first data row is in part 0: the other parts can be read now.
               start_parts();
             }
@@ -696,8 +713,10 @@ PoseList read_poses(const std::string& path, const TextFormat& format,
   for (const TextRow& row : table.rows) {
     Eigen::Matrix<double, 6, 1> p;
     for (std::size_t k = 0; k < 6; ++k)
-      p[static_cast<Eigen::Index>(k)] =
-          parse_number(field_at(table, row, cols[k], names[k]), fmt, path, row.line, names[k]);
+      p[static_cast<Eigen::Index>(k)] = within(
+          parse_number(field_at(table, row, cols[k], names[k]), fmt, path, row.line, names[k]),
+          k < 3 ? kMaxCoordinateMm : kMaxAngleDeg, k < 3 ? "mm" : "deg",
+          k < 3 ? "coordinate" : "angle", path, row.line, names[k]);
     out.xyzabc.push_back(p);
     out.ids.push_back(field_at(table, row, *id, id_name));
     out.lines.push_back(row.line);

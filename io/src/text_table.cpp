@@ -169,6 +169,7 @@ struct TextScanner::State {
   TextScan scan;
   std::size_t line_no = 0;   // lines scanned so far (the last one's number)
   bool first = true;         // no data row or header seen yet
+  std::size_t width = 0;     // fields a row must have: the header's, else the first row's
   std::uint64_t offset = 0;  // where the line being scanned starts
   std::vector<std::string_view> fields;
   std::string buf;
@@ -214,10 +215,19 @@ void TextScanner::State::one_line(std::string_view line) {
     if (format.header == HeaderMode::Auto)
       header = std::none_of(fields.begin(), fields.end(),
                             [&](std::string_view f) { return looks_numeric(f, format); });
+    width = fields.size();
     if (header) {
       scan.header.assign(fields.begin(), fields.end());
       return;
     }
+  } else if (fields.size() != width) {
+    // A field too many or too few shifts every column after it: never read such a row.
+    throw InputError(path, line_no, "",
+                     "the row has " + std::to_string(fields.size()) + " fields, " +
+                         (scan.header.empty() ? "the first row " : "the header ") +
+                         std::to_string(width) +
+                         ": a delimiter too many or too few (or one inside a field without "
+                         "quotes)");
   }
   visit(scan, line_no, fields);
   ++scan.rows;

@@ -12,6 +12,7 @@
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/pose.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {
@@ -36,7 +37,19 @@ Eigen::Isometry3d rigid_from_matrix(const Eigen::Matrix4d& M, const std::string&
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = svd.matrixU() * svd.matrixV().transpose();
   T.translation() = M.topRightCorner<3, 1>();
+  for (int k = 0; k < 3; ++k)
+    within(T.translation()[k], kMaxCoordinateMm, "mm", "translation", where, 0,
+           "translation " + std::string(1, static_cast<char>('x' + k)));
   return T;
+}
+
+// X, Y, Z (mm) and A, B, C (deg) within their plausible bounds.
+Eigen::Isometry3d checked_kuka(const Eigen::Matrix<double, 6, 1>& p, const std::string& where) {
+  const char* names[6] = {"X", "Y", "Z", "A", "B", "C"};
+  for (int k = 0; k < 6; ++k)
+    within(p[k], k < 3 ? kMaxCoordinateMm : kMaxAngleDeg, k < 3 ? "mm" : "deg",
+           k < 3 ? "translation" : "angle", where, 0, names[k]);
+  return pose_from_kuka(p);
 }
 
 bool is_transform_object(const nlohmann::json& v) {
@@ -87,7 +100,7 @@ Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
         throw InputError(path, 0, std::string(1, keys[k]), "missing in the KRL frame");
       p[k] = v[keys[k]];
     }
-    return pose_from_kuka(p);
+    return checked_kuka(p, path);
   }
   std::vector<double> nums;
   std::istringstream in(text);
@@ -109,7 +122,7 @@ Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
   if (nums.size() == 6) {
     Eigen::Matrix<double, 6, 1> p;
     for (int k = 0; k < 6; ++k) p[k] = nums[static_cast<std::size_t>(k)];
-    return pose_from_kuka(p);
+    return checked_kuka(p, path);
   }
   if (nums.size() == 16 || nums.size() == 12) {
     Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
@@ -164,8 +177,14 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
   if (v->contains("translation_mm") || v->contains("rotation_deg")) {
     if (!v->contains("translation_mm") || !v->contains("rotation_deg"))
       throw InputError(where + ": \"translation_mm\" and \"rotation_deg\" go together");
-    from_angles = pose_from_deg(json_vec3((*v)["translation_mm"], where + ": translation_mm"),
-                                json_vec3((*v)["rotation_deg"], where + ": rotation_deg"));
+    const Eigen::Vector3d t = json_vec3((*v)["translation_mm"], where + ": translation_mm");
+    const Eigen::Vector3d r = json_vec3((*v)["rotation_deg"], where + ": rotation_deg");
+    for (int k = 0; k < 3; ++k) {
+      within(t[k], kMaxCoordinateMm, "mm", "translation", where, 0,
+             "translation_mm[" + std::to_string(k) + "]");
+      within(r[k], kMaxAngleDeg, "deg", "angle", where, 0, "rotation_deg[" + std::to_string(k) + "]");
+    }
+    from_angles = pose_from_deg(t, r);
   }
   if (from_matrix && from_angles) {
     const double d = (from_matrix->matrix() - from_angles->matrix()).cwiseAbs().maxCoeff();

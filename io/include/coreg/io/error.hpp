@@ -39,4 +39,26 @@ class InputError : public std::runtime_error {
   std::string field_;
 };
 
+/// The data were read but give no trustworthy result: too few pairs, degenerate or
+/// ill-conditioned geometry, a rejection that left too little, a solver that failed.
+/// The CLI maps it to exit code 3.
+class NoResultError : public std::runtime_error {
+ public:
+  explicit NoResultError(const std::string& message) : std::runtime_error(message) {}
+};
+
+/// A result that the data do not determine to the stated tolerance (its own uncertainty says
+/// so): a NoResultError unless the caller asked for it anyway.
+class IllConditionedError : public NoResultError {
+ public:
+  explicit IllConditionedError(const std::string& message) : NoResultError(message) {}
+};
+
+/// A figure coreg computed is not finite although its inputs were: a bug or an overflow that
+/// the input bounds did not catch. The CLI maps it to exit code 1 and writes nothing.
+class NonFiniteResult : public std::runtime_error {
+ public:
+  explicit NonFiniteResult(const std::string& message) : std::runtime_error(message) {}
+};
+
 }  // namespace coreg

@@ -17,4 +17,9 @@ Eigen::Vector3d json_vec3(const nlohmann::json& v, const std::string& where);
 void json_only_keys(const nlohmann::json& j, std::initializer_list<const char*> keys,
                     const std::string& where);
 
+/// Throws NonFiniteResult naming the first number in `j` that is NaN or infinite ("WHAT: key
+/// 'T_C.translation_mm[1]' is not finite"): JSON has no such numbers (nlohmann would write
+/// null), and a result must never carry one. Deliberate nulls (json(nullptr)) pass.
+void require_finite(const nlohmann::json& j, const std::string& what);
+
 }  // namespace coreg

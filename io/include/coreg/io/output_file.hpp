@@ -14,6 +14,11 @@ namespace coreg {
 /// not writable.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
 
+/// Makes SIGINT, SIGTERM and SIGHUP remove the temporary files write_file_atomic is writing
+/// before the process ends with the signal's status (the default action, raised again). A
+/// program calls it once at its start; a library never does.
+void remove_temporary_files_on_signals();
+
 /// Throws InputError when `output` names the same file as one of `inputs`.
 void check_not_an_input(const std::string& output, const std::vector<std::string>& inputs,
                         const std::string& option_name);

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/point_set.hpp"
 #include "coreg/io/text_table.hpp"
 
@@ -36,7 +37,8 @@ struct PointReadOptions {
 double unit_factor(const std::string& unit, const std::string& option_name);
 
 /// Reads points by file ending: .pcd and .ply through PCL, anything else as text.
-/// Every coordinate must be finite; ids must be unique. Throws InputError otherwise.
+/// Every coordinate must be finite and within kMaxCoordinateMm; ids must be unique. Throws
+/// InputError otherwise.
 PointSet read_points(const std::string& path, const PointReadOptions& options);
 
 enum class PointFileFormat { Pcd, Ply, Csv };

@@ -1,5 +1,5 @@
 #pragma once
-// Rigid transforms and their three written forms (conventions.md, "Rotation as three angles"):
+// Rigid transforms and their three written forms (docs/frames.md, "Rotations"):
 //   r = (alpha, beta, gamma) in degrees, fixed axes x, y, z: R = Rz(gamma) * Ry(beta) * Rx(alpha);
 //   KUKA writes the same rotation as A, B, C with A = gamma, B = beta, C = alpha.
 // Angles are radians inside coreg; these functions are the edge where degrees come in and go out.
