@@ -1,5 +1,5 @@
 coreg_library(registration SOURCES src/pairs.cpp src/statistics.cpp src/geometry.cpp
-              src/estimation.cpp src/cloud_settings.cpp src/nearest.cpp src/kabsch.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp src/uncertainty.cpp
+              src/estimation.cpp src/posedness.cpp src/cloud_settings.cpp src/nearest.cpp src/kabsch.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp src/uncertainty.cpp
               src/pcl_backend.cpp)
 target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE ${CMAKE_DL_LIBS})
 # Where open_module looks when a module is not beside the library that loads it (a static

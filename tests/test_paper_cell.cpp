@@ -1,4 +1,4 @@
-// The paper's cell (conventions.md: t_B, r_B, t_C, r_C, 472 points): every method recovers T_C,
+// The paper's cell (docs/frames.md and the paper: t_B, r_B, t_C, r_C, 472 points): every method recovers T_C,
 // Eq. 6 makes the robots meet, and rejection finds the planted outliers.
 #include <algorithm>
 

@@ -70,6 +70,7 @@ void CloudSettings::validate() const {
                      " has no correspondence step PCL's rejectors can thin out; use icp, "
                      "icp-nl or point-to-plane");
   rejection.validate();
+  posedness.validate();
 }
 
 }  // namespace coreg

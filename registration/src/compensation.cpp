@@ -17,6 +17,11 @@ Frames resolve_frames(const BaseInputs& in, bool need_base_transform) {
   }
   if (in.B_T_T_B_W && in.S_T_B_W)
     throw InputError("give either --base B_T_T_B_W or --workpiece-base S_T_B_W (Eq. 7), not both");
+  // In B_T the tool robot's base is used only for Eq. 7; alone it would be ignored.
+  if (in.frame == MeasuredFrame::B_T && in.S_T_B_T && !in.S_T_B_W)
+    throw InputError(
+        "--tool-base: has no effect with --frame B_T (the positions are in the tool robot's base "
+        "already) unless --workpiece-base needs it for Eq. 7; leave it out");
   if (in.B_T_T_B_W) {
     f.B_T_T_B_W = *in.B_T_T_B_W;
   } else if (in.S_T_B_W) {

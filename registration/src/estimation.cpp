@@ -28,6 +28,25 @@ PairFit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
   return f;
 }
 
+// The fewest pairs a rejection may keep: the settings' share of them, and what the estimator
+// needs.
+std::size_t rejection_floor(std::size_t n, const EstimationSettings& es) {
+  const auto share =
+      static_cast<std::size_t>(std::ceil(es.rejection.min_kept_fraction * static_cast<double>(n)));
+  return std::max(share, min_pairs(es.method));
+}
+
+// "kept 3 of 511 pairs (0.6 %), fewer than the floor of 256 (50 % of the pairs, at least 3)".
+std::string below_floor(std::size_t kept, std::size_t n, const EstimationSettings& es) {
+  return "the rejection (" + rejection_name(es.rejection) + ") kept " + std::to_string(kept) +
+         " of " + std::to_string(n) + " pairs (" +
+         format_fixed(100.0 * static_cast<double>(kept) / static_cast<double>(n), 1) +
+         " %), fewer than its floor of " + std::to_string(rejection_floor(n, es)) + " (" +
+         format_number(100 * es.rejection.min_kept_fraction) + " % of the pairs, at least " +
+         std::to_string(min_pairs(es.method)) + " for " + method_name(es.method) +
+         "); a fit on so few pairs describes them, not the data";
+}
+
 }  // namespace
 
 std::size_t RegistrationResult::n_inliers() const {
@@ -71,6 +90,8 @@ std::string termination_name(Termination t) {
       return "too_few_correspondences";
     case Termination::Failed:
       return "failed";
+    case Termination::TooManyRejected:
+      return "too_many_rejected";
   }
   return "?";
 }
@@ -106,6 +127,12 @@ void RejectionSettings::validate() const {
   }
   if (ransac_iterations < 1) throw InputError("--ransac-iterations must be at least 1");
   if (max_rounds < 1) throw InputError("--max-rounds must be at least 1");
+  if (!(min_kept_fraction >= 0 && min_kept_fraction <= 1))
+    throw InputError("--min-kept must be a share of the pairs from 0 to 1");
+}
+
+std::size_t min_pairs(Method m) {
+  return m == Method::Lm ? 6 : 3;
 }
 
 RejectionSettings parse_rejection(const std::string& spec) {
@@ -157,6 +184,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
                                   const EstimationSettings& settings) {
   settings.icp.validate();
   settings.rejection.validate();
+  settings.posedness.validate();
   if (source.cols() != target.cols())
     throw std::invalid_argument("estimate_rigid: source and target differ in size");
   RegistrationResult res;
@@ -203,6 +231,13 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   };
 
   const RejectionSettings& rj = settings.rejection;
+  const auto too_many_rejected = [&](const std::vector<bool>& kept) {
+    const auto k = static_cast<std::size_t>(std::count(kept.begin(), kept.end(), true));
+    if (k >= rejection_floor(n, settings)) return false;
+    res.termination = Termination::TooManyRejected;
+    res.detail = below_floor(k, n, settings);
+    return true;
+  };
   PairFit fit;
   auto fit_inliers = [&]() -> bool {
     const std::size_t k =
@@ -239,6 +274,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
           "RANSAC found no model with 3 or more inliers within " + format_number(rj.value) + " mm";
       return res;
     }
+    if (too_many_rejected(res.inlier)) return res;
     ok = fit_inliers();
   } else {
     bool stable = false;
@@ -250,6 +286,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
         stable = true;
         break;
       }
+      if (too_many_rejected(next)) return res;
       res.inlier = std::move(next);
     }
     if (ok && !stable) {
@@ -281,6 +318,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
       ++k;
     }
   res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
+  res.posedness = assess_posedness(source, res.residual_mm, &res.inlier, settings.posedness);
   // Why each pair was left out, in the terms of its rejector.
   const double med =
       rj.kind == RejectKind::Median

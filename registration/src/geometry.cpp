@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <limits>
 #include <cmath>
 
 #include "coreg/io/text_table.hpp"
@@ -50,6 +52,27 @@ GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& 
   }
   g.nearly_collinear = g.ok() && g.spread_mm[1] < 1e-3 * g.spread_mm[0];
   return g;
+}
+
+double similarity_scale(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target) {
+  const Eigen::Index n = source.cols();
+  if (n == 0 || target.cols() != n) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d ms = source.rowwise().mean(), mt = target.rowwise().mean();
+  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero();
+  double var = 0;
+  constexpr Eigen::Index kBlock = 4096;
+  for (Eigen::Index b = 0; b < n; b += kBlock) {
+    const Eigen::Index m = std::min(kBlock, n - b);
+    const Eigen::Matrix3Xd ds = source.middleCols(b, m).colwise() - ms;
+    const Eigen::Matrix3Xd dt = target.middleCols(b, m).colwise() - mt;
+    cross.noalias() += dt * ds.transpose();
+    var += ds.squaredNorm();
+  }
+  if (!(var > 0)) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const double d = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  const Eigen::Vector3d sv = svd.singularValues();
+  return (sv[0] + sv[1] + d * sv[2]) / var;
 }
 
 }  // namespace coreg

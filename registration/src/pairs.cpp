@@ -48,6 +48,26 @@ void find_partners(const IdList& source, const IdList& target, Found&& found) {
   in_target.find_each(source, found);
 }
 
+// Pairing by order is for files without ids; where both have ids, row i must carry the same id
+// in both, or the rows do not belong together.
+void check_order_ids(const PointSet& source, const PointSet& target,
+                     const std::string& source_flag, const std::string& target_flag) {
+  if (!source.has_ids() || !target.has_ids()) return;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    if (source.ids[i] == target.ids[i]) continue;
+    auto line = [&](const PointSet& s) {
+      return i < s.lines.size() ? s.source + ":" + std::to_string(s.lines[i]) : s.source;
+    };
+    throw InputError(target_flag + " " + line(target), 0, "id",
+                     "pairing by order, point " + std::to_string(i + 1) + " has id '" +
+                         std::string(target.ids[i]).substr(0, 80) + "' here but '" +
+                         std::string(source.ids[i]).substr(0, 80) + "' in " + source_flag + " " +
+                         line(source) + ": the files list different points in row " +
+                         std::to_string(i + 1) +
+                         "; pair them by id (the default), or read no ids from one of them");
+  }
+}
+
 // `take_source`/`take_target`: the same sets, whose coordinates and ids may be moved into the
 // pairs (null: copied).
 Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& source,
@@ -55,14 +75,17 @@ Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& so
                 const std::string& source_flag, const std::string& target_flag,
                 PairingReport* report) {
   Pairs p;
-  // The sets' line numbers serve their readers' messages only.
-  if (take_source) take_source->lines = {};
-  if (take_target) take_target->lines = {};
   if (by == PairBy::Order) {
     if (source.size() != target.size())
       throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
                        " points, " + target_flag + " " + target.source + " has " +
                        std::to_string(target.size()) + "; pairing by order needs the same number");
+    check_order_ids(source, target, source_flag, target_flag);
+  }
+  // The sets' line numbers serve their readers' messages only.
+  if (take_source) take_source->lines = {};
+  if (take_target) take_target->lines = {};
+  if (by == PairBy::Order) {
     if (take_source && take_source->has_ids()) {
       p.ids = std::move(take_source->ids);
     } else {

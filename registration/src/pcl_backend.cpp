@@ -62,8 +62,17 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
                             const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
                             const Eigen::Isometry3d& initial, const CloudSettings& s) {
   s.validate();
-  return detail::pcl_backend().register_clouds(source, source_normals, target, target_normals,
-                                               initial, s);
+  CloudResult r = detail::pcl_backend().register_clouds(source, source_normals, target,
+                                                        target_normals, initial, s);
+  if (r.usable() && r.inliers > 0) {
+    // The final step's point-to-point correspondences: each source point within the distance
+    // and its nearest target point (the scatter of the source is that of the moved source).
+    std::vector<bool> inlier(static_cast<std::size_t>(r.distance_mm.size()));
+    for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
+      inlier[static_cast<std::size_t>(i)] = r.distance_mm[i] <= s.max_correspondence_distance_mm;
+    r.posedness = assess_posedness(source, r.distance_mm, &inlier, s.posedness);
+  }
+  return r;
 }
 
 }  // namespace coreg

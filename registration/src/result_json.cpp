@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {
@@ -23,8 +24,37 @@ nlohmann::json stats_to_json(const DeviationStats& s) {
           {"eps", component(s.eps)}};
 }
 
+nlohmann::json posedness_to_json(const Posedness& p) {
+  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
+  // An undetermined rotation's uncertainty is infinite: JSON has no infinity, so null.
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  nlohmann::json j = {
+      {"ill_conditioned", p.ill_conditioned},
+      {"what",
+       "1-sigma uncertainties from the fit's covariance sigma^2 (J^T J)^-1: the rotation about "
+       "its worst-determined axis, the translation at the points' centroid"},
+      {"pairs", p.n},
+      {"rotation_std_deg", num(p.rotation_deg)},
+      {"weak_axis", v3(p.weak_axis)},
+      {"translation_std", num(p.translation)},
+      {"sigma_fit", p.sigma_fit},
+      {"sigma_judged", p.sigma},
+      {"extent", p.extent},
+      {"spread", v3(p.spread)},
+      {"tolerance", {{"rotation_deg", p.max_rotation_deg}, {"translation", p.max_translation}}}};
+  if (!p.message.empty()) j["message"] = p.message;
+  return j;
+}
+
 nlohmann::json settings_to_json(const EstimationSettings& s) {
   nlohmann::json j = {{"method", method_name(s.method)}, {"reject", rejection_name(s.rejection)}};
+  if (s.rejection.kind != RejectKind::None) j["min_kept"] = s.rejection.min_kept_fraction;
+  j["posedness"] = {{"max_rotation_uncertainty_deg", s.posedness.max_rotation_deg},
+                    {"allow_ill_conditioned", s.posedness.allow_ill_conditioned}};
+  j["posedness"]["max_translation_uncertainty"] =
+      s.posedness.max_translation > 0 ? nlohmann::json(s.posedness.max_translation)
+                                      : nlohmann::json(format_number(100 * s.posedness.translation_share) +
+                                                     " % of the points' extent");
   if (s.rejection.kind == RejectKind::Ransac)
     j["ransac_iterations"] = s.rejection.ransac_iterations;
   if (s.rejection.kind == RejectKind::Distance || s.rejection.kind == RejectKind::Median ||
@@ -60,6 +90,10 @@ nlohmann::json registration_to_json(const RegistrationResult& r, const IdList& i
   }
   j["rejected"] = rej;
   j["rejected_detail"] = detail;
+  if (r.usable()) {
+    j["ill_conditioned"] = r.posedness.ill_conditioned;
+    j["posedness"] = posedness_to_json(r.posedness);
+  }
   if (r.geometry.nearly_collinear)
     j["warning"] =
         "the points are nearly collinear: the rotation about their line is poorly determined";

@@ -56,8 +56,13 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
       (fold[i] == f ? test : train).push_back(static_cast<Eigen::Index>(i));
     const RegistrationResult r =
         estimate_rigid(source(Eigen::all, train), target(Eigen::all, train), settings);
-    if (!r.usable()) {
-      if (cv.failed++ == 0) cv.detail = "fold " + std::to_string(f + 1) + ": " + r.detail;
+    // A fold's fit that its own data do not determine predicts nothing (unless the caller
+    // takes ill-conditioned fits).
+    const bool ill = r.usable() && r.posedness.ill_conditioned &&
+                     !settings.posedness.allow_ill_conditioned;
+    if (!r.usable() || ill) {
+      if (cv.failed++ == 0)
+        cv.detail = "fold " + std::to_string(f + 1) + ": " + (ill ? r.posedness.message : r.detail);
       continue;
     }
     const Eigen::Isometry3d inv = r.T_target_source.inverse();

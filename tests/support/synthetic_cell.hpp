@@ -1,6 +1,6 @@
 #pragma once
 // A synthetic paper-like cell without kinematics, for the tests of the analysis and the
-// compensation: its true T_C is exactly the paper's t_C, r_C (conventions.md), because every
+// compensation: its true T_C is exactly the paper's t_C, r_C (docs/frames.md), because every
 // robot error has its rigid part removed, so fitted transforms have an exact reference. (The
 // shipped datasets/paper-cell comes from coreg simulate, with kinematics.)
 //

@@ -58,6 +58,8 @@ struct CloudSettings {
   /// Threads for the nearest-neighbour queries and normal estimation; 0: all cores. The result
   /// does not depend on it.
   int threads = 0;
+  /// How well the final step's correspondences must determine the transform.
+  PosednessPolicy posedness;
   void validate() const;
 };
 
@@ -81,6 +83,9 @@ struct CloudResult {
   double inlier_rmse_mm = 0;   ///< sqrt(fitness): RMS distance of the inliers
   bool low_overlap = false;    ///< inlier_fraction < CloudSettings::min_inlier_fraction
   double seconds = 0;          ///< time in PCL's align (and normal estimation), wall clock
+  /// How well the final step's point-to-point correspondences (every source point within the
+  /// distance and its nearest target point) determine T; judged for usable results.
+  Posedness posedness;
   bool usable() const {
     return termination == Termination::Converged || termination == Termination::MaxIterations;
   }

@@ -1,6 +1,6 @@
 #pragma once
 // The cooperative analysis and compensation of the paper (Eq. 3 to 7) in the frames of
-// conventions.md.
+// docs/frames.md.
 #include <Eigen/Geometry>
 #include <optional>
 #include <string>
@@ -35,7 +35,7 @@ Frames resolve_frames(const BaseInputs& in, bool need_base_transform);
 /// Eq. 3: e_i = p_T,i - p_W,i (3xN, mm).
 Eigen::Matrix3Xd cooperative_errors(const Pairs& tool_workpiece);
 
-/// C, fitted in B_T with p_W = C * p_T, as a compensation in B_W (conventions.md):
+/// C, fitted in B_T with p_W = C * p_T, as a compensation in B_W (docs/frames.md):
 /// T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W.
 Eigen::Isometry3d compensation_from_c(const Eigen::Isometry3d& C,
                                       const Eigen::Isometry3d& B_T_T_B_W);

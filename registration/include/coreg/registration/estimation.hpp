@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "coreg/registration/geometry.hpp"
+#include "coreg/registration/posedness.hpp"
 
 namespace coreg {
 
@@ -44,6 +45,9 @@ struct RejectionSettings {
   double value = 0;
   int ransac_iterations = 5000;  ///< RANSAC samples (PCL's CorrespondenceRejectorSampleConsensus)
   int max_rounds = 20;           ///< fit-reject rounds for distance, median and trimmed
+  /// The floor under rejection: a rejector that keeps fewer than this share of the pairs (or
+  /// fewer than the estimator needs) gives no result (Termination::TooManyRejected).
+  double min_kept_fraction = 0.5;
   void validate() const;
 };
 
@@ -57,6 +61,7 @@ enum class Termination {
   Degenerate,             ///< the geometry cannot fix a rigid transform (see message)
   TooFewCorrespondences,  ///< fewer than 3 pairs (or ICP correspondences) left
   Failed,                 ///< the solver returned no usable transform (see message)
+  TooManyRejected,        ///< rejection kept fewer pairs than its floor (see message)
 };
 std::string termination_name(Termination t);
 
@@ -78,6 +83,8 @@ struct RegistrationResult {
   Eigen::VectorXd residual_mm;  ///< |T * source_i - target_i| for every pair, inlier or not
   double rms_inliers_mm = 0;
   GeometryCheck geometry;
+  /// How well the inliers determine T (from the fit's covariance); judged for usable results.
+  Posedness posedness;
   bool usable() const {
     return termination == Termination::Converged || termination == Termination::MaxIterations;
   }
@@ -88,7 +95,11 @@ struct EstimationSettings {
   Method method = Method::Svd;
   IcpSettings icp;
   RejectionSettings rejection;
+  PosednessPolicy posedness;
 };
+
+/// The fewest pairs the method can fit: 6 for lm (PCL's LM returns the identity below), else 3.
+std::size_t min_pairs(Method m);
 
 /// The least-squares rigid transform T (no scale, no reflection) with target_i ~ T * source_i:
 /// the pairs' moments summed in one pass in double precision about the first pair, then the SVD
@@ -101,8 +112,9 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
 
 /// Estimates T with target_i = T * source_i from paired points (3xN, mm). Rejection picks the
 /// pairs that take part; the method estimates T from them (ICP re-pairs them by nearest
-/// neighbour). Degenerate geometry and too few pairs are outcomes (termination), not exceptions;
-/// a usable result has a finite rotation with det +1.
+/// neighbour). Degenerate geometry, too few pairs and a rejection below its floor are outcomes
+/// (termination), not exceptions; a usable result has a finite rotation with det +1 and its
+/// posedness judged (result.posedness: the caller decides with require_well_posed).
 RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                   const EstimationSettings& settings);
 

@@ -25,4 +25,9 @@ struct GeometryCheck {
 /// about 1e-8). Coplanar points are fine for a rigid fit. `what` names the set.
 GeometryCheck check_geometry(const Eigen::Matrix3Xd& points, const std::string& what);
 
+/// The scale s of the least-squares similarity target_i ~ s R source_i + t (Umeyama 1991): about
+/// 1 for two measurements of the same points, 1000 for a target in mm paired with a source in
+/// metres read as mm. NaN when the source points coincide or the sizes differ.
+double similarity_scale(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target);
+
 }  // namespace coreg

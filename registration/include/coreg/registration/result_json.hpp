@@ -10,11 +10,17 @@ namespace coreg {
 /// standard deviation (null for N < 2).
 nlohmann::json stats_to_json(const DeviationStats& s);
 
+/// {"ill_conditioned", "rotation_std_deg", "weak_axis", "translation_std", "sigma_fit",
+/// "sigma_judged", "extent", "spread", "tolerance": {...}, "message"}: how well the data determine
+/// the fit (posedness.hpp); lengths in the data's unit.
+nlohmann::json posedness_to_json(const Posedness& p);
+
 /// Settings as written into results, so that a result says how it was made.
 nlohmann::json settings_to_json(const EstimationSettings& s);
 
 /// The fit part of a result: method, termination, detail, iterations, rounds, n_pairs,
-/// n_inliers, rms_inliers_mm, rejected (ids) and rejected_detail ({id, residual_mm, reason}).
+/// n_inliers, rms_inliers_mm, rejected (ids) and rejected_detail ({id, residual_mm, reason});
+/// for a usable fit "ill_conditioned" and "posedness".
 nlohmann::json registration_to_json(const RegistrationResult& r, const IdList& ids);
 
 /// Everything compensate writes (the keys of issue "paired analysis and compensation"):

@@ -29,7 +29,7 @@ struct CrossValidation {
   /// held-out e'_i of Table 2; NaN where the fold's fit failed.
   Eigen::Matrix3Xd source_residual;
   int folds = 0;
-  int failed = 0;      ///< folds whose fit gave no usable transform
+  int failed = 0;      ///< folds whose fit gave no usable (or an ill-conditioned) transform
   std::string detail;  ///< why the first failed fold failed
 };
 
