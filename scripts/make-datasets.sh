@@ -14,4 +14,4 @@ cd "$out"  # relative paths, so that the files name only plan.csv
 "$coreg" grid --cell paper -o plan.csv
 "$coreg" program --plan plan.csv --robot tool --format krl -o programs
 "$coreg" program --plan plan.csv --robot workpiece --format krl -o programs
-"$coreg" simulate --cell paper --plan plan.csv --seed 472 --sweeps -o .
+"$coreg" simulate --cell paper --plan plan.csv --seed 472 --sweeps --overwrite -o .

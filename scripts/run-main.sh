@@ -23,7 +23,7 @@ set -x
   --method icp --reject median:3 --json "$out/compensation.json" --per-point "$out/compensation_per_point.csv"
 "$coreg" apply --compensation "$out/compensation.json" --poses "$data/targets.csv" \
   -o "$out/workpiece_targets.csv"
-"$coreg" simulate --cell paper --plan "$data/plan.csv" --seed 472 \
+"$coreg" simulate --overwrite --cell paper --plan "$data/plan.csv" --seed 472 \
   --compensation "$out/compensation.json" -o "$out/closed-loop"
 "$coreg" report --compensation "$out/compensation.json" --plan "$data/plan.csv" -o "$out/report"
 # Which estimator to trust: every method side by side on the same pairs with 5 % gross outliers
@@ -47,7 +47,7 @@ done
   --workpiece-base "$cal/workpiece_base.json" --tool-reflector "$cal/tool_reflector.json" \
   --workpiece-reflector "$cal/workpiece_reflector.json" -o "$cal/cell.json"
 "$coreg" grid --cell "$cal/cell.json" -o "$cal/plan.csv"
-"$coreg" simulate --cell paper --plan-cell "$cal/cell.json" --plan "$cal/plan.csv" --seed 472 \
+"$coreg" simulate --overwrite --cell paper --plan-cell "$cal/cell.json" --plan "$cal/plan.csv" --seed 472 \
   -o "$cal/measured"
 "$coreg" compensate --tool "$cal/measured/tool.csv" --workpiece "$cal/measured/workpiece.csv" \
   --tool-base "$cal/tool_base.json" --workpiece-base "$cal/workpiece_base.json" \
@@ -61,5 +61,5 @@ mkdir -p "$kin"
 "$coreg" calibrate cooperative --cell paper --plan "$data/plan.csv" --tool "$data/tool.csv" \
   --workpiece "$data/workpiece.csv" --json "$kin/cooperative.json" \
   --corrected-plan "$kin/plan.csv" -o "$kin/cell.json"
-"$coreg" simulate --cell paper --plan-cell "$kin/cell.json" --plan "$kin/plan.csv" --seed 472 \
+"$coreg" simulate --overwrite --cell paper --plan-cell "$kin/cell.json" --plan "$kin/plan.csv" --seed 472 \
   -o "$kin/closed-loop"

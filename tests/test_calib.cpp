@@ -89,7 +89,7 @@ TEST(Circle, DegenerateInputIsAnError) {
   auto message = [](const Eigen::Matrix3Xd& p) {
     try {
       fit_circle(p, "a1.csv");
-    } catch (const InputError& e) {
+    } catch (const NoResultError& e) {  // the data give no circle: exit 3
       return std::string(e.what());
     }
     return std::string("no error");

@@ -239,11 +239,11 @@ TEST_F(CellCli, TheWholePaperFromTheSweeps) {
 TEST_F(CellCli, BadSweepsAreNamed) {
   write("two.csv", "id,x,y,z,angle_deg\na,1,2,3,0\nb,2,3,4,5\n");
   auto r = coreg("calibrate reflector --sweep two.csv -o out.json");
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 3);  // read, but no circle: no trustworthy result
   EXPECT_NE(r.err.find("two.csv: 2 points: a circle needs at least 3"), std::string::npos) << r.err;
   write("line.csv", "id,x,y,z,angle_deg\na,0,0,0,0\nb,1,1,1,5\nc,2,2,2,10\nd,3,3,3,15\n");
   r = coreg("calibrate base --a1 line.csv --a2 line.csv -o out.json");
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 3);
   EXPECT_NE(r.err.find("A1 sweep: the points lie on a line: no circle"), std::string::npos)
       << r.err;
   write("noangle.csv", "id,x,y,z\na,100,0,0\nb,0,100,0\nc,-100,0,0\n");

@@ -301,7 +301,7 @@ TEST_F(Cli, DegenerateGeometryEndsWithoutATransform) {
       "compensate --tool t.csv --workpiece w.csv --frame B_T --base B_T_T_B_W.json --json c.json");
   EXPECT_EQ(r.code, 3);
   const std::string head =
-      "coreg: compensate: no compensation: degenerate: source: the 4 points lie on one line (RMS "
+      "coreg: error: no compensation: degenerate: source: the 4 points lie on one line (RMS "
       "spread across it ";
   EXPECT_EQ(r.err.substr(0, head.size()), head);
   EXPECT_NE(r.err.find(" mm, along it 19.36491673103708"), std::string::npos)
@@ -316,7 +316,7 @@ TEST_F(Cli, DegenerateGeometryEndsWithoutATransform) {
   EXPECT_EQ(r2.code, 3);
   EXPECT_EQ(
       r2.err,
-      "coreg: compensate: no compensation: degenerate: source: the 2 points lie on one line (RMS "
+      "coreg: error: no compensation: degenerate: source: the 2 points lie on one line (RMS "
       "spread across it 0 mm, along it 5 mm); the rotation about that line is undetermined\n");
 }
 

@@ -218,7 +218,7 @@ TEST(Simulator, ASeedGivesTheSameNumbers) {
   EXPECT_EQ(a.tool_true, c.tool_true);
 }
 
-// The paper's Table 1 and Table 2 (conventions.md).
+// The paper's Table 1 and Table 2 (docs/frames.md).
 struct Row {
   double mean, min, max, sd;
 };
@@ -266,9 +266,18 @@ TEST(Simulator, BadSimulationSectionsNameTheKey) {
             "cell.json: simulation: unknown key 'tracker_noise' (expected T_C, tracker_noise_mm, "
             "outlier_fraction, outlier_min_mm, outlier_max_mm, decimals, robots)");
   EXPECT_EQ(message({{"robots", {{"tool", {{"repeatability_mm", -1}}}}}}),
-            "cell.json: simulation: robots.tool: repeatability_mm: expected a finite number >= 0");
+            "cell.json: simulation: robots.tool: repeatability_mm: -1 is not plausible: expected "
+            "0 .. 100 mm");
   EXPECT_EQ(message({{"outlier_fraction", 0.7}}),
-            "cell.json: simulation: outlier_fraction: at most 0.5");
+            "cell.json: simulation: outlier_fraction: 0.7 is not plausible: expected 0 .. 0.5 (a "
+            "share)");
+  // A finite number that no tracker has would overflow the simulated coordinates.
+  EXPECT_EQ(message({{"tracker_noise_mm", 1e308}}),
+            "cell.json: simulation: tracker_noise_mm: 1e+308 is not plausible: expected 0 .. 100 "
+            "mm");
+  EXPECT_EQ(message({{"robots", {{"tool", {{"compliance_deg_per_Nm", {0, 1e300, 0, 0, 0, 0}}}}}}}),
+            "cell.json: simulation: robots.tool: compliance_deg_per_Nm[1]: 1e+300 is not "
+            "plausible (at most 1 deg/(N m))");
   EXPECT_NE(message({{"robots", {{"tool", {{"dh_deltas", {1, 2}}}}}}}).find("dh_deltas"),
             std::string::npos);
 }

@@ -18,12 +18,14 @@ namespace {
 struct ApplyOptions {
   std::string compensation, poses, output;
   FormatFlags format;
+  bool allow_ill_conditioned = false;
 };
 
 int run(const ApplyOptions& o) {
-  check_output(o.output, {o.compensation, o.poses}, "-o");
+  check_outputs({{o.output, "-o"}}, {o.compensation, o.poses});
   // Eq. 6: B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P.
-  const Eigen::Isometry3d B_corr = read_compensation(o.compensation).B_T_T_B_W_corrected;
+  const Eigen::Isometry3d B_corr =
+      read_compensation(o.compensation, o.allow_ill_conditioned).B_T_T_B_W_corrected;
   const PoseList poses = read_poses(o.poses, text_format(o.format), o.format.id_column);
   const Eigen::Isometry3d B_inv = B_corr.inverse();
   std::ostringstream csv;
@@ -64,6 +66,9 @@ Runner add_apply(CLI::App& app) {
       ->check(CLI::ExistingFile)
       ->required();
   cmd->add_option("-o,--output", o->output, "write the CSV to this file (default: stdout)");
+  cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,
+                "use a compensation that compensate marked ill-conditioned (its data did not "
+                "determine T_C)");
   cmd->add_option("--id-column", o->format.id_column,
                   "the id column of --poses: header name or 1-based index (default: id)");
   cmd->add_option("--delimiter", o->format.delimiter,

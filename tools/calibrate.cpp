@@ -78,6 +78,7 @@ struct Options {
   double a1_during_a2 = 0;
   int joint = 5;
   std::vector<double> at = {0, -90, 90, 0, 0, 0};
+  PosednessOptions posedness;
 };
 
 int run_base(const Options& o) {
@@ -86,6 +87,8 @@ int run_base(const Options& o) {
   const Sweep s1 = read_sweep(o.a1, true), s2 = read_sweep(o.a2, true);
   const BaseCalibration b =
       calibrate_base(m, s1.p, s1.angle, s2.p, s2.angle, o.a1_during_a2, o.a1 + ", " + o.a2);
+  const Posedness pose_u = base_posedness(b, o.posedness.policy);
+  judge(pose_u, o.posedness.policy, "calibrate base");
   report_circle("A1 circle", b.a1);
   report_circle("A2 circle", b.a2);
   std::cerr << std::fixed << std::setprecision(4) << "A1-A2 common perpendicular "
@@ -102,6 +105,7 @@ int run_base(const Options& o) {
               {"perpendicular_nominal_mm", b.perpendicular_nominal_mm},
               {"axis_angle_deg", b.axis_angle_deg},
               {"axis_angle_nominal_deg", b.axis_angle_nominal_deg}};
+  j["ill_conditioned"] = pose_u.ill_conditioned;
   write_json(o.output, j);
   return kOk;
 }
@@ -190,6 +194,7 @@ Runner add_calibrate(CLI::App& app) {
       ->capture_default_str();
   base->add_option("-o,--output", o->output, "S_T_B JSON (coreg transform form with the fit)")
       ->required();
+  o->posedness.add_to(*base);
   CLI::App* refl = cmd->add_subcommand(
       "reflector",
       "the flange -> reflector z offset from a wrist pitch sweep: radius minus the "

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/calib/kinematic.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
@@ -121,7 +122,8 @@ Samples read_samples(const KinOptions& o) {
       const std::size_t c = col[static_cast<std::size_t>(k)];
       const std::string& name = jc[static_cast<std::size_t>(k)];
       if (c >= r.fields.size()) throw InputError(o.joints, r.line, name, "missing");
-      q[k] = parse_number(r.fields[c], fmt, o.joints, r.line, name) * to_deg;
+      q[k] = within(parse_number(r.fields[c], fmt, o.joints, r.line, name) * to_deg, kMaxJointDeg,
+                    "deg", "joint value", o.joints, r.line, name);
     }
     s.q.push_back(q);
     if (!o.temperature_column.empty()) {

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
@@ -10,9 +11,12 @@
 #include <sstream>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/pose.hpp"
+#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/registration/geometry.hpp"
 
 #ifndef COREG_VERSION
 #define COREG_VERSION "unknown"
@@ -123,10 +127,37 @@ void PairOptions::add_to(CLI::App& cmd) {
                "skip ids that are in one file only (they are listed in the result) instead of "
                "stopping with an error")
       ->group("Pairing");
+  cmd.add_option("--max-scale-difference", max_scale_difference,
+                 "the paired sets must have one scale: a similarity fit's scale beyond 1 +- this "
+                 "share stops with exit 2 (the files' units differ, or the points are paired "
+                 "wrongly)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str()
+      ->group("Pairing");
 }
 
 PairBy PairOptions::by() const {
   return pair_by == "order" ? PairBy::Order : PairBy::Id;
+}
+
+void PairOptions::check_scale(const Pairs& p, const std::string& source,
+                              const std::string& target) const {
+  const double s = similarity_scale(p.source, p.target);
+  if (!std::isfinite(s) || std::fabs(s - 1) <= max_scale_difference) return;
+  // Which file looks too small: read it in metres.
+  const bool target_larger = s > 1;
+  const double ratio = target_larger ? s : 1 / s;
+  const std::string small = target_larger ? source : target, large = target_larger ? target : source;
+  std::string why = "a unit mismatch or points paired wrongly";
+  if (std::fabs(ratio / 1000 - 1) < 0.05)
+    why = "is --" + small + " in metres? Read it so with --" + small + "-unit m";
+  else if (std::fabs(ratio / 25.4 - 1) < 0.05)
+    why = "is --" + small + " in inches? Convert it to mm";
+  throw InputError("--" + large + " is " + format_fixed(ratio, ratio < 10 ? 4 : 1) +
+                   " times the scale of --" + small + " (a similarity fit of the " +
+                   std::to_string(p.size()) + " pairs gives scale " + format_number(s) +
+                   ", beyond 1 +- " + format_number(max_scale_difference) +
+                   ", --max-scale-difference): " + why);
 }
 
 void BaseOptions::add_to(CLI::App& cmd) {
@@ -208,6 +239,78 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
                  "distance, median, trimmed: cap on fit-reject rounds")
       ->capture_default_str()
       ->group(g);
+  add_min_kept(cmd, settings.rejection, g);
+}
+
+void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group) {
+  cmd.add_option("--min-kept", r.min_kept_fraction,
+                 "the floor under rejection: a rejector that keeps fewer than this share of the "
+                 "pairs (or fewer than the estimator needs: 3, lm 6) gives no result (exit 3)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str()
+      ->group(group);
+}
+
+void PosednessOptions::add_to(CLI::App& cmd) {
+  const std::string g = "Posedness (when the data determine the fit; docs/cli.md)";
+  cmd.add_option("--max-rotation-uncertainty", policy.max_rotation_deg,
+                 "the largest standard uncertainty (1 sigma, deg) of the fitted rotation about "
+                 "its worst-determined axis, from the fit's covariance; beyond it the fit is "
+                 "ill-conditioned: no result (exit 3)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str()
+      ->group(g);
+  cmd.add_option("--max-translation-uncertainty", policy.max_translation,
+                 "the largest standard uncertainty (1 sigma, mm) of the fitted translation at the "
+                 "points' centroid (default: 1 % of the points' RMS extent along their principal "
+                 "axis)")
+      ->check(CLI::PositiveNumber)
+      ->group(g);
+  cmd.add_flag("--allow-ill-conditioned", policy.allow_ill_conditioned,
+               "give an ill-conditioned fit anyway: a warning on stderr and \"ill_conditioned\": "
+               "true in the JSON; apply and simulate refuse such a compensation unless given "
+               "this flag too")
+      ->group(g);
+}
+
+void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
+                   const std::string& why) {
+  for (const auto& f : flags) {
+    const CLI::Option* opt = cmd.get_option_no_throw(f);
+    if (!opt) throw std::logic_error("refuse_unused: " + cmd.get_name() + " has no flag " + f);
+    if (opt->count() > 0) throw InputError(f + ": has no effect " + why);
+  }
+}
+
+void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es) {
+  if (es.method != Method::Icp)
+    refuse_unused(cmd,
+                  {"--max-iterations", "--max-correspondence-distance", "--translation-epsilon",
+                   "--rotation-epsilon"},
+                  "with --method " + method_name(es.method) + ": it sets --method icp");
+  const RejectKind k = es.rejection.kind;
+  if (k != RejectKind::Ransac)
+    refuse_unused(cmd, {"--ransac-iterations"}, "without --reject ransac:<mm>");
+  if (k == RejectKind::None || k == RejectKind::Ransac)
+    refuse_unused(cmd, {"--max-rounds"},
+                  "without --reject distance, median or trimmed (the fit-reject rounds)");
+  if (k == RejectKind::None) refuse_unused(cmd, {"--min-kept"}, "without --reject");
+}
+
+void require_usable(const RegistrationResult& r, const std::string& what) {
+  if (r.usable()) return;
+  const std::string hint =
+      r.termination == Termination::TooManyRejected ? "; --min-kept lowers the floor" : "";
+  throw NoResultError(what + ": " + termination_name(r.termination) + ": " + r.detail + hint);
+}
+
+void judge(const Posedness& p, const PosednessPolicy& policy, const std::string& what) {
+  if (!p.ill_conditioned) return;
+  if (!policy.allow_ill_conditioned)
+    throw IllConditionedError(what + ": " + p.message +
+                              "; --allow-ill-conditioned gives the result anyway");
+  std::cerr << "warning: " << what << ": " << p.message
+            << " (given anyway: --allow-ill-conditioned)\n";
 }
 
 EstimationSettings MethodOptions::read() const {
@@ -235,24 +338,38 @@ void check_output(const std::string& path, const std::vector<std::string>& input
 void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                    const std::vector<std::string>& inputs) {
   namespace fs = std::filesystem;
-  for (std::size_t i = 0; i < outputs.size(); ++i) {
-    const auto& [path, flag] = outputs[i];
+  std::vector<std::pair<fs::path, std::string>> seen;  // resolved path, flag
+  for (const auto& [path, flag] : outputs) {
     if (path.empty() || path == "-") continue;
     check_output(path, inputs, flag);
+    std::error_code ec;
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     if (!fs::is_directory(dir))
       throw InputError(flag + " " + path + ": the folder " + dir.string() + " does not exist");
-    for (std::size_t k = 0; k < i; ++k)
-      if (outputs[k].first == path)
-        throw InputError(flag + " " + path + ": " + outputs[k].second +
+    if (::access(dir.c_str(), W_OK | X_OK) != 0)
+      throw InputError(flag + " " + path + ": the folder " + dir.string() + " is not writable");
+    if (fs::is_directory(p, ec)) throw InputError(flag + " " + path + ": is a folder, not a file");
+    // Two names for one file (a/../b, a symbolic link) are one output.
+    const fs::path resolved = fs::weakly_canonical(fs::absolute(p, ec), ec);
+    for (const auto& [other, other_flag] : seen)
+      if (other == resolved)
+        throw InputError(flag + " " + path + ": " + other_flag +
                          " writes the same file; give each output its own name");
+    seen.emplace_back(resolved, flag);
   }
+}
+
+void check_folder_outputs(const std::string& dir, const std::vector<std::string>& names,
+                          const std::vector<std::string>& inputs, const std::string& flag) {
+  namespace fs = std::filesystem;
+  for (const auto& name : names) check_output((fs::path(dir) / name).string(), inputs, flag);
 }
 
 void write_json(const std::string& path, nlohmann::json j) {
   j["coreg_version"] = COREG_VERSION;
   j["command"] = command_line();
+  require_finite(j, path == "-" ? "the JSON result" : path);
   if (path == "-") {
     std::cout << j.dump(2) << '\n';
     return;
@@ -298,7 +415,7 @@ namespace coreg::cli {
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
 
-CompensationFile read_compensation(const std::string& path) {
+CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned) {
   CompensationFile c;
   c.json = read_json_file(path);
   for (const char* key : {"B_T_T_B_W_corrected", "B_T_T_B_W"})
@@ -309,6 +426,17 @@ CompensationFile read_compensation(const std::string& path) {
   const std::string term = t.is_string() ? t.get<std::string>() : t.dump();
   if (term != "converged" && term != "max_iterations")
     throw InputError(path, 0, "termination", "'" + term + "': this compensation is not usable");
+  // A T_C its own fit did not determine must not reach a robot controller unasked.
+  const nlohmann::json ill = c.json.value("ill_conditioned", nlohmann::json(false));
+  if (!ill.is_boolean())
+    throw InputError(path, 0, "ill_conditioned", "expected true or false");
+  if (ill.get<bool>() && !allow_ill_conditioned)
+    throw IllConditionedError(
+        path + ": this compensation is marked ill-conditioned (its data do not determine T_C: " +
+        c.json.value("posedness", nlohmann::json::object())
+            .value("message", std::string("see its posedness"))
+            .substr(0, 300) +
+        "); --allow-ill-conditioned uses it anyway");
   c.B_T_T_B_W = transform_from_json(c.json["B_T_T_B_W"], path + ": B_T_T_B_W");
   c.B_T_T_B_W_corrected =
       transform_from_json(c.json["B_T_T_B_W_corrected"], path + ": B_T_T_B_W_corrected");

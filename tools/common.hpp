@@ -10,6 +10,7 @@
 #include "coreg/io/point_file.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/estimation.hpp"
+#include "coreg/registration/posedness.hpp"
 
 namespace coreg::cli {
 
@@ -37,8 +38,13 @@ struct FormatOptions {
 struct PairOptions {
   std::string pair_by = "id";
   bool allow_unpaired = false;
+  double max_scale_difference = 0.02;
   void add_to(CLI::App& cmd);
   PairBy by() const;
+  /// InputError (exit 2) when the paired sets' similarity scale departs from 1 by more than
+  /// --max-scale-difference, naming the likely unit mismatch. `source`, `target`: the files'
+  /// flag stems ("tool", "workpiece"), for the hint.
+  void check_scale(const Pairs& p, const std::string& source, const std::string& target) const;
 };
 
 /// --frame, --tool-base, --workpiece-base, --base.
@@ -60,6 +66,31 @@ struct MethodOptions {
   EstimationSettings read() const;
 };
 
+/// --min-kept: the floor under rejection (RejectionSettings::min_kept_fraction).
+void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group);
+
+/// --max-rotation-uncertainty, --max-translation-uncertainty, --allow-ill-conditioned: when a
+/// fit counts as determined by its data (posedness.hpp).
+struct PosednessOptions {
+  PosednessPolicy policy;
+  void add_to(CLI::App& cmd);
+};
+
+/// A fit's posedness, judged: IllConditionedError (exit 3) unless determined or allowed; a
+/// warning on stderr when allowed.
+void judge(const Posedness& p, const PosednessPolicy& policy, const std::string& what);
+
+/// InputError "FLAG: has no effect WHY" for the first of `flags` given on `cmd`'s command line:
+/// a flag that would silently change nothing is a mistake the user should hear of.
+void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
+                   const std::string& why);
+
+/// refuse_unused for the estimation flags the chosen method and rejection do not use.
+void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es);
+
+/// NoResultError (exit 3) "WHAT: TERMINATION: DETAIL" unless the fit gave a usable transform.
+void require_usable(const RegistrationResult& r, const std::string& what);
+
 /// A JSON result with the version and command that made it, to a file or "-" for stdout.
 /// The commands check the path against their inputs (check_output) before they start work.
 void write_json(const std::string& path, nlohmann::json j);
@@ -73,9 +104,14 @@ std::string stats_table(const std::string& title, const DeviationStats& s, bool 
 /// "t = (x, y, z) mm, r = (alpha, beta, gamma) deg".
 std::string pose_line(const Eigen::Isometry3d& T);
 
-/// Checks every (path, flag) before any work: not an input, its folder exists, no two the same.
+/// Checks every (path, flag) before any work: not an input, its folder exists and is writable,
+/// not a folder, no two the same file (after resolving links and "..").
 void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                    const std::vector<std::string>& inputs);
+
+/// Checks the files a command writes into folder `dir` (by their names) against the inputs.
+void check_folder_outputs(const std::string& dir, const std::vector<std::string>& names,
+                          const std::vector<std::string>& inputs, const std::string& flag);
 
 /// Checks an output path against the inputs; "" and "-" are not files.
 void check_output(const std::string& path, const std::vector<std::string>& inputs,
@@ -100,13 +136,14 @@ class Progress {
 
 /// A usable compensation (the JSON of coreg compensate --json): the base transform it was made
 /// with and the corrected one (Eq. 5). Throws InputError naming the file and key when one is
-/// missing or the fit ended without a usable transform.
+/// missing or the fit ended without a usable transform; IllConditionedError (exit 3) when it is
+/// marked ill-conditioned, unless allowed.
 struct CompensationFile {
   nlohmann::json json;
   Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();
 };
-CompensationFile read_compensation(const std::string& path);
+CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned);
 
 /// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
 std::vector<std::string> split_list(const std::string& s);

@@ -36,6 +36,7 @@ struct CompareOptions {
   FormatOptions format;
   PairOptions pairing;
   CloudOptions cloud;
+  PosednessOptions posedness;
   double noise_mm = 0, outliers = 0;
   std::string outlier_distance, initial_error;
   int seeds = 1, folds = 5;
@@ -60,6 +61,8 @@ struct Row {
   int held_failed = 0;
   std::size_t inliers = 0, n = 0;
   bool low_overlap = false;
+  bool ill_conditioned = false;  // usable, but not determined by its data (posedness.hpp)
+  std::string posedness;         // the message when ill-conditioned
   double seconds = 0;
   std::vector<double> residuals;  // held-out (pairs) or distances of inliers (clouds)
 };
@@ -136,7 +139,9 @@ std::pair<double, double> initial_error(const std::string& spec) {
   const TextFormat f;
   const double d = parse_number(spec.substr(0, comma), f, "--initial-error", 0, "DEG");
   const double m = parse_number(spec.substr(comma + 1), f, "--initial-error", 0, "MM");
-  if (d < 0 || m < 0) throw InputError("--initial-error: DEG and MM must not be negative");
+  if (!(d >= 0 && d <= 180))
+    throw InputError("--initial-error: DEG must lie in 0 .. 180 (a turn by more is one by less)");
+  if (!(m >= 0 && m <= 1e9)) throw InputError("--initial-error: MM must lie in 0 .. 1e9");
   return {d, m};
 }
 
@@ -255,6 +260,8 @@ int run(const CompareOptions& o) {
         es.rejection.kind = sp.rejection.kind;
         es.rejection.value = sp.rejection.value;
         es.rejection.ransac_iterations = o.cloud.settings.rejection.ransac_iterations;
+        es.rejection.min_kept_fraction = o.cloud.settings.rejection.min_kept_fraction;
+        es.posedness = o.posedness.policy;
         const RegistrationResult r = estimate_rigid(pairs.source, target, es);
         row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         row.termination = termination_name(r.termination);
@@ -264,6 +271,8 @@ int run(const CompareOptions& o) {
         usable = r.usable();
         if (usable) {
           T = r.T_target_source;
+          row.ill_conditioned = r.posedness.ill_conditioned;
+          row.posedness = r.posedness.message;
           const Stats all = stats_of(as_vector(r.residual_mm));
           row.res_mean = all.mean, row.res_rms = all.rms, row.res_max = all.max;
           row.inlier_rms = r.rms_inliers_mm;
@@ -281,6 +290,7 @@ int run(const CompareOptions& o) {
           CloudSettings s = o.cloud.read(parse_cloud_method(sp.name));
           s.rejection.kind = sp.rejection.kind;
           s.rejection.value = sp.rejection.value;
+          s.posedness = o.posedness.policy;
           return s;
         }();
         const CloudResult r = register_clouds(src.xyz, src.normals, target, tgt.normals, guess, cs);
@@ -292,6 +302,8 @@ int run(const CompareOptions& o) {
         usable = r.usable();
         if (usable) {
           T = r.T_target_source;
+          row.ill_conditioned = r.posedness.ill_conditioned;
+          row.posedness = r.posedness.message;
           const Stats all = stats_of(as_vector(r.distance_mm));
           row.res_mean = all.mean, row.res_rms = all.rms, row.res_max = all.max;
           row.inlier_rms = r.inlier_rmse_mm;
@@ -337,7 +349,8 @@ int run(const CompareOptions& o) {
     int ok = 0;
     for (const Row& r : rows) {
       if (r.method != sp.label) continue;
-      const bool good = r.termination == "converged" || r.termination == "max_iterations";
+      const bool good = (r.termination == "converged" || r.termination == "max_iterations") &&
+                        (!r.ill_conditioned || o.posedness.policy.allow_ill_conditioned);
       ok += good;
       rot.push_back(r.rot_err), tr.push_back(r.trans_err), rms.push_back(r.res_rms);
       irms.push_back(r.inlier_rms), hrms.push_back(r.held_rms), hmed.push_back(r.held_median);
@@ -365,6 +378,8 @@ int run(const CompareOptions& o) {
     if (r.termination != "converged")
       t << "  " << r.method << ", seed " << r.seed << ": " << r.termination << ": " << r.detail
         << '\n';
+    if (r.ill_conditioned)
+      t << "  " << r.method << ", seed " << r.seed << ": " << r.posedness << '\n';
     if (r.low_overlap)
       t << "  " << r.method << ", seed " << r.seed << ": low overlap: " << r.inliers << " of "
         << r.n << " source points within the maximum correspondence distance\n";
@@ -376,14 +391,15 @@ int run(const CompareOptions& o) {
       f << "method,seed,termination,iterations,rotation_error_deg,translation_error_mm,"
            "residual_mean_mm,residual_rms_mm,residual_max_mm,inlier_rms_mm,heldout_mean_mm,"
            "heldout_rms_mm,heldout_max_mm,heldout_median_mm,heldout_failed_folds,inliers,n,"
-           "low_overlap,seconds\n";
+           "low_overlap,ill_conditioned,seconds\n";
       for (const Row& r : rows)
         f << r.method << ',' << r.seed << ',' << r.termination << ',' << r.iterations << ','
           << num(r.rot_err) << ',' << num(r.trans_err) << ',' << num(r.res_mean) << ','
           << num(r.res_rms) << ',' << num(r.res_max) << ',' << num(r.inlier_rms) << ','
           << num(r.held_mean) << ',' << num(r.held_rms) << ',' << num(r.held_max) << ','
           << num(r.held_median) << ',' << r.held_failed << ',' << r.inliers << ',' << r.n << ','
-          << (r.low_overlap ? 1 : 0) << ',' << format_number(r.seconds) << '\n';
+          << (r.low_overlap ? 1 : 0) << ',' << (r.ill_conditioned ? 1 : 0) << ','
+          << format_number(r.seconds) << '\n';
     });
   if (!o.json.empty()) {
     nlohmann::json j;
@@ -419,6 +435,7 @@ int run(const CompareOptions& o) {
              {"failed_folds", r.held_failed}}},
            {"inliers", r.inliers},
            {"n", r.n},
+           {"ill_conditioned", r.ill_conditioned},
            {"seconds", r.seconds}});
     write_json(o.json, j);
   }
@@ -453,10 +470,7 @@ int run(const CompareOptions& o) {
   const bool any = std::any_of(rows.begin(), rows.end(), [](const Row& r) {
     return r.termination == "converged" || r.termination == "max_iterations";
   });
-  if (!any) {
-    std::cerr << "coreg: compare: no method gave a transform\n";
-    return kNoResult;
-  }
+  if (!any) throw NoResultError("compare: no method gave a transform");
   return kOk;
 }
 
@@ -533,10 +547,15 @@ Runner add_compare(CLI::App& app) {
                   "axis through the moved source's centroid and shifted by MM in a random "
                   "direction")
       ->group("Perturbation");
-  cmd->add_option("--seeds", o->seeds, "run seeds 1..N of the perturbation")
+  cmd->add_option("--seeds", o->seeds,
+                  "run seeds 1..N of the perturbation (at most 1000: every row is kept for the "
+                  "table and the chart)")
+      ->check(CLI::Range(1, 1000))
       ->capture_default_str()
       ->group("Perturbation");
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
+  add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");
+  o->posedness.add_to(*cmd);
   cmd->add_option("--csv", o->csv, "write one row per method x seed as CSV")->group("Outputs");
   cmd->add_option("--json", o->json, "write the rows and the perturbation as JSON ('-': stdout)")
       ->group("Outputs");
@@ -546,7 +565,12 @@ Runner add_compare(CLI::App& app) {
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Size);
   o->format.add_to(*cmd, {"source", "target"}, true);
-  return [o]() { return run(*o); };
+  return [o, cmd]() {
+    if (o->outliers == 0) refuse_unused(*cmd, {"--outlier-distance"}, "without --outliers");
+    if (o->chart.empty())
+      refuse_unused(*cmd, {"--size", "--dpi"}, "without --chart");
+    return run(*o);
+  };
 }
 
 }  // namespace coreg::cli

@@ -1,9 +1,11 @@
 #include "figures.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 
 #include "common.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -36,6 +38,11 @@ PointResults read_point_results(const std::string& path) {
     r.e.col(i) = json_vec3(q["e_mm"], where + ".e_mm");
     if (r.has_after)
       r.e_after.col(i) = json_vec3(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
+    const double largest = std::max(r.p.col(i).cwiseAbs().maxCoeff(),
+                                    r.e.col(i).cwiseAbs().maxCoeff());
+    if (!(largest <= kMaxCoordinateMm) ||
+        (r.has_after && !(r.e_after.col(i).cwiseAbs().maxCoeff() <= kMaxCoordinateMm)))
+      throw InputError(where + ": a position or deviation beyond 1e10 mm: not a measurement");
     if (q.contains("inlier") && !q["inlier"].is_boolean())
       throw InputError(where + ".inlier: expected true or false");
     r.inlier.push_back(q.value("inlier", true));

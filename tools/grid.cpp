@@ -21,7 +21,10 @@ struct GridOptions {
 
 int run(const GridOptions& o) {
   Cell cell = load_cell(o.cell);
-  if (o.step_mm > 0) cell.box.step_mm = o.step_mm;
+  if (o.step_mm > 0) {
+    cell.box.step_mm = o.step_mm;
+    check_box(cell.box, "--step");
+  }
   if (o.print_cell) {
     std::cout << cell_to_json(cell).dump(2) << '\n';
     return kOk;

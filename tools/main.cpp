@@ -6,9 +6,11 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;
+  coreg::remove_temporary_files_on_signals();
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];
     if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";
@@ -17,10 +19,14 @@ int main(int argc, char** argv) {
   CLI::App app{
       "coreg " COREG_VERSION
       ": accuracy analysis and compensation for cooperating industrial robots.\n"
-      "Lengths in mm, angles in deg at every interface; frames as in docs/conventions.md.\n"
+      "Lengths in mm, angles in deg at every interface; frames as in docs/frames.md.\n"
       "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
       "(degenerate geometry, too few pairs, solver failure)."};
   app.set_version_flag("--version", COREG_VERSION);
+  // CLI11's own errors (an unknown flag, a value out of range) in coreg's form.
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    return std::string("coreg: error: ") + e.what() + "\n(coreg <command> --help lists every flag)\n";
+  });
   app.require_subcommand(1);
   std::map<std::string, Runner> runners;
   runners["grid"] = add_grid(app);
@@ -45,12 +51,18 @@ int main(int argc, char** argv) {
   } catch (const coreg::InputError& e) {
     std::cerr << "coreg: error: " << e.what() << "\n";
     return kBadInput;
+  } catch (const coreg::NoResultError& e) {
+    std::cerr << "coreg: error: " << e.what() << "\n";
+    return kNoResult;
+  } catch (const coreg::NonFiniteResult& e) {
+    std::cerr << "coreg: error: internal: " << e.what() << "; nothing was written\n";
+    return kInternal;
   } catch (const nlohmann::json::exception& e) {
     // A JSON input with a value of the wrong type where coreg reads it without a check of its own.
     std::cerr << "coreg: error: a JSON input holds a value of the wrong type: " << e.what() << "\n";
     return kBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "coreg: internal error: " << e.what() << "\n";
+    std::cerr << "coreg: error: internal: " << e.what() << "\n";
     return kInternal;
   }
 }

@@ -25,6 +25,11 @@ int run(const MapOptions& o) {
                      "no e_after_mm: this is an analysis; pass it with --analysis");
   o.style.style();  // bad flags fail before anything is made
   o.style.colour_range();
+  // No map may replace an input (a map given as --compensation, say).
+  std::vector<std::string> names;
+  for (const auto& m : draw_maps(r, o.view, o.component, o.style, o.output, false))
+    names.push_back(m.file);
+  check_folder_outputs(o.output, names, {o.compensation, o.analysis}, "-o");
   make_output_folder(o.output);
   const auto maps = draw_maps(r, o.view, o.component, o.style, o.output);
   for (const auto& m : maps)

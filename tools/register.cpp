@@ -11,10 +11,12 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/registration/pairs.hpp"
+#include "coreg/registration/result_json.hpp"
 #include "coreg/viz/figures.hpp"
 #include "figures.hpp"
 
@@ -27,6 +29,7 @@ struct RegisterOptions {
   CloudOptions cloud;
   std::string estimator = "svd";
   PairOptions pairing;
+  PosednessOptions posedness;
   std::string json, matrix, output, output_format, distances, map, view = "xy";
   StyleOptions style;
 };
@@ -37,6 +40,7 @@ struct Outcome {
   Termination termination = Termination::Failed;
   std::string detail;
   int iterations = 0;
+  Posedness posedness;
   Eigen::VectorXd distance;  // per source point (pairs: per pair) (mm)
   std::vector<bool> inlier;
   IdList ids;
@@ -78,8 +82,10 @@ Outcome run_pairs(const RegisterOptions& o, const PointSet& src, const PointSet&
     throw InputError("--estimator: icp is a method of its own here: use --method icp");
   es.rejection = cs.rejection;
   es.rejection.max_rounds = 20;
+  es.posedness = cs.posedness;
   const Pairs pairs =
       pair_points(src, tgt, o.pairing.by(), o.pairing.allow_unpaired, "SOURCE", "TARGET");
+  o.pairing.check_scale(pairs, "source", "target");
   const auto t0 = std::chrono::steady_clock::now();
   const RegistrationResult r = estimate_rigid(pairs.source, pairs.target, es);
   Outcome out;
@@ -88,6 +94,7 @@ Outcome run_pairs(const RegisterOptions& o, const PointSet& src, const PointSet&
   out.termination = r.termination;
   out.detail = r.detail;
   out.iterations = r.rounds;
+  out.posedness = r.posedness;
   if (!r.usable()) return out;
   out.distance = r.residual_mm;
   out.inlier = r.inlier;
@@ -113,6 +120,7 @@ Outcome run_cloud(const PointSet& src, const PointSet& tgt, const Eigen::Isometr
   out.detail = r.detail;
   out.iterations = r.iterations;
   out.seconds = r.seconds;
+  out.posedness = r.posedness;
   if (!r.usable()) return out;
   out.distance = r.distance_mm;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
@@ -164,6 +172,7 @@ int run(const RegisterOptions& o) {
   const bool pairs = o.method == "pairs";
   const CloudMethod cm = pairs ? CloudMethod::Icp : parse_cloud_method(o.method);
   CloudSettings cs = o.cloud.read(cm);
+  cs.posedness = o.posedness.policy;
   if (pairs && !o.initial.empty())
     throw InputError("--initial: pairs is a closed-form fit and takes no initial guess");
   if (pairs && cs.voxel_mm > 0) throw InputError("--voxel: pairs keeps every pair");
@@ -191,11 +200,47 @@ int run(const RegisterOptions& o) {
 
   Outcome r = pairs ? run_pairs(o, src, tgt, cs) : run_cloud(src, tgt, initial, cs);
   const std::string name = pairs ? "pairs (" + o.estimator + ")" : o.method;
-  if (r.termination != Termination::Converged && r.termination != Termination::MaxIterations) {
-    std::cerr << "coreg: register: no transform: " << termination_name(r.termination) << ": "
-              << r.detail << "\n";
-    return kNoResult;
-  }
+  if (r.termination != Termination::Converged && r.termination != Termination::MaxIterations)
+    throw NoResultError(
+        "no transform: " + termination_name(r.termination) + ": " + r.detail +
+        (r.termination == Termination::TooManyRejected ? "; --min-kept lowers the floor" : ""));
+  judge(r.posedness, cs.posedness, "register");
+  nlohmann::json j;
+  j["T_target_source"] = transform_to_json(r.T);
+  j["initial"] = transform_to_json(initial);
+  j["parameters"] = parameters_json(cs, pairs ? "pairs" : o.method);
+  if (pairs) j["parameters"]["pair_by"] = o.pairing.pair_by;
+  j["source"] = {{"file", o.source},
+                 {"points", src.size()},
+                 {"nonfinite_removed", src.nonfinite_removed},
+                 {"used", r.source_used},
+                 {"has_normals", src.has_normals()}};
+  j["target"] = {{"file", o.target},
+                 {"points", tgt.size()},
+                 {"nonfinite_removed", tgt.nonfinite_removed},
+                 {"used", r.target_used},
+                 {"has_normals", tgt.has_normals()}};
+  j["termination"] = termination_name(r.termination);
+  j["detail"] = r.detail;
+  j["ill_conditioned"] = r.posedness.ill_conditioned;
+  j["posedness"] = posedness_to_json(r.posedness);
+  j["iterations"] = r.iterations;
+  j["fitness_mm2"] = r.fitness;
+  j["fitness_formula"] =
+      "mean of d_i^2 over the source points i whose distance d_i to the nearest target point "
+      "(pairs: to its partner) is at most max_correspondence_distance_mm (PCL's "
+      "getFitnessScore)";
+  j["inliers"] = r.inliers;
+  j["inlier_fraction"] = r.inlier_fraction;
+  j["inlier_rmse_mm"] = r.inlier_rmse;
+  j["low_overlap"] = r.low_overlap;
+  j["normals_estimated"] = r.normals_estimated;
+  j["runtime_s"] = r.seconds;
+  for (auto& [k, v] : r.extra.items()) j[k] = v;
+  require_finite(j, "register's result");
+  if (!r.moved.allFinite() || !r.distance.allFinite())
+    throw NonFiniteResult("a moved point or a distance is not finite although every input was");
+
   const double mcd = cs.max_correspondence_distance_mm;
   const std::string within =
       std::isfinite(mcd) ? "within " + format_number(mcd) + " mm of" : "with a neighbour in";
@@ -228,6 +273,7 @@ int run(const RegisterOptions& o) {
         << format_number(cs.min_inlier_fraction) << "): the result may be a wrong local minimum\n";
   if (r.normals_estimated)
     log << "normals estimated from " << cs.normal_neighbours << " neighbours per point\n";
+
 
   // Outputs, each written whole or not at all.
   const std::string mtext = matrix_text(r.T);
@@ -267,40 +313,36 @@ int run(const RegisterOptions& o) {
     ms.range = o.style.colour_range();
     render_cloud_map(r.moved, r.distance, ms, style, o.map);
   }
-  if (!o.json.empty()) {
-    nlohmann::json j;
-    j["T_target_source"] = transform_to_json(r.T);
-    j["initial"] = transform_to_json(initial);
-    j["parameters"] = parameters_json(cs, pairs ? "pairs" : o.method);
-    if (pairs) j["parameters"]["pair_by"] = o.pairing.pair_by;
-    j["source"] = {{"file", o.source},
-                   {"points", src.size()},
-                   {"nonfinite_removed", src.nonfinite_removed},
-                   {"used", r.source_used},
-                   {"has_normals", src.has_normals()}};
-    j["target"] = {{"file", o.target},
-                   {"points", tgt.size()},
-                   {"nonfinite_removed", tgt.nonfinite_removed},
-                   {"used", r.target_used},
-                   {"has_normals", tgt.has_normals()}};
-    j["termination"] = termination_name(r.termination);
-    j["detail"] = r.detail;
-    j["iterations"] = r.iterations;
-    j["fitness_mm2"] = r.fitness;
-    j["fitness_formula"] =
-        "mean of d_i^2 over the source points i whose distance d_i to the nearest target point "
-        "(pairs: to its partner) is at most max_correspondence_distance_mm (PCL's "
-        "getFitnessScore)";
-    j["inliers"] = r.inliers;
-    j["inlier_fraction"] = r.inlier_fraction;
-    j["inlier_rmse_mm"] = r.inlier_rmse;
-    j["low_overlap"] = r.low_overlap;
-    j["normals_estimated"] = r.normals_estimated;
-    j["runtime_s"] = r.seconds;
-    for (auto& [k, v] : r.extra.items()) j[k] = v;
-    write_json(o.json, j);
-  }
+  if (!o.json.empty()) write_json(o.json, j);
   return kOk;
+}
+
+// Flags the chosen method (or a missing output) would ignore.
+void refuse_unused_flags(const CLI::App& cmd, const RegisterOptions& o) {
+  const std::string m = o.method;
+  if (m == "pairs")
+    refuse_unused(cmd,
+                  {"--max-iterations", "--transformation-epsilon", "--rotation-epsilon",
+                   "--fitness-epsilon", "--reciprocal", "--min-inlier-fraction", "--threads"},
+                  "with --method pairs (a closed-form fit of known pairs)");
+  else
+    refuse_unused(cmd,
+                  {"--estimator", "--pair-by", "--allow-unpaired", "--max-scale-difference",
+                   "--min-kept"},
+                  "with --method " + m + ": it pairs nothing (--method pairs does)");
+  if (m != "point-to-plane")
+    refuse_unused(cmd, {"--normal-neighbours"}, "without --method point-to-plane");
+  if (m != "gicp") refuse_unused(cmd, {"--gicp-neighbours"}, "without --method gicp");
+  if (m != "ndt")
+    refuse_unused(cmd, {"--ndt-resolution", "--ndt-step-size", "--ndt-outlier-ratio"},
+                  "without --method ndt");
+  if (o.cloud.reject.rfind("ransac", 0) != 0)
+    refuse_unused(cmd, {"--ransac-iterations"}, "without --reject ransac:<mm>");
+  if (m == "pairs" && (o.cloud.reject.empty() || o.cloud.reject == "none"))
+    refuse_unused(cmd, {"--min-kept"}, "without --reject");
+  if (o.output.empty()) refuse_unused(cmd, {"--output-format"}, "without -o");
+  if (o.map.empty())
+    refuse_unused(cmd, {"--view", "--colormap", "--range", "--size", "--dpi"}, "without --map");
 }
 
 }  // namespace
@@ -344,6 +386,8 @@ Runner add_register(CLI::App& app) {
       ->group("Method");
   o->pairing.add_to(*cmd);
   o->cloud.add_to(*cmd, true, "PCL parameters");
+  add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters");
+  o->posedness.add_to(*cmd);
   cmd->add_option("--json", o->json,
                   "write T_target_source (matrix, translation_mm, rotation_deg, kuka_xyzabc), "
                   "the parameters and the summary as JSON ('-': stdout)")
@@ -374,7 +418,10 @@ Runner add_register(CLI::App& app) {
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Colour);
   o->format.add_to(*cmd, {"source", "target"}, true);
-  return [o]() { return run(*o); };
+  return [o, cmd]() {
+    refuse_unused_flags(*cmd, *o);
+    return run(*o);
+  };
 }
 
 }  // namespace coreg::cli

@@ -53,7 +53,7 @@ std::string num(const nlohmann::json& v, int decimals = 4) {
   return s;
 }
 
-// The paper's Tables 1 and 2 (conventions.md).
+// The paper's Tables 1 and 2 (docs/frames.md).
 const double kPaper[2][4][4] = {{{-0.0262, -1.0007, 0.9037, 0.4044},
                                  {-5.8465, -8.1463, -3.6525, 0.9559},
                                  {0.0087, -1.2508, 1.1629, 0.6119},
@@ -125,6 +125,9 @@ int run(const ReportOptions& o) {
   // The page first (every value read from the JSON), then the figures, then the page is written:
   // a bad value fails before any file is made.
   const auto maps = draw_maps(r, "all", "all", o.style, o.output, false);
+  std::vector<std::string> names = {"index.html", "per_point.png", "boxplot.png", "path.png"};
+  for (const auto& m : maps) names.push_back(m.file);
+  check_folder_outputs(o.output, names, {o.compensation, o.plan}, "-o");
   const nlohmann::json& j = r.json;
   std::ostringstream h;
   h << "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8><title>" << esc(o.title)

@@ -1,6 +1,8 @@
 // coreg simulate: a laser tracker measuring two simulated robots along a plan (and, with
 // --compensation, again with the workpiece robot driven by Eq. 6).
 #include <filesystem>
+#include <sstream>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -9,6 +11,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -26,22 +29,59 @@ struct SimulateOptions {
   std::uint64_t seed = 1;
   std::optional<double> tracker_noise, repeatability, outliers;
   bool perfect = false;
+  bool allow_ill_conditioned = false, overwrite = false;
 };
 
-void write_points(const std::string& path, const std::vector<std::string>& ids,
-                  const Eigen::Matrix3Xd& xyz, const std::string& comment, int decimals) {
-  write_file_atomic(path, [&](std::ostream& out) {
-    out << "# " << comment << "\nid,x,y,z\n";
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      const auto c = static_cast<Eigen::Index>(i);
-      out << ids[i] << ',' << format_fixed(xyz(0, c), decimals) << ','
-          << format_fixed(xyz(1, c), decimals) << ',' << format_fixed(xyz(2, c), decimals) << '\n';
+// Everything a run writes, held until the run is complete (a few MB at most). Then a file of an
+// earlier measurement that differs from this run's stops it before anything is written, unless
+// --overwrite; one with the same bytes (the same seed and plan) is left as it is.
+class Outputs {
+ public:
+  void add(const std::string& path, std::string text) { files_.emplace_back(path, std::move(text)); }
+  void add_json(const std::string& path, const nlohmann::json& j) {
+    require_finite(j, path);
+    add(path, j.dump(2) + "\n");
+  }
+  void write(bool overwrite, const std::vector<std::string>& inputs) const {
+    std::vector<const std::pair<std::string, std::string>*> changed;
+    for (const auto& f : files_) {
+      check_output(f.first, inputs, "-o");
+      if (!std::filesystem::exists(f.first)) {
+        changed.push_back(&f);
+        continue;
+      }
+      if (test_slurp(f.first) == f.second) continue;
+      if (!overwrite)
+        throw InputError(f.first +
+                         ": holds an earlier measurement that this run would replace; give "
+                         "another -o folder, or --overwrite to replace it");
+      changed.push_back(&f);
     }
-  });
-}
+    for (const auto* f : changed)
+      write_file_atomic(f->first, [&](std::ostream& out) { out << f->second; });
+  }
 
-void write_pretty_json(const std::string& path, const nlohmann::json& j) {
-  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+ private:
+  static std::string test_slurp(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+  std::vector<std::pair<std::string, std::string>> files_;
+};
+
+std::string points_text(const std::vector<std::string>& ids, const Eigen::Matrix3Xd& xyz,
+                        const std::string& comment, int decimals) {
+  if (!xyz.allFinite()) throw NonFiniteResult("a simulated coordinate is not finite");
+  std::ostringstream out;
+  out << "# " << comment << "\nid,x,y,z\n";
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const auto c = static_cast<Eigen::Index>(i);
+    out << ids[i] << ',' << format_fixed(xyz(0, c), decimals) << ','
+        << format_fixed(xyz(1, c), decimals) << ',' << format_fixed(xyz(2, c), decimals) << '\n';
+  }
+  return out.str();
 }
 
 /// e = p_T - p_W (Eq. 3) in B_T for measured points in S.
@@ -77,20 +117,21 @@ int run(const SimulateOptions& o) {
 
   const std::filesystem::path dir(o.output);
   auto file = [&](const std::string& name) { return (dir / name).string(); };
-  std::vector<std::string> outputs = {file("tool.csv"),       file("workpiece.csv"),
-                                      file("tool_base.json"), file("workpiece_base.json"),
-                                      file("truth.json"),     file("truth_points.csv")};
+  const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C,
+                                           o.plan_cell};
+  std::vector<std::string> names = {file("tool.csv"),       file("workpiece.csv"),
+                                    file("tool_base.json"), file("workpiece_base.json"),
+                                    file("truth.json"),     file("truth_points.csv")};
   if (!o.compensation.empty())
     for (const char* f : {"tool_compensated.csv", "workpiece_compensated.csv", "closed_loop.json"})
-      outputs.push_back(file(f));
-  for (const auto& f : outputs)
-    check_output(f, {o.cell, o.plan, o.compensation, o.true_T_C, o.plan_cell}, "-o");
+      names.push_back(file(f));
+  for (const auto& f : names) check_output(f, inputs, "-o");
 
   // The closed loop's input is checked before anything is written.
   std::optional<Eigen::Isometry3d> B_corr;
   nlohmann::json predicted;
   if (!o.compensation.empty()) {
-    const CompensationFile cf = read_compensation(o.compensation);
+    const CompensationFile cf = read_compensation(o.compensation, o.allow_ill_conditioned);
     const nlohmann::json& j = cf.json;
     const Eigen::Isometry3d& used = cf.B_T_T_B_W;
     const Eigen::Isometry3d nominal = believed.B_T_T_B_W();
@@ -129,7 +170,7 @@ int run(const SimulateOptions& o) {
                        std::to_string(ids2.size()) + " reachable points");
   }
 
-  make_output_folder(dir.string());
+  std::ostringstream report;  // printed once everything is written
 
   const TrueCell truth = make_true_cell(cell, spec, o.seed);
   std::vector<std::string> ids;
@@ -143,15 +184,19 @@ int run(const SimulateOptions& o) {
   const std::string origin = "coreg simulate, cell '" + cell.name + "', plan " +
                              std::filesystem::path(o.plan).filename().string() + ", seed " +
                              std::to_string(o.seed);
-  write_points(file("tool.csv"), ids, m.tool_s,
-               "tool robot reflector, measured by the simulated tracker, frame S, mm; " + origin,
-               spec.decimals);
-  write_points(
-      file("workpiece.csv"), ids, m.workpiece_s,
-      "workpiece robot reflector, measured by the simulated tracker, frame S, mm; " + origin,
-      spec.decimals);
-  write_pretty_json(file("tool_base.json"), transform_to_json(believed.tool.S_T_B));
-  write_pretty_json(file("workpiece_base.json"), transform_to_json(believed.workpiece.S_T_B));
+  Outputs outputs;
+  outputs.add(file("tool.csv"), points_text(ids, m.tool_s,
+                                            "tool robot reflector, measured by the simulated "
+                                            "tracker, frame S, mm; " +
+                                                origin,
+                                            spec.decimals));
+  outputs.add(file("workpiece.csv"),
+              points_text(ids, m.workpiece_s,
+                          "workpiece robot reflector, measured by the simulated tracker, frame S, "
+                          "mm; " + origin,
+                          spec.decimals));
+  outputs.add_json(file("tool_base.json"), transform_to_json(believed.tool.S_T_B));
+  outputs.add_json(file("workpiece_base.json"), transform_to_json(believed.workpiece.S_T_B));
 
   const Eigen::Isometry3d B = believed.B_T_T_B_W();
   const Eigen::Isometry3d C_ideal = ideal_C(believed, m);
@@ -189,8 +234,9 @@ int run(const SimulateOptions& o) {
   j["outliers"] = nlohmann::json::array();
   for (std::size_t i = 0; i < m.outlier_ids.size(); ++i)
     j["outliers"].push_back({{"id", m.outlier_ids[i]}, {"robot", m.outlier_robots[i]}});
-  write_pretty_json(file("truth.json"), j);
-  write_file_atomic(file("truth_points.csv"), [&](std::ostream& out) {
+  outputs.add_json(file("truth.json"), j);
+  {
+    std::ostringstream out;
     out << "# true reflector positions (no repeatability, noise or outliers), frame S, mm; "
         << origin << "\nid,tool_x,tool_y,tool_z,workpiece_x,workpiece_y,workpiece_z\n";
     for (std::size_t i = 0; i < ids.size(); ++i) {
@@ -200,19 +246,20 @@ int run(const SimulateOptions& o) {
         for (int k = 0; k < 3; ++k) out << ',' << format_number((*x)(k, c));
       out << '\n';
     }
-  });
+    outputs.add(file("truth_points.csv"), out.str());
+  }
   if (o.sweeps) {
     // The calibration sweeps of both robots (streams 10 and up), and what a perfect
     // calibration would find from them.
     const std::filesystem::path sd = dir / "sweeps";
-    make_output_folder(sd.string());
     std::uint64_t stream = 10;
     nlohmann::json st;
     for (Role r : {Role::Tool, Role::Workpiece})
       for (const SweepSpec& sw : calibration_sweeps()) {
         const Eigen::Matrix3Xd p = measure_sweep(truth, r, sw, stream++);
         const std::string name = role_name(r) + "_" + sw.name + ".csv";
-        write_file_atomic((sd / name).string(), [&](std::ostream& out) {
+        std::ostringstream out;
+        {
           out << "# " << role_name(r) << " robot, A" << sw.joint << " sweep ("
               << (sw.link ? "reflector on link " + std::to_string(sw.link)
                           : std::string("flange reflector"))
@@ -225,7 +272,8 @@ int run(const SimulateOptions& o) {
                 << format_fixed(p(2, c), spec.decimals) << ',' << format_number(sw.angles_deg[i])
                 << '\n';
           }
-        });
+        }
+        outputs.add((sd / name).string(), out.str());
         if (sw.name == "a5")
           st[role_name(r)]["reflector_offset_effective_mm"] =
               effective_reflector_offset(truth, cell, r, sw);
@@ -240,25 +288,28 @@ int run(const SimulateOptions& o) {
         "ones; reflector_offset_effective_mm is the true radius about A5 less the nominal "
         "axis-to-flange "
         "distance";
-    write_pretty_json((sd / "truth.json").string(), st);
+    outputs.add_json((sd / "truth.json").string(), st);
   }
   const DeviationStats before = deviation_stats(deviations_b_t(believed, m));
-  std::cerr << "simulated " << ids.size() << " points of cell '" << cell.name << "', seed "
+  report << "simulated " << ids.size() << " points of cell '" << cell.name << "', seed "
             << o.seed << ", " << m.outlier_ids.size() << " outliers; wrote " << o.output << "\n";
-  std::cerr << "true T_C (B_W):  " << pose_line(spec.T_C) << "\n";
-  std::cerr << "ideal T_C (B_W): " << pose_line(compensation_from_c(C_ideal, B)) << "\n";
-  std::cerr << stats_table("Measured: e = p_T - p_W, frame B_T", before, false);
+  report << "true T_C (B_W):  " << pose_line(spec.T_C) << "\n";
+  report << "ideal T_C (B_W): " << pose_line(compensation_from_c(C_ideal, B)) << "\n";
+  report << stats_table("Measured: e = p_T - p_W, frame B_T", before, false);
 
   if (B_corr) {
     const Measurement m2 = measure(truth, ids2, qt2, qw2, 3);
-    write_points(file("tool_compensated.csv"), ids2, m2.tool_s,
-                 "tool robot reflector, measured again (closed loop), frame S, mm; " + origin,
-                 spec.decimals);
-    write_points(file("workpiece_compensated.csv"), ids2, m2.workpiece_s,
-                 "workpiece robot reflector driven by Eq. 6 with " +
-                     std::filesystem::path(o.compensation).filename().string() +
-                     ", measured, frame S, mm; " + origin,
-                 spec.decimals);
+    outputs.add(file("tool_compensated.csv"),
+                points_text(ids2, m2.tool_s,
+                            "tool robot reflector, measured again (closed loop), frame S, mm; " +
+                                origin,
+                            spec.decimals));
+    outputs.add(file("workpiece_compensated.csv"),
+                points_text(ids2, m2.workpiece_s,
+                            "workpiece robot reflector driven by Eq. 6 with " +
+                                std::filesystem::path(o.compensation).filename().string() +
+                                ", measured, frame S, mm; " + origin,
+                            spec.decimals));
     const DeviationStats after = deviation_stats(deviations_b_t(believed, m2));
     nlohmann::json cl;
     cl["compensation"] = std::filesystem::path(o.compensation).filename().string();
@@ -273,16 +324,22 @@ int run(const SimulateOptions& o) {
         "e = p_T - p_W measured again with the workpiece robot driven by Eq. 6";
     cl["reduction_measured"] = reduction(before, after);
     cl["skipped_unreachable"] = skipped;
-    write_json(file("closed_loop.json"), cl);
-    std::cerr << stats_table("Closed loop, measured: e = p_T - p_W with Eq. 6, frame B_T", after,
+    cl["coreg_version"] = COREG_VERSION;
+    cl["command"] = command_line();
+    outputs.add_json(file("closed_loop.json"), cl);
+    report << stats_table("Closed loop, measured: e = p_T - p_W with Eq. 6, frame B_T", after,
                              true);
-    std::cerr << std::fixed << std::setprecision(4) << "mean eps' predicted by compensate "
+    report << std::fixed << std::setprecision(4) << "mean eps' predicted by compensate "
               << predicted["eps"]["mean"].get<double>() << " mm, measured " << after.eps.mean
               << " mm; measured reduction " << std::setprecision(1)
               << 100.0 * reduction(before, after) << " %\n";
     for (const auto& id : skipped)
-      std::cerr << "skipped " << id << ": its Eq. 6 target is out of the workpiece robot's reach\n";
+      report << "skipped " << id << ": its Eq. 6 target is out of the workpiece robot's reach\n";
   }
+  make_output_folder(dir.string());
+  if (o.sweeps) make_output_folder((dir / "sweeps").string());
+  outputs.write(o.overwrite, inputs);
+  std::cerr << report.str();
   return kOk;
 }
 
@@ -313,6 +370,11 @@ Runner add_simulate(CLI::App& app) {
                   "tool_compensated.csv, workpiece_compensated.csv and closed_loop.json "
                   "(predicted and measured residuals)")
       ->check(CLI::ExistingFile);
+  cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,
+                "closed loop: use a compensation that compensate marked ill-conditioned");
+  cmd->add_flag("--overwrite", o->overwrite,
+                "replace the files of an earlier measurement in -o that differ from this one's "
+                "(without it such a file stops the run before anything is written)");
   cmd->add_option("--tracker-noise", o->tracker_noise,
                   "tracker noise, per-axis standard deviation (mm), replacing the cell's")
       ->check(CLI::Range(0.0, 10.0));

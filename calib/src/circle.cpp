@@ -6,6 +6,7 @@
 #include <unsupported/Eigen/NonLinearOptimization>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
 
 namespace coreg {
 namespace {
@@ -65,15 +66,15 @@ struct CircleResiduals {
 CircleFit fit_circle(const Eigen::Matrix3Xd& p, const std::string& what) {
   const Eigen::Index n = p.cols();
   if (n < 3)
-    throw InputError(what + ": " + std::to_string(n) + " points: a circle needs at least 3");
+    throw NoResultError(what + ": " + std::to_string(n) + " points: a circle needs at least 3");
   if (!p.allFinite()) throw InputError(what + ": a coordinate is not finite");
   const Eigen::Vector3d m = p.rowwise().mean();
   const Eigen::Matrix3Xd q = p.colwise() - m;
   const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(q, Eigen::ComputeFullU);
   const Eigen::Vector3d s = svd.singularValues();
   if (s[0] <= 1e-9 * std::sqrt(static_cast<double>(n)))
-    throw InputError(what + ": the points coincide: no circle");
-  if (s[1] <= 1e-6 * s[0]) throw InputError(what + ": the points lie on a line: no circle");
+    throw NoResultError(what + ": the points coincide: no circle");
+  if (s[1] <= 1e-6 * s[0]) throw NoResultError(what + ": the points lie on a line: no circle");
   CircleResiduals fn;
   fn.p = &p;
   fn.n0 = svd.matrixU().col(2);
@@ -99,7 +100,7 @@ CircleFit fit_circle(const Eigen::Matrix3Xd& p, const std::string& what) {
   const Eigen::LevenbergMarquardtSpace::Status status = lm.minimize(x);
   if (status == Eigen::LevenbergMarquardtSpace::TooManyFunctionEvaluation ||
       status == Eigen::LevenbergMarquardtSpace::ImproperInputParameters || !x.allFinite())
-    throw InputError(what + ": the circle fit did not converge (Levenberg-Marquardt status " +
+    throw NoResultError(what + ": the circle fit did not converge (Levenberg-Marquardt status " +
                      std::to_string(static_cast<int>(status)) + " after " +
                      std::to_string(lm.nfev) + " evaluations)");
   CircleFit c;
@@ -130,7 +131,7 @@ CircleFit fit_circle(const Eigen::Matrix3Xd& p, const std::string& what) {
   for (std::size_t i = 1; i < ang.size(); ++i) gap = std::max(gap, ang[i] - ang[i - 1]);
   c.arc_deg = (2 * kPi - gap) / kDeg;
   if (c.arc_deg < 10)
-    throw InputError(what + ": the points span an arc of " + std::to_string(c.arc_deg) +
+    throw NoResultError(what + ": the points span an arc of " + std::to_string(c.arc_deg) +
                      " deg: at least 10 deg are needed (30 and more for a reliable axis)");
   c.short_arc = c.arc_deg < 30;
   // Covariance at the solution: sigma^2 (J^T J)^-1 with 2N - 6 degrees of freedom.
@@ -166,7 +167,7 @@ void orient_by_angles(CircleFit& c, const Eigen::Matrix3Xd& p, const std::vector
           std::to_string(std::abs(dphi) / kDeg) + " deg about the fitted axis, its joint by " +
           std::to_string(std::abs(dq) / kDeg) + " deg: the angles do not follow the points");
   }
-  if (!(turned > 0)) throw InputError(what + ": the joint angles do not change");
+  if (!(turned > 0)) throw NoResultError(what + ": the joint angles do not change");
   if (sum < 0) c.normal = -c.normal;
 }
 
@@ -223,7 +224,7 @@ BaseCalibration calibrate_base(const RobotModel& model, const Eigen::Matrix3Xd& 
   r.axis_angle_deg = r.perpendicular.angle_deg;
   r.axis_angle_nominal_deg = np.angle_deg;
   if (r.perpendicular.near_parallel || np.near_parallel)
-    throw InputError(what + ": A1 and A2 are within 1 deg of parallel: they give no frame");
+    throw NoResultError(what + ": A1 and A2 are within 1 deg of parallel: they give no frame");
   r.S_T_B = frame_from_axes(m1, m2) * frame_from_axes(n1, n2).inverse();
   return r;
 }
@@ -239,6 +240,30 @@ ReflectorCalibration calibrate_reflector(const RobotModel& model, const Eigen::M
   r.axis_to_flange_mm = (f - f.dot(ax.direction[j]) * ax.direction[j]).norm();
   r.offset_mm = r.circle.radius - r.axis_to_flange_mm;
   return r;
+}
+
+Posedness base_posedness(const BaseCalibration& b, const PosednessPolicy& policy) {
+  Posedness p;
+  p.n = b.a1.n + b.a2.n;
+  p.extent = std::min(b.a1.radius, b.a2.radius);
+  p.rotation_deg = std::max(b.a1.normal_u_deg, b.a2.normal_u_deg);
+  p.translation = std::max(b.a1.centre_u.norm(), b.a2.centre_u.norm());
+  p.sigma_fit = p.sigma = std::max(b.a1.rms_mm, b.a2.rms_mm);
+  p.max_rotation_deg = policy.max_rotation_deg;
+  p.max_translation =
+      policy.max_translation > 0 ? policy.max_translation : policy.translation_share * p.extent;
+  p.ill_conditioned =
+      !(p.rotation_deg <= p.max_rotation_deg) || !(p.translation <= p.max_translation);
+  if (p.ill_conditioned)
+    p.message = "ill-conditioned: the A1 and A2 circles fix the base's axes only to +-" +
+                format_fixed(p.rotation_deg, 4) + " deg (tolerance " +
+                format_number(p.max_rotation_deg) + " deg) and its origin to +-" +
+                format_fixed(p.translation, 4) + " mm (tolerance " +
+                format_fixed(p.max_translation, 4) + " mm), 1 sigma: arcs of " +
+                format_fixed(b.a1.arc_deg, 1) + " and " + format_fixed(b.a2.arc_deg, 1) +
+                " deg, rms " + format_fixed(b.a1.rms_mm, 4) + " and " +
+                format_fixed(b.a2.rms_mm, 4) + " mm";
+  return p;
 }
 
 }  // namespace coreg

@@ -103,8 +103,9 @@ CooperativeCalibration calibrate_cooperative(const Cell& cell, const Plan& plan,
   pairs.target = B_T_T_S * workpiece_s;
   out.rigid = compensate(pairs, cell.B_T_T_B_W(), settings.rigid, true);
   if (!out.rigid.fit.usable())
-    throw InputError("calibrate cooperative: the rigid compensation failed: " +
-                     out.rigid.fit.detail);
+    throw NoResultError("calibrate cooperative: the rigid compensation failed: " +
+                        out.rigid.fit.detail);
+  require_well_posed(out.rigid.fit.posedness, settings.rigid.posedness);
   out.e_before = out.rigid.e_before;
   out.e_rigid_fit = out.rigid.e_after;
 
@@ -139,8 +140,8 @@ CooperativeCalibration calibrate_cooperative(const Cell& cell, const Plan& plan,
       tp.target = columns(pairs.target, train);
       const CompensationResult rf = compensate(tp, cell.B_T_T_B_W(), settings.rigid, false);
       if (!rf.fit.usable())
-        throw InputError("calibrate cooperative: the rigid compensation of fold " +
-                         std::to_string(f + 1) + " failed: " + rf.fit.detail);
+        throw NoResultError("calibrate cooperative: the rigid compensation of fold " +
+                            std::to_string(f + 1) + " failed: " + rf.fit.detail);
       const Eigen::Isometry3d C_inv = rf.fit.T_target_source.inverse();
       for (const Eigen::Index i : held)
         out.e_rigid_held_out.col(i) = pairs.source.col(i) - C_inv * pairs.target.col(i);

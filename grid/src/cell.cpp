@@ -1,9 +1,11 @@
 #include "coreg/grid/cell.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -155,17 +157,30 @@ Cell cell_from_json(const nlohmann::json& j, const std::string& where, const std
   } catch (const nlohmann::json::exception& e) {
     throw InputError(where + ": " + e.what());
   }
-  if (!(c.box.step_mm > 0))
-    throw InputError(where + ": box.step_mm: must be positive, got " +
-                     std::to_string(c.box.step_mm));
-  for (int i = 0; i < 3; ++i)
-    if (!(c.box.min_mm[i] <= c.box.max_mm[i]))
-      throw InputError(where + ": box: min_mm exceeds max_mm in " + std::string(1, "xyz"[i]));
-  if ((c.box.max_mm - c.box.min_mm).maxCoeff() / c.box.step_mm > 1e4)
-    throw InputError(where + ": box.step_mm: more than 10^4 steps along one axis");
+  check_box(c.box, where);
   if (!(c.joint_margin_deg >= 0 && c.joint_margin_deg < 90))
     throw InputError(where + ": joint_margin_deg: expected 0 <= margin < 90 deg");
   return c;
+}
+
+void check_box(const MeasurementBox& box, const std::string& where) {
+  if (!(box.step_mm > 0))
+    throw InputError(where + ": box.step_mm: must be positive, got " +
+                     std::to_string(box.step_mm));
+  for (int i = 0; i < 3; ++i)
+    if (!(box.min_mm[i] <= box.max_mm[i]))
+      throw InputError(where + ": box: min_mm exceeds max_mm in " + std::string(1, "xyz"[i]));
+  if (!(box.min_mm.cwiseAbs().maxCoeff() <= 1e6 && box.max_mm.cwiseAbs().maxCoeff() <= 1e6))
+    throw InputError(where + ": box: a corner lies more than 1e6 mm (1 km) from the base: "
+                             "not a robot cell");
+  // The grid is walked point by point (IK for both robots at each): at most 10^6 points.
+  double points = 1;
+  for (int i = 0; i < 3; ++i)
+    points *= std::floor((box.max_mm[i] - box.min_mm[i]) / box.step_mm + 1e-9) + 1;
+  if ((box.max_mm - box.min_mm).maxCoeff() / box.step_mm > 1e4 || points > 1e6)
+    throw InputError(where + ": box.step_mm: " + format_number(box.step_mm) + " mm gives " +
+                     format_number(std::round(points)) +
+                     " grid points; at most 10^6 (and 10^4 steps along one axis)");
 }
 
 nlohmann::json cell_to_json(const Cell& c) {

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
@@ -157,14 +158,16 @@ Plan read_plan(const std::string& path) {
       throw InputError(path, row.line, "id",
                        "'" + p.id + "' already on line " + std::to_string(it->second));
     seen[p.id] = row.line;
+    const auto number = [&](std::size_t c, double bound, const char* unit, const char* what) {
+      return within(parse_number(field(c), fmt, path, row.line, names[c]), bound, unit, what, path,
+                    row.line, names[c]);
+    };
     for (int k = 0; k < 3; ++k)
-      p.p_b_t[k] = parse_number(field(1 + static_cast<std::size_t>(k)), fmt, path, row.line,
-                                names[1 + static_cast<std::size_t>(k)]);
+      p.p_b_t[k] = number(1 + static_cast<std::size_t>(k), kMaxCoordinateMm, "mm", "coordinate");
     for (std::size_t k = 0; k < 6; ++k) {
-      p.tool[static_cast<Eigen::Index>(k)] =
-          parse_number(field(4 + k), fmt, path, row.line, names[4 + k]);
+      p.tool[static_cast<Eigen::Index>(k)] = number(4 + k, kMaxJointDeg, "deg", "joint value");
       p.workpiece[static_cast<Eigen::Index>(k)] =
-          parse_number(field(10 + k), fmt, path, row.line, names[10 + k]);
+          number(10 + k, kMaxJointDeg, "deg", "joint value");
     }
     plan.points.push_back(p);
   }

@@ -18,25 +18,41 @@ constexpr double kGravity = 9.80665;  // m/s^2
 /// the distance is Maxwell distributed, mean 2 s sqrt(2/pi), sd s sqrt(3 - 8/pi).
 const double kRpPerSigma = 2.0 * std::sqrt(2.0 / kPi) + 3.0 * std::sqrt(3.0 - 8.0 / kPi);
 
+// The plausible bounds of the simulation's parameters (docs/cli.md, "Plausible values"):
+// beyond them a simulated tracker or robot is no tracker or robot, and the draws overflow.
+constexpr double kMaxScatterMm = 100;     // tracker noise, repeatability, sigmas of lengths
+constexpr double kMaxErrorAngleDeg = 10;  // sigmas and deltas of DH angles and joint zeros
+constexpr double kMaxErrorLengthMm = 1000;  // DH length deltas, reflector offsets, outliers
+constexpr double kMaxComplianceDegPerNm = 1;
+constexpr double kMaxMassKg = 10000;
+
+// N numbers, each within +-bound[i % bounds].
 template <std::size_t N>
-std::array<double, N> numbers(const nlohmann::json& v, const std::string& where) {
+std::array<double, N> numbers(const nlohmann::json& v, const std::string& where,
+                              std::initializer_list<double> bounds, const char* units) {
   if (!v.is_array() || v.size() != N)
     throw InputError(where + ": expected an array of " + std::to_string(N) + " numbers");
   std::array<double, N> out{};
   for (std::size_t i = 0; i < N; ++i) {
-    if (!v[i].is_number()) throw InputError(where + ": expected numbers, got " + v.dump());
+    if (!v[i].is_number())
+      throw InputError(where + ": expected numbers, got " + v.dump().substr(0, 80));
     out[i] = v[i].get<double>();
+    const double b = *(bounds.begin() + static_cast<std::ptrdiff_t>(i % bounds.size()));
+    if (!(std::fabs(out[i]) <= b))
+      throw InputError(where + "[" + std::to_string(i) + "]: " + format_number(out[i]) +
+                       " is not plausible (at most " + format_number(b) + " " + units + ")");
   }
   return out;
 }
 
 double non_negative(const nlohmann::json& j, const char* key, double fallback,
-                    const std::string& where) {
+                    const std::string& where, double max, const char* unit) {
   if (!j.contains(key)) return fallback;
   if (!j[key].is_number()) throw InputError(where + ": " + key + ": expected a number");
   const double v = j[key].get<double>();
-  if (!(v >= 0) || !std::isfinite(v))
-    throw InputError(where + ": " + key + ": expected a finite number >= 0");
+  if (!(v >= 0 && v <= max))
+    throw InputError(where + ": " + key + ": " + format_number(v) +
+                     " is not plausible: expected 0 .. " + format_number(max) + " " + unit);
   return v;
 }
 
@@ -49,17 +65,22 @@ RobotSimulation robot_sim_from_json(const nlohmann::json& j, const std::string& 
                   "joint_offset_sigma_deg", "reflector_offset_sigma_mm", "compliance_deg_per_Nm",
                   "link_mass_kg", "payload_kg", "dh_deltas", "reflector_offset_mm"},
                  where);
-  r.repeatability_mm = non_negative(j, "repeatability_mm", r.repeatability_mm, where);
-  r.dh_length_sigma_mm = non_negative(j, "dh_length_sigma_mm", 0.0, where);
-  r.dh_angle_sigma_deg = non_negative(j, "dh_angle_sigma_deg", 0.0, where);
-  r.joint_offset_sigma_deg = non_negative(j, "joint_offset_sigma_deg", 0.0, where);
-  r.reflector_offset_sigma_mm = non_negative(j, "reflector_offset_sigma_mm", 0.0, where);
-  r.payload_kg = non_negative(j, "payload_kg", 0.0, where);
+  r.repeatability_mm =
+      non_negative(j, "repeatability_mm", r.repeatability_mm, where, kMaxScatterMm, "mm");
+  r.dh_length_sigma_mm = non_negative(j, "dh_length_sigma_mm", 0.0, where, kMaxScatterMm, "mm");
+  r.dh_angle_sigma_deg =
+      non_negative(j, "dh_angle_sigma_deg", 0.0, where, kMaxErrorAngleDeg, "deg");
+  r.joint_offset_sigma_deg =
+      non_negative(j, "joint_offset_sigma_deg", 0.0, where, kMaxErrorAngleDeg, "deg");
+  r.reflector_offset_sigma_mm =
+      non_negative(j, "reflector_offset_sigma_mm", 0.0, where, kMaxScatterMm, "mm");
+  r.payload_kg = non_negative(j, "payload_kg", 0.0, where, kMaxMassKg, "kg");
   if (j.contains("compliance_deg_per_Nm"))
-    r.compliance_deg_per_Nm =
-        numbers<6>(j["compliance_deg_per_Nm"], where + ": compliance_deg_per_Nm");
+    r.compliance_deg_per_Nm = numbers<6>(j["compliance_deg_per_Nm"],
+                                         where + ": compliance_deg_per_Nm",
+                                         {kMaxComplianceDegPerNm}, "deg/(N m)");
   if (j.contains("link_mass_kg"))
-    r.link_mass_kg = numbers<6>(j["link_mass_kg"], where + ": link_mass_kg");
+    r.link_mass_kg = numbers<6>(j["link_mass_kg"], where + ": link_mass_kg", {kMaxMassKg}, "kg");
   for (std::size_t i = 0; i < 6; ++i)
     if (!(r.compliance_deg_per_Nm[i] >= 0) || !(r.link_mass_kg[i] >= 0))
       throw InputError(where + ": compliance and masses must be >= 0 (joint " +
@@ -70,11 +91,16 @@ RobotSimulation robot_sim_from_json(const nlohmann::json& j, const std::string& 
       throw InputError(where +
                        ": dh_deltas: expected 6 rows [da_mm, dalpha_deg, dd_mm, dtheta0_deg]");
     for (std::size_t i = 0; i < 6; ++i)
-      r.dh_deltas[i] = numbers<4>(d[i], where + ": dh_deltas[" + std::to_string(i) + "]");
+      r.dh_deltas[i] = numbers<4>(
+          d[i], where + ": dh_deltas[" + std::to_string(i) + "]",
+          {kMaxErrorLengthMm, kMaxErrorAngleDeg, kMaxErrorLengthMm, kMaxErrorAngleDeg}, "mm or deg");
     r.has_dh_deltas = true;
   }
   if (j.contains("reflector_offset_mm")) {
     r.reflector_offset_mm = json_vec3(j["reflector_offset_mm"], where + ": reflector_offset_mm");
+    if (!(r.reflector_offset_mm.cwiseAbs().maxCoeff() <= kMaxErrorLengthMm))
+      throw InputError(where + ": reflector_offset_mm: beyond " + format_number(kMaxErrorLengthMm) +
+                       " mm, not plausible");
     r.has_reflector_offset = true;
   }
   return r;
@@ -164,11 +190,13 @@ SimulationSpec simulation_from_json(const nlohmann::json& j, const std::string& 
                   "decimals", "robots"},
                  where);
   if (j.contains("T_C")) s.T_C = transform_from_json(j["T_C"], where + ": T_C");
-  s.tracker_noise_mm = non_negative(j, "tracker_noise_mm", s.tracker_noise_mm, where);
-  s.outlier_fraction = non_negative(j, "outlier_fraction", 0.0, where);
-  if (s.outlier_fraction > 0.5) throw InputError(where + ": outlier_fraction: at most 0.5");
-  s.outlier_min_mm = non_negative(j, "outlier_min_mm", s.outlier_min_mm, where);
-  s.outlier_max_mm = non_negative(j, "outlier_max_mm", s.outlier_max_mm, where);
+  s.tracker_noise_mm =
+      non_negative(j, "tracker_noise_mm", s.tracker_noise_mm, where, kMaxScatterMm, "mm");
+  s.outlier_fraction = non_negative(j, "outlier_fraction", 0.0, where, 0.5, "(a share)");
+  s.outlier_min_mm =
+      non_negative(j, "outlier_min_mm", s.outlier_min_mm, where, kMaxErrorLengthMm, "mm");
+  s.outlier_max_mm =
+      non_negative(j, "outlier_max_mm", s.outlier_max_mm, where, kMaxErrorLengthMm, "mm");
   if (s.outlier_min_mm > s.outlier_max_mm)
     throw InputError(where + ": outlier_min_mm exceeds outlier_max_mm");
   if (j.contains("decimals")) {
@@ -205,7 +233,7 @@ TrueCell make_true_cell(const Cell& cell, const SimulationSpec& spec, std::uint6
   t.spec = spec;
   Rng rng(seed, 1);
   // The tool robot's base is as calibrated; the workpiece robot's true base is
-  // S_T_B_T * B_T_T_B_W * T_C (conventions.md, "Compensation").
+  // S_T_B_T * B_T_T_B_W * T_C (docs/frames.md, "Equations").
   t.tool = make_true_robot(cell.tool, cell.tool.S_T_B, spec.tool, rng);
   t.workpiece =
       make_true_robot(cell.workpiece, cell.workpiece.S_T_B * spec.T_C, spec.workpiece, rng);

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "coreg/registration/posedness.hpp"
 #include "coreg/robot/kinematics.hpp"
 
 namespace coreg {
@@ -84,5 +85,11 @@ struct ReflectorCalibration {
 /// from that axis to the flange, for a reflector on the flange axis (no eccentricity).
 ReflectorCalibration calibrate_reflector(const RobotModel& model, const Eigen::Matrix3Xd& points,
                                          const Joints& q_deg, int joint, const std::string& what);
+
+/// How well the two circles fix the base frame, from their own uncertainties (1 sigma): its
+/// rotation to the larger tilt uncertainty of the two axes, its origin to the larger length of
+/// the centres' uncertainty (the translation tolerance, when relative, is that share of the
+/// smaller radius).
+Posedness base_posedness(const BaseCalibration& b, const PosednessPolicy& policy);
 
 }  // namespace coreg

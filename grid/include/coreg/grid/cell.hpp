@@ -35,6 +35,10 @@ struct MeasurementBox {
   double step_mm = 50;
 };
 
+/// Throws InputError naming `where` unless the box is a robot cell's: min <= max, corners within
+/// 1e6 mm, a positive step giving at most 10^6 grid points (10^4 along an axis).
+void check_box(const MeasurementBox& box, const std::string& where);
+
 struct Cell {
   std::string name;
   std::string source;  ///< file or "preset paper", for messages

@@ -2,7 +2,7 @@
 // A measurement simulator standing in for two real robots and a laser tracker (paper sections
 // 4.1 to 4.3). The simulated robots differ from their nominal models as real ones do:
 //  - the workpiece robot's true base is the nominal one times T_C (B_T_T_B_W_true =
-//    B_T_T_B_W * T_C, conventions.md), the tool robot's base is as calibrated;
+//    B_T_T_B_W * T_C, docs/frames.md), the tool robot's base is as calibrated;
 //  - geometric errors per joint: DH deltas (a, alpha, d) and joint zero offsets (theta0);
 //  - joint compliance under gravity: every joint yields by compliance x gravity torque, the
 //    torque from lumped link masses (at the middle of each link) and the payload at the reflector;
