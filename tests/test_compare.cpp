@@ -195,7 +195,10 @@ TEST_F(Compare, BadRequestsAreRefused) {
   write("line.csv", "id,x,y,z\nA,0,0,0\nB,1,0,0\nC,2,0,0\nD,3,0,0\n");
   r = coreg("compare line.csv line.csv --methods svd,dq --folds 2");
   EXPECT_EQ(r.code, 3) << r.out << r.err;
-  EXPECT_NE(r.out.find("degenerate"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("no method gave a well-posed transform (svd, seed 1: degenerate"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.out, "");
   r = coreg("compare s.csv s.csv --folds 9 --csv s.csv");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("is an input file"), std::string::npos) << r.err;

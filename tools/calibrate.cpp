@@ -82,7 +82,7 @@ struct Options {
 };
 
 int run_base(const Options& o) {
-  check_output(o.output, {o.a1, o.a2}, "-o");
+  check_outputs({{o.output, "-o"}}, {o.a1, o.a2});
   const RobotModel m = load_robot(o.robot);
   const Sweep s1 = read_sweep(o.a1, true), s2 = read_sweep(o.a2, true);
   const BaseCalibration b =
@@ -111,7 +111,7 @@ int run_base(const Options& o) {
 }
 
 int run_reflector(const Options& o) {
-  check_output(o.output, {o.sweep}, "-o");
+  check_outputs({{o.output, "-o"}}, {o.sweep});
   const RobotModel m = load_robot(o.robot);
   if (o.at.size() != 6) throw InputError("--at: expected 6 joint values A1..A6 (deg)");
   Joints q;
@@ -135,7 +135,7 @@ int run_reflector(const Options& o) {
 }
 
 int run_pair(const Options& o) {
-  check_output(o.output, {o.tool, o.workpiece}, "-o");
+  check_outputs({{o.output, "-o"}}, {o.tool, o.workpiece});
   const Eigen::Isometry3d B = read_transform(o.tool).inverse() * read_transform(o.workpiece);
   std::cerr << "B_T_T_B_W (Eq. 7): " << pose_line(B) << "\n";
   nlohmann::json j = transform_to_json(B);
@@ -155,8 +155,8 @@ double read_offset(const std::string& path) {
 }
 
 int run_cell(const Options& o) {
-  check_output(o.output, {o.cell, o.tool, o.workpiece, o.tool_reflector, o.workpiece_reflector},
-               "-o");
+  check_outputs({{o.output, "-o"}},
+                {o.cell, o.tool, o.workpiece, o.tool_reflector, o.workpiece_reflector});
   Cell c = load_cell(o.cell);
   if (!o.tool.empty()) c.tool.S_T_B = read_transform(o.tool);
   if (!o.workpiece.empty()) c.workpiece.S_T_B = read_transform(o.workpiece);

@@ -263,7 +263,7 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   k->add_option("--redundancy-tolerance", o->tolerance,
                 "a parameter whose Jacobian column lies within this share of the span of those "
                 "kept before it is fixed as redundant")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->capture_default_str();
   k->add_option("--lm-iterations", o->max_iterations,
                 "iteration cap of each robot's Levenberg-Marquardt fit (--max-iterations is the "

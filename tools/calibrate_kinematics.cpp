@@ -155,8 +155,7 @@ Samples read_samples(const KinOptions& o) {
 }
 
 int run_kinematics(const KinOptions& o) {
-  check_output(o.output, {o.joints, o.measured, o.robot}, "-o");
-  if (!o.json.empty()) check_output(o.json, {o.joints, o.measured, o.robot, o.output}, "--json");
+  check_outputs({{o.output, "-o"}, {o.json, "--json"}}, {o.joints, o.measured, o.robot});
   if (o.model != "full" && o.model != "base")
     throw InputError("--model: '" + o.model + "' is neither full nor base");
   if (o.tool_start.size() != 3) throw InputError("--tool-offset: expected x,y,z (mm)");
@@ -299,7 +298,7 @@ CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
   k->add_option("--redundancy-tolerance", o->tolerance,
                 "a parameter whose Jacobian column lies within this share of the span of those "
                 "kept before it is fixed as redundant")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->capture_default_str();
   k->add_option("--max-iterations", o->max_iterations, "Levenberg-Marquardt iteration cap")
       ->check(CLI::Range(1, 100000))

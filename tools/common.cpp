@@ -242,6 +242,20 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
   add_min_kept(cmd, settings.rejection, g);
 }
 
+CLI::Validator positive_number() {
+  return CLI::Validator(
+      [](std::string& v) -> std::string {
+        try {
+          std::size_t used = 0;
+          const double x = std::stod(v, &used);
+          if (used == v.size() && std::isfinite(x) && x > 0) return "";
+        } catch (const std::exception&) {
+        }
+        return "must be a finite number > 0, got '" + v.substr(0, 80) + "'";
+      },
+      "POSITIVE");
+}
+
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group) {
   cmd.add_option("--min-kept", r.min_kept_fraction,
                  "the floor under rejection: a rejector that keeps fewer than this share of the "
@@ -257,14 +271,14 @@ void PosednessOptions::add_to(CLI::App& cmd) {
                  "the largest standard uncertainty (1 sigma, deg) of the fitted rotation about "
                  "its worst-determined axis, from the fit's covariance; beyond it the fit is "
                  "ill-conditioned: no result (exit 3)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->capture_default_str()
       ->group(g);
   cmd.add_option("--max-translation-uncertainty", policy.max_translation,
                  "the largest standard uncertainty (1 sigma, mm) of the fitted translation at the "
                  "points' centroid (default: 1 % of the points' RMS extent along their principal "
                  "axis)")
-      ->check(CLI::PositiveNumber)
+      ->check(positive_number())
       ->group(g);
   cmd.add_flag("--allow-ill-conditioned", policy.allow_ill_conditioned,
                "give an ill-conditioned fit anyway: a warning on stderr and \"ill_conditioned\": "

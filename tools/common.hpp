@@ -66,6 +66,10 @@ struct MethodOptions {
   EstimationSettings read() const;
 };
 
+/// A check for a finite number > 0 with a readable message (CLI11's PositiveNumber prints the
+/// largest double, 309 digits, as its bound).
+CLI::Validator positive_number();
+
 /// --min-kept: the floor under rejection (RejectionSettings::min_kept_fraction).
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group);
 

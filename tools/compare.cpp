@@ -324,6 +324,18 @@ int run(const CompareOptions& o) {
     }
   }
 
+  // Nothing is written when no method gave a transform its data determine.
+  const bool any = std::any_of(rows.begin(), rows.end(), [&](const Row& r) {
+    return (r.termination == "converged" || r.termination == "max_iterations") &&
+           (!r.ill_conditioned || o.posedness.policy.allow_ill_conditioned);
+  });
+  if (!any) {
+    const Row& r = rows.front();
+    throw NoResultError("compare: no method gave a well-posed transform (" + r.method + ", seed " +
+                        std::to_string(r.seed) + ": " +
+                        (r.ill_conditioned ? r.posedness : r.termination + ": " + r.detail) + ")");
+  }
+
   // The table: per method, medians over the seeds.
   std::ostringstream t;
   t << (paired ? "Paired problem: " + std::to_string(pairs.size()) + " pairs"
@@ -467,10 +479,6 @@ int run(const CompareOptions& o) {
                           std::to_string(o.seeds) + (o.seeds == 1 ? " seed" : " seeds"),
                       st, o.chart);
   }
-  const bool any = std::any_of(rows.begin(), rows.end(), [](const Row& r) {
-    return r.termination == "converged" || r.termination == "max_iterations";
-  });
-  if (!any) throw NoResultError("compare: no method gave a transform");
   return kOk;
 }
 

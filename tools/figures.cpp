@@ -70,7 +70,7 @@ void StyleOptions::add_to(CLI::App& cmd, Flags which) {
   cmd.add_option("--scale", scale,
                  "drawn line length per mm of deviation (default: a round factor that draws the "
                  "largest deviation about 1/12 of the workspace)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
 }
 
 FigureStyle StyleOptions::style() const {

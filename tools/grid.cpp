@@ -30,7 +30,7 @@ int run(const GridOptions& o) {
     return kOk;
   }
   if (o.output.empty()) throw InputError("-o/--output: required (the plan CSV to write)");
-  check_output(o.output, {o.cell}, "-o");
+  check_outputs({{o.output, "-o"}}, {o.cell});
   const double margin = o.margin_deg >= 0 ? o.margin_deg : cell.joint_margin_deg;
   Plan plan;
   {
@@ -77,7 +77,7 @@ Runner add_grid(CLI::App& app) {
                   "its limits (default: the cell's joint_margin_deg, 0 for the presets)")
       ->check(CLI::Range(0.0, 89.0));
   cmd->add_option("--step", o->step_mm, "grid step (mm), replacing the cell's box.step_mm")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_number());
   cmd->add_flag("--print-cell", o->print_cell,
                 "print the cell as JSON (a preset written out in full, to start a cell file "
                 "from) and exit");

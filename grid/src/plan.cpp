@@ -156,7 +156,7 @@ Plan read_plan(const std::string& path) {
     if (p.id.empty()) throw InputError(path, row.line, "id", "empty");
     if (auto it = seen.find(p.id); it != seen.end())
       throw InputError(path, row.line, "id",
-                       "'" + p.id + "' already on line " + std::to_string(it->second));
+                       quote_text(p.id) + " already on line " + std::to_string(it->second));
     seen[p.id] = row.line;
     const auto number = [&](std::size_t c, double bound, const char* unit, const char* what) {
       return within(parse_number(field(c), fmt, path, row.line, names[c]), bound, unit, what, path,

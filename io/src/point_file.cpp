@@ -127,7 +127,7 @@ void check_unique_ids(const IdList& ids, const std::vector<Line>& lines, const s
   const auto [first, second] = first_duplicate(ids);
   if (second != IdIndex::npos)
     throw InputError(source, lines[second], id_name,
-                     "id '" + std::string(ids[second]) + "' appears twice (first on line " +
+                     "id " + quote_text(ids[second]) + " appears twice (first on line " +
                          std::to_string(lines[first]) + ")");
 }
 

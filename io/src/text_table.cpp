@@ -150,12 +150,12 @@ double parse_number(std::string_view text, const TextFormat& format, const std::
   double v = 0;
   if (trim(text).empty()) throw InputError(file, line, field, "empty, expected a number");
   if (!read_double(text, uses_comma(text, format), v))
-    throw InputError(file, line, field, "'" + std::string(text) + "' is not a number");
+    throw InputError(file, line, field, quote_text(text) + " is not a number");
   if (!std::isfinite(v)) {
     if (!detail::spells_nonfinite(std::string(text)))
       throw InputError(file, line, field,
-                       "'" + std::string(text) + "' is out of the range of a double");
-    throw InputError(file, line, field, "'" + std::string(text) + "' is not a finite number");
+                       quote_text(text) + " is out of the range of a double");
+    throw InputError(file, line, field, quote_text(text) + " is not a finite number");
   }
   return v;
 }
@@ -340,11 +340,18 @@ std::size_t resolve_column(const TextTable& table, const std::string& spec,
   for (std::size_t i = 0; i < table.header.size(); ++i)
     if (lower(table.header[i]) == lower(s)) return i;
   std::string names;
-  for (const auto& h : table.header) names += (names.empty() ? "" : ", ") + ("'" + h + "'");
+  for (const auto& h : table.header) names += (names.empty() ? "" : ", ") + quote_text(h, 40);
+  if (names.size() > 2000) names = names.substr(0, 2000) + ", ...";
   throw InputError(table.source, 0, "",
-                   option_name + ": no column named '" + s + "'" +
+                   option_name + ": no column named " + quote_text(s) +
                        (table.header.empty() ? " (the file has no header row; give 1-based indices)"
                                              : "; the header has " + names));
+}
+
+std::string quote_text(std::string_view text, std::size_t max) {
+  if (text.size() <= max) return "'" + std::string(text) + "'";
+  return "'" + std::string(text.substr(0, max)) + "...' (" + std::to_string(text.size()) +
+         " characters)";
 }
 
 std::string format_number(double value) {

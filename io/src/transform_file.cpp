@@ -83,7 +83,7 @@ Eigen::Isometry3d from_text(const std::string& text, const std::string& path) {
       if (!name.empty()) {
         if (value.empty() || (words >> extra))
           throw InputError(path, item_line, name,
-                           "expected NAME VALUE in the KRL frame, found '" + item + "'");
+                           "expected NAME VALUE in the KRL frame, found " + quote_text(item));
         if (name.size() == 1 && std::string("XYZABCxyzabc").find(name) != std::string::npos) {
           const char key = static_cast<char>(std::toupper(static_cast<unsigned char>(name[0])));
           if (v.count(key)) throw InputError(path, item_line, name, "given twice in the KRL frame");

@@ -103,6 +103,10 @@ bool looks_numeric(std::string_view text, const TextFormat& format);
 std::size_t resolve_column(const TextTable& table, const std::string& spec,
                            const std::string& option_name);
 
+/// 'TEXT' for a message, at most `max` characters of it ("'abc...' (10485760 characters)"): a
+/// message never echoes a whole runaway field.
+std::string quote_text(std::string_view text, std::size_t max = 80);
+
 /// Shortest text that reads back as the same double ("0.1", "-1319.28", "1e-12").
 std::string format_number(double value);
 

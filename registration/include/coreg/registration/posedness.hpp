@@ -40,7 +40,9 @@ struct Posedness {
   double sigma = 0;         ///< the sigma judged: sigma_fit, at least the noise floor
   double extent = 0;        ///< RMS extent of the points along their principal axis
   Eigen::Vector3d spread = Eigen::Vector3d::Zero();  ///< RMS extents along the principal axes
-  Eigen::Vector3d weak_axis = Eigen::Vector3d::UnitX();  ///< the worst-determined rotation axis
+  /// The worst-determined rotation axis (the points' principal axis, in the frame of the points
+  /// given: the source's).
+  Eigen::Vector3d weak_axis = Eigen::Vector3d::UnitX();
   double rotation_deg = 0;      ///< 1-sigma rotation uncertainty about weak_axis (deg)
   double translation = 0;       ///< 1-sigma translation uncertainty at the centroid
   double max_rotation_deg = 0;  ///< the tolerances applied
