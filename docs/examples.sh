@@ -6,6 +6,9 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$(realpath "${1:-$root/build/tools/coreg}")
 work=${2:-$root}
+# A folder of the caller's (the test's) starts empty: simulate never replaces an earlier
+# measurement that differs, so a stale out/ from another build would stop the examples.
+[[ -n ${2:-} ]] && rm -rf "$work/out"
 mkdir -p "$work/out"
 [[ -e $work/datasets ]] || ln -s "$root/datasets" "$work/datasets"
 script=$(awk '/^```sh$/{on=1; next} /^```$/{on=0} on' "$root/docs/cli.md" | sed "s#^coreg #\"$bin\" #")

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <sstream>
 
 #include "support/cli.hpp"
 
@@ -255,6 +256,68 @@ TEST_F(CellCli, BadSweepsAreNamed) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("bad.csv:3: field 'y'"), std::string::npos) << r.err;
   EXPECT_FALSE(exists("out.json"));
+}
+
+// A sweep as a real export writes it: blank-separated, no header, more columns than x, y, z and
+// the angle. Read with the common format flags it gives what the shipped CSV gives; a plain
+// circle fit of it the same radius; the wrong robot model and the wrong joint are warned of.
+TEST_F(CellCli, SweepsInAnyFormat) {
+  const std::string d = std::string(COREG_SOURCE_DIR) + "/datasets/paper-cell/sweeps/";
+  std::istringstream in(test::slurp(d + "tool_a5.csv"));
+  std::ostringstream out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'i') continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream f(line);
+    std::string id, x, y, z, angle;
+    f >> id >> x >> y >> z >> angle;
+    out << "r1 " << angle << "  " << x << " " << y << " " << z << " 0 0 0 1 2 3\n";
+  }
+  write("a5.txt", out.str());
+  auto r = coreg("calibrate reflector --sweep " + d + "tool_a5.csv -o csv.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg("calibrate reflector --sweep a5.txt --columns 3,4,5 -o txt.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto a = nlohmann::json::parse(test::slurp(path("csv.json")));
+  const auto b = nlohmann::json::parse(test::slurp(path("txt.json")));
+  EXPECT_NEAR(a["offset_mm"].get<double>(), b["offset_mm"].get<double>(), 1e-9);
+  r = coreg("calibrate circle --points a5.txt --columns 3,4,5 -o circle.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto c = nlohmann::json::parse(test::slurp(path("circle.json")));
+  EXPECT_NEAR(c["radius_mm"].get<double>(), a["radius_mm"].get<double>(), 1e-9);
+  EXPECT_NEAR(c["arc_deg"].get<double>(), 180, 0.01);
+  // The swept joint's angle from a column without a header: the base from the A1/A2 sweeps.
+  for (const char* axis : {"a1", "a2"}) {
+    std::istringstream s(test::slurp(d + "tool_" + axis + ".csv"));
+    std::ostringstream o;
+    while (std::getline(s, line)) {
+      if (line.empty() || line[0] == '#' || line[0] == 'i') continue;
+      std::replace(line.begin(), line.end(), ',', '\t');
+      o << line << "\t0\n";
+    }
+    write(std::string(axis) + ".tsv", o.str());
+  }
+  r = coreg("calibrate base --a1 " + d + "tool_a1.csv --a2 " + d + "tool_a2.csv -o csv_base.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg("calibrate base --a1 a1.tsv --a2 a2.tsv --columns 2,3,4 --angle-column 5 -o tsv_base.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(test::slurp(path("csv_base.json")))["matrix"],
+            nlohmann::json::parse(test::slurp(path("tsv_base.json")))["matrix"]);
+  // Headerless without --angle-column: the default names a header column, and the message says
+  // the file has none (not that its first row is the header).
+  r = coreg("calibrate base --a1 a1.tsv --a2 a2.tsv --columns 2,3,4 -o x.json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("the file has no header row"), std::string::npos) << r.err;
+  r = coreg("calibrate base --robot ur10 --a1 " + d + "tool_a1.csv --a2 " + d +
+            "tool_a2.csv -o ur10.json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: the measured A1-A2 axes (common perpendicular 25.1166 mm"),
+            std::string::npos)
+      << r.err;
+  r = coreg("calibrate reflector --sweep " + d + "tool_a1.csv --joint 1 -o j1.json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("is no reflector on the flange"), std::string::npos) << r.err;
 }
 
 TEST_F(CellCli, EveryFlagIsInTheHelp) {

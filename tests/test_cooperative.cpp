@@ -218,12 +218,17 @@ TEST_F(CooperativeCli, CalibratesTheShippedCellAndTheClosedLoopMeets) {
                           d + "tool.csv --workpiece short.csv --json b.json -o b_cell.json";
   r = coreg(bad);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("short.csv: 1 of the plan's 511 points are not measured (the first: "
-                       "'P007', " +
-                       d + "plan.csv line 12)"),
+  EXPECT_NE(r.err.find("short.csv: the plan's point 'P007' (" + d +
+                       "plan.csv line 12) is not measured; --allow-unpaired leaves such points out"),
             std::string::npos)
       << r.err;
   EXPECT_FALSE(exists("b.json") || exists("b_cell.json"));
+  // One lost beam need not end the calibration: the point is left out and listed.
+  r = coreg(bad + " --folds 0 --allow-unpaired");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("skipped: P007 (not measured by both robots)"), std::string::npos) << r.err;
+  const auto skipped = nlohmann::json::parse(test::slurp(path("b.json")))["skipped_unpaired"];
+  EXPECT_EQ(skipped, nlohmann::json::array({"P007"}));
   r = coreg(args + "-o " + d + "tool.csv");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("tool.csv"), std::string::npos) << r.err;

@@ -26,6 +26,7 @@
 #include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
+#include "coreg/io/warnings.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -652,6 +653,24 @@ TEST_F(Files, LargeFileReadInPartsGivesEveryPointItsLine) {
                   "inside a field without quotes)")
         << threads;
   }
+}
+
+// NUL bytes padding each line's end (a real tracker export does so) are read away, with one
+// warning that counts the lines; a NUL inside a line is still no text.
+TEST_F(Files, NulPaddingAtLineEndsIsReadAwayWithAWarning) {
+  std::vector<std::string> said;
+  const WarningSink old = set_warning_sink([&](const std::string& m) { said.push_back(m); });
+  using namespace std::string_literals;  // literals that keep their NUL bytes
+  const std::string p = write("nul.csv", "id,x,y,z\0\0\n"s + "P1,1,2,3\0\0\0\r\n"s + "P2,4,5,6" +
+                                             std::string(40, '\0') + "\n");
+  const PointSet ps = read_points(p, {});
+  set_warning_sink(old);
+  ASSERT_EQ(ps.size(), 2u);
+  EXPECT_EQ(ps.xyz(2, 1), 6.0);
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_EQ(said[0], p + ": 3 lines ended in NUL bytes (padding); read without them");
+  const std::string inner = write("inner.csv", "id,x,y,z\nP1,1,2\0,3\n"s);
+  EXPECT_EQ(error_of(inner), inner + ":2: holds a binary byte (0): not a text file");
 }
 
 // A column that holds the id and x at once (--id-column 1 on a file of x,y,z): each row reads

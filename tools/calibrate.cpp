@@ -3,45 +3,57 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/calib/circle.hpp"
 #include "coreg/grid/cell.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg::cli {
 namespace {
 
+// Documented tolerances (docs/cli.md): the measured A1-A2 geometry against the model's, and the
+// largest reflector offset a flange reflector has.
+constexpr double kAxisToleranceMm = 5, kAxisToleranceDeg = 1, kMaxReflectorOffsetMm = 500;
+
 struct Sweep {
   Eigen::Matrix3Xd p;
   std::vector<double> angle;
 };
 
-// id,x,y,z,angle_deg (S frame, mm, deg): columns by header name.
-Sweep read_sweep(const std::string& path, bool need_angles) {
-  TextFormat fmt;
-  fmt.header = HeaderMode::Yes;
-  const TextTable t = read_text_table(path, fmt);
-  std::vector<std::string> names = {"x", "y", "z"};
-  if (need_angles) names.push_back("angle_deg");
-  std::vector<std::size_t> col;
-  for (const auto& n : names) col.push_back(resolve_column(t, n, "sweep column"));
+// A sweep: its points by the common format flags (any delimiter, header or none, unit, columns),
+// and, where needed, the swept joint's angle from `angle_column` (a header name or a 1-based
+// index), on the same rows.
+Sweep read_sweep(const std::string& path, const PointReadOptions& ro,
+                 const std::string& angle_column, bool need_angles) {
+  PointReadOptions po = ro;
+  po.id_column = "none";
+  const PointSet ps = read_points(path, po);
   Sweep s;
-  s.p.resize(3, static_cast<Eigen::Index>(t.rows.size()));
-  for (std::size_t i = 0; i < t.rows.size(); ++i) {
-    const auto& r = t.rows[i];
-    for (std::size_t k = 0; k < col.size(); ++k) {
-      if (col[k] >= r.fields.size()) throw InputError(path, r.line, names[k], "missing");
-      const double v = parse_number(r.fields[col[k]], fmt, path, r.line, names[k]);
-      if (k < 3)
-        s.p(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(i)) = v;
-      else
-        s.angle.push_back(v);
-    }
+  s.p = ps.xyz;
+  if (!need_angles) return s;
+  const TextTable t = read_text_table(path, ro.text);
+  const std::size_t col = resolve_column(t, angle_column, "--angle-column");
+  std::map<std::size_t, const TextRow*> by_line;
+  for (const TextRow& r : t.rows) by_line[r.line] = &r;
+  TextFormat fmt = ro.text;
+  fmt.delimiter = t.delimiter;
+  const std::string name = t.header.empty() ? "column " + angle_column
+                           : col < t.header.size() ? t.header[col] : angle_column;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const TextRow& r = *by_line.at(ps.lines[i]);
+    if (col >= r.fields.size())
+      throw InputError(path, r.line, name, "missing: the row has " +
+                                               std::to_string(r.fields.size()) + " fields");
+    s.angle.push_back(within(parse_number(r.fields[col], fmt, path, r.line, name), kMaxJointDeg,
+                             "deg", "joint value", path, r.line, name));
   }
   return s;
 }
@@ -74,7 +86,8 @@ void report_circle(const std::string& name, const CircleFit& c) {
 
 struct Options {
   std::string robot = "kr6-r900-sixx", a1, a2, sweep, output, tool, workpiece, cell, tool_reflector,
-              workpiece_reflector;
+              workpiece_reflector, points, angle_column = "angle_deg";
+  FormatOptions format;
   double a1_during_a2 = 0;
   int joint = 5;
   std::vector<double> at = {0, -90, 90, 0, 0, 0};
@@ -84,7 +97,8 @@ struct Options {
 int run_base(const Options& o) {
   check_outputs({{o.output, "-o"}}, {o.a1, o.a2});
   const RobotModel m = load_robot(o.robot);
-  const Sweep s1 = read_sweep(o.a1, true), s2 = read_sweep(o.a2, true);
+  const Sweep s1 = read_sweep(o.a1, o.format.for_file("a1"), o.angle_column, true);
+  const Sweep s2 = read_sweep(o.a2, o.format.for_file("a2"), o.angle_column, true);
   const BaseCalibration b =
       calibrate_base(m, s1.p, s1.angle, s2.p, s2.angle, o.a1_during_a2, o.a1 + ", " + o.a2);
   const Posedness pose_u = base_posedness(b, o.posedness.policy);
@@ -95,6 +109,17 @@ int run_base(const Options& o) {
             << b.perpendicular.distance << " mm (model " << b.perpendicular_nominal_mm
             << "), angle " << b.axis_angle_deg << " deg (model " << b.axis_angle_nominal_deg
             << ")\n";
+  // The model fixes where the base lies on the measured axes: a model whose A1-A2 geometry
+  // differs from the robot's moves the base with it.
+  if (std::abs(b.perpendicular.distance - b.perpendicular_nominal_mm) > kAxisToleranceMm ||
+      std::abs(b.axis_angle_deg - b.axis_angle_nominal_deg) > kAxisToleranceDeg)
+    std::cerr << std::fixed << std::setprecision(4)
+              << "warning: the measured A1-A2 axes (common perpendicular " << b.perpendicular.distance
+              << " mm, angle " << b.axis_angle_deg << " deg) depart from " << m.name << "'s ("
+              << b.perpendicular_nominal_mm << " mm, " << b.axis_angle_nominal_deg
+              << " deg) by more than " << format_number(kAxisToleranceMm) << " mm or "
+              << format_number(kAxisToleranceDeg) << " deg: is --robot the measured robot's model? The base is placed on the axes "
+                 "by the model's geometry\n";
   std::cerr << "S_T_B: " << pose_line(b.S_T_B) << "\n";
   nlohmann::json j = transform_to_json(b.S_T_B);
   j["what"] = "S_T_B: the robot's base frame in the tracker frame, from its A1 and A2 circles";
@@ -116,12 +141,18 @@ int run_reflector(const Options& o) {
   if (o.at.size() != 6) throw InputError("--at: expected 6 joint values A1..A6 (deg)");
   Joints q;
   for (int k = 0; k < 6; ++k) q[k] = o.at[static_cast<std::size_t>(k)];
-  const Sweep s = read_sweep(o.sweep, false);
+  const Sweep s = read_sweep(o.sweep, o.format.for_file("sweep"), o.angle_column, false);
   const ReflectorCalibration r = calibrate_reflector(m, s.p, q, o.joint, o.sweep);
   report_circle("A" + std::to_string(o.joint) + " circle", r.circle);
   std::cerr << std::fixed << std::setprecision(4) << "reflector offset " << r.offset_mm
             << " mm = radius " << r.circle.radius << " - axis to flange " << r.axis_to_flange_mm
             << " mm\n";
+  // The offset is the radius less the axis-to-flange distance only for a reflector on the
+  // flange axis swept about a wrist axis; anything else is a circle, not an offset.
+  if (!(r.offset_mm > 0 && r.offset_mm < kMaxReflectorOffsetMm))
+    std::cerr << "warning: an offset of " << r.offset_mm << " mm is no reflector on the flange "
+              << "(expected 0 .. " << kMaxReflectorOffsetMm << " mm): is --joint the swept wrist "
+              << "axis? For a plain circle fit use coreg calibrate circle\n";
   nlohmann::json j = {{"what", "flange -> reflector z offset from a circle about A" +
                                    std::to_string(o.joint) + " (no eccentricity assumed)"},
                       {"radius_mm", r.circle.radius},
@@ -130,6 +161,22 @@ int run_reflector(const Options& o) {
                       {"axis_to_flange_mm", r.axis_to_flange_mm},
                       {"fit", circle_json(r.circle)}};
   j["F_T_R"] = transform_to_json(Eigen::Isometry3d(Eigen::Translation3d(0, 0, r.offset_mm)));
+  write_json(o.output, j);
+  return kOk;
+}
+
+// A plain circle through any point file: centre, normal, radius, their uncertainties, the fit.
+int run_circle(const Options& o) {
+  check_outputs({{o.output, "-o"}}, {o.points});
+  const Sweep s = read_sweep(o.points, o.format.for_file("points"), o.angle_column, false);
+  const CircleFit c = fit_circle(s.p, o.points);
+  report_circle("circle", c);
+  std::cerr << std::fixed << std::setprecision(4) << "centre (" << c.centre.x() << ", "
+            << c.centre.y() << ", " << c.centre.z() << ") mm (u " << c.centre_u.x() << ", "
+            << c.centre_u.y() << ", " << c.centre_u.z() << "), normal (" << c.normal.x() << ", "
+            << c.normal.y() << ", " << c.normal.z() << ") (u " << c.normal_u_deg << " deg)\n";
+  nlohmann::json j = circle_json(c);
+  j["what"] = "a 3-D circle fitted to the points of " + o.points + " (mm)";
   write_json(o.output, j);
   return kOk;
 }
@@ -182,8 +229,9 @@ Runner add_calibrate(CLI::App& app) {
       "Calibrations by circle fits (paper sections 3.1, 4.2): a robot's base frame from its A1\n"
       "and A2 circles, a reflector's offset from a wrist sweep, the base-to-base transform\n"
       "(Eq. 7), and a cell with the calibrated values; and a robot's kinematic calibration\n"
-      "(section 2.4) from tracker measurements. Sweep files: CSV with a header and the\n"
-      "columns x, y, z (tracker frame S, mm) and angle_deg (the swept joint, deg).");
+      "(section 2.4) from tracker measurements. Sweep files: any point file (the format flags\n"
+      "of every command) with x, y, z (tracker frame S) and the swept joint's angle (deg,\n"
+      "--angle-column, default angle_deg).");
   cmd->require_subcommand(1);
   CLI::App* base = cmd->add_subcommand(
       "base", "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)");
@@ -195,6 +243,10 @@ Runner add_calibrate(CLI::App& app) {
   base->add_option("-o,--output", o->output, "S_T_B JSON (coreg transform form with the fit)")
       ->required();
   o->posedness.add_to(*base);
+  base->add_option("--angle-column", o->angle_column,
+                   "the column of the swept joint's angle (deg): header name or 1-based index")
+      ->capture_default_str();
+  o->format.add_to(*base, {"a1", "a2"});
   CLI::App* refl = cmd->add_subcommand(
       "reflector",
       "the flange -> reflector z offset from a wrist pitch sweep: radius minus the "
@@ -212,6 +264,14 @@ Runner add_calibrate(CLI::App& app) {
       ->delimiter(',');
   refl->add_option("-o,--output", o->output, "JSON with radius_mm, offset_mm and the fit")
       ->required();
+  o->format.add_to(*refl, {"sweep"});
+  CLI::App* circ = cmd->add_subcommand(
+      "circle", "a 3-D circle fitted to any point file: centre, normal, radius, uncertainties");
+  circ->add_option("--points", o->points, "the points (text, PCD, PLY; mm)")
+      ->check(CLI::ExistingFile)
+      ->required();
+  circ->add_option("-o,--output", o->output, "JSON with the circle ('-': stdout)")->required();
+  o->format.add_to(*circ, {"points"});
   CLI::App* pair = cmd->add_subcommand("pair", "Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W");
   pair->add_option("--tool", o->tool, "S_T_B_T (transform file)")
       ->check(CLI::ExistingFile)
@@ -237,8 +297,12 @@ Runner add_calibrate(CLI::App& app) {
   CLI::App* kin = add_calibrate_kinematics(*cmd, kinematics);
   Runner cooperative;
   CLI::App* coop = add_calibrate_cooperative(*cmd, cooperative);
-  return [o, base, refl, pair, kin, kinematics, coop, cooperative]() {
+  Runner validation;
+  CLI::App* val = add_calibrate_validate(*cmd, validation);
+  return [o, base, refl, circ, pair, kin, kinematics, coop, cooperative, val, validation]() {
+    if (circ->parsed()) return run_circle(*o);
     if (kin->parsed()) return kinematics();
+    if (val->parsed()) return validation();
     if (coop->parsed()) return cooperative();
     if (base->parsed()) return run_base(*o);
     if (refl->parsed()) return run_reflector(*o);

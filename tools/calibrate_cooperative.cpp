@@ -26,37 +26,65 @@ struct CoopOptions {
   int folds = 5, threads = 0, max_iterations = 100;
   std::uint64_t seed = 1;
   double tolerance = 1e-3;
+  bool allow_unpaired = false;
 };
 
-// The measured points of `path` in the plan's order (by id).
-Eigen::Matrix3Xd read_in_plan_order(const std::string& path, const Plan& plan) {
+// A measurement file's points by id.
+std::map<std::string, Eigen::Vector3d, std::less<>> points_by_id(const std::string& path) {
   const PointSet s = read_points(path, PointReadOptions{});
   if (s.ids.empty())
     throw InputError(path + ": no id column: the points are paired with the plan by id");
-  std::map<std::string, Eigen::Index, std::less<>> at;
+  std::map<std::string, Eigen::Vector3d, std::less<>> at;
   for (Eigen::Index i = 0; i < s.xyz.cols(); ++i)
-    at.emplace(std::string(s.ids[static_cast<std::size_t>(i)]), i);
-  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(plan.points.size()));
-  std::size_t missing = 0;
-  const PlanPoint* first = nullptr;
-  for (std::size_t k = 0; k < plan.points.size(); ++k) {
-    const auto it = at.find(plan.points[k].id);
-    if (it == at.end()) {
-      if (missing++ == 0) first = &plan.points[k];
+    at.emplace(std::string(s.ids[static_cast<std::size_t>(i)]), s.xyz.col(i));
+  return at;
+}
+
+// The plan's points that both files measured, with both measurements in the plan's order. A
+// plan point missing from a file is an error naming it, or with --allow-unpaired left out and
+// listed (a lost beam need not end the calibration).
+struct PlanMeasurements {
+  Plan plan;
+  Eigen::Matrix3Xd tool, work;
+  std::vector<std::string> skipped;
+};
+PlanMeasurements pair_with_plan(const Plan& plan, const std::string& tool_path,
+                                const std::string& work_path, bool allow_unpaired) {
+  auto tool = points_by_id(tool_path), work = points_by_id(work_path);
+  PlanMeasurements m;
+  m.plan = plan;
+  m.plan.points.clear();
+  std::vector<Eigen::Vector3d> t, w;
+  for (const PlanPoint& p : plan.points) {
+    const auto it = tool.find(p.id), iw = work.find(p.id);
+    if (it == tool.end() || iw == work.end()) {
+      if (!allow_unpaired)
+        throw InputError((it == tool.end() ? tool_path : work_path) + ": the plan's point " +
+                         quote_text(p.id) + " (" + plan.source + " line " +
+                         std::to_string(p.line) +
+                         ") is not measured; --allow-unpaired leaves such points out");
+      m.skipped.push_back(p.id);
       continue;
     }
-    out.col(static_cast<Eigen::Index>(k)) = s.xyz.col(it->second);
-    at.erase(it);
+    m.plan.points.push_back(p);
+    t.push_back(it->second);
+    w.push_back(iw->second);
+    tool.erase(it);
+    work.erase(iw);
   }
-  if (missing > 0)
-    throw InputError(path + ": " + std::to_string(missing) + " of the plan's " +
-                     std::to_string(plan.points.size()) + " points are not measured (the first: '" +
-                     first->id + "', " + plan.source + " line " + std::to_string(first->line) +
-                     ")");
-  if (!at.empty())
-    std::cerr << "warning: " << path << ": " << at.size()
-              << " points are not in the plan and are not used\n";
-  return out;
+  for (const auto* rest : {&tool, &work})
+    if (!rest->empty())
+      std::cerr << "warning: " << (rest == &tool ? tool_path : work_path) << ": " << rest->size()
+                << " points are not in the plan and are not used\n";
+  m.tool.resize(3, static_cast<Eigen::Index>(t.size()));
+  m.work.resize(3, static_cast<Eigen::Index>(w.size()));
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    m.tool.col(static_cast<Eigen::Index>(k)) = t[k];
+    m.work.col(static_cast<Eigen::Index>(k)) = w[k];
+  }
+  for (const auto& id : m.skipped)
+    std::cerr << "skipped: " << id << " (not measured by both robots)\n";
+  return m;
 }
 
 // Rows x'_e .. eps' of two statistics side by side (the paper's Table 2 layout, twice).
@@ -102,10 +130,12 @@ int run_cooperative(const CoopOptions& o) {
   check_outputs({{o.output, "-o"}, {o.json, "--json"}, {o.corrected_plan, "--corrected-plan"}},
                 inputs);
   const Cell cell = load_cell(o.cell);
-  const Plan plan = read_plan(o.plan);
-  check_plan_against_cell(plan, cell, 0.01);
-  const Eigen::Matrix3Xd tool = read_in_plan_order(o.tool, plan);
-  const Eigen::Matrix3Xd work = read_in_plan_order(o.workpiece, plan);
+  const Plan full_plan = read_plan(o.plan);
+  check_plan_against_cell(full_plan, cell, 0.01);
+  const PlanMeasurements pm = pair_with_plan(full_plan, o.tool, o.workpiece, o.allow_unpaired);
+  const Plan& plan = pm.plan;
+  const Eigen::Matrix3Xd& tool = pm.tool;
+  const Eigen::Matrix3Xd& work = pm.work;
   if (o.folds == 1 || static_cast<std::size_t>(o.folds) > plan.points.size())
     throw InputError("--folds " + std::to_string(o.folds) +
                      ": give 0 or between 2 and the plan's " + std::to_string(plan.points.size()) +
@@ -191,6 +221,7 @@ int run_cooperative(const CoopOptions& o) {
   j["T_C_kinematic_note"] =
       "inverse(nominal B_T_T_B_W) * calibrated B_T_T_B_W; the geometric parameters carry the rest";
   j["T_C_rigid"] = transform_to_json(c.rigid.T_C);
+  j["skipped_unpaired"] = pm.skipped;
   nlohmann::json rel;
   rel["frame"] = "B_T";
   rel["std_definition"] = "sample standard deviation (N - 1)";
@@ -245,6 +276,9 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   k->add_option("--plan", o->plan, "the plan CSV the robots were measured along (its joints)")
       ->check(CLI::ExistingFile)
       ->required();
+  k->add_flag("--allow-unpaired", o->allow_unpaired,
+              "leave out (and list) the plan's points that either file did not measure instead of "
+              "stopping with an error");
   k->add_option("--tool", o->tool,
                 "the tool robot's measured reflector positions, id,x,y,z (frame S, mm)")
       ->check(CLI::ExistingFile)

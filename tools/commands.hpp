@@ -23,6 +23,8 @@ Runner add_report(CLI::App& app);
 Runner add_calibrate(CLI::App& app);
 /// `calibrate kinematics` (calibrate_kinematics.cpp): its subcommand, and its runner in `run`.
 CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run);
+/// `calibrate validate` (calibrate_kinematics.cpp), likewise.
+CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run);
 /// `calibrate cooperative` (calibrate_cooperative.cpp), likewise.
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run);
 /// A calibration's JSON (base, offset, parameters with status and uncertainty, fit residuals),

@@ -24,10 +24,10 @@ RobotCalibrationResult calibrate_robot(const CellRobot& r, const std::vector<Joi
   out.fit = calibrate_kinematics(r.model, q, measured, ks);
   if (s.folds > 0) {
     KinematicSettings base = ks;
-    base.geometric = false;
+    base.model = KinematicModel::Base;
     base.compliance = base.thermal = false;
     out.base_only = cross_validate_kinematics(r.model, q, measured, group, s.folds, s.seed, base);
-    if (ks.geometric)
+    if (ks.model != KinematicModel::Base)
       out.full = cross_validate_kinematics(r.model, q, measured, group, s.folds, s.seed, ks);
   }
   return out;

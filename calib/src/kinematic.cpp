@@ -300,7 +300,7 @@ void find_redundant(const Eigen::MatrixXd& J, std::vector<KinematicParameter>& p
 // Start: nominal rows; the base by a rigid fit of the chain's points to the measured ones, then
 // the base translation and the offset by linear least squares at that rotation, alternated.
 void start_pose(const RobotModel& m, const std::vector<Joints>& q, const Eigen::Matrix3Xd& meas,
-                const Eigen::Vector3d& tool_start, Base& b, Vec& x) {
+                const Eigen::Vector3d& tool_start, bool fit_tool, Base& b, Vec& x) {
   x.setZero();
   x.segment<3>(ki::kTool) = tool_start;
   const auto n = static_cast<Eigen::Index>(q.size());
@@ -312,6 +312,7 @@ void start_pose(const RobotModel& m, const std::vector<Joints>& q, const Eigen::
     Eigen::Matrix3Xd pb(3, n);
     for (Eigen::Index i = 0; i < n; ++i) pb.col(i) = F[static_cast<std::size_t>(i)] * u;
     S = kabsch(pb, meas, 1);
+    if (!fit_tool) break;  // the offset is known: the rigid fit is the base
     // meas_i = R (F_i.R u + F_i.t) + t: normal equations in (u, t).
     Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
@@ -395,47 +396,80 @@ ResidualSummary summarize_residuals(const Eigen::Matrix3Xd& measured,
   return s;
 }
 
-KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
-                                          const Eigen::Matrix3Xd& meas,
-                                          const KinematicSettings& settings,
-                                          const std::vector<double>* temperature) {
-  check_input(q, meas);
-  if (settings.thermal && (!temperature || temperature->size() != q.size()))
-    throw InputError("calibrate kinematics: the thermal terms need a temperature for every sample");
-  KinematicCalibration out;
-  out.nominal = nominal;
-  out.lever_tool = settings.tool_start;
+namespace {
+
+std::vector<Sample> make_samples(const RobotModel& nominal, const std::vector<Joints>& q,
+                                 const KinematicSettings& settings,
+                                 const std::vector<double>* temperature, double& reference) {
   std::vector<Sample> smp(q.size());
+  reference = 0;
   if (temperature && !temperature->empty()) {
     double sum = 0;
     for (const double t : *temperature) {
       if (!std::isfinite(t)) throw InputError("calibrate kinematics: a non-finite temperature");
       sum += t;
     }
-    out.reference_temperature = sum / static_cast<double>(temperature->size());
+    reference = sum / static_cast<double>(temperature->size());
   }
   for (std::size_t i = 0; i < q.size(); ++i) {
     smp[i].q = q[i];
     if (settings.compliance) smp[i].lever = gravity_levers(nominal, q[i], settings.tool_start);
-    if (settings.thermal) smp[i].dT = (*temperature)[i] - out.reference_temperature;
+    if (settings.thermal) smp[i].dT = (*temperature)[i] - reference;
   }
-  Base b;
-  Vec x;
-  start_pose(nominal, q, meas, settings.tool_start, b, x);
+  return smp;
+}
 
+// Whether the model frees DH parameter k (a, alpha, d, theta, beta) at all.
+bool in_model(KinematicModel m, int k) {
+  switch (m) {
+    case KinematicModel::Base:
+      return false;
+    case KinematicModel::JointOffsets:
+      return k == 3;
+    case KinematicModel::Lengths:
+      return k == 3 || k == 0 || k == 2;
+    case KinematicModel::Full:
+      return true;
+  }
+  return false;
+}
+
+// The parameters with their names, the statuses the model gives them (before the data are
+// looked at), and their priors (internal units: rad, mm).
+std::vector<KinematicParameter> initial_parameters(const RobotModel& nominal,
+                                                   const KinematicSettings& settings,
+                                                   Vec& prior_sigma, Vec& prior_centre) {
   const std::vector<Meta> meta = parameter_meta();
   std::vector<KinematicParameter> par(ki::kCount);
   for (std::size_t k = 0; k < par.size(); ++k) {
     par[k].name = meta[k].name;
     par[k].unit = meta[k].unit;
   }
+  prior_sigma.setZero();
+  prior_centre.setZero();
+  const KinematicPrior& pr = settings.prior;
+  for (int k = 0; k < 3; ++k) {
+    prior_centre[ki::kTool + k] = settings.tool_start[k];
+    if (pr.enabled) prior_sigma[ki::kTool + k] = pr.tool_mm;
+    if (!settings.fit_tool) {
+      par[static_cast<std::size_t>(ki::kTool + k)].status = ParameterStatus::Fixed;
+      par[static_cast<std::size_t>(ki::kTool + k)].why = "held: the model's point offset";
+    }
+  }
   for (int j = 0; j < 6; ++j) {
     const DhRow& r = nominal.rows[static_cast<std::size_t>(j)];
     for (int k = 0; k < ki::kPerJoint; ++k) {
-      KinematicParameter& p = par[static_cast<std::size_t>(ki::joint(j, k))];
-      if (!settings.geometric) {
+      const int i = ki::joint(j, k);
+      KinematicParameter& p = par[static_cast<std::size_t>(i)];
+      if (pr.enabled)
+        prior_sigma[i] = k == 0 || k == 2 ? pr.length_mm
+                         : k == 3         ? pr.joint_offset_deg * kDeg
+                                          : pr.angle_deg * kDeg;
+      if (!in_model(settings.model, k)) {
         p.status = ParameterStatus::Fixed;
-        p.why = "base + offset model";
+        p.why = settings.model == KinematicModel::Base
+                    ? "base + offset model"
+                    : "not in the " + kinematic_model_name(settings.model) + " model";
       } else if (k == 4 && std::abs(std::remainder(r.alpha_deg, 180.0)) > 1) {
         p.status = ParameterStatus::Fixed;
         p.why = "the row's axes are not parallel (alpha " + format_number(r.alpha_deg) +
@@ -453,28 +487,62 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
       par[static_cast<std::size_t>(k)].status = ParameterStatus::Fixed;
       par[static_cast<std::size_t>(k)].why = "not modelled (no temperatures)";
     }
-  find_redundant(stacked_jacobian(nominal, b, smp, x), par, settings.redundancy_tolerance);
+  return par;
+}
 
-  Eigen::Matrix3Xd pred(3, meas.cols());
-  for (std::size_t i = 0; i < q.size(); ++i)
-    pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, smp[i], x, nullptr);
-  out.start = summarize_residuals(meas, pred);
+// The prior as one residual: sigma_meas (x_k - centre) / sigma_k, so that the cost is
+// sigma_meas^2 times the MAP objective sum |e|^2 / sigma_meas^2 + sum ((x - c) / s)^2.
+class PriorCost final : public ceres::SizedCostFunction<1, ki::kCount> {
+ public:
+  PriorCost(int k, double weight, double centre) : k_(k), w_(weight), c_(centre) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    residuals[0] = w_ * (parameters[0][k_] - c_);
+    if (jacobians && jacobians[0]) {
+      std::fill(jacobians[0], jacobians[0] + ki::kCount, 0.0);
+      jacobians[0][k_] = w_;
+    }
+    return true;
+  }
 
+ private:
+  int k_;
+  double w_, c_;
+};
+
+struct Solved {
+  int iterations = 0;
+  bool converged = false;
+  std::string termination;
+};
+
+// Levenberg-Marquardt (Ceres, dense QR) over the free parameters, with the prior weighted by
+// sigma_meas.
+Solved solve(const RobotModel& nominal, const Base& b, const std::vector<Sample>& smp,
+             const Eigen::Matrix3Xd& meas, const std::vector<KinematicParameter>& par,
+             const Vec& prior_sigma, const Vec& prior_centre, double sigma_meas,
+             int max_iterations, Vec& x) {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(po);
-  for (std::size_t i = 0; i < q.size(); ++i)
+  for (std::size_t i = 0; i < smp.size(); ++i)
     problem.AddResidualBlock(
         new PointCost(nominal, b, smp[i], meas.col(static_cast<Eigen::Index>(i))), nullptr,
         x.data());
   std::vector<int> constant;
-  for (int k = 0; k < ki::kCount; ++k)
-    if (par[static_cast<std::size_t>(k)].status != ParameterStatus::Free) constant.push_back(k);
+  for (int k = 0; k < ki::kCount; ++k) {
+    if (par[static_cast<std::size_t>(k)].status != ParameterStatus::Free) {
+      constant.push_back(k);
+    } else if (prior_sigma[k] > 0) {
+      problem.AddResidualBlock(new PriorCost(k, sigma_meas / prior_sigma[k], prior_centre[k]),
+                               nullptr, x.data());
+    }
+  }
   if (!constant.empty())
     problem.SetManifold(x.data(), new ceres::SubsetManifold(ki::kCount, constant));
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = settings.max_iterations;
+  so.max_num_iterations = max_iterations;
   so.num_threads = 1;
   so.function_tolerance = 1e-14;
   so.gradient_tolerance = 1e-14;
@@ -482,34 +550,67 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
+  Solved out;
   out.iterations = static_cast<int>(summary.iterations.size()) - 1;
   out.converged = summary.termination_type == ceres::CONVERGENCE;
   out.termination = summary.message;
+  return out;
+}
 
-  for (std::size_t i = 0; i < q.size(); ++i)
+Eigen::Matrix3Xd predicted_points(const RobotModel& nominal, const Base& b,
+                                  const std::vector<Sample>& smp, const Vec& x) {
+  Eigen::Matrix3Xd pred(3, static_cast<Eigen::Index>(smp.size()));
+  for (std::size_t i = 0; i < smp.size(); ++i)
     pred.col(static_cast<Eigen::Index>(i)) = predict(nominal, b, smp[i], x, nullptr);
-  out.fit = summarize_residuals(meas, pred);
+  return pred;
+}
 
-  // Standard uncertainties: sigma^2 (J'J)^-1 over the free parameters at the solution.
-  const Eigen::MatrixXd J = stacked_jacobian(nominal, b, smp, x);
-  std::vector<int> free;
-  for (int k = 0; k < ki::kCount; ++k)
-    if (par[static_cast<std::size_t>(k)].status == ParameterStatus::Free) free.push_back(k);
-  out.n_free = static_cast<int>(free.size());
-  Eigen::MatrixXd Jf(J.rows(), out.n_free);
-  for (std::size_t k = 0; k < free.size(); ++k)
-    Jf.col(static_cast<Eigen::Index>(k)) = J.col(free[k]);
-  double ssr = 0;
-  for (Eigen::Index i = 0; i < meas.cols(); ++i) ssr += (meas.col(i) - pred.col(i)).squaredNorm();
-  const double dof = static_cast<double>(J.rows() - out.n_free);
+// sqrt(SSR / dof) per coordinate.
+double residual_sigma(const Eigen::Matrix3Xd& meas, const Eigen::Matrix3Xd& pred, int n_free) {
+  const double dof = 3.0 * static_cast<double>(meas.cols()) - n_free;
+  return dof > 0 ? std::sqrt((meas - pred).squaredNorm() / dof) : 0.0;
+}
+
+// Uncertainties of the free parameters: the posterior (J^T J / sigma^2 + P^-1)^-1 (without a
+// prior sigma^2 (J^T J)^-1), and the condition numbers with the columns scaled to unit norm.
+void uncertainties(const Eigen::MatrixXd& J, const std::vector<int>& free, const Vec& prior_sigma,
+                   const std::vector<Meta>& meta, double sigma, KinematicCalibration& out,
+                   std::vector<KinematicParameter>& par) {
+  const auto nf = static_cast<Eigen::Index>(free.size());
+  Eigen::MatrixXd Jf(J.rows(), nf);
+  for (Eigen::Index k = 0; k < nf; ++k) Jf.col(k) = J.col(free[static_cast<std::size_t>(k)]);
   const Eigen::MatrixXd N = Jf.transpose() * Jf;
-  const Eigen::MatrixXd cov =
-      N.ldlt().solve(Eigen::MatrixXd::Identity(N.rows(), N.cols())) * (dof > 0 ? ssr / dof : 0.0);
-  const Eigen::VectorXd scale = N.diagonal().cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd Ns = scale.asDiagonal() * N * scale.asDiagonal();
-  const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Ns).eigenvalues();
-  out.condition_number = ev.size() ? std::sqrt(ev.maxCoeff() / ev.minCoeff()) : 0;
+  Eigen::MatrixXd info = N / std::max(sigma * sigma, 1e-300);
+  bool any_prior = false;
+  for (Eigen::Index k = 0; k < nf; ++k) {
+    const double s = prior_sigma[free[static_cast<std::size_t>(k)]];
+    if (s > 0) info(k, k) += 1 / (s * s), any_prior = true;
+  }
+  const Eigen::MatrixXd cov = info.ldlt().solve(Eigen::MatrixXd::Identity(nf, nf));
+  auto condition = [](const Eigen::MatrixXd& M) {
+    if (M.rows() == 0) return 0.0;
+    const Eigen::VectorXd d = M.diagonal().cwiseSqrt().cwiseInverse();
+    const Eigen::VectorXd ev =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(d.asDiagonal() * M * d.asDiagonal())
+            .eigenvalues();
+    return std::sqrt(ev.maxCoeff() / ev.minCoeff());
+  };
+  out.condition_number = condition(N);
+  out.condition_number_with_prior = any_prior ? condition(info) : 0.0;
+  for (Eigen::Index k = 0; k < nf; ++k) {
+    const int i = free[static_cast<std::size_t>(k)];
+    KinematicParameter& p = par[static_cast<std::size_t>(i)];
+    const double to_unit = meta[static_cast<std::size_t>(i)].to_unit;
+    const double u = std::sqrt(std::max(0.0, cov(k, k)));
+    p.uncertainty = u * to_unit;
+    p.by_data = !(prior_sigma[i] > 0) || u < 0.5 * prior_sigma[i];
+  }
+}
 
+// The solution in the calibration's terms: base, offset, rows, and every parameter's value.
+void fill_result(const RobotModel& nominal, const Base& b, const Vec& x, const Vec& prior_sigma,
+                 const Vec& prior_centre, const std::vector<Meta>& meta,
+                 std::vector<KinematicParameter>& par, KinematicCalibration& out) {
   const Eigen::Matrix3d Rw = exp_rotation(x.data() + ki::kBaseRotation);
   out.S_T_B.linear() = Rw * b.R0;
   out.S_T_B.translation() = b.t0 + x.segment<3>(ki::kBaseTranslation);
@@ -530,12 +631,61 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
       p.value = out.S_T_B.translation()[k - ki::kBaseTranslation];
     else
       p.value = x[k] * to_unit;
-    const auto it = std::find(free.begin(), free.end(), k);
-    if (it != free.end()) {
-      const auto f = static_cast<Eigen::Index>(it - free.begin());
-      p.uncertainty = std::sqrt(std::max(0.0, cov(f, f))) * to_unit;
-    }
+    p.prior_sigma = prior_sigma[k] * to_unit;
+    p.prior_centre = prior_centre[k] * to_unit;
   }
+}
+
+}  // namespace
+
+KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::vector<Joints>& q,
+                                          const Eigen::Matrix3Xd& meas,
+                                          const KinematicSettings& settings,
+                                          const std::vector<double>* temperature) {
+  check_input(q, meas);
+  settings.prior.validate();
+  if (settings.thermal && (!temperature || temperature->size() != q.size()))
+    throw InputError("calibrate kinematics: the thermal terms need a temperature for every sample");
+  KinematicCalibration out;
+  out.nominal = nominal;
+  out.lever_tool = settings.tool_start;
+  const std::vector<Sample> smp =
+      make_samples(nominal, q, settings, temperature, out.reference_temperature);
+  Base b;
+  Vec x;
+  start_pose(nominal, q, meas, settings.tool_start, settings.fit_tool, b, x);
+  Vec prior_sigma, prior_centre;
+  std::vector<KinematicParameter> par =
+      initial_parameters(nominal, settings, prior_sigma, prior_centre);
+  find_redundant(stacked_jacobian(nominal, b, smp, x), par, settings.redundancy_tolerance);
+  std::vector<int> free;
+  for (int k = 0; k < ki::kCount; ++k)
+    if (par[static_cast<std::size_t>(k)].status == ParameterStatus::Free) free.push_back(k);
+  out.n_free = static_cast<int>(free.size());
+
+  Eigen::Matrix3Xd pred = predicted_points(nominal, b, smp, x);
+  out.start = summarize_residuals(meas, pred);
+  // The prior's weight is the residuals' own scatter: from the start, then from the fit until
+  // it agrees with the scatter it was weighted by (within 10 %; usually one more solve).
+  double sigma = residual_sigma(meas, pred, settings.fit_tool ? 9 : 6);
+  Solved solved;
+  for (int round = 0; round < 4; ++round) {
+    solved = solve(nominal, b, smp, meas, par, prior_sigma, prior_centre, sigma,
+                   settings.max_iterations, x);
+    out.iterations += solved.iterations;
+    pred = predicted_points(nominal, b, smp, x);
+    const double fitted = residual_sigma(meas, pred, out.n_free);
+    const bool settled = !settings.prior.enabled || std::abs(fitted - sigma) <= 0.1 * sigma;
+    sigma = fitted;
+    if (settled) break;
+  }
+  out.converged = solved.converged;
+  out.termination = solved.termination;
+  out.fit = summarize_residuals(meas, pred);
+  out.sigma_mm = sigma;
+  const std::vector<Meta> meta = parameter_meta();
+  uncertainties(stacked_jacobian(nominal, b, smp, x), free, prior_sigma, meta, sigma, out, par);
+  fill_result(nominal, b, x, prior_sigma, prior_centre, meta, par, out);
   out.parameters = std::move(par);
   return out;
 }
@@ -656,6 +806,142 @@ KinematicCrossValidation cross_validate_kinematics(
   for (const char c : converged) cv.all_converged = cv.all_converged && c != 0;
   cv.held_out = summarize_residuals(meas, cv.predicted);
   return cv;
+}
+
+std::string kinematic_model_name(KinematicModel m) {
+  switch (m) {
+    case KinematicModel::Base:
+      return "base";
+    case KinematicModel::JointOffsets:
+      return "offsets";
+    case KinematicModel::Lengths:
+      return "lengths";
+    case KinematicModel::Full:
+      return "full";
+  }
+  return "?";
+}
+
+KinematicModel parse_kinematic_model(const std::string& name) {
+  for (const KinematicModel m : {KinematicModel::Base, KinematicModel::JointOffsets,
+                                 KinematicModel::Lengths, KinematicModel::Full})
+    if (kinematic_model_name(m) == name) return m;
+  throw InputError("--model: '" + name + "' is not one of base, offsets, lengths, full, auto");
+}
+
+void KinematicPrior::validate() const {
+  for (const double v : {length_mm, angle_deg, joint_offset_deg, tool_mm})
+    if (!(v > 0) || !std::isfinite(v))
+      throw InputError("--prior: every standard deviation must be a positive number");
+}
+
+std::vector<std::string> calibration_warnings(const KinematicCalibration& c) {
+  std::vector<std::string> w;
+  if (c.condition_number > 2000)
+    w.push_back("condition number " + format_fixed(c.condition_number, 0) +
+                ": the data barely separate the " + std::to_string(c.n_free) +
+                " free parameters" +
+                (c.condition_number_with_prior > 0
+                     ? "; the prior holds the weak ones near nominal (condition " +
+                           format_fixed(c.condition_number_with_prior, 0) + " with it)"
+                     : "; a prior (the default) or a smaller --model keeps them from running away"));
+  std::string far, loose;
+  for (const KinematicParameter& p : c.parameters) {
+    if (p.status != ParameterStatus::Free || p.unit == "deg/m" || p.name.rfind("base.", 0) == 0)
+      continue;
+    // The bounds are the prior's, or its defaults where it is off.
+    const KinematicPrior d;
+    const double bound = p.prior_sigma > 0 ? p.prior_sigma
+                         : p.name.rfind("tool.", 0) == 0 ? d.tool_mm
+                         : p.unit == "mm"                ? d.length_mm
+                         : p.name.find("theta0") != std::string::npos ? d.joint_offset_deg
+                                                                      : d.angle_deg;
+    const double dev = p.value - p.prior_centre;
+    if (std::abs(dev) > 3 * bound)
+      far += (far.empty() ? "" : ", ") + p.name + " " + format_fixed(dev, 4) + " " + p.unit;
+    if (p.uncertainty > bound)
+      loose += (loose.empty() ? "" : ", ") + p.name + " +-" + format_fixed(p.uncertainty, 4) +
+               " " + p.unit;
+  }
+  if (!far.empty())
+    w.push_back("beyond 3 prior sigmas from the nominal robot (implausible for a sound robot; "
+                "an overfit, or the wrong nominal model?): " + far);
+  if (!loose.empty())
+    w.push_back("determined more loosely than a prior sigma (the data do not fix them): " + loose);
+  return w;
+}
+
+KinematicModelChoice select_kinematic_model(const RobotModel& nominal,
+                                            const std::vector<Joints>& q,
+                                            const Eigen::Matrix3Xd& measured,
+                                            const std::vector<std::size_t>& group, int folds,
+                                            std::uint64_t seed, const KinematicSettings& settings,
+                                            const std::vector<double>* temperature) {
+  KinematicModelChoice choice;
+  for (const KinematicModel m : {KinematicModel::Base, KinematicModel::JointOffsets,
+                                 KinematicModel::Lengths, KinematicModel::Full}) {
+    KinematicSettings s = settings;
+    s.model = m;
+    if (m == KinematicModel::Base) s.compliance = s.thermal = false;
+    choice.models.push_back(m);
+    choice.held_out.push_back(cross_validate_kinematics(nominal, q, measured, group, folds, seed,
+                                                        s, s.thermal ? temperature : nullptr));
+    if (choice.held_out.back().held_out.mean < choice.held_out[choice.chosen].held_out.mean)
+      choice.chosen = choice.models.size() - 1;
+  }
+  return choice;
+}
+
+std::string refit_name(Refit r) {
+  switch (r) {
+    case Refit::None:
+      return "none";
+    case Refit::Base:
+      return "base";
+    case Refit::BaseAndOffset:
+      return "base+offset";
+  }
+  return "?";
+}
+
+Refit parse_refit(const std::string& name) {
+  for (const Refit r : {Refit::None, Refit::Base, Refit::BaseAndOffset})
+    if (refit_name(r) == name) return r;
+  throw InputError("--refit: '" + name + "' is not one of none, base, base+offset");
+}
+
+KinematicValidation validate_kinematics(const RobotModel& model, const Eigen::Isometry3d& S_T_B,
+                                        const Eigen::Vector3d& tool, const RobotModel& nominal,
+                                        const std::vector<Joints>& q,
+                                        const Eigen::Matrix3Xd& measured, Refit refit) {
+  check_input(q, measured);
+  KinematicValidation v;
+  v.refit = refit;
+  // A base (and offset) fit of the model's geometry: its rows held, no prior needed.
+  auto refitted = [&](const RobotModel& m, bool fit_tool) {
+    KinematicSettings s;
+    s.model = KinematicModel::Base;
+    s.prior.enabled = false;
+    s.fit_tool = fit_tool;
+    s.tool_start = tool;
+    return calibrate_kinematics(m, q, measured, s);
+  };
+  KinematicCalibration c;
+  if (refit == Refit::None) {
+    c.robot = c.nominal = model;
+    c.S_T_B = S_T_B;
+    c.tool = c.lever_tool = tool;
+  } else {
+    c = refitted(model, refit == Refit::BaseAndOffset);
+  }
+  v.S_T_B = c.S_T_B;
+  v.tool = c.tool;
+  v.predicted = predict_points(c, q);
+  v.error = summarize_residuals(measured, v.predicted);
+  const KinematicCalibration n = refitted(nominal, true);
+  v.predicted_nominal = predict_points(n, q);
+  v.nominal = summarize_residuals(measured, v.predicted_nominal);
+  return v;
 }
 
 }  // namespace coreg

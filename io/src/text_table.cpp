@@ -12,6 +12,7 @@
 #include <memory>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/warnings.hpp"
 #include "number.hpp"
 #include "read_block.hpp"
 
@@ -169,6 +170,7 @@ struct TextScanner::State {
   TextScan scan;
   std::size_t line_no = 0;   // lines scanned so far (the last one's number)
   bool first = true;         // no data row or header seen yet
+  std::size_t padded = 0;    // lines that ended in NUL bytes (padding some exporters write)
   std::size_t width = 0;     // fields a row must have: the header's, else the first row's
   std::uint64_t offset = 0;  // where the line being scanned starts
   std::vector<std::string_view> fields;
@@ -181,6 +183,12 @@ void TextScanner::State::one_line(std::string_view line) {
   ++line_no;
   if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // UTF-8 BOM
   if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  if (!line.empty() && line.back() == '\0') {
+    // NUL padding at a line's end (fixed-width exports) is no data: read without it, counted.
+    while (!line.empty() && line.back() == '\0') line.remove_suffix(1);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    ++padded;
+  }
   if (!first && fast && fast(line_no, line)) {
     ++scan.rows;
     return;
@@ -300,6 +308,9 @@ TextScan TextScanner::finish() const {
   if (s_->scan.rows == 0)
     throw InputError(s_->path, 0, "",
                      s_->line_no == 0 ? "the file is empty" : "the file has no data rows");
+  if (s_->padded > 0)
+    warn(s_->path + ": " + std::to_string(s_->padded) + " line" + (s_->padded == 1 ? "" : "s") +
+         " ended in NUL bytes (padding); read without them");
   return s_->scan;
 }
 

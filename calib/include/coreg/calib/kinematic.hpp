@@ -54,10 +54,44 @@ struct KinematicParameter {
   double uncertainty = 0;  ///< standard uncertainty from the fit (0 unless free)
   ParameterStatus status = ParameterStatus::Free;
   std::string why;  ///< for redundant and fixed ones
+  /// The prior's standard deviation for this parameter (0: no prior) and its centre (the nominal
+  /// value: 0 for a DH delta, the start for the offset), in `unit`.
+  double prior_sigma = 0, prior_centre = 0;
+  /// For a free parameter with a prior: true when the data determined it (its uncertainty is
+  /// below half the prior's), false when the prior did (it stays near nominal).
+  bool by_data = true;
+};
+
+/// Which parameters a calibration frees, nested: each adds to the one before.
+enum class KinematicModel {
+  Base,          ///< the base pose and the point offset (9 parameters)
+  JointOffsets,  ///< and every joint's zero offset theta0
+  Lengths,       ///< and the lengths a and d
+  Full,          ///< and the twists alpha and tilts beta: every DH parameter
+};
+/// "base", "offsets", "lengths", "full"; parse throws InputError otherwise.
+std::string kinematic_model_name(KinematicModel m);
+KinematicModel parse_kinematic_model(const std::string& name);
+
+/// How far each class of parameters may plausibly deviate from the nominal robot (standard
+/// deviations). It enters the least squares as a regularising term (a MAP estimate), weighted by
+/// the residuals' own scatter: a parameter the data determine is untouched by it, one they do not
+/// stays near nominal instead of running away along a near-redundancy. The base is free of it;
+/// compliance and thermal terms are too.
+struct KinematicPrior {
+  bool enabled = true;
+  double length_mm = 1.0;         ///< DH a and d
+  double angle_deg = 0.1;         ///< DH alpha and Hayati's beta
+  double joint_offset_deg = 0.1;  ///< the joints' zero offsets theta0
+  double tool_mm = 25;            ///< the point offset, about its start (KinematicSettings)
+  void validate() const;
 };
 
 struct KinematicSettings {
-  bool geometric = true;  ///< false: the base and the point offset only (9 parameters)
+  KinematicModel model = KinematicModel::Full;
+  KinematicPrior prior;
+  /// false: the point offset is held at tool_start (a model whose probe is known).
+  bool fit_tool = true;
   /// A column whose part outside the span of the columns kept before it is below this share of
   /// its norm is redundant: the data could tell it from those only with its error magnified by
   /// more than 1 / tolerance. 1e-3 leaves the IPA UR10's 25 parameters with condition 32 (1e-6
@@ -84,6 +118,9 @@ struct KinematicCalibration {
   std::vector<KinematicParameter> parameters;               ///< all 39, in kinematic_index order
   int n_free = 0;
   double condition_number = 0;  ///< of the free parameters' Jacobian, columns scaled to unit norm
+  /// The same with the prior's information added (what the solver saw); 0 without a prior.
+  double condition_number_with_prior = 0;
+  double sigma_mm = 0;  ///< per-coordinate residual scatter sqrt(SSR / dof), the prior's weight
   ResidualSummary start, fit;   ///< on the fitting points: at the start and after the fit
   int iterations = 0;
   bool converged = false;   ///< false: stopped at the iteration cap or failed (see termination)
@@ -106,6 +143,12 @@ KinematicCalibration calibrate_kinematics(const RobotModel& nominal, const std::
                                           const Eigen::Matrix3Xd& measured,
                                           const KinematicSettings& settings,
                                           const std::vector<double>* temperature = nullptr);
+
+/// Parameters whose uncertainty or deviation passes a documented bound, and an ill-conditioned
+/// problem (condition number above 2000), each as a sentence naming the parameters: for the
+/// warnings a calibration prints. Bounds: a deviation beyond 3 prior sigmas (lengths 3 mm, angles
+/// 0.3 deg, the offset 75 mm from its start) or an uncertainty beyond one prior sigma.
+std::vector<std::string> calibration_warnings(const KinematicCalibration& c);
 
 /// The points a calibration predicts for joint values q (tracker frame, mm); `temperature` for a
 /// calibration with thermal terms (otherwise the reference temperature is taken).
@@ -135,5 +178,46 @@ KinematicCrossValidation cross_validate_kinematics(
     const RobotModel& nominal, const std::vector<Joints>& q, const Eigen::Matrix3Xd& measured,
     const std::vector<std::size_t>& group, int folds, std::uint64_t seed,
     const KinematicSettings& settings, const std::vector<double>* temperature = nullptr);
+
+/// Candidates of model selection by held-out error (--model auto): each nested model
+/// cross-validated on the same folds; `chosen` is the one with the lowest held-out mean.
+struct KinematicModelChoice {
+  std::vector<KinematicModel> models;
+  std::vector<KinematicCrossValidation> held_out;
+  std::size_t chosen = 0;
+};
+KinematicModelChoice select_kinematic_model(const RobotModel& nominal,
+                                            const std::vector<Joints>& q,
+                                            const Eigen::Matrix3Xd& measured,
+                                            const std::vector<std::size_t>& group, int folds,
+                                            std::uint64_t seed, const KinematicSettings& settings,
+                                            const std::vector<double>* temperature = nullptr);
+
+/// How well a robot model predicts another series (calibrate validate).
+enum class Refit {
+  None,           ///< the model's own base and point offset
+  Base,           ///< the tracker base refit (another set-up), the point offset kept
+  BaseAndOffset,  ///< base and point offset refit
+};
+std::string refit_name(Refit r);  ///< "none", "base", "base+offset"
+Refit parse_refit(const std::string& name);
+
+struct KinematicValidation {
+  Refit refit = Refit::None;
+  ResidualSummary error;      ///< of the model, with the refit
+  ResidualSummary nominal;    ///< of the nominal geometry, base and offset fitted to these points
+  Eigen::Matrix3Xd predicted, predicted_nominal;  ///< per sample (tracker frame, mm)
+  Eigen::Isometry3d S_T_B = Eigen::Isometry3d::Identity();  ///< the base used
+  Eigen::Vector3d tool = Eigen::Vector3d::Zero();           ///< the point offset used
+};
+
+/// Predicts `measured` from joint values q with `model` (a calibrated description, or the
+/// nominal one): with Refit::None its own `S_T_B` and `tool`; with Base the base fitted to these
+/// points, `tool` kept; with BaseAndOffset both fitted (from `tool`). Beside it, the nominal
+/// geometry with base and offset fitted: the best the nominal robot does on the same points.
+KinematicValidation validate_kinematics(const RobotModel& model, const Eigen::Isometry3d& S_T_B,
+                                        const Eigen::Vector3d& tool, const RobotModel& nominal,
+                                        const std::vector<Joints>& q,
+                                        const Eigen::Matrix3Xd& measured, Refit refit);
 
 }  // namespace coreg
