@@ -206,6 +206,19 @@ TEST_F(CooperativeCli, CalibratesTheShippedCellAndTheClosedLoopMeets) {
   std::cerr << "closed loop through the commands: mean " << mean << " mm, max " << max << " mm\n";
   EXPECT_LE(mean, 0.1);
   EXPECT_LE(max, 0.3);
+  // The calibrated cell validated on another measurement of the same cell (another seed: new
+  // scatter, the same robots and set-up), pair by pair: its relative error is the calibration's,
+  // far below the nominal models' even with their bases and offsets fitted to these points.
+  r = coreg("simulate --cell paper --plan " + d + "plan.csv --seed 9 -o series-c");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg("calibrate validate --cell cell.json --plan " + d +
+            "plan.csv --tool series-c/tool.csv --workpiece series-c/workpiece.csv --refit none "
+            "--json val.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto val = nlohmann::json::parse(test::slurp(path("val.json")));
+  EXPECT_LE(val["relative_error"]["model"]["eps"]["mean"].get<double>(), 0.07);
+  EXPECT_GE(val["relative_error"]["nominal"]["eps"]["mean"].get<double>(), 0.3);
+  EXPECT_LE(val["robots"]["tool"]["error"]["mean"].get<double>(), 0.06);
   // The corrected plan makes programs.
   r = coreg("program --plan plan2.csv --robot workpiece --format krl -o programs");
   EXPECT_EQ(r.code, 0) << r.err;

@@ -261,6 +261,62 @@ int run_cooperative(const CoopOptions& o) {
 
 }  // namespace
 
+void add_cooperative_validation(CLI::App& v, CoopValidateOptions& o) {
+  const std::string g = "A calibrated cell (both robots, pair by pair)";
+  v.add_option("--cell", o.cell,
+               "a cell file of calibrate cooperative -o (its models, bases and reflector offsets)")
+      ->group(g);
+  v.add_option("--nominal-cell", o.nominal_cell,
+               "the cell whose nominal models the calibrated ones are compared with")
+      ->capture_default_str()
+      ->group(g);
+  v.add_option("--plan", o.plan, "the plan the robots were measured along (its joints)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  v.add_option("--tool", o.tool, "the tool robot's measured reflector positions (id,x,y,z, S)")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+  v.add_option("--workpiece", o.workpiece, "the workpiece robot's, likewise")
+      ->check(CLI::ExistingFile)
+      ->group(g);
+}
+
+int run_cooperative_validation(const CoopValidateOptions& o, const std::string& refit_text,
+                               const std::string& json) {
+  check_outputs({{json, "--json"}}, {o.cell, o.plan, o.tool, o.workpiece});
+  if (o.plan.empty() || o.tool.empty() || o.workpiece.empty())
+    throw InputError("calibrate validate --cell needs --plan, --tool and --workpiece");
+  const Refit refit = parse_refit(refit_text);
+  const Cell model = load_cell(o.cell), nominal = load_cell(o.nominal_cell);
+  const PlanMeasurements pm = pair_with_plan(read_plan(o.plan), o.tool, o.workpiece, o.allow_unpaired);
+  const CooperativeValidation v =
+      validate_cooperative(model, nominal, pm.plan, pm.tool, pm.work, refit);
+  std::cerr << "calibrate validate: cell '" << model.name << "' on " << pm.plan.points.size()
+            << " paired points, refit " << refit_name(refit) << "\n";
+  print_summary("tool robot", v.tool.error);
+  print_summary("workpiece robot", v.workpiece.error);
+  std::cout << side_by_side("Relative error of the pair e' = delta_T - delta_W, frame B_T",
+                            "the cell's calibrated models", deviation_stats(v.e_model),
+                            "the nominal models (base and offset fitted)",
+                            deviation_stats(v.e_nominal));
+  nlohmann::json j = {{"what", "a calibrated cell's robots predicting another paired measurement; mm"},
+                      {"cell", model.name},
+                      {"nominal_cell", nominal.name},
+                      {"refit", refit_name(refit)},
+                      {"points", pm.plan.points.size()},
+                      {"skipped_unpaired", pm.skipped},
+                      {"robots",
+                       {{"tool", {{"error", summary_json(v.tool.error)},
+                                  {"nominal_error", summary_json(v.tool.nominal)}}},
+                        {"workpiece", {{"error", summary_json(v.workpiece.error)},
+                                       {"nominal_error", summary_json(v.workpiece.nominal)}}}}},
+                      {"relative_error",
+                       {{"model", stats_to_json(deviation_stats(v.e_model))},
+                        {"nominal", stats_to_json(deviation_stats(v.e_nominal))}}}};
+  if (!json.empty()) write_json(json, j);
+  return kOk;
+}
+
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   auto o = std::make_shared<CoopOptions>();
   CLI::App* k = calibrate.add_subcommand(

@@ -406,10 +406,10 @@ int run_validate(const KinOptions& o, const std::string& refit_text, const std::
 }
 
 // The flags that say where the samples are: shared by kinematics and validate.
-void add_sample_flags(CLI::App& k, KinOptions& o) {
+void add_sample_flags(CLI::App& k, KinOptions& o, bool required = true) {
   k.add_option("--joints", o.joints, "table of joint values, one row a sample")
       ->check(CLI::ExistingFile)
-      ->required();
+      ->required(required);
   k.add_option("--joint-columns", o.joint_columns,
                "the six columns A1..A6 of --joints (header names or 1-based indices)")
       ->capture_default_str();
@@ -418,7 +418,7 @@ void add_sample_flags(CLI::App& k, KinOptions& o) {
   k.add_option("--measured", o.measured,
                "the measured points (tracker frame; may be the --joints file)")
       ->check(CLI::ExistingFile)
-      ->required();
+      ->required(required);
   k.add_option("--measured-columns", o.measured_columns, "x, y, z columns of --measured")
       ->capture_default_str();
   k.add_option("--measured-unit", o.measured_unit, "unit of --measured: mm or m")
@@ -438,18 +438,20 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
   auto refit = std::make_shared<std::string>("base");
   auto nominal = std::make_shared<std::string>();
   auto per_point = std::make_shared<std::string>();
+  auto coop = std::make_shared<CoopValidateOptions>();
   CLI::App* v = calibrate.add_subcommand(
       "validate",
       "how well a robot model (a calibrated description, or a preset) predicts a separate\n"
-      "measurement series: the error statistics beside the nominal model's on the same points");
+      "measurement series: the error statistics beside the nominal model's on the same points;\n"
+      "with --cell, both robots of a calibrated cell on a paired measurement, pair by pair");
+  o->robot.clear();
   v->add_option("--robot", o->robot,
                 "the robot model: a file of calibrate kinematics -o (its calibration section "
-                "gives its base, point offset and nominal model), another robot file, or a preset")
-      ->required();
+                "gives its base, point offset and nominal model), another robot file, or a preset");
   v->add_option("--nominal", *nominal,
                 "the nominal model to compare with (default: the one the file was calibrated "
                 "from; a preset is its own)");
-  add_sample_flags(*v, *o);
+  add_sample_flags(*v, *o, false);
   v->add_option("--refit", *refit,
                 "none (the model's own base and point offset: the same tracker set-up), base (the "
                 "tracker base refit, the model's point offset kept; a model without one has both "
@@ -463,7 +465,21 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
   v->add_option("--json", o->json, "write the statistics as JSON ('-': stdout)");
   v->add_option("--per-point", *per_point,
                 "write per sample its error and the nominal model's (mm) as CSV");
-  run = [o, refit, nominal, per_point]() { return run_validate(*o, *refit, *nominal, *per_point); };
+  add_cooperative_validation(*v, *coop);
+  run = [o, refit, nominal, per_point, coop, v]() {
+    if (!coop->cell.empty()) {
+      refuse_unused(*v,
+                    {"--robot", "--joints", "--measured", "--nominal", "--per-point",
+                     "--tool-offset", "--id-column"},
+                    "with --cell (the cell names the robots, the plan their joints)");
+      coop->allow_unpaired = o->allow_unpaired;
+      return run_cooperative_validation(*coop, *refit, o->json);
+    }
+    if (o->robot.empty() || o->joints.empty() || o->measured.empty())
+      throw InputError("calibrate validate needs --robot, --joints and --measured (one robot) or "
+                       "--cell, --plan, --tool and --workpiece (a calibrated cell)");
+    return run_validate(*o, *refit, *nominal, *per_point);
+  };
   return v;
 }
 

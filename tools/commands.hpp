@@ -25,6 +25,15 @@ Runner add_calibrate(CLI::App& app);
 CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run);
 /// `calibrate validate` (calibrate_kinematics.cpp), likewise.
 CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run);
+/// `calibrate validate --cell`: a calibrated cell's two robots on another paired measurement
+/// (calibrate_cooperative.cpp); its flags, added to the validate subcommand, and its run.
+struct CoopValidateOptions {
+  std::string cell, nominal_cell = "paper", plan, tool, workpiece;
+  bool allow_unpaired = false;
+};
+void add_cooperative_validation(CLI::App& validate, CoopValidateOptions& o);
+int run_cooperative_validation(const CoopValidateOptions& o, const std::string& refit,
+                               const std::string& json);
 /// `calibrate cooperative` (calibrate_cooperative.cpp), likewise.
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run);
 /// A calibration's JSON (base, offset, parameters with status and uncertainty, fit residuals),

@@ -177,4 +177,26 @@ Plan corrected_plan(const Cell& measured, const Cell& calibrated, const Plan& pl
   return out;
 }
 
+CooperativeValidation validate_cooperative(const Cell& model, const Cell& nominal,
+                                           const Plan& plan, const Eigen::Matrix3Xd& tool_s,
+                                           const Eigen::Matrix3Xd& workpiece_s, Refit refit) {
+  const auto n = static_cast<Eigen::Index>(plan.points.size());
+  if (tool_s.cols() != n || workpiece_s.cols() != n)
+    throw InputError("calibrate validate: the measurements and the plan differ in size");
+  CooperativeValidation v;
+  for (Role r : {Role::Tool, Role::Workpiece}) {
+    std::vector<Joints> q;
+    for (const PlanPoint& p : plan.points) q.push_back(p.joints(r));
+    const CellRobot& m = model.robot(r);
+    (r == Role::Tool ? v.tool : v.workpiece) =
+        validate_kinematics(m.model, m.S_T_B, m.F_T_R.translation(), nominal.robot(r).model, q,
+                            r == Role::Tool ? tool_s : workpiece_s, refit);
+  }
+  const Eigen::Matrix3d R_BT_S = model.tool.S_T_B.rotation().transpose();
+  v.e_model = R_BT_S * ((tool_s - v.tool.predicted) - (workpiece_s - v.workpiece.predicted));
+  v.e_nominal = R_BT_S * ((tool_s - v.tool.predicted_nominal) -
+                          (workpiece_s - v.workpiece.predicted_nominal));
+  return v;
+}
+
 }  // namespace coreg

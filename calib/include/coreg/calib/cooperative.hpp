@@ -69,4 +69,16 @@ CooperativeCalibration calibrate_cooperative(const Cell& cell, const Plan& plan,
 Plan corrected_plan(const Cell& measured, const Cell& calibrated, const Plan& plan,
                     std::vector<std::string>* unreachable);
 
+/// Both robots of a calibrated cell validated on another paired measurement along `plan`, as
+/// validate_kinematics validates one (each robot with its own refit), and the pair's relative
+/// error e' = delta_T - delta_W (in `model`'s B_T) beside the nominal cell's: each nominal robot
+/// with base and offset fitted to the same points.
+struct CooperativeValidation {
+  KinematicValidation tool, workpiece;
+  Eigen::Matrix3Xd e_model, e_nominal;  ///< e' per plan point (B_T, mm)
+};
+CooperativeValidation validate_cooperative(const Cell& model, const Cell& nominal,
+                                           const Plan& plan, const Eigen::Matrix3Xd& tool_s,
+                                           const Eigen::Matrix3Xd& workpiece_s, Refit refit);
+
 }  // namespace coreg
