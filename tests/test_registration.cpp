@@ -207,11 +207,13 @@ TEST(Estimation, IcpPairsByNearestNeighbourAndConverges) {
 }
 
 TEST(Rejection, ParsesAndValidatesSpecs) {
-  EXPECT_EQ(parse_rejection("none").kind, RejectKind::None);
+  EXPECT_FALSE(parse_rejection("none").active());
   const auto r = parse_rejection("ransac:0.5");
-  EXPECT_EQ(r.kind, RejectKind::Ransac);
-  EXPECT_DOUBLE_EQ(r.value, 0.5);
-  EXPECT_EQ(parse_rejection("trimmed:0.9").kind, RejectKind::Trimmed);
+  ASSERT_TRUE(r.active());
+  EXPECT_TRUE(r.rule->one_shot());
+  EXPECT_EQ(r.rule->pcl().kind, PclRejection::Ransac);
+  EXPECT_EQ(r.rule->pcl().value, 0.5);
+  EXPECT_EQ(parse_rejection("trimmed:0.9").rule->name(), "trimmed:0.9");
   EXPECT_THROW(parse_rejection("ransac"), std::exception);
   EXPECT_THROW(parse_rejection("ransac:-1"), std::exception);
   EXPECT_THROW(parse_rejection("median:0.5"), std::exception);

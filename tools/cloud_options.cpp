@@ -78,7 +78,7 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
            "CorrespondenceRejectorTrimmed)")
         ->capture_default_str()
         ->group(g);
-  cmd.add_option("--ransac-iterations", s.rejection.ransac_iterations,
+  cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
                  "ransac: random 3-point samples per rejection")
       ->capture_default_str()
       ->group(g);
@@ -98,9 +98,7 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
 CloudSettings CloudOptions::read(CloudMethod method) const {
   CloudSettings s = settings;
   s.method = method;
-  const RejectionSettings r = parse_rejection(reject);
-  s.rejection.kind = r.kind;
-  s.rejection.value = r.value;
+  s.rejection.rule = parse_rejection(reject, rejector).rule;
   s.validate();
   return s;
 }

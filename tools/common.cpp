@@ -231,7 +231,7 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
                  "icp: ... and turns them by less than this (deg)")
       ->capture_default_str()
       ->group(g);
-  cmd.add_option("--ransac-iterations", settings.rejection.ransac_iterations,
+  cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
                  "ransac: number of random 3-pair samples")
       ->capture_default_str()
       ->group(g);
@@ -302,13 +302,13 @@ void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es)
                   {"--max-iterations", "--max-correspondence-distance", "--translation-epsilon",
                    "--rotation-epsilon"},
                   "with --method " + method_name(es.method) + ": it sets --method icp");
-  const RejectKind k = es.rejection.kind;
-  if (k != RejectKind::Ransac)
+  const Rejector* rule = es.rejection.rule.get();
+  if (!rule || rule->pcl().kind != PclRejection::Ransac)
     refuse_unused(cmd, {"--ransac-iterations"}, "without --reject ransac:<mm>");
-  if (k == RejectKind::None || k == RejectKind::Ransac)
+  if (!rule || rule->one_shot())
     refuse_unused(cmd, {"--max-rounds"},
-                  "without --reject distance, median or trimmed (the fit-reject rounds)");
-  if (k == RejectKind::None) refuse_unused(cmd, {"--min-kept"}, "without --reject");
+                  "without a --reject that runs in fit-reject rounds (distance, median, trimmed)");
+  if (!rule) refuse_unused(cmd, {"--min-kept"}, "without --reject");
 }
 
 void require_usable(const RegistrationResult& r, const std::string& what) {
@@ -330,9 +330,7 @@ void judge(const Posedness& p, const PosednessPolicy& policy, const std::string&
 EstimationSettings MethodOptions::read() const {
   EstimationSettings s = settings;
   s.method = parse_method(method);
-  const RejectionSettings r = parse_rejection(reject);
-  s.rejection.kind = r.kind;
-  s.rejection.value = r.value;
+  s.rejection.rule = parse_rejection(reject, rejector).rule;
   s.icp.validate();
   s.rejection.validate();
   return s;

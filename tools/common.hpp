@@ -61,6 +61,7 @@ struct MethodOptions {
   std::string method = "svd";
   std::string reject = "none";
   EstimationSettings settings;
+  RejectorOptions rejector;
   void add_to(CLI::App& cmd, const std::string& default_method,
               const std::string& group = "Estimation");
   EstimationSettings read() const;

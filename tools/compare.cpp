@@ -47,7 +47,7 @@ struct CompareOptions {
 struct Spec {
   std::string label;  // as given, e.g. "svd+median:3"
   std::string name;   // "svd"
-  RejectionSettings rejection;
+  std::string rejection;  // "median:3", or empty
 };
 
 struct Row {
@@ -74,7 +74,10 @@ std::vector<Spec> parse_specs(const std::string& list, bool paired) {
     s.label = item;
     const auto plus = item.find('+');
     s.name = item.substr(0, plus);
-    if (plus != std::string::npos) s.rejection = parse_rejection(item.substr(plus + 1));
+    if (plus != std::string::npos) {
+      s.rejection = item.substr(plus + 1);
+      parse_rejection(s.rejection);  // a bad rule fails before any work
+    }
     if (paired) {
       if (s.name != "kabsch" && s.name != "svd" && s.name != "dq" && s.name != "lm" &&
           s.name != "icp")
@@ -84,11 +87,10 @@ std::vector<Spec> parse_specs(const std::string& list, bool paired) {
             "+rejection (e.g. svd+median:3)");
     } else {
       const CloudMethod m = parse_cloud_method(s.name);
-      if (s.rejection.kind != RejectKind::None && !cloud_method_rejects(m))
+      if (!s.rejection.empty() && !cloud_method_rejects(m))
         throw InputError("--methods: '" + item + "': " + s.name +
                          " has no correspondence step to reject from");
     }
-    s.rejection.validate();
     for (const Spec& seen : out)
       if (seen.label == s.label) throw InputError("--methods: '" + item + "' is listed twice");
     out.push_back(s);
@@ -257,9 +259,7 @@ int run(const CompareOptions& o) {
       if (paired) {
         EstimationSettings es;
         es.method = parse_method(sp.name);
-        es.rejection.kind = sp.rejection.kind;
-        es.rejection.value = sp.rejection.value;
-        es.rejection.ransac_iterations = o.cloud.settings.rejection.ransac_iterations;
+        es.rejection.rule = parse_rejection(sp.rejection, o.cloud.rejector).rule;
         es.rejection.min_kept_fraction = o.cloud.settings.rejection.min_kept_fraction;
         es.posedness = o.posedness.policy;
         const RegistrationResult r = estimate_rigid(pairs.source, target, es);
@@ -288,8 +288,7 @@ int run(const CompareOptions& o) {
       } else {
         const CloudSettings cs = [&] {
           CloudSettings s = o.cloud.read(parse_cloud_method(sp.name));
-          s.rejection.kind = sp.rejection.kind;
-          s.rejection.value = sp.rejection.value;
+          s.rejection.rule = parse_rejection(sp.rejection, o.cloud.rejector).rule;
           s.posedness = o.posedness.policy;
           return s;
         }();

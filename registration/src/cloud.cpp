@@ -325,35 +325,64 @@ NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& nor
   return out;
 }
 
+// A rule without a PCL counterpart (a user's) inside PCL's ICP loop: it judges the
+// correspondences by their distances, as it judges pairs by their residuals.
+class RuleRejector final : public pcl::registration::CorrespondenceRejector {
+ public:
+  explicit RuleRejector(std::shared_ptr<const Rejector> rule) : rule_(std::move(rule)) {
+    rejection_name_ = "coreg " + rule_->name();
+  }
+  void getRemainingCorrespondences(const pcl::Correspondences& original,
+                                   pcl::Correspondences& remaining) override {
+    Eigen::VectorXd d(static_cast<Eigen::Index>(original.size()));
+    for (std::size_t i = 0; i < original.size(); ++i)  // PCL's distances are squared
+      d[static_cast<Eigen::Index>(i)] =
+          std::max(std::sqrt(static_cast<double>(original[i].distance)), 1e-9);
+    const std::vector<bool> keep = rule_->keep(d);
+    remaining.clear();
+    for (std::size_t i = 0; i < original.size(); ++i)
+      if (keep[i]) remaining.push_back(original[i]);
+  }
+
+ private:
+  void applyRejection(pcl::Correspondences& correspondences) override {
+    getRemainingCorrespondences(*input_correspondences_, correspondences);
+  }
+  std::shared_ptr<const Rejector> rule_;
+};
+
 template <typename Reg, typename Point>
 void add_rejector(Reg& reg, const RejectionSettings& r) {
-  switch (r.kind) {
-    case RejectKind::None:
+  if (!r.rule) return;
+  const PclRejection p = r.rule->pcl();
+  switch (p.kind) {
+    case PclRejection::None:
+      reg.addCorrespondenceRejector(std::make_shared<RuleRejector>(r.rule));
       return;
-    case RejectKind::Distance: {
+    case PclRejection::Distance: {
       auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorDistance>();
-      rej->setMaximumDistance(static_cast<float>(r.value));
+      rej->setMaximumDistance(static_cast<float>(p.value));
       reg.addCorrespondenceRejector(rej);
       return;
     }
-    case RejectKind::Median: {
+    case PclRejection::Median: {
       auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorMedianDistance>();
-      rej->setMedianFactor(r.value);
+      rej->setMedianFactor(p.value);
       reg.addCorrespondenceRejector(rej);
       return;
     }
-    case RejectKind::Ransac: {
+    case PclRejection::Ransac: {
       auto rej =
           std::make_shared<pcl::registration::CorrespondenceRejectorSampleConsensus<Point>>();
-      rej->setInlierThreshold(r.value);
-      rej->setMaximumIterations(r.ransac_iterations);
+      rej->setInlierThreshold(p.value);
+      rej->setMaximumIterations(p.iterations);
       rej->setRefineModel(false);
       reg.addCorrespondenceRejector(rej);
       return;
     }
-    case RejectKind::Trimmed: {
+    case PclRejection::Trimmed: {
       auto rej = std::make_shared<pcl::registration::CorrespondenceRejectorTrimmed>();
-      rej->setOverlapRatio(static_cast<float>(r.value));
+      rej->setOverlapRatio(static_cast<float>(p.value));
       rej->setMinCorrespondences(3);
       reg.addCorrespondenceRejector(rej);
       return;

@@ -65,7 +65,7 @@ void CloudSettings::validate() const {
     throw InputError(
         "--transformation-epsilon, --rotation-epsilon: NDT needs one of them above 0, "
         "or it never converges");
-  if (rejection.kind != RejectKind::None && !cloud_method_rejects(method))
+  if (rejection.rule && !cloud_method_rejects(method))
     throw InputError("--reject: " + cloud_method_name(method) +
                      " has no correspondence step PCL's rejectors can thin out; use icp, "
                      "icp-nl or point-to-plane");

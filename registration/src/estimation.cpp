@@ -107,25 +107,6 @@ void IcpSettings::validate() const {
 }
 
 void RejectionSettings::validate() const {
-  const std::string name = rejection_name(*this);
-  switch (kind) {
-    case RejectKind::None:
-      return;
-    case RejectKind::Distance:
-    case RejectKind::Ransac:
-      if (!(value > 0) || !std::isfinite(value))
-        throw InputError("--reject " + name + ": the threshold must be a positive number of mm");
-      break;
-    case RejectKind::Median:
-      if (!(value >= 1) || !std::isfinite(value))
-        throw InputError("--reject " + name + ": the factor must be at least 1");
-      break;
-    case RejectKind::Trimmed:
-      if (!(value > 0 && value <= 1))
-        throw InputError("--reject " + name + ": the ratio kept must be in (0, 1]");
-      break;
-  }
-  if (ransac_iterations < 1) throw InputError("--ransac-iterations must be at least 1");
   if (max_rounds < 1) throw InputError("--max-rounds must be at least 1");
   if (!(min_kept_fraction >= 0 && min_kept_fraction <= 1))
     throw InputError("--min-kept must be a share of the pairs from 0 to 1");
@@ -135,49 +116,14 @@ std::size_t min_pairs(Method m) {
   return m == Method::Lm ? 6 : 3;
 }
 
-RejectionSettings parse_rejection(const std::string& spec) {
+RejectionSettings parse_rejection(const std::string& spec, const RejectorOptions& options) {
   RejectionSettings r;
-  if (spec.empty() || spec == "none") return r;
-  const auto colon = spec.find(':');
-  const std::string kind = spec.substr(0, colon);
-  if (kind == "distance")
-    r.kind = RejectKind::Distance;
-  else if (kind == "median")
-    r.kind = RejectKind::Median;
-  else if (kind == "ransac")
-    r.kind = RejectKind::Ransac;
-  else if (kind == "trimmed")
-    r.kind = RejectKind::Trimmed;
-  else
-    throw InputError(
-        "--reject: '" + spec +
-        "' is not one of none, distance:<mm>, median:<factor>, ransac:<mm>, trimmed:<ratio>");
-  if (colon == std::string::npos)
-    throw InputError("--reject " + spec + ": needs a value, e.g. " + kind + ":" +
-                     (r.kind == RejectKind::Trimmed  ? "0.95"
-                      : r.kind == RejectKind::Median ? "3"
-                                                     : "0.5"));
-  TextFormat f;
-  f.decimal = Decimal::Point;
-  r.value = parse_number(spec.substr(colon + 1), f, "--reject", 0, "");
-  r.validate();
+  r.rule = make_rejector(spec, options);
   return r;
 }
 
 std::string rejection_name(const RejectionSettings& r) {
-  switch (r.kind) {
-    case RejectKind::None:
-      return "none";
-    case RejectKind::Distance:
-      return "distance:" + format_number(r.value);
-    case RejectKind::Median:
-      return "median:" + format_number(r.value);
-    case RejectKind::Ransac:
-      return "ransac:" + format_number(r.value);
-    case RejectKind::Trimmed:
-      return "trimmed:" + format_number(r.value);
-  }
-  return "?";
+  return r.rule ? r.rule->name() : "none";
 }
 
 RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
@@ -262,16 +208,15 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   };
 
   bool ok = true;
-  if (rj.kind == RejectKind::None) {
+  if (!rj.rule) {
     ok = fit_inliers();
-  } else if (rj.kind == RejectKind::Ransac) {
+  } else if (rj.rule->one_shot()) {
     bool found = false;
-    res.inlier = detail::pcl_backend().ransac_inliers(s, t, rj, found);
+    res.inlier = rj.rule->keep_pairs(s, t, found);
     res.rounds = 1;
     if (!found) {
       res.termination = Termination::Failed;
-      res.detail =
-          "RANSAC found no model with 3 or more inliers within " + format_number(rj.value) + " mm";
+      res.detail = rj.rule->name() + " found no consensus of 3 or more pairs";
       return res;
     }
     if (too_many_rejected(res.inlier)) return res;
@@ -281,7 +226,8 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     for (res.rounds = 1; res.rounds <= rj.max_rounds; ++res.rounds) {
       ok = fit_inliers();
       if (!ok) break;
-      std::vector<bool> next = detail::pcl_backend().residual_inliers(residuals(fit.T), rj);
+      // Residuals below 1e-9 mm count as 1e-9 mm, so that round-off never decides.
+      std::vector<bool> next = rj.rule->keep(residuals(fit.T).cwiseMax(1e-9));
       if (next == res.inlier) {
         stable = true;
         break;
@@ -320,35 +266,12 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
   res.posedness = assess_posedness(source, res.residual_mm, &res.inlier, settings.posedness);
   // Why each pair was left out, in the terms of its rejector.
-  const double med =
-      rj.kind == RejectKind::Median
-          ? median(std::vector<double>(res.residual_mm.data(), res.residual_mm.data() + n))
-          : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     if (res.inlier[i]) continue;
     RejectedPair rp;
     rp.index = i;
     rp.residual_mm = res.residual_mm[static_cast<Eigen::Index>(i)];
-    const std::string r = format_number(std::round(rp.residual_mm * 1e4) / 1e4);
-    switch (rj.kind) {
-      case RejectKind::Distance:
-        rp.reason = "residual " + r + " mm > " + format_number(rj.value) + " mm";
-        break;
-      case RejectKind::Median:
-        rp.reason = "residual " + r + " mm > " + format_number(rj.value) + " x median residual " +
-                    format_number(std::round(med * 1e4) / 1e4) + " mm";
-        break;
-      case RejectKind::Ransac:
-        rp.reason = "outside the RANSAC consensus (inlier threshold " + format_number(rj.value) +
-                    " mm); residual " + r + " mm";
-        break;
-      case RejectKind::Trimmed:
-        rp.reason = "among the worst " + format_number(std::round((1 - rj.value) * 1e4) / 1e2) +
-                    " % of pairs; residual " + r + " mm";
-        break;
-      case RejectKind::None:
-        break;
-    }
+    rp.reason = rj.rule->reason(rp.residual_mm, res.residual_mm);
     res.rejected.push_back(rp);
   }
   return res;

@@ -38,18 +38,18 @@ void* open_module(const std::string& name, const std::string& what) {
 const PclBackend& pcl_backend() {
   static const PclBackend* const b = [] {
 #ifdef COREG_PCL_LINKED
-    return coreg_pcl_backend_v1();
+    return coreg_pcl_backend_v2();
 #else
     constexpr const char* kName = "libcoreg_registration_pcl.so";
     void* h = open_module(kName, "PCL's estimators, rejectors and cloud registration");
     using Get = const PclBackend* (*)();
     Get get = nullptr;
     // dlsym's object pointer to a function pointer (POSIX guarantees that it converts).
-    void* fn = dlsym(h, "coreg_pcl_backend_v1");
+    void* fn = dlsym(h, "coreg_pcl_backend_v2");
     std::memcpy(&get, &fn, sizeof fn);
     if (!get)
       throw std::runtime_error(std::string(kName) +
-                               " lacks coreg_pcl_backend_v1: another coreg's?");
+                               " lacks coreg_pcl_backend_v2: another coreg's?");
     return get();
 #endif
   }();

@@ -12,6 +12,7 @@
 
 #include "coreg/registration/cloud.hpp"
 #include "coreg/registration/estimation.hpp"
+#include "coreg/registration/rejection.hpp"
 
 namespace coreg::detail {
 
@@ -30,10 +31,9 @@ struct PclBackend {
   /// PCL's sample-consensus rejector on the pairs: which are inliers; `found` false when it
   /// found no model.
   std::vector<bool> (*ransac_inliers)(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
-                                      const RejectionSettings& r, bool& found);
+                                      const PclRejection& r, bool& found);
   /// PCL's distance, median or trimmed rejector on residuals (mm): which are inliers.
-  std::vector<bool> (*residual_inliers)(const Eigen::VectorXd& residual,
-                                        const RejectionSettings& r);
+  std::vector<bool> (*residual_inliers)(const Eigen::VectorXd& residual, const PclRejection& r);
   /// register_clouds() (cloud.hpp).
   CloudResult (*register_clouds)(const Eigen::Matrix3Xd& source,
                                  const Eigen::Matrix3Xd& source_normals,
@@ -61,4 +61,4 @@ CloudResult register_clouds_pcl(const Eigen::Matrix3Xd& source,
 }  // namespace coreg::detail
 
 /// The backend's table; versioned so that a stale module is never taken for this one.
-extern "C" const coreg::detail::PclBackend* coreg_pcl_backend_v1();
+extern "C" const coreg::detail::PclBackend* coreg_pcl_backend_v2();

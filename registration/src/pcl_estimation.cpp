@@ -211,7 +211,7 @@ PairFit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
 }
 
 std::vector<bool> ransac_inliers(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
-                                 const RejectionSettings& r, bool& found) {
+                                 const PclRejection& r, bool& found) {
   // PCL's sample-consensus registration model works on float points; the data is centred, so
   // float keeps 1e-5 mm, far below any sensible inlier threshold.
   auto to_float = [](const Eigen::Matrix3Xd& m) {
@@ -225,7 +225,7 @@ std::vector<bool> ransac_inliers(const Eigen::Matrix3Xd& s, const Eigen::Matrix3
   rej.setInputSource(to_float(s));
   rej.setInputTarget(to_float(t));
   rej.setInlierThreshold(r.value);
-  rej.setMaximumIterations(r.ransac_iterations);
+  rej.setMaximumIterations(r.iterations);
   rej.setRefineModel(false);
   pcl::Correspondences all;
   for (int i = 0; i < static_cast<int>(s.cols()); ++i) all.emplace_back(i, i, 0.0f);
@@ -238,20 +238,20 @@ std::vector<bool> ransac_inliers(const Eigen::Matrix3Xd& s, const Eigen::Matrix3
   return in;
 }
 
-std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const RejectionSettings& r) {
+std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const PclRejection& r) {
   pcl::Correspondences all;
-  const bool squared = r.kind == RejectKind::Distance || r.kind == RejectKind::Trimmed;
+  const bool squared = r.kind == PclRejection::Distance || r.kind == PclRejection::Trimmed;
   for (Eigen::Index i = 0; i < residual.size(); ++i) {
     const double d = std::max(residual[i], kResidualFloorMm);
     all.emplace_back(static_cast<int>(i), static_cast<int>(i),
                      static_cast<float>(squared ? d * d : d));
   }
   pcl::Correspondences kept;
-  if (r.kind == RejectKind::Distance) {
+  if (r.kind == PclRejection::Distance) {
     pcl::registration::CorrespondenceRejectorDistance rej;
     rej.setMaximumDistance(static_cast<float>(r.value));
     rej.getRemainingCorrespondences(all, kept);
-  } else if (r.kind == RejectKind::Median) {
+  } else if (r.kind == PclRejection::Median) {
     pcl::registration::CorrespondenceRejectorMedianDistance rej;
     rej.setMedianFactor(r.value);
     rej.getRemainingCorrespondences(all, kept);
@@ -269,7 +269,7 @@ std::vector<bool> residual_inliers(const Eigen::VectorXd& residual, const Reject
 }  // namespace
 }  // namespace coreg
 
-extern "C" const coreg::detail::PclBackend* coreg_pcl_backend_v1() {
+extern "C" const coreg::detail::PclBackend* coreg_pcl_backend_v2() {
   static const coreg::detail::PclBackend backend = [] {
     // PCL's own console messages stay quiet: coreg reports what its estimators did.
     pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);

@@ -48,18 +48,18 @@ nlohmann::json posedness_to_json(const Posedness& p) {
 
 nlohmann::json settings_to_json(const EstimationSettings& s) {
   nlohmann::json j = {{"method", method_name(s.method)}, {"reject", rejection_name(s.rejection)}};
-  if (s.rejection.kind != RejectKind::None) j["min_kept"] = s.rejection.min_kept_fraction;
+  if (s.rejection.rule) j["min_kept"] = s.rejection.min_kept_fraction;
   j["posedness"] = {{"max_rotation_uncertainty_deg", s.posedness.max_rotation_deg},
                     {"allow_ill_conditioned", s.posedness.allow_ill_conditioned}};
   j["posedness"]["max_translation_uncertainty"] =
       s.posedness.max_translation > 0 ? nlohmann::json(s.posedness.max_translation)
                                       : nlohmann::json(format_number(100 * s.posedness.translation_share) +
                                                      " % of the points' extent");
-  if (s.rejection.kind == RejectKind::Ransac)
-    j["ransac_iterations"] = s.rejection.ransac_iterations;
-  if (s.rejection.kind == RejectKind::Distance || s.rejection.kind == RejectKind::Median ||
-      s.rejection.kind == RejectKind::Trimmed)
-    j["max_rounds"] = s.rejection.max_rounds;
+  if (s.rejection.rule) {
+    const nlohmann::json extra = s.rejection.rule->settings();
+    for (const auto& [k, v] : extra.items()) j[k] = v;
+    if (!s.rejection.rule->one_shot()) j["max_rounds"] = s.rejection.max_rounds;
+  }
   if (s.method == Method::Icp) {
     j["icp"] = {{"max_iterations", s.icp.max_iterations},
                 {"translation_epsilon_mm", s.icp.translation_epsilon_mm},

@@ -3,11 +3,13 @@
 // PCL's correspondence rejectors. Everything here speaks Eigen; PCL stays in the .cpp files.
 #include <Eigen/Geometry>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "coreg/registration/geometry.hpp"
 #include "coreg/registration/posedness.hpp"
+#include "coreg/registration/rejection.hpp"
 
 namespace coreg {
 
@@ -36,23 +38,20 @@ struct IcpSettings {
   void validate() const;
 };
 
-enum class RejectKind { None, Distance, Median, Ransac, Trimmed };
-
 struct RejectionSettings {
-  RejectKind kind = RejectKind::None;
-  /// distance: residual threshold (mm); median: factor on the median residual; ransac: inlier
-  /// threshold (mm); trimmed: the share of pairs kept (0 < ratio <= 1).
-  double value = 0;
-  int ransac_iterations = 5000;  ///< RANSAC samples (PCL's CorrespondenceRejectorSampleConsensus)
-  int max_rounds = 20;           ///< fit-reject rounds for distance, median and trimmed
+  /// The rule (rejection.hpp); null: every pair takes part.
+  std::shared_ptr<const Rejector> rule;
+  int max_rounds = 20;  ///< fit-reject rounds of a rule that is not one-shot
   /// The floor under rejection: a rejector that keeps fewer than this share of the pairs (or
   /// fewer than the estimator needs) gives no result (Termination::TooManyRejected).
   double min_kept_fraction = 0.5;
+  bool active() const { return rule != nullptr; }
   void validate() const;
 };
 
-/// "none", "distance:<mm>", "median:<factor>", "ransac:<mm>", "trimmed:<ratio>".
-RejectionSettings parse_rejection(const std::string& spec);
+/// "none", or a rule's KIND:VALUE ("distance:<mm>", "median:<factor>", "ransac:<mm>",
+/// "trimmed:<ratio>", or a registered rule of the user's).
+RejectionSettings parse_rejection(const std::string& spec, const RejectorOptions& options = {});
 std::string rejection_name(const RejectionSettings& r);
 
 enum class Termination {
