@@ -67,6 +67,7 @@ add_subdirectory(grid)
 add_subdirectory(sim)
 add_subdirectory(viz)
 add_subdirectory(calib)
+add_subdirectory(jobs)
 add_subdirectory(tools)
 
 if(COREG_BUILD_TESTS)

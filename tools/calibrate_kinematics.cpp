@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/calib/kinematic.hpp"
+#include "coreg/jobs/kinematics.hpp"
 #include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
@@ -23,50 +24,18 @@
 namespace coreg::cli {
 
 nlohmann::json summary_json(const ResidualSummary& s) {
-  return {{"n", s.n}, {"mean", s.mean}, {"rms", s.rms}, {"max", s.max}};
+  return residuals_to_json(s);
 }
 
 void print_summary(const std::string& what, const ResidualSummary& s) {
-  std::cerr << std::fixed << std::setprecision(4) << what << ": mean " << s.mean << " mm, rms "
-            << s.rms << " mm, max " << s.max << " mm (" << s.n << " points)\n";
+  std::cerr << residuals_line(what, s);
 }
 
 nlohmann::json calibration_json(const KinematicCalibration& c) {
-  nlohmann::json cal;
-  cal["S_T_B"] = transform_to_json(c.S_T_B);
-  cal["tool_mm"] = {c.tool.x(), c.tool.y(), c.tool.z()};
-  cal["n_free"] = c.n_free;
-  cal["condition_number"] = c.condition_number;
-  if (c.condition_number_with_prior > 0)
-    cal["condition_number_with_prior"] = c.condition_number_with_prior;
-  cal["sigma_mm"] = c.sigma_mm;
-  cal["iterations"] = c.iterations;
-  cal["converged"] = c.converged;
-  cal["termination"] = c.termination;
-  cal["fit"] = {{"points", "fitting"},
-                {"nominal", summary_json(c.start)},
-                {"calibrated", summary_json(c.fit)}};
-  nlohmann::json params = nlohmann::json::array();
-  for (const auto& p : c.parameters) {
-    nlohmann::json pj = {
-        {"name", p.name}, {"unit", p.unit}, {"value", p.value}, {"status", status_name(p.status)}};
-    if (p.status == ParameterStatus::Free) {
-      pj["uncertainty"] = p.uncertainty;
-      if (p.prior_sigma > 0) {
-        pj["prior_sigma"] = p.prior_sigma;
-        pj["determined_by"] = p.by_data ? "data" : "prior";
-      }
-    }
-    if (!p.why.empty()) pj["why"] = p.why;
-    params.push_back(pj);
-  }
-  cal["parameters"] = params;
-  return cal;
+  return calibration_to_json(c);
 }
 
 namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 struct KinOptions {
   std::string robot = "kr6-r900-sixx", joints, measured, output, json, joint_unit = "deg",
@@ -97,311 +66,78 @@ KinematicPrior parse_prior(const std::string& spec) {
   f.decimal = Decimal::Point;
   double* fields[4] = {&p.length_mm, &p.angle_deg, &p.joint_offset_deg, &p.tool_mm};
   const char* names[4] = {"LENGTH_MM", "ANGLE_DEG", "OFFSET_DEG", "TOOL_MM"};
-  for (int k = 0; k < 4; ++k) *fields[k] = parse_number(v[static_cast<std::size_t>(k)], f, "--prior", 0, names[k]);
+  for (int k = 0; k < 4; ++k)
+    *fields[k] = parse_number(v[static_cast<std::size_t>(k)], f, "--prior", 0, names[k]);
   p.validate();
   return p;
 }
 
-struct Samples {
-  std::vector<Joints> q;
-  std::vector<double> temperature;
-  Eigen::Matrix3Xd p;
-  std::vector<std::size_t> group;
-  std::size_t groups = 0;
-};
-
-Samples read_samples(const KinOptions& o) {
-  TextFormat fmt;
-  const TextTable t = read_text_table(o.joints, fmt);
-  fmt.delimiter = t.delimiter;
-  const std::vector<std::string> jc = split_list(o.joint_columns);
-  if (jc.size() != 6)
-    throw InputError("--joint-columns: expected 6 columns A1..A6, got " +
-                     std::to_string(jc.size()));
-  std::vector<std::size_t> col;
-  for (const auto& c : jc) col.push_back(resolve_column(t, c, "--joint-columns"));
-  const double to_deg = o.joint_unit == "rad" ? 1 / kDeg : 1.0;
-  if (o.joint_unit != "rad" && o.joint_unit != "deg")
-    throw InputError("--joint-unit: '" + o.joint_unit + "' is neither deg nor rad");
-  std::vector<std::size_t> fold_cols;
-  if (!o.fold_by.empty())
-    for (const auto& c : split_list(o.fold_by))
-      fold_cols.push_back(resolve_column(t, c, "--fold-by"));
-  const std::size_t id_col =
-      o.id_column.empty() ? 0 : resolve_column(t, o.id_column, "--id-column");
-  const std::size_t temp_col =
-      o.temperature_column.empty()
-          ? 0
-          : resolve_column(t, o.temperature_column, "--temperature-column");
-
-  PointReadOptions po;
-  po.columns = split_list(o.measured_columns);
-  po.id_column = o.id_column.empty() ? "none" : o.id_column;
-  po.unit_to_mm = unit_factor(o.measured_unit, "--measured-unit");
-  const PointSet m = read_points(o.measured, po);
-  std::map<std::string, Eigen::Index, std::less<>> by_id;
-  if (!o.id_column.empty())
-    for (Eigen::Index i = 0; i < m.xyz.cols(); ++i)
-      by_id.emplace(std::string(m.ids[static_cast<std::size_t>(i)]), i);
-  else if (static_cast<std::size_t>(m.xyz.cols()) != t.rows.size())
-    throw InputError(o.joints + " holds " + std::to_string(t.rows.size()) + " rows and " +
-                     o.measured + " " + std::to_string(m.xyz.cols()) +
-                     " points: without --id-column they are paired by order");
-
-  Samples s;
-  s.p.resize(3, static_cast<Eigen::Index>(t.rows.size()));
-  std::map<std::string, std::size_t> groups;
-  std::vector<std::string> skipped;
-  for (std::size_t i = 0; i < t.rows.size(); ++i) {
-    const TextRow& r = t.rows[i];
-    // The measured point of this row (by id, or the row's own by order).
-    Eigen::Index at = static_cast<Eigen::Index>(s.q.size());
-    if (!o.id_column.empty()) {
-      if (id_col >= r.fields.size()) throw InputError(o.joints, r.line, o.id_column, "missing");
-      const auto it = by_id.find(r.fields[id_col]);
-      if (it == by_id.end()) {
-        if (!o.allow_unpaired)
-          throw InputError(o.joints, r.line, o.id_column,
-                           "id " + quote_text(r.fields[id_col]) + " is not in " + o.measured +
-                               "; --allow-unpaired leaves such rows out");
-        skipped.push_back(r.fields[id_col]);
-        continue;
-      }
-      at = it->second;
-      by_id.erase(it);
-    } else {
-      at = static_cast<Eigen::Index>(i);
-    }
-    Joints q;
-    for (int k = 0; k < 6; ++k) {
-      const std::size_t c = col[static_cast<std::size_t>(k)];
-      const std::string& name = jc[static_cast<std::size_t>(k)];
-      if (c >= r.fields.size()) throw InputError(o.joints, r.line, name, "missing");
-      q[k] = within(parse_number(r.fields[c], fmt, o.joints, r.line, name) * to_deg, kMaxJointDeg,
-                    "deg", "joint value", o.joints, r.line, name);
-    }
-    if (!o.temperature_column.empty()) {
-      if (temp_col >= r.fields.size())
-        throw InputError(o.joints, r.line, o.temperature_column, "missing");
-      s.temperature.push_back(
-          parse_number(r.fields[temp_col], fmt, o.joints, r.line, o.temperature_column));
-    }
-    s.p.col(static_cast<Eigen::Index>(s.q.size())) = m.xyz.col(at);
-    s.q.push_back(q);
-    std::string key;
-    for (const std::size_t c : fold_cols) {
-      if (c >= r.fields.size()) throw InputError(o.joints, r.line, "--fold-by column", "missing");
-      key += r.fields[c] + '\x1f';
-    }
-    if (fold_cols.empty()) key = std::to_string(i);
-    s.group.push_back(groups.emplace(key, groups.size()).first->second);
-  }
-  s.groups = groups.size();
-  s.p.conservativeResize(3, static_cast<Eigen::Index>(s.q.size()));
-  for (const auto& id : skipped) std::cerr << "skipped: " << id << " (not in " << o.measured << ")\n";
-  if (!o.id_column.empty() && !by_id.empty())
-    std::cerr << "warning: " << o.measured << ": " << by_id.size()
-              << " points have no row in " << o.joints << " and are not used\n";
-  return s;
+SampleFiles sample_files(const KinOptions& o) {
+  SampleFiles f;
+  f.joints = o.joints;
+  f.measured = o.measured;
+  f.joint_columns = split_list(o.joint_columns);
+  f.joint_unit = o.joint_unit;
+  f.measured_columns = split_list(o.measured_columns);
+  f.measured_unit = o.measured_unit;
+  f.id_column = o.id_column;
+  if (!o.fold_by.empty()) f.fold_by = split_list(o.fold_by);
+  f.temperature_column = o.temperature_column;
+  f.allow_unpaired = o.allow_unpaired;
+  return f;
 }
 
-// Which free parameters the prior rather than the data determined: they stay near nominal.
-void print_prior_determined(const KinematicCalibration& c) {
-  std::string names;
-  for (const KinematicParameter& p : c.parameters)
-    if (p.status == ParameterStatus::Free && !p.by_data) names += (names.empty() ? "" : ", ") + p.name;
-  if (!names.empty())
-    std::cerr << "determined by the prior (the data do not fix them; they stay near nominal): "
-              << names << "\n";
-}
-
-int run_kinematics(const KinOptions& o) {
-  check_outputs({{o.output, "-o"}, {o.json, "--json"}}, {o.joints, o.measured, o.robot});
-  const bool automatic = o.model == "auto";
-  if (automatic && o.folds < 2)
-    throw InputError("--model auto: chooses by held-out error, so it needs --folds (2 or more)");
-  if (o.tool_start.size() != 3) throw InputError("--tool-offset: expected x,y,z (mm)");
-  const RobotModel nominal = load_robot(o.robot);
+KinematicSettings kinematic_settings(const KinOptions& o) {
   KinematicSettings ks;
-  ks.model = automatic ? KinematicModel::Full : parse_kinematic_model(o.model);
+  ks.model = o.model == "auto" ? KinematicModel::Full : parse_kinematic_model(o.model);
   ks.prior = parse_prior(o.prior);
-  const Samples s = read_samples(o);
   ks.redundancy_tolerance = o.tolerance;
   ks.max_iterations = o.max_iterations;
   ks.threads = o.threads > 0 ? o.threads
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (o.tool_start.size() != 3) throw InputError("--tool-offset: expected x,y,z (mm)");
   ks.tool_start = Eigen::Vector3d(o.tool_start[0], o.tool_start[1], o.tool_start[2]);
   ks.compliance = o.compliance;
   ks.thermal = !o.temperature_column.empty();
-  if (ks.model == KinematicModel::Base && (ks.compliance || ks.thermal))
-    throw InputError("--model base: --compliance and --temperature-column need a larger model");
-  const std::vector<double>* temps = ks.thermal ? &s.temperature : nullptr;
+  return ks;
+}
 
-  nlohmann::json selection;
-  if (automatic) {
-    const KinematicModelChoice ch =
-        select_kinematic_model(nominal, s.q, s.p, s.group, o.folds, o.seed, ks, temps);
-    selection = nlohmann::json::array();
-    for (std::size_t k = 0; k < ch.models.size(); ++k) {
-      print_summary("held-out points, model " + kinematic_model_name(ch.models[k]) +
-                        (k == ch.chosen ? " (chosen)" : ""),
-                    ch.held_out[k].held_out);
-      selection.push_back({{"model", kinematic_model_name(ch.models[k])},
-                           {"held_out", summary_json(ch.held_out[k].held_out)},
-                           {"chosen", k == ch.chosen}});
-    }
-    ks.model = ch.models[ch.chosen];
-    if (ks.model == KinematicModel::Base) ks.compliance = ks.thermal = false;
-  }
-  const std::string model = kinematic_model_name(ks.model);
-  const KinematicCalibration c = calibrate_kinematics(nominal, s.q, s.p, ks, temps);
-  std::cerr << "calibrate kinematics: " << s.q.size() << " samples, " << c.n_free
-            << " free parameters (model " << model << ", prior "
-            << (ks.prior.enabled ? o.prior : "none") << "), condition number " << std::fixed
-            << std::setprecision(1) << c.condition_number << ", " << c.iterations
-            << " iterations\n";
-  if (!c.converged)
-    std::cerr << "warning: the solver stopped before converging: " << c.termination << "\n";
-  for (const std::string& w : calibration_warnings(c)) std::cerr << "warning: " << w << "\n";
-  print_summary("fitting points, nominal model (base and offset fitted)", c.start);
-  print_summary("fitting points, calibrated", c.fit);
-  print_prior_determined(c);
-
-  nlohmann::json j = robot_to_json(c.robot);
-  j["name"] = nominal.name + "-calibrated";
-  nlohmann::json cal = calibration_json(c);
-  cal["what"] = "kinematic calibration by coreg calibrate kinematics (" + model +
-                " model); residuals in mm";
-  cal["model"] = model;
-  if (automatic) cal["model_selection"] = selection;
-  cal["prior"] = ks.prior.enabled
-                     ? nlohmann::json{{"length_mm", ks.prior.length_mm},
-                                      {"angle_deg", ks.prior.angle_deg},
-                                      {"joint_offset_deg", ks.prior.joint_offset_deg},
-                                      {"tool_mm", ks.prior.tool_mm}}
-                     : nlohmann::json("none");
-  cal["nominal_robot"] = o.robot;
-  cal["nominal_model"] = robot_to_json(nominal);
-  cal["samples"] = s.q.size();
-  cal["redundancy_tolerance"] = o.tolerance;
-  cal["terms"] = {{"geometric", ks.model != KinematicModel::Base},
-                  {"compliance", ks.compliance},
-                  {"thermal", ks.thermal}};
-  if (ks.thermal) {
-    cal["temperature_column"] = o.temperature_column;
-    cal["reference_temperature"] = c.reference_temperature;
-  }
-
-  if (o.folds > 0) {
-    KinematicSettings base = ks;
-    base.model = KinematicModel::Base;
-    base.compliance = base.thermal = false;
-    const KinematicCrossValidation rigid =
-        cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, base);
-    print_summary("held-out points, base + offset", rigid.held_out);
-    nlohmann::json h = {{"points", "held-out"},
-                        {"folds", o.folds},
-                        {"seed", o.seed},
-                        {"groups", s.groups},
-                        {"base_only", summary_json(rigid.held_out)}};
-    bool converged = rigid.all_converged;
-    const bool geometric = ks.model != KinematicModel::Base;
-    if (geometric && (ks.compliance || ks.thermal)) {
-      KinematicSettings geo = ks;
-      geo.compliance = geo.thermal = false;
-      const KinematicCrossValidation g =
-          cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, geo);
-      print_summary("held-out points, geometric parameters only", g.held_out);
-      h["geometric"] = summary_json(g.held_out);
-      converged = converged && g.all_converged;
-    }
-    if (geometric) {
-      const KinematicCrossValidation full =
-          cross_validate_kinematics(nominal, s.q, s.p, s.group, o.folds, o.seed, ks, temps);
-      print_summary("held-out points, calibrated", full.held_out);
-      h["full"] = summary_json(full.held_out);
-      converged = converged && full.all_converged;
-    }
-    h["all_converged"] = converged;
-    if (!converged) std::cerr << "warning: a fold's solver stopped before converging\n";
-    cal["held_out"] = h;
-  }
-  j["calibration"] = cal;
-  if (!o.json.empty()) write_json(o.json, cal);
-  write_json(o.output, j);
+int run_kinematics(const KinOptions& o) {
+  check_outputs({{o.output, "-o"}, {o.json, "--json"}}, {o.joints, o.measured, o.robot});
+  CalibrateKinematicsJob job;
+  job.nominal = load_robot(o.robot);
+  job.nominal_name = o.robot;
+  job.settings = kinematic_settings(o);
+  job.automatic = o.model == "auto";
+  job.folds = o.folds;
+  job.seed = o.seed;
+  job.prior_name = o.prior;
+  job.temperature_column = o.temperature_column;
+  if (job.automatic && o.folds < 2)
+    throw InputError("--model auto: chooses by held-out error, so it needs --folds (2 or more)");
+  job.samples = read_kinematic_samples(sample_files(o));
+  const KinematicsReport rep = run_calibrate_kinematics(job);
+  std::cerr << cli_text(rep.text);
+  if (!o.json.empty()) write_json(o.json, rep.section);
+  write_json(o.output, rep.robot);
   return kOk;
 }
 
-// The model's own base and point offset (the calibration section a calibrated robot file
-// carries), and the nominal model it was calibrated from; none for a preset or a plain file.
-struct ModelFile {
-  RobotModel model, nominal;
-  std::optional<Eigen::Isometry3d> S_T_B;
-  std::optional<Eigen::Vector3d> tool;
-};
-
-ModelFile read_model_file(const std::string& robot, const std::string& nominal) {
-  ModelFile f;
-  f.model = load_robot(robot);
-  f.nominal = f.model;
-  if (std::ifstream(robot)) {
-    const nlohmann::json j = read_json_file(robot);
-    if (j.contains("calibration") && j["calibration"].is_object()) {
-      const nlohmann::json& c = j["calibration"];
-      if (c.contains("S_T_B")) f.S_T_B = transform_from_json(c["S_T_B"], robot + ": calibration.S_T_B");
-      if (c.contains("tool_mm")) f.tool = json_vec3(c["tool_mm"], robot + ": calibration.tool_mm");
-      if (c.contains("nominal_model"))
-        f.nominal = robot_from_json(c["nominal_model"], robot + ": calibration.nominal_model");
-    }
-  }
-  if (!nominal.empty()) f.nominal = load_robot(nominal);
-  return f;
-}
-
-int run_validate(const KinOptions& o, const std::string& refit_text, const std::string& nominal,
+int run_validate(const KinOptions& o, const std::string& refit, const std::string& nominal,
                  const std::string& per_point) {
   check_outputs({{o.json, "--json"}, {per_point, "--per-point"}}, {o.joints, o.measured, o.robot});
-  Refit refit = parse_refit(refit_text);
-  const ModelFile f = read_model_file(o.robot, nominal);
-  const bool given_tool = !(o.tool_start == std::vector<double>{0, 0, 0});
-  Eigen::Vector3d tool = f.tool.value_or(Eigen::Vector3d::Zero());
-  if (given_tool) tool = Eigen::Vector3d(o.tool_start[0], o.tool_start[1], o.tool_start[2]);
-  std::string note;
-  if (refit == Refit::None && !f.S_T_B)
-    throw InputError("--refit none: " + o.robot +
-                     " has no base of its own (no calibration section): refit it with --refit "
-                     "base or base+offset");
-  if (refit == Refit::Base && !f.tool && !given_tool) {
-    // A model without a point offset of its own cannot hold one: it is fitted with the base.
-    refit = Refit::BaseAndOffset;
-    note = " (the model has no point offset of its own: base and offset refit)";
-  }
-  const Samples s = read_samples(o);
-  const KinematicValidation v =
-      validate_kinematics(f.model, f.S_T_B.value_or(Eigen::Isometry3d::Identity()), tool,
-                          f.nominal, s.q, s.p, refit);
-  std::cerr << "calibrate validate: " << o.robot << " on " << s.q.size() << " samples, refit "
-            << refit_name(refit) << note << "\n";
-  print_summary("the model", v.error);
-  print_summary("the nominal model (base and offset fitted)", v.nominal);
-  nlohmann::json j = {{"what", "how well a robot model predicts a measurement series; mm"},
-                      {"model_file", o.robot},
-                      {"nominal_model", f.nominal.name},
-                      {"refit", refit_name(refit)},
-                      {"samples", s.q.size()},
-                      {"error", summary_json(v.error)},
-                      {"S_T_B", transform_to_json(v.S_T_B)},
-                      {"tool_mm", {v.tool.x(), v.tool.y(), v.tool.z()}},
-                      {"nominal", {{"what", "the nominal geometry, base and offset fitted to these points"},
-                                   {"error", summary_json(v.nominal)}}}};
-  if (!o.json.empty()) write_json(o.json, j);
+  ValidateJob job;
+  job.robot = o.robot;
+  job.nominal = nominal;
+  job.refit = parse_refit(refit);
+  if (!(o.tool_start == std::vector<double>{0, 0, 0}))
+    job.tool = Eigen::Vector3d(o.tool_start[0], o.tool_start[1], o.tool_start[2]);
+  job.samples = read_kinematic_samples(sample_files(o));
+  const ValidationReport rep = run_validate(job);
+  std::cerr << rep.text();
+  if (!o.json.empty()) write_json(o.json, rep.to_json());
   if (!per_point.empty())
-    write_file_atomic(per_point, [&](std::ostream& out) {
-      out << "sample,error_mm,nominal_error_mm\n";
-      for (Eigen::Index i = 0; i < s.p.cols(); ++i)
-        out << i + 1 << ',' << format_number((s.p.col(i) - v.predicted.col(i)).norm()) << ','
-            << format_number((s.p.col(i) - v.predicted_nominal.col(i)).norm()) << '\n';
-    });
+    write_file_atomic(per_point, [&](std::ostream& out) { rep.write_per_point(out); });
   return kOk;
 }
 

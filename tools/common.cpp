@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "coreg/io/error.hpp"
@@ -16,6 +17,7 @@
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/messages.hpp"
 #include "coreg/registration/geometry.hpp"
 
 #ifndef COREG_VERSION
@@ -285,6 +287,30 @@ void PosednessOptions::add_to(CLI::App& cmd) {
                "true in the JSON; apply and simulate refuse such a compensation unless given "
                "this flag too")
       ->group(g);
+}
+
+std::string cli_text(const std::string& message) {
+  static const std::map<std::string, std::string> flags = {
+      {"allow_ill_conditioned", "--allow-ill-conditioned"},
+      {"allow_unpaired", "--allow-unpaired"},
+      {"fold_by", "--fold-by"},
+      {"folds", "--folds"},
+      {"id_column", "--id-column"},
+      {"initial", "--initial"},
+      {"joint_columns", "--joint-columns"},
+      {"joint_unit", "--joint-unit"},
+      {"max_correspondence_distance", "--max-correspondence-distance"},
+      {"max_scale_difference", "--max-scale-difference"},
+      {"measured_unit", "--measured-unit"},
+      {"min_inlier_fraction", "--min-inlier-fraction"},
+      {"min_kept", "--min-kept"},
+      {"model", "--model"},
+      {"pair_by", "--pair-by"},
+      {"refit", "--refit"},
+      {"temperature_column", "--temperature-column"},
+      {"voxel", "--voxel"},
+  };
+  return name_settings(message, flags);
 }
 
 void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,

@@ -96,6 +96,9 @@ void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es)
 /// NoResultError (exit 3) "WHAT: TERMINATION: DETAIL" unless the fit gave a usable transform.
 void require_usable(const RegistrationResult& r, const std::string& what);
 
+/// A library message with its {setting} names replaced by this command line's flags.
+std::string cli_text(const std::string& message);
+
 /// A JSON result with the version and command that made it, to a file or "-" for stdout.
 /// The commands check the path against their inputs (check_output) before they start work.
 void write_json(const std::string& path, nlohmann::json j);

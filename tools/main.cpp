@@ -7,10 +7,14 @@
 #include "common.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/output_file.hpp"
+#include "coreg/io/warnings.hpp"
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;
   coreg::remove_temporary_files_on_signals();
+  // The libraries' warnings on stderr, their settings named by this command line's flags.
+  coreg::set_warning_sink(
+      [](const std::string& m) { std::cerr << "warning: " << cli_text(m) << "\n"; });
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];
     if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";
@@ -49,10 +53,10 @@ int main(int argc, char** argv) {
   try {
     return runners.at(app.get_subcommands().front()->get_name())();
   } catch (const coreg::InputError& e) {
-    std::cerr << "coreg: error: " << e.what() << "\n";
+    std::cerr << "coreg: error: " << cli_text(e.what()) << "\n";
     return kBadInput;
   } catch (const coreg::NoResultError& e) {
-    std::cerr << "coreg: error: " << e.what() << "\n";
+    std::cerr << "coreg: error: " << cli_text(e.what()) << "\n";
     return kNoResult;
   } catch (const coreg::NonFiniteResult& e) {
     std::cerr << "coreg: error: internal: " << e.what() << "; nothing was written\n";

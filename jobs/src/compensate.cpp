@@ -1,0 +1,257 @@
+#include "coreg/jobs/compensate.hpp"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
+#include "coreg/io/memory.hpp"
+#include "coreg/io/pose.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/io/warnings.hpp"
+#include "coreg/jobs/messages.hpp"
+#include "coreg/registration/geometry.hpp"
+#include "coreg/registration/result_json.hpp"
+#include "coreg/registration/validation.hpp"
+
+namespace coreg {
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+// How to read a set in metres: the flag of a command-line name ("--tool" -> --tool-unit m), the
+// keyword elsewhere.
+std::string unit_hint(const std::string& name) {
+  if (name.rfind("--", 0) == 0) return "Read it so with " + name + "-unit m";
+  return "Read it so (unit 'm')";
+}
+
+// T_C's uncertainty: the parameters (w, v) of a small motion E with T_C' = E T_C, frame B_W.
+nlohmann::json uncertainty_json(const RigidUncertainty& u) {
+  auto six = [&](const Eigen::Matrix<double, 6, 1>& x) {
+    return nlohmann::json{x[0] * kDeg, x[1] * kDeg, x[2] * kDeg, x[3], x[4], x[5]};
+  };
+  nlohmann::json cov = nlohmann::json::array();
+  for (int r = 0; r < 6; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < 6; ++c) row.push_back(u.covariance(r, c));
+    cov.push_back(row);
+  }
+  nlohmann::json j = {
+      {"what",
+       "T_C' = E * T_C (frame B_W), E x = exp(w) x + v; parameters (w_x, w_y, w_z, v_x, v_y, v_z)"},
+      {"pairs", u.n},
+      {"sigma_mm", u.sigma_mm},
+      {"covariance_rad_mm", cov},
+      {"std_deg_mm", six(u.std_dev)}};
+  if (u.bootstrap > 0)
+    j["bootstrap"] = {{"resamples", u.bootstrap},
+                      {"seed", u.seed},
+                      {"level", u.level},
+                      {"what", "percentile intervals of least-squares refits of resampled inliers"},
+                      {"lower_deg_mm", six(u.lower)},
+                      {"upper_deg_mm", six(u.upper)},
+                      {"rotation_deg", u.rotation_deg},
+                      {"translation_mm", u.translation_mm}};
+  return j;
+}
+
+// Held-out: every pair predicted by a C fitted (with the same method and rejection) on the
+// folds without it; more folds than pairs is leave-one-out (a fold a pair).
+HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es, int folds,
+                                std::uint64_t seed) {
+  HeldOutFigures h;
+  h.seed = seed;
+  h.folds = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(folds), pairs.size()));
+  if (h.folds < 2) return h;
+  const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, h.folds, seed);
+  h.failed = cv.failed;
+  std::vector<Eigen::Index> ok;
+  for (Eigen::Index i = 0; i < cv.source_residual.cols(); ++i)
+    if (cv.source_residual.col(i).allFinite()) ok.push_back(i);
+  if (!ok.empty()) h.stats = deviation_stats(cv.source_residual(Eigen::all, ok));
+  if (cv.failed > 0)
+    warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) + " folds gave no usable fit (" +
+         cv.detail + "); their pairs are left out");
+  return h;
+}
+
+std::string stats_table(const std::string& title, const DeviationStats& s, bool primed) {
+  std::ostringstream o;
+  o << title << " (" << s.n << " pairs; mm; sigma is the sample standard deviation, N - 1)\n";
+  o << std::setw(8) << "" << std::setw(11) << "mean" << std::setw(11) << "min" << std::setw(11)
+    << "max" << std::setw(11) << "sigma" << '\n';
+  const std::string p = primed ? "'" : "";
+  auto row = [&](const std::string& name, const ComponentStats& c) {
+    o << std::setw(8) << std::left << name << std::right << std::fixed << std::setprecision(4)
+      << std::setw(11) << c.mean << std::setw(11) << c.min << std::setw(11) << c.max
+      << std::setw(11) << (std::isfinite(c.std) ? format_fixed(c.std, 4) : "-") << '\n';
+  };
+  row("x" + p + "_e", s.x);
+  row("y" + p + "_e", s.y);
+  row("z" + p + "_e", s.z);
+  row("eps" + p, s.eps);
+  return o.str();
+}
+
+std::string pose_text(const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d t = T.translation();
+  const Eigen::Vector3d r = rotation_to_deg(T.linear());
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(4) << "t = (" << t.x() << ", " << t.y() << ", " << t.z()
+    << ") mm, r = (" << r.x() << ", " << r.y() << ", " << r.z() << ") deg";
+  return o.str();
+}
+
+// The pairs in B_T: paired by id or order, their scales checked, moved into B_T when measured
+// in S.
+Pairs pairs_in_b_t(CompensateJob& job, const Frames& frames, PairingReport& unpaired) {
+  Pairs pairs = pair_points(std::move(job.tool), std::move(job.workpiece), job.pair_by,
+                            job.allow_unpaired, job.tool_name, job.workpiece_name, &unpaired);
+  check_paired_scale(pairs, job.max_scale_difference, job.tool_name, job.workpiece_name);
+  if (frames.B_T_T_S.matrix() != Eigen::Matrix4d::Identity()) {  // --frame B_T: no copy
+    pairs.source = frames.B_T_T_S * pairs.source;
+    pairs.target = frames.B_T_T_S * pairs.target;
+  }
+  return pairs;
+}
+
+}  // namespace
+
+void check_paired_scale(const Pairs& p, double bound, const std::string& source,
+                        const std::string& target) {
+  const double s = similarity_scale(p.source, p.target);
+  if (!std::isfinite(s) || std::fabs(s - 1) <= bound) return;
+  const bool target_larger = s > 1;
+  const double ratio = target_larger ? s : 1 / s;
+  const std::string& small = target_larger ? source : target;
+  const std::string& large = target_larger ? target : source;
+  std::string why = "a unit mismatch or points paired wrongly";
+  if (std::fabs(ratio / 1000 - 1) < 0.05)
+    why = "is " + small + " in metres? " + unit_hint(small);
+  else if (std::fabs(ratio / 25.4 - 1) < 0.05)
+    why = "is " + small + " in inches? Convert it to mm";
+  throw InputError(large + " is " + format_fixed(ratio, ratio < 10 ? 4 : 1) +
+                   " times the scale of " + small + " (a similarity fit of the " +
+                   std::to_string(p.size()) + " pairs gives scale " + format_number(s) +
+                   ", beyond 1 +- " + format_number(bound) + ", {max_scale_difference}): " + why);
+}
+
+void judge_posedness(const Posedness& p, const PosednessPolicy& policy, const std::string& what) {
+  if (!p.ill_conditioned) return;
+  if (!policy.allow_ill_conditioned)
+    throw IllConditionedError(what + ": " + p.message +
+                              "; {allow_ill_conditioned} gives the result anyway");
+  warn(what + ": " + p.message + " (given anyway: {allow_ill_conditioned})");
+}
+
+void require_usable(const RegistrationResult& r, const std::string& what) {
+  if (r.usable()) return;
+  const std::string hint =
+      r.termination == Termination::TooManyRejected ? "; {min_kept} lowers the floor" : "";
+  throw NoResultError(what + ": " + termination_name(r.termination) + ": " + r.detail + hint);
+}
+
+CompensationReport run_compensate(CompensateJob job) {
+  release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
+  CompensationReport rep;
+  rep.tool_file = job.tool.source;
+  rep.workpiece_file = job.workpiece.source;
+  rep.settings = job.estimation;
+  const Frames frames = resolve_frames(job.bases, true);
+  rep.pairs = pairs_in_b_t(job, frames, rep.unpaired);
+  for (const auto& id : rep.unpaired.only_in_source)
+    warn("skipped: " + id + " only in " + job.tool_name);
+  for (const auto& id : rep.unpaired.only_in_target)
+    warn("skipped: " + id + " only in " + job.workpiece_name);
+  rep.result = compensate(rep.pairs, *frames.B_T_T_B_W, rep.settings, job.keep_deviations);
+  require_usable(rep.result.fit, "no compensation");
+  judge_posedness(rep.result.fit.posedness, rep.settings.posedness, "compensate");
+  rep.uncertainty = rigid_uncertainty(rep.pairs.source, rep.pairs.target, &rep.result.fit.inlier,
+                                      rep.result.fit.T_target_source, rep.result.B_T_T_B_W,
+                                      job.bootstrap, job.seed, 0.95);
+  rep.held_out = held_out_figures(rep.pairs, rep.settings, job.folds, job.fold_seed);
+  require_finite(rep.to_json(false), "compensate's result");
+  if (job.keep_deviations && (!rep.result.e_before.allFinite() || !rep.result.e_after.allFinite()))
+    throw NonFiniteResult("a per-pair deviation is not finite although every input was");
+  if (rep.result.fit.termination == Termination::MaxIterations) warn(rep.result.fit.detail);
+  if (rep.result.fit.geometry.nearly_collinear)
+    warn("the points are nearly collinear; the rotation about their line is poorly determined");
+  return rep;
+}
+
+nlohmann::json CompensationReport::to_json(bool with_points) const {
+  nlohmann::json j = compensation_to_json(result, pairs, settings);
+  j["T_C_uncertainty"] = uncertainty_json(uncertainty);
+  j["after_points"] = "fitting";
+  if (held_out.stats)
+    j["held_out"] = {{"points", "held-out"},
+                     {"what", "e' of each pair with C fitted without its fold, every pair"},
+                     {"folds", held_out.folds},
+                     {"seed", held_out.seed},
+                     {"failed_folds", held_out.failed},
+                     {"stats", stats_to_json(*held_out.stats)}};
+  if (with_points && result.e_before.cols() == static_cast<Eigen::Index>(pairs.size()))
+    j["points"] = points_to_json(pairs, result.e_before, &result.e_after, &result.fit.inlier);
+  j["tool_file"] = tool_file;
+  j["workpiece_file"] = workpiece_file;
+  j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},
+                   {"only_in_workpiece", unpaired.only_in_target}};
+  j["coreg_version"] = coreg_version();
+  return j;
+}
+
+std::string CompensationReport::text() const {
+  const CompensationResult& r = result;
+  std::ostringstream out;
+  out << stats_table("Before compensation: e = p_T - p_W, frame B_T", r.before, false) << '\n';
+  out << stats_table("After compensation: e' = p_T - inverse(C) p_W, inliers", r.after, true)
+      << '\n';
+  out << "method " << method_name(settings.method) << ", reject "
+      << rejection_name(settings.rejection) << ": " << termination_name(r.fit.termination) << " ("
+      << r.fit.detail << ")\n";
+  out << "pairs " << pairs.size() << ", inliers " << r.fit.n_inliers() << ", rejected "
+      << r.fit.rejected.size() << '\n';
+  for (const auto& rp : r.fit.rejected)
+    out << "  rejected " << pairs.ids[rp.index] << ": " << rp.reason << '\n';
+  out << "T_C (frame B_W):            " << pose_text(r.T_C) << '\n';
+  out << "B_T_T_B_W (given):          " << pose_text(r.B_T_T_B_W) << '\n';
+  out << "B_T_T'_B_W (Eq. 5):         " << pose_text(r.B_T_T_B_W_corrected) << '\n';
+  out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
+      << " %\n";
+  const RigidUncertainty& u = uncertainty;
+  out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * kDeg
+      << " ry " << u.std_dev[1] * kDeg << " rz " << u.std_dev[2] * kDeg << " deg, x "
+      << u.std_dev[3] << " y " << u.std_dev[4] << " z " << u.std_dev[5] << " mm (from the fit, "
+      << u.n << " inliers)\n";
+  if (u.bootstrap > 0)
+    out << "T_C bootstrap 95 %:         rotation within " << u.rotation_deg
+        << " deg, translation within " << u.translation_mm << " mm (" << u.bootstrap
+        << " resamples, seed " << u.seed << ")\n";
+  if (held_out.stats)
+    out << '\n'
+        << stats_table("Held-out: e' of each pair with C fitted without its fold (" +
+                           std::to_string(held_out.folds) + " folds, seed " +
+                           std::to_string(held_out.seed) + "), every pair",
+                       *held_out.stats, true);
+  return out.str();
+}
+
+void CompensationReport::write_per_point(std::ostream& f) const {
+  const CompensationResult& r = result;
+  if (r.e_before.cols() != static_cast<Eigen::Index>(pairs.size()))
+    throw std::logic_error("write_per_point: the job kept no per-pair deviations");
+  f << "id,e_x,e_y,e_z,eps,e_x_after,e_y_after,e_z_after,eps_after,inlier\n";
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const Eigen::Vector3d a = r.e_before.col(static_cast<Eigen::Index>(i));
+    const Eigen::Vector3d b = r.e_after.col(static_cast<Eigen::Index>(i));
+    f << pairs.ids[i] << ',' << format_number(a.x()) << ',' << format_number(a.y()) << ','
+      << format_number(a.z()) << ',' << format_number(a.norm()) << ',' << format_number(b.x())
+      << ',' << format_number(b.y()) << ',' << format_number(b.z()) << ','
+      << format_number(b.norm()) << ',' << (r.fit.inlier[i] ? 1 : 0) << '\n';
+  }
+}
+
+}  // namespace coreg
