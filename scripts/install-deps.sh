@@ -10,6 +10,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev fonts-dejavu-core libpng-dev  # figures: OpenCV, freetype text, libpng
   mpi-default-dev  # Debian's VTK CMake files, pulled in by PCL's, need MPI
   clang libclang-rt-14-dev llvm  # libFuzzer and the sanitizers' runtimes (scripts/run-fuzz.sh)
+  python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest  # the Python module
 )
 sudo=()
 if [[ $(id -u) -ne 0 ]]; then sudo=(sudo); fi

@@ -90,3 +90,29 @@ add_dependencies(test_cooperative coreg)
 coreg_test(test_posedness test_posedness.cpp)
 coreg_test(test_refusals test_refusals.cpp)
 add_dependencies(test_refusals coreg)
+
+# The Python module against the command (python/tests, pytest with Debian's interpreter).
+if(COREG_BUILD_PYTHON)
+  add_test(NAME python_module
+           COMMAND ${PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;COREG_BINARY=$<TARGET_FILE:coreg>;COREG_SOURCE_DIR=${PROJECT_SOURCE_DIR};COREG_SHARED_DATASETS=${PROJECT_SOURCE_DIR}/../shared/datasets")
+endif()
+
+# The examples run, and print what the paper cell and the truth say.
+add_test(NAME example_compensate
+         COMMAND $<TARGET_FILE:example_compensate> ${PROJECT_SOURCE_DIR}/datasets)
+set_tests_properties(example_compensate PROPERTIES PASS_REGULAR_EXPRESSION
+  "T_C t = \\(3\\.4026, 2\\.2938, 2\\.7143\\) mm, r = \\(-0\\.2260, 0\\.0159, 0\\.3003\\) deg\nmean eps 5\\.9046 -> 0\\.4082 mm")
+add_test(NAME example_custom_rejector COMMAND $<TARGET_FILE:example_custom_rejector>)
+set_tests_properties(example_custom_rejector PROPERTIES PASS_REGULAR_EXPRESSION
+  "mad:3.5: converged, 120 of 125 pairs kept\n  rejected 10: .*\n  rejected 40: .*\n  rejected 70: .*\n  rejected 100: .*\n  rejected 120: ")
+if(COREG_BUILD_PYTHON)
+  add_test(NAME example_tables_py
+           COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/tables.py
+                   ${PROJECT_SOURCE_DIR}/datasets ${CMAKE_CURRENT_BINARY_DIR}/example_maps)
+  set_tests_properties(example_tables_py PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+    PASS_REGULAR_EXPRESSION "eps +5\\.9046 +4\\.3691 +8\\.0719 +0\\.7739.*eps' +0\\.4082 +0\\.0363 +0\\.7352 +0\\.1264.*map_eps_3d_after\\.png")
+endif()

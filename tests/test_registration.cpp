@@ -2,9 +2,12 @@
 #include <algorithm>
 #include <map>
 #include <numeric>
+#include <random>
 
 #include "coreg/io/error.hpp"
+#include "coreg/io/text_table.hpp"
 #include "coreg/registration/compensation.hpp"
+#include "coreg/registration/cloud.hpp"
 #include "coreg/registration/estimation.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/registration/statistics.hpp"
@@ -413,6 +416,67 @@ TEST(Pairing, ByIdIsTheJoinAMapMakes) {
         }
       }
     }
+}
+
+// A rule of the user's, registered by one line, works as coreg's own: in paired fits' rounds and
+// inside PCL's ICP loop (through the adapter), where it drops what a median rule drops.
+class FarRule final : public Rejector {
+ public:
+  explicit FarRule(double mm) : mm_(mm) {}
+  std::string name() const override { return "far:" + format_number(mm_); }
+  std::vector<bool> keep(const Eigen::VectorXd& r) const override {
+    std::vector<bool> in(static_cast<std::size_t>(r.size()));
+    for (Eigen::Index i = 0; i < r.size(); ++i) in[static_cast<std::size_t>(i)] = r[i] <= mm_;
+    return in;
+  }
+  std::string reason(double r, const Eigen::VectorXd&) const override {
+    return "farther than " + format_number(mm_) + " mm: " + format_number(r);
+  }
+
+ private:
+  double mm_;
+};
+
+TEST(Rejection, AUsersRuleWorksWhereCoregsDo) {
+  register_rejector({"far", "<mm>", "far:1", "farther than the threshold",
+                     [](double v, const std::string&, const RejectorOptions&) {
+                       return std::make_shared<const FarRule>(v);
+                     }});
+  EXPECT_THROW(register_rejector({"far", "", "", "", [](double, const std::string&,
+                                                         const RejectorOptions&) {
+                                    return std::shared_ptr<const Rejector>();
+                                  }}),
+               std::logic_error);
+  const auto kinds = rejector_kinds();
+  ASSERT_GE(kinds.size(), 5u);
+  EXPECT_EQ(kinds[0].kind, "distance");
+  EXPECT_EQ(kinds.back().kind, "far");
+  std::mt19937_64 g(3);
+  Eigen::Matrix3Xd s = Eigen::Matrix3Xd::Random(3, 200) * 100;
+  const Eigen::Isometry3d T = Eigen::Translation3d(1, 2, 3) * Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ());
+  Eigen::Matrix3Xd t = T * s;
+  for (int i = 0; i < 200; i += 10) t(0, i) += 8;  // 20 gross outliers
+  EstimationSettings es;
+  es.method = Method::Kabsch;
+  es.rejection = parse_rejection("far:1");
+  const RegistrationResult r = estimate_rigid(s, t, es);
+  ASSERT_TRUE(r.usable()) << r.detail;
+  EXPECT_EQ(r.n_inliers(), 180u);
+  EXPECT_TRUE(test::near_transform(r.T_target_source, T, 1e-9, 1e-9));
+  EXPECT_EQ(r.rejected.front().reason.rfind("farther than 1 mm: ", 0), 0u);
+  // Inside PCL's loop: the same clouds, the rule against the distance rule it mirrors.
+  // From near the truth (the points are 30 mm apart, the outliers 8 mm off), the rule drops the
+  // outliers from the correspondences and ICP lands on the truth, as the distance rule does.
+  CloudSettings cs;
+  cs.max_iterations = 30;
+  const Eigen::Isometry3d start = Eigen::Translation3d(0.5, 0, 0) * T;
+  cs.rejection = parse_rejection("far:2");
+  const CloudResult a = register_clouds(s, {}, t, {}, start, cs);
+  cs.rejection = parse_rejection("distance:2");
+  const CloudResult b = register_clouds(s, {}, t, {}, start, cs);
+  ASSERT_TRUE(a.usable() && b.usable()) << a.detail << " / " << b.detail;
+  EXPECT_TRUE(test::near_transform(a.T_target_source, T, 1e-5, 1e-5));
+  EXPECT_TRUE(test::near_transform(a.T_target_source, b.T_target_source, 1e-9, 1e-9));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/jobs/compensate.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
@@ -48,7 +49,7 @@ int run_cooperative(const AnalyzeOptions& o) {
   Pairs pairs = pair_points(tool, work, o.pairing.by(), o.pairing.allow_unpaired, "--tool",
                             "--workpiece", &unpaired);
   if (pairs.size() == 0) throw InputError("no pairs: the two files share no point id");
-  o.pairing.check_scale(pairs, "tool", "workpiece");
+  check_paired_scale(pairs, o.pairing.max_scale_difference, "--tool", "--workpiece");
   pairs.source = frames.B_T_T_S * pairs.source;
   pairs.target = frames.B_T_T_S * pairs.target;
   const Eigen::Matrix3Xd e = cooperative_errors(pairs);
@@ -90,12 +91,12 @@ int run_single(const AnalyzeOptions& o) {
   PairingReport unpaired;
   const Pairs pairs = pair_points(desired, measured, o.pairing.by(), o.pairing.allow_unpaired,
                                   "--desired", "--measured", &unpaired);
-  o.pairing.check_scale(pairs, "desired", "measured");
+  check_paired_scale(pairs, o.pairing.max_scale_difference, "--desired", "--measured");
   EstimationSettings es = o.method.read();
   es.posedness = o.posedness.policy;
   const RegistrationResult fit = estimate_rigid(pairs.source, pairs.target, es);
   require_usable(fit, "no fit of the desired points into the measured frame");
-  judge(fit.posedness, es.posedness, "analyze: the fit of the desired points");
+  judge_posedness(fit.posedness, es.posedness, "analyze: the fit of the desired points");
   // Eq. 1: e = p_a - p_d with the desired points expressed in the measuring frame.
   const Eigen::Matrix3Xd e = pairs.target - fit.T_target_source * pairs.source;
   if (!e.allFinite()) throw NonFiniteResult("a deviation is not finite although every input was");

@@ -12,6 +12,7 @@
 #include "coreg/grid/cell.hpp"
 #include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/jobs/compensate.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -102,7 +103,7 @@ int run_base(const Options& o) {
   const BaseCalibration b =
       calibrate_base(m, s1.p, s1.angle, s2.p, s2.angle, o.a1_during_a2, o.a1 + ", " + o.a2);
   const Posedness pose_u = base_posedness(b, o.posedness.policy);
-  judge(pose_u, o.posedness.policy, "calibrate base");
+  judge_posedness(pose_u, o.posedness.policy, "calibrate base");
   report_circle("A1 circle", b.a1);
   report_circle("A2 circle", b.a2);
   std::cerr << std::fixed << std::setprecision(4) << "A1-A2 common perpendicular "

@@ -142,25 +142,6 @@ PairBy PairOptions::by() const {
   return pair_by == "order" ? PairBy::Order : PairBy::Id;
 }
 
-void PairOptions::check_scale(const Pairs& p, const std::string& source,
-                              const std::string& target) const {
-  const double s = similarity_scale(p.source, p.target);
-  if (!std::isfinite(s) || std::fabs(s - 1) <= max_scale_difference) return;
-  // Which file looks too small: read it in metres.
-  const bool target_larger = s > 1;
-  const double ratio = target_larger ? s : 1 / s;
-  const std::string small = target_larger ? source : target, large = target_larger ? target : source;
-  std::string why = "a unit mismatch or points paired wrongly";
-  if (std::fabs(ratio / 1000 - 1) < 0.05)
-    why = "is --" + small + " in metres? Read it so with --" + small + "-unit m";
-  else if (std::fabs(ratio / 25.4 - 1) < 0.05)
-    why = "is --" + small + " in inches? Convert it to mm";
-  throw InputError("--" + large + " is " + format_fixed(ratio, ratio < 10 ? 4 : 1) +
-                   " times the scale of --" + small + " (a similarity fit of the " +
-                   std::to_string(p.size()) + " pairs gives scale " + format_number(s) +
-                   ", beyond 1 +- " + format_number(max_scale_difference) +
-                   ", --max-scale-difference): " + why);
-}
 
 void BaseOptions::add_to(CLI::App& cmd) {
   const std::string g = "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)";
@@ -309,6 +290,8 @@ std::string cli_text(const std::string& message) {
       {"refit", "--refit"},
       {"temperature_column", "--temperature-column"},
       {"voxel", "--voxel"},
+      {"view", "--view"},
+      {"component", "--component"},
   };
   return name_settings(message, flags);
 }
@@ -337,21 +320,7 @@ void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es)
   if (!rule) refuse_unused(cmd, {"--min-kept"}, "without --reject");
 }
 
-void require_usable(const RegistrationResult& r, const std::string& what) {
-  if (r.usable()) return;
-  const std::string hint =
-      r.termination == Termination::TooManyRejected ? "; --min-kept lowers the floor" : "";
-  throw NoResultError(what + ": " + termination_name(r.termination) + ": " + r.detail + hint);
-}
 
-void judge(const Posedness& p, const PosednessPolicy& policy, const std::string& what) {
-  if (!p.ill_conditioned) return;
-  if (!policy.allow_ill_conditioned)
-    throw IllConditionedError(what + ": " + p.message +
-                              "; --allow-ill-conditioned gives the result anyway");
-  std::cerr << "warning: " << what << ": " << p.message
-            << " (given anyway: --allow-ill-conditioned)\n";
-}
 
 EstimationSettings MethodOptions::read() const {
   EstimationSettings s = settings;

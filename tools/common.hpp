@@ -41,10 +41,6 @@ struct PairOptions {
   double max_scale_difference = 0.02;
   void add_to(CLI::App& cmd);
   PairBy by() const;
-  /// InputError (exit 2) when the paired sets' similarity scale departs from 1 by more than
-  /// --max-scale-difference, naming the likely unit mismatch. `source`, `target`: the files'
-  /// flag stems ("tool", "workpiece"), for the hint.
-  void check_scale(const Pairs& p, const std::string& source, const std::string& target) const;
 };
 
 /// --frame, --tool-base, --workpiece-base, --base.
@@ -81,10 +77,6 @@ struct PosednessOptions {
   void add_to(CLI::App& cmd);
 };
 
-/// A fit's posedness, judged: IllConditionedError (exit 3) unless determined or allowed; a
-/// warning on stderr when allowed.
-void judge(const Posedness& p, const PosednessPolicy& policy, const std::string& what);
-
 /// InputError "FLAG: has no effect WHY" for the first of `flags` given on `cmd`'s command line:
 /// a flag that would silently change nothing is a mistake the user should hear of.
 void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
@@ -92,9 +84,6 @@ void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
 
 /// refuse_unused for the estimation flags the chosen method and rejection do not use.
 void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es);
-
-/// NoResultError (exit 3) "WHAT: TERMINATION: DETAIL" unless the fit gave a usable transform.
-void require_usable(const RegistrationResult& r, const std::string& what);
 
 /// A library message with its {setting} names replaced by this command line's flags.
 std::string cli_text(const std::string& message);

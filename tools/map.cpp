@@ -27,11 +27,11 @@ int run(const MapOptions& o) {
   o.style.colour_range();
   // No map may replace an input (a map given as --compensation, say).
   std::vector<std::string> names;
-  for (const auto& m : draw_maps(r, o.view, o.component, o.style, o.output, false))
+  for (const auto& m : draw_maps(r, o.style.map_options(o.view, o.component), o.output, false))
     names.push_back(m.file);
   check_folder_outputs(o.output, names, {o.compensation, o.analysis}, "-o");
   make_output_folder(o.output);
-  const auto maps = draw_maps(r, o.view, o.component, o.style, o.output);
+  const auto maps = draw_maps(r, o.style.map_options(o.view, o.component), o.output);
   for (const auto& m : maps)
     std::cerr << "wrote " << (std::filesystem::path(o.output) / m.file).string() << "\n";
   return kOk;

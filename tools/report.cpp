@@ -124,7 +124,7 @@ int run(const ReportOptions& o) {
   o.style.colour_range();
   // The page first (every value read from the JSON), then the figures, then the page is written:
   // a bad value fails before any file is made.
-  const auto maps = draw_maps(r, "all", "all", o.style, o.output, false);
+  const auto maps = draw_maps(r, o.style.map_options("all", "all"), o.output, false);
   std::vector<std::string> names = {"index.html", "per_point.png", "boxplot.png", "path.png"};
   for (const auto& m : maps) names.push_back(m.file);
   check_folder_outputs(o.output, names, {o.compensation, o.plan}, "-o");
@@ -209,7 +209,7 @@ int run(const ReportOptions& o) {
     << esc(j.value("command", std::string("?"))) << "</code><br>This report made by coreg "
     << COREG_VERSION << ": <code>" << esc(command_line()) << "</code></p>\n</body></html>\n";
   make_output_folder(dir.string());
-  draw_maps(r, "all", "all", o.style, o.output, true);
+  draw_maps(r, o.style.map_options("all", "all"), o.output, true);
   render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
                    (dir / "per_point.png").string());
   render_boxplot(r.e, &r.e_after, "Distribution before and after compensation (Figure 10)", style,

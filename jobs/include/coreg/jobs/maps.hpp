@@ -1,0 +1,49 @@
+#pragma once
+// The accuracy maps of the paper's Figure 8 (coreg map, and the report's) from the per-point
+// results of analyze or compensate.
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "coreg/viz/figures.hpp"
+
+namespace coreg {
+
+/// The "points" of an analyze or compensate JSON: positions p_T (B_T, mm), e, and e' when the
+/// result is a compensation.
+struct PointResults {
+  std::string source;
+  nlohmann::json json;
+  std::vector<std::string> ids;
+  Eigen::Matrix3Xd p, e, e_after;
+  bool has_after = false;
+  std::vector<bool> inlier;
+};
+/// From a JSON result in memory (`where` names it in messages), or from its file.
+PointResults point_results(nlohmann::json json, const std::string& where);
+PointResults read_point_results(const std::string& path);
+
+struct MapOptions {
+  std::string views = "all";       ///< "xy,xz,yz,3d" or some of them
+  std::string components = "all";  ///< "x,y,z,eps" or some of them
+  FigureStyle style;
+  std::optional<std::pair<double, double>> range;  ///< mm; default 0 to the largest value
+  double scale = 0;  ///< drawn mm per mm of deviation; 0: a round factor from the data
+};
+
+struct MapFile {
+  std::string file;  ///< name in the output folder
+  std::string title;
+  FigureLayout layout;
+};
+
+/// The accuracy maps for every view x component asked ("all" skips the lines a view cannot
+/// show), before and (for a compensation) after, each pair on one colour range, into `dir`.
+/// With draw false, only the list of files it would write (their layouts empty).
+std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& options,
+                               const std::string& dir, bool draw = true);
+
+}  // namespace coreg

@@ -1,0 +1,27 @@
+"""coreg: accuracy analysis and compensation of cooperating industrial robots, and point-cloud
+registration, from Python.
+
+Lengths are mm and angles deg at every interface (a cloud given in metres stays in metres);
+transforms are 4x4 numpy arrays with target = T @ source. Every job returns a report whose
+to_json() is the JSON the coreg command writes. Bad input raises coreg.InputError; data that
+give no trustworthy result raise coreg.NoResultError (coreg.IllConditionedError when the fit's
+own covariance does not determine it). Warnings go through Python's warnings module.
+"""
+from ._coreg import (  # noqa: F401
+    CompensationReport,
+    IllConditionedError,
+    InputError,
+    KinematicsReport,
+    NoResultError,
+    PointSet,
+    RegistrationReport,
+    __version__,
+    calibrate_kinematics,
+    compensate,
+    draw_maps,
+    points,
+    read_points,
+    read_transform,
+    register,
+    write_transform,
+)

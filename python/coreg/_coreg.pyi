@@ -1,0 +1,101 @@
+# Type stubs of coreg's C++ core. Lengths mm, angles deg; transforms 4x4 with target = T @ source.
+from os import PathLike
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class InputError(ValueError): ...
+class NoResultError(RuntimeError): ...
+class IllConditionedError(NoResultError): ...
+
+Array = npt.NDArray[np.float64]
+Points = Union["PointSet", str, PathLike, Array]
+Transform = Union[str, PathLike, Array]
+
+class PointSet:
+    @property
+    def xyz(self) -> Array: ...  # (N, 3), mm
+    @property
+    def ids(self) -> list[str]: ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def nonfinite_removed(self) -> int: ...
+    def __len__(self) -> int: ...
+
+def read_points(path: str, columns: Optional[Sequence[str]] = ..., id_column: str = ...,
+                unit: str = ..., drop_nonfinite: bool = ...) -> PointSet: ...
+def points(xyz: Array, ids: Optional[Sequence[str]] = ...) -> PointSet: ...
+def read_transform(path: str) -> Array: ...
+def write_transform(path: str, T: Transform) -> None: ...
+
+class CompensationReport:
+    T_C: Array
+    C: Array
+    B_T_T_B_W_corrected: Array
+    before: dict[str, Any]
+    after: dict[str, Any]
+    reduction: float
+    termination: str
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+    def write_json(self, path: str) -> None: ...
+    def write_per_point(self, path: str) -> None: ...
+
+def compensate(tool: Points, workpiece: Points, *, tool_base: Optional[Transform] = ...,
+               workpiece_base: Optional[Transform] = ..., base: Optional[Transform] = ...,
+               frame: str = ..., method: str = ..., reject: str = ..., pair_by: str = ...,
+               allow_unpaired: bool = ..., max_scale_difference: float = ...,
+               bootstrap: int = ..., seed: int = ..., folds: int = ..., fold_seed: int = ...,
+               max_iterations: int = ..., max_correspondence_distance: float = ...,
+               ransac_iterations: int = ..., max_rounds: int = ..., min_kept: float = ...,
+               max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,
+               allow_ill_conditioned: bool = ...) -> CompensationReport: ...
+
+class RegistrationReport:
+    T_target_source: Array
+    termination: str
+    detail: str
+    iterations: int
+    fitness: float
+    inlier_rmse: float
+    inlier_fraction: float
+    inliers: int
+    distance: Array
+    ill_conditioned: bool
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+    def write_json(self, path: str) -> None: ...
+
+def register(source: Points, target: Points, *, method: str = ...,
+             initial: Optional[Transform] = ..., estimator: str = ..., pair_by: str = ...,
+             max_iterations: int = ..., max_correspondence_distance: float = ...,
+             transformation_epsilon: float = ..., rotation_epsilon: float = ...,
+             fitness_epsilon: float = ..., reciprocal: bool = ..., voxel: float = ...,
+             reject: str = ..., threads: int = ..., min_kept: float = ...,
+             max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,
+             allow_ill_conditioned: bool = ...) -> RegistrationReport: ...
+
+class KinematicsReport:
+    parameters: list[dict[str, Any]]
+    S_T_B: Array
+    tool: list[float]
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+    def robot_json(self) -> dict[str, Any]: ...
+    def write_robot(self, path: str) -> None: ...
+
+def calibrate_kinematics(robot: str, joints: Array, measured: Points, *,
+                         tool_offset: Sequence[float] = ..., model: str = ...,
+                         prior: Union[str, Sequence[float]] = ..., folds: int = ...,
+                         groups: Optional[Sequence[int]] = ..., seed: int = ...,
+                         compliance: bool = ..., redundancy_tolerance: float = ...,
+                         max_iterations: int = ..., threads: int = ...) -> KinematicsReport: ...
+
+def draw_maps(result: Union[CompensationReport, dict[str, Any], str], folder: str, *,
+              views: str = ..., components: str = ..., colormap: str = ...,
+              size: Sequence[float] = ..., dpi: float = ..., range: Optional[Sequence[float]] = ...,
+              scale: float = ...) -> list[str]: ...

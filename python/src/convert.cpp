@@ -1,0 +1,103 @@
+#include "convert.hpp"
+
+#include <map>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/point_file.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/messages.hpp"
+
+namespace coreg::py {
+
+std::string python_text(const std::string& message) {
+  static const std::map<std::string, std::string> keywords = {
+      {"allow_ill_conditioned", "allow_ill_conditioned=True"},
+      {"allow_unpaired", "allow_unpaired=True"},
+      {"fold_by", "groups="},
+      {"folds", "folds="},
+      {"id_column", "id_column="},
+      {"initial", "initial="},
+      {"joint_columns", "joint_columns="},
+      {"joint_unit", "joint_unit="},
+      {"max_correspondence_distance", "max_correspondence_distance="},
+      {"max_scale_difference", "max_scale_difference="},
+      {"measured_unit", "measured_unit="},
+      {"min_inlier_fraction", "min_inlier_fraction="},
+      {"min_kept", "min_kept="},
+      {"model", "model="},
+      {"pair_by", "pair_by="},
+      {"refit", "refit="},
+      {"temperature_column", "temperature="},
+      {"voxel", "voxel="},
+  };
+  return name_settings(message, keywords);
+}
+
+pyb::array_t<double> to_array(const Eigen::Matrix3Xd& m) {
+  pyb::array_t<double> a({static_cast<pyb::ssize_t>(m.cols()), pyb::ssize_t{3}});
+  // A 3xN column-major matrix is an (N, 3) row-major array, byte for byte.
+  std::copy(m.data(), m.data() + m.size(), a.mutable_data());
+  return a;
+}
+
+pyb::array_t<double> to_array(const Eigen::Isometry3d& T) {
+  pyb::array_t<double> a({pyb::ssize_t{4}, pyb::ssize_t{4}});
+  auto r = a.mutable_unchecked<2>();
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) r(i, j) = T.matrix()(i, j);
+  return a;
+}
+
+pyb::array_t<double> to_array(const Eigen::VectorXd& v) {
+  pyb::array_t<double> a(static_cast<pyb::ssize_t>(v.size()));
+  std::copy(v.data(), v.data() + v.size(), a.mutable_data());
+  return a;
+}
+
+Eigen::Matrix3Xd to_matrix(const pyb::handle& h, const std::string& what) {
+  const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(h);
+  if (!a || a.ndim() != 2 || a.shape(1) != 3)
+    throw InputError(what + ": expected an (N, 3) array of coordinates");
+  Eigen::Matrix3Xd m(3, a.shape(0));
+  std::copy(a.data(), a.data() + a.size(), m.data());
+  if (!m.allFinite()) throw InputError(what + ": a coordinate is not finite");
+  return m;
+}
+
+PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonfinite) {
+  if (pyb::isinstance<PointSet>(o)) return o.cast<PointSet>();
+  if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__")) {
+    PointReadOptions ro;
+    ro.drop_nonfinite = drop_nonfinite;
+    return read_points(pyb::str(o).cast<std::string>(), ro);
+  }
+  PointSet ps;
+  ps.xyz = to_matrix(o, what);
+  for (Eigen::Index i = 0; i < ps.xyz.cols(); ++i)
+    for (int k = 0; k < 3; ++k)
+      within(ps.xyz(k, i), kMaxCoordinateMm, "mm", "coordinate", what, 0,
+             "[" + std::to_string(i) + ", " + std::to_string(k) + "]");
+  ps.source = what;
+  return ps;
+}
+
+Eigen::Isometry3d to_transform(const pyb::handle& o, const std::string& what) {
+  if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__"))
+    return read_transform(pyb::str(o).cast<std::string>());
+  const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(o);
+  if (!a || a.ndim() != 2 || a.shape(0) != 4 || a.shape(1) != 4)
+    throw InputError(what + ": expected a transform file or a 4x4 array");
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int j = 0; j < 4; ++j) row.push_back(a.at(i, j));
+    rows.push_back(row);
+  }
+  return transform_from_json({{"matrix", rows}}, what);
+}
+
+pyb::object to_python(const nlohmann::json& j) {
+  return pyb::module_::import("json").attr("loads")(j.dump());
+}
+
+}  // namespace coreg::py

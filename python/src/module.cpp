@@ -1,0 +1,461 @@
+// The Python module coreg._coreg: point sets, transforms, and the jobs of coreg::jobs, each one
+// call that releases the GIL while it works and returns its report (whose to_json() is the
+// command's JSON).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "convert.hpp"
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/io/point_file.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/io/warnings.hpp"
+#include "coreg/jobs/compensate.hpp"
+#include "coreg/jobs/kinematics.hpp"
+#include "coreg/jobs/maps.hpp"
+#include "coreg/jobs/messages.hpp"
+#include "coreg/jobs/register.hpp"
+#include "coreg/registration/result_json.hpp"
+#include "coreg/robot/kinematics.hpp"
+#include "coreg/viz/figures.hpp"
+
+namespace pyb = pybind11;
+using namespace pybind11::literals;
+
+namespace coreg::py {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+pyb::object stats(const DeviationStats& s) {
+  return to_python(stats_to_json(s));
+}
+
+void write_json_file(const std::string& path, nlohmann::json j) {
+  j["command"] = "python: coreg";
+  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+PosednessPolicy posedness(double max_rotation_deg, double max_translation, bool allow) {
+  PosednessPolicy p;
+  p.max_rotation_deg = max_rotation_deg;
+  p.max_translation = max_translation;
+  p.allow_ill_conditioned = allow;
+  p.validate();
+  return p;
+}
+
+BaseInputs bases(const pyb::object& tool_base, const pyb::object& workpiece_base,
+                 const pyb::object& base, const std::string& frame) {
+  BaseInputs b;
+  if (frame != "S" && frame != "B_T") throw InputError("frame: '" + frame + "' is not S or B_T");
+  b.frame = frame == "B_T" ? MeasuredFrame::B_T : MeasuredFrame::S;
+  if (!tool_base.is_none()) b.S_T_B_T = to_transform(tool_base, "tool_base");
+  if (!workpiece_base.is_none()) b.S_T_B_W = to_transform(workpiece_base, "workpiece_base");
+  if (!base.is_none()) b.B_T_T_B_W = to_transform(base, "base");
+  return b;
+}
+
+PairBy pair_by(const std::string& s) {
+  if (s != "id" && s != "order") throw InputError("pair_by: '" + s + "' is not id or order");
+  return s == "order" ? PairBy::Order : PairBy::Id;
+}
+
+void bind_point_set(pyb::module_& m) {
+  pyb::class_<PointSet>(m, "PointSet", "Points in mm with optional ids, as coreg reads them.")
+      .def_property_readonly(
+          "xyz", [](const PointSet& p) { return to_array(p.xyz); },
+          "(N, 3) float64 array of the coordinates (mm; a copy)")
+      .def_property_readonly(
+          "ids",
+          [](const PointSet& p) {
+            std::vector<std::string> v;
+            for (std::size_t i = 0; i < p.ids.size(); ++i) v.emplace_back(p.ids[i]);
+            return v;
+          },
+          "the point ids (empty when the file had none)")
+      .def_property_readonly("source", [](const PointSet& p) { return p.source; })
+      .def_property_readonly("nonfinite_removed",
+                             [](const PointSet& p) { return p.nonfinite_removed; })
+      .def("__len__", &PointSet::size)
+      .def("__repr__", [](const PointSet& p) {
+        return "<coreg.PointSet " + std::to_string(p.size()) + " points" +
+               (p.has_ids() ? " with ids" : "") + " from " + p.source + ">";
+      });
+  m.def(
+      "read_points",
+      [](const std::string& path, std::optional<std::vector<std::string>> columns,
+         const std::string& id_column, const std::string& unit, bool drop_nonfinite) {
+        PointReadOptions o;
+        if (columns) o.columns = *columns;
+        o.id_column = id_column;
+        o.unit_to_mm = unit_factor(unit, "unit");
+        o.drop_nonfinite = drop_nonfinite;
+        pyb::gil_scoped_release release;
+        return read_points(path, o);
+      },
+      "path"_a, "columns"_a = pyb::none(), "id_column"_a = "", "unit"_a = "mm",
+      "drop_nonfinite"_a = false,
+      "Reads a point file (CSV/TSV/';' with decimal commas/blank-separated text, PCD, PLY) as the "
+      "coreg command does: coordinates in mm (unit='m' converts), ids where the file has them.");
+  m.def(
+      "points",
+      [](const pyb::object& xyz, std::optional<std::vector<std::string>> ids) {
+        PointSet p = to_points(xyz, "xyz", false);
+        if (ids) {
+          if (ids->size() != p.size())
+            throw InputError("ids: " + std::to_string(ids->size()) + " ids for " +
+                             std::to_string(p.size()) + " points");
+          for (const auto& id : *ids) p.ids.push_back(id);
+        }
+        return p;
+      },
+      "xyz"_a, "ids"_a = pyb::none(), "A PointSet from an (N, 3) array (mm) and optional ids.");
+}
+
+void bind_transforms(pyb::module_& m) {
+  m.def(
+      "read_transform",
+      [](const std::string& path) { return to_array(read_transform(path)); }, "path"_a,
+      "A transform file (coreg JSON, 4x4 text, KUKA X Y Z A B C) as a 4x4 array (mm).");
+  m.def(
+      "write_transform",
+      [](const std::string& path, const pyb::object& T) {
+        write_json_file(path, transform_to_json(to_transform(T, "T")));
+      },
+      "path"_a, "T"_a, "Writes a rigid 4x4 transform as coreg's transform JSON (all forms).");
+}
+
+void bind_compensation(pyb::module_& m) {
+  pyb::class_<CompensationReport>(m, "CompensationReport",
+                                  "coreg compensate's result: C, T_C, Tables 1 and 2.")
+      .def_property_readonly("T_C", [](const CompensationReport& r) { return to_array(r.result.T_C); },
+                             "the compensation in B_W (4x4, mm)")
+      .def_property_readonly(
+          "C", [](const CompensationReport& r) { return to_array(r.result.fit.T_target_source); },
+          "p_W = C p_T in B_T (4x4, mm)")
+      .def_property_readonly("B_T_T_B_W_corrected",
+                             [](const CompensationReport& r) {
+                               return to_array(r.result.B_T_T_B_W_corrected);
+                             })
+      .def_property_readonly("before", [](const CompensationReport& r) { return stats(r.result.before); },
+                             "Table 1 over every pair (mm)")
+      .def_property_readonly("after", [](const CompensationReport& r) { return stats(r.result.after); },
+                             "Table 2 over the inliers (mm)")
+      .def_property_readonly("reduction", [](const CompensationReport& r) { return r.result.reduction; })
+      .def_property_readonly("termination", [](const CompensationReport& r) {
+        return termination_name(r.result.fit.termination);
+      })
+      .def_property_readonly("text", &CompensationReport::text, "the tables as coreg prints them")
+      .def(
+          "to_json", [](const CompensationReport& r) { return to_python(r.to_json()); },
+          "the JSON of coreg compensate --json, as a dict")
+      .def(
+          "write_json",
+          [](const CompensationReport& r, const std::string& path) {
+            write_json_file(path, r.to_json());
+          },
+          "path"_a)
+      .def(
+          "write_per_point",
+          [](const CompensationReport& r, const std::string& path) {
+            write_file_atomic(path, [&](std::ostream& f) { r.write_per_point(f); });
+          },
+          "path"_a);
+  m.def(
+      "compensate",
+      [](const pyb::object& tool, const pyb::object& workpiece, const pyb::object& tool_base,
+         const pyb::object& workpiece_base, const pyb::object& base, const std::string& frame,
+         const std::string& method, const std::string& reject, const std::string& pairing,
+         bool allow_unpaired, double max_scale_difference, int bootstrap, std::uint64_t seed,
+         int folds, std::uint64_t fold_seed, int max_iterations,
+         double max_correspondence_distance, int ransac_iterations, int max_rounds,
+         double min_kept, double max_rotation_uncertainty, double max_translation_uncertainty,
+         bool allow_ill_conditioned) {
+        CompensateJob job;
+        job.tool = to_points(tool, "tool", false);
+        job.workpiece = to_points(workpiece, "workpiece", false);
+        job.bases = bases(tool_base, workpiece_base, base, frame);
+        job.pair_by = pair_by(pairing);
+        job.allow_unpaired = allow_unpaired;
+        job.max_scale_difference = max_scale_difference;
+        job.estimation.method = parse_method(method);
+        job.estimation.icp.max_iterations = max_iterations;
+        job.estimation.icp.max_correspondence_distance_mm = max_correspondence_distance;
+        RejectorOptions ro;
+        ro.ransac_iterations = ransac_iterations;
+        job.estimation.rejection = parse_rejection(reject, ro);
+        job.estimation.rejection.max_rounds = max_rounds;
+        job.estimation.rejection.min_kept_fraction = min_kept;
+        job.estimation.posedness =
+            posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
+        job.bootstrap = bootstrap;
+        job.seed = seed;
+        job.folds = folds;
+        job.fold_seed = fold_seed;
+        pyb::gil_scoped_release release;
+        return run_compensate(std::move(job));
+      },
+      "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
+      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S",
+      "method"_a = "svd", "reject"_a = "none", "pair_by"_a = "id", "allow_unpaired"_a = false,
+      "max_scale_difference"_a = 0.02, "bootstrap"_a = 200, "seed"_a = 1, "folds"_a = 5,
+      "fold_seed"_a = 1, "max_iterations"_a = 100, "max_correspondence_distance"_a = kInf,
+      "ransac_iterations"_a = 5000, "max_rounds"_a = 20, "min_kept"_a = 0.5,
+      "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
+      "allow_ill_conditioned"_a = false,
+      "coreg compensate: C fitted in B_T with p_W = C p_T from the paired tool and workpiece "
+      "measurements (PointSet, path or (N, 3) array in mm), T_C in B_W, Eq. 5, Tables 1 and 2, "
+      "T_C's uncertainty (bootstrap resamples, seed) and held-out figures (folds). Bases: "
+      "tool_base S_T_B_T, workpiece_base S_T_B_W (or base B_T_T_B_W): paths or 4x4 arrays.");
+}
+
+void bind_registration(pyb::module_& m) {
+  pyb::class_<RegistrationReport>(m, "RegistrationReport", "coreg register's result.")
+      .def_property_readonly("T_target_source",
+                             [](const RegistrationReport& r) { return to_array(r.T_target_source); },
+                             "target = T @ source (4x4, the data's unit)")
+      .def_property_readonly("termination",
+                             [](const RegistrationReport& r) { return termination_name(r.termination); })
+      .def_readonly("detail", &RegistrationReport::detail)
+      .def_readonly("iterations", &RegistrationReport::iterations)
+      .def_readonly("fitness", &RegistrationReport::fitness_mm2,
+                    "PCL's getFitnessScore: mean squared distance of the inliers")
+      .def_readonly("inlier_rmse", &RegistrationReport::inlier_rmse_mm)
+      .def_readonly("inlier_fraction", &RegistrationReport::inlier_fraction)
+      .def_readonly("inliers", &RegistrationReport::inliers)
+      .def_property_readonly("distance", [](const RegistrationReport& r) { return to_array(r.distance); },
+                             "per source point, the distance to its nearest target point")
+      .def_property_readonly("ill_conditioned",
+                             [](const RegistrationReport& r) { return r.posedness.ill_conditioned; })
+      .def_property_readonly("text", [](const RegistrationReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const RegistrationReport& r) { return to_python(r.to_json()); })
+      .def(
+          "write_json",
+          [](const RegistrationReport& r, const std::string& path) {
+            write_json_file(path, r.to_json());
+          },
+          "path"_a);
+  m.def(
+      "register",
+      [](const pyb::object& source, const pyb::object& target, const std::string& method,
+         const pyb::object& initial, const std::string& estimator, const std::string& pairing,
+         int max_iterations, double max_correspondence_distance, double transformation_epsilon,
+         double rotation_epsilon, double fitness_epsilon, bool reciprocal, double voxel,
+         const std::string& reject, int threads, double min_kept, double max_rotation_uncertainty,
+         double max_translation_uncertainty, bool allow_ill_conditioned) {
+        RegisterJob job;
+        job.source = to_points(source, "source", true);
+        job.target = to_points(target, "target", true);
+        job.method = method;
+        if (!initial.is_none()) job.initial = to_transform(initial, "initial");
+        job.estimator = parse_method(estimator);
+        job.pair_by = pair_by(pairing);
+        CloudSettings& s = job.settings;
+        s.max_iterations = max_iterations;
+        s.max_correspondence_distance_mm = max_correspondence_distance;
+        s.transformation_epsilon = transformation_epsilon;
+        s.rotation_epsilon = rotation_epsilon;
+        s.fitness_epsilon = fitness_epsilon;
+        s.reciprocal = reciprocal;
+        s.voxel_mm = voxel;
+        s.rejection = parse_rejection(reject);
+        s.rejection.min_kept_fraction = min_kept;
+        s.threads = threads;
+        s.posedness =
+            posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
+        pyb::gil_scoped_release release;
+        return run_register(std::move(job));
+      },
+      "source"_a, "target"_a, pyb::kw_only(), "method"_a = "icp", "initial"_a = pyb::none(),
+      "estimator"_a = "svd", "pair_by"_a = "id", "max_iterations"_a = 50,
+      "max_correspondence_distance"_a = kInf, "transformation_epsilon"_a = 1e-6,
+      "rotation_epsilon"_a = 0.0, "fitness_epsilon"_a = 0.0, "reciprocal"_a = false,
+      "voxel"_a = 0.0, "reject"_a = "none", "threads"_a = 0, "min_kept"_a = 0.5,
+      "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
+      "allow_ill_conditioned"_a = false,
+      "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
+      "point-to-plane, gicp, ndt (PCL's parameters, PCL's meaning, the data's unit) or pairs "
+      "(known correspondences by id or order, estimator kabsch/svd/dq/lm).");
+}
+
+KinematicPrior prior(const pyb::object& p) {
+  KinematicPrior out;
+  if (pyb::isinstance<pyb::str>(p)) {
+    const std::string s = p.cast<std::string>();
+    if (s == "none") out.enabled = false;
+    else if (s != "default") throw InputError("prior: '" + s + "' is not default or none");
+    return out;
+  }
+  const auto v = p.cast<std::vector<double>>();
+  if (v.size() != 4)
+    throw InputError("prior: expected 'default', 'none' or (length_mm, angle_deg, offset_deg, tool_mm)");
+  out.length_mm = v[0], out.angle_deg = v[1], out.joint_offset_deg = v[2], out.tool_mm = v[3];
+  out.validate();
+  return out;
+}
+
+KinematicSamples samples(const pyb::object& joints, const pyb::object& measured,
+                         const pyb::object& groups) {
+  const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(joints);
+  if (!a || a.ndim() != 2 || a.shape(1) != 6)
+    throw InputError("joints: expected an (N, 6) array of joint values (deg)");
+  KinematicSamples s;
+  for (pyb::ssize_t i = 0; i < a.shape(0); ++i) {
+    Joints q;
+    for (int k = 0; k < 6; ++k)
+      q[k] = within(a.at(i, k), kMaxJointDeg, "deg", "joint value", "joints", 0,
+                    "[" + std::to_string(i) + ", " + std::to_string(k) + "]");
+    s.q.push_back(q);
+  }
+  s.p = to_points(measured, "measured", false).xyz;
+  for (std::size_t i = 0; i < s.q.size(); ++i) s.group.push_back(i);
+  if (!groups.is_none()) s.group = groups.cast<std::vector<std::size_t>>();
+  std::vector<std::size_t> g(s.group);
+  std::sort(g.begin(), g.end());
+  s.groups = static_cast<std::size_t>(std::unique(g.begin(), g.end()) - g.begin());
+  return s;
+}
+
+void bind_maps(pyb::module_& m) {
+  m.def(
+      "draw_maps",
+      [](const pyb::object& result, const std::string& folder, const std::string& views,
+         const std::string& components, const std::string& colormap,
+         std::vector<double> size, double dpi, std::optional<std::vector<double>> range,
+         double scale) {
+        PointResults r;
+        if (pyb::isinstance<CompensationReport>(result))
+          r = point_results(result.cast<const CompensationReport&>().to_json(), "the report");
+        else if (pyb::isinstance<pyb::str>(result) || pyb::hasattr(result, "__fspath__"))
+          r = read_point_results(pyb::str(result).cast<std::string>());
+        else
+          r = point_results(nlohmann::json::parse(
+                                pyb::module_::import("json").attr("dumps")(result).cast<std::string>()),
+                            "the result");
+        MapOptions o;
+        o.views = views;
+        o.components = components;
+        if (size.size() != 2 || !(size[0] >= 2 && size[1] >= 2 && size[0] * dpi <= 20000 &&
+                                  size[1] * dpi <= 20000))
+          throw InputError("size: (width, height) in inches, at least 2 and at most 20000 pixels");
+        o.style.width_in = size[0];
+        o.style.height_in = size[1];
+        o.style.dpi = dpi;
+        o.style.colormap = parse_colormap(colormap);
+        if (range) {
+          if (range->size() != 2 || !((*range)[1] > (*range)[0]))
+            throw InputError("range: (lo, hi) in mm with lo < hi");
+          o.range = std::make_pair((*range)[0], (*range)[1]);
+        }
+        o.scale = scale;
+        std::filesystem::create_directories(folder);
+        pyb::gil_scoped_release release;
+        std::vector<std::string> files;
+        for (const MapFile& f : draw_maps(r, o, folder)) files.push_back(f.file);
+        return files;
+      },
+      "result"_a, "folder"_a, pyb::kw_only(), "views"_a = "all", "components"_a = "all",
+      "colormap"_a = "viridis", "size"_a = std::vector<double>{8, 6}, "dpi"_a = 150.0,
+      "range"_a = pyb::none(), "scale"_a = 0.0,
+      "coreg map: the accuracy maps (Figure 8) of a compensation (a report, its JSON dict, or "
+      "a JSON file of analyze or compensate) as PNG files in `folder`; returns their names.");
+}
+
+void bind_kinematics(pyb::module_& m) {
+  pyb::class_<KinematicsReport>(m, "KinematicsReport", "coreg calibrate kinematics' result.")
+      .def_property_readonly("parameters",
+                             [](const KinematicsReport& r) { return to_python(r.section["parameters"]); })
+      .def_property_readonly("S_T_B", [](const KinematicsReport& r) { return to_array(r.calibration.S_T_B); })
+      .def_property_readonly("tool", [](const KinematicsReport& r) {
+        return std::vector<double>{r.calibration.tool.x(), r.calibration.tool.y(), r.calibration.tool.z()};
+      })
+      .def_property_readonly("text", [](const KinematicsReport& r) { return python_text(r.text); })
+      .def("to_json", [](const KinematicsReport& r) { return to_python(r.section); },
+           "the calibration section (calibrate kinematics --json), as a dict")
+      .def("robot_json", [](const KinematicsReport& r) { return to_python(r.robot); },
+           "the calibrated robot description with its calibration section (-o)")
+      .def(
+          "write_robot",
+          [](const KinematicsReport& r, const std::string& path) { write_json_file(path, r.robot); },
+          "path"_a);
+  m.def(
+      "calibrate_kinematics",
+      [](const std::string& robot, const pyb::object& joints, const pyb::object& measured,
+         std::vector<double> tool_offset, const std::string& model, const pyb::object& prior_spec,
+         int folds, const pyb::object& groups, std::uint64_t seed, bool compliance,
+         double redundancy_tolerance, int max_iterations, int threads) {
+        if (tool_offset.size() != 3) throw InputError("tool_offset: expected (x, y, z) mm");
+        CalibrateKinematicsJob job;
+        job.nominal = load_robot(robot);
+        job.nominal_name = robot;
+        job.samples = samples(joints, measured, groups);
+        job.automatic = model == "auto";
+        job.settings.model = job.automatic ? KinematicModel::Full : parse_kinematic_model(model);
+        job.settings.prior = prior(prior_spec);
+        job.prior_name = pyb::isinstance<pyb::str>(prior_spec) ? prior_spec.cast<std::string>() : "given";
+        job.settings.tool_start = Eigen::Vector3d(tool_offset[0], tool_offset[1], tool_offset[2]);
+        job.settings.compliance = compliance;
+        job.settings.redundancy_tolerance = redundancy_tolerance;
+        job.settings.max_iterations = max_iterations;
+        job.settings.threads = threads > 0 ? threads : 1;
+        job.folds = folds;
+        job.seed = seed;
+        pyb::gil_scoped_release release;
+        return run_calibrate_kinematics(job);
+      },
+      "robot"_a, "joints"_a, "measured"_a, pyb::kw_only(),
+      "tool_offset"_a = std::vector<double>{0, 0, 0}, "model"_a = "full", "prior"_a = "default",
+      "folds"_a = 0, "groups"_a = pyb::none(), "seed"_a = 1, "compliance"_a = false,
+      "redundancy_tolerance"_a = 1e-3, "max_iterations"_a = 100, "threads"_a = 0,
+      "coreg calibrate kinematics: one robot (a preset or robot file) from joint values (N, 6) "
+      "deg and its measured points (N, 3) mm: base, point offset and DH parameters with the "
+      "default prior; folds by groups (one per sample, equal values in one fold).");
+}
+
+// Exceptions carry the library's message with its settings named as this module's keywords.
+void bind_errors(pyb::module_& m) {
+  static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
+  static pyb::exception<NoResultError> no_result(m, "NoResultError", PyExc_RuntimeError);
+  static pyb::exception<IllConditionedError> ill(m, "IllConditionedError", no_result.ptr());
+  pyb::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const IllConditionedError& e) {
+      ill(python_text(e.what()).c_str());
+    } catch (const NoResultError& e) {
+      no_result(python_text(e.what()).c_str());
+    } catch (const InputError& e) {
+      input(python_text(e.what()).c_str());
+    }
+  });
+  // The libraries' warnings as Python warnings (from any thread: the GIL is taken for them).
+  set_warning_sink([](const std::string& message) {
+    pyb::gil_scoped_acquire gil;
+    // Under a warnings filter that makes it an error, the error cannot travel through C++: the
+    // warning is then printed as Python prints one it cannot raise.
+    if (PyErr_WarnEx(PyExc_UserWarning, python_text(message).c_str(), 1) != 0)
+      PyErr_WriteUnraisable(nullptr);
+  });
+}
+
+}  // namespace
+}  // namespace coreg::py
+
+PYBIND11_MODULE(_coreg, m) {
+  m.doc() = "coreg's C++ core; use the package coreg.";
+  m.attr("__version__") = coreg::coreg_version();
+  coreg::py::bind_errors(m);
+  coreg::py::bind_point_set(m);
+  coreg::py::bind_transforms(m);
+  coreg::py::bind_compensation(m);
+  coreg::py::bind_registration(m);
+  coreg::py::bind_kinematics(m);
+  coreg::py::bind_maps(m);
+}

@@ -1,0 +1,125 @@
+"""The Python module against the coreg command: the same jobs on the same data give the same
+results (the JSON the command writes, to the last digit), and bad or ill-posed input raises
+coreg's own exceptions. Run by ctest (tests/CMakeLists.txt) with PYTHONPATH=<build>/python."""
+import json
+import os
+import subprocess
+import warnings
+
+import numpy as np
+import pytest
+
+import coreg
+
+BINARY = os.environ.get("COREG_BINARY", "coreg")
+SOURCE = os.environ.get("COREG_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+SHARED = os.environ.get("COREG_SHARED_DATASETS", os.path.join(SOURCE, "..", "shared", "datasets"))
+CELL = os.path.join(SOURCE, "datasets", "paper-cell")
+
+
+def cell(name):
+    return os.path.join(CELL, name)
+
+
+def run(args, cwd):
+    r = subprocess.run([BINARY] + args, cwd=cwd, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def without_command(j):
+    return {k: v for k, v in j.items() if k != "command"}
+
+
+def test_compensate_gives_the_commands_json(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--method", "icp", "--reject", "median:3", "--json", "c.json"], tmp_path)
+    cli = json.loads((tmp_path / "c.json").read_text())
+    r = coreg.compensate(cell("tool.csv"), cell("workpiece.csv"), tool_base=cell("tool_base.json"),
+                         workpiece_base=cell("workpiece_base.json"), method="icp",
+                         reject="median:3")
+    assert without_command(r.to_json()) == without_command(cli)
+    assert np.abs(r.T_C - np.array(cli["T_C"]["matrix"])).max() <= 1e-12
+    # The README's figures of the shipped cell.
+    assert r.before["eps"]["mean"] == pytest.approx(5.9046, abs=5e-5)
+    assert r.termination == "converged"
+    # From arrays and 4x4 matrices, paired by order: the same T_C.
+    t, w = coreg.read_points(cell("tool.csv")), coreg.read_points(cell("workpiece.csv"))
+    a = coreg.compensate(t.xyz, w.xyz, tool_base=coreg.read_transform(cell("tool_base.json")),
+                         workpiece_base=coreg.read_transform(cell("workpiece_base.json")),
+                         pair_by="order", method="icp", reject="median:3", bootstrap=0, folds=0)
+    assert np.abs(a.T_C - r.T_C).max() <= 1e-12
+
+
+def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
+    pcl = os.path.join(SHARED, "pcl")
+    if not os.path.exists(os.path.join(pcl, "bun0.pcd")):
+        pytest.skip(pcl + " is missing (../shared/datasets not present)")
+    args = ["--max-iterations", "50", "--transformation-epsilon", "1e-8",
+            "--max-correspondence-distance", "0.05"]
+    run(["register", os.path.join(pcl, "bun0.pcd"), os.path.join(pcl, "bun4.pcd"), *args,
+         "--json", "r.json"], tmp_path)
+    cli = json.loads((tmp_path / "r.json").read_text())
+    src = coreg.read_points(os.path.join(pcl, "bun0.pcd")).xyz
+    tgt = coreg.read_points(os.path.join(pcl, "bun4.pcd")).xyz
+    assert isinstance(src, np.ndarray) and src.shape == (397, 3)
+    r = coreg.register(src, tgt, max_iterations=50, transformation_epsilon=1e-8,
+                       max_correspondence_distance=0.05)
+    assert np.abs(r.T_target_source - np.array(cli["T_target_source"]["matrix"])).max() <= 1e-12
+    assert r.termination == cli["termination"]
+    assert r.iterations == cli["iterations"]
+    # PCL's expectation for its own test (the dataset's README), to 1e-3.
+    expected = np.array([[0.8806, 0.0365, -0.4724, 0.03453], [-0.02354, 0.9992, 0.03326, -0.001519],
+                         [0.4732, -0.01817, 0.8808, 0.04116]])
+    assert np.abs(r.T_target_source[:3] - expected).max() <= 1e-3
+
+
+def test_calibration_gives_the_commands_parameters(tmp_path):
+    columns = ",".join("tool_A%d" % k for k in range(1, 7))
+    run(["calibrate", "kinematics", "--robot", "kr6-r900-sixx", "--joints", cell("plan.csv"),
+         "--joint-columns", columns, "--measured", cell("tool.csv"), "--id-column", "id",
+         "--tool-offset", "0,0,37.2", "--json", "k.json", "-o", "robot.json"], tmp_path)
+    cli = json.loads((tmp_path / "k.json").read_text())
+    rows = [line.split(",") for line in open(cell("plan.csv")) if not line.startswith("#")]
+    header, rows = rows[0], rows[1:]
+    cols = [header.index("tool_A%d" % k) for k in range(1, 7)]
+    joints = np.array([[float(r[c]) for c in cols] for r in rows])
+    tool = coreg.read_points(cell("tool.csv"))
+    at = {i: k for k, i in enumerate(tool.ids)}
+    measured = tool.xyz[[at[r[0]] for r in rows]]
+    r = coreg.calibrate_kinematics("kr6-r900-sixx", joints, measured, tool_offset=(0, 0, 37.2))
+    for p, q in zip(r.parameters, cli["parameters"]):
+        assert p["name"] == q["name"] and p["status"] == q["status"]
+        assert abs(p["value"] - q["value"]) <= 1e-12 * max(1.0, abs(q["value"]))
+        assert abs(p.get("uncertainty", 0) - q.get("uncertainty", 0)) <= 1e-12
+    assert r.to_json()["fit"] == cli["fit"]
+
+
+def test_bad_and_ill_posed_input_raise_coregs_exceptions(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("id,x,y,z\nP1,1,2,3\nP2,4,x,6\n")
+    with pytest.raises(coreg.InputError, match=r"bad.csv:3: field 'y': 'x' is not a number"):
+        coreg.read_points(str(bad))
+    assert issubclass(coreg.InputError, ValueError)
+    rng = np.random.default_rng(1)
+    line = np.column_stack([np.arange(4) * 10.0, np.zeros(4), np.zeros(4)])
+    a, b = line + rng.normal(0, 0.002, (4, 3)), line + rng.normal(0, 0.002, (4, 3))
+    with pytest.raises(coreg.IllConditionedError, match="allow_ill_conditioned=True gives"):
+        coreg.register(a, b, method="pairs", pair_by="order")
+    assert issubclass(coreg.IllConditionedError, coreg.NoResultError)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = coreg.register(a, b, method="pairs", pair_by="order", allow_ill_conditioned=True)
+    assert r.ill_conditioned
+    assert any("ill-conditioned" in str(w.message) for w in caught)
+    with pytest.raises(coreg.InputError, match="expected an .N, 3. array"):
+        coreg.register(np.zeros((4, 2)), b)
+
+
+def test_transforms_round_trip(tmp_path):
+    T = coreg.read_transform(cell("tool_base.json"))
+    coreg.write_transform(str(tmp_path / "t.json"), T)
+    assert np.abs(coreg.read_transform(str(tmp_path / "t.json")) - T).max() <= 1e-9
+    with pytest.raises(coreg.InputError, match="not a rigid transform"):
+        coreg.write_transform(str(tmp_path / "u.json"), np.diag([2.0, 1, 1, 1]))
