@@ -291,6 +291,12 @@ std::string cli_text(const std::string& message) {
       {"temperature_column", "--temperature-column"},
       {"voxel", "--voxel"},
       {"view", "--view"},
+      {"methods", "--methods"},
+      {"seeds", "--seeds"},
+      {"noise", "--noise"},
+      {"outliers", "--outliers"},
+      {"outlier_distance", "--outlier-distance"},
+      {"initial_error", "--initial-error"},
       {"component", "--component"},
   };
   return name_settings(message, flags);

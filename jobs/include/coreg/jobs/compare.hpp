@@ -1,0 +1,76 @@
+#pragma once
+// coreg compare as one call: several registration methods on one problem (paired points or two
+// clouds), over seeded perturbations, with errors against a known transform and held-out
+// residuals; the table, CSV, JSON and chart the command writes.
+#include <Eigen/Geometry>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "coreg/io/point_set.hpp"
+#include "coreg/registration/cloud.hpp"
+#include "coreg/registration/pairs.hpp"
+#include "coreg/viz/figures.hpp"
+
+namespace coreg {
+
+struct CompareJob {
+  PointSet source, target;
+  std::string source_file, target_file;  ///< for the JSON
+  bool paired = true;                    ///< known pairs (by id or order) or two clouds
+  PairBy pair_by = PairBy::Id;
+  bool allow_unpaired = false;
+  /// METHOD[+RULE] items ("svd+median:3"); empty: the default set of the problem's kind.
+  std::vector<std::string> methods;
+  std::optional<Eigen::Isometry3d> truth;
+  Eigen::Isometry3d start = Eigen::Isometry3d::Identity();  ///< clouds: the initial guess
+  double noise_mm = 0;   ///< Gaussian, per axis, on the target points
+  double outliers = 0;   ///< share of target points moved by outlier_mm
+  std::optional<std::pair<double, double>> outlier_mm;  ///< default 2 % to 10 % of the diagonal
+  double initial_error_deg = 0, initial_error_mm = 0;   ///< clouds: the start turned and shifted
+  int seeds = 1, folds = 5;
+  CloudSettings cloud;  ///< the cloud methods' settings; its rejection floor and posedness apply
+                        ///< to every method
+  RejectorOptions rejector;
+  std::function<void(std::size_t done, std::size_t total)> progress;
+};
+
+struct CompareRow {
+  std::string method;
+  int seed = 0;
+  std::string termination, detail;
+  int iterations = 0;
+  double rot_err, trans_err;                       ///< against the truth (NaN: none)
+  double res_mean, res_rms, res_max, inlier_rms;   ///< mm
+  double held_mean, held_rms, held_max, held_median;
+  int held_failed = 0;
+  std::size_t inliers = 0, n = 0;
+  bool low_overlap = false, ill_conditioned = false;
+  std::string posedness;  ///< the message when ill-conditioned
+  double seconds = 0;
+  std::vector<double> residuals;  ///< held-out (pairs) or inlier distances (clouds)
+  CompareRow();
+};
+
+struct ComparisonReport {
+  CompareJob settings;  ///< the job without its points
+  std::size_t problem_size = 0, target_size = 0;
+  std::vector<std::string> methods;  ///< the labels, in order
+  std::pair<double, double> outlier_mm{0, 0};
+  std::vector<CompareRow> rows;  ///< method x seed
+  bool counts(const CompareRow& r) const;  ///< usable and well posed (or allowed)
+  std::string table() const;              ///< per method, medians over the seeds
+  void write_csv(std::ostream& out) const;
+  nlohmann::json to_json() const;
+  /// The box plots of the chart; `style` is grown with the number of methods when it is 8x6.
+  void draw_chart(FigureStyle style, const std::string& path) const;
+};
+
+/// The job. Throws InputError for bad methods or settings, NoResultError when no method gave a
+/// well-posed transform (nothing is worth writing then).
+ComparisonReport run_compare(CompareJob job);
+
+}  // namespace coreg
