@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/jobs/simulate.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"

@@ -390,36 +390,6 @@ void write_json(const std::string& path, nlohmann::json j) {
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
-std::string stats_table(const std::string& title, const DeviationStats& s, bool primed) {
-  std::ostringstream o;
-  o << title << " (" << s.n << " pairs; mm; sigma is the sample standard deviation, N - 1)\n";
-  o << std::setw(8) << "" << std::setw(11) << "mean" << std::setw(11) << "min" << std::setw(11)
-    << "max" << std::setw(11) << "sigma" << '\n';
-  const std::string p = primed ? "'" : "";
-  auto row = [&](const std::string& name, const ComponentStats& c) {
-    o << std::setw(8) << std::left << name << std::right << std::fixed << std::setprecision(4)
-      << std::setw(11) << c.mean << std::setw(11) << c.min << std::setw(11) << c.max;
-    if (std::isfinite(c.std))
-      o << std::setw(11) << c.std;
-    else
-      o << std::setw(11) << "-";
-    o << '\n';
-  };
-  row("x" + p + "_e", s.x);
-  row("y" + p + "_e", s.y);
-  row("z" + p + "_e", s.z);
-  row("eps" + p, s.eps);
-  return o.str();
-}
-
-std::string pose_line(const Eigen::Isometry3d& T) {
-  const Eigen::Vector3d t = T.translation();
-  const Eigen::Vector3d r = rotation_to_deg(T.linear());
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(4) << "t = (" << t.x() << ", " << t.y() << ", " << t.z()
-    << ") mm, r = (" << r.x() << ", " << r.y() << ", " << r.z() << ") deg";
-  return o.str();
-}
 
 }  // namespace coreg::cli
 
@@ -427,34 +397,6 @@ namespace coreg::cli {
 
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
-
-CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned) {
-  CompensationFile c;
-  c.json = read_json_file(path);
-  for (const char* key : {"B_T_T_B_W_corrected", "B_T_T_B_W"})
-    if (!c.json.is_object() || !c.json.contains(key))
-      throw InputError(path, 0, key,
-                       "missing: expected the JSON written by coreg compensate --json");
-  const auto& t = c.json.value("termination", nlohmann::json("converged"));
-  const std::string term = t.is_string() ? t.get<std::string>() : t.dump();
-  if (term != "converged" && term != "max_iterations")
-    throw InputError(path, 0, "termination", "'" + term + "': this compensation is not usable");
-  // A T_C its own fit did not determine must not reach a robot controller unasked.
-  const nlohmann::json ill = c.json.value("ill_conditioned", nlohmann::json(false));
-  if (!ill.is_boolean())
-    throw InputError(path, 0, "ill_conditioned", "expected true or false");
-  if (ill.get<bool>() && !allow_ill_conditioned)
-    throw IllConditionedError(
-        path + ": this compensation is marked ill-conditioned (its data do not determine T_C: " +
-        c.json.value("posedness", nlohmann::json::object())
-            .value("message", std::string("see its posedness"))
-            .substr(0, 300) +
-        "); --allow-ill-conditioned uses it anyway");
-  c.B_T_T_B_W = transform_from_json(c.json["B_T_T_B_W"], path + ": B_T_T_B_W");
-  c.B_T_T_B_W_corrected =
-      transform_from_json(c.json["B_T_T_B_W_corrected"], path + ": B_T_T_B_W_corrected");
-  return c;
-}
 
 std::vector<std::string> split_list(const std::string& s) {
   std::vector<std::string> out;

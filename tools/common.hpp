@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "coreg/io/point_file.hpp"
+#include "coreg/jobs/text.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/estimation.hpp"
 #include "coreg/registration/posedness.hpp"
@@ -95,11 +96,6 @@ void write_json(const std::string& path, nlohmann::json j);
 /// The command line as given, for results.
 std::string& command_line();
 
-/// Table 1 / Table 2 layout: one row per component, mean, min, max, sigma (mm).
-std::string stats_table(const std::string& title, const DeviationStats& s, bool primed);
-
-/// "t = (x, y, z) mm, r = (alpha, beta, gamma) deg".
-std::string pose_line(const Eigen::Isometry3d& T);
 
 /// Checks every (path, flag) before any work: not an input, its folder exists and is writable,
 /// not a folder, no two the same file (after resolving links and "..").
@@ -130,17 +126,6 @@ class Progress {
   bool tty_ = false;
   int shown_ = -1;
 };
-
-/// A usable compensation (the JSON of coreg compensate --json): the base transform it was made
-/// with and the corrected one (Eq. 5). Throws InputError naming the file and key when one is
-/// missing or the fit ended without a usable transform; IllConditionedError (exit 3) when it is
-/// marked ill-conditioned, unless allowed.
-struct CompensationFile {
-  nlohmann::json json;
-  Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();
-};
-CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned);
 
 /// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
 std::vector<std::string> split_list(const std::string& s);

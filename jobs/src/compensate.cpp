@@ -12,6 +12,7 @@
 #include "coreg/io/transform_file.hpp"
 #include "coreg/io/warnings.hpp"
 #include "coreg/jobs/messages.hpp"
+#include "coreg/jobs/text.hpp"
 #include "coreg/registration/geometry.hpp"
 #include "coreg/registration/result_json.hpp"
 #include "coreg/registration/validation.hpp"
@@ -76,33 +77,6 @@ HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es
     warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) + " folds gave no usable fit (" +
          cv.detail + "); their pairs are left out");
   return h;
-}
-
-std::string stats_table(const std::string& title, const DeviationStats& s, bool primed) {
-  std::ostringstream o;
-  o << title << " (" << s.n << " pairs; mm; sigma is the sample standard deviation, N - 1)\n";
-  o << std::setw(8) << "" << std::setw(11) << "mean" << std::setw(11) << "min" << std::setw(11)
-    << "max" << std::setw(11) << "sigma" << '\n';
-  const std::string p = primed ? "'" : "";
-  auto row = [&](const std::string& name, const ComponentStats& c) {
-    o << std::setw(8) << std::left << name << std::right << std::fixed << std::setprecision(4)
-      << std::setw(11) << c.mean << std::setw(11) << c.min << std::setw(11) << c.max
-      << std::setw(11) << (std::isfinite(c.std) ? format_fixed(c.std, 4) : "-") << '\n';
-  };
-  row("x" + p + "_e", s.x);
-  row("y" + p + "_e", s.y);
-  row("z" + p + "_e", s.z);
-  row("eps" + p, s.eps);
-  return o.str();
-}
-
-std::string pose_text(const Eigen::Isometry3d& T) {
-  const Eigen::Vector3d t = T.translation();
-  const Eigen::Vector3d r = rotation_to_deg(T.linear());
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(4) << "t = (" << t.x() << ", " << t.y() << ", " << t.z()
-    << ") mm, r = (" << r.x() << ", " << r.y() << ", " << r.z() << ") deg";
-  return o.str();
 }
 
 // The pairs in B_T: paired by id or order, their scales checked, moved into B_T when measured
@@ -216,9 +190,9 @@ std::string CompensationReport::text() const {
       << r.fit.rejected.size() << '\n';
   for (const auto& rp : r.fit.rejected)
     out << "  rejected " << pairs.ids[rp.index] << ": " << rp.reason << '\n';
-  out << "T_C (frame B_W):            " << pose_text(r.T_C) << '\n';
-  out << "B_T_T_B_W (given):          " << pose_text(r.B_T_T_B_W) << '\n';
-  out << "B_T_T'_B_W (Eq. 5):         " << pose_text(r.B_T_T_B_W_corrected) << '\n';
+  out << "T_C (frame B_W):            " << pose_line(r.T_C) << '\n';
+  out << "B_T_T_B_W (given):          " << pose_line(r.B_T_T_B_W) << '\n';
+  out << "B_T_T'_B_W (Eq. 5):         " << pose_line(r.B_T_T_B_W_corrected) << '\n';
   out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
       << " %\n";
   const RigidUncertainty& u = uncertainty;

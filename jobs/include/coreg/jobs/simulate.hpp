@@ -1,0 +1,55 @@
+#pragma once
+// coreg simulate as one call: a laser tracker measuring two simulated robots along a plan (and
+// their calibration sweeps), and the closed loop with a compensation: every file the command
+// writes, as text, with the summary it prints.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "coreg/grid/cell.hpp"
+#include "coreg/grid/plan.hpp"
+#include "coreg/sim/simulate.hpp"
+
+namespace coreg {
+
+/// A usable compensation (the JSON of compensate): the base transform it was made with and the
+/// corrected one (Eq. 5).
+struct CompensationFile {
+  std::string path;
+  nlohmann::json json;
+  Eigen::Isometry3d B_T_T_B_W = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d B_T_T_B_W_corrected = Eigen::Isometry3d::Identity();
+};
+
+/// Reads one; InputError naming the file and key when one is missing or the fit ended without a
+/// usable transform, IllConditionedError when it is marked ill-conditioned (unless allowed).
+CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned);
+
+struct SimulateJob {
+  Cell cell;                       ///< the truth that is measured
+  std::optional<Cell> plan_cell;   ///< the cell the controllers believe (default: `cell`)
+  Plan plan;
+  std::string plan_name;  ///< for the files' comments ("plan.csv")
+  SimulationSpec spec;    ///< the cell's simulation with the caller's changes
+  std::uint64_t seed = 1;
+  bool sweeps = false;  ///< also the calibration sweeps of both robots
+  std::optional<CompensationFile> compensation;  ///< the closed loop
+  std::string command;  ///< recorded in closed_loop.json
+};
+
+struct SimulationReport {
+  /// Every file, by its path under the output folder ("tool.csv", "sweeps/tool_a1.csv", ...),
+  /// with its text.
+  std::vector<std::pair<std::string, std::string>> files;
+  std::string text;  ///< the summary the command prints
+};
+
+/// The job. Throws InputError for a plan the cell does not reach, a compensation made for
+/// another cell or one that leaves fewer than 3 reachable points.
+SimulationReport run_simulate(const SimulateJob& job);
+
+}  // namespace coreg
