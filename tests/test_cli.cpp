@@ -288,7 +288,7 @@ TEST_F(Cli, UnpairedIdsCanBeSkippedAndAreListed) {
       "analyze --tool tool.csv --workpiece w6.csv --tool-base S_T_B_T.json --allow-unpaired --json "
       "a.json");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err, "skipped: P007 only in --tool\n");
+  EXPECT_EQ(r.err, "warning: skipped: P007 only in --tool\n");  // a pair left out is warned of
   EXPECT_EQ(json("a.json")["n_pairs"], 471);
   EXPECT_EQ(json("a.json")["unpaired"]["only_in_tool"], nlohmann::json::array({"P007"}));
 }

@@ -5,7 +5,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
-#include "coreg/jobs/compensate.hpp"
+#include "coreg/jobs/analyze.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
@@ -26,98 +26,34 @@ struct AnalyzeOptions {
   std::string json, per_point;
 };
 
-void write_per_point(const std::string& path, const IdList& ids, const Eigen::Matrix3Xd& e) {
-  write_file_atomic(path, [&](std::ostream& out) {
-    out << "id,e_x,e_y,e_z,eps\n";
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      const Eigen::Vector3d v = e.col(static_cast<Eigen::Index>(i));
-      out << ids[i] << ',' << format_number(v.x()) << ',' << format_number(v.y()) << ','
-          << format_number(v.z()) << ',' << format_number(v.norm()) << '\n';
-    }
-  });
-}
-
-int run_cooperative(const AnalyzeOptions& o) {
-  release_large_blocks_when_freed();  // as compensate
-  const std::vector<std::string> inputs = {o.tool, o.workpiece, o.bases.tool_base,
-                                           o.bases.workpiece_base, o.bases.base};
+int run(const AnalyzeOptions& o, bool two) {
+  const std::vector<std::string> inputs =
+      two ? std::vector<std::string>{o.tool, o.workpiece, o.bases.tool_base,
+                                     o.bases.workpiece_base, o.bases.base}
+          : std::vector<std::string>{o.measured, o.desired};
   check_outputs({{o.json, "--json"}, {o.per_point, "--per-point"}}, inputs);
-  const Frames frames = resolve_frames(o.bases.read(), false);
-  PointSet tool = read_points(o.tool, o.format.for_file("tool"));
-  PointSet work = read_points(o.workpiece, o.format.for_file("workpiece"));
-  PairingReport unpaired;
-  Pairs pairs = pair_points(tool, work, o.pairing.by(), o.pairing.allow_unpaired, "--tool",
-                            "--workpiece", &unpaired);
-  if (pairs.size() == 0) throw InputError("no pairs: the two files share no point id");
-  check_paired_scale(pairs, o.pairing.max_scale_difference, "--tool", "--workpiece");
-  pairs.source = frames.B_T_T_S * pairs.source;
-  pairs.target = frames.B_T_T_S * pairs.target;
-  const Eigen::Matrix3Xd e = cooperative_errors(pairs);
-  if (!e.allFinite()) throw NonFiniteResult("a deviation is not finite although every input was");
-  const DeviationStats st = deviation_stats(e);
-  nlohmann::json j = {{"mode", "cooperative"},
-                        {"frame", "B_T"},
-                        {"tool_file", o.tool},
-                        {"workpiece_file", o.workpiece},
-                        {"n_pairs", pairs.size()},
-                        {"std_definition", "sample standard deviation (N - 1)"},
-                        {"before", stats_to_json(st)},
-                        {"unpaired",
-                         {{"only_in_tool", unpaired.only_in_source},
-                          {"only_in_workpiece", unpaired.only_in_target}}}};
-  if (frames.B_T_T_B_W) j["B_T_T_B_W"] = transform_to_json(*frames.B_T_T_B_W);
-  require_finite(j, "analyze's result");
-  const bool json_stdout = o.json == "-";
-  std::ostream& table = json_stdout ? std::cerr : std::cout;
-  table << stats_table("Relative positional deviations e = p_T - p_W, frame B_T", st, false);
-  for (const auto& id : unpaired.only_in_source)
-    std::cerr << "skipped: " << id << " only in --tool\n";
-  for (const auto& id : unpaired.only_in_target)
-    std::cerr << "skipped: " << id << " only in --workpiece\n";
-  if (!o.json.empty()) {
-    j["points"] = points_to_json(pairs, e);
-    write_json(o.json, j);
+  AnalyzeJob job;
+  job.two_robots = two;
+  job.first_name = two ? "--tool" : "--measured";
+  job.second_name = two ? "--workpiece" : "--desired";
+  job.pair_by = o.pairing.by();
+  job.allow_unpaired = o.pairing.allow_unpaired;
+  job.max_scale_difference = o.pairing.max_scale_difference;
+  if (two) {
+    job.bases = o.bases.read();
+    resolve_frames(job.bases, false);  // a frame mistake is found before the files are read
+  } else {
+    job.estimation = o.method.read();
+    job.estimation.posedness = o.posedness.policy;
   }
-  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e);
-  return kOk;
-}
-
-int run_single(const AnalyzeOptions& o) {
-  release_large_blocks_when_freed();
-  const std::vector<std::string> inputs = {o.measured, o.desired};
-  check_outputs({{o.json, "--json"}, {o.per_point, "--per-point"}}, inputs);
-  PointSet measured = read_points(o.measured, o.format.for_file("measured"));
-  PointSet desired = read_points(o.desired, o.format.for_file("desired"));
-  PairingReport unpaired;
-  const Pairs pairs = pair_points(desired, measured, o.pairing.by(), o.pairing.allow_unpaired,
-                                  "--desired", "--measured", &unpaired);
-  check_paired_scale(pairs, o.pairing.max_scale_difference, "--desired", "--measured");
-  EstimationSettings es = o.method.read();
-  es.posedness = o.posedness.policy;
-  const RegistrationResult fit = estimate_rigid(pairs.source, pairs.target, es);
-  require_usable(fit, "no fit of the desired points into the measured frame");
-  judge_posedness(fit.posedness, es.posedness, "analyze: the fit of the desired points");
-  // Eq. 1: e = p_a - p_d with the desired points expressed in the measuring frame.
-  const Eigen::Matrix3Xd e = pairs.target - fit.T_target_source * pairs.source;
-  if (!e.allFinite()) throw NonFiniteResult("a deviation is not finite although every input was");
-  const DeviationStats st = deviation_stats(select_columns(e, fit.inlier));
-  nlohmann::json j = registration_to_json(fit, pairs.ids);
-  j["mode"] = "single";
-  j["measured_file"] = o.measured;
-  j["desired_file"] = o.desired;
-  j["settings"] = settings_to_json(es);
-  j["T_measured_desired"] = transform_to_json(fit.T_target_source);
-  j["std_definition"] = "sample standard deviation (N - 1)";
-  j["residual"] = stats_to_json(st);
-  require_finite(j, "analyze's result");
-  const bool json_stdout = o.json == "-";
-  std::ostream& table = json_stdout ? std::cerr : std::cout;
-  table << "Best fit of the desired points into the measuring frame: "
-        << pose_line(fit.T_target_source) << "\n";
-  table << stats_table("Positional deviations e = p_a - p_d (Eq. 1, 2)", st, false);
-  if (fit.termination == Termination::MaxIterations) std::cerr << "warning: " << fit.detail << "\n";
-  if (!o.json.empty()) write_json(o.json, j);
-  if (!o.per_point.empty()) write_per_point(o.per_point, pairs.ids, e);
+  job.first = read_points(two ? o.tool : o.measured, o.format.for_file(two ? "tool" : "measured"));
+  job.second =
+      read_points(two ? o.workpiece : o.desired, o.format.for_file(two ? "workpiece" : "desired"));
+  const AnalysisReport rep = run_analyze(std::move(job));
+  (o.json == "-" ? std::cerr : std::cout) << rep.text();
+  if (!o.json.empty()) write_json(o.json, rep.to_json());
+  if (!o.per_point.empty())
+    write_file_atomic(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
   return kOk;
 }
 
@@ -200,7 +136,7 @@ Runner add_analyze(CLI::App& app) {
           "robot)");
     refuse_other_mode(*cmd, !o->tool.empty());
     if (o->tool.empty()) refuse_unused_estimation(*cmd, o->method.read());
-    return o->tool.empty() ? run_single(*o) : run_cooperative(*o);
+    return run(*o, !o->tool.empty());
   };
 }
 
