@@ -75,17 +75,13 @@ coreg_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--frame"
              "--bootstrap", "0", "--folds", "0"]  # the numpy script has no uncertainty; the covariance stays
 numpy_cmd = [sys.executable, os.path.join(here, "numpy_kabsch.py"), tool, work]
 wc_cmd = ["/usr/bin/wc", "-l", tool, work]
-# coreg once more with its large-block allocator off (tools/large_blocks.cpp): every block from
-# glibc's malloc, as a library user of coreg gets them.
-glibc_env = dict(os.environ, COREG_LARGE_BLOCKS="off")
-tc, tg, tn, tw = [], [], [], []
+tc, tn, tw = [], [], []
 for _ in range(repeats):
     tc.append(run(coreg_cmd)[0])
-    tg.append(run(coreg_cmd, glibc_env)[0])
     wall, text = run(numpy_cmd)
     tn.append(wall)
     tw.append(run(wc_cmd)[0])
-mc, mg, mn = peak_mb(coreg_cmd), peak_mb(coreg_cmd, glibc_env), peak_mb(numpy_cmd)
+mc, mn = peak_mb(coreg_cmd), peak_mb(numpy_cmd)
 Tn = np.array(text.split(), float).reshape(4, 4)
 with open(out) as f:
     Tc = np.array(json.load(f)["C_B_T"]["matrix"], float)
@@ -99,8 +95,6 @@ print(f"# compensate end to end, {n} pairs by id from CSV ({size_mb:.0f} MB of t
 print(f"  numpy script (loadtxt, intersect1d, SVD) : {1e3 * med(tn):9.1f} ms, peak {mn:6.1f} MB")
 print(f"  coreg compensate --method kabsch         : {1e3 * med(tc):9.1f} ms, peak {mc:6.1f} MB "
       f"({mc / raw_mb:.2f} x the {raw_mb:.0f} MB of coordinates)")
-print(f"    the same, COREG_LARGE_BLOCKS=off       : {1e3 * med(tg):9.1f} ms, peak {mg:6.1f} MB "
-      f"(large blocks in huge pages: {med(tg) / med(tc):.2f} x faster)")
 print(f"  wc -l of both files                      : {1e3 * med(tw):9.1f} ms")
 print(f"  ratio numpy / coreg: {med(tn) / med(tc):.2f}")
 print(f"  difference coreg vs numpy: rotation {rot:.3g} rad, "

@@ -5,12 +5,4 @@ coreg_warnings(coreg)
 if(BUILD_SHARED_LIBS)  # the registration's PCL half, opened at run time
   add_dependencies(coreg coreg_registration_pcl)
 endif()
-# Large blocks in whole huge pages, the executable's malloc for them (large_blocks.cpp). Not a
-# library coreg installs: replacing malloc is the program's choice.
-add_library(coreg_large_blocks OBJECT large_blocks.cpp)
-set_target_properties(coreg_large_blocks PROPERTIES CXX_STANDARD 20)  # constinit
-target_compile_options(coreg_large_blocks PRIVATE -fno-builtin)  # no malloc+memset -> calloc
-target_link_libraries(coreg_large_blocks PUBLIC ${CMAKE_DL_LIBS})
-coreg_warnings(coreg_large_blocks)
-target_link_libraries(coreg PRIVATE coreg_large_blocks)
 install(TARGETS coreg RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

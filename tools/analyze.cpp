@@ -46,6 +46,7 @@ int run(const AnalyzeOptions& o, bool two) {
     job.estimation = o.method.read();
     job.estimation.posedness = o.posedness.policy;
   }
+  release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
   job.first = read_points(two ? o.tool : o.measured, o.format.for_file(two ? "tool" : "measured"));
   job.second =
       read_points(two ? o.workpiece : o.desired, o.format.for_file(two ? "workpiece" : "desired"));

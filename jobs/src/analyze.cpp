@@ -2,7 +2,6 @@
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
-#include "coreg/io/memory.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/io/warnings.hpp"
@@ -45,7 +44,6 @@ void one_robot(AnalyzeJob& job, AnalysisReport& rep) {
 }  // namespace
 
 AnalysisReport run_analyze(AnalyzeJob job) {
-  release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
   AnalysisReport rep;
   rep.two_robots = job.two_robots;
   rep.settings = job.estimation;

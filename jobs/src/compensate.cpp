@@ -6,7 +6,6 @@
 
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
-#include "coreg/io/memory.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -129,7 +128,6 @@ void require_usable(const RegistrationResult& r, const std::string& what) {
 }
 
 CompensationReport run_compensate(CompensateJob job) {
-  release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
   CompensationReport rep;
   rep.tool_file = job.tool.source;
   rep.workpiece_file = job.workpiece.source;
