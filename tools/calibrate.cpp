@@ -1,89 +1,16 @@
 // coreg calibrate: base frames and reflector offsets by circle fits (paper sections 3.1, 4.2),
 // the base-to-base transform (Eq. 7), and a cell with the calibrated values.
-#include <filesystem>
-#include <iomanip>
 #include <iostream>
-#include <map>
 #include <memory>
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/calib/circle.hpp"
-#include "coreg/grid/cell.hpp"
-#include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
-#include "coreg/jobs/compensate.hpp"
-#include "coreg/io/point_file.hpp"
-#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/calibrate.hpp"
 
 namespace coreg::cli {
 namespace {
-
-// Documented tolerances (docs/cli.md): the measured A1-A2 geometry against the model's, and the
-// largest reflector offset a flange reflector has.
-constexpr double kAxisToleranceMm = 5, kAxisToleranceDeg = 1, kMaxReflectorOffsetMm = 500;
-
-struct Sweep {
-  Eigen::Matrix3Xd p;
-  std::vector<double> angle;
-};
-
-// A sweep: its points by the common format flags (any delimiter, header or none, unit, columns),
-// and, where needed, the swept joint's angle from `angle_column` (a header name or a 1-based
-// index), on the same rows.
-Sweep read_sweep(const std::string& path, const PointReadOptions& ro,
-                 const std::string& angle_column, bool need_angles) {
-  PointReadOptions po = ro;
-  po.id_column = "none";
-  const PointSet ps = read_points(path, po);
-  Sweep s;
-  s.p = ps.xyz;
-  if (!need_angles) return s;
-  const TextTable t = read_text_table(path, ro.text);
-  const std::size_t col = resolve_column(t, angle_column, "--angle-column");
-  std::map<std::size_t, const TextRow*> by_line;
-  for (const TextRow& r : t.rows) by_line[r.line] = &r;
-  TextFormat fmt = ro.text;
-  fmt.delimiter = t.delimiter;
-  const std::string name = t.header.empty() ? "column " + angle_column
-                           : col < t.header.size() ? t.header[col] : angle_column;
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    const TextRow& r = *by_line.at(ps.lines[i]);
-    if (col >= r.fields.size())
-      throw InputError(path, r.line, name, "missing: the row has " +
-                                               std::to_string(r.fields.size()) + " fields");
-    s.angle.push_back(within(parse_number(r.fields[col], fmt, path, r.line, name), kMaxJointDeg,
-                             "deg", "joint value", path, r.line, name));
-  }
-  return s;
-}
-
-nlohmann::json circle_json(const CircleFit& c) {
-  auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
-  return {{"centre_mm", v3(c.centre)},
-          {"normal", v3(c.normal)},
-          {"radius_mm", c.radius},
-          {"n_points", c.n},
-          {"rms_mm", c.rms_mm},
-          {"max_mm", c.max_mm},
-          {"arc_deg", c.arc_deg},
-          {"short_arc", c.short_arc},
-          {"centre_u_mm", v3(c.centre_u)},
-          {"radius_u_mm", c.radius_u},
-          {"normal_u_deg", c.normal_u_deg},
-          {"iterations", c.iterations}};
-}
-
-void report_circle(const std::string& name, const CircleFit& c) {
-  std::cerr << std::fixed << std::setprecision(4) << name << ": radius " << c.radius << " mm (u "
-            << c.radius_u << "), " << c.n << " points over " << std::setprecision(1) << c.arc_deg
-            << " deg, rms " << std::setprecision(4) << c.rms_mm << " mm, max " << c.max_mm
-            << " mm\n";
-  if (c.short_arc)
-    std::cerr << "warning: " << name
-              << ": the arc is shorter than 30 deg; the axis is weakly determined\n";
-}
 
 struct Options {
   std::string robot = "kr6-r900-sixx", a1, a2, sweep, output, tool, workpiece, cell, tool_reflector,
@@ -100,39 +27,10 @@ int run_base(const Options& o) {
   const RobotModel m = load_robot(o.robot);
   const Sweep s1 = read_sweep(o.a1, o.format.for_file("a1"), o.angle_column, true);
   const Sweep s2 = read_sweep(o.a2, o.format.for_file("a2"), o.angle_column, true);
-  const BaseCalibration b =
-      calibrate_base(m, s1.p, s1.angle, s2.p, s2.angle, o.a1_during_a2, o.a1 + ", " + o.a2);
-  const Posedness pose_u = base_posedness(b, o.posedness.policy);
-  judge_posedness(pose_u, o.posedness.policy, "calibrate base");
-  report_circle("A1 circle", b.a1);
-  report_circle("A2 circle", b.a2);
-  std::cerr << std::fixed << std::setprecision(4) << "A1-A2 common perpendicular "
-            << b.perpendicular.distance << " mm (model " << b.perpendicular_nominal_mm
-            << "), angle " << b.axis_angle_deg << " deg (model " << b.axis_angle_nominal_deg
-            << ")\n";
-  // The model fixes where the base lies on the measured axes: a model whose A1-A2 geometry
-  // differs from the robot's moves the base with it.
-  if (std::abs(b.perpendicular.distance - b.perpendicular_nominal_mm) > kAxisToleranceMm ||
-      std::abs(b.axis_angle_deg - b.axis_angle_nominal_deg) > kAxisToleranceDeg)
-    std::cerr << std::fixed << std::setprecision(4)
-              << "warning: the measured A1-A2 axes (common perpendicular " << b.perpendicular.distance
-              << " mm, angle " << b.axis_angle_deg << " deg) depart from " << m.name << "'s ("
-              << b.perpendicular_nominal_mm << " mm, " << b.axis_angle_nominal_deg
-              << " deg) by more than " << format_number(kAxisToleranceMm) << " mm or "
-              << format_number(kAxisToleranceDeg) << " deg: is --robot the measured robot's model? The base is placed on the axes "
-                 "by the model's geometry\n";
-  std::cerr << "S_T_B: " << pose_line(b.S_T_B) << "\n";
-  nlohmann::json j = transform_to_json(b.S_T_B);
-  j["what"] = "S_T_B: the robot's base frame in the tracker frame, from its A1 and A2 circles";
-  j["robot"] = m.name;
-  j["fit"] = {{"a1", circle_json(b.a1)},
-              {"a2", circle_json(b.a2)},
-              {"perpendicular_mm", b.perpendicular.distance},
-              {"perpendicular_nominal_mm", b.perpendicular_nominal_mm},
-              {"axis_angle_deg", b.axis_angle_deg},
-              {"axis_angle_nominal_deg", b.axis_angle_nominal_deg}};
-  j["ill_conditioned"] = pose_u.ill_conditioned;
-  write_json(o.output, j);
+  const BaseReport r =
+      run_calibrate_base(m, s1, s2, o.a1_during_a2, o.posedness.policy, o.a1 + ", " + o.a2);
+  std::cerr << r.text();
+  write_json(o.output, r.to_json());
   return kOk;
 }
 
@@ -143,81 +41,42 @@ int run_reflector(const Options& o) {
   Joints q;
   for (int k = 0; k < 6; ++k) q[k] = o.at[static_cast<std::size_t>(k)];
   const Sweep s = read_sweep(o.sweep, o.format.for_file("sweep"), o.angle_column, false);
-  const ReflectorCalibration r = calibrate_reflector(m, s.p, q, o.joint, o.sweep);
-  report_circle("A" + std::to_string(o.joint) + " circle", r.circle);
-  std::cerr << std::fixed << std::setprecision(4) << "reflector offset " << r.offset_mm
-            << " mm = radius " << r.circle.radius << " - axis to flange " << r.axis_to_flange_mm
-            << " mm\n";
-  // The offset is the radius less the axis-to-flange distance only for a reflector on the
-  // flange axis swept about a wrist axis; anything else is a circle, not an offset.
-  if (!(r.offset_mm > 0 && r.offset_mm < kMaxReflectorOffsetMm))
-    std::cerr << "warning: an offset of " << r.offset_mm << " mm is no reflector on the flange "
-              << "(expected 0 .. " << kMaxReflectorOffsetMm << " mm): is --joint the swept wrist "
-              << "axis? For a plain circle fit use coreg calibrate circle\n";
-  nlohmann::json j = {{"what", "flange -> reflector z offset from a circle about A" +
-                                   std::to_string(o.joint) + " (no eccentricity assumed)"},
-                      {"radius_mm", r.circle.radius},
-                      {"offset_mm", r.offset_mm},
-                      {"offset_u_mm", r.circle.radius_u},
-                      {"axis_to_flange_mm", r.axis_to_flange_mm},
-                      {"fit", circle_json(r.circle)}};
-  j["F_T_R"] = transform_to_json(Eigen::Isometry3d(Eigen::Translation3d(0, 0, r.offset_mm)));
-  write_json(o.output, j);
+  const ReflectorReport r = run_calibrate_reflector(m, s, q, o.joint, o.sweep);
+  std::cerr << r.text();
+  write_json(o.output, r.to_json());
   return kOk;
 }
 
-// A plain circle through any point file: centre, normal, radius, their uncertainties, the fit.
 int run_circle(const Options& o) {
   check_outputs({{o.output, "-o"}}, {o.points});
   const Sweep s = read_sweep(o.points, o.format.for_file("points"), o.angle_column, false);
-  const CircleFit c = fit_circle(s.p, o.points);
-  report_circle("circle", c);
-  std::cerr << std::fixed << std::setprecision(4) << "centre (" << c.centre.x() << ", "
-            << c.centre.y() << ", " << c.centre.z() << ") mm (u " << c.centre_u.x() << ", "
-            << c.centre_u.y() << ", " << c.centre_u.z() << "), normal (" << c.normal.x() << ", "
-            << c.normal.y() << ", " << c.normal.z() << ") (u " << c.normal_u_deg << " deg)\n";
-  nlohmann::json j = circle_json(c);
-  j["what"] = "a 3-D circle fitted to the points of " + o.points + " (mm)";
-  write_json(o.output, j);
+  const CircleReport r = run_fit_circle(s.p, o.points);
+  std::cerr << r.text();
+  write_json(o.output, r.to_json());
   return kOk;
 }
 
 int run_pair(const Options& o) {
   check_outputs({{o.output, "-o"}}, {o.tool, o.workpiece});
-  const Eigen::Isometry3d B = read_transform(o.tool).inverse() * read_transform(o.workpiece);
-  std::cerr << "B_T_T_B_W (Eq. 7): " << pose_line(B) << "\n";
-  nlohmann::json j = transform_to_json(B);
-  j["what"] = "B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W (Eq. 7)";
-  j["tool_base_file"] = o.tool;
-  j["workpiece_base_file"] = o.workpiece;
+  const nlohmann::json j =
+      base_to_base_json(read_transform(o.tool), read_transform(o.workpiece), o.tool, o.workpiece);
+  std::cerr << "B_T_T_B_W (Eq. 7): " << pose_line(transform_from_json(j, o.tool)) << "\n";
   write_json(o.output, j);
   return kOk;
-}
-
-double read_offset(const std::string& path) {
-  const nlohmann::json j = read_json_file(path);
-  if (!j.is_object() || !j.contains("offset_mm") || !j["offset_mm"].is_number())
-    throw InputError(path, 0, "offset_mm",
-                     "missing: expected the JSON of coreg calibrate reflector");
-  return j["offset_mm"].get<double>();
 }
 
 int run_cell(const Options& o) {
   check_outputs({{o.output, "-o"}},
                 {o.cell, o.tool, o.workpiece, o.tool_reflector, o.workpiece_reflector});
-  Cell c = load_cell(o.cell);
-  if (!o.tool.empty()) c.tool.S_T_B = read_transform(o.tool);
-  if (!o.workpiece.empty()) c.workpiece.S_T_B = read_transform(o.workpiece);
-  if (!o.tool_reflector.empty())
-    c.tool.F_T_R =
-        Eigen::Translation3d(0, 0, read_offset(o.tool_reflector)) * Eigen::Isometry3d::Identity();
+  CellCalibrations c;
+  if (!o.tool.empty()) c.tool_base = read_transform(o.tool);
+  if (!o.workpiece.empty()) c.workpiece_base = read_transform(o.workpiece);
+  if (!o.tool_reflector.empty()) c.tool_reflector_mm = read_reflector_offset(o.tool_reflector);
   if (!o.workpiece_reflector.empty())
-    c.workpiece.F_T_R = Eigen::Translation3d(0, 0, read_offset(o.workpiece_reflector)) *
-                        Eigen::Isometry3d::Identity();
-  c.name += "-calibrated";
-  c.simulation = nlohmann::json();  // what the controllers believe, not what is true
-  std::cerr << "B_T_T_B_W (Eq. 7) of the calibrated cell: " << pose_line(c.B_T_T_B_W()) << "\n";
-  write_json(o.output, cell_to_json(c));
+    c.workpiece_reflector_mm = read_reflector_offset(o.workpiece_reflector);
+  const Cell cell = calibrated_cell(load_cell(o.cell), c);
+  std::cerr << "B_T_T_B_W (Eq. 7) of the calibrated cell: " << pose_line(cell.B_T_T_B_W()) << "\n";
+  write_json(o.output, cell_to_json(cell));
   return kOk;
 }
 

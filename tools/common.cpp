@@ -274,6 +274,7 @@ std::string cli_text(const std::string& message) {
   static const std::map<std::string, std::string> flags = {
       {"allow_ill_conditioned", "--allow-ill-conditioned"},
       {"allow_unpaired", "--allow-unpaired"},
+      {"angle_column", "--angle-column"},
       {"fold_by", "--fold-by"},
       {"folds", "--folds"},
       {"id_column", "--id-column"},
@@ -288,6 +289,8 @@ std::string cli_text(const std::string& message) {
       {"model", "--model"},
       {"pair_by", "--pair-by"},
       {"refit", "--refit"},
+      {"robot", "--robot"},
+      {"joint", "--joint"},
       {"temperature_column", "--temperature-column"},
       {"voxel", "--voxel"},
       {"view", "--view"},

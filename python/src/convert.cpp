@@ -13,6 +13,7 @@ std::string python_text(const std::string& message) {
   static const std::map<std::string, std::string> keywords = {
       {"allow_ill_conditioned", "allow_ill_conditioned=True"},
       {"allow_unpaired", "allow_unpaired=True"},
+      {"angle_column", "angle_column="},
       {"fold_by", "groups="},
       {"folds", "folds="},
       {"id_column", "id_column="},
@@ -27,6 +28,8 @@ std::string python_text(const std::string& message) {
       {"model", "model="},
       {"pair_by", "pair_by="},
       {"refit", "refit="},
+      {"robot", "robot="},
+      {"joint", "joint="},
       {"temperature_column", "temperature="},
       {"voxel", "voxel="},
   };
