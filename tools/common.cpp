@@ -345,43 +345,6 @@ std::string& command_line() {
   return s;
 }
 
-void check_output(const std::string& path, const std::vector<std::string>& inputs,
-                  const std::string& flag) {
-  if (path.empty() || path == "-") return;
-  check_not_an_input(path, inputs, flag);
-}
-
-void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
-                   const std::vector<std::string>& inputs) {
-  namespace fs = std::filesystem;
-  std::vector<std::pair<fs::path, std::string>> seen;  // resolved path, flag
-  for (const auto& [path, flag] : outputs) {
-    if (path.empty() || path == "-") continue;
-    check_output(path, inputs, flag);
-    std::error_code ec;
-    const fs::path p(path);
-    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-    if (!fs::is_directory(dir))
-      throw InputError(flag + " " + path + ": the folder " + dir.string() + " does not exist");
-    if (::access(dir.c_str(), W_OK | X_OK) != 0)
-      throw InputError(flag + " " + path + ": the folder " + dir.string() + " is not writable");
-    if (fs::is_directory(p, ec)) throw InputError(flag + " " + path + ": is a folder, not a file");
-    // Two names for one file (a/../b, a symbolic link) are one output.
-    const fs::path resolved = fs::weakly_canonical(fs::absolute(p, ec), ec);
-    for (const auto& [other, other_flag] : seen)
-      if (other == resolved)
-        throw InputError(flag + " " + path + ": " + other_flag +
-                         " writes the same file; give each output its own name");
-    seen.emplace_back(resolved, flag);
-  }
-}
-
-void check_folder_outputs(const std::string& dir, const std::vector<std::string>& names,
-                          const std::vector<std::string>& inputs, const std::string& flag) {
-  namespace fs = std::filesystem;
-  for (const auto& name : names) check_output((fs::path(dir) / name).string(), inputs, flag);
-}
-
 void write_json(const std::string& path, nlohmann::json j) {
   j["coreg_version"] = COREG_VERSION;
   j["command"] = command_line();
@@ -416,13 +379,6 @@ std::vector<std::string> split_list(const std::string& s) {
   return out;
 }
 
-void make_output_folder(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir))
-    throw InputError(dir + ": cannot create the output folder" +
-                     (ec ? ": " + ec.message() : std::string()));
-}
 
 Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}
 

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/jobs/text.hpp"
 #include "coreg/registration/compensation.hpp"
@@ -97,19 +98,6 @@ void write_json(const std::string& path, nlohmann::json j);
 std::string& command_line();
 
 
-/// Checks every (path, flag) before any work: not an input, its folder exists and is writable,
-/// not a folder, no two the same file (after resolving links and "..").
-void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
-                   const std::vector<std::string>& inputs);
-
-/// Checks the files a command writes into folder `dir` (by their names) against the inputs.
-void check_folder_outputs(const std::string& dir, const std::vector<std::string>& names,
-                          const std::vector<std::string>& inputs, const std::string& flag);
-
-/// Checks an output path against the inputs; "" and "-" are not files.
-void check_output(const std::string& path, const std::vector<std::string>& inputs,
-                  const std::string& flag);
-
 }  // namespace coreg::cli
 
 namespace coreg::cli {
@@ -130,8 +118,6 @@ class Progress {
 /// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
 std::vector<std::string> split_list(const std::string& s);
 
-/// Creates the output folder (and its parents) when missing; InputError when it cannot.
-void make_output_folder(const std::string& dir);
 
 /// The help text of --cell.
 extern const char* const kCellHelp;

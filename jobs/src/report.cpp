@@ -1,0 +1,252 @@
+// The report page and its figures as a library call (jobs/report.hpp).
+#include "coreg/jobs/report.hpp"
+
+#include <filesystem>
+#include <iomanip>
+#include <sstream>
+
+#include "coreg/io/error.hpp"
+#include "coreg/io/output_file.hpp"
+#include "coreg/jobs/messages.hpp"
+
+namespace coreg {
+namespace {
+
+using nlohmann::json;
+
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        o += "&amp;";
+        break;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
+    }
+  }
+  return o;
+}
+
+std::string num(const nlohmann::json& v, int decimals = 4) {
+  if (!v.is_number()) return "&ndash;";
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(decimals) << v.get<double>();
+  std::string s = o.str();
+  if (s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) s.erase(0, 1);
+  return s;
+}
+
+// The paper's Tables 1 and 2 (docs/frames.md).
+const double kPaper[2][4][4] = {{{-0.0262, -1.0007, 0.9037, 0.4044},
+                                 {-5.8465, -8.1463, -3.6525, 0.9559},
+                                 {0.0087, -1.2508, 1.1629, 0.6119},
+                                 {5.8925, 3.6713, 8.1544, 0.9547}},
+                                {{-0.0001, -0.3687, 0.6136, 0.1889},
+                                 {0.0001, -0.5031, 0.4041, 0.2088},
+                                 {0.0000, -0.7086, 0.6213, 0.3077},
+                                 {0.3905, 0.0223, 0.7938, 0.1456}}};
+
+std::string html_stats_table(const nlohmann::json& s, bool primed, int paper) {
+  std::ostringstream o;
+  const char* comps[4] = {"x", "y", "z", "eps"};
+  const std::string p = primed ? "'" : "";
+  const std::string names[4] = {"x" + p + "<sub>e</sub>", "y" + p + "<sub>e</sub>",
+                                "z" + p + "<sub>e</sub>", "&epsilon;" + p};
+  o << "<table><tr><th></th><th>mean</th><th>min</th><th>max</th><th>&sigma;</th>"
+    << "<th class=gap></th><th>paper mean</th><th>min</th><th>max</th><th>&sigma;</th></tr>\n";
+  for (int k = 0; k < 4; ++k) {
+    const auto& c = s.value(comps[k], nlohmann::json::object());
+    o << "<tr><th>" << names[k] << "</th><td>" << num(c.value("mean", nlohmann::json()))
+      << "</td><td>" << num(c.value("min", nlohmann::json())) << "</td><td>"
+      << num(c.value("max", nlohmann::json())) << "</td><td>"
+      << num(c.value("std", nlohmann::json())) << "</td><td class=gap></td>";
+    for (int m = 0; m < 4; ++m)
+      o << "<td class=paper>" << std::fixed << std::setprecision(4) << kPaper[paper][k][m]
+        << "</td>";
+    o << "</tr>\n";
+  }
+  o << "</table>\n";
+  return o.str();
+}
+
+std::string transform_block(const std::string& name, const nlohmann::json& t,
+                            const std::string& frame) {
+  std::ostringstream o;
+  o << "<h3>" << name << " <span class=note>" << esc(frame) << "</span></h3>\n<table class=tf>";
+  auto row3 = [&](const char* label, const char* key, const char* unit) {
+    if (!t.contains(key)) return;
+    o << "<tr><th>" << label << "</th><td class=note style='text-align:left'>" << unit << "</td>";
+    for (const auto& v : t[key]) o << "<td>" << num(v, 6) << "</td>";
+    o << "</tr>";
+  };
+  row3("translation", "translation_mm", "mm");
+  row3("rotation &alpha;, &beta;, &gamma;", "rotation_deg",
+       "deg, R = Rz(&gamma;) Ry(&beta;) Rx(&alpha;)");
+  row3("KUKA X, Y, Z, A, B, C", "kuka_xyzabc", "mm, deg");
+  o << "</table>\n<table class=tf><tr><th>matrix</th></tr>";
+  if (t.contains("matrix"))
+    for (const auto& r : t["matrix"]) {
+      o << "<tr>";
+      for (const auto& v : r) o << "<td>" << num(v, 9) << "</td>";
+      o << "</tr>";
+    }
+  o << "</table>\n";
+  return o.str();
+}
+
+const char* const kStyle =
+    "body{font-family:DejaVu Sans,sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+    "table{border-collapse:collapse;margin:.5em 0}td,th{padding:2px 10px;text-align:right;"
+    "font-variant-numeric:tabular-nums}th{background:#f0f0f0}td.paper{color:#777}"
+    ".gap{background:none;width:1.5em}.note{color:#777;font-size:90%;font-weight:normal}"
+    "img{max-width:100%;border:1px solid #ddd;margin:.3em 0}.pair{display:flex;gap:8px}"
+    ".pair img{width:49%}code{background:#f6f6f6;padding:1px 4px}";
+
+std::string str(const json& j, const char* key, const std::string& fallback) {
+  return j.value(key, fallback);
+}
+
+void write_head(std::ostream& h, const ReportJob& job) {
+  const json& j = job.results.json;
+  h << "<!DOCTYPE html>\n<html lang=en><head><meta charset=utf-8><title>" << esc(job.title)
+    << "</title>\n<style>" << kStyle << "</style></head><body>\n";
+  h << "<h1>" << esc(job.title) << "</h1>\n<p>Compensation <code>" << esc(job.results.source)
+    << "</code>: " << j.value("n_pairs", 0) << " pairs, " << j.value("n_inliers", 0)
+    << " inliers, method <b>" << esc(str(j, "method", "?")) << "</b>, termination <b>"
+    << esc(str(j, "termination", "?")) << "</b> (" << esc(str(j, "termination_detail", ""))
+    << "). Frame " << esc(str(j, "frame", "B_T")) << "; lengths in mm; &sigma; is the sample "
+    << "standard deviation (N &minus; 1). The paper's values (Wagner et al., Tables 1 and 2) in "
+       "grey.</p>\n";
+}
+
+void write_tables(std::ostream& h, const json& j) {
+  h << "<h2>Before compensation (Table 1): e = p<sub>T</sub> &minus; p<sub>W</sub></h2>\n"
+    << html_stats_table(j.value("before", json::object()), false, 0);
+  h << "<h2>After compensation (Table 2): e' = p<sub>T</sub> &minus; C<sup>&minus;1</sup> "
+       "p<sub>W</sub>, inliers</h2>\n"
+    << html_stats_table(j.value("after", json::object()), true, 1);
+  h << "<p>Reduction of the mean &epsilon;: <b>" << num(json(100.0 * j.value("reduction", 0.0)), 1)
+    << " %</b> (the paper: 93.4 %). These are figures on the fitting points.</p>\n";
+  const auto ho = j.value("held_out", json::object());
+  if (ho.contains("stats"))
+    h << "<h2>Held-out points: e' of each pair with C fitted without its fold ("
+      << ho.value("folds", 0) << " folds, seed " << ho.value("seed", 0) << ")</h2>\n"
+      << html_stats_table(ho["stats"], true, 1);
+}
+
+void write_transforms(std::ostream& h, const json& j) {
+  h << "<h2>Transforms</h2>\n"
+    << transform_block("T<sub>C</sub>", j.value("T_C", json::object()), "frame B_W")
+    << transform_block("B_T T'<sub>B_W</sub> (Eq. 5, corrected)",
+                       j.value("B_T_T_B_W_corrected", json::object()), "")
+    << transform_block("B_T T<sub>B_W</sub> (given)", j.value("B_T_T_B_W", json::object()), "");
+  const auto unc = j.value("T_C_uncertainty", json::object());
+  const auto sd = unc.value("std_deg_mm", json::array());
+  if (!sd.is_array() || sd.size() != 6) return;
+  h << "<p>T<sub>C</sub> standard uncertainty (from the fit over the inliers, "
+    << unc.value("pairs", 0) << " pairs; a motion applied on the left, frame B_W): rotation ("
+    << num(sd[0], 4) << ", " << num(sd[1], 4) << ", " << num(sd[2], 4) << ") deg, translation ("
+    << num(sd[3], 4) << ", " << num(sd[4], 4) << ", " << num(sd[5], 4) << ") mm.";
+  const auto bs = unc.value("bootstrap", json::object());
+  if (!bs.empty())
+    h << " Bootstrap (" << bs.value("resamples", 0) << " resamples, seed " << bs.value("seed", 0)
+      << "): with " << num(json(100 * bs.value("level", 0.0)), 0)
+      << " % confidence the rotation is within " << num(bs.value("rotation_deg", json()), 4)
+      << " deg and the translation within " << num(bs.value("translation_mm", json()), 4)
+      << " mm of the estimate.";
+  h << " These are figures on the fitting points.</p>\n";
+}
+
+void write_rejected(std::ostream& h, const json& j) {
+  h << "<h2>Rejected pairs</h2>\n";
+  const auto rej = j.value("rejected_detail", json::array());
+  if (rej.empty()) {
+    h << "<p>None (rejection: " << esc(j.value("settings", json::object()).value("reject", std::string("none")))
+      << ").</p>\n";
+    return;
+  }
+  h << "<table><tr><th>id</th><th>residual (mm)</th><th>reason</th></tr>\n";
+  for (const auto& x : rej)
+    h << "<tr><td>" << esc(x.value("id", std::string())) << "</td><td>"
+      << num(x.value("residual_mm", json())) << "</td><td style='text-align:left'>"
+      << esc(x.value("reason", std::string())) << "</td></tr>\n";
+  h << "</table>\n";
+}
+
+void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps) {
+  h << "<h2>Figures</h2>\n";
+  if (path) h << "<h3>Measurement path (Figure 7)</h3><img src='path.png' alt='measurement path'>\n";
+  h << "<h3>Accuracy maps (Figure 8), before | after, one colour range and line scale per "
+       "pair</h3>\n";
+  for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
+    h << "<div class=pair><img src='" << maps[i].file << "' alt='" << esc(maps[i].title)
+      << "'><img src='" << maps[i + 1].file << "' alt='" << esc(maps[i + 1].title) << "'></div>\n";
+  h << "<h3>Deviations per point (Figure 9)</h3><img src='per_point.png' alt='per point'>\n"
+    << "<h3>Box-and-whisker diagram (Figure 10)</h3><img src='boxplot.png' alt='box plot'>\n";
+}
+
+void require_compensation(const PointResults& r) {
+  if (!r.has_after)
+    throw InputError(r.source, 0, "points",
+                     "no e_after_mm: a report needs the JSON of coreg compensate --json");
+}
+
+}  // namespace
+
+std::vector<std::string> report_files(const ReportJob& job) {
+  require_compensation(job.results);
+  std::vector<std::string> names = {"index.html", "per_point.png", "boxplot.png"};
+  if (job.plan) names.push_back("path.png");
+  for (const auto& m : draw_maps(job.results, job.maps, ".", false)) names.push_back(m.file);
+  return names;
+}
+
+std::string report_html(const ReportJob& job, const std::vector<MapFile>& maps) {
+  const json& j = job.results.json;
+  std::ostringstream h;
+  write_head(h, job);
+  write_tables(h, j);
+  write_transforms(h, j);
+  write_rejected(h, j);
+  write_figures(h, job.plan.has_value(), maps);
+  h << "<h2>Provenance</h2>\n<p>Compensation made by coreg "
+    << esc(j.value("coreg_version", std::string("?"))) << ": <code>"
+    << esc(j.value("command", std::string("?"))) << "</code><br>This report made by coreg "
+    << coreg_version() << ": <code>" << esc(job.command) << "</code></p>\n</body></html>\n";
+  return h.str();
+}
+
+std::size_t write_report(const ReportJob& job, const std::string& dir) {
+  require_compensation(job.results);
+  const PointResults& r = job.results;
+  const std::filesystem::path d(dir);
+  // The page first (a bad value fails before any file is made), then the figures, the page last.
+  const std::string page = report_html(job, draw_maps(r, job.maps, dir, false));
+  make_output_folder(dir);
+  const auto maps = draw_maps(r, job.maps, dir, true);
+  const FigureStyle& style = job.maps.style;
+  render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
+                   (d / "per_point.png").string());
+  render_boxplot(r.e, &r.e_after, "Distribution before and after compensation (Figure 10)", style,
+                 (d / "boxplot.png").string());
+  if (job.plan) {
+    Eigen::Matrix3Xd P(3, static_cast<Eigen::Index>(job.plan->points.size()));
+    for (std::size_t i = 0; i < job.plan->points.size(); ++i)
+      P.col(static_cast<Eigen::Index>(i)) = job.plan->points[i].p_b_t;
+    render_path(P, "Measurement path (Figure 7)", style, (d / "path.png").string());
+  }
+  write_file_atomic((d / "index.html").string(), [&](std::ostream& f) { f << page; });
+  return maps.size() + 2 + (job.plan ? 1 : 0);
+}
+
+}  // namespace coreg
