@@ -95,17 +95,15 @@ Runner add_calibrate(CLI::App& app) {
   cmd->require_subcommand(1);
   CLI::App* base = cmd->add_subcommand(
       "base", "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)");
-  base->add_option("--robot", o->robot, "robot description file or preset")->capture_default_str();
+  base->add_option("--robot", o->robot, "robot description file or preset");
   base->add_option("--a1", o->a1, "the A1 sweep")->check(CLI::ExistingFile)->required();
   base->add_option("--a2", o->a2, "the A2 sweep")->check(CLI::ExistingFile)->required();
-  base->add_option("--a1-during-a2", o->a1_during_a2, "A1 (deg) while A2 was swept")
-      ->capture_default_str();
+  base->add_option("--a1-during-a2", o->a1_during_a2, "A1 (deg) while A2 was swept");
   base->add_option("-o,--output", o->output, "S_T_B JSON (coreg transform form with the fit)")
       ->required();
   o->posedness.add_to(*base);
   base->add_option("--angle-column", o->angle_column,
-                   "the column of the swept joint's angle (deg): header name or 1-based index")
-      ->capture_default_str();
+                   "the column of the swept joint's angle (deg): header name or 1-based index");
   o->format.add_to(*base, {"a1", "a2"});
   CLI::App* refl = cmd->add_subcommand(
       "reflector",
@@ -114,10 +112,9 @@ Runner add_calibrate(CLI::App& app) {
   refl->add_option("--sweep", o->sweep, "the sweep (x, y, z; angles optional)")
       ->check(CLI::ExistingFile)
       ->required();
-  refl->add_option("--robot", o->robot, "robot description file or preset")->capture_default_str();
+  refl->add_option("--robot", o->robot, "robot description file or preset");
   refl->add_option("--joint", o->joint, "the swept joint (1-based)")
-      ->check(CLI::Range(1, 6))
-      ->capture_default_str();
+      ->check(CLI::Range(1, 6));
   refl->add_option("--at", o->at,
                    "the configuration A1..A6 (deg) of the sweep, the swept joint at 0")
       ->expected(6)

@@ -76,7 +76,6 @@ void add_cooperative_validation(CLI::App& v, CoopValidateOptions& o) {
       ->group(g);
   v.add_option("--nominal-cell", o.nominal_cell,
                "the cell whose nominal models the calibrated ones are compared with")
-      ->capture_default_str()
       ->group(g);
   v.add_option("--plan", o.plan, "the plan the robots were measured along (its joints)")
       ->check(CLI::ExistingFile)
@@ -134,23 +133,19 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   k->add_option("--folds", o->folds,
                 "k-fold cross-validation by grid point (0: none): held-out e' of both the rigid "
                 "T_C and the calibrated models, and each robot's held-out residuals")
-      ->check(CLI::Range(0, 100000))
-      ->capture_default_str();
-  k->add_option("--seed", o->seed, "seed of the fold shuffle")->capture_default_str();
+      ->check(CLI::Range(0, 100000));
+  k->add_option("--seed", o->seed, "seed of the fold shuffle");
   o->method.add_to(*k, "svd", "Rigid T_C (for comparison)");
   k->add_option("--redundancy-tolerance", o->tolerance,
                 "a parameter whose Jacobian column lies within this share of the span of those "
                 "kept before it is fixed as redundant")
-      ->check(positive_number())
-      ->capture_default_str();
+      ->check(positive_number());
   k->add_option("--lm-iterations", o->max_iterations,
                 "iteration cap of each robot's Levenberg-Marquardt fit (--max-iterations is the "
                 "rigid method's)")
-      ->check(CLI::Range(1, 100000))
-      ->capture_default_str();
+      ->check(CLI::Range(1, 100000));
   k->add_option("--threads", o->threads,
-                "folds fitted at a time (0: the machine's cores; results do not depend on it)")
-      ->capture_default_str();
+                "folds fitted at a time (0: the machine's cores; results do not depend on it)");
   k->add_option("--json", o->json,
                 "every figure: both calibrations (parameters, residuals, held_out), T_C, the "
                 "relative errors (mm); '-': stdout (the tables go to stderr)");

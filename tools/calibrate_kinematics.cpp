@@ -147,18 +147,14 @@ void add_sample_flags(CLI::App& k, KinOptions& o, bool required = true) {
       ->check(CLI::ExistingFile)
       ->required(required);
   k.add_option("--joint-columns", o.joint_columns,
-               "the six columns A1..A6 of --joints (header names or 1-based indices)")
-      ->capture_default_str();
-  k.add_option("--joint-unit", o.joint_unit, "unit of the joint values: deg or rad")
-      ->capture_default_str();
+               "the six columns A1..A6 of --joints (header names or 1-based indices)");
+  k.add_option("--joint-unit", o.joint_unit, "unit of the joint values: deg or rad");
   k.add_option("--measured", o.measured,
                "the measured points (tracker frame; may be the --joints file)")
       ->check(CLI::ExistingFile)
       ->required(required);
-  k.add_option("--measured-columns", o.measured_columns, "x, y, z columns of --measured")
-      ->capture_default_str();
-  k.add_option("--measured-unit", o.measured_unit, "unit of --measured: mm or m")
-      ->capture_default_str();
+  k.add_option("--measured-columns", o.measured_columns, "x, y, z columns of --measured");
+  k.add_option("--measured-unit", o.measured_unit, "unit of --measured: mm or m");
   k.add_option("--id-column", o.id_column,
                "pair joint rows and measured points by this column of both files (default: by "
                "order)");
@@ -192,8 +188,7 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
                 "none (the model's own base and point offset: the same tracker set-up), base (the "
                 "tracker base refit, the model's point offset kept; a model without one has both "
                 "refit) or base+offset")
-      ->check(CLI::IsMember({"none", "base", "base+offset"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"none", "base", "base+offset"}));
   v->add_option("--tool-offset", o->tool_start,
                 "the point offset x,y,z (mm, flange frame) to use instead of the model's")
       ->expected(3)
@@ -228,21 +223,18 @@ CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
       "tracker measurements of a point on its flange, by Levenberg-Marquardt (Ceres);\n"
       "parameters the data cannot separate are fixed and listed. Writes a robot description\n"
       "(the calibrated rows, readable wherever a robot file is) with a 'calibration' section.");
-  k->add_option("--robot", o->robot, "nominal robot description file or preset")
-      ->capture_default_str();
+  k->add_option("--robot", o->robot, "nominal robot description file or preset");
   add_sample_flags(*k, *o);
   k->add_option("--model", o->model,
                 "the parameters freed, nested: base (base and offset only), offsets (and the "
                 "joints' zero offsets), lengths (and a, d), full (every DH parameter), or auto "
                 "(the one of these with the lowest held-out error; needs --folds)")
-      ->check(CLI::IsMember({"base", "offsets", "lengths", "full", "auto"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"base", "offsets", "lengths", "full", "auto"}));
   k->add_option("--prior", o->prior,
                 "how far the parameters may plausibly deviate from the nominal robot, as a "
                 "regularising term (MAP): default (lengths 1 mm, angles 0.1 deg, joint zero "
                 "offsets 0.1 deg, the point offset 25 mm from --tool-offset), "
-                "LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM, or none (plain least squares)")
-      ->capture_default_str();
+                "LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM, or none (plain least squares)");
   k->add_option("--tool-offset", o->tool_start,
                 "start of the flange -> point offset x,y,z (mm, flange frame)")
       ->expected(3)
@@ -258,24 +250,19 @@ CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
   k->add_option("--folds", o->folds,
                 "k-fold cross-validation (0: none): held-out errors of the base + offset fit and "
                 "of the full one")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
+      ->check(CLI::Range(0, 1000));
   k->add_option("--fold-by", o->fold_by,
                 "columns of --joints whose equal values keep rows in one fold (for instance the "
-                "commanded position); default: each row on its own")
-      ->capture_default_str();
-  k->add_option("--seed", o->seed, "seed of the fold shuffle")->capture_default_str();
+                "commanded position); default: each row on its own");
+  k->add_option("--seed", o->seed, "seed of the fold shuffle");
   k->add_option("--redundancy-tolerance", o->tolerance,
                 "a parameter whose Jacobian column lies within this share of the span of those "
                 "kept before it is fixed as redundant")
-      ->check(positive_number())
-      ->capture_default_str();
+      ->check(positive_number());
   k->add_option("--max-iterations", o->max_iterations, "Levenberg-Marquardt iteration cap")
-      ->check(CLI::Range(1, 100000))
-      ->capture_default_str();
+      ->check(CLI::Range(1, 100000));
   k->add_option("--threads", o->threads,
-                "folds fitted at a time (0: the machine's cores; results do not depend on it)")
-      ->capture_default_str();
+                "folds fitted at a time (0: the machine's cores; results do not depend on it)");
   k->add_option("--json", o->json,
                 "the calibration section alone (parameters, residuals in mm, held_out)");
   k->add_option("-o,--output", o->output, "the calibrated robot description (JSON)")->required();

@@ -1,71 +1,52 @@
 #include "cloud_options.hpp"
 
+#include "common.hpp"
+
 namespace coreg::cli {
 
 void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g) {
+  const FlagGroup in_group(cmd, g);
   CloudSettings& s = settings;
   cmd.add_option("--max-iterations", s.max_iterations,
                  "iteration cap (PCL's setMaximumIterations); a run that reaches it is reported "
-                 "as max_iterations, not as converged")
-      ->capture_default_str()
-      ->group(g);
+                 "as max_iterations, not as converged");
   cmd.add_option("--max-correspondence-distance", s.max_correspondence_distance_mm,
                  "source points farther than this (mm) from their nearest target point are not "
                  "correspondences, and not inliers in the fitness (PCL's "
-                 "setMaxCorrespondenceDistance; default: no limit, which lets far points pull)")
-      ->group(g);
+                 "setMaxCorrespondenceDistance; default: no limit, which lets far points pull)");
   cmd.add_option("--transformation-epsilon", s.transformation_epsilon,
                  "PCL's setTransformationEpsilon: icp, icp-nl, point-to-plane and ndt converge "
                  "when the last step's squared translation is at most this (mm^2); gicp when no "
-                 "translation entry changed by more than this (mm)")
-      ->capture_default_str()
-      ->group(g);
+                 "translation entry changed by more than this (mm)");
   cmd.add_option("--rotation-epsilon", s.rotation_epsilon,
                  "PCL's rotation epsilon: icp family and ndt need the cosine of the last step's "
                  "angle to be at least this (0: the icp family uses 1 - 1e-8, a turn of 1.4e-4 "
                  "rad; ndt ignores rotation); gicp needs no rotation-matrix entry to change by "
                  "more than this (0: 1e-6). The icp family also stops when the mean squared "
-                 "error changes by less than 1e-12 mm^2 (PCL's absolute MSE criterion)")
-      ->capture_default_str()
-      ->group(g);
+                 "error changes by less than 1e-12 mm^2 (PCL's absolute MSE criterion)");
   cmd.add_option("--fitness-epsilon", s.fitness_epsilon,
                  "PCL's setEuclideanFitnessEpsilon (icp family): converged when the mean squared "
-                 "error changes by less than this share of itself (0: not used)")
-      ->capture_default_str()
-      ->group(g);
+                 "error changes by less than this share of itself (0: not used)");
   cmd.add_flag("--reciprocal", s.reciprocal,
                "icp family: only mutual nearest neighbours are correspondences (PCL's "
-               "setUseReciprocalCorrespondences)")
-      ->group(g);
+               "setUseReciprocalCorrespondences)");
   cmd.add_option("--voxel", s.voxel_mm,
                  "thin both clouds with PCL's VoxelGrid of this leaf size (mm) before "
                  "registering; fitness, distances and the registered cloud use every point (0: "
-                 "no thinning)")
-      ->capture_default_str()
-      ->group(g);
+                 "no thinning)");
   cmd.add_option("--normal-neighbours", s.normal_neighbours,
                  "point-to-plane: neighbours per normal (PCL's NormalEstimationOMP, k search) "
-                 "where a file has no normals or --voxel moved the points")
-      ->capture_default_str()
-      ->group(g);
+                 "where a file has no normals or --voxel moved the points");
   cmd.add_option("--gicp-neighbours", s.gicp_neighbours,
-                 "gicp: neighbours per local covariance (PCL's setCorrespondenceRandomness)")
-      ->capture_default_str()
-      ->group(g);
+                 "gicp: neighbours per local covariance (PCL's setCorrespondenceRandomness)");
   cmd.add_option("--ndt-resolution", s.ndt_resolution_mm,
                  "ndt: voxel size of the target's Gaussians (mm; 0: a tenth of the target's "
-                 "bounding-box diagonal)")
-      ->capture_default_str()
-      ->group(g);
+                 "bounding-box diagonal)");
   cmd.add_option("--ndt-step-size", s.ndt_step_size_mm,
-                 "ndt: largest Newton step of the More-Thuente line search (mm; 0: the resolution)")
-      ->capture_default_str()
-      ->group(g);
+                 "ndt: largest Newton step of the More-Thuente line search (mm; 0: the resolution)");
   cmd.add_option("--ndt-outlier-ratio", s.ndt_outlier_ratio,
                  "ndt: share of the points taken to be outliers in the score (PCL's "
-                 "setOulierRatio)")
-      ->capture_default_str()
-      ->group(g);
+                 "setOulierRatio)");
   if (with_reject)
     cmd.add_option(
            "--reject", reject,
@@ -75,24 +56,16 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
            "median:<factor> (above factor x the median distance, "
            "CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC consensus, "
            "CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest ratio, "
-           "CorrespondenceRejectorTrimmed)")
-        ->capture_default_str()
-        ->group(g);
+           "CorrespondenceRejectorTrimmed)");
   cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
-                 "ransac: random 3-point samples per rejection")
-      ->capture_default_str()
-      ->group(g);
+                 "ransac: random 3-point samples per rejection");
   cmd.add_option("--min-inlier-fraction", s.min_inlier_fraction,
                  "flag (warning, 'low_overlap' in the JSON) a result with fewer source points "
-                 "within the maximum correspondence distance than this share")
-      ->capture_default_str()
-      ->group(g);
+                 "within the maximum correspondence distance than this share");
   cmd.add_option(
          "--threads", s.threads,
          "threads for the nearest-neighbour queries and normal estimation (0: every core; the "
-         "result does not depend on it)")
-      ->capture_default_str()
-      ->group(g);
+         "result does not depend on it)");
 }
 
 CloudSettings CloudOptions::read(CloudMethod method) const {

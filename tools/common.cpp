@@ -45,25 +45,22 @@ const char* kHeaderHelp =
 
 void add_format(CLI::App& cmd, FormatFlags& f, const std::string& prefix, const std::string& group,
                 const std::string& which) {
+  const FlagGroup in_group(cmd, group);
   auto help = [&](const char* h) {
     return which.empty() ? std::string(h) : std::string(h) + "; for " + which + " only";
   };
-  cmd.add_option("--" + prefix + "columns", f.columns, help(kColumnsHelp))->group(group);
-  cmd.add_option("--" + prefix + "id-column", f.id_column, help(kIdHelp))->group(group);
+  cmd.add_option("--" + prefix + "columns", f.columns, help(kColumnsHelp));
+  cmd.add_option("--" + prefix + "id-column", f.id_column, help(kIdHelp));
   cmd.add_option("--" + prefix + "unit", f.unit,
                  help(kUnitHelp) + (which.empty() ? " (default: mm)" : ""))
-      ->check(CLI::IsMember({"mm", "m"}))
-      ->group(group);
+      ->check(CLI::IsMember({"mm", "m"}));
   cmd.add_option("--" + prefix + "delimiter", f.delimiter,
                  help(kDelimHelp) + (which.empty() ? " (default: auto)" : ""))
-      ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}))
-      ->group(group);
+      ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}));
   cmd.add_option("--" + prefix + "decimal", f.decimal, help(kDecimalHelp))
-      ->check(CLI::IsMember({"auto", "point", "comma"}))
-      ->group(group);
+      ->check(CLI::IsMember({"auto", "point", "comma"}));
   cmd.add_option("--" + prefix + "header", f.header, help(kHeaderHelp))
-      ->check(CLI::IsMember({"auto", "yes", "no"}))
-      ->group(group);
+      ->check(CLI::IsMember({"auto", "yes", "no"}));
 }
 
 }  // namespace
@@ -119,23 +116,19 @@ PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
 }
 
 void PairOptions::add_to(CLI::App& cmd) {
+  const FlagGroup in_group(cmd, "Pairing");
   cmd.add_option("--pair-by", pair_by,
                  "how points of the two files are paired: id (the same point id in both files) or "
                  "order (row i with row i; only when the files have no ids)")
-      ->check(CLI::IsMember({"id", "order"}))
-      ->capture_default_str()
-      ->group("Pairing");
+      ->check(CLI::IsMember({"id", "order"}));
   cmd.add_flag("--allow-unpaired", allow_unpaired,
                "skip ids that are in one file only (they are listed in the result) instead of "
-               "stopping with an error")
-      ->group("Pairing");
+               "stopping with an error");
   cmd.add_option("--max-scale-difference", max_scale_difference,
                  "the paired sets must have one scale: a similarity fit's scale beyond 1 +- this "
                  "share stops with exit 2 (the files' units differ, or the points are paired "
                  "wrongly)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str()
-      ->group("Pairing");
+      ->check(CLI::Range(0.0, 1.0));
 }
 
 PairBy PairOptions::by() const {
@@ -144,25 +137,20 @@ PairBy PairOptions::by() const {
 
 
 void BaseOptions::add_to(CLI::App& cmd) {
-  const std::string g = "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)";
+  const FlagGroup in_group(cmd, "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)");
   cmd.add_option("--frame", frame,
                  "frame of the measured positions: S (laser tracker) or B_T (already in the tool "
                  "robot's base frame)")
-      ->check(CLI::IsMember({"S", "B_T"}))
-      ->capture_default_str()
-      ->group(g);
+      ->check(CLI::IsMember({"S", "B_T"}));
   cmd.add_option("--tool-base", tool_base, "S_T_B_T: the tool robot's base in the tracker frame")
-      ->check(CLI::ExistingFile)
-      ->group(g);
+      ->check(CLI::ExistingFile);
   cmd.add_option("--workpiece-base", workpiece_base,
                  "S_T_B_W: the workpiece robot's base in the tracker frame (with --tool-base, "
                  "Eq. 7 gives B_T_T_B_W)")
-      ->check(CLI::ExistingFile)
-      ->group(g);
+      ->check(CLI::ExistingFile);
   cmd.add_option("--base", base,
                  "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame")
-      ->check(CLI::ExistingFile)
-      ->group(g);
+      ->check(CLI::ExistingFile);
 }
 
 BaseInputs BaseOptions::read() const {
@@ -175,6 +163,7 @@ BaseInputs BaseOptions::read() const {
 }
 
 void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, const std::string& g) {
+  const FlagGroup in_group(cmd, g);
   method = default_method;
   cmd.add_option(
          "--method", method,
@@ -185,9 +174,7 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
          "icp "
          "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
          "paper)")
-      ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}))
-      ->capture_default_str()
-      ->group(g);
+      ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}));
   cmd.add_option(
          "--reject", reject,
          "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
@@ -195,35 +182,29 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
          "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
          "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
          "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
-         "distance, median and trimmed fit, reject and refit until the rejected set is stable")
-      ->capture_default_str()
-      ->group(g);
+         "distance, median and trimmed fit, reject and refit until the rejected set is stable");
   auto& icp = settings.icp;
-  cmd.add_option("--max-iterations", icp.max_iterations, "icp: iteration cap")
-      ->capture_default_str()
-      ->group(g);
+  cmd.add_option("--max-iterations", icp.max_iterations, "icp: iteration cap");
   cmd.add_option("--max-correspondence-distance", icp.max_correspondence_distance_mm,
                  "icp: nearest neighbours farther than this (mm) are not correspondences (default: "
-                 "no limit)")
-      ->group(g);
+                 "no limit)");
   cmd.add_option("--translation-epsilon", icp.translation_epsilon_mm,
-                 "icp: converged when an iteration moves the points by less than this (mm) ...")
-      ->capture_default_str()
-      ->group(g);
+                 "icp: converged when an iteration moves the points by less than this (mm) ...");
   cmd.add_option("--rotation-epsilon", icp.rotation_epsilon_deg,
-                 "icp: ... and turns them by less than this (deg)")
-      ->capture_default_str()
-      ->group(g);
+                 "icp: ... and turns them by less than this (deg)");
   cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
-                 "ransac: number of random 3-pair samples")
-      ->capture_default_str()
-      ->group(g);
+                 "ransac: number of random 3-pair samples");
   cmd.add_option("--max-rounds", settings.rejection.max_rounds,
-                 "distance, median, trimmed: cap on fit-reject rounds")
-      ->capture_default_str()
-      ->group(g);
+                 "distance, median, trimmed: cap on fit-reject rounds");
   add_min_kept(cmd, settings.rejection, g);
 }
+
+FlagGroup::FlagGroup(CLI::App& cmd, const std::string& group)
+    : cmd_(cmd), previous_(cmd.option_defaults()->get_group()) {
+  cmd.option_defaults()->group(group);
+}
+
+FlagGroup::~FlagGroup() { cmd_.option_defaults()->group(previous_); }
 
 CLI::Validator positive_number() {
   return CLI::Validator(
@@ -240,34 +221,29 @@ CLI::Validator positive_number() {
 }
 
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group) {
+  const FlagGroup in_group(cmd, group);
   cmd.add_option("--min-kept", r.min_kept_fraction,
                  "the floor under rejection: a rejector that keeps fewer than this share of the "
                  "pairs (or fewer than the estimator needs: 3, lm 6) gives no result (exit 3)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str()
-      ->group(group);
+      ->check(CLI::Range(0.0, 1.0));
 }
 
 void PosednessOptions::add_to(CLI::App& cmd) {
-  const std::string g = "Posedness (when the data determine the fit; docs/cli.md)";
+  const FlagGroup in_group(cmd, "Posedness (when the data determine the fit; docs/cli.md)");
   cmd.add_option("--max-rotation-uncertainty", policy.max_rotation_deg,
                  "the largest standard uncertainty (1 sigma, deg) of the fitted rotation about "
                  "its worst-determined axis, from the fit's covariance; beyond it the fit is "
                  "ill-conditioned: no result (exit 3)")
-      ->check(positive_number())
-      ->capture_default_str()
-      ->group(g);
+      ->check(positive_number());
   cmd.add_option("--max-translation-uncertainty", policy.max_translation,
                  "the largest standard uncertainty (1 sigma, mm) of the fitted translation at the "
                  "points' centroid (default: 1 % of the points' RMS extent along their principal "
                  "axis)")
-      ->check(positive_number())
-      ->group(g);
+      ->check(positive_number());
   cmd.add_flag("--allow-ill-conditioned", policy.allow_ill_conditioned,
                "give an ill-conditioned fit anyway: a warning on stderr and \"ill_conditioned\": "
                "true in the JSON; apply and simulate refuse such a compensation unless given "
-               "this flag too")
-      ->group(g);
+               "this flag too");
 }
 
 std::string cli_text(const std::string& message) {

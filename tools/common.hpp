@@ -20,6 +20,20 @@ namespace coreg::cli {
 /// 3 the data was read but gives no trustworthy transform (degenerate, too few pairs, failed).
 enum Exit { kOk = 0, kInternal = 1, kBadInput = 2, kNoResult = 3 };
 
+/// While it lives, the options added to `cmd` go to `group` in its help (CLI11's option
+/// defaults); the group before is restored after.
+class FlagGroup {
+ public:
+  FlagGroup(CLI::App& cmd, const std::string& group);
+  ~FlagGroup();
+  FlagGroup(const FlagGroup&) = delete;
+  FlagGroup& operator=(const FlagGroup&) = delete;
+
+ private:
+  CLI::App& cmd_;
+  std::string previous_;
+};
+
 struct FormatFlags {
   std::string columns, id_column, unit, delimiter, decimal, header;
 };

@@ -146,7 +146,6 @@ Runner add_compare(CLI::App& app) {
                   "pairs (SOURCE and TARGET paired by id or order), clouds (no pairing), or auto "
                   "(pairs when both files have ids)")
       ->check(CLI::IsMember({"auto", "pairs", "clouds"}))
-      ->capture_default_str()
       ->group("Problem");
   cmd->add_option("--methods", o->methods,
                   "comma-separated METHOD[+REJECTION] list. Pairs: svd, dq, lm, icp (default: "
@@ -177,18 +176,15 @@ Runner add_compare(CLI::App& app) {
       ->group("Problem");
   cmd->add_option("--folds", o->folds,
                   "pairs: k of the k-fold cross-validation (seeded split; held-out residuals)")
-      ->capture_default_str()
       ->group("Problem");
   o->pairing.add_to(*cmd);
   cmd->add_option("--noise", o->noise_mm,
                   "add Gaussian noise of this standard deviation (mm, per axis) to the target "
                   "points, drawn anew for each seed")
-      ->capture_default_str()
       ->group("Perturbation");
   cmd->add_option("--outliers", o->outliers,
                   "move this share of the target points (0 to 1) by a random direction and a "
                   "distance from --outlier-distance, drawn anew for each seed")
-      ->capture_default_str()
       ->group("Perturbation");
   cmd->add_option("--outlier-distance", o->outlier_distance,
                   "LO:HI, how far outliers move (mm; default: 2 % to 10 % of the target's "
@@ -203,7 +199,6 @@ Runner add_compare(CLI::App& app) {
                   "run seeds 1..N of the perturbation (at most 1000: every row is kept for the "
                   "table and the chart)")
       ->check(CLI::Range(1, 1000))
-      ->capture_default_str()
       ->group("Perturbation");
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");

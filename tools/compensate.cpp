@@ -120,10 +120,8 @@ Runner add_compensate(CLI::App& app) {
                   "resamples of the inlier pairs for T_C's 95 % bootstrap intervals (0: none; "
                   "the covariance from the fit is always given)")
       ->check(CLI::Range(0, 1000000))
-      ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")
-      ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--folds", o->folds,
                   "k-fold cross-validation (0: none; at least 2; more than the pairs: one a "
@@ -135,10 +133,8 @@ Runner add_compensate(CLI::App& app) {
                     return v == "1" ? "1 fold holds out nothing: give 0 or at least 2" : "";
                   },
                   "0 or >= 2"))
-      ->capture_default_str()
       ->group("Outputs");
   cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")
-      ->capture_default_str()
       ->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);

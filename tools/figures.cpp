@@ -14,14 +14,12 @@ namespace coreg::cli {
 namespace {}  // namespace
 
 void StyleOptions::add_to(CLI::App& cmd, Flags which) {
-  cmd.add_option("--size", size, "figure size WxH (inches), e.g. 8x6")->capture_default_str();
+  cmd.add_option("--size", size, "figure size WxH (inches), e.g. 8x6");
   cmd.add_option("--dpi", dpi, "pixels per inch; text and lines scale with it")
-      ->check(CLI::Range(30.0, 1200.0))
-      ->capture_default_str();
+      ->check(CLI::Range(30.0, 1200.0));
   if (which == Flags::Size) return;
   cmd.add_option("--colormap", colormap, "heat map: viridis, turbo, plasma or jet")
-      ->check(CLI::IsMember({"viridis", "turbo", "plasma", "jet"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"viridis", "turbo", "plasma", "jet"}));
   if (which == Flags::Colour) {
     cmd.add_option("--range", range,
                    "LO:HI: the colour scale (mm), e.g. 0:2 (default: 0 to the largest value)");

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
       "(degenerate geometry, too few pairs, solver failure)."};
   app.set_version_flag("--version", COREG_VERSION);
+  app.option_defaults()->always_capture_default();  // every option's help shows its default
   // CLI11's own errors (an unknown flag, a value out of range) in coreg's form.
   app.failure_message([](const CLI::App*, const CLI::Error& e) {
     return std::string("coreg: error: ") + e.what() + "\n(coreg <command> --help lists every flag)\n";

@@ -54,12 +54,10 @@ Runner add_map(CLI::App& app) {
                   "the JSON of coreg analyze --json (two robots): before compensation only")
       ->check(CLI::ExistingFile);
   cmd->add_option("--view", o->view,
-                  "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all")
-      ->capture_default_str();
+                  "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all");
   cmd->add_option("--component", o->component,
                   "x, y, z, eps, a comma list, or all (views that "
-                  "cannot show a component's lines are skipped)")
-      ->capture_default_str();
+                  "cannot show a component's lines are skipped)");
   cmd->add_option("-o,--output", o->output, "the folder for the PNG files (created if missing)")
       ->required();
   o->style.add_to(*cmd);

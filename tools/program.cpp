@@ -63,20 +63,17 @@ Runner add_program(CLI::App& app) {
       ->check(CLI::IsMember({"tool", "workpiece"}))
       ->required();
   cmd->add_option("--format", o->format, "krl (NAME.src + NAME.dat) or csv (NAME.csv)")
-      ->check(CLI::IsMember({"krl", "csv"}))
-      ->capture_default_str();
+      ->check(CLI::IsMember({"krl", "csv"}));
   cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
       ->required();
   cmd->add_option("--name", o->name,
                   "program name: a KRL name, at most 24 characters (default: coreg_tool or "
                   "coreg_workpiece)");
   cmd->add_option("--wait", o->wait_s, "wait after every motion (s), for the tracker to measure")
-      ->check(CLI::Range(0.0, 3600.0))
-      ->capture_default_str();
+      ->check(CLI::Range(0.0, 3600.0));
   cmd->add_option("--velocity", o->velocity_pct,
                   "axis velocity $VEL_AXIS (% of each axis' maximum speed)")
-      ->check(CLI::Range(0.1, 100.0))
-      ->capture_default_str();
+      ->check(CLI::Range(0.1, 100.0));
   cmd->add_option("--cell", o->cell,
                   std::string(kCellHelp) +
                       "; when given, the plan is checked against it (joint limits, and the "

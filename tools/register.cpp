@@ -170,7 +170,6 @@ Runner add_register(CLI::App& app) {
                   "(GeneralizedIterativeClosestPoint), ndt (NormalDistributionsTransform), pairs "
                   "(known correspondences by id or order: --estimator)")
       ->check(CLI::IsMember({"icp", "icp-nl", "point-to-plane", "gicp", "ndt", "pairs"}))
-      ->capture_default_str()
       ->group("Method");
   cmd->add_option("--initial", o->initial,
                   "initial guess of T_target_source: coreg transform JSON or a 4x4 text matrix "
@@ -182,7 +181,6 @@ Runner add_register(CLI::App& app) {
                   "(TransformationEstimationSVD), dq (dual quaternion) or lm "
                   "(Levenberg-Marquardt)")
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm"}))
-      ->capture_default_str()
       ->group("Method");
   o->pairing.add_to(*cmd);
   o->cloud.add_to(*cmd, true, "PCL parameters");
@@ -214,7 +212,6 @@ Runner add_register(CLI::App& app) {
       ->group("Outputs");
   cmd->add_option("--view", o->view, "view of --map: xy, xz, yz or 3d (oblique)")
       ->check(CLI::IsMember({"xy", "xz", "yz", "3d"}))
-      ->capture_default_str()
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Colour);
   o->format.add_to(*cmd, {"source", "target"}, true);

@@ -47,7 +47,7 @@ Runner add_report(CLI::App& app) {
   cmd->add_option("--plan", o->plan, "the plan CSV of coreg grid, for the measurement path figure")
       ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", o->output, "the report folder (created if missing)")->required();
-  cmd->add_option("--title", o->title, "the page title")->capture_default_str();
+  cmd->add_option("--title", o->title, "the page title");
   o->style.add_to(*cmd);
   return [o]() { return run(*o); };
 }

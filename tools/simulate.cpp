@@ -1,25 +1,14 @@
 // coreg simulate: a laser tracker measuring two simulated robots along a plan (and, with
 // --compensation, again with the workpiece robot driven by Eq. 6).
 #include <filesystem>
-#include <sstream>
-#include <fstream>
-#include <iomanip>
 #include <iostream>
 #include <memory>
 #include <optional>
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
-#include "coreg/io/json_fields.hpp"
-#include "coreg/io/output_file.hpp"
-#include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/registration/compensation.hpp"
-#include "coreg/registration/result_json.hpp"
-#include "coreg/registration/statistics.hpp"
 #include "coreg/jobs/simulate.hpp"
-#include "coreg/sim/simulate.hpp"
 
 namespace coreg::cli {
 namespace {
@@ -33,71 +22,23 @@ struct SimulateOptions {
   bool allow_ill_conditioned = false, overwrite = false;
 };
 
-// Everything a run writes, held until the run is complete (a few MB at most). Then a file of an
-// earlier measurement that differs from this run's stops it before anything is written, unless
-// --overwrite; one with the same bytes (the same seed and plan) is left as it is.
-class Outputs {
- public:
-  void add(const std::string& path, std::string text) { files_.emplace_back(path, std::move(text)); }
-  void write(bool overwrite, const std::vector<std::string>& inputs) const {
-    std::vector<const std::pair<std::string, std::string>*> changed;
-    for (const auto& f : files_) {
-      check_output(f.first, inputs, "-o");
-      if (!std::filesystem::exists(f.first)) {
-        changed.push_back(&f);
-        continue;
-      }
-      if (test_slurp(f.first) == f.second) continue;
-      if (!overwrite)
-        throw InputError(f.first +
-                         ": holds an earlier measurement that this run would replace; give "
-                         "another -o folder, or --overwrite to replace it");
-      changed.push_back(&f);
-    }
-    for (const auto* f : changed)
-      write_file_atomic(f->first, [&](std::ostream& out) { out << f->second; });
-  }
-
- private:
-  static std::string test_slurp(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
-  std::vector<std::pair<std::string, std::string>> files_;
-};
-
-// The simulation the cell describes, with the flags' changes.
-SimulationSpec simulation_spec(const SimulateOptions& o, const Cell& cell) {
-  SimulationSpec spec = simulation_from_json(cell.simulation, cell.source + ": simulation");
-  if (o.perfect) {
-    for (Role r : {Role::Tool, Role::Workpiece}) {
-      RobotSimulation& s = spec.robot(r);
-      const double rp = s.repeatability_mm;
-      s = RobotSimulation{};
-      s.repeatability_mm = rp;
-    }
-  }
-  if (o.tracker_noise) spec.tracker_noise_mm = *o.tracker_noise;
-  if (o.repeatability)
-    spec.tool.repeatability_mm = spec.workpiece.repeatability_mm = *o.repeatability;
-  if (o.outliers) spec.outlier_fraction = *o.outliers;
-  if (!o.true_T_C.empty()) spec.T_C = read_transform(o.true_T_C);
-  return spec;
+SimulationOverrides simulation_changes(const SimulateOptions& o) {
+  SimulationOverrides c;
+  c.perfect_robots = o.perfect;
+  c.tracker_noise_mm = o.tracker_noise;
+  c.repeatability_mm = o.repeatability;
+  c.outlier_fraction = o.outliers;
+  if (!o.true_T_C.empty()) c.T_C = read_transform(o.true_T_C);
+  return c;
 }
 
 int run(const SimulateOptions& o) {
-  const std::filesystem::path dir(o.output);
   const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C,
                                            o.plan_cell};
-  for (const char* f : {"tool.csv", "workpiece.csv", "tool_base.json", "workpiece_base.json",
-                        "truth.json", "truth_points.csv", "tool_compensated.csv",
-                        "workpiece_compensated.csv", "closed_loop.json"})
-    check_output((dir / f).string(), inputs, "-o");
+  check_folder_outputs(o.output, simulation_files(), inputs, "-o");
   SimulateJob job;
   job.cell = load_cell(o.cell);
-  job.spec = simulation_spec(o, job.cell);
+  job.spec = simulation_spec(job.cell, simulation_changes(o));
   if (!o.plan_cell.empty()) job.plan_cell = load_cell(o.plan_cell);
   job.plan = read_plan(o.plan);
   job.plan_name = std::filesystem::path(o.plan).filename().string();
@@ -107,11 +48,7 @@ int run(const SimulateOptions& o) {
     job.compensation = read_compensation(o.compensation, o.allow_ill_conditioned);
   job.command = command_line();
   const SimulationReport rep = run_simulate(job);
-  Outputs outputs;
-  for (const auto& [name, text] : rep.files) outputs.add((dir / name).string(), text);
-  make_output_folder(dir.string());
-  if (o.sweeps) make_output_folder((dir / "sweeps").string());
-  outputs.write(o.overwrite, inputs);
+  write_simulation(rep, o.output, o.overwrite, inputs);
   std::cerr << rep.text << "wrote " << o.output << "\n";
   return kOk;
 }
@@ -135,8 +72,7 @@ Runner add_simulate(CLI::App& app) {
       ->required();
   cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
       ->required();
-  cmd->add_option("--seed", o->seed, "seed of every random draw (robot errors, noise, outliers)")
-      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "seed of every random draw (robot errors, noise, outliers)");
   cmd->add_option("--compensation", o->compensation,
                   "closed loop: the JSON of coreg compensate --json for this cell; measures "
                   "again with the workpiece robot driven by Eq. 6 and writes "

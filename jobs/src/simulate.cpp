@@ -1,11 +1,14 @@
 #include "coreg/jobs/simulate.hpp"
 
+#include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 
 #include "coreg/calib/circle.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
+#include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/messages.hpp"
@@ -298,6 +301,62 @@ SimulationReport run_simulate(const SimulateJob& job) {
   if (loop) add_closed_loop(job, believed, truth, *loop, before, origin, rep, text);
   rep.text = text.str();
   return rep;
+}
+
+SimulationSpec simulation_spec(const Cell& cell, const SimulationOverrides& changes) {
+  SimulationSpec spec = simulation_from_json(cell.simulation, cell.source + ": simulation");
+  if (changes.perfect_robots) {
+    for (Role r : {Role::Tool, Role::Workpiece}) {
+      RobotSimulation& s = spec.robot(r);
+      const double rp = s.repeatability_mm;
+      s = RobotSimulation{};
+      s.repeatability_mm = rp;
+    }
+  }
+  if (changes.tracker_noise_mm) spec.tracker_noise_mm = *changes.tracker_noise_mm;
+  if (changes.repeatability_mm)
+    spec.tool.repeatability_mm = spec.workpiece.repeatability_mm = *changes.repeatability_mm;
+  if (changes.outlier_fraction) spec.outlier_fraction = *changes.outlier_fraction;
+  if (changes.T_C) spec.T_C = *changes.T_C;
+  return spec;
+}
+
+std::vector<std::string> simulation_files() {
+  return {"tool.csv",       "workpiece.csv",        "tool_base.json",
+          "workpiece_base.json", "truth.json",      "truth_points.csv",
+          "tool_compensated.csv", "workpiece_compensated.csv", "closed_loop.json"};
+}
+
+namespace {
+
+std::string slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+void write_simulation(const SimulationReport& report, const std::string& dir, bool overwrite,
+                      const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::vector<std::pair<fs::path, const std::string*>> changed;
+  for (const auto& [name, text] : report.files) {
+    const fs::path path = fs::path(dir) / name;
+    check_output(path.string(), inputs, "-o");
+    if (fs::exists(path) && slurp(path) == text) continue;
+    if (fs::exists(path) && !overwrite)
+      throw InputError(path.string() +
+                       ": holds an earlier measurement that this run would replace; give "
+                       "another -o folder, or --overwrite to replace it");
+    changed.emplace_back(path, &text);
+  }
+  make_output_folder(dir);
+  for (const auto& [path, text] : changed) {
+    make_output_folder(path.parent_path().string());
+    write_file_atomic(path.string(), [&, t = text](std::ostream& out) { out << *t; });
+  }
 }
 
 }  // namespace coreg

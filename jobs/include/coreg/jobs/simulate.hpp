@@ -29,6 +29,16 @@ struct CompensationFile {
 /// usable transform, IllConditionedError when it is marked ill-conditioned (unless allowed).
 CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned);
 
+/// The caller's changes to a cell's simulation section.
+struct SimulationOverrides {
+  bool perfect_robots = false;  ///< robots as their nominal models; T_C, RP, noise stay
+  std::optional<double> tracker_noise_mm, repeatability_mm, outlier_fraction;
+  std::optional<Eigen::Isometry3d> T_C;  ///< the true T_C (frame B_W)
+};
+
+/// The simulation the cell describes, with the changes. Throws InputError for a bad section.
+SimulationSpec simulation_spec(const Cell& cell, const SimulationOverrides& changes);
+
 struct SimulateJob {
   Cell cell;                       ///< the truth that is measured
   std::optional<Cell> plan_cell;   ///< the cell the controllers believe (default: `cell`)
@@ -51,5 +61,16 @@ struct SimulationReport {
 /// The job. Throws InputError for a plan the cell does not reach, a compensation made for
 /// another cell or one that leaves fewer than 3 reachable points.
 SimulationReport run_simulate(const SimulateJob& job);
+
+/// Writes the report's files into `dir` (created, with its sweeps folder, when missing), each
+/// whole or not at all, after checking every one: a file of an earlier measurement that differs
+/// from this run's is an InputError before anything is written unless `overwrite`; one with the
+/// same bytes (the same seed and plan) is left as it is. None may be one of `inputs`.
+void write_simulation(const SimulationReport& report, const std::string& dir, bool overwrite,
+                      const std::vector<std::string>& inputs);
+
+/// The names of the files a simulation may write into its folder (for the checks before the
+/// work).
+std::vector<std::string> simulation_files();
 
 }  // namespace coreg
