@@ -1,6 +1,7 @@
 // coreg analyze: Eq. 3/4 (two robots) or Eq. 1/2 (one robot) and the Table 1 statistics.
 #include <iostream>
 #include <memory>
+#include <tuple>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -47,9 +48,9 @@ int run(const AnalyzeOptions& o, bool two) {
     job.estimation.posedness = o.posedness.policy;
   }
   release_large_blocks_when_freed();  // the readers' freed buffers leave before the pairing
-  job.first = read_points(two ? o.tool : o.measured, o.format.for_file(two ? "tool" : "measured"));
-  job.second =
-      read_points(two ? o.workpiece : o.desired, o.format.for_file(two ? "workpiece" : "desired"));
+  std::tie(job.first, job.second) = read_two_point_files(
+      two ? o.tool : o.measured, o.format.for_file(two ? "tool" : "measured"),
+      two ? o.workpiece : o.desired, o.format.for_file(two ? "workpiece" : "desired"));
   const AnalysisReport rep = run_analyze(std::move(job));
   (o.json == "-" ? std::cerr : std::cout) << rep.text();
   if (!o.json.empty()) write_json(o.json, rep.to_json());

@@ -50,28 +50,6 @@ struct KinOptions {
   bool allow_unpaired = false;
 };
 
-// --prior: "none", "default", or LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM.
-KinematicPrior parse_prior(const std::string& spec) {
-  KinematicPrior p;
-  if (spec == "default") return p;
-  if (spec == "none") {
-    p.enabled = false;
-    return p;
-  }
-  const std::vector<std::string> v = split_list(spec);
-  if (v.size() != 4)
-    throw InputError("--prior '" + spec.substr(0, 80) +
-                     "': expected none, default or LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM");
-  TextFormat f;
-  f.decimal = Decimal::Point;
-  double* fields[4] = {&p.length_mm, &p.angle_deg, &p.joint_offset_deg, &p.tool_mm};
-  const char* names[4] = {"LENGTH_MM", "ANGLE_DEG", "OFFSET_DEG", "TOOL_MM"};
-  for (int k = 0; k < 4; ++k)
-    *fields[k] = parse_number(v[static_cast<std::size_t>(k)], f, "--prior", 0, names[k]);
-  p.validate();
-  return p;
-}
-
 SampleFiles sample_files(const KinOptions& o) {
   SampleFiles f;
   f.joints = o.joints;
@@ -90,7 +68,7 @@ SampleFiles sample_files(const KinOptions& o) {
 KinematicSettings kinematic_settings(const KinOptions& o) {
   KinematicSettings ks;
   ks.model = o.model == "auto" ? KinematicModel::Full : parse_kinematic_model(o.model);
-  ks.prior = parse_prior(o.prior);
+  ks.prior = parse_kinematic_prior(o.prior);
   ks.redundancy_tolerance = o.tolerance;
   ks.max_iterations = o.max_iterations;
   ks.threads = o.threads > 0 ? o.threads

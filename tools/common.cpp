@@ -264,6 +264,7 @@ std::string cli_text(const std::string& message) {
       {"min_kept", "--min-kept"},
       {"model", "--model"},
       {"pair_by", "--pair-by"},
+      {"prior", "--prior"},
       {"refit", "--refit"},
       {"robot", "--robot"},
       {"joint", "--joint"},
@@ -340,20 +341,6 @@ namespace coreg::cli {
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (const char c : s) {
-    if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
 
 
 Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}

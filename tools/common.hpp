@@ -129,9 +129,6 @@ class Progress {
   int shown_ = -1;
 };
 
-/// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
-std::vector<std::string> split_list(const std::string& s);
-
 
 /// The help text of --cell.
 extern const char* const kCellHelp;

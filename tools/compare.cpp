@@ -64,11 +64,7 @@ std::optional<Eigen::Isometry3d> read_truth(const CompareOptions& o) {
   if (!o.truth_key.empty() && o.truth.empty())
     throw InputError("--truth-key: give the file with --truth");
   if (o.truth.empty()) return std::nullopt;
-  if (o.truth_key.empty()) return read_transform(o.truth);
-  const nlohmann::json j = read_json_file(o.truth);
-  if (!j.is_object() || !j.contains(o.truth_key))
-    throw InputError(o.truth + ": --truth-key " + o.truth_key + ": no such key");
-  return transform_from_json(j.at(o.truth_key), o.truth + ": " + o.truth_key);
+  return o.truth_key.empty() ? read_transform(o.truth) : read_transform(o.truth, o.truth_key);
 }
 
 // Both files read as scans (NaN points left out), mapped by inverse(--into) when given.

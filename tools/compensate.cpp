@@ -1,11 +1,9 @@
 // coreg compensate: C from the pairs, T_C (docs/frames.md), Eq. 5, and the Table 2 residuals.
-#include <algorithm>
-#include <future>
 #include <iomanip>
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <thread>
+#include <tuple>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -34,27 +32,6 @@ struct CompensateOptions {
   std::uint64_t fold_seed = 1;
 };
 
-// The tool and workpiece files, read at the same time (the workpiece's on a second thread; a
-// bad tool file is reported first), each on half the cores (a large file in parts, one a
-// thread).
-void read_inputs(const CompensateOptions& o, CompensateJob& job) {
-  const std::size_t half = std::max(1u, std::thread::hardware_concurrency() / 2);
-  auto work_read = std::async(std::launch::async, [&] {
-    PointReadOptions ro = o.format.for_file("workpiece");
-    ro.threads = half;
-    return read_points(o.workpiece, ro);
-  });
-  try {
-    PointReadOptions ro = o.format.for_file("tool");
-    ro.threads = half;
-    job.tool = read_points(o.tool, ro);
-  } catch (...) {
-    work_read.wait();
-    throw;
-  }
-  job.workpiece = work_read.get();
-}
-
 int run(const CompensateOptions& o) {
   std::vector<std::string> inputs = {o.tool, o.workpiece};
   for (const auto& f : o.bases.files()) inputs.push_back(f);
@@ -76,7 +53,8 @@ int run(const CompensateOptions& o) {
   job.keep_deviations = !o.per_point.empty() || (!o.json.empty() && !o.no_json_points);
   resolve_frames(job.bases, true);  // a frame mistake is found before the files are read
   release_large_blocks_when_freed();
-  read_inputs(o, job);
+  std::tie(job.tool, job.workpiece) = read_two_point_files(
+      o.tool, o.format.for_file("tool"), o.workpiece, o.format.for_file("workpiece"));
   const CompensationReport rep = run_compensate(std::move(job));
   (o.json == "-" ? std::cerr : std::cout) << rep.text();
   if (!o.per_point.empty())

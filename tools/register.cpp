@@ -1,5 +1,6 @@
 // coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, or known pairs.
 #include <cctype>
+#include <filesystem>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
@@ -33,23 +34,12 @@ struct RegisterOptions {
   StyleOptions style;
 };
 
-std::string matrix_text(const Eigen::Isometry3d& T) {
-  std::ostringstream s;
-  for (int i = 0; i < 4; ++i) {
-    for (int j = 0; j < 4; ++j) s << (j ? " " : "") << format_number(T.matrix()(i, j));
-    s << '\n';
-  }
-  return s.str();
-}
-
+// --output-format, else the ending of -o (.pcd, .ply, .csv), else the source's own format.
 PointFileFormat output_format(const RegisterOptions& o, const PointSet& src) {
   if (!o.output_format.empty()) return parse_point_format(o.output_format, "--output-format");
-  const auto dot = o.output.rfind('.');
-  std::string ext = dot == std::string::npos ? "" : o.output.substr(dot);
+  std::string ext = std::filesystem::path(o.output).extension().string();
   for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  if (ext == ".pcd") return PointFileFormat::Pcd;
-  if (ext == ".ply") return PointFileFormat::Ply;
-  if (ext == ".csv") return PointFileFormat::Csv;
+  if (ext == ".pcd" || ext == ".ply" || ext == ".csv") return point_format_of(o.output);
   return src.format == "pcd"   ? PointFileFormat::Pcd
          : src.format == "ply" ? PointFileFormat::Ply
                                : PointFileFormat::Csv;
@@ -59,30 +49,18 @@ PointFileFormat output_format(const RegisterOptions& o, const PointSet& src) {
 // the moved source, the distances, the map, the JSON.
 void write_outputs(const RegisterOptions& o, const RegistrationReport& r, const PointSet& src,
                    double unit_to_mm) {
-  const std::string mtext = matrix_text(r.T_target_source);
+  const std::string mtext = transform_matrix_text(r.T_target_source);
   if ((o.matrix.empty() && o.json != "-") || o.matrix == "-")
     std::cout << mtext;
   else if (!o.matrix.empty())
     write_file_atomic(o.matrix, [&](std::ostream& f) { f << mtext; });
-  if (!o.output.empty()) {
-    PointSet moved;
-    moved.ids = src.ids;
-    moved.xyz = r.T_target_source * src.xyz;
-    if (src.has_normals()) moved.normals = r.T_target_source.linear() * src.normals;
-    write_points(o.output, moved, output_format(o, src), unit_to_mm,
+  if (!o.output.empty())
+    write_points(o.output, r.moved_source(src), output_format(o, src), unit_to_mm,
                  "coreg register: " + o.source + " moved onto " + o.target);
-  }
   if (!o.distances.empty())
     write_file_atomic(o.distances, [&](std::ostream& f) { r.write_distances(f); });
-  if (!o.map.empty()) {
-    CloudMapSettings ms;
-    ms.view = parse_view(o.view);
-    ms.title = "Distance to the target after " + r.method;
-    ms.value_label =
-        r.pairs ? "distance to partner (mm)" : "distance to nearest target point (mm)";
-    ms.range = o.style.colour_range();
-    render_cloud_map(r.moved, r.distance, ms, o.style.style(), o.map);
-  }
+  if (!o.map.empty())
+    r.draw_distance_map(parse_view(o.view), o.style.colour_range(), o.style.style(), o.map);
   if (!o.json.empty()) write_json(o.json, r.to_json());
 }
 

@@ -944,4 +944,25 @@ KinematicValidation validate_kinematics(const RobotModel& model, const Eigen::Is
   return v;
 }
 
+KinematicPrior parse_kinematic_prior(const std::string& spec) {
+  KinematicPrior p;
+  if (spec == "default") return p;
+  if (spec == "none") {
+    p.enabled = false;
+    return p;
+  }
+  const std::vector<std::string> v = split_list(spec);
+  if (v.size() != 4)
+    throw InputError("{prior} '" + spec.substr(0, 80) +
+                     "': expected none, default or LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM");
+  TextFormat f;
+  f.decimal = Decimal::Point;
+  double* fields[4] = {&p.length_mm, &p.angle_deg, &p.joint_offset_deg, &p.tool_mm};
+  const char* names[4] = {"LENGTH_MM", "ANGLE_DEG", "OFFSET_DEG", "TOOL_MM"};
+  for (int k = 0; k < 4; ++k)
+    *fields[k] = parse_number(v[static_cast<std::size_t>(k)], f, "{prior}", 0, names[k]);
+  p.validate();
+  return p;
+}
+
 }  // namespace coreg

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -723,6 +724,24 @@ PoseList read_poses(const std::string& path, const TextFormat& format,
   }
   check_unique_ids(out.ids, out.lines, path, id_name);
   return out;
+}
+
+std::pair<PointSet, PointSet> read_two_point_files(const std::string& first,
+                                                   PointReadOptions first_options,
+                                                   const std::string& second,
+                                                   PointReadOptions second_options) {
+  const std::size_t half = std::max(1u, std::thread::hardware_concurrency() / 2);
+  first_options.threads = second_options.threads = half;
+  auto later = std::async(std::launch::async, [&] { return read_points(second, second_options); });
+  std::pair<PointSet, PointSet> both;
+  try {
+    both.first = read_points(first, first_options);
+  } catch (...) {
+    later.wait();
+    throw;
+  }
+  both.second = later.get();
+  return both;
 }
 
 }  // namespace coreg

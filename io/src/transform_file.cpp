@@ -239,4 +239,20 @@ nlohmann::json transform_to_json(const Eigen::Isometry3d& T) {
           {"matrix", m}};
 }
 
+Eigen::Isometry3d read_transform(const std::string& path, const std::string& key) {
+  const nlohmann::json j = read_json_file(path);
+  if (!j.is_object() || !j.contains(key))
+    throw InputError(path + ": " + quote_text(key) + ": no such key");
+  return transform_from_json(j.at(key), path + ": " + key);
+}
+
+std::string transform_matrix_text(const Eigen::Isometry3d& T) {
+  std::ostringstream s;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) s << (j ? " " : "") << format_number(T.matrix()(i, j));
+    s << '\n';
+  }
+  return s.str();
+}
+
 }  // namespace coreg

@@ -247,4 +247,23 @@ void RegistrationReport::write_distances(std::ostream& f) const {
   }
 }
 
+PointSet RegistrationReport::moved_source(const PointSet& source) const {
+  PointSet out;
+  out.ids = source.ids;
+  out.xyz = T_target_source * source.xyz;
+  if (source.has_normals()) out.normals = T_target_source.linear() * source.normals;
+  return out;
+}
+
+void RegistrationReport::draw_distance_map(MapView view,
+                                           const std::optional<std::pair<double, double>>& range,
+                                           const FigureStyle& style, const std::string& png) const {
+  CloudMapSettings ms;
+  ms.view = view;
+  ms.title = "Distance to the target after " + method;
+  ms.value_label = pairs ? "distance to partner (mm)" : "distance to nearest target point (mm)";
+  ms.range = range;
+  render_cloud_map(moved, distance, ms, style, png);
+}
+
 }  // namespace coreg

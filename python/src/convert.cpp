@@ -27,6 +27,7 @@ std::string python_text(const std::string& message) {
       {"min_kept", "min_kept="},
       {"model", "model="},
       {"pair_by", "pair_by="},
+      {"prior", "prior="},
       {"refit", "refit="},
       {"robot", "robot="},
       {"joint", "joint="},

@@ -287,12 +287,7 @@ void bind_registration(pyb::module_& m) {
 
 KinematicPrior prior(const pyb::object& p) {
   KinematicPrior out;
-  if (pyb::isinstance<pyb::str>(p)) {
-    const std::string s = p.cast<std::string>();
-    if (s == "none") out.enabled = false;
-    else if (s != "default") throw InputError("prior: '" + s + "' is not default or none");
-    return out;
-  }
+  if (pyb::isinstance<pyb::str>(p)) return parse_kinematic_prior(p.cast<std::string>());
   const auto v = p.cast<std::vector<double>>();
   if (v.size() != 4)
     throw InputError("prior: expected 'default', 'none' or (length_mm, angle_deg, offset_deg, tool_mm)");

@@ -87,6 +87,10 @@ struct KinematicPrior {
   void validate() const;
 };
 
+/// "none", "default", or LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM (decimal point); InputError
+/// naming {prior} otherwise.
+KinematicPrior parse_kinematic_prior(const std::string& spec);
+
 struct KinematicSettings {
   KinematicModel model = KinematicModel::Full;
   KinematicPrior prior;

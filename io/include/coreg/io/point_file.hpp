@@ -1,6 +1,7 @@
 #pragma once
 // Reading measured or desired positions from point files: text (see text_table.hpp), PCD and PLY.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "coreg/io/bounds.hpp"
@@ -40,6 +41,13 @@ double unit_factor(const std::string& unit, const std::string& option_name);
 /// Every coordinate must be finite and within kMaxCoordinateMm; ids must be unique. Throws
 /// InputError otherwise.
 PointSet read_points(const std::string& path, const PointReadOptions& options);
+
+/// Two files read at the same time, the second on a thread of its own, each on half the cores
+/// (options.threads is replaced); an error in the first file is reported first.
+std::pair<PointSet, PointSet> read_two_point_files(const std::string& first,
+                                                   PointReadOptions first_options,
+                                                   const std::string& second,
+                                                   PointReadOptions second_options);
 
 enum class PointFileFormat { Pcd, Ply, Csv };
 /// "pcd", "ply", "csv"; throws InputError naming the option otherwise.

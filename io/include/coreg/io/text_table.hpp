@@ -110,6 +110,9 @@ std::string quote_text(std::string_view text, std::size_t max = 80);
 /// Shortest text that reads back as the same double ("0.1", "-1319.28", "1e-12").
 std::string format_number(double value);
 
+/// "a,b,c" -> {"a", "b", "c"} (empty items kept, so that "x,,z" is an error where read).
+std::vector<std::string> split_list(const std::string& s);
+
 /// `value` with exactly `decimals` decimals ("%.*f"), without a sign on a zero ("0.0000").
 std::string format_fixed(double value, int decimals);
 

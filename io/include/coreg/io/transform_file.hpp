@@ -14,6 +14,14 @@ namespace coreg {
 /// The rotation must be orthonormal with det +1 to 1e-6; throws InputError otherwise.
 Eigen::Isometry3d read_transform(const std::string& path);
 
+/// The transform under `key` of a JSON file (a compensation's "C_B_T", a simulation's
+/// "T_C"); InputError naming the file and key when it has none.
+Eigen::Isometry3d read_transform(const std::string& path, const std::string& key);
+
+/// The 4x4 matrix as text, a row a line, each number in the shortest digits that read back
+/// exactly (a form read_transform reads).
+std::string transform_matrix_text(const Eigen::Isometry3d& T);
+
 /// A transform from a JSON value (as above); `where` names it in messages ("file.json: T_C").
 Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::string& where);
 

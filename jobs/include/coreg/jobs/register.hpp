@@ -3,13 +3,16 @@
 // GICP, NDT) or from known pairs, with the summary, distances and the JSON the command writes.
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "coreg/io/point_set.hpp"
 #include "coreg/registration/cloud.hpp"
 #include "coreg/registration/pairs.hpp"
+#include "coreg/viz/figures.hpp"
 
 namespace coreg {
 
@@ -57,6 +60,11 @@ struct RegistrationReport {
   std::string text() const;
   /// id, the moved point (mm), its distance (mm) and inlier (1/0), as CSV.
   void write_distances(std::ostream& out) const;
+  /// `source` (every point, with its ids and normals) moved by T_target_source.
+  PointSet moved_source(const PointSet& source) const;
+  /// The moved source points coloured by their distance, seen along `view`, into `png`.
+  void draw_distance_map(MapView view, const std::optional<std::pair<double, double>>& range,
+                         const FigureStyle& style, const std::string& png) const;
 };
 
 /// The job. Throws InputError for bad settings or inputs, NoResultError when no transform
