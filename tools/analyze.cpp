@@ -6,12 +6,12 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
-#include "coreg/jobs/analyze.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/analyze.hpp"
 #include "coreg/registration/result_json.hpp"
 
 namespace coreg::cli {
@@ -29,8 +29,8 @@ struct AnalyzeOptions {
 
 int run(const AnalyzeOptions& o, bool two) {
   const std::vector<std::string> inputs =
-      two ? std::vector<std::string>{o.tool, o.workpiece, o.bases.tool_base,
-                                     o.bases.workpiece_base, o.bases.base}
+      two ? std::vector<std::string>{o.tool, o.workpiece, o.bases.tool_base, o.bases.workpiece_base,
+                                     o.bases.base}
           : std::vector<std::string>{o.measured, o.desired};
   check_outputs({{o.json, "--json"}, {o.per_point, "--per-point"}}, inputs);
   AnalyzeJob job;
@@ -76,11 +76,13 @@ void refuse_other_mode(const CLI::App& cmd, bool two_robots) {
                    "--max-rounds", "--min-kept", "--max-rotation-uncertainty",
                    "--max-translation-uncertainty", "--allow-ill-conditioned"},
                   "with two robots (--tool, --workpiece): e = p_T - p_W fits nothing");
-    refuse_unused(cmd, format_flags({"measured", "desired"}), "with two robots (--tool, --workpiece)");
+    refuse_unused(cmd, format_flags({"measured", "desired"}),
+                  "with two robots (--tool, --workpiece)");
   } else {
     refuse_unused(cmd, {"--frame", "--tool-base", "--workpiece-base", "--base"},
                   "with one robot (--measured, --desired): the fit finds the frame");
-    refuse_unused(cmd, format_flags({"tool", "workpiece"}), "with one robot (--measured, --desired)");
+    refuse_unused(cmd, format_flags({"tool", "workpiece"}),
+                  "with one robot (--measured, --desired)");
   }
 }
 
@@ -97,19 +99,15 @@ Runner add_analyze(CLI::App& app) {
       "the measuring frame and e = p_a - p_d.");
   const std::string g = "Inputs";
   auto* tool =
-      cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
-          ->check(CLI::ExistingFile)
+      add_input(*cmd, "--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
           ->group(g);
   auto* work =
-      cmd->add_option("--workpiece", o->workpiece, "measured workpiece robot reflector positions")
-          ->check(CLI::ExistingFile)
+      add_input(*cmd, "--workpiece", o->workpiece, "measured workpiece robot reflector positions")
           ->group(g);
-  auto* meas = cmd->add_option("--measured", o->measured, "one robot: measured positions p_a")
-                   ->check(CLI::ExistingFile)
-                   ->group(g);
+  auto* meas =
+      add_input(*cmd, "--measured", o->measured, "one robot: measured positions p_a")->group(g);
   auto* des =
-      cmd->add_option("--desired", o->desired, "one robot: desired (commanded) positions p_d")
-          ->check(CLI::ExistingFile)
+      add_input(*cmd, "--desired", o->desired, "one robot: desired (commanded) positions p_d")
           ->group(g);
   tool->needs(work);
   work->needs(tool);

@@ -7,11 +7,11 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
-#include "coreg/jobs/simulate.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/simulate.hpp"
 
 namespace coreg::cli {
 namespace {
@@ -57,14 +57,11 @@ Runner add_apply(CLI::App& app) {
       "tool robot's target poses, with the corrected base transform of a compensation. Output: "
       "CSV\n"
       "id,X,Y,Z,A,B,C (mm, deg; KUKA: R = Rz(A) Ry(B) Rx(C)), ids kept.");
-  cmd->add_option("--compensation", o->compensation, "the JSON written by coreg compensate --json")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--compensation", o->compensation, "the JSON written by coreg compensate --json")
       ->required();
-  cmd->add_option(
-         "--poses", o->poses,
-         "the tool robot's target poses B_T_T_P: text with a header id,X,Y,Z,A,B,C (mm, deg) "
-         "or 7 fields per row without header")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--poses", o->poses,
+            "the tool robot's target poses B_T_T_P: text with a header id,X,Y,Z,A,B,C (mm, deg) "
+            "or 7 fields per row without header")
       ->required();
   cmd->add_option("-o,--output", o->output, "write the CSV to this file (default: stdout)");
   cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,

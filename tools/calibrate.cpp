@@ -96,8 +96,8 @@ Runner add_calibrate(CLI::App& app) {
   CLI::App* base = cmd->add_subcommand(
       "base", "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)");
   base->add_option("--robot", o->robot, "robot description file or preset");
-  base->add_option("--a1", o->a1, "the A1 sweep")->check(CLI::ExistingFile)->required();
-  base->add_option("--a2", o->a2, "the A2 sweep")->check(CLI::ExistingFile)->required();
+  add_input(*base, "--a1", o->a1, "the A1 sweep")->required();
+  add_input(*base, "--a2", o->a2, "the A2 sweep")->required();
   base->add_option("--a1-during-a2", o->a1_during_a2, "A1 (deg) while A2 was swept");
   base->add_option("-o,--output", o->output, "S_T_B JSON (coreg transform form with the fit)")
       ->required();
@@ -109,12 +109,9 @@ Runner add_calibrate(CLI::App& app) {
       "reflector",
       "the flange -> reflector z offset from a wrist pitch sweep: radius minus the "
       "model's axis-to-flange distance");
-  refl->add_option("--sweep", o->sweep, "the sweep (x, y, z; angles optional)")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*refl, "--sweep", o->sweep, "the sweep (x, y, z; angles optional)")->required();
   refl->add_option("--robot", o->robot, "robot description file or preset");
-  refl->add_option("--joint", o->joint, "the swept joint (1-based)")
-      ->check(CLI::Range(1, 6));
+  refl->add_option("--joint", o->joint, "the swept joint (1-based)")->check(CLI::Range(1, 6));
   refl->add_option("--at", o->at,
                    "the configuration A1..A6 (deg) of the sweep, the swept joint at 0")
       ->expected(6)
@@ -124,31 +121,22 @@ Runner add_calibrate(CLI::App& app) {
   o->format.add_to(*refl, {"sweep"});
   CLI::App* circ = cmd->add_subcommand(
       "circle", "a 3-D circle fitted to any point file: centre, normal, radius, uncertainties");
-  circ->add_option("--points", o->points, "the points (text, PCD, PLY; mm)")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*circ, "--points", o->points, "the points (text, PCD, PLY; mm)")->required();
   circ->add_option("-o,--output", o->output, "JSON with the circle ('-': stdout)")->required();
   o->format.add_to(*circ, {"points"});
   CLI::App* pair = cmd->add_subcommand("pair", "Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W");
-  pair->add_option("--tool", o->tool, "S_T_B_T (transform file)")
-      ->check(CLI::ExistingFile)
-      ->required();
-  pair->add_option("--workpiece", o->workpiece, "S_T_B_W (transform file)")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*pair, "--tool", o->tool, "S_T_B_T (transform file)")->required();
+  add_input(*pair, "--workpiece", o->workpiece, "S_T_B_W (transform file)")->required();
   pair->add_option("-o,--output", o->output, "B_T_T_B_W JSON")->required();
   CLI::App* cell = cmd->add_subcommand(
       "cell",
       "a cell file with calibrated bases and reflector offsets, for coreg grid and "
       "simulate --plan-cell (its simulation section is dropped)");
   cell->add_option("--cell", o->cell, kCellHelp)->required();
-  cell->add_option("--tool-base", o->tool, "S_T_B_T of calibrate base")->check(CLI::ExistingFile);
-  cell->add_option("--workpiece-base", o->workpiece, "S_T_B_W of calibrate base")
-      ->check(CLI::ExistingFile);
-  cell->add_option("--tool-reflector", o->tool_reflector, "JSON of calibrate reflector")
-      ->check(CLI::ExistingFile);
-  cell->add_option("--workpiece-reflector", o->workpiece_reflector, "JSON of calibrate reflector")
-      ->check(CLI::ExistingFile);
+  add_input(*cell, "--tool-base", o->tool, "S_T_B_T of calibrate base");
+  add_input(*cell, "--workpiece-base", o->workpiece, "S_T_B_W of calibrate base");
+  add_input(*cell, "--tool-reflector", o->tool_reflector, "JSON of calibrate reflector");
+  add_input(*cell, "--workpiece-reflector", o->workpiece_reflector, "JSON of calibrate reflector");
   cell->add_option("-o,--output", o->output, "the cell file to write")->required();
   Runner kinematics;
   CLI::App* kin = add_calibrate_kinematics(*cmd, kinematics);

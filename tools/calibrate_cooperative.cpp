@@ -77,15 +77,10 @@ void add_cooperative_validation(CLI::App& v, CoopValidateOptions& o) {
   v.add_option("--nominal-cell", o.nominal_cell,
                "the cell whose nominal models the calibrated ones are compared with")
       ->group(g);
-  v.add_option("--plan", o.plan, "the plan the robots were measured along (its joints)")
-      ->check(CLI::ExistingFile)
+  add_input(v, "--plan", o.plan, "the plan the robots were measured along (its joints)")->group(g);
+  add_input(v, "--tool", o.tool, "the tool robot's measured reflector positions (id,x,y,z, S)")
       ->group(g);
-  v.add_option("--tool", o.tool, "the tool robot's measured reflector positions (id,x,y,z, S)")
-      ->check(CLI::ExistingFile)
-      ->group(g);
-  v.add_option("--workpiece", o.workpiece, "the workpiece robot's, likewise")
-      ->check(CLI::ExistingFile)
-      ->group(g);
+  add_input(v, "--workpiece", o.workpiece, "the workpiece robot's, likewise")->group(g);
 }
 
 int run_cooperative_validation(const CoopValidateOptions& o, const std::string& refit_text,
@@ -116,19 +111,16 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
       "--plan-cell) and, with --corrected-plan, the plan's points with the calibrated models'\n"
       "joint values (for coreg program).");
   k->add_option("--cell", o->cell, kCellHelp)->required();
-  k->add_option("--plan", o->plan, "the plan CSV the robots were measured along (its joints)")
-      ->check(CLI::ExistingFile)
+  add_input(*k, "--plan", o->plan, "the plan CSV the robots were measured along (its joints)")
       ->required();
   k->add_flag("--allow-unpaired", o->allow_unpaired,
               "leave out (and list) the plan's points that either file did not measure instead of "
               "stopping with an error");
-  k->add_option("--tool", o->tool,
-                "the tool robot's measured reflector positions, id,x,y,z (frame S, mm)")
-      ->check(CLI::ExistingFile)
+  add_input(*k, "--tool", o->tool,
+            "the tool robot's measured reflector positions, id,x,y,z (frame S, mm)")
       ->required();
-  k->add_option("--workpiece", o->workpiece,
-                "the workpiece robot's measured reflector positions, id,x,y,z (frame S, mm)")
-      ->check(CLI::ExistingFile)
+  add_input(*k, "--workpiece", o->workpiece,
+            "the workpiece robot's measured reflector positions, id,x,y,z (frame S, mm)")
       ->required();
   k->add_option("--folds", o->folds,
                 "k-fold cross-validation by grid point (0: none): held-out e' of both the rigid "

@@ -5,14 +5,13 @@
 #include <iomanip>
 #include <iostream>
 #include <map>
-#include <optional>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/calib/kinematic.hpp"
-#include "coreg/jobs/kinematics.hpp"
 #include "coreg/io/bounds.hpp"
 #include "coreg/io/error.hpp"
 #include "coreg/io/json_fields.hpp"
@@ -20,6 +19,7 @@
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/kinematics.hpp"
 
 namespace coreg::cli {
 
@@ -121,15 +121,12 @@ int run_validate(const KinOptions& o, const std::string& refit, const std::strin
 
 // The flags that say where the samples are: shared by kinematics and validate.
 void add_sample_flags(CLI::App& k, KinOptions& o, bool required = true) {
-  k.add_option("--joints", o.joints, "table of joint values, one row a sample")
-      ->check(CLI::ExistingFile)
-      ->required(required);
+  add_input(k, "--joints", o.joints, "table of joint values, one row a sample")->required(required);
   k.add_option("--joint-columns", o.joint_columns,
                "the six columns A1..A6 of --joints (header names or 1-based indices)");
   k.add_option("--joint-unit", o.joint_unit, "unit of the joint values: deg or rad");
-  k.add_option("--measured", o.measured,
-               "the measured points (tracker frame; may be the --joints file)")
-      ->check(CLI::ExistingFile)
+  add_input(k, "--measured", o.measured,
+            "the measured points (tracker frame; may be the --joints file)")
       ->required(required);
   k.add_option("--measured-columns", o.measured_columns, "x, y, z columns of --measured");
   k.add_option("--measured-unit", o.measured_unit, "unit of --measured: mm or m");
@@ -185,8 +182,9 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
       return run_cooperative_validation(*coop, *refit, o->json);
     }
     if (o->robot.empty() || o->joints.empty() || o->measured.empty())
-      throw InputError("calibrate validate needs --robot, --joints and --measured (one robot) or "
-                       "--cell, --plan, --tool and --workpiece (a calibrated cell)");
+      throw InputError(
+          "calibrate validate needs --robot, --joints and --measured (one robot) or "
+          "--cell, --plan, --tool and --workpiece (a calibrated cell)");
     return run_validate(*o, *refit, *nominal, *per_point);
   };
   return v;

@@ -42,30 +42,31 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
   cmd.add_option("--ndt-resolution", s.ndt_resolution_mm,
                  "ndt: voxel size of the target's Gaussians (mm; 0: a tenth of the target's "
                  "bounding-box diagonal)");
-  cmd.add_option("--ndt-step-size", s.ndt_step_size_mm,
-                 "ndt: largest Newton step of the More-Thuente line search (mm; 0: the resolution)");
+  cmd.add_option(
+      "--ndt-step-size", s.ndt_step_size_mm,
+      "ndt: largest Newton step of the More-Thuente line search (mm; 0: the resolution)");
   cmd.add_option("--ndt-outlier-ratio", s.ndt_outlier_ratio,
                  "ndt: share of the points taken to be outliers in the score (PCL's "
                  "setOulierRatio)");
   if (with_reject)
     cmd.add_option(
-           "--reject", reject,
-           "correspondence rejection through PCL's rejectors: icp, icp-nl and point-to-plane "
-           "in each iteration; pairs in fit-reject rounds (at most 20) as coreg compensate: "
-           "none; distance:<mm> (CorrespondenceRejectorDistance); "
-           "median:<factor> (above factor x the median distance, "
-           "CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC consensus, "
-           "CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest ratio, "
-           "CorrespondenceRejectorTrimmed)");
+        "--reject", reject,
+        "correspondence rejection through PCL's rejectors: icp, icp-nl and point-to-plane "
+        "in each iteration; pairs in fit-reject rounds (at most 20) as coreg compensate: "
+        "none; distance:<mm> (CorrespondenceRejectorDistance); "
+        "median:<factor> (above factor x the median distance, "
+        "CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC consensus, "
+        "CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest ratio, "
+        "CorrespondenceRejectorTrimmed)");
   cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
                  "ransac: random 3-point samples per rejection");
   cmd.add_option("--min-inlier-fraction", s.min_inlier_fraction,
                  "flag (warning, 'low_overlap' in the JSON) a result with fewer source points "
                  "within the maximum correspondence distance than this share");
   cmd.add_option(
-         "--threads", s.threads,
-         "threads for the nearest-neighbour queries and normal estimation (0: every core; the "
-         "result does not depend on it)");
+      "--threads", s.threads,
+      "threads for the nearest-neighbour queries and normal estimation (0: every core; the "
+      "result does not depend on it)");
 }
 
 CloudSettings CloudOptions::read(CloudMethod method) const {

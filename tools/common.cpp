@@ -135,22 +135,19 @@ PairBy PairOptions::by() const {
   return pair_by == "order" ? PairBy::Order : PairBy::Id;
 }
 
-
 void BaseOptions::add_to(CLI::App& cmd) {
-  const FlagGroup in_group(cmd, "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)");
+  const FlagGroup in_group(cmd,
+                           "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)");
   cmd.add_option("--frame", frame,
                  "frame of the measured positions: S (laser tracker) or B_T (already in the tool "
                  "robot's base frame)")
       ->check(CLI::IsMember({"S", "B_T"}));
-  cmd.add_option("--tool-base", tool_base, "S_T_B_T: the tool robot's base in the tracker frame")
-      ->check(CLI::ExistingFile);
-  cmd.add_option("--workpiece-base", workpiece_base,
-                 "S_T_B_W: the workpiece robot's base in the tracker frame (with --tool-base, "
-                 "Eq. 7 gives B_T_T_B_W)")
-      ->check(CLI::ExistingFile);
-  cmd.add_option("--base", base,
-                 "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame")
-      ->check(CLI::ExistingFile);
+  add_input(cmd, "--tool-base", tool_base, "S_T_B_T: the tool robot's base in the tracker frame");
+  add_input(cmd, "--workpiece-base", workpiece_base,
+            "S_T_B_W: the workpiece robot's base in the tracker frame (with --tool-base, "
+            "Eq. 7 gives B_T_T_B_W)");
+  add_input(cmd, "--base", base,
+            "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame");
 }
 
 BaseInputs BaseOptions::read() const {
@@ -176,13 +173,13 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, con
          "paper)")
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}));
   cmd.add_option(
-         "--reject", reject,
-         "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
-         "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
-         "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
-         "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
-         "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
-         "distance, median and trimmed fit, reject and refit until the rejected set is stable");
+      "--reject", reject,
+      "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
+      "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
+      "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
+      "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
+      "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
+      "distance, median and trimmed fit, reject and refit until the rejected set is stable");
   auto& icp = settings.icp;
   cmd.add_option("--max-iterations", icp.max_iterations, "icp: iteration cap");
   cmd.add_option("--max-correspondence-distance", icp.max_correspondence_distance_mm,
@@ -204,7 +201,14 @@ FlagGroup::FlagGroup(CLI::App& cmd, const std::string& group)
   cmd.option_defaults()->group(group);
 }
 
-FlagGroup::~FlagGroup() { cmd_.option_defaults()->group(previous_); }
+FlagGroup::~FlagGroup() {
+  cmd_.option_defaults()->group(previous_);
+}
+
+CLI::Option* add_input(CLI::App& cmd, const std::string& name, std::string& file,
+                       const std::string& help) {
+  return cmd.add_option(name, file, help)->check(CLI::ExistingFile);
+}
 
 CLI::Validator positive_number() {
   return CLI::Validator(
@@ -306,8 +310,6 @@ void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es)
   if (!rule) refuse_unused(cmd, {"--min-kept"}, "without --reject");
 }
 
-
-
 EstimationSettings MethodOptions::read() const {
   EstimationSettings s = settings;
   s.method = parse_method(method);
@@ -333,15 +335,12 @@ void write_json(const std::string& path, nlohmann::json j) {
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
-
 }  // namespace coreg::cli
 
 namespace coreg::cli {
 
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
-
-
 
 Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}
 

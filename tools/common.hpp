@@ -79,6 +79,10 @@ struct MethodOptions {
   EstimationSettings read() const;
 };
 
+/// An option naming an input file, which must exist.
+CLI::Option* add_input(CLI::App& cmd, const std::string& name, std::string& file,
+                       const std::string& help);
+
 /// A check for a finite number > 0 with a readable message (CLI11's PositiveNumber prints the
 /// largest double, 309 digits, as its bound).
 CLI::Validator positive_number();
@@ -111,7 +115,6 @@ void write_json(const std::string& path, nlohmann::json j);
 /// The command line as given, for results.
 std::string& command_line();
 
-
 }  // namespace coreg::cli
 
 namespace coreg::cli {
@@ -128,7 +131,6 @@ class Progress {
   bool tty_ = false;
   int shown_ = -1;
 };
-
 
 /// The help text of --cell.
 extern const char* const kCellHelp;

@@ -15,10 +15,10 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/io/error.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/jobs/compare.hpp"
 #include "coreg/viz/figures.hpp"
 #include "figures.hpp"
@@ -73,8 +73,8 @@ void read_problem(const CompareOptions& o, CompareJob& job) {
   ro_s.drop_nonfinite = ro_t.drop_nonfinite = true;
   job.source = read_points(o.source, ro_s);
   job.target = read_points(o.target, ro_t);
-  job.paired = o.problem == "pairs" ||
-               (o.problem == "auto" && job.source.has_ids() && job.target.has_ids());
+  job.paired =
+      o.problem == "pairs" || (o.problem == "auto" && job.source.has_ids() && job.target.has_ids());
   if (o.into.empty()) return;
   const Eigen::Isometry3d F_inv = read_transform(o.into).inverse();
   for (PointSet* p : {&job.source, &job.target}) {
@@ -132,12 +132,8 @@ Runner add_compare(CLI::App& app) {
       "optionally perturbed over seeds, and prints them side by side: errors against a known\n"
       "transform, residuals, k-fold held-out residuals (paired problems), inliers, iterations,\n"
       "run time. Lengths in mm, angles in deg.");
-  cmd->add_option("SOURCE", o->source, "the points to move (text, PCD, PLY)")
-      ->check(CLI::ExistingFile)
-      ->required();
-  cmd->add_option("TARGET", o->target, "the points to move them onto")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*cmd, "SOURCE", o->source, "the points to move (text, PCD, PLY)")->required();
+  add_input(*cmd, "TARGET", o->target, "the points to move them onto")->required();
   cmd->add_option("--problem", o->problem,
                   "pairs (SOURCE and TARGET paired by id or order), clouds (no pairing), or auto "
                   "(pairs when both files have ids)")
@@ -150,25 +146,22 @@ Runner add_compare(CLI::App& app) {
                   "--reject of coreg register: distance:<mm>, median:<factor>, ransac:<mm>, "
                   "trimmed:<ratio>")
       ->group("Problem");
-  cmd->add_option("--truth", o->truth,
-                  "the true T_target_source (transform file), for the rotation error (angle of R "
-                  "R_true^T, deg) and the translation error (|t - t_true|, at the source frame's "
-                  "origin, mm)")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--truth", o->truth,
+            "the true T_target_source (transform file), for the rotation error (angle of R "
+            "R_true^T, deg) and the translation error (|t - t_true|, at the source frame's "
+            "origin, mm)")
       ->group("Problem");
   cmd->add_option("--truth-key", o->truth_key,
                   "the key of the truth in a JSON file holding several transforms, e.g. "
                   "C_ideal_B_T in coreg simulate's truth.json")
       ->group("Problem");
-  cmd->add_option("--into", o->into,
-                  "a transform F (e.g. S_T_B_T, the tool robot's base): both files are mapped by "
-                  "inverse(F) first, so that the estimate is in F's frame (as coreg compensate "
-                  "fits C in B_T)")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--into", o->into,
+            "a transform F (e.g. S_T_B_T, the tool robot's base): both files are mapped by "
+            "inverse(F) first, so that the estimate is in F's frame (as coreg compensate "
+            "fits C in B_T)")
       ->group("Problem");
-  cmd->add_option("--initial", o->initial,
-                  "clouds: the initial guess of T_target_source (default: identity)")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--initial", o->initial,
+            "clouds: the initial guess of T_target_source (default: identity)")
       ->group("Problem");
   cmd->add_option("--folds", o->folds,
                   "pairs: k of the k-fold cross-validation (seeded split; held-out residuals)")
@@ -210,8 +203,7 @@ Runner add_compare(CLI::App& app) {
   o->format.add_to(*cmd, {"source", "target"}, true);
   return [o, cmd]() {
     if (o->outliers == 0) refuse_unused(*cmd, {"--outlier-distance"}, "without --outliers");
-    if (o->chart.empty())
-      refuse_unused(*cmd, {"--size", "--dpi"}, "without --chart");
+    if (o->chart.empty()) refuse_unused(*cmd, {"--size", "--dpi"}, "without --chart");
     return run(*o);
   };
 }

@@ -74,12 +74,10 @@ Runner add_compensate(CLI::App& app) {
       "B_W);\n"
       "Eq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the residuals after\n"
       "are e' = p_T - inverse(C) * p_W (Table 2).");
-  cmd->add_option("--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
       ->required()
       ->group("Inputs");
-  cmd->add_option("--workpiece", o->workpiece, "measured workpiece robot reflector positions")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--workpiece", o->workpiece, "measured workpiece robot reflector positions")
       ->required()
       ->group("Inputs");
   cmd->add_option(
@@ -99,8 +97,7 @@ Runner add_compensate(CLI::App& app) {
                   "the covariance from the fit is always given)")
       ->check(CLI::Range(0, 1000000))
       ->group("Outputs");
-  cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")
-      ->group("Outputs");
+  cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")->group("Outputs");
   cmd->add_option("--folds", o->folds,
                   "k-fold cross-validation (0: none; at least 2; more than the pairs: one a "
                   "pair): the Table 2 statistics of every pair predicted by a C fitted without "
@@ -112,8 +109,7 @@ Runner add_compensate(CLI::App& app) {
                   },
                   "0 or >= 2"))
       ->group("Outputs");
-  cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")
-      ->group("Outputs");
+  cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd, "svd");

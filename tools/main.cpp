@@ -20,17 +20,17 @@ int main(int argc, char** argv) {
     if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";
     command_line() += (i ? " " : "") + a;
   }
-  CLI::App app{
-      "coreg " COREG_VERSION
-      ": accuracy analysis and compensation for cooperating industrial robots.\n"
-      "Lengths in mm, angles in deg at every interface; frames as in docs/frames.md.\n"
-      "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
-      "(degenerate geometry, too few pairs, solver failure)."};
+  CLI::App app{"coreg " COREG_VERSION
+               ": accuracy analysis and compensation for cooperating industrial robots.\n"
+               "Lengths in mm, angles in deg at every interface; frames as in docs/frames.md.\n"
+               "Exit codes: 0 done, 1 internal error, 2 bad input, 3 no trustworthy result "
+               "(degenerate geometry, too few pairs, solver failure)."};
   app.set_version_flag("--version", COREG_VERSION);
   app.option_defaults()->always_capture_default();  // every option's help shows its default
   // CLI11's own errors (an unknown flag, a value out of range) in coreg's form.
   app.failure_message([](const CLI::App*, const CLI::Error& e) {
-    return std::string("coreg: error: ") + e.what() + "\n(coreg <command> --help lists every flag)\n";
+    return std::string("coreg: error: ") + e.what() +
+           "\n(coreg <command> --help lists every flag)\n";
   });
   app.require_subcommand(1);
   std::map<std::string, Runner> runners;

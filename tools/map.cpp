@@ -48,11 +48,9 @@ Runner add_map(CLI::App& app) {
       "times a scale printed on the image, coloured by a heat map of the absolute value, with a\n"
       "colour bar in mm. PNG files map_<component>_<view>_before.png (and _after.png for a\n"
       "compensation; before and after share one colour range and one line scale).");
-  cmd->add_option("--compensation", o->compensation, "the JSON of coreg compensate --json")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--analysis", o->analysis,
-                  "the JSON of coreg analyze --json (two robots): before compensation only")
-      ->check(CLI::ExistingFile);
+  add_input(*cmd, "--compensation", o->compensation, "the JSON of coreg compensate --json");
+  add_input(*cmd, "--analysis", o->analysis,
+            "the JSON of coreg analyze --json (two robots): before compensation only");
   cmd->add_option("--view", o->view,
                   "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all");
   cmd->add_option("--component", o->component,

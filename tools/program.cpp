@@ -56,9 +56,7 @@ Runner add_program(CLI::App& app) {
       "motion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker can\n"
       "measure. krl: NAME.src and NAME.dat (KUKA KRL; the .dat declares each point as E6AXIS\n"
       "XPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg).");
-  cmd->add_option("--plan", o->plan, "the plan CSV written by coreg grid")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*cmd, "--plan", o->plan, "the plan CSV written by coreg grid")->required();
   cmd->add_option("--robot", o->robot, "which robot's program: tool or workpiece")
       ->check(CLI::IsMember({"tool", "workpiece"}))
       ->required();

@@ -1,8 +1,8 @@
 // coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, or known pairs.
 #include <cctype>
-#include <filesystem>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -79,7 +79,8 @@ int run(const RegisterOptions& o) {
   job.max_scale_difference = o.pairing.max_scale_difference;
   job.source_name = "SOURCE";
   job.target_name = "TARGET";
-  job.settings = o.cloud.read(o.method == "pairs" ? CloudMethod::Icp : parse_cloud_method(o.method));
+  job.settings =
+      o.cloud.read(o.method == "pairs" ? CloudMethod::Icp : parse_cloud_method(o.method));
   job.settings.posedness = o.posedness.policy;
   if (!o.initial.empty()) job.initial = read_transform(o.initial);
   o.style.style();  // bad figure flags fail before any work
@@ -104,10 +105,10 @@ void refuse_unused_flags(const CLI::App& cmd, const RegisterOptions& o) {
                    "--fitness-epsilon", "--reciprocal", "--min-inlier-fraction", "--threads"},
                   "with --method pairs (a closed-form fit of known pairs)");
   else
-    refuse_unused(cmd,
-                  {"--estimator", "--pair-by", "--allow-unpaired", "--max-scale-difference",
-                   "--min-kept"},
-                  "with --method " + m + ": it pairs nothing (--method pairs does)");
+    refuse_unused(
+        cmd,
+        {"--estimator", "--pair-by", "--allow-unpaired", "--max-scale-difference", "--min-kept"},
+        "with --method " + m + ": it pairs nothing (--method pairs does)");
   if (m != "point-to-plane")
     refuse_unused(cmd, {"--normal-neighbours"}, "without --method point-to-plane");
   if (m != "gicp") refuse_unused(cmd, {"--gicp-neighbours"}, "without --method gicp");
@@ -135,12 +136,8 @@ Runner add_register(CLI::App& app) {
       "Lengths are mm (give --unit m for files in metres); NaN points (organised clouds) are "
       "left out and counted.\n"
       "Exit 3 when no transform results (too few correspondences, degenerate points, failure).");
-  cmd->add_option("SOURCE", o->source, "the point file to move (text, PCD, PLY)")
-      ->check(CLI::ExistingFile)
-      ->required();
-  cmd->add_option("TARGET", o->target, "the point file to move it onto")
-      ->check(CLI::ExistingFile)
-      ->required();
+  add_input(*cmd, "SOURCE", o->source, "the point file to move (text, PCD, PLY)")->required();
+  add_input(*cmd, "TARGET", o->target, "the point file to move it onto")->required();
   cmd->add_option("--method", o->method,
                   "icp (IterativeClosestPoint, point to point), icp-nl "
                   "(IterativeClosestPointNonLinear, Levenberg-Marquardt), point-to-plane "
@@ -149,10 +146,9 @@ Runner add_register(CLI::App& app) {
                   "(known correspondences by id or order: --estimator)")
       ->check(CLI::IsMember({"icp", "icp-nl", "point-to-plane", "gicp", "ndt", "pairs"}))
       ->group("Method");
-  cmd->add_option("--initial", o->initial,
-                  "initial guess of T_target_source: coreg transform JSON or a 4x4 text matrix "
-                  "(translation in mm; default: identity)")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--initial", o->initial,
+            "initial guess of T_target_source: coreg transform JSON or a 4x4 text matrix "
+            "(translation in mm; default: identity)")
       ->group("Method");
   cmd->add_option("--estimator", o->estimator,
                   "pairs: kabsch (coreg's one-pass closed form), svd "

@@ -41,11 +41,9 @@ Runner add_report(CLI::App& app) {
       "transform in all their forms, the rejected pairs, every figure (accuracy maps, deviations\n"
       "per point, box plot, and the measurement path with --plan) and the command and version\n"
       "that made it. No network access needed to view it.");
-  cmd->add_option("--compensation", o->compensation, "the JSON of coreg compensate --json")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--compensation", o->compensation, "the JSON of coreg compensate --json")
       ->required();
-  cmd->add_option("--plan", o->plan, "the plan CSV of coreg grid, for the measurement path figure")
-      ->check(CLI::ExistingFile);
+  add_input(*cmd, "--plan", o->plan, "the plan CSV of coreg grid, for the measurement path figure");
   cmd->add_option("-o,--output", o->output, "the report folder (created if missing)")->required();
   cmd->add_option("--title", o->title, "the page title");
   o->style.add_to(*cmd);

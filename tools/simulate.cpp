@@ -33,8 +33,7 @@ SimulationOverrides simulation_changes(const SimulateOptions& o) {
 }
 
 int run(const SimulateOptions& o) {
-  const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C,
-                                           o.plan_cell};
+  const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C, o.plan_cell};
   check_folder_outputs(o.output, simulation_files(), inputs, "-o");
   SimulateJob job;
   job.cell = load_cell(o.cell);
@@ -67,18 +66,16 @@ Runner add_simulate(CLI::App& app) {
       "frame S, mm), tool_base.json (S_T_B_T), workpiece_base.json (nominal S_T_B_W),\n"
       "truth.json (every true value), truth_points.csv. The same seed gives the same bytes.");
   cmd->add_option("--cell", o->cell, kCellHelp)->required();
-  cmd->add_option("--plan", o->plan, "the plan CSV written by coreg grid for this cell")
-      ->check(CLI::ExistingFile)
+  add_input(*cmd, "--plan", o->plan, "the plan CSV written by coreg grid for this cell")
       ->required();
   cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
       ->required();
   cmd->add_option("--seed", o->seed, "seed of every random draw (robot errors, noise, outliers)");
-  cmd->add_option("--compensation", o->compensation,
-                  "closed loop: the JSON of coreg compensate --json for this cell; measures "
-                  "again with the workpiece robot driven by Eq. 6 and writes "
-                  "tool_compensated.csv, workpiece_compensated.csv and closed_loop.json "
-                  "(predicted and measured residuals)")
-      ->check(CLI::ExistingFile);
+  add_input(*cmd, "--compensation", o->compensation,
+            "closed loop: the JSON of coreg compensate --json for this cell; measures "
+            "again with the workpiece robot driven by Eq. 6 and writes "
+            "tool_compensated.csv, workpiece_compensated.csv and closed_loop.json "
+            "(predicted and measured residuals)");
   cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,
                 "closed loop: use a compensation that compensate marked ill-conditioned");
   cmd->add_flag("--overwrite", o->overwrite,
@@ -106,9 +103,8 @@ Runner add_simulate(CLI::App& app) {
   cmd->add_option("--plan-cell", o->plan_cell,
                   "the cell the plan was made with, as the controllers believe it (e.g. from "
                   "coreg calibrate cell); --cell stays the truth measured (default: --cell)");
-  cmd->add_option("--true-compensation", o->true_T_C,
-                  "a transform file with the true T_C (frame B_W), replacing the cell's")
-      ->check(CLI::ExistingFile);
+  add_input(*cmd, "--true-compensation", o->true_T_C,
+            "a transform file with the true T_C (frame B_W), replacing the cell's");
   return [o]() { return run(*o); };
 }
 
