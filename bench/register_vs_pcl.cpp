@@ -111,8 +111,8 @@ Timed run_coreg(const std::string& src, const std::string& tgt, int iters, doubl
   coreg::CloudSettings cs;
   cs.max_iterations = iters;
   cs.max_correspondence_distance_mm = mcd * 1000;
-  cs.transformation_epsilon = eps * 1e6;  // m^2 -> mm^2
-  cs.rotation_epsilon = 1 - eps;          // the same cosine as PCL's
+  cs.translation_epsilon_mm = std::sqrt(eps) * 1e3;              // PCL's m^2 -> mm
+  cs.rotation_epsilon_deg = std::acos(1 - eps) * 180 / 3.14159265358979323846;  // PCL's cosine
   const auto t1 = std::chrono::steady_clock::now();
   const coreg::CloudResult r =
       coreg::register_clouds(s.xyz, s.normals, t.xyz, t.normals, Eigen::Isometry3d::Identity(), cs);

@@ -54,7 +54,7 @@ pair "$k1" "$k2" 30 0.05 1e-8 3
 # The command a user runs, end to end (start-up, reading, registration, output).
 t0=$(date +%s.%N)
 "$build/tools/coreg" register "$k1" "$k2" --method icp --max-iterations 30 \
-  --max-correspondence-distance 0.05 --transformation-epsilon 1e-8 --json "$scratch/kinect.json" \
+  --max-correspondence-distance 0.05 --translation-epsilon 1e-4 --json "$scratch/kinect.json" \
   >/dev/null 2>&1
 t1=$(date +%s.%N)
 "$py" - "$scratch/kinect.json" "$t0" "$t1" <<'PY'

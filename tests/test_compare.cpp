@@ -163,7 +163,7 @@ TEST_F(Compare, CloudsFromAPerturbedStart) {
   std::ofstream(path("truth.txt")) << T.matrix().format(Eigen::IOFormat(Eigen::FullPrecision));
   const auto r = coreg(
       "compare s.csv t.csv --methods icp,point-to-plane,gicp --truth truth.txt --initial-error 3,5 "
-      "--seeds 2 --max-correspondence-distance 30 --transformation-epsilon 1e-10 --max-iterations "
+      "--seeds 2 --max-correspondence-distance 30 --translation-epsilon 1e-5 --max-iterations "
       "100 --csv out.csv");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto m = rows("out.csv");

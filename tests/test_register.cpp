@@ -66,7 +66,7 @@ TEST(RegisterClouds, EveryMethodRecoversAKnownMotion) {
     CloudSettings s;
     s.method = c.method;
     s.max_iterations = 100;
-    s.transformation_epsilon = 1e-10;
+    s.translation_epsilon_mm = 1e-5;
     s.max_correspondence_distance_mm = 30;
     s.ndt_resolution_mm = 15;
     const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
@@ -86,6 +86,35 @@ TEST(RegisterClouds, EveryMethodRecoversAKnownMotion) {
   }
 }
 
+// --translation-epsilon and --rotation-epsilon are a length and an angle in degrees for every
+// method, as for compensate: a bound the first step already meets stops the run after it, a
+// tight one runs on; an angle beyond 90 deg (a cosine's range once) is refused.
+TEST(RegisterClouds, EpsilonsAreALengthAndAnAngleInDegrees) {
+  const Eigen::Matrix3Xd src = bumpy_surface(2000, 3);
+  const Eigen::Matrix3Xd tgt = known_motion() * src;
+  const Eigen::Matrix3Xd none;
+  for (CloudMethod m : {CloudMethod::Icp, CloudMethod::Gicp}) {
+    CloudSettings s;
+    s.method = m;
+    s.max_iterations = 100;
+    s.max_correspondence_distance_mm = 30;
+    s.translation_epsilon_mm = 1e4;  // any first step is shorter
+    s.rotation_epsilon_deg = 89;     // and turns less
+    const CloudResult loose = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    SCOPED_TRACE(cloud_method_name(m) + ": " + loose.detail);
+    EXPECT_EQ(loose.termination, Termination::Converged);
+    EXPECT_EQ(loose.iterations, 1);
+    s.translation_epsilon_mm = 1e-5;
+    s.rotation_epsilon_deg = 1e-6;
+    const CloudResult tight = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    EXPECT_GT(tight.iterations, 3);
+    EXPECT_TRUE(test::near_transform(tight.T_target_source, known_motion(), 5e-5, 5e-3));
+  }
+  CloudSettings bad;
+  bad.rotation_epsilon_deg = 90;
+  EXPECT_THROW(bad.validate(), InputError);
+}
+
 TEST(RegisterClouds, FarFromTheOriginKeepsItsAccuracy) {
   // 1e6 mm away: PCL's floats would hold 0.06 mm there; the shift to the centroid keeps the
   // result as good as near the origin.
@@ -95,7 +124,7 @@ TEST(RegisterClouds, FarFromTheOriginKeepsItsAccuracy) {
   T.translation() += far - T.linear() * far;  // the same motion about the far centre
   const Eigen::Matrix3Xd tgt = T * src;
   CloudSettings s;
-  s.transformation_epsilon = 1e-10;
+  s.translation_epsilon_mm = 1e-5;
   s.max_iterations = 100;
   const Eigen::Matrix3Xd none;
   const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
@@ -134,8 +163,8 @@ TEST(RegisterClouds, TheIterationCapIsNotCalledConvergence) {
     CloudSettings s;
     s.method = m;
     s.max_iterations = 2;
-    s.transformation_epsilon = 1e-12;
-    s.rotation_epsilon = 1 - 1e-15;
+    s.translation_epsilon_mm = 1e-6;
+    s.rotation_epsilon_deg = 2.5e-6;  // a cosine of 1 - 1e-15
     const CloudResult r = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
     EXPECT_EQ(r.termination, Termination::MaxIterations)
         << cloud_method_name(m) << ": " << r.detail;
@@ -254,7 +283,7 @@ TEST_F(Register, WritesEveryOutputAndReadsThemBack) {
   write("src.pcd", ascii_pcd(src, 10));  // every 10th point NaN: 150 left out
   write("tgt.pcd", ascii_pcd(T * src, 0));
   const auto r = coreg(
-      "register src.pcd tgt.pcd --transformation-epsilon 1e-10 --max-iterations 100 "
+      "register src.pcd tgt.pcd --translation-epsilon 1e-5 --max-iterations 100 "
       "--max-correspondence-distance 20 --json r.json -o moved.ply --distances d.csv --map m.png");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("150 points with a NaN or infinite coordinate left out, 1350 kept"),
@@ -406,7 +435,7 @@ TEST_F(Register, MatchesPclsOwnTestOnTheBunny) {
     GTEST_SKIP() << "skipped: " << kPcl << " is missing (../shared/datasets not present)";
   // The files are in metres; read as they are, the lengths are PCL's numbers.
   const auto r = coreg("register '" + b0 + "' '" + b4 +
-                       "' --max-iterations 50 --transformation-epsilon 1e-8 "
+                       "' --max-iterations 50 --translation-epsilon 1e-4 "
                        "--max-correspondence-distance 0.05 --json r.json");
   ASSERT_EQ(r.code, 0) << r.err;
   const double expected[3][4] = {{0.8806, 0.0365, -0.4724, 0.03453},
@@ -419,7 +448,7 @@ TEST_F(Register, MatchesPclsOwnTestOnTheBunny) {
           << "element (" << i << ", " << k << ")";
   // In mm (--unit m) the same registration, translation scaled.
   const auto rm = coreg("register '" + b0 + "' '" + b4 +
-                        "' --unit m --max-iterations 50 --transformation-epsilon 1e-2 "
+                        "' --unit m --max-iterations 50 --translation-epsilon 0.1 "
                         "--max-correspondence-distance 50 --json rm.json");
   ASSERT_EQ(rm.code, 0) << rm.err;
   const auto jm = nlohmann::json::parse(test::slurp(path("rm.json")));

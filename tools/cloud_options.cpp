@@ -14,16 +14,15 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
                  "source points farther than this (mm) from their nearest target point are not "
                  "correspondences, and not inliers in the fitness (PCL's "
                  "setMaxCorrespondenceDistance; default: no limit, which lets far points pull)");
-  cmd.add_option("--transformation-epsilon", s.transformation_epsilon,
-                 "PCL's setTransformationEpsilon: icp, icp-nl, point-to-plane and ndt converge "
-                 "when the last step's squared translation is at most this (mm^2); gicp when no "
-                 "translation entry changed by more than this (mm)");
-  cmd.add_option("--rotation-epsilon", s.rotation_epsilon,
-                 "PCL's rotation epsilon: icp family and ndt need the cosine of the last step's "
-                 "angle to be at least this (0: the icp family uses 1 - 1e-8, a turn of 1.4e-4 "
-                 "rad; ndt ignores rotation); gicp needs no rotation-matrix entry to change by "
-                 "more than this (0: 1e-6). The icp family also stops when the mean squared "
-                 "error changes by less than 1e-12 mm^2 (PCL's absolute MSE criterion)");
+  cmd.add_option("--translation-epsilon", s.translation_epsilon_mm,
+                 "converged when the last step moved the points by at most this (mm) and turned "
+                 "them by at most --rotation-epsilon (0: PCL's default, 1e-3 mm for the icp "
+                 "family and ndt, 1e-6 mm a transform entry for gicp)");
+  cmd.add_option("--rotation-epsilon", s.rotation_epsilon_deg,
+                 "the largest turn of a converged last step (deg; 0: 0.0081 deg for the icp "
+                 "family, none for ndt, 1e-6 a rotation entry for gicp). The icp family also "
+                 "stops when the mean squared error changes by less than 1e-12 mm^2 (PCL's "
+                 "absolute MSE criterion)");
   cmd.add_option("--fitness-epsilon", s.fitness_epsilon,
                  "PCL's setEuclideanFitnessEpsilon (icp family): converged when the mean squared "
                  "error changes by less than this share of itself (0: not used)");

@@ -270,6 +270,8 @@ std::string cli_text(const std::string& message) {
       {"pair_by", "--pair-by"},
       {"prior", "--prior"},
       {"refit", "--refit"},
+      {"rotation_epsilon", "--rotation-epsilon"},
+      {"translation_epsilon", "--translation-epsilon"},
       {"robot", "--robot"},
       {"joint", "--joint"},
       {"temperature_column", "--temperature-column"},

@@ -101,7 +101,7 @@ void refuse_unused_flags(const CLI::App& cmd, const RegisterOptions& o) {
   const std::string m = o.method;
   if (m == "pairs")
     refuse_unused(cmd,
-                  {"--max-iterations", "--transformation-epsilon", "--rotation-epsilon",
+                  {"--max-iterations", "--translation-epsilon", "--rotation-epsilon",
                    "--fitness-epsilon", "--reciprocal", "--min-inlier-fraction", "--threads"},
                   "with --method pairs (a closed-form fit of known pairs)");
   else

@@ -84,8 +84,8 @@ void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
 nlohmann::json parameters_json(const CloudSettings& s, const std::string& method) {
   nlohmann::json p = {{"method", method},
                       {"max_iterations", s.max_iterations},
-                      {"transformation_epsilon", s.transformation_epsilon},
-                      {"rotation_epsilon", s.rotation_epsilon},
+                      {"translation_epsilon_mm", s.translation_epsilon_mm},
+                      {"rotation_epsilon_deg", s.rotation_epsilon_deg},
                       {"fitness_epsilon", s.fitness_epsilon},
                       {"reciprocal", s.reciprocal},
                       {"voxel_mm", s.voxel_mm},

@@ -73,7 +73,7 @@ class RegistrationReport:
 def register(source: Points, target: Points, *, method: str = ...,
              initial: Optional[Transform] = ..., estimator: str = ..., pair_by: str = ...,
              max_iterations: int = ..., max_correspondence_distance: float = ...,
-             transformation_epsilon: float = ..., rotation_epsilon: float = ...,
+             translation_epsilon: float = ..., rotation_epsilon: float = ...,
              fitness_epsilon: float = ..., reciprocal: bool = ..., voxel: float = ...,
              reject: str = ..., threads: int = ..., min_kept: float = ...,
              max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,

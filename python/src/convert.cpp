@@ -29,6 +29,8 @@ std::string python_text(const std::string& message) {
       {"pair_by", "pair_by="},
       {"prior", "prior="},
       {"refit", "refit="},
+      {"rotation_epsilon", "rotation_epsilon="},
+      {"translation_epsilon", "translation_epsilon="},
       {"robot", "robot="},
       {"joint", "joint="},
       {"temperature_column", "temperature="},

@@ -246,7 +246,7 @@ void bind_registration(pyb::module_& m) {
       "register",
       [](const pyb::object& source, const pyb::object& target, const std::string& method,
          const pyb::object& initial, const std::string& estimator, const std::string& pairing,
-         int max_iterations, double max_correspondence_distance, double transformation_epsilon,
+         int max_iterations, double max_correspondence_distance, double translation_epsilon,
          double rotation_epsilon, double fitness_epsilon, bool reciprocal, double voxel,
          const std::string& reject, int threads, double min_kept, double max_rotation_uncertainty,
          double max_translation_uncertainty, bool allow_ill_conditioned) {
@@ -260,8 +260,8 @@ void bind_registration(pyb::module_& m) {
         CloudSettings& s = job.settings;
         s.max_iterations = max_iterations;
         s.max_correspondence_distance_mm = max_correspondence_distance;
-        s.transformation_epsilon = transformation_epsilon;
-        s.rotation_epsilon = rotation_epsilon;
+        s.translation_epsilon_mm = translation_epsilon;
+        s.rotation_epsilon_deg = rotation_epsilon;
         s.fitness_epsilon = fitness_epsilon;
         s.reciprocal = reciprocal;
         s.voxel_mm = voxel;
@@ -275,13 +275,14 @@ void bind_registration(pyb::module_& m) {
       },
       "source"_a, "target"_a, pyb::kw_only(), "method"_a = "icp", "initial"_a = pyb::none(),
       "estimator"_a = "svd", "pair_by"_a = "id", "max_iterations"_a = 50,
-      "max_correspondence_distance"_a = kInf, "transformation_epsilon"_a = 1e-6,
+      "max_correspondence_distance"_a = kInf, "translation_epsilon"_a = 0.0,
       "rotation_epsilon"_a = 0.0, "fitness_epsilon"_a = 0.0, "reciprocal"_a = false,
       "voxel"_a = 0.0, "reject"_a = "none", "threads"_a = 0, "min_kept"_a = 0.5,
       "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
       "allow_ill_conditioned"_a = false,
       "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
-      "point-to-plane, gicp, ndt (PCL's parameters, PCL's meaning, the data's unit) or pairs "
+      "point-to-plane, gicp, ndt (PCL's parameters, lengths in the data's unit, angles in deg: "
+      "translation_epsilon and rotation_epsilon as coreg register's flags) or pairs "
       "(known correspondences by id or order, estimator kabsch/svd/dq/lm).");
 }
 

@@ -56,7 +56,7 @@ def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
     pcl = os.path.join(SHARED, "pcl")
     if not os.path.exists(os.path.join(pcl, "bun0.pcd")):
         pytest.skip(pcl + " is missing (../shared/datasets not present)")
-    args = ["--max-iterations", "50", "--transformation-epsilon", "1e-8",
+    args = ["--max-iterations", "50", "--translation-epsilon", "1e-4",
             "--max-correspondence-distance", "0.05"]
     run(["register", os.path.join(pcl, "bun0.pcd"), os.path.join(pcl, "bun4.pcd"), *args,
          "--json", "r.json"], tmp_path)
@@ -64,7 +64,7 @@ def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
     src = coreg.read_points(os.path.join(pcl, "bun0.pcd")).xyz
     tgt = coreg.read_points(os.path.join(pcl, "bun4.pcd")).xyz
     assert isinstance(src, np.ndarray) and src.shape == (397, 3)
-    r = coreg.register(src, tgt, max_iterations=50, transformation_epsilon=1e-8,
+    r = coreg.register(src, tgt, max_iterations=50, translation_epsilon=1e-4,
                        max_correspondence_distance=0.05)
     assert np.abs(r.T_target_source - np.array(cli["T_target_source"]["matrix"])).max() <= 1e-12
     assert r.termination == cli["termination"]

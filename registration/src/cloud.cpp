@@ -46,11 +46,21 @@ class Counted : public Base {
   Eigen::Matrix4f last_step() const { return this->transformation_; }
 };
 
-// The ICP family's rotation threshold: --rotation-epsilon, or cos(1.4e-4 rad) (PCL would take
-// 1 - transformation epsilon, a cosine from a squared length).
-constexpr double kIcpRotationEpsilon = 1 - 1e-8;
+// PCL's measures of a converged step from the settings' mm and deg. The ICP family and NDT
+// compare the step's squared translation and the cosine of its angle (PCL would take 1 -
+// transformation epsilon for the cosine, a cosine from a squared length: coreg's default is
+// cos(1.4e-4 rad)); GICP compares each entry's change, the rotation's in radians.
+constexpr double kIcpRotationCosine = 1 - 1e-8, kPclTranslationEpsilon = 1e-6;
+constexpr double kRadPerDeg = 3.14159265358979323846 / 180;
+double squared_translation_epsilon(const CloudSettings& s) {
+  const double t = s.translation_epsilon_mm;
+  return t > 0 ? t * t : kPclTranslationEpsilon;
+}
+double rotation_cosine(const CloudSettings& s, double fallback) {
+  return s.rotation_epsilon_deg > 0 ? std::cos(s.rotation_epsilon_deg * kRadPerDeg) : fallback;
+}
 double icp_rotation_epsilon(const CloudSettings& s) {
-  return s.rotation_epsilon > 0 ? s.rotation_epsilon : kIcpRotationEpsilon;
+  return rotation_cosine(s, kIcpRotationCosine);
 }
 
 // GICP decides convergence inside its loop and calls a run at its cap "converged". This one
@@ -394,7 +404,7 @@ template <typename Reg>
 void set_common(Reg& reg, const CloudSettings& s) {
   reg.setMaximumIterations(s.max_iterations);
   reg.setMaxCorrespondenceDistance(s.max_correspondence_distance_mm);
-  reg.setTransformationEpsilon(s.transformation_epsilon);
+  reg.setTransformationEpsilon(squared_translation_epsilon(s));
 }
 
 // The ICP family: PCL's convergence criteria say why it stopped.
@@ -427,7 +437,7 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   const Eigen::Matrix4f step = reg.last_step();
   const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
   const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
-  const bool small = t2 <= s.transformation_epsilon && cos_angle >= icp_rotation_epsilon(s);
+  const bool small = t2 <= squared_translation_epsilon(s) && cos_angle >= icp_rotation_epsilon(s);
   detail::icp_termination<float>(reg.getConvergeCriteria(), name, r.iterations, s.max_iterations,
                                  small, r.termination, r.detail);
 }
@@ -568,7 +578,10 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
     case CloudMethod::Gicp: {
       Gicp g;
       set_common(g, s);
-      g.setRotationEpsilon(s.rotation_epsilon > 0 ? s.rotation_epsilon : 1e-6);
+      g.setTransformationEpsilon(s.translation_epsilon_mm > 0 ? s.translation_epsilon_mm
+                                                              : kPclTranslationEpsilon);
+      g.setRotationEpsilon(s.rotation_epsilon_deg > 0 ? s.rotation_epsilon_deg * kRadPerDeg
+                                                      : 1e-6);
       g.setCorrespondenceRandomness(s.gicp_neighbours);
       if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(src->size(), tgt->size())) {
         r.termination = Termination::TooFewCorrespondences;
@@ -609,7 +622,7 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
       r.ndt_resolution_mm = s.ndt_resolution_mm > 0 ? s.ndt_resolution_mm : diag / 10;
       r.ndt_step_size_mm = s.ndt_step_size_mm > 0 ? s.ndt_step_size_mm : r.ndt_resolution_mm;
       set_common(ndt, s);
-      if (s.rotation_epsilon > 0) ndt.setTransformationRotationEpsilon(s.rotation_epsilon);
+      if (s.rotation_epsilon_deg > 0) ndt.setTransformationRotationEpsilon(rotation_cosine(s, 0));
       ndt.setResolution(static_cast<float>(r.ndt_resolution_mm));
       ndt.setStepSize(r.ndt_step_size_mm);
       ndt.setOulierRatio(  // sic: PCL 1.13 spells it so
@@ -623,9 +636,8 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
       const Eigen::Matrix4f step = ndt.last_step();
       const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
       const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
-      const bool small = (s.transformation_epsilon <= 0 || t2 <= s.transformation_epsilon) &&
-                         (s.rotation_epsilon <= 0 || cos_angle >= s.rotation_epsilon) &&
-                         (s.transformation_epsilon > 0 || s.rotation_epsilon > 0);
+      const bool small =
+          t2 <= squared_translation_epsilon(s) && cos_angle >= rotation_cosine(s, -1);
       if (!T.allFinite() || !ndt.hasConverged()) {
         r.termination = Termination::Failed;
         r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations) +

@@ -42,10 +42,10 @@ void CloudSettings::validate() const {
   if (max_iterations < 1) throw InputError("--max-iterations: must be at least 1");
   if (!(max_correspondence_distance_mm > 0))
     throw InputError("--max-correspondence-distance: must be positive (mm)");
-  if (!(transformation_epsilon >= 0) || !std::isfinite(transformation_epsilon))
-    throw InputError("--transformation-epsilon: must be finite and not negative");
-  if (!(rotation_epsilon >= 0 && rotation_epsilon <= 1))
-    throw InputError("--rotation-epsilon: must lie in [0, 1]");
+  if (!(translation_epsilon_mm >= 0) || !std::isfinite(translation_epsilon_mm))
+    throw InputError("{translation_epsilon}: must be finite and not negative (mm)");
+  if (!(rotation_epsilon_deg >= 0 && rotation_epsilon_deg < 90))
+    throw InputError("{rotation_epsilon}: must lie in [0, 90) (deg)");
   if (!(fitness_epsilon >= 0) || !std::isfinite(fitness_epsilon))
     throw InputError("--fitness-epsilon: must be finite and not negative");
   if (!(voxel_mm >= 0) || !std::isfinite(voxel_mm))
@@ -61,10 +61,6 @@ void CloudSettings::validate() const {
   if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
     throw InputError("--min-inlier-fraction: must lie in [0, 1]");
   if (threads < 0 || threads > 1024) throw InputError("--threads: must lie in 0 .. 1024");
-  if (method == CloudMethod::Ndt && transformation_epsilon <= 0 && rotation_epsilon <= 0)
-    throw InputError(
-        "--transformation-epsilon, --rotation-epsilon: NDT needs one of them above 0, "
-        "or it never converges");
   if (rejection.rule && !cloud_method_rejects(method))
     throw InputError("--reject: " + cloud_method_name(method) +
                      " has no correspondence step PCL's rejectors can thin out; use icp, "

@@ -32,15 +32,16 @@ struct CloudSettings {
   /// Source points farther than this (mm) from their nearest target point are not
   /// correspondences (and not inliers); infinity keeps every nearest neighbour.
   double max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
-  /// PCL's transformation epsilon: ICP, ICP-NL, point-to-plane and NDT stop when the last step's
-  /// squared translation is at most this (mm^2); GICP when no translation entry of the transform
-  /// changed by more than this (mm).
-  double transformation_epsilon = 1e-6;
-  /// PCL's rotation epsilon. ICP family and NDT: the cosine of the last step's rotation angle
-  /// must be at least this (0: the ICP family uses 1 - 1e-8, a turn of 1.4e-4 rad; NDT ignores
-  /// the rotation).
-  /// GICP: no rotation-matrix entry may change by more than this (0: 1e-6).
-  double rotation_epsilon = 0;
+  /// Converged when the last step moved the points by at most this (mm) and turned them by at
+  /// most rotation_epsilon_deg; the same criteria, in the same units, as IcpSettings's. 0: the
+  /// method's PCL default (ICP family and NDT: a squared translation of 1e-6 mm^2, that is 1e-3
+  /// mm; GICP: no translation entry of the transform changed by more than 1e-6 mm).
+  double translation_epsilon_mm = 0;
+  /// The largest turn (deg) of a converged last step. 0: the method's default (ICP family: 1.4e-4
+  /// rad, 0.0081 deg; NDT: the rotation is not watched; GICP: no rotation-matrix entry changed
+  /// by more than 1e-6, about 5.7e-5 deg). GICP watches entries, so it takes the turn in radians
+  /// as its entry bound.
+  double rotation_epsilon_deg = 0;
   /// PCL's Euclidean fitness epsilon (ICP family): stop when the mean squared error changes by
   /// less than this share of itself between iterations; 0 leaves it out.
   double fitness_epsilon = 0;
