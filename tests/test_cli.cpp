@@ -359,6 +359,39 @@ TEST_F(Cli, FrameAndOutputMistakesAreCaught) {
   EXPECT_EQ(r.code, 2);
 }
 
+// '-' is standard output for every output that is a stream; the tables then go to stderr, two
+// outputs on stdout are refused, and an output that is a file or folder refuses '-' (never a
+// file named "-").
+TEST_F(Cli, DashIsStandardOutputForEveryStreamOutput) {
+  cell();
+  const std::string both = "compensate --tool tool.csv --workpiece workpiece.csv" + kBases;
+  auto r = coreg(both + " --bootstrap 0 --folds 0 --per-point pp.csv");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = coreg(both + " --bootstrap 0 --folds 0 --per-point -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, test::slurp(dir_ + "/pp.csv"));  // the CSV alone on stdout
+  EXPECT_NE(r.err.find("After compensation"), std::string::npos) << r.err;
+  r = coreg("analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
+            "--per-point -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "id,e_x,e_y,e_z,eps");
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 473);
+  r = coreg(both + " --per-point - --json -");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err,
+            "coreg: error: --per-point -: --json - writes to standard output already; give one "
+            "of them a file\n");
+  r = coreg("register tool.csv workpiece.csv --method pairs -o -");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "coreg: error: -o -: writes a point file, not to standard output\n");
+  ASSERT_EQ(coreg("analyze --tool tool.csv --workpiece workpiece.csv --tool-base S_T_B_T.json "
+                  "--json a.json").code, 0);
+  r = coreg("map --analysis a.json -o -");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "coreg: error: -o -: writes a folder of PNG images, not to standard output\n");
+  EXPECT_FALSE(fs::exists(dir_ + "/-"));
+}
+
 TEST_F(Cli, ASolverAtItsIterationCapSaysSo) {
   cell();
   const auto r = coreg("compensate --tool tool.csv --workpiece workpiece.csv" + kBases +

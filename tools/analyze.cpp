@@ -52,10 +52,10 @@ int run(const AnalyzeOptions& o, bool two) {
       two ? o.tool : o.measured, o.format.for_file(two ? "tool" : "measured"),
       two ? o.workpiece : o.desired, o.format.for_file(two ? "workpiece" : "desired"));
   const AnalysisReport rep = run_analyze(std::move(job));
-  (o.json == "-" ? std::cerr : std::cout) << rep.text();
+  table_stream({o.json, o.per_point}) << rep.text();
   if (!o.json.empty()) write_json(o.json, rep.to_json());
   if (!o.per_point.empty())
-    write_file_atomic(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
+    write_output(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
   return kOk;
 }
 
@@ -122,7 +122,7 @@ Runner add_analyze(CLI::App& app) {
          "write the statistics as JSON to this file ('-': stdout, the table goes to stderr)")
       ->group("Outputs");
   cmd->add_option("--per-point", o->per_point,
-                  "write id,e_x,e_y,e_z,eps (mm) per pair to this CSV file")
+                  "write id,e_x,e_y,e_z,eps (mm) per pair to this CSV file ('-': stdout)")
       ->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);

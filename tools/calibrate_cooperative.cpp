@@ -37,6 +37,7 @@ CooperativeSettings cooperative_settings(const CoopOptions& o) {
 }
 
 int run_cooperative(const CoopOptions& o) {
+  refuse_stdout(o.corrected_plan, "--corrected-plan", "a plan file");
   check_outputs({{o.output, "-o"}, {o.json, "--json"}, {o.corrected_plan, "--corrected-plan"}},
                 {o.cell, o.plan, o.tool, o.workpiece});
   CooperativeJob job;

@@ -115,7 +115,7 @@ int run_validate(const KinOptions& o, const std::string& refit, const std::strin
   std::cerr << rep.text();
   if (!o.json.empty()) write_json(o.json, rep.to_json());
   if (!per_point.empty())
-    write_file_atomic(per_point, [&](std::ostream& out) { rep.write_per_point(out); });
+    write_output(per_point, [&](std::ostream& out) { rep.write_per_point(out); });
   return kOk;
 }
 
@@ -170,7 +170,7 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
       ->delimiter(',');
   v->add_option("--json", o->json, "write the statistics as JSON ('-': stdout)");
   v->add_option("--per-point", *per_point,
-                "write per sample its error and the nominal model's (mm) as CSV");
+                "write per sample its error and the nominal model's (mm) as CSV ('-': stdout)");
   add_cooperative_validation(*v, *coop);
   run = [o, refit, nominal, per_point, coop, v]() {
     if (!coop->cell.empty()) {

@@ -326,6 +326,23 @@ std::string& command_line() {
   return s;
 }
 
+void write_output(const std::string& path, const std::function<void(std::ostream&)>& write) {
+  if (path != "-") return write_file_atomic(path, write);
+  write(std::cout);
+  std::cout.flush();
+  if (!std::cout) throw InputError("-: cannot write to standard output");
+}
+
+std::ostream& table_stream(const std::vector<std::string>& outputs) {
+  for (const auto& o : outputs)
+    if (o == "-") return std::cerr;
+  return std::cout;
+}
+
+void refuse_stdout(const std::string& path, const std::string& flag, const std::string& what) {
+  if (path == "-") throw InputError(flag + " -: writes " + what + ", not to standard output");
+}
+
 void write_json(const std::string& path, nlohmann::json j) {
   j["coreg_version"] = COREG_VERSION;
   j["command"] = command_line();

@@ -112,6 +112,17 @@ std::string cli_text(const std::string& message);
 /// The commands check the path against their inputs (check_output) before they start work.
 void write_json(const std::string& path, nlohmann::json j);
 
+/// Writes through `write` to standard output when `path` is "-", else atomically to the file.
+void write_output(const std::string& path, const std::function<void(std::ostream&)>& write);
+
+/// Where a command's tables go: standard output, or standard error when one of `outputs` is
+/// "-" (standard output then holds that output alone).
+std::ostream& table_stream(const std::vector<std::string>& outputs);
+
+/// InputError when `path` is "-": this output is a file (an image, a point cloud, a folder),
+/// not a stream.
+void refuse_stdout(const std::string& path, const std::string& flag, const std::string& what);
+
 /// The command line as given, for results.
 std::string& command_line();
 

@@ -84,6 +84,7 @@ void read_problem(const CompareOptions& o, CompareJob& job) {
 }
 
 int run(const CompareOptions& o) {
+  refuse_stdout(o.chart, "--chart", "a PNG image");
   check_outputs({{o.csv, "--csv"}, {o.json, "--json"}, {o.chart, "--chart"}},
                 {o.source, o.target, o.truth, o.into, o.initial});
   CompareJob job;
@@ -108,8 +109,8 @@ int run(const CompareOptions& o) {
   Progress progress("compare");
   job.progress = [&](std::size_t done, std::size_t total) { progress(done, total); };
   const ComparisonReport rep = run_compare(std::move(job));
-  (o.json == "-" ? std::cerr : std::cout) << rep.table();
-  if (!o.csv.empty()) write_file_atomic(o.csv, [&](std::ostream& f) { rep.write_csv(f); });
+  table_stream({o.json, o.csv}) << rep.table();
+  if (!o.csv.empty()) write_output(o.csv, [&](std::ostream& f) { rep.write_csv(f); });
   if (!o.json.empty()) write_json(o.json, rep.to_json());
   if (!o.chart.empty()) {
     // The default size grows with the methods, and with the truth's two panels.
@@ -192,7 +193,8 @@ Runner add_compare(CLI::App& app) {
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");
   o->posedness.add_to(*cmd);
-  cmd->add_option("--csv", o->csv, "write one row per method x seed as CSV")->group("Outputs");
+  cmd->add_option("--csv", o->csv, "write one row per method x seed as CSV ('-': stdout)")
+      ->group("Outputs");
   cmd->add_option("--json", o->json, "write the rows and the perturbation as JSON ('-': stdout)")
       ->group("Outputs");
   cmd->add_option("--chart", o->chart,

@@ -56,9 +56,9 @@ int run(const CompensateOptions& o) {
   std::tie(job.tool, job.workpiece) = read_two_point_files(
       o.tool, o.format.for_file("tool"), o.workpiece, o.format.for_file("workpiece"));
   const CompensationReport rep = run_compensate(std::move(job));
-  (o.json == "-" ? std::cerr : std::cout) << rep.text();
+  table_stream({o.json, o.per_point}) << rep.text();
   if (!o.per_point.empty())
-    write_file_atomic(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
+    write_output(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
   if (!o.json.empty()) write_json(o.json, rep.to_json(!o.no_json_points));
   return kOk;
 }
@@ -89,8 +89,9 @@ Runner add_compensate(CLI::App& app) {
                 "leave the per-pair array (\"points\") out of --json: about 360 bytes a pair, "
                 "360 MB for a million; map and report need it (or read --per-point)")
       ->group("Outputs");
-  cmd->add_option("--per-point", o->per_point,
-                  "write per pair: id, e before, e after (mm) and inlier (1/0) to this CSV file")
+  cmd->add_option(
+         "--per-point", o->per_point,
+         "write per pair: id, e before, e after (mm) and inlier (1/0) as CSV ('-': stdout)")
       ->group("Outputs");
   cmd->add_option("--bootstrap", o->bootstrap,
                   "resamples of the inlier pairs for T_C's 95 % bootstrap intervals (0: none; "

@@ -20,6 +20,7 @@ struct GridOptions {
 };
 
 int run(const GridOptions& o) {
+  refuse_stdout(o.output, "-o", "a plan file");
   Cell cell = load_cell(o.cell);
   if (o.step_mm > 0) {
     cell.box.step_mm = o.step_mm;

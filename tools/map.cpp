@@ -17,6 +17,7 @@ struct MapOptions {
 };
 
 int run(const MapOptions& o) {
+  refuse_stdout(o.output, "-o", "a folder of PNG images");
   if (o.compensation.empty() == o.analysis.empty())
     throw InputError("give one of --compensation (before and after) or --analysis (before)");
   const PointResults r = read_point_results(o.compensation.empty() ? o.analysis : o.compensation);

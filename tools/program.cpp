@@ -18,6 +18,7 @@ struct ProgramOptions {
 };
 
 int run(const ProgramOptions& o) {
+  refuse_stdout(o.output, "-o", "a folder (the program files)");
   ProgramSettings s;
   s.robot = parse_role(o.robot, "--robot");
   s.name = o.name.empty() ? "coreg_" + role_name(s.robot) : o.name;

@@ -50,21 +50,23 @@ PointFileFormat output_format(const RegisterOptions& o, const PointSet& src) {
 void write_outputs(const RegisterOptions& o, const RegistrationReport& r, const PointSet& src,
                    double unit_to_mm) {
   const std::string mtext = transform_matrix_text(r.T_target_source);
-  if ((o.matrix.empty() && o.json != "-") || o.matrix == "-")
+  if (!o.matrix.empty())
+    write_output(o.matrix, [&](std::ostream& f) { f << mtext; });
+  else if (o.json != "-" && o.distances != "-")
     std::cout << mtext;
-  else if (!o.matrix.empty())
-    write_file_atomic(o.matrix, [&](std::ostream& f) { f << mtext; });
   if (!o.output.empty())
     write_points(o.output, r.moved_source(src), output_format(o, src), unit_to_mm,
                  "coreg register: " + o.source + " moved onto " + o.target);
   if (!o.distances.empty())
-    write_file_atomic(o.distances, [&](std::ostream& f) { r.write_distances(f); });
+    write_output(o.distances, [&](std::ostream& f) { r.write_distances(f); });
   if (!o.map.empty())
     r.draw_distance_map(parse_view(o.view), o.style.colour_range(), o.style.style(), o.map);
   if (!o.json.empty()) write_json(o.json, r.to_json());
 }
 
 int run(const RegisterOptions& o) {
+  refuse_stdout(o.output, "-o", "a point file");
+  refuse_stdout(o.map, "--map", "a PNG image");
   check_outputs({{o.json, "--json"},
                  {o.matrix, "--matrix"},
                  {o.output, "-o"},
@@ -179,7 +181,7 @@ Runner add_register(CLI::App& app) {
   cmd->add_option("--distances", o->distances,
                   "write per source point (pairs: per pair) id, the moved position (mm), its "
                   "distance to the nearest target point (pairs: to its partner; mm) and inlier "
-                  "1/0 as CSV")
+                  "1/0 as CSV ('-': stdout; the matrix then needs --matrix)")
       ->group("Outputs");
   cmd->add_option("--map", o->map,
                   "draw the moved source coloured by its distance to the target as PNG")

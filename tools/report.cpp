@@ -18,6 +18,7 @@ struct ReportOptions {
 };
 
 int run(const ReportOptions& o) {
+  refuse_stdout(o.output, "-o", "a folder (index.html and its figures)");
   ReportJob job;
   job.results = read_point_results(o.compensation);
   if (!o.plan.empty()) job.plan = read_plan(o.plan);

@@ -33,6 +33,7 @@ SimulationOverrides simulation_changes(const SimulateOptions& o) {
 }
 
 int run(const SimulateOptions& o) {
+  refuse_stdout(o.output, "-o", "a folder of measurement files");
   const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C, o.plan_cell};
   check_folder_outputs(o.output, simulation_files(), inputs, "-o");
   SimulateJob job;

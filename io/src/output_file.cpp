@@ -142,7 +142,12 @@ void check_output(const std::string& path, const std::vector<std::string>& input
 void check_outputs(const std::vector<std::pair<std::string, std::string>>& outputs,
                    const std::vector<std::string>& inputs) {
   std::vector<std::pair<fs::path, std::string>> seen;  // resolved path, flag
+  const std::string* to_stdout = nullptr;  // the flag of the output on stdout ("-")
   for (const auto& [path, flag] : outputs) {
+    if (path == "-" && to_stdout)
+      throw InputError(flag + " -: " + *to_stdout +
+                       " - writes to standard output already; give one of them a file");
+    if (path == "-") to_stdout = &flag;
     if (path.empty() || path == "-") continue;
     check_output(path, inputs, flag);
     std::error_code ec;
