@@ -604,6 +604,37 @@ namespace {
 // A 5.8 MB file read on one thread and in parts on 2 to 4 (parts of 1 MiB, the default): every
 // point, id and line number as written, a comment line, a blank line and a "nan" row in later
 // parts included (the scanner takes over after each and counts them as one pass would).
+// A header name that carries a unit ("X [m]", "x (mm)", "Y/cm") is that axis in that unit; the
+// three must agree, and agree with a unit the caller gave. Reference: the numbers times the
+// unit's factor (exact in binary here).
+TEST_F(Files, HeaderNamesWithUnitsAreReadInTheirUnit) {
+  const auto m = write("m.csv", "id,X [m],Y [m],Z [m]\nP1,1.5,-0.25,2\nP2,0.125,4,8\n");
+  const PointSet a = read_points(m, {});
+  EXPECT_EQ(a.ids, (std::vector<std::string>{"P1", "P2"}));
+  EXPECT_EQ(a.xyz.col(0), Eigen::Vector3d(1500, -250, 2000));
+  EXPECT_EQ(a.xyz.col(1), Eigen::Vector3d(125, 4000, 8000));
+  const auto mm = write("mm.csv", "point (-),x (mm),y (mm),z (mm)\nQ,1,2,3\n");
+  EXPECT_EQ(read_points(mm, {}).xyz.col(0), Eigen::Vector3d(1, 2, 3));
+  const auto cm = write("cm.tsv", "name\tpos_x/cm\tpos_y/cm\tpos_z/cm\nQ\t1\t2\t3\n");
+  EXPECT_EQ(read_points(cm, {}).xyz.col(0), Eigen::Vector3d(10, 20, 30));
+  PointReadOptions given;
+  given.unit_to_mm = 1000;
+  given.unit_given = true;
+  EXPECT_EQ(read_points(m, given).xyz.col(0), Eigen::Vector3d(1500, -250, 2000));  // agrees
+  given.unit_to_mm = 1;
+  EXPECT_EQ(error_of(m, given),
+            m + ": field 'X [m]': the header says m but {unit} says mm; give the file's unit once");
+  const auto mixed = write("mixed.csv", "x [m],y [mm],z [m]\n1,2,3\n");
+  EXPECT_EQ(error_of(mixed), mixed + ": field 'y [mm]': the header gives the axes different "
+                                     "units; coreg reads one unit a file");
+  const auto some = write("some.csv", "x [m],y,z\n1,2,3\n");
+  EXPECT_EQ(error_of(some), some + ": the header gives a unit for some of x [m], y, z only; give "
+                                   "it for all three or for none");
+  // A name with a slash or brackets that hold no unit is a name.
+  const auto plain = write("plain.csv", "x,y,z,r/g,t (s)\n1,2,3,4,5\n");
+  EXPECT_EQ(read_points(plain, {}).xyz.col(0), Eigen::Vector3d(1, 2, 3));
+}
+
 TEST_F(Files, LargeFileReadInPartsGivesEveryPointItsLine) {
   std::string text = "id,x,y,z\n";
   std::vector<std::uint32_t> lines;

@@ -107,6 +107,7 @@ PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
   o.id_column = pick(&FormatFlags::id_column);
   const std::string unit = pick(&FormatFlags::unit);
   o.unit_to_mm = unit_factor(unit.empty() ? "mm" : unit, "--unit");
+  o.unit_given = !unit.empty();
   FormatFlags text;
   text.delimiter = pick(&FormatFlags::delimiter);
   text.decimal = pick(&FormatFlags::decimal);
@@ -272,6 +273,7 @@ std::string cli_text(const std::string& message) {
       {"refit", "--refit"},
       {"rotation_epsilon", "--rotation-epsilon"},
       {"translation_epsilon", "--translation-epsilon"},
+      {"unit", "--unit"},
       {"robot", "--robot"},
       {"joint", "--joint"},
       {"temperature_column", "--temperature-column"},

@@ -38,12 +38,55 @@ bool ends_with(const std::string& s, const std::string& suffix) {
          s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-// A header column for axis `axis` ("x"): named exactly so, or ending in "_x", " x", ".x", "-x".
+// A header name and the length unit it carries, as "X [mm]", "x (mm)" or "Y/m" write it: the
+// name without the unit, and the unit's factor to mm (none when the name carries no unit).
+struct HeaderName {
+  std::string name;
+  std::optional<double> unit_to_mm;
+  std::string unit;
+};
+
+std::optional<double> length_unit(const std::string& u) {
+  const std::string l = lower(u);
+  if (l == "mm") return 1.0;
+  if (l == "cm") return 10.0;
+  if (l == "m") return 1000.0;
+  if (l == "um" || l == "\u00b5m") return 1e-3;
+  return std::nullopt;
+}
+
+std::string unit_name(double unit_to_mm) {
+  for (const char* u : {"mm", "cm", "m", "um"})
+    if (length_unit(u) == unit_to_mm) return u;
+  return format_number(unit_to_mm) + " mm";
+}
+
+HeaderName split_unit(const std::string& header) {
+  std::string h = header;
+  while (!h.empty() && std::isspace(static_cast<unsigned char>(h.back()))) h.pop_back();
+  const auto with = [&](std::size_t cut, std::size_t begin, std::size_t end) -> HeaderName {
+    std::string name = h.substr(0, cut), unit = h.substr(begin, end - begin);
+    while (!name.empty() && std::isspace(static_cast<unsigned char>(name.back()))) name.pop_back();
+    const auto f = length_unit(unit);
+    if (!f || name.empty()) return {h, std::nullopt, ""};
+    return {name, f, unit};
+  };
+  if (!h.empty() && (h.back() == ']' || h.back() == ')')) {
+    const std::size_t open = h.rfind(h.back() == ']' ? '[' : '(');
+    if (open != std::string::npos) return with(open, open + 1, h.size() - 1);
+  }
+  const std::size_t slash = h.rfind('/');
+  if (slash != std::string::npos) return with(slash, slash + 1, h.size());
+  return {h, std::nullopt, ""};
+}
+
+// A header column for axis `axis` ("x"): named exactly so, or ending in "_x", " x", ".x", "-x"
+// (a unit it carries, "x [mm]", aside).
 std::optional<std::size_t> find_axis_column(const TextTable& table, const std::string& axis) {
   std::vector<std::size_t> exact;
   std::vector<std::size_t> suffix;
   for (std::size_t i = 0; i < table.header.size(); ++i) {
-    const std::string h = lower(table.header[i]);
+    const std::string h = lower(split_unit(table.header[i]).name);
     if (h == axis) exact.push_back(i);
     for (const char sep : {'_', ' ', '.', '-'})
       if (ends_with(h, std::string(1, sep) + axis)) suffix.push_back(i);
@@ -68,11 +111,40 @@ struct Layout {
   std::optional<std::size_t> id;
   std::array<std::string, 3> names{"x", "y", "z"};
   std::string id_name = "id";
+  double unit_to_mm = 1;  ///< the caller's, or the unit the header names
 };
 
-Layout choose_layout(const TextTable& table, const std::vector<std::string>& columns,
-                     const std::string& id_spec, std::size_t n_first, std::size_t first_line,
-                     const std::array<std::string, 3>& axes, std::size_t no_header_fields) {
+// The unit of the coordinates: the one the x, y, z header names carry ("x [m]"), which must be
+// one for all three and agree with a unit the caller gave, or else the caller's (mm by default).
+double coordinate_unit(const TextTable& table, const Layout& L, const PointReadOptions& o) {
+  std::optional<double> unit;
+  std::size_t with_unit = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const HeaderName h = split_unit(L.names[k]);
+    if (!h.unit_to_mm) continue;
+    ++with_unit;
+    if (unit && *unit != *h.unit_to_mm)
+      throw InputError(table.source, 0, L.names[k],
+                       "the header gives the axes different units; coreg reads one unit a file");
+    unit = h.unit_to_mm;
+  }
+  if (!unit) return o.unit_to_mm;
+  if (with_unit != 3)
+    throw InputError(table.source, 0, "",
+                     "the header gives a unit for some of " + L.names[0] + ", " + L.names[1] +
+                         ", " + L.names[2] + " only; give it for all three or for none");
+  if (o.unit_given && *unit != o.unit_to_mm)
+    throw InputError(table.source, 0, L.names[0],
+                     "the header says " + split_unit(L.names[0]).unit + " but {unit} says " +
+                         unit_name(o.unit_to_mm) + "; give the file's unit once");
+  return *unit;
+}
+
+Layout choose_layout(const TextTable& table, const PointReadOptions& options, std::size_t n_first,
+                     std::size_t first_line, const std::array<std::string, 3>& axes,
+                     std::size_t no_header_fields) {
+  const std::vector<std::string>& columns = options.columns;
+  const std::string& id_spec = options.id_column;
   Layout L;
   L.names = axes;
   const bool header = !table.header.empty();
@@ -110,7 +182,7 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
     L.id = resolve_column(table, id_spec, "--id-column");
   } else if (header) {
     for (std::size_t i = 0; i < table.header.size(); ++i) {
-      const std::string h = lower(table.header[i]);
+      const std::string h = lower(split_unit(table.header[i]).name);
       if (h == "id" || h == "point" || h == "name" || h == "point_id" || h == "pointid") {
         L.id = i;
         break;
@@ -118,6 +190,7 @@ Layout choose_layout(const TextTable& table, const std::vector<std::string>& col
     }
   }
   if (L.id && header && *L.id < table.header.size()) L.id_name = table.header[*L.id];
+  L.unit_to_mm = header ? coordinate_unit(table, L, options) : options.unit_to_mm;
   return L;
 }
 
@@ -472,7 +545,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           head.source = sc.source;
           head.delimiter = sc.delimiter;
           head.header = sc.header;
-          L = choose_layout(head, o.columns, o.id_column, fields.size(), line, {"x", "y", "z"}, 4);
+          L = choose_layout(head, o, fields.size(), line, {"x", "y", "z"}, 4);
           fmt.delimiter = sc.delimiter;
           // The ids' characters: at most the file's size (address space only: pages that are
           // not written take no memory).
@@ -489,7 +562,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
               std::vector<signed char> role(last + 1, FastRows::kSkip);
               for (std::size_t k = 0; k < 3; ++k) role[L->xyz[k]] = static_cast<signed char>(k);
               if (L->id) role[*L->id] = FastRows::kId;
-              fast.emplace(sc.delimiter, std::move(role), o.unit_to_mm, fields.size());
+              fast.emplace(sc.delimiter, std::move(role), L->unit_to_mm, fields.size());
               // The first data row is in part 0: the other parts can be read now.
               start_parts();
             }
@@ -515,7 +588,7 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
           const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), v);
           if (!(plain && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v)))
             v = parse_number(f, fmt, path, line, L->names[k]);
-          xyz[k] = to_mm(v, o.unit_to_mm, path, line, L->names[k]);
+          xyz[k] = to_mm(v, L->unit_to_mm, path, line, L->names[k]);
         }
         std::string_view id;
         if (L->id) {

@@ -31,6 +31,7 @@ std::string python_text(const std::string& message) {
       {"refit", "refit="},
       {"rotation_epsilon", "rotation_epsilon="},
       {"translation_epsilon", "translation_epsilon="},
+      {"unit", "unit="},
       {"robot", "robot="},
       {"joint", "joint="},
       {"temperature_column", "temperature="},

@@ -95,15 +95,17 @@ void bind_point_set(pyb::module_& m) {
         PointReadOptions o;
         if (columns) o.columns = *columns;
         o.id_column = id_column;
-        o.unit_to_mm = unit_factor(unit, "unit");
+        o.unit_to_mm = unit_factor(unit.empty() ? "mm" : unit, "unit");
+        o.unit_given = !unit.empty();
         o.drop_nonfinite = drop_nonfinite;
         pyb::gil_scoped_release release;
         return read_points(path, o);
       },
-      "path"_a, "columns"_a = pyb::none(), "id_column"_a = "", "unit"_a = "mm",
+      "path"_a, "columns"_a = pyb::none(), "id_column"_a = "", "unit"_a = "",
       "drop_nonfinite"_a = false,
       "Reads a point file (CSV/TSV/';' with decimal commas/blank-separated text, PCD, PLY) as the "
-      "coreg command does: coordinates in mm (unit='m' converts), ids where the file has them.");
+      "coreg command does: coordinates in mm (unit='m' converts; a header 'x [m]' names its own "
+      "unit), ids where the file has them.");
   m.def(
       "points",
       [](const pyb::object& xyz, std::optional<std::vector<std::string>> ids) {

@@ -18,8 +18,11 @@ struct PointReadOptions {
   /// Id column: a header name or 1-based index; empty detects a column named id, point, name or
   /// point_id (or column 1 of a 4-field file without header); "none" reads no ids.
   std::string id_column;
-  /// Factor that turns the file's unit into mm: 1 for mm, 1000 for m.
+  /// Factor that turns the file's unit into mm: 1 for mm, 1000 for m. A text header whose x, y,
+  /// z names carry a unit ("X [mm]", "x (m)", "Y/cm"; mm, cm, m, um) gives the unit instead,
+  /// unless the caller gave one (`unit_given`) that differs: an InputError.
   double unit_to_mm = 1.0;
+  bool unit_given = false;
   /// Leave out (and count in PointSet::nonfinite_removed) points with a NaN coordinate, as
   /// organised clouds mark missing depths (PCD and PLY: also infinite ones; text: the field
   /// "nan"); otherwise such a point is an error. A file with no point left is an error.
