@@ -446,12 +446,20 @@ TEST_F(Register, MatchesPclsOwnTestOnTheBunny) {
     for (int k = 0; k < 4; ++k)
       EXPECT_NEAR(j["T_target_source"]["matrix"][i][k].get<double>(), expected[i][k], 1e-3)
           << "element (" << i << ", " << k << ")";
+  // A PCD file names no unit: the lengths are reported in the files' own, never as mm.
+  EXPECT_EQ(j["unit"], "not given: the files' own (every _mm figure is in it)");
+  EXPECT_NE(r.err.find("T_target_source: t = (0.0345, -0.0015, 0.0411) (the files' unit)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find(" mm"), std::string::npos) << r.err;
   // In mm (--unit m) the same registration, translation scaled.
   const auto rm = coreg("register '" + b0 + "' '" + b4 +
                         "' --unit m --max-iterations 50 --translation-epsilon 0.1 "
                         "--max-correspondence-distance 50 --json rm.json");
   ASSERT_EQ(rm.code, 0) << rm.err;
   const auto jm = nlohmann::json::parse(test::slurp(path("rm.json")));
+  EXPECT_EQ(jm["unit"], "mm");
+  EXPECT_NE(rm.err.find("T_target_source: t = (34.5"), std::string::npos) << rm.err;
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 4; ++k)
       EXPECT_NEAR(jm["T_target_source"]["matrix"][i][k].get<double>(),

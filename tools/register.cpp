@@ -134,9 +134,9 @@ Runner add_register(CLI::App& app) {
       "register",
       "Registers the point file SOURCE onto TARGET: the rigid T_target_source with target = T *\n"
       "source, by PCL's ICP family, GICP or NDT (no pairing needed), or from known pairs.\n"
-      "Prints the 4x4 matrix (translation in mm) on stdout, the summary on stderr.\n"
-      "Lengths are mm (give --unit m for files in metres); NaN points (organised clouds) are "
-      "left out and counted.\n"
+      "Prints the 4x4 matrix on stdout, the summary on stderr. Lengths are mm for text files;\n"
+      "a PCD or PLY file names no unit, so without --unit its lengths are reported in its own\n"
+      "(PCL's clouds: metres). NaN points (organised clouds) are left out and counted.\n"
       "Exit 3 when no transform results (too few correspondences, degenerate points, failure).");
   add_input(*cmd, "SOURCE", o->source, "the point file to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the point file to move it onto")->required();

@@ -695,6 +695,9 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
         v = to_mm(v, options.unit_to_mm, path, cf.lines_are_lines ? ps.lines[i] : 0,
                   std::string(1, static_cast<char>('x' + k)));
       }
+    // PCD and PLY carry no unit (PCL's clouds are in metres by custom, a scanner's in mm): one
+    // the caller did not give is not known.
+    if (!options.unit_given) ps.unit.clear();
     return std::move(ps);
   }
   return read_text_points(path, options);

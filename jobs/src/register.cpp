@@ -135,6 +135,7 @@ RegistrationReport run_register(RegisterJob job) {
   out.target_points = job.target.size();
   out.source_nonfinite = job.source.nonfinite_removed;
   out.target_nonfinite = job.target.nonfinite_removed;
+  out.unit = job.source.unit.empty() || job.target.unit.empty() ? "" : "mm";
   out.source_normals = job.source.has_normals();
   out.target_normals = job.target.has_normals();
   if (out.pairs)
@@ -173,6 +174,7 @@ nlohmann::json RegistrationReport::to_json() const {
                  {"nonfinite_removed", target_nonfinite},
                  {"used", target_used},
                  {"has_normals", target_normals}};
+  j["unit"] = unit.empty() ? "not given: the files' own (every _mm figure is in it)" : "mm";
   j["termination"] = termination_name(termination);
   j["detail"] = detail;
   j["ill_conditioned"] = posedness.ill_conditioned;
@@ -197,8 +199,11 @@ nlohmann::json RegistrationReport::to_json() const {
 std::string RegistrationReport::text() const {
   const CloudSettings& cs = inputs_summary.settings;
   const double mcd = cs.max_correspondence_distance_mm;
+  // A length in mm, or in the files' own unit where it is not known.
+  const std::string mm = unit.empty() ? " (the files' unit)" : " mm";
+  const std::string mm2 = unit.empty() ? " (the files' unit squared)" : " mm^2";
   const std::string within =
-      std::isfinite(mcd) ? "within " + format_number(mcd) + " mm of" : "with a neighbour in";
+      std::isfinite(mcd) ? "within " + format_number(mcd) + mm + " of" : "with a neighbour in";
   std::ostringstream log;
   log << "coreg register: " << method << ", source " << source_points << " points"
       << (source_used != source_points && !pairs
@@ -212,18 +217,18 @@ std::string RegistrationReport::text() const {
   log << "termination: " << termination_name(termination) << " (" << detail << ")\n";
   if (pairs)
     log << "fitness " << format_number(fitness_mm2)
-        << " mm^2 (mean squared residual of the inlier pairs)\n";
+        << mm2 << " (mean squared residual of the inlier pairs)\n";
   else
     log << "fitness " << format_number(fitness_mm2)
-        << " mm^2 (mean squared distance of the source points " << within
+        << mm2 << " (mean squared distance of the source points " << within
         << " the target: PCL's getFitnessScore formula)\n";
   log << "inliers " << inliers << " of " << distance.size() << " ("
       << format_fixed(100 * inlier_fraction, 1) << " %), inlier RMSE "
-      << format_number(inlier_rmse_mm) << " mm, " << format_fixed(seconds, 3) << " s\n";
+      << format_number(inlier_rmse_mm) << mm << ", " << format_fixed(seconds, 3) << " s\n";
   const Eigen::Vector3d t = T_target_source.translation();
   const Eigen::Vector3d r = rotation_to_deg(T_target_source.linear());
   log << "T_target_source: t = (" << format_fixed(t.x(), 4) << ", " << format_fixed(t.y(), 4)
-      << ", " << format_fixed(t.z(), 4) << ") mm, r = (" << format_fixed(r.x(), 4) << ", "
+      << ", " << format_fixed(t.z(), 4) << ")" << mm << ", r = (" << format_fixed(r.x(), 4) << ", "
       << format_fixed(r.y(), 4) << ", " << format_fixed(r.z(), 4) << ") deg\n";
   if (low_overlap)
     log << "warning: only " << format_fixed(100 * inlier_fraction, 1)
@@ -236,8 +241,9 @@ std::string RegistrationReport::text() const {
 
 void RegistrationReport::write_distances(std::ostream& f) const {
   f << "# coreg register: per " << (pairs ? "pair" : "source point")
-    << ", the moved source point (mm) and its distance (mm) to "
-    << (pairs ? "its partner" : "the nearest target point") << '\n';
+    << ", the moved source point and its distance to "
+    << (pairs ? "its partner" : "the nearest target point") << " ("
+    << (unit.empty() ? "the files' unit, not given" : "mm") << ")\n";
   f << "id,x,y,z,distance_mm,inlier\n";
   for (Eigen::Index i = 0; i < distance.size(); ++i) {
     const auto u = static_cast<std::size_t>(i);
@@ -261,7 +267,8 @@ void RegistrationReport::draw_distance_map(MapView view,
   CloudMapSettings ms;
   ms.view = view;
   ms.title = "Distance to the target after " + method;
-  ms.value_label = pairs ? "distance to partner (mm)" : "distance to nearest target point (mm)";
+  const std::string u = unit.empty() ? "(the files' unit)" : "(mm)";
+  ms.value_label = pairs ? "distance to partner " + u : "distance to nearest target point " + u;
   ms.range = range;
   render_cloud_map(moved, distance, ms, style, png);
 }

@@ -69,6 +69,8 @@ PairBy pair_by(const std::string& s) {
 
 void bind_point_set(pyb::module_& m) {
   pyb::class_<PointSet>(m, "PointSet", "Points in mm with optional ids, as coreg reads them.")
+      .def_readonly("unit", &PointSet::unit,
+                    "'mm', or '' for a PCD/PLY file read without a unit (its own, not known)")
       .def_property_readonly(
           "xyz", [](const PointSet& p) { return to_array(p.xyz); },
           "(N, 3) float64 array of the coordinates (mm; a copy)")

@@ -61,7 +61,10 @@ def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
     run(["register", os.path.join(pcl, "bun0.pcd"), os.path.join(pcl, "bun4.pcd"), *args,
          "--json", "r.json"], tmp_path)
     cli = json.loads((tmp_path / "r.json").read_text())
-    src = coreg.read_points(os.path.join(pcl, "bun0.pcd")).xyz
+    bun0 = coreg.read_points(os.path.join(pcl, "bun0.pcd"))
+    assert bun0.unit == ""  # a PCD file names no unit
+    assert coreg.read_points(os.path.join(pcl, "bun0.pcd"), unit="m").unit == "mm"
+    src = bun0.xyz
     tgt = coreg.read_points(os.path.join(pcl, "bun4.pcd")).xyz
     assert isinstance(src, np.ndarray) and src.shape == (397, 3)
     r = coreg.register(src, tgt, max_iterations=50, translation_epsilon=1e-4,

@@ -25,6 +25,9 @@ struct PointSet {
   std::size_t nonfinite_removed = 0;
   /// "text", "pcd" or "ply": how the file was read.
   std::string format = "text";
+  /// The unit of xyz: "mm", or empty when a PCD or PLY file was read without one given (the
+  /// file's own unit, which coreg does not know: results are reported in it, not as mm).
+  std::string unit = "mm";
 
   std::size_t size() const { return static_cast<std::size_t>(xyz.cols()); }
   bool has_ids() const { return !ids.empty(); }

@@ -48,6 +48,9 @@ struct RegistrationReport {
   double fitness_mm2 = 0, inlier_rmse_mm = 0, inlier_fraction = 0, seconds = 0;
   std::size_t inliers = 0, source_used = 0, target_used = 0;
   bool low_overlap = false, normals_estimated = false;
+  /// The lengths' unit: "mm", or empty when an input's unit is not known (a PCD or PLY file
+  /// read without one): every length is then in the files' own unit.
+  std::string unit = "mm";
   nlohmann::json extra = nlohmann::json::object();
   // What it ran on, for the JSON.
   RegisterJob inputs_summary;  ///< the job without its points (sizes and names kept below)
