@@ -60,6 +60,7 @@ find_package(PNG REQUIRED)
 # Levenberg-Marquardt of the kinematic calibration (calib/src/kinematic.cpp).
 find_package(Ceres 2 REQUIRED)
 
+add_subdirectory(core)
 add_subdirectory(io)
 add_subdirectory(registration)
 add_subdirectory(robot)

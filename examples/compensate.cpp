@@ -5,7 +5,7 @@
 #include <string>
 
 #include "coreg/io/point_file.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/compensate.hpp"
 

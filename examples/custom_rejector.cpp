@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/estimation.hpp"
 #include "coreg/registration/rejection.hpp"

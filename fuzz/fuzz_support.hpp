@@ -15,7 +15,7 @@
 #include <string>
 #include <string_view>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 
 namespace coreg::fuzz {

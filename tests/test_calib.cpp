@@ -5,8 +5,8 @@
 #include <random>
 
 #include "coreg/calib/circle.hpp"
-#include "coreg/io/error.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/sim/simulate.hpp"
 #include "support/support.hpp"
 

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "support/cli.hpp"
 #include "support/support.hpp"

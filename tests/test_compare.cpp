@@ -7,7 +7,7 @@
 #include <fstream>
 #include <map>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"

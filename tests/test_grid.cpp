@@ -12,8 +12,8 @@
 #include "coreg/grid/cell.hpp"
 #include "coreg/grid/plan.hpp"
 #include "coreg/grid/program.hpp"
-#include "coreg/io/error.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/pose.hpp"
 #include "support/cli.hpp"
 
 namespace coreg {

@@ -12,7 +12,7 @@
 #include <set>
 #include <utility>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "support/cli.hpp"
 

@@ -2,7 +2,7 @@
 // Eq. 6 makes the robots meet, and rejection finds the planted outliers.
 #include <algorithm>
 
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "support/support.hpp"
 #include "support/synthetic_cell.hpp"

@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <random>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/registration/compensation.hpp"

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/cloud.hpp"

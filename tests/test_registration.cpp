@@ -4,7 +4,7 @@
 #include <numeric>
 #include <random>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/cloud.hpp"

@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/robot/kinematics.hpp"
 #include "support/support.hpp"
 

@@ -8,8 +8,8 @@
 
 #include "coreg/grid/cell.hpp"
 #include "coreg/grid/plan.hpp"
-#include "coreg/io/error.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/estimation.hpp"
 #include "coreg/sim/simulate.hpp"

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/viz/figures.hpp"
 #include "support/cli.hpp"
 

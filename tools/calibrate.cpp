@@ -5,7 +5,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/calibrate.hpp"
 

@@ -8,7 +8,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/jobs/cooperative.hpp"
 
 namespace coreg::cli {

@@ -13,7 +13,7 @@
 #include "common.hpp"
 #include "coreg/calib/kinematic.hpp"
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"

@@ -11,10 +11,10 @@
 #include <map>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/messages.hpp"

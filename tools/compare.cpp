@@ -14,7 +14,7 @@
 #include "cloud_options.hpp"
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"

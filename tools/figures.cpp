@@ -6,7 +6,7 @@
 
 #include "common.hpp"
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/transform_file.hpp"
 

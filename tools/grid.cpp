@@ -6,7 +6,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/grid/plan.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg::cli {

@@ -5,9 +5,9 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;

@@ -5,7 +5,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "figures.hpp"
 
 namespace coreg::cli {

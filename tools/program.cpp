@@ -6,7 +6,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/grid/program.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
 
 namespace coreg::cli {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <unsupported/Eigen/NonLinearOptimization>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {

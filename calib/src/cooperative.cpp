@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 namespace coreg {
 namespace {

@@ -15,7 +15,7 @@
 #include <sstream>
 #include <thread>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/estimation.hpp"
 

@@ -1,7 +1,7 @@
 // Fits the paper's compensation from three-and-more pairs through the installed coreg library
 // and prints T_C (translation mm, rotation deg): "-1.81 6.96 1.41 0.16 0 0.12" expected.
 #include <cmath>
-#include <coreg/io/pose.hpp>
+#include <coreg/core/pose.hpp>
 #include <coreg/registration/compensation.hpp>
 #include <cstdio>
 

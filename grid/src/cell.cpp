@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/json_fields.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {

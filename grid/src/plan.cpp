@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 

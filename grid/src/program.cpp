@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {

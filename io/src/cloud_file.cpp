@@ -15,7 +15,7 @@
 #include <string_view>
 #include <vector>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "number.hpp"
 
 namespace coreg::detail {

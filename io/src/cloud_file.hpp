@@ -10,8 +10,8 @@
 #include <cstdint>
 #include <string>
 
-#include "coreg/io/error.hpp"
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/point_set.hpp"
 
 namespace coreg::detail {
 

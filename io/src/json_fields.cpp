@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {

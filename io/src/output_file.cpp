@@ -12,7 +12,7 @@
 #include <fstream>
 #include <random>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 namespace coreg {
 namespace fs = std::filesystem;

@@ -17,9 +17,9 @@
 #include <thread>
 
 #include "cloud_file.hpp"
-#include "coreg/io/error.hpp"
-#include "coreg/io/id_index.hpp"
-#include "coreg/io/memory.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/id_index.hpp"
+#include "coreg/core/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "pcd_header.hpp"
 #include "read_block.hpp"

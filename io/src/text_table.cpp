@@ -11,8 +11,8 @@
 #include <limits>
 #include <memory>
 
-#include "coreg/io/error.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
 #include "number.hpp"
 #include "read_block.hpp"
 

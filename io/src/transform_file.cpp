@@ -9,9 +9,9 @@
 #include <optional>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/bounds.hpp"
 #include "coreg/io/text_table.hpp"
 

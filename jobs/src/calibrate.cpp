@@ -7,10 +7,10 @@
 #include <sstream>
 
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/text.hpp"
 

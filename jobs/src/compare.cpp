@@ -8,10 +8,10 @@
 #include <numeric>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"

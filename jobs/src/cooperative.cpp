@@ -5,11 +5,11 @@
 #include <map>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/kinematics.hpp"
 #include "coreg/jobs/text.hpp"
 #include "coreg/registration/result_json.hpp"

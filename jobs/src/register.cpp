@@ -4,12 +4,12 @@
 #include <cmath>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/json_fields.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/registration/result_json.hpp"

@@ -5,7 +5,7 @@
 #include <iomanip>
 #include <sstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/jobs/messages.hpp"
 

@@ -4,7 +4,7 @@
 #include <iomanip>
 #include <sstream>
 
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {

@@ -2,7 +2,7 @@
 
 #include <map>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/messages.hpp"

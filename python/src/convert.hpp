@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 
 namespace coreg::py {
 

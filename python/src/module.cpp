@@ -11,11 +11,11 @@
 #include <sstream>
 
 #include "convert.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/kinematics.hpp"
 #include "coreg/jobs/maps.hpp"

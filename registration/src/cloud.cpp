@@ -20,7 +20,7 @@
 #include <cmath>
 #include <thread>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/geometry.hpp"
 #include "coreg/registration/statistics.hpp"

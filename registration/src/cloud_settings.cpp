@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/registration/cloud.hpp"
 
 namespace coreg {

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 namespace coreg {
 

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "coreg/io/error.hpp"
-#include "coreg/io/memory.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/memory.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/registration/statistics.hpp"

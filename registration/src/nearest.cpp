@@ -1,6 +1,6 @@
 #include "nearest.hpp"
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 #include <cmath>
 #include <limits>

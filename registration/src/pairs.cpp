@@ -4,9 +4,9 @@
 #include <cstdint>
 #include <thread>
 
-#include "coreg/io/error.hpp"
-#include "coreg/io/id_index.hpp"
-#include "coreg/io/memory.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/core/id_index.hpp"
+#include "coreg/core/memory.hpp"
 #include "parallel.hpp"
 
 namespace coreg {

@@ -4,7 +4,7 @@
 #include <mutex>
 #include <stdexcept>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "rejectors/rejectors.hpp"
 

@@ -1,6 +1,6 @@
 #include "coreg/registration/uncertainty.hpp"
 
-#include "coreg/io/memory.hpp"
+#include "coreg/core/memory.hpp"
 
 #include "coreg/registration/statistics.hpp"
 

@@ -6,7 +6,7 @@
 #include <numeric>
 #include <random>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 namespace coreg {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {

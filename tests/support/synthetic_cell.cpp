@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <opencv2/imgproc.hpp>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/output_file.hpp"
 
 namespace coreg::viz {

@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "canvas.hpp"
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 
 namespace coreg {
 namespace {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "coreg/io/error.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/rejection.hpp"
 

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "coreg/io/bounds.hpp"
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {

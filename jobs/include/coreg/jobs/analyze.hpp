@@ -8,7 +8,7 @@
 #include <ostream>
 #include <string>
 
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/pairs.hpp"
 

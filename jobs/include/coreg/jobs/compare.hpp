@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 #include "coreg/registration/cloud.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/viz/figures.hpp"

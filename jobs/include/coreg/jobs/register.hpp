@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 #include "coreg/registration/cloud.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/viz/figures.hpp"

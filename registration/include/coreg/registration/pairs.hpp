@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "coreg/io/point_set.hpp"
+#include "coreg/core/point_set.hpp"
 
 namespace coreg {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "coreg/io/id_list.hpp"
+#include "coreg/core/id_list.hpp"
 
 namespace coreg {
 

@@ -1,4 +1,4 @@
-#include "coreg/io/warnings.hpp"
+#include "coreg/core/warnings.hpp"
 
 #include <iostream>
 #include <mutex>

@@ -1,8 +1,8 @@
-#include "coreg/io/id_index.hpp"
+#include "coreg/core/id_index.hpp"
 
 #include <algorithm>
 
-#include "coreg/io/memory.hpp"
+#include "coreg/core/memory.hpp"
 
 namespace coreg {
 

@@ -1,4 +1,4 @@
-#include "coreg/io/memory.hpp"
+#include "coreg/core/memory.hpp"
 
 #include <sys/mman.h>
 #if defined(__GLIBC__)

@@ -1,4 +1,4 @@
-#include "coreg/io/pose.hpp"
+#include "coreg/core/pose.hpp"
 
 #include <algorithm>
 #include <cmath>

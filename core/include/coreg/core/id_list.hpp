@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "coreg/io/memory.hpp"
+#include "coreg/core/memory.hpp"
 
 namespace coreg {
 

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "coreg/io/id_list.hpp"
+#include "coreg/core/id_list.hpp"
 
 namespace coreg {
 
