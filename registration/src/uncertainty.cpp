@@ -41,24 +41,13 @@ Eigen::Matrix<double, 6, 1> motion_between(const Eigen::Isometry3d& T,
   return x;
 }
 
-RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                                   const std::vector<bool>* keep, const Eigen::Isometry3d& T,
-                                   const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
-                                   double level) {
-  if (source.cols() != target.cols())
-    throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
-  std::vector<Eigen::Index> use;
-  reserve_huge(use, keep ? static_cast<std::size_t>(std::count(keep->begin(), keep->end(), true))
-                         : static_cast<std::size_t>(source.cols()));
-  for (Eigen::Index i = 0; i < source.cols(); ++i)
-    if (!keep || (*keep)[static_cast<std::size_t>(i)]) use.push_back(i);
-  if (use.size() < 3) throw std::invalid_argument("rigid_uncertainty: fewer than 3 pairs");
-  RigidUncertainty u;
-  u.n = use.size();
-  u.bootstrap = bootstrap;
-  u.seed = seed;
-  u.level = level;
+namespace {
 
+// The covariance of the fit at its solution (Gauss-Newton, isotropic residuals), for
+// inverse(A) T A: u.sigma_mm, u.covariance, u.std_dev.
+void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                            const std::vector<Eigen::Index>& use, const Eigen::Isometry3d& T,
+                            const Eigen::Isometry3d& A, RigidUncertainty& u) {
   // Gauss-Newton at the solution: d(E T s)/d(w, v) = [-[x]x, I] with x = T s - c, the points
   // about their centroid c (the motion about c, moved back to the origin below). Summed over
   // the pairs, J^T J = [tr(S) I - S, 0; 0, n I] with S = sum (x x^T): one pass of moments
@@ -113,40 +102,70 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   M.bottomRightCorner<3, 3>() = Rt;
   u.covariance = M * cov * M.transpose();
   u.std_dev = u.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+}
 
-  if (bootstrap > 0) {
-    const Eigen::Isometry3d TA = A.inverse() * T * A;
-    std::mt19937_64 g(seed);
-    std::vector<std::vector<double>> par(6);
-    std::vector<double> angle, shift;
-    const double* s = source.data();
-    const double* t = target.data();
-    const Eigen::Index r0 = use.front();
-    const double a0[3] = {s[3 * r0], s[3 * r0 + 1], s[3 * r0 + 2]};
-    const double b0[3] = {t[3 * r0], t[3 * r0 + 1], t[3 * r0 + 2]};
-    for (int b = 0; b < bootstrap; ++b) {
-      detail::PairMoments m;
-      for (std::size_t k = 0; k < use.size(); ++k) {
-        const Eigen::Index i = use[g() % use.size()];
-        const double a[3] = {s[3 * i] - a0[0], s[3 * i + 1] - a0[1], s[3 * i + 2] - a0[2]};
-        const double bb[3] = {t[3 * i] - b0[0], t[3 * i + 1] - b0[1], t[3 * i + 2] - b0[2]};
-        m.add(a, bb);
-      }
-      const Eigen::Isometry3d Tb =
-          m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));
-      const Eigen::Matrix<double, 6, 1> x = motion_between(TA, A.inverse() * Tb * A);
-      for (int k = 0; k < 6; ++k) par[static_cast<std::size_t>(k)].push_back(x[k]);
-      angle.push_back(x.head<3>().norm() * 180.0 / 3.14159265358979323846);
-      shift.push_back(x.tail<3>().norm());
+// The seeded bootstrap over the pairs `use`: each resample draws as many with replacement and
+// refits them from their moments (percentile intervals of inverse(A) T A's motion).
+void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                         const std::vector<Eigen::Index>& use, const Eigen::Isometry3d& T,
+                         const Eigen::Isometry3d& A, RigidUncertainty& u) {
+  const int bootstrap = u.bootstrap;
+  const double level = u.level;
+  const Eigen::Isometry3d TA = A.inverse() * T * A;
+  std::mt19937_64 g(u.seed);
+  std::vector<std::vector<double>> par(6);
+  std::vector<double> angle, shift;
+  const double* s = source.data();
+  const double* t = target.data();
+  const Eigen::Index r0 = use.front();
+  const double a0[3] = {s[3 * r0], s[3 * r0 + 1], s[3 * r0 + 2]};
+  const double b0[3] = {t[3 * r0], t[3 * r0 + 1], t[3 * r0 + 2]};
+  for (int b = 0; b < bootstrap; ++b) {
+    detail::PairMoments m;
+    for (std::size_t k = 0; k < use.size(); ++k) {
+      const Eigen::Index i = use[g() % use.size()];
+      const double a[3] = {s[3 * i] - a0[0], s[3 * i + 1] - a0[1], s[3 * i + 2] - a0[2]};
+      const double bb[3] = {t[3 * i] - b0[0], t[3 * i + 1] - b0[1], t[3 * i + 2] - b0[2]};
+      m.add(a, bb);
     }
-    const double tail = (1 - level) / 2;
-    for (int k = 0; k < 6; ++k) {
-      u.lower[k] = quantile(par[static_cast<std::size_t>(k)], tail);
-      u.upper[k] = quantile(par[static_cast<std::size_t>(k)], 1 - tail);
-    }
-    u.rotation_deg = quantile(angle, level);
-    u.translation_mm = quantile(shift, level);
+    const Eigen::Isometry3d Tb =
+        m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));
+    const Eigen::Matrix<double, 6, 1> x = motion_between(TA, A.inverse() * Tb * A);
+    for (int k = 0; k < 6; ++k) par[static_cast<std::size_t>(k)].push_back(x[k]);
+    angle.push_back(x.head<3>().norm() * 180.0 / 3.14159265358979323846);
+    shift.push_back(x.tail<3>().norm());
   }
+  const double tail = (1 - level) / 2;
+  for (int k = 0; k < 6; ++k) {
+    u.lower[k] = quantile(par[static_cast<std::size_t>(k)], tail);
+    u.upper[k] = quantile(par[static_cast<std::size_t>(k)], 1 - tail);
+  }
+  u.rotation_deg = quantile(angle, level);
+  u.translation_mm = quantile(shift, level);
+}
+
+}  // namespace
+
+RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                   const std::vector<bool>* keep, const Eigen::Isometry3d& T,
+                                   const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
+                                   double level) {
+  if (source.cols() != target.cols())
+    throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
+  std::vector<Eigen::Index> use;
+  reserve_huge(use, keep ? static_cast<std::size_t>(std::count(keep->begin(), keep->end(), true))
+                         : static_cast<std::size_t>(source.cols()));
+  for (Eigen::Index i = 0; i < source.cols(); ++i)
+    if (!keep || (*keep)[static_cast<std::size_t>(i)]) use.push_back(i);
+  if (use.size() < 3) throw std::invalid_argument("rigid_uncertainty: fewer than 3 pairs");
+  RigidUncertainty u;
+  u.n = use.size();
+  u.bootstrap = bootstrap;
+  u.seed = seed;
+  u.level = level;
+
+  covariance_at_solution(source, target, use, T, A, u);
+  if (bootstrap > 0) bootstrap_intervals(source, target, use, T, A, u);
   return u;
 }
 
