@@ -482,16 +482,25 @@ Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c
 }
 }  // namespace
 
-CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
-                                        const Eigen::Matrix3Xd& source_normals,
-                                        const Eigen::Matrix3Xd& target,
-                                        const Eigen::Matrix3Xd& target_normals,
-                                        const Eigen::Isometry3d& initial, const CloudSettings& s) {
-  CloudResult r;
-  if (!source.allFinite() || !target.allFinite())
-    throw InputError("register_clouds: the clouds hold NaN or infinite coordinates");
-  const Eigen::Vector3d c =
-      target.cols() > 0 ? Eigen::Vector3d(target.rowwise().mean()) : Eigen::Vector3d::Zero();
+namespace {
+
+// The clouds as PCL sees them: about the target's centroid c, thinned, with the initial guess;
+// one k-d tree of the whole target for the distances before and after (and the ICP search when
+// no voxel grid thins the target); an even sample of the source for the divergence check.
+struct Prepared {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  int threads = 1;
+  Cloud::Ptr target_cloud, src, tgt;
+  std::shared_ptr<const NearestIndex> full_tree;
+  std::vector<Eigen::Index> sample;
+  double median_before = 0;
+  Matrix4f guess_f = Matrix4f::Identity();
+};
+
+// InputError for spans PCL's float search cannot hold; false (with r's termination) for too few
+// or degenerate points.
+bool inputs_usable(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                   const Eigen::Isometry3d& initial, const Eigen::Vector3d& c, CloudResult& r) {
   // PCL searches in float and squares distances: spans beyond 1e15 mm would overflow it.
   for (const bool is_source : {true, false}) {
     if (source.cols() == 0 || target.cols() == 0) break;
@@ -509,173 +518,200 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
       r.termination = g.kind == GeometryKind::TooFew ? Termination::TooFewCorrespondences
                                                      : Termination::Degenerate;
       r.detail = g.message;
-      return r;
+      return false;
     }
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  const int threads = s.threads > 0
-                          ? s.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return true;
+}
+
+// false (with r's termination) when the voxel grid leaves degenerate clouds.
+bool prepare(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+             const Eigen::Isometry3d& initial, const CloudSettings& s, Prepared& p,
+             CloudResult& r) {
+  const Eigen::Vector3d& c = p.c;
+  p.threads = s.threads > 0 ? s.threads
+                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // One k-d tree of the whole target: the distances before and after, and the ICP search when
   // no voxel grid thins the target.
-  const Cloud::Ptr target_cloud = to_cloud(target, c);
-  const auto full_tree = std::make_shared<const NearestIndex>(xyz_of(*target_cloud));
+  p.target_cloud = to_cloud(target, c);
+  p.full_tree = std::make_shared<const NearestIndex>(xyz_of(*p.target_cloud));
   // The divergence check looks at an even sample of the source (at most 1 in 16, at least 64).
-  std::vector<Eigen::Index> sample;
   const Eigen::Index stride =
       std::max<Eigen::Index>(1, std::min<Eigen::Index>(16, source.cols() / 64));
-  for (Eigen::Index i = 0; i < source.cols(); i += stride) sample.push_back(i);
-  const Eigen::Matrix3Xd sampled = source(Eigen::all, sample);
-  const double median_before =
-      median_of(distances_in(*full_tree, c, initial * sampled, target, threads));
-  Cloud::Ptr src = thin(to_cloud(source, c), s.voxel_mm, "source");
-  Cloud::Ptr tgt = thin(target_cloud, s.voxel_mm, "target");
-  r.source_used = src->size();
-  r.target_used = tgt->size();
+  for (Eigen::Index i = 0; i < source.cols(); i += stride) p.sample.push_back(i);
+  const Eigen::Matrix3Xd sampled = source(Eigen::all, p.sample);
+  p.median_before = median_of(distances_in(*p.full_tree, c, initial * sampled, target, p.threads));
+  p.src = thin(to_cloud(source, c), s.voxel_mm, "source");
+  p.tgt = thin(p.target_cloud, s.voxel_mm, "target");
+  r.source_used = p.src->size();
+  r.target_used = p.tgt->size();
   if (s.voxel_mm > 0)
-    for (const auto* cloud : {src.get(), tgt.get()}) {
+    for (const auto* cloud : {p.src.get(), p.tgt.get()}) {
       const GeometryCheck g = check_geometry(
-          from_cloud(*cloud), cloud == src.get() ? "the thinned source" : "the thinned target");
+          from_cloud(*cloud), cloud == p.src.get() ? "the thinned source" : "the thinned target");
       if (!g.ok()) {
         r.termination = Termination::Degenerate;
         r.detail = g.message + " (after the voxel grid of " + format_number(s.voxel_mm) + " mm)";
-        return r;
+        return false;
       }
     }
   const Eigen::Isometry3d guess = shift(-c) * initial * shift(c);
-  const Matrix4f guess_f = guess.matrix().cast<float>();
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  const std::string name = cloud_method_name(s.method);
+  p.guess_f = guess.matrix().cast<float>();
+  return true;
+}
+
+bool run_gicp(const Prepared& p, const CloudSettings& s, CloudResult& r, Eigen::Matrix4d& T) {
+  const Cloud::Ptr& src = p.src;
+  const Cloud::Ptr& tgt = p.tgt;
+  const Matrix4f& guess_f = p.guess_f;
+  Gicp g;
+  set_common(g, s);
+  g.setTransformationEpsilon(s.translation_epsilon_mm > 0 ? s.translation_epsilon_mm
+                                                          : kPclTranslationEpsilon);
+  g.setRotationEpsilon(s.rotation_epsilon_deg > 0 ? s.rotation_epsilon_deg * kRadPerDeg : 1e-6);
+  g.setCorrespondenceRandomness(s.gicp_neighbours);
+  if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(src->size(), tgt->size())) {
+    r.termination = Termination::TooFewCorrespondences;
+    r.detail = "GICP needs more points than --gicp-neighbours (" +
+               std::to_string(s.gicp_neighbours) + ") in each cloud";
+    return false;
+  }
+  g.setInputSource(src);
+  g.setInputTarget(tgt);
+  Cloud aligned;
+  g.align(aligned, guess_f);
+  r.iterations = g.iterations();
+  T = g.getFinalTransformation().cast<double>();
+  if (g.last_pairs < 4) {
+    r.termination = Termination::TooFewCorrespondences;
+    r.detail =
+        "GICP found fewer than 4 correspondences within the maximum correspondence "
+        "distance";
+  } else if (!g.hasConverged()) {
+    r.termination = Termination::Failed;
+    r.detail = "GICP's optimiser failed" + its(r.iterations);
+  } else if (g.last_step >= 1) {
+    r.termination = Termination::MaxIterations;
+    r.detail = "GICP stopped at its iteration cap (" + std::to_string(s.max_iterations) +
+               ") before it converged";
+  } else {
+    r.termination = Termination::Converged;
+    r.detail =
+        "GICP: the last step changed no entry of the transform by more than the "
+        "epsilons" +
+        its(r.iterations);
+  }
+  return true;
+}
+
+void run_ndt(const Prepared& p, const Eigen::Matrix3Xd& target, const CloudSettings& s,
+             CloudResult& r, Eigen::Matrix4d& T) {
+  const Cloud::Ptr& src = p.src;
+  const Cloud::Ptr& tgt = p.tgt;
+  const Matrix4f& guess_f = p.guess_f;
+  Ndt ndt;
+  const double diag = (target.rowwise().maxCoeff() - target.rowwise().minCoeff()).norm();
+  r.ndt_resolution_mm = s.ndt_resolution_mm > 0 ? s.ndt_resolution_mm : diag / 10;
+  r.ndt_step_size_mm = s.ndt_step_size_mm > 0 ? s.ndt_step_size_mm : r.ndt_resolution_mm;
+  set_common(ndt, s);
+  if (s.rotation_epsilon_deg > 0) ndt.setTransformationRotationEpsilon(rotation_cosine(s, 0));
+  ndt.setResolution(static_cast<float>(r.ndt_resolution_mm));
+  ndt.setStepSize(r.ndt_step_size_mm);
+  ndt.setOulierRatio(  // sic: PCL 1.13 spells it so
+      s.ndt_outlier_ratio);
+  ndt.setInputSource(src);
+  ndt.setInputTarget(tgt);
+  Cloud aligned;
+  ndt.align(aligned, guess_f);
+  r.iterations = ndt.iterations();
+  T = ndt.getFinalTransformation().cast<double>();
+  const Eigen::Matrix4f step = ndt.last_step();
+  const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
+  const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
+  const bool small = t2 <= squared_translation_epsilon(s) && cos_angle >= rotation_cosine(s, -1);
+  if (!T.allFinite() || !ndt.hasConverged()) {
+    r.termination = Termination::Failed;
+    r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations) +
+               ": at a resolution of " + format_number(r.ndt_resolution_mm) +
+               " mm too few target voxels may hold enough points; try a larger "
+               "--ndt-resolution";
+  } else if (r.iterations == 0) {
+    // PCL returns at once when the score's gradient is zero: no source point is near a voxel.
+    r.termination = Termination::TooFewCorrespondences;
+    r.detail = "NDT found no source point near the target's voxels (resolution " +
+               format_number(r.ndt_resolution_mm) + " mm)";
+  } else if (r.iterations >= s.max_iterations && !small) {
+    r.termination = Termination::MaxIterations;
+    r.detail = "NDT stopped at its iteration cap (" + std::to_string(s.max_iterations) +
+               ") before it converged";
+  } else {
+    r.termination = Termination::Converged;
+    r.detail = r.iterations < s.max_iterations && !small
+                   ? "NDT: the gradient vanished" + its(r.iterations)
+                   : "NDT: the last step moved less than the epsilons" + its(r.iterations);
+  }
+}
+
+// false when the method gave no transform to finish (its termination says why).
+bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
+                const Eigen::Matrix3Xd& target_normals, const Eigen::Matrix3Xd& target,
+                const CloudSettings& s, CloudResult& r, Eigen::Matrix4d& T) {
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
       icp.setTransformationEstimation(std::make_shared<StreamingSvd>());
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads,
-                                            tgt == target_cloud ? full_tree : nullptr, "ICP", r, T);
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
+                                            p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
+                                            r, T);
       break;
     }
     case CloudMethod::IcpNonLinear: {
       Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, src, tgt, guess_f, s, threads,
-                                            tgt == target_cloud ? full_tree : nullptr, "ICP-NL", r,
-                                            T);
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
+                                            p.tgt == p.target_cloud ? p.full_tree : nullptr,
+                                            "ICP-NL", r, T);
       break;
     }
     case CloudMethod::PointToPlane: {
       // File normals are used as they are unless the voxel grid moved the points.
       const Eigen::Matrix3Xd none;
       bool est_s = false, est_t = false;
-      auto srcn = with_normals(src, s.voxel_mm > 0 ? none : source_normals, s.normal_neighbours,
-                               threads, est_s);
-      auto tgtn = with_normals(tgt, s.voxel_mm > 0 ? none : target_normals, s.normal_neighbours,
-                               threads, est_t);
+      auto srcn = with_normals(p.src, s.voxel_mm > 0 ? none : source_normals, s.normal_neighbours,
+                               p.threads, est_s);
+      auto tgtn = with_normals(p.tgt, s.voxel_mm > 0 ? none : target_normals, s.normal_neighbours,
+                               p.threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
-      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, guess_f, s, threads, nullptr,
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s, p.threads, nullptr,
                                                "point-to-plane ICP", r, T);
       break;
     }
-    case CloudMethod::Gicp: {
-      Gicp g;
-      set_common(g, s);
-      g.setTransformationEpsilon(s.translation_epsilon_mm > 0 ? s.translation_epsilon_mm
-                                                              : kPclTranslationEpsilon);
-      g.setRotationEpsilon(s.rotation_epsilon_deg > 0 ? s.rotation_epsilon_deg * kRadPerDeg
-                                                      : 1e-6);
-      g.setCorrespondenceRandomness(s.gicp_neighbours);
-      if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(src->size(), tgt->size())) {
-        r.termination = Termination::TooFewCorrespondences;
-        r.detail = "GICP needs more points than --gicp-neighbours (" +
-                   std::to_string(s.gicp_neighbours) + ") in each cloud";
-        return r;
-      }
-      g.setInputSource(src);
-      g.setInputTarget(tgt);
-      Cloud aligned;
-      g.align(aligned, guess_f);
-      r.iterations = g.iterations();
-      T = g.getFinalTransformation().cast<double>();
-      if (g.last_pairs < 4) {
-        r.termination = Termination::TooFewCorrespondences;
-        r.detail =
-            "GICP found fewer than 4 correspondences within the maximum correspondence "
-            "distance";
-      } else if (!g.hasConverged()) {
-        r.termination = Termination::Failed;
-        r.detail = "GICP's optimiser failed" + its(r.iterations);
-      } else if (g.last_step >= 1) {
-        r.termination = Termination::MaxIterations;
-        r.detail = "GICP stopped at its iteration cap (" + std::to_string(s.max_iterations) +
-                   ") before it converged";
-      } else {
-        r.termination = Termination::Converged;
-        r.detail =
-            "GICP: the last step changed no entry of the transform by more than the "
-            "epsilons" +
-            its(r.iterations);
-      }
+    case CloudMethod::Gicp:
+      return run_gicp(p, s, r, T);
+    case CloudMethod::Ndt:
+      run_ndt(p, target, s, r, T);
       break;
-    }
-    case CloudMethod::Ndt: {
-      Ndt ndt;
-      const double diag = (target.rowwise().maxCoeff() - target.rowwise().minCoeff()).norm();
-      r.ndt_resolution_mm = s.ndt_resolution_mm > 0 ? s.ndt_resolution_mm : diag / 10;
-      r.ndt_step_size_mm = s.ndt_step_size_mm > 0 ? s.ndt_step_size_mm : r.ndt_resolution_mm;
-      set_common(ndt, s);
-      if (s.rotation_epsilon_deg > 0) ndt.setTransformationRotationEpsilon(rotation_cosine(s, 0));
-      ndt.setResolution(static_cast<float>(r.ndt_resolution_mm));
-      ndt.setStepSize(r.ndt_step_size_mm);
-      ndt.setOulierRatio(  // sic: PCL 1.13 spells it so
-          s.ndt_outlier_ratio);
-      ndt.setInputSource(src);
-      ndt.setInputTarget(tgt);
-      Cloud aligned;
-      ndt.align(aligned, guess_f);
-      r.iterations = ndt.iterations();
-      T = ndt.getFinalTransformation().cast<double>();
-      const Eigen::Matrix4f step = ndt.last_step();
-      const double cos_angle = 0.5 * (static_cast<double>(step.topLeftCorner<3, 3>().trace()) - 1);
-      const double t2 = static_cast<double>(step.topRightCorner<3, 1>().squaredNorm());
-      const bool small =
-          t2 <= squared_translation_epsilon(s) && cos_angle >= rotation_cosine(s, -1);
-      if (!T.allFinite() || !ndt.hasConverged()) {
-        r.termination = Termination::Failed;
-        r.detail = "NDT's Newton step failed (no finite descent direction)" + its(r.iterations) +
-                   ": at a resolution of " + format_number(r.ndt_resolution_mm) +
-                   " mm too few target voxels may hold enough points; try a larger "
-                   "--ndt-resolution";
-      } else if (r.iterations == 0) {
-        // PCL returns at once when the score's gradient is zero: no source point is near a voxel.
-        r.termination = Termination::TooFewCorrespondences;
-        r.detail = "NDT found no source point near the target's voxels (resolution " +
-                   format_number(r.ndt_resolution_mm) + " mm)";
-      } else if (r.iterations >= s.max_iterations && !small) {
-        r.termination = Termination::MaxIterations;
-        r.detail = "NDT stopped at its iteration cap (" + std::to_string(s.max_iterations) +
-                   ") before it converged";
-      } else {
-        r.termination = Termination::Converged;
-        r.detail = r.iterations < s.max_iterations && !small
-                       ? "NDT: the gradient vanished" + its(r.iterations)
-                       : "NDT: the last step moved less than the epsilons" + its(r.iterations);
-      }
-      break;
-    }
   }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return true;
+}
+
+// The transform made exactly rigid, its fitness on the full clouds in double precision, and a
+// run that diverged or kept no inlier said to be so.
+void finish(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const CloudSettings& s,
+            const Prepared& p, const std::string& name, Eigen::Matrix4d T, CloudResult& r) {
   if (!T.allFinite() || std::abs(T.topLeftCorner<3, 3>().determinant() - 1) > 1e-3) {
     r.termination = Termination::Failed;
     r.detail = name + " returned no rigid transform (" + r.detail + ")";
-    return r;
+    return;
   }
   // PCL's float arithmetic leaves the rotation orthonormal to about 1e-7; make it exact.
   Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   R = svd.matrixU() * svd.matrixV().transpose();
   T.topLeftCorner<3, 3>() = R;
-  r.T_target_source = shift(c) * to_iso(T) * shift(-c);
+  r.T_target_source = shift(p.c) * to_iso(T) * shift(-p.c);
   // Fitness on the full clouds, in double precision.
-  r.distance_mm = distances_in(*full_tree, c, r.T_target_source * source, target, threads);
+  r.distance_mm = distances_in(*p.full_tree, p.c, r.T_target_source * source, target, p.threads);
   double sum = 0;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
     if (r.distance_mm[i] <= s.max_correspondence_distance_mm) {
@@ -687,13 +723,13 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
   r.inlier_fraction = static_cast<double>(r.inliers) / static_cast<double>(source.cols());
   r.low_overlap = r.inlier_fraction < s.min_inlier_fraction;
   // A run that ends farther from the target than it started diverged, whatever PCL says.
-  const double median_after = median_of(Eigen::VectorXd(r.distance_mm(sample)));
-  if (median_after > 1.5 * median_before + 1e-9) {
+  const double median_after = median_of(Eigen::VectorXd(r.distance_mm(p.sample)));
+  if (median_after > 1.5 * p.median_before + 1e-9) {
     r.termination = Termination::Failed;
     r.detail = name + " diverged: the median distance to the target grew from " +
-               format_number(median_before) + " to " + format_number(median_after) + " mm (" +
+               format_number(p.median_before) + " to " + format_number(median_after) + " mm (" +
                r.detail + ")";
-    return r;
+    return;
   }
   if (r.inliers == 0) {
     r.termination = Termination::TooFewCorrespondences;
@@ -702,6 +738,27 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
         "after " +
         name + " (" + r.detail + ")";
   }
+}
+
+}  // namespace
+
+CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
+                                        const Eigen::Matrix3Xd& source_normals,
+                                        const Eigen::Matrix3Xd& target,
+                                        const Eigen::Matrix3Xd& target_normals,
+                                        const Eigen::Isometry3d& initial, const CloudSettings& s) {
+  CloudResult r;
+  if (!source.allFinite() || !target.allFinite())
+    throw InputError("register_clouds: the clouds hold NaN or infinite coordinates");
+  Prepared p;
+  p.c = target.cols() > 0 ? Eigen::Vector3d(target.rowwise().mean()) : Eigen::Vector3d::Zero();
+  if (!inputs_usable(source, target, initial, p.c, r)) return r;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!prepare(source, target, initial, s, p, r)) return r;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  if (!run_method(p, source_normals, target_normals, target, s, r, T)) return r;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  finish(source, target, s, p, cloud_method_name(s.method), T, r);
   return r;
 }
 
