@@ -123,6 +123,28 @@ int run(const CompareOptions& o) {
   return kOk;
 }
 
+// --noise, --outliers, --outlier-distance, --initial-error, --seeds.
+void add_perturbation(CLI::App& cmd, CompareOptions& o) {
+  const FlagGroup in_group(cmd, "Perturbation");
+  cmd.add_option("--noise", o.noise_mm,
+                 "add Gaussian noise of this standard deviation (mm, per axis) to the target "
+                 "points, drawn anew for each seed");
+  cmd.add_option("--outliers", o.outliers,
+                 "move this share of the target points (0 to 1) by a random direction and a "
+                 "distance from --outlier-distance, drawn anew for each seed");
+  cmd.add_option("--outlier-distance", o.outlier_distance,
+                 "LO:HI, how far outliers move (mm; default: 2 % to 10 % of the target's "
+                 "bounding-box diagonal)");
+  cmd.add_option("--initial-error", o.initial_error,
+                 "DEG,MM: clouds start from the truth (or --initial) turned by DEG about a random "
+                 "axis through the moved source's centroid and shifted by MM in a random "
+                 "direction");
+  cmd.add_option("--seeds", o.seeds,
+                 "run seeds 1..N of the perturbation (at most 1000: every row is kept for the "
+                 "table and the chart)")
+      ->check(CLI::Range(1, 1000));
+}
+
 }  // namespace
 
 Runner add_compare(CLI::App& app) {
@@ -168,28 +190,7 @@ Runner add_compare(CLI::App& app) {
                   "pairs: k of the k-fold cross-validation (seeded split; held-out residuals)")
       ->group("Problem");
   o->pairing.add_to(*cmd);
-  cmd->add_option("--noise", o->noise_mm,
-                  "add Gaussian noise of this standard deviation (mm, per axis) to the target "
-                  "points, drawn anew for each seed")
-      ->group("Perturbation");
-  cmd->add_option("--outliers", o->outliers,
-                  "move this share of the target points (0 to 1) by a random direction and a "
-                  "distance from --outlier-distance, drawn anew for each seed")
-      ->group("Perturbation");
-  cmd->add_option("--outlier-distance", o->outlier_distance,
-                  "LO:HI, how far outliers move (mm; default: 2 % to 10 % of the target's "
-                  "bounding-box diagonal)")
-      ->group("Perturbation");
-  cmd->add_option("--initial-error", o->initial_error,
-                  "DEG,MM: clouds start from the truth (or --initial) turned by DEG about a random "
-                  "axis through the moved source's centroid and shifted by MM in a random "
-                  "direction")
-      ->group("Perturbation");
-  cmd->add_option("--seeds", o->seeds,
-                  "run seeds 1..N of the perturbation (at most 1000: every row is kept for the "
-                  "table and the chart)")
-      ->check(CLI::Range(1, 1000))
-      ->group("Perturbation");
+  add_perturbation(*cmd, *o);
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");
   o->posedness.add_to(*cmd);
