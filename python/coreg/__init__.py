@@ -8,17 +8,23 @@ give no trustworthy result raise coreg.NoResultError (coreg.IllConditionedError 
 own covariance does not determine it). Warnings go through Python's warnings module.
 """
 from ._coreg import (  # noqa: F401
+    BaseReport,
+    CircleReport,
     CompensationReport,
     IllConditionedError,
     InputError,
     KinematicsReport,
     NoResultError,
     PointSet,
+    ReflectorReport,
     RegistrationReport,
     __version__,
+    calibrate_base,
     calibrate_kinematics,
+    calibrate_reflector,
     compensate,
     draw_maps,
+    fit_circle,
     points,
     read_points,
     read_transform,

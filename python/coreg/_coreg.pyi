@@ -97,6 +97,35 @@ def calibrate_kinematics(robot: str, joints: Array, measured: Points, *,
                          compliance: bool = ..., redundancy_tolerance: float = ...,
                          max_iterations: int = ..., threads: int = ...) -> KinematicsReport: ...
 
+class CircleReport:
+    centre: Array  # mm
+    normal: Array
+    radius: float  # mm
+    rms: float  # mm
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+
+def fit_circle(points: Points) -> CircleReport: ...
+
+class BaseReport:
+    S_T_B: Array  # 4x4, mm
+    ill_conditioned: bool
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+
+def calibrate_base(a1: Points, a1_angles: Sequence[float], a2: Points, a2_angles: Sequence[float],
+                   *, robot: str = ..., a1_during_a2: float = ...,
+                   max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,
+                   allow_ill_conditioned: bool = ...) -> BaseReport: ...
+
+class ReflectorReport:
+    offset: float  # mm
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+
+def calibrate_reflector(points: Points, *, at: Sequence[float] = ..., joint: int = ...,
+                        robot: str = ...) -> ReflectorReport: ...
+
 def draw_maps(result: Union[CompensationReport, dict[str, Any], str], folder: str, *,
               views: str = ..., components: str = ..., colormap: str = ...,
               size: Sequence[float] = ..., dpi: float = ..., range: Optional[Sequence[float]] = ...,

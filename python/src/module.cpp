@@ -16,6 +16,7 @@
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/core/warnings.hpp"
+#include "coreg/jobs/calibrate.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/kinematics.hpp"
 #include "coreg/jobs/maps.hpp"
@@ -419,6 +420,81 @@ void bind_kinematics(pyb::module_& m) {
       "default prior; folds by groups (one per sample, equal values in one fold).");
 }
 
+Sweep sweep(const pyb::handle& points, const pyb::object& angles, const std::string& what) {
+  Sweep s;
+  s.p = to_points(points, what, false).xyz;
+  if (angles.is_none()) return s;
+  s.angle = angles.cast<std::vector<double>>();
+  if (s.angle.size() != static_cast<std::size_t>(s.p.cols()))
+    throw InputError(what + "_angles: " + std::to_string(s.angle.size()) + " angles for " +
+                     std::to_string(s.p.cols()) + " points");
+  return s;
+}
+
+// The circle calibrations (paper sections 3.1, 4.2): reports with the command's JSON.
+void bind_circles(pyb::module_& m) {
+  pyb::class_<CircleReport>(m, "CircleReport", "coreg calibrate circle's result.")
+      .def_property_readonly("centre", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.centre)); })
+      .def_property_readonly("normal", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.normal)); })
+      .def_property_readonly("radius", [](const CircleReport& r) { return r.fit.radius; })
+      .def_property_readonly("rms", [](const CircleReport& r) { return r.fit.rms_mm; })
+      .def_property_readonly("text", [](const CircleReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const CircleReport& r) { return to_python(r.to_json()); });
+  m.def(
+      "fit_circle",
+      [](const pyb::object& points) {
+        const Sweep s = sweep(points, pyb::none(), "points");
+        pyb::gil_scoped_release release;
+        return run_fit_circle(s.p, "points");
+      },
+      "points"_a,
+      "coreg calibrate circle: a 3-D circle through the points ((N, 3) mm, a PointSet or a "
+      "path): centre, normal, radius and their uncertainties.");
+  pyb::class_<BaseReport>(m, "BaseReport", "coreg calibrate base's result.")
+      .def_property_readonly("S_T_B", [](const BaseReport& r) { return to_array(r.fit.S_T_B); })
+      .def_property_readonly("ill_conditioned",
+                             [](const BaseReport& r) { return r.posedness.ill_conditioned; })
+      .def_property_readonly("text", [](const BaseReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const BaseReport& r) { return to_python(r.to_json()); });
+  m.def(
+      "calibrate_base",
+      [](const pyb::object& a1, const pyb::object& a1_angles, const pyb::object& a2,
+         const pyb::object& a2_angles, const std::string& robot, double a1_during_a2,
+         double max_rotation_uncertainty, double max_translation_uncertainty,
+         bool allow_ill_conditioned) {
+        const RobotModel model = load_robot(robot);
+        const Sweep s1 = sweep(a1, a1_angles, "a1"), s2 = sweep(a2, a2_angles, "a2");
+        const PosednessPolicy policy =
+            posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
+        pyb::gil_scoped_release release;
+        return run_calibrate_base(model, s1, s2, a1_during_a2, policy, "a1, a2");
+      },
+      "a1"_a, "a1_angles"_a, "a2"_a, "a2_angles"_a, pyb::kw_only(), "robot"_a = "kr6-r900-sixx",
+      "a1_during_a2"_a = 0.0, "max_rotation_uncertainty"_a = 1.0,
+      "max_translation_uncertainty"_a = 0.0, "allow_ill_conditioned"_a = false,
+      "coreg calibrate base: S_T_B (4x4, tracker frame, mm) from an A1 sweep (a reflector on "
+      "link 1) and an A2 sweep (on link 2), each (N, 3) mm with its joint angles (deg).");
+  pyb::class_<ReflectorReport>(m, "ReflectorReport", "coreg calibrate reflector's result.")
+      .def_property_readonly("offset", [](const ReflectorReport& r) { return r.fit.offset_mm; })
+      .def_property_readonly("text", [](const ReflectorReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const ReflectorReport& r) { return to_python(r.to_json()); });
+  m.def(
+      "calibrate_reflector",
+      [](const pyb::object& points, std::vector<double> at, int joint, const std::string& robot) {
+        if (at.size() != 6) throw InputError("at: expected 6 joint values A1..A6 (deg)");
+        Joints q;
+        for (int k = 0; k < 6; ++k) q[k] = at[static_cast<std::size_t>(k)];
+        const RobotModel model = load_robot(robot);
+        const Sweep s = sweep(points, pyb::none(), "points");
+        pyb::gil_scoped_release release;
+        return run_calibrate_reflector(model, s, q, joint, "points");
+      },
+      "points"_a, pyb::kw_only(), "at"_a = std::vector<double>{0, -90, 90, 0, 0, 0},
+      "joint"_a = 5, "robot"_a = "kr6-r900-sixx",
+      "coreg calibrate reflector: the flange -> reflector z offset (mm) from a sweep about "
+      "`joint` (1-based) at the configuration `at` (deg, the swept joint at 0).");
+}
+
 // Exceptions carry the library's message with its settings named as this module's keywords.
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
@@ -458,4 +534,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_registration(m);
   coreg::py::bind_kinematics(m);
   coreg::py::bind_maps(m);
+  coreg::py::bind_circles(m);
 }

@@ -126,3 +126,52 @@ def test_transforms_round_trip(tmp_path):
     assert np.abs(coreg.read_transform(str(tmp_path / "t.json")) - T).max() <= 1e-9
     with pytest.raises(coreg.InputError, match="not a rigid transform"):
         coreg.write_transform(str(tmp_path / "u.json"), np.diag([2.0, 1, 1, 1]))
+
+
+def read_sweep(name):
+    """A sweep file's points (N, 3) and angles, read without coreg (Python's csv module)."""
+    import csv
+    with open(cell(os.path.join("sweeps", name))) as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    head, body = rows[0], rows[1:]
+    xyz = np.array([[float(r[head.index(k)]) for k in ("x", "y", "z")] for r in body])
+    return xyz, [float(r[head.index("angle_deg")]) for r in body]
+
+
+def without_provenance(j):
+    return {k: v for k, v in j.items() if k not in ("command", "coreg_version")}
+
+
+def test_circle_calibrations_give_the_commands_json(tmp_path):
+    sweeps = os.path.join(CELL, "sweeps")
+    run(["calibrate", "base", "--a1", os.path.join(sweeps, "tool_a1.csv"), "--a2",
+         os.path.join(sweeps, "tool_a2.csv"), "-o", "base.json"], tmp_path)
+    run(["calibrate", "reflector", "--sweep", os.path.join(sweeps, "tool_a5.csv"), "-o",
+         "refl.json"], tmp_path)
+    run(["calibrate", "circle", "--points", os.path.join(sweeps, "tool_a5.csv"), "-o",
+         "circle.json"], tmp_path)
+    a1, a1_angles = read_sweep("tool_a1.csv")
+    a2, a2_angles = read_sweep("tool_a2.csv")
+    b = coreg.calibrate_base(a1, a1_angles, a2, a2_angles)
+    cli = json.loads((tmp_path / "base.json").read_text())
+    assert np.abs(b.S_T_B - np.array(cli["matrix"])).max() <= 1e-12
+    assert without_provenance(b.to_json())["fit"] == cli["fit"]
+    assert not b.ill_conditioned
+    a5, _ = read_sweep("tool_a5.csv")
+    r = coreg.calibrate_reflector(a5)
+    cli = json.loads((tmp_path / "refl.json").read_text())
+    assert abs(r.offset - cli["offset_mm"]) <= 1e-12
+    assert without_provenance(r.to_json()) == without_provenance(cli)
+    c = coreg.fit_circle(a5)
+    cli = json.loads((tmp_path / "circle.json").read_text())
+    assert abs(c.radius - cli["radius_mm"]) <= 1e-12
+    assert np.abs(c.centre - np.array(cli["centre_mm"])).max() <= 1e-12
+    # The simulator's truth: what a perfect circle calibration finds (measured: 0.022 mm and
+    # 3.5e-5 in the rotation for the base, 0.0022 mm for the offset, from noisy sweeps).
+    truth = json.loads(open(os.path.join(sweeps, "truth.json")).read())["tool"]
+    assert abs(r.offset - truth["reflector_offset_effective_mm"]) <= 0.01
+    T = np.array(truth["S_T_B_axes"]["matrix"])
+    assert np.abs(b.S_T_B[:3, 3] - T[:3, 3]).max() <= 0.05
+    assert np.abs(b.S_T_B[:3, :3] - T[:3, :3]).max() <= 1e-4
+    with pytest.raises(coreg.InputError, match="a1_angles: 3 angles for"):
+        coreg.calibrate_base(a1, a1_angles[:3], a2, a2_angles)
