@@ -8,6 +8,7 @@ give no trustworthy result raise coreg.NoResultError (coreg.IllConditionedError 
 own covariance does not determine it). Warnings go through Python's warnings module.
 """
 from ._coreg import (  # noqa: F401
+    AnalysisReport,
     BaseReport,
     CircleReport,
     CompensationReport,
@@ -19,6 +20,7 @@ from ._coreg import (  # noqa: F401
     ReflectorReport,
     RegistrationReport,
     __version__,
+    analyze,
     calibrate_base,
     calibrate_kinematics,
     calibrate_reflector,

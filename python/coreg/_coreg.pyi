@@ -97,6 +97,18 @@ def calibrate_kinematics(robot: str, joints: Array, measured: Points, *,
                          compliance: bool = ..., redundancy_tolerance: float = ...,
                          max_iterations: int = ..., threads: int = ...) -> KinematicsReport: ...
 
+class AnalysisReport:
+    e: Array  # (N, 3) mm, frame B_T
+    ids: list[str]
+    stats: dict[str, Any]
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+
+def analyze(tool: Points, workpiece: Points, *, tool_base: Optional[Transform] = ...,
+            workpiece_base: Optional[Transform] = ..., base: Optional[Transform] = ...,
+            frame: str = ..., pair_by: str = ..., allow_unpaired: bool = ...,
+            max_scale_difference: float = ...) -> AnalysisReport: ...
+
 class CircleReport:
     centre: Array  # mm
     normal: Array

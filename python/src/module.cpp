@@ -16,6 +16,7 @@
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/core/warnings.hpp"
+#include "coreg/jobs/analyze.hpp"
 #include "coreg/jobs/calibrate.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/kinematics.hpp"
@@ -219,6 +220,46 @@ void bind_compensation(pyb::module_& m) {
       "measurements (PointSet, path or (N, 3) array in mm), T_C in B_W, Eq. 5, Tables 1 and 2, "
       "T_C's uncertainty (bootstrap resamples, seed) and held-out figures (folds). Bases: "
       "tool_base S_T_B_T, workpiece_base S_T_B_W (or base B_T_T_B_W): paths or 4x4 arrays.");
+}
+
+// coreg analyze, two robots: Eq. 3/4 and Table 1.
+void bind_analysis(pyb::module_& m) {
+  pyb::class_<AnalysisReport>(m, "AnalysisReport", "coreg analyze's result (two robots).")
+      .def_property_readonly("e", [](const AnalysisReport& r) { return to_array(r.e); },
+                             "(N, 3) e = p_T - p_W per pair (mm, frame B_T)")
+      .def_property_readonly("ids",
+                             [](const AnalysisReport& r) {
+                               std::vector<std::string> v;
+                               for (std::size_t i = 0; i < r.pairs.ids.size(); ++i)
+                                 v.emplace_back(r.pairs.ids[i]);
+                               return v;
+                             })
+      .def_property_readonly("stats", [](const AnalysisReport& r) { return stats(r.stats); })
+      .def_property_readonly("text", [](const AnalysisReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const AnalysisReport& r) { return to_python(r.to_json()); });
+  m.def(
+      "analyze",
+      [](const pyb::object& tool, const pyb::object& workpiece, const pyb::object& tool_base,
+         const pyb::object& workpiece_base, const pyb::object& base, const std::string& frame,
+         const std::string& pairing, bool allow_unpaired, double max_scale_difference) {
+        AnalyzeJob job;
+        job.two_robots = true;
+        job.first = to_points(tool, "tool", false);
+        job.second = to_points(workpiece, "workpiece", false);
+        job.first_name = "tool";
+        job.second_name = "workpiece";
+        job.bases = bases(tool_base, workpiece_base, base, frame);
+        job.pair_by = pair_by(pairing);
+        job.allow_unpaired = allow_unpaired;
+        job.max_scale_difference = max_scale_difference;
+        pyb::gil_scoped_release release;
+        return run_analyze(std::move(job));
+      },
+      "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
+      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S",
+      "pair_by"_a = "id", "allow_unpaired"_a = false, "max_scale_difference"_a = 0.02,
+      "coreg analyze (two robots): e = p_T - p_W per pair in B_T (Eq. 3, 4) and Table 1; "
+      "bases as for compensate.");
 }
 
 void bind_registration(pyb::module_& m) {
@@ -531,6 +572,7 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_point_set(m);
   coreg::py::bind_transforms(m);
   coreg::py::bind_compensation(m);
+  coreg::py::bind_analysis(m);
   coreg::py::bind_registration(m);
   coreg::py::bind_kinematics(m);
   coreg::py::bind_maps(m);

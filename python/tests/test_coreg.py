@@ -175,3 +175,16 @@ def test_circle_calibrations_give_the_commands_json(tmp_path):
     assert np.abs(b.S_T_B[:3, :3] - T[:3, :3]).max() <= 1e-4
     with pytest.raises(coreg.InputError, match="a1_angles: 3 angles for"):
         coreg.calibrate_base(a1, a1_angles[:3], a2, a2_angles)
+
+
+def test_analyze_gives_the_commands_json(tmp_path):
+    run(["analyze", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"),
+         "--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json"),
+         "--json", "a.json"], tmp_path)
+    cli = json.loads((tmp_path / "a.json").read_text())
+    a = coreg.analyze(cell("tool.csv"), cell("workpiece.csv"), tool_base=cell("tool_base.json"),
+                      workpiece_base=cell("workpiece_base.json"))
+    assert without_command(a.to_json()) == without_command(cli)
+    # Table 1's eps from the per-pair deviations themselves.
+    assert a.stats["eps"]["mean"] == pytest.approx(np.linalg.norm(a.e, axis=1).mean(), abs=1e-12)
+    assert a.e.shape == (len(a.ids), 3)
