@@ -19,6 +19,7 @@ from ._coreg import (  # noqa: F401
     PointSet,
     ReflectorReport,
     RegistrationReport,
+    ValidationReport,
     __version__,
     analyze,
     calibrate_base,
@@ -31,5 +32,6 @@ from ._coreg import (  # noqa: F401
     read_points,
     read_transform,
     register,
+    validate,
     write_transform,
 )

@@ -109,6 +109,13 @@ def analyze(tool: Points, workpiece: Points, *, tool_base: Optional[Transform] =
             frame: str = ..., pair_by: str = ..., allow_unpaired: bool = ...,
             max_scale_difference: float = ...) -> AnalysisReport: ...
 
+class ValidationReport:
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+
+def validate(robot: str, joints: Array, measured: Points, *, nominal: str = ..., refit: str = ...,
+             tool_offset: Optional[Sequence[float]] = ...) -> ValidationReport: ...
+
 class CircleReport:
     centre: Array  # mm
     normal: Array

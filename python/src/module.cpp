@@ -536,6 +536,35 @@ void bind_circles(pyb::module_& m) {
       "`joint` (1-based) at the configuration `at` (deg, the swept joint at 0).");
 }
 
+// coreg calibrate validate (one robot): a model predicting another measurement.
+void bind_validation(pyb::module_& m) {
+  pyb::class_<ValidationReport>(m, "ValidationReport", "coreg calibrate validate's result.")
+      .def_property_readonly("text", [](const ValidationReport& r) { return python_text(r.text()); })
+      .def("to_json", [](const ValidationReport& r) { return to_python(r.to_json()); });
+  m.def(
+      "validate",
+      [](const std::string& robot, const pyb::object& joints, const pyb::object& measured,
+         const std::string& nominal, const std::string& refit, const pyb::object& tool_offset) {
+        ValidateJob job;
+        job.robot = robot;
+        job.nominal = nominal;
+        job.refit = parse_refit(refit);
+        if (!tool_offset.is_none()) {
+          const auto t = tool_offset.cast<std::vector<double>>();
+          if (t.size() != 3) throw InputError("tool_offset: expected (x, y, z) mm");
+          job.tool = Eigen::Vector3d(t[0], t[1], t[2]);
+        }
+        job.samples = samples(joints, measured, pyb::none());
+        pyb::gil_scoped_release release;
+        return run_validate(job);
+      },
+      "robot"_a, "joints"_a, "measured"_a, pyb::kw_only(), "nominal"_a = "", "refit"_a = "base",
+      "tool_offset"_a = pyb::none(),
+      "coreg calibrate validate: how well a robot model (a file of calibrate kinematics, another "
+      "robot file or a preset) predicts joint values (N, 6) deg and measured points (N, 3) mm, "
+      "beside the nominal model; refit none, base or base+offset.");
+}
+
 // Exceptions carry the library's message with its settings named as this module's keywords.
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
@@ -577,4 +606,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_kinematics(m);
   coreg::py::bind_maps(m);
   coreg::py::bind_circles(m);
+  coreg::py::bind_validation(m);
 }

@@ -97,6 +97,16 @@ def test_calibration_gives_the_commands_parameters(tmp_path):
         assert abs(p["value"] - q["value"]) <= 1e-12 * max(1.0, abs(q["value"]))
         assert abs(p.get("uncertainty", 0) - q.get("uncertainty", 0)) <= 1e-12
     assert r.to_json()["fit"] == cli["fit"]
+    # The calibrated model on its own samples with its own base (refit none) reproduces the
+    # fit's residuals, as the command says.
+    run(["calibrate", "validate", "--robot", "robot.json", "--joints", cell("plan.csv"),
+         "--joint-columns", columns, "--measured", cell("tool.csv"), "--id-column", "id",
+         "--refit", "none", "--json", "v.json"], tmp_path)
+    v_cli = json.loads((tmp_path / "v.json").read_text())
+    v = coreg.validate(str(tmp_path / "robot.json"), joints, measured, refit="none")
+    both = [{k: x for k, x in j.items() if k not in ("command", "model_file")} for j in (v.to_json(), v_cli)]
+    assert both[0] == both[1]  # model_file: the path as given (the same file)
+    assert v.to_json()["error"]["rms"] == pytest.approx(cli["fit"]["calibrated"]["rms"], abs=1e-9)
 
 
 def test_bad_and_ill_posed_input_raise_coregs_exceptions(tmp_path):
