@@ -116,6 +116,20 @@ class ValidationReport:
 def validate(robot: str, joints: Array, measured: Points, *, nominal: str = ..., refit: str = ...,
              tool_offset: Optional[Sequence[float]] = ...) -> ValidationReport: ...
 
+class CooperativeReport:
+    T_C: Array  # kinematic, frame B_W
+    T_C_rigid: Array
+    B_T_T_B_W: Array
+    converged: bool
+    text: str
+    def to_json(self) -> dict[str, Any]: ...
+    def write_cell(self, path: str) -> None: ...
+
+def calibrate_cooperative(cell: str, plan: str, tool: str, workpiece: str, *, folds: int = ...,
+                          seed: int = ..., method: str = ..., reject: str = ...,
+                          allow_unpaired: bool = ..., redundancy_tolerance: float = ...,
+                          max_iterations: int = ..., threads: int = ...) -> CooperativeReport: ...
+
 class CircleReport:
     centre: Array  # mm
     normal: Array

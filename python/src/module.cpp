@@ -19,6 +19,7 @@
 #include "coreg/jobs/analyze.hpp"
 #include "coreg/jobs/calibrate.hpp"
 #include "coreg/jobs/compensate.hpp"
+#include "coreg/jobs/cooperative.hpp"
 #include "coreg/jobs/kinematics.hpp"
 #include "coreg/jobs/maps.hpp"
 #include "coreg/jobs/messages.hpp"
@@ -565,6 +566,56 @@ void bind_validation(pyb::module_& m) {
       "beside the nominal model; refit none, base or base+offset.");
 }
 
+// coreg calibrate cooperative: both robots of a cell from the paired grid.
+void bind_cooperative(pyb::module_& m) {
+  pyb::class_<CooperativeReport>(m, "CooperativeReport", "coreg calibrate cooperative's result.")
+      .def_property_readonly("T_C",
+                             [](const CooperativeReport& r) { return to_array(r.calibration.T_C); })
+      .def_property_readonly(
+          "T_C_rigid", [](const CooperativeReport& r) { return to_array(r.calibration.rigid.T_C); })
+      .def_property_readonly(
+          "B_T_T_B_W", [](const CooperativeReport& r) { return to_array(r.calibration.B_T_T_B_W); })
+      .def_property_readonly("converged", [](const CooperativeReport& r) { return r.converged; })
+      .def_property_readonly("text", [](const CooperativeReport& r) {
+        return python_text(r.progress_text() + r.text());
+      })
+      .def("to_json", [](const CooperativeReport& r) { return to_python(r.to_json()); })
+      .def(
+          "write_cell",
+          [](const CooperativeReport& r, const std::string& path) {
+            write_json_file(path, cell_to_json(r.calibration.calibrated));
+          },
+          "path"_a, "the calibrated cell (for grid, program and simulate)");
+  m.def(
+      "calibrate_cooperative",
+      [](const std::string& cell, const std::string& plan, const std::string& tool,
+         const std::string& workpiece, int folds, std::uint64_t seed, const std::string& method,
+         const std::string& reject, bool allow_unpaired, double redundancy_tolerance,
+         int max_iterations, int threads) {
+        CooperativeJob job;
+        job.cell = load_cell(cell);
+        const Plan p = read_plan(plan);
+        check_plan_against_cell(p, job.cell, 0.01);
+        job.measured = pair_with_plan(p, tool, workpiece, allow_unpaired);
+        job.plan_file = plan;
+        job.settings.folds = folds;
+        job.settings.seed = seed;
+        job.settings.rigid.method = parse_method(method);
+        job.settings.rigid.rejection = parse_rejection(reject);
+        job.settings.kinematic.redundancy_tolerance = redundancy_tolerance;
+        job.settings.kinematic.max_iterations = max_iterations;
+        job.settings.kinematic.threads = threads > 0 ? threads : 1;
+        pyb::gil_scoped_release release;
+        return run_calibrate_cooperative(job);
+      },
+      "cell"_a, "plan"_a, "tool"_a, "workpiece"_a, pyb::kw_only(), "folds"_a = 5, "seed"_a = 1,
+      "method"_a = "svd", "reject"_a = "none", "allow_unpaired"_a = false,
+      "redundancy_tolerance"_a = 1e-3, "max_iterations"_a = 100, "threads"_a = 0,
+      "coreg calibrate cooperative: both robots of a cell (a file or preset) calibrated from the "
+      "plan and the two measurement files (id,x,y,z, frame S, mm): the relative error left beside "
+      "the rigid T_C's, on fitting and held-out points.");
+}
+
 // Exceptions carry the library's message with its settings named as this module's keywords.
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
@@ -607,4 +658,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_maps(m);
   coreg::py::bind_circles(m);
   coreg::py::bind_validation(m);
+  coreg::py::bind_cooperative(m);
 }

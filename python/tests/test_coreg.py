@@ -198,3 +198,18 @@ def test_analyze_gives_the_commands_json(tmp_path):
     # Table 1's eps from the per-pair deviations themselves.
     assert a.stats["eps"]["mean"] == pytest.approx(np.linalg.norm(a.e, axis=1).mean(), abs=1e-12)
     assert a.e.shape == (len(a.ids), 3)
+
+
+def test_cooperative_calibration_gives_the_commands_json(tmp_path):
+    run(["calibrate", "cooperative", "--cell", "paper", "--plan", cell("plan.csv"), "--tool",
+         cell("tool.csv"), "--workpiece", cell("workpiece.csv"), "--folds", "2", "--json",
+         "c.json", "-o", "cell.json"], tmp_path)
+    cli = json.loads((tmp_path / "c.json").read_text())
+    r = coreg.calibrate_cooperative("paper", cell("plan.csv"), cell("tool.csv"),
+                                    cell("workpiece.csv"), folds=2)
+    assert r.to_json() == without_provenance(cli)
+    assert np.abs(r.T_C - np.array(cli["T_C_kinematic"]["matrix"])).max() <= 1e-12
+    assert r.converged
+    # What the calibrated models leave is far below the rigid T_C's (README: 0.41 -> 0.057 mm).
+    rel = r.to_json()["relative_error"]
+    assert rel["kinematic"]["held_out"]["eps"]["mean"] < 0.2 * rel["rigid"]["held_out"]["eps"]["mean"]
