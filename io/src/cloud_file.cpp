@@ -276,14 +276,30 @@ const char* const kPcdKeywords =
 
 }  // namespace
 
-CloudFile read_pcd(const std::string& path) {
-  const std::string file = slurp(path);
-  HeaderLines h{path, file};
+namespace {
+
+// What a PCD header says, keyword by keyword, each with the line that gave it.
+struct PcdHeader {
   std::map<std::string, std::size_t> seen;  // keyword -> line
   std::vector<std::string_view> names, sizes, types, counts;
   std::optional<u64> width, height, points;
   std::string data_kind;
   std::size_t data_line = 0;
+};
+
+// The header up to its DATA line, every keyword checked; `h` stops where the data begin.
+PcdHeader read_pcd_header(const std::string& path, HeaderLines& h) {
+  PcdHeader hd;
+  auto& seen = hd.seen;
+  auto& names = hd.names;
+  auto& sizes = hd.sizes;
+  auto& types = hd.types;
+  auto& counts = hd.counts;
+  auto& width = hd.width;
+  auto& height = hd.height;
+  auto& points = hd.points;
+  auto& data_kind = hd.data_kind;
+  auto& data_line = hd.data_line;
   std::string_view l;
   while (data_kind.empty() && h.next(l)) {
     const std::string_view t = trim(l);
@@ -344,6 +360,30 @@ CloudFile read_pcd(const std::string& path) {
                                   : "the header ends without a DATA line (truncated file?)");
   for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH"})
     if (!seen.count(k)) throw InputError(path, 0, k, "missing from the header");
+  return hd;
+}
+
+// The fields of a point (their types, counts and offsets), the number of points, and where x, y,
+// z and the normals are.
+struct PcdLayout {
+  std::vector<PcdField> fields;
+  u64 step = 0;    // bytes a point
+  u64 values = 0;  // values a point
+  u64 n_points = 0;
+  Wanted want;
+  std::array<std::optional<std::size_t>, 6> wanted_field;  // x, y, z, nx, ny, nz
+};
+
+PcdLayout pcd_layout(const std::string& path, PcdHeader& hd) {
+  auto& seen = hd.seen;
+  const auto& names = hd.names;
+  const auto& sizes = hd.sizes;
+  const auto& types = hd.types;
+  const auto& counts = hd.counts;
+  const auto& width = hd.width;
+  const auto& height = hd.height;
+  const auto& points = hd.points;
+  PcdLayout L;
   const std::size_t n = names.size();
   if (n == 0) throw InputError(path, seen["FIELDS"], "FIELDS", "names no field");
   auto same_length = [&](const std::vector<std::string_view>& v, const char* key) {
@@ -414,67 +454,103 @@ CloudFile read_pcd(const std::string& path) {
       throw InputError(path, seen["FIELDS"], "FIELDS",
                        std::string("the file has no field ") + wanted_names[k]);
 
-  const std::string_view data = std::string_view(file).substr(h.pos);
+  for (std::size_t k = 0; k < 6; ++k)
+    if (wf[k]) L.wanted_field[k] = static_cast<std::size_t>(wf[k] - fields.data());
+  L.fields = std::move(fields);
+  L.step = step;
+  L.values = values;
+  L.n_points = n_points;
+  L.want = want;
+  return L;
+}
+
+// The fields x, y, z and the normals of the layout, or null where the file has none.
+std::array<const PcdField*, 6> wanted_fields(const PcdLayout& L) {
+  std::array<const PcdField*, 6> wf{};
+  for (std::size_t k = 0; k < 6; ++k)
+    if (L.wanted_field[k]) wf[k] = &L.fields[*L.wanted_field[k]];
+  return wf;
+}
+
+// DATA ascii: one row a point, its values in the order of FIELDS and COUNT.
+CloudFile read_pcd_ascii(const std::string& path, std::string_view data, std::size_t first_line,
+                         PcdHeader& hd, const PcdLayout& L) {
+  auto& seen = hd.seen;
+  const std::vector<PcdField>& fields = L.fields;
+  const std::size_t n = fields.size();
+  const u64 values = L.values, n_points = L.n_points;
+  const std::array<const PcdField*, 6> wf = wanted_fields(L);
+  const Wanted& want = L.want;
   const u64 avail = data.size();
   const std::size_t n_pts = static_cast<std::size_t>(n_points);
   CloudFile out;
-  if (data_kind == "ascii") {
-    // Each value takes at least one character and one separator: a header that claims more rows
-    // than that never gets to allocate them.
-    if (n_points > (avail + 1) / (2 * values))
-      throw InputError(path, seen.count("POINTS") ? seen["POINTS"] : seen["WIDTH"], "POINTS",
-                       str(n_points) + " rows of " + str(values) + " values cannot fit in the " +
-                           str(avail) + " bytes of data (truncated file?)");
-    // The value index of x, y, z, normals within a row (offsets count values here).
-    std::vector<std::size_t> value_of_field(n);
-    std::vector<std::size_t> field_of_value;
-    field_of_value.reserve(static_cast<std::size_t>(values));
-    for (std::size_t i = 0; i < n; ++i) {
-      value_of_field[i] = field_of_value.size();
-      for (u64 c = 0; c < fields[i].count; ++c) field_of_value.push_back(i);
-    }
-    std::array<std::size_t, 6> col{};
-    for (std::size_t k = 0; k < 6; ++k)
-      if (wf[k]) col[k] = value_of_field[static_cast<std::size_t>(wf[k] - fields.data())];
-    out.points = make_points(path, n_pts, want.normals(), "pcd");
-    out.lines_are_lines = true;
-    Tokens tok(path, data, h.line + 1);
-    std::string_view t;
-    std::size_t line = 0;
-    const std::size_t nv = field_of_value.size();
-    std::vector<double> row(nv);
-    for (std::size_t p = 0; p < n_pts; ++p) {
-      for (std::size_t v = 0; v < nv; ++v) {
-        if (!tok.next(t, line)) {
-          if (v > 0)
-            throw InputError(path, out.points.lines[p], fields[field_of_value[v]].name,
-                             "missing: the row has " + std::to_string(v) + " of the " +
-                                 std::to_string(nv) + " values FIELDS and COUNT give");
-          throw InputError(path, 0, "",
-                           "the data ends after " + points_text(p) + " of the " +
-                               std::to_string(n_pts) + " the header gives (truncated file?)");
-        }
-        if (v == 0) out.points.lines[p] = line_number(line, path);
-        if (line != out.points.lines[p])
+  // Each value takes at least one character and one separator: a header that claims more rows
+  // than that never gets to allocate them.
+  if (n_points > (avail + 1) / (2 * values))
+    throw InputError(path, seen.count("POINTS") ? seen["POINTS"] : seen["WIDTH"], "POINTS",
+                     str(n_points) + " rows of " + str(values) + " values cannot fit in the " +
+                         str(avail) + " bytes of data (truncated file?)");
+  // The value index of x, y, z, normals within a row (offsets count values here).
+  std::vector<std::size_t> value_of_field(n);
+  std::vector<std::size_t> field_of_value;
+  field_of_value.reserve(static_cast<std::size_t>(values));
+  for (std::size_t i = 0; i < n; ++i) {
+    value_of_field[i] = field_of_value.size();
+    for (u64 c = 0; c < fields[i].count; ++c) field_of_value.push_back(i);
+  }
+  std::array<std::size_t, 6> col{};
+  for (std::size_t k = 0; k < 6; ++k)
+    if (wf[k]) col[k] = value_of_field[static_cast<std::size_t>(wf[k] - fields.data())];
+  out.points = make_points(path, n_pts, want.normals(), "pcd");
+  out.lines_are_lines = true;
+  Tokens tok(path, data, first_line);
+  std::string_view t;
+  std::size_t line = 0;
+  const std::size_t nv = field_of_value.size();
+  std::vector<double> row(nv);
+  for (std::size_t p = 0; p < n_pts; ++p) {
+    for (std::size_t v = 0; v < nv; ++v) {
+      if (!tok.next(t, line)) {
+        if (v > 0)
           throw InputError(path, out.points.lines[p], fields[field_of_value[v]].name,
                            "missing: the row has " + std::to_string(v) + " of the " +
                                std::to_string(nv) + " values FIELDS and COUNT give");
-        row[v] = number_or_throw(t, path, line, fields[field_of_value[v]].name);
+        throw InputError(path, 0, "",
+                         "the data ends after " + points_text(p) + " of the " +
+                             std::to_string(n_pts) + " the header gives (truncated file?)");
       }
-      if (!tok.at_line_end())
-        throw InputError(
-            path, line, "",
-            "the row has more than the " + std::to_string(nv) + " values FIELDS and COUNT give");
-      for (std::size_t k = 0; k < 6; ++k)
-        if (wf[k]) store(out.points, p, k, row[col[k]]);
+      if (v == 0) out.points.lines[p] = line_number(line, path);
+      if (line != out.points.lines[p])
+        throw InputError(path, out.points.lines[p], fields[field_of_value[v]].name,
+                         "missing: the row has " + std::to_string(v) + " of the " +
+                             std::to_string(nv) + " values FIELDS and COUNT give");
+      row[v] = number_or_throw(t, path, line, fields[field_of_value[v]].name);
     }
-    if (tok.next(t, line))
-      throw InputError(path, line, "",
-                       "more rows than the " + points_text(n_pts) +
-                           " the header gives (POINTS or WIDTH x HEIGHT is wrong)");
-    return out;
+    if (!tok.at_line_end())
+      throw InputError(
+          path, line, "",
+          "the row has more than the " + std::to_string(nv) + " values FIELDS and COUNT give");
+    for (std::size_t k = 0; k < 6; ++k)
+      if (wf[k]) store(out.points, p, k, row[col[k]]);
   }
+  if (tok.next(t, line))
+    throw InputError(path, line, "",
+                     "more rows than the " + points_text(n_pts) +
+                         " the header gives (POINTS or WIDTH x HEIGHT is wrong)");
+  return out;
+}
 
+// DATA binary (point after point) or binary_compressed (LZF, field after field).
+CloudFile read_pcd_binary(const std::string& path, std::string_view data, const PcdHeader& hd,
+                          const PcdLayout& L) {
+  const std::string& data_kind = hd.data_kind;
+  const std::size_t data_line = hd.data_line;
+  const u64 step = L.step, n_points = L.n_points;
+  const std::array<const PcdField*, 6> wf = wanted_fields(L);
+  const Wanted& want = L.want;
+  const u64 avail = data.size();
+  const std::size_t n_pts = static_cast<std::size_t>(n_points);
+  CloudFile out;
   const u64 need = n_points > std::numeric_limits<u64>::max() / step
                        ? std::numeric_limits<u64>::max()
                        : n_points * step;
@@ -539,6 +615,18 @@ CloudFile read_pcd(const std::string& path) {
   }
   for (std::size_t p = 0; p < n_pts; ++p) out.points.lines[p] = static_cast<std::uint32_t>(p + 1);
   return out;
+}
+
+}  // namespace
+
+CloudFile read_pcd(const std::string& path) {
+  const std::string file = slurp(path);
+  HeaderLines h{path, file};
+  PcdHeader hd = read_pcd_header(path, h);
+  const PcdLayout L = pcd_layout(path, hd);
+  const std::string_view data = std::string_view(file).substr(h.pos);
+  if (hd.data_kind == "ascii") return read_pcd_ascii(path, data, h.line + 1, hd, L);
+  return read_pcd_binary(path, data, hd, L);
 }
 
 // ---- PLY ------------------------------------------------------------------------------------
