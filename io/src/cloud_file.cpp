@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <map>
 #include <optional>
@@ -684,14 +685,51 @@ u64 list_length(double v, const std::string& path, std::size_t line, const std::
 
 }  // namespace
 
-CloudFile read_ply(const std::string& path) {
-  const std::string file = slurp(path);
-  HeaderLines h{path, file};
+// A property line of the element last declared, checked.
+void add_ply_property(const std::string& path, std::size_t line,
+                      const std::vector<std::string_view>& w, std::vector<PlyElement>& elements) {
+  if (elements.empty()) throw InputError(path, line, "property", "comes before any element");
+  PlyElement& e = elements.back();
+  PlyProperty p;
+  p.line = line;
+  if (w.size() == 5 && w[1] == "list") {
+    p.list_count = ply_scalar_or_throw(w[2], path, line);
+    if (p.list_count->type == 'F')
+      throw InputError(path, line, "property", "a list's length type must be an integer");
+    p.scalar = ply_scalar_or_throw(w[3], path, line);
+    p.name = std::string(w[4]);
+  } else if (w.size() == 3) {
+    p.scalar = ply_scalar_or_throw(w[1], path, line);
+    p.name = std::string(w[2]);
+  } else {
+    throw InputError(path, line, "property",
+                     "expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
+  }
+  for (const auto& o : e.props)
+    if (o.name == p.name)
+      throw InputError(path, line, "property",
+                       "'" + p.name + "' of element " + e.name + " given twice");
+  if (e.name == "vertex" && p.list_count)
+    throw InputError(path, line, "property",
+                     "list '" + p.name +
+                         "' in element vertex: a vertex has fixed-size properties only "
+                         "(lists belong to faces)");
+  e.props.push_back(std::move(p));
+}
+
+struct PlyHeader {
+  std::string format;
+  std::vector<PlyElement> elements;
+};
+
+// The header up to end_header, every keyword checked; `h` stops where the data begin.
+PlyHeader read_ply_header(const std::string& path, HeaderLines& h) {
+  PlyHeader hd;
+  std::string& format = hd.format;
+  std::vector<PlyElement>& elements = hd.elements;
   std::string_view l;
   if (!h.next(l) || trim(l) != "ply")
     throw InputError(path, 1, "", "not a PLY file: the first line is not 'ply'");
-  std::string format;
-  std::vector<PlyElement> elements;
   bool ended = false;
   while (!ended && h.next(l)) {
     const std::string_view t = trim(l);
@@ -724,33 +762,7 @@ CloudFile read_ply(const std::string& path) {
               "'" + e.name + "' given twice (first on line " + std::to_string(o.line) + ")");
       elements.push_back(std::move(e));
     } else if (key == "property") {
-      if (elements.empty()) throw InputError(path, h.line, "property", "comes before any element");
-      PlyElement& e = elements.back();
-      PlyProperty p;
-      p.line = h.line;
-      if (w.size() == 5 && w[1] == "list") {
-        p.list_count = ply_scalar_or_throw(w[2], path, h.line);
-        if (p.list_count->type == 'F')
-          throw InputError(path, h.line, "property", "a list's length type must be an integer");
-        p.scalar = ply_scalar_or_throw(w[3], path, h.line);
-        p.name = std::string(w[4]);
-      } else if (w.size() == 3) {
-        p.scalar = ply_scalar_or_throw(w[1], path, h.line);
-        p.name = std::string(w[2]);
-      } else {
-        throw InputError(path, h.line, "property",
-                         "expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
-      }
-      for (const auto& o : e.props)
-        if (o.name == p.name)
-          throw InputError(path, h.line, "property",
-                           "'" + p.name + "' of element " + e.name + " given twice");
-      if (e.name == "vertex" && p.list_count)
-        throw InputError(path, h.line, "property",
-                         "list '" + p.name +
-                             "' in element vertex: a vertex has fixed-size properties only "
-                             "(lists belong to faces)");
-      e.props.push_back(std::move(p));
+      add_ply_property(path, h.line, w, elements);
     } else {
       throw InputError(path, h.line, "",
                        quoted(key) +
@@ -761,6 +773,12 @@ CloudFile read_ply(const std::string& path) {
   if (!ended)
     throw InputError(path, h.line, "", "the header ends without end_header (truncated file?)");
   if (format.empty()) throw InputError(path, 0, "format", "missing from the header");
+  return hd;
+}
+
+// The vertex element and where x, y, z and the normal are among its properties.
+const PlyElement& ply_vertex(const std::string& path, const PlyHeader& hd, Wanted& want) {
+  const std::vector<PlyElement>& elements = hd.elements;
   const auto vit = std::find_if(elements.begin(), elements.end(),
                                 [](const PlyElement& e) { return e.name == "vertex"; });
   if (vit == elements.end()) throw InputError(path, 0, "element", "the file has no element vertex");
@@ -773,7 +791,6 @@ CloudFile read_ply(const std::string& path) {
                                                           {"nx", "normal_x"},
                                                           {"ny", "normal_y"},
                                                           {"nz", "normal_z"}}};
-  Wanted want;
   for (std::size_t k = 0; k < 6; ++k)
     for (std::size_t i = 0; i < vertex.props.size(); ++i)
       if (vertex.props[i].name == wanted[k][0] || vertex.props[i].name == wanted[k][1])
@@ -783,81 +800,84 @@ CloudFile read_ply(const std::string& path) {
       throw InputError(path, vertex.line, "element",
                        std::string("element vertex has no property ") + wanted[k][0]);
 
-  const std::string_view data = std::string_view(file).substr(h.pos);
-  const u64 avail = data.size();
-  const std::size_t nprops = vertex.props.size();
-  const bool ascii = format == "ascii";
-  // What a vertex row takes at least: one character and a separator a value, or its bytes.
-  const u64 row_min = ascii ? 2 * nprops : vertex.fixed_bytes();
-  if (row_min > 0 && vertex.count > (avail + 1) / row_min)
-    throw InputError(path, vertex.line, "element",
-                     "vertex " + str(vertex.count) + " rows of " +
-                         (ascii ? str(nprops) + " values" : str(row_min) + " bytes") +
-                         " cannot fit in the " + str(avail) + " bytes of data (truncated file?)");
-  CloudFile out;
-  out.points = make_points(path, static_cast<std::size_t>(vertex.count), want.normals(), "ply");
-  out.lines_are_lines = ascii;
-  std::vector<double> row(nprops);
-  auto keep_row = [&](std::size_t i) {
-    for (std::size_t k = 0; k < 6; ++k)
-      if (want.at[k]) store(out.points, i, k, row[*want.at[k]]);
-  };
+  return vertex;
+}
 
-  if (ascii) {
-    Tokens tok(path, data, h.line + 1);
-    std::string_view t;
-    std::size_t line = 0;
-    for (const PlyElement& e : elements) {
-      const bool is_vertex = &e == &vertex;
-      if (e.props.empty()) continue;  // rows without values take no text
-      for (u64 i = 0; i < e.count; ++i) {
-        // One row a line, as for PCD: a row split over lines, or two on one, is refused.
-        std::size_t row_line = 0;
-        std::size_t taken = 0;
-        auto value = [&](const std::string& name) {
-          if (!tok.next(t, line)) {
-            if (taken > 0)
-              throw InputError(path, row_line, name,
-                               "missing: the row of element " + e.name + " ends after " +
-                                   std::to_string(taken) + " values");
-            throw InputError(path, 0, "",
-                             "the data ends in row " + str(i + 1) + " of the " + str(e.count) +
-                                 " of element " + e.name + " (truncated file?)");
-          }
-          if (taken == 0) row_line = line;
-          if (line != row_line)
+// The vertex rows of a parsed header's data into `out`, through `keep_row`.
+struct PlyRows {
+  CloudFile& out;
+  std::vector<double>& row;
+  const std::function<void(std::size_t)>& keep_row;
+};
+
+void read_ply_ascii(const std::string& path, std::string_view data, std::size_t first_line,
+                    const PlyHeader& hd, const PlyElement& vertex, PlyRows rows) {
+  const std::vector<PlyElement>& elements = hd.elements;
+  CloudFile& out = rows.out;
+  std::vector<double>& row = rows.row;
+  const auto& keep_row = rows.keep_row;
+  Tokens tok(path, data, first_line);
+  std::string_view t;
+  std::size_t line = 0;
+  for (const PlyElement& e : elements) {
+    const bool is_vertex = &e == &vertex;
+    if (e.props.empty()) continue;  // rows without values take no text
+    for (u64 i = 0; i < e.count; ++i) {
+      // One row a line, as for PCD: a row split over lines, or two on one, is refused.
+      std::size_t row_line = 0;
+      std::size_t taken = 0;
+      auto value = [&](const std::string& name) {
+        if (!tok.next(t, line)) {
+          if (taken > 0)
             throw InputError(path, row_line, name,
                              "missing: the row of element " + e.name + " ends after " +
                                  std::to_string(taken) + " values");
-          ++taken;
-          return number_or_throw(t, path, line, name);
-        };
-        for (std::size_t k = 0; k < e.props.size(); ++k) {
-          const PlyProperty& p = e.props[k];
-          if (p.list_count) {
-            const u64 len = list_length(value(p.name), path, line, p.name);
-            for (u64 j = 0; j < len; ++j) value(p.name);
-          } else {
-            const double v = value(p.name);
-            if (is_vertex) row[k] = v;
-          }
+          throw InputError(path, 0, "",
+                           "the data ends in row " + str(i + 1) + " of the " + str(e.count) +
+                               " of element " + e.name + " (truncated file?)");
         }
-        if (!tok.at_line_end())
-          throw InputError(path, row_line, "",
-                           "the row of element " + e.name + " has more values than its " +
-                               std::to_string(e.props.size()) + " properties give");
-        if (is_vertex) {
-          out.points.lines[static_cast<std::size_t>(i)] = line_number(row_line, path);
-          keep_row(static_cast<std::size_t>(i));
+        if (taken == 0) row_line = line;
+        if (line != row_line)
+          throw InputError(path, row_line, name,
+                           "missing: the row of element " + e.name + " ends after " +
+                               std::to_string(taken) + " values");
+        ++taken;
+        return number_or_throw(t, path, line, name);
+      };
+      for (std::size_t k = 0; k < e.props.size(); ++k) {
+        const PlyProperty& p = e.props[k];
+        if (p.list_count) {
+          const u64 len = list_length(value(p.name), path, line, p.name);
+          for (u64 j = 0; j < len; ++j) value(p.name);
+        } else {
+          const double v = value(p.name);
+          if (is_vertex) row[k] = v;
         }
       }
+      if (!tok.at_line_end())
+        throw InputError(path, row_line, "",
+                         "the row of element " + e.name + " has more values than its " +
+                             std::to_string(e.props.size()) + " properties give");
+      if (is_vertex) {
+        out.points.lines[static_cast<std::size_t>(i)] = line_number(row_line, path);
+        keep_row(static_cast<std::size_t>(i));
+      }
     }
-    if (tok.next(t, line))
-      throw InputError(path, line, "",
-                       "data after the last element (the header's element counts are too small?)");
-    return out;
   }
+  if (tok.next(t, line))
+    throw InputError(path, line, "",
+                     "data after the last element (the header's element counts are too small?)");
+}
 
+void read_ply_binary(const std::string& path, std::string_view data, const PlyHeader& hd,
+                     const PlyElement& vertex, PlyRows rows) {
+  const std::string& format = hd.format;
+  const std::vector<PlyElement>& elements = hd.elements;
+  CloudFile& out = rows.out;
+  std::vector<double>& row = rows.row;
+  const auto& keep_row = rows.keep_row;
+  const u64 avail = data.size();
+  const std::size_t nprops = vertex.props.size();
   const bool swap = format == "binary_big_endian";
   const auto* bytes = reinterpret_cast<const unsigned char*>(data.data());
   u64 pos = 0;
@@ -907,6 +927,38 @@ CloudFile read_ply(const std::string& path) {
     throw InputError(
         path, 0, "",
         str(avail - pos) + " bytes after the last element: the header does not describe the data");
+}
+
+CloudFile read_ply(const std::string& path) {
+  const std::string file = slurp(path);
+  HeaderLines h{path, file};
+  const PlyHeader hd = read_ply_header(path, h);
+  Wanted want;
+  const PlyElement& vertex = ply_vertex(path, hd, want);
+  const std::string_view data = std::string_view(file).substr(h.pos);
+  const u64 avail = data.size();
+  const std::size_t nprops = vertex.props.size();
+  const bool ascii = hd.format == "ascii";
+  // What a vertex row takes at least: one character and a separator a value, or its bytes.
+  const u64 row_min = ascii ? 2 * nprops : vertex.fixed_bytes();
+  if (row_min > 0 && vertex.count > (avail + 1) / row_min)
+    throw InputError(path, vertex.line, "element",
+                     "vertex " + str(vertex.count) + " rows of " +
+                         (ascii ? str(nprops) + " values" : str(row_min) + " bytes") +
+                         " cannot fit in the " + str(avail) + " bytes of data (truncated file?)");
+  CloudFile out;
+  out.points = make_points(path, static_cast<std::size_t>(vertex.count), want.normals(), "ply");
+  out.lines_are_lines = ascii;
+  std::vector<double> row(nprops);
+  const std::function<void(std::size_t)> keep_row = [&](std::size_t i) {
+    for (std::size_t k = 0; k < 6; ++k)
+      if (want.at[k]) store(out.points, i, k, row[*want.at[k]]);
+  };
+
+  if (ascii)
+    read_ply_ascii(path, data, h.line + 1, hd, vertex, {out, row, keep_row});
+  else
+    read_ply_binary(path, data, hd, vertex, {out, row, keep_row});
   return out;
 }
 
