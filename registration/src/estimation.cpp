@@ -126,6 +126,166 @@ std::string rejection_name(const RejectionSettings& r) {
   return r.rule ? r.rule->name() : "none";
 }
 
+namespace {
+
+// One paired fit: the pairs (shifted by the source centroid for PCL's float estimators), the
+// result being made, and the steps of the fit-reject loop.
+class PairProblem {
+ public:
+  PairProblem(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+              const EstimationSettings& settings, RegistrationResult& res)
+      : settings_(settings), res_(res), n_(static_cast<std::size_t>(source.cols())) {
+    // PCL's estimators compute in float: they work in coordinates shifted by the source
+    // centroid (the same shift for both sets, so that the iterative methods still start from
+    // the identity), numbers of the size of the workspace, not of the distance to the tracker.
+    // coreg's kabsch accumulates in double about its first pair: no shifted copies of its pairs.
+    const bool shift = settings.method != Method::Kabsch;
+    c_ = shift ? Eigen::Vector3d(source.rowwise().mean()) : Eigen::Vector3d::Zero();
+    if (shift) {
+      shifted_source_ = source.colwise() - c_;
+      shifted_target_ = target.colwise() - c_;
+    }
+    s_ = shift ? &shifted_source_ : &source;
+    t_ = shift ? &shifted_target_ : &target;
+  }
+
+  /// Fits the pairs res.inlier keeps; false when the fit gave no transform.
+  bool fit_inliers() {
+    const std::size_t k =
+        static_cast<std::size_t>(std::count(res_.inlier.begin(), res_.inlier.end(), true));
+    if (k == n_) {
+      fit_ = fit_pairs(*s_, *t_, settings_);  // every pair: checked already, and no copy
+    } else {
+      const Eigen::Matrix3Xd si = select_columns(*s_, res_.inlier);
+      const Eigen::Matrix3Xd ti = select_columns(*t_, res_.inlier);
+      const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
+      if (!g.ok()) {
+        fit_ = PairFit{};
+        fit_.termination = k < 3 ? Termination::TooFewCorrespondences : Termination::Degenerate;
+        fit_.detail = g.message;
+        return false;
+      }
+      fit_ = fit_pairs(si, ti, settings_);
+    }
+    return fit_.termination == Termination::Converged ||
+           fit_.termination == Termination::MaxIterations;
+  }
+
+  /// Every pair's residual under the current fit (mm).
+  Eigen::VectorXd residuals() const {
+    const Eigen::Matrix3d R = fit_.T.linear();
+    const Eigen::Vector3d d = fit_.T.translation();
+    Eigen::VectorXd r(s_->cols());
+    prefer_huge_pages(r.data(), static_cast<std::size_t>(r.size()) * sizeof(double));
+    for (Eigen::Index i = 0; i < s_->cols(); ++i) r[i] = (R * s_->col(i) + d - t_->col(i)).norm();
+    return r;
+  }
+
+  /// True (with the termination set) when `kept` is below the floor under rejection.
+  bool too_many_rejected(const std::vector<bool>& kept) {
+    const auto k = static_cast<std::size_t>(std::count(kept.begin(), kept.end(), true));
+    if (k >= rejection_floor(n_, settings_)) return false;
+    res_.termination = Termination::TooManyRejected;
+    res_.detail = below_floor(k, n_, settings_);
+    return true;
+  }
+
+  /// A rule that picks its pairs once (RANSAC), then the fit; false when there is no result.
+  bool reject_once() {
+    const RejectionSettings& rj = settings_.rejection;
+    bool found = false;
+    res_.inlier = rj.rule->keep_pairs(*s_, *t_, found);
+    res_.rounds = 1;
+    if (!found) {
+      res_.termination = Termination::Failed;
+      res_.detail = rj.rule->name() + " found no consensus of 3 or more pairs";
+      return false;
+    }
+    if (too_many_rejected(res_.inlier)) return false;
+    ok_ = fit_inliers();
+    return true;
+  }
+
+  /// Fit, reject and refit until the rejected set is stable; false when there is no result.
+  bool reject_in_rounds() {
+    const RejectionSettings& rj = settings_.rejection;
+    bool stable = false;
+    for (res_.rounds = 1; res_.rounds <= rj.max_rounds; ++res_.rounds) {
+      ok_ = fit_inliers();
+      if (!ok_) break;
+      // Residuals below 1e-9 mm count as 1e-9 mm, so that round-off never decides.
+      std::vector<bool> next = rj.rule->keep(residuals().cwiseMax(1e-9));
+      if (next == res_.inlier) {
+        stable = true;
+        break;
+      }
+      if (too_many_rejected(next)) return false;
+      res_.inlier = std::move(next);
+    }
+    if (ok_ && !stable) {
+      res_.rounds = rj.max_rounds;
+      fit_.termination = Termination::MaxIterations;
+      fit_.detail = "the set of rejected pairs still changed after " +
+                    std::to_string(rj.max_rounds) + " fit-reject rounds; " + fit_.detail;
+    }
+    return true;
+  }
+
+  /// The fit, rejection included; false when it ended without a result (res says why).
+  bool run() {
+    const RejectionSettings& rj = settings_.rejection;
+    if (!rj.rule)
+      ok_ = fit_inliers();
+    else if (!(rj.rule->one_shot() ? reject_once() : reject_in_rounds()))
+      return false;
+    res_.termination = fit_.termination;
+    res_.detail = fit_.detail;
+    res_.iterations = fit_.iterations;
+    return ok_;
+  }
+
+  /// The fit in the data's own frame.
+  Eigen::Isometry3d transform() const {
+    return Eigen::Translation3d(c_) * fit_.T * Eigen::Translation3d(-c_);
+  }
+
+ private:
+  const EstimationSettings& settings_;
+  RegistrationResult& res_;
+  std::size_t n_;
+  Eigen::Vector3d c_;
+  Eigen::Matrix3Xd shifted_source_, shifted_target_;
+  const Eigen::Matrix3Xd* s_;
+  const Eigen::Matrix3Xd* t_;
+  PairFit fit_;
+  bool ok_ = true;
+};
+
+// The RMS residual of the inliers, the posedness, and why each other pair was left out.
+void describe_fit(const Eigen::Matrix3Xd& source, const EstimationSettings& settings,
+                  RegistrationResult& res) {
+  double ss = 0;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < res.inlier.size(); ++i)
+    if (res.inlier[i]) {
+      ss += res.residual_mm[static_cast<Eigen::Index>(i)] *
+            res.residual_mm[static_cast<Eigen::Index>(i)];
+      ++k;
+    }
+  res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
+  res.posedness = assess_posedness(source, res.residual_mm, &res.inlier, settings.posedness);
+  for (std::size_t i = 0; i < res.inlier.size(); ++i) {
+    if (res.inlier[i]) continue;
+    RejectedPair rp;
+    rp.index = i;
+    rp.residual_mm = res.residual_mm[static_cast<Eigen::Index>(i)];
+    rp.reason = settings.rejection.rule->reason(rp.residual_mm, res.residual_mm);
+    res.rejected.push_back(rp);
+  }
+}
+
+}  // namespace
+
 RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                   const EstimationSettings& settings) {
   settings.icp.validate();
@@ -140,7 +300,6 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
   res.residual_mm.resize(static_cast<Eigen::Index>(n));
   prefer_huge_pages(res.residual_mm.data(), n * sizeof(double));
   res.residual_mm.setConstant(std::nan(""));
-
   res.geometry = check_geometry(source, "source");
   if (res.geometry.ok()) res.geometry = check_geometry(target, "target");
   if (!res.geometry.ok()) {
@@ -149,131 +308,17 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     res.detail = res.geometry.message;
     return res;
   }
-
-  // PCL's estimators compute in float: they work in coordinates shifted by the source centroid
-  // (the same shift for both sets, so that the iterative methods still start from the
-  // identity), numbers of the size of the workspace, not of the distance to the tracker.
-  // coreg's kabsch accumulates in double about its first pair: no shifted copies of its pairs.
-  const bool shift = settings.method != Method::Kabsch;
-  const Eigen::Vector3d c =
-      shift ? Eigen::Vector3d(source.rowwise().mean()) : Eigen::Vector3d::Zero();
-  Eigen::Matrix3Xd shifted_source, shifted_target;
-  if (shift) {
-    shifted_source = source.colwise() - c;
-    shifted_target = target.colwise() - c;
-  }
-  const Eigen::Matrix3Xd& s = shift ? shifted_source : source;
-  const Eigen::Matrix3Xd& t = shift ? shifted_target : target;
-  auto uncentre = [&](const Eigen::Isometry3d& Tc) {
-    return Eigen::Translation3d(c) * Tc * Eigen::Translation3d(-c);
-  };
-  auto residuals = [&](const Eigen::Isometry3d& Tc) -> Eigen::VectorXd {
-    const Eigen::Matrix3d R = Tc.linear();
-    const Eigen::Vector3d d = Tc.translation();
-    Eigen::VectorXd r(s.cols());
-    prefer_huge_pages(r.data(), static_cast<std::size_t>(r.size()) * sizeof(double));
-    for (Eigen::Index i = 0; i < s.cols(); ++i) r[i] = (R * s.col(i) + d - t.col(i)).norm();
-    return r;
-  };
-
-  const RejectionSettings& rj = settings.rejection;
-  const auto too_many_rejected = [&](const std::vector<bool>& kept) {
-    const auto k = static_cast<std::size_t>(std::count(kept.begin(), kept.end(), true));
-    if (k >= rejection_floor(n, settings)) return false;
-    res.termination = Termination::TooManyRejected;
-    res.detail = below_floor(k, n, settings);
-    return true;
-  };
-  PairFit fit;
-  auto fit_inliers = [&]() -> bool {
-    const std::size_t k =
-        static_cast<std::size_t>(std::count(res.inlier.begin(), res.inlier.end(), true));
-    if (k == n) {
-      // Every pair: checked above already, and no copy of a million pairs.
-      fit = fit_pairs(s, t, settings);
-    } else {
-      const Eigen::Matrix3Xd si = select_columns(s, res.inlier);
-      const Eigen::Matrix3Xd ti = select_columns(t, res.inlier);
-      const GeometryCheck g = check_geometry(si, "the pairs kept after rejection");
-      if (!g.ok()) {
-        fit = PairFit{};
-        fit.termination = k < 3 ? Termination::TooFewCorrespondences : Termination::Degenerate;
-        fit.detail = g.message;
-        return false;
-      }
-      fit = fit_pairs(si, ti, settings);
-    }
-    return fit.termination == Termination::Converged ||
-           fit.termination == Termination::MaxIterations;
-  };
-
-  bool ok = true;
-  if (!rj.rule) {
-    ok = fit_inliers();
-  } else if (rj.rule->one_shot()) {
-    bool found = false;
-    res.inlier = rj.rule->keep_pairs(s, t, found);
-    res.rounds = 1;
-    if (!found) {
-      res.termination = Termination::Failed;
-      res.detail = rj.rule->name() + " found no consensus of 3 or more pairs";
-      return res;
-    }
-    if (too_many_rejected(res.inlier)) return res;
-    ok = fit_inliers();
-  } else {
-    bool stable = false;
-    for (res.rounds = 1; res.rounds <= rj.max_rounds; ++res.rounds) {
-      ok = fit_inliers();
-      if (!ok) break;
-      // Residuals below 1e-9 mm count as 1e-9 mm, so that round-off never decides.
-      std::vector<bool> next = rj.rule->keep(residuals(fit.T).cwiseMax(1e-9));
-      if (next == res.inlier) {
-        stable = true;
-        break;
-      }
-      if (too_many_rejected(next)) return res;
-      res.inlier = std::move(next);
-    }
-    if (ok && !stable) {
-      res.rounds = rj.max_rounds;
-      fit.termination = Termination::MaxIterations;
-      fit.detail = "the set of rejected pairs still changed after " +
-                   std::to_string(rj.max_rounds) + " fit-reject rounds; " + fit.detail;
-    }
-  }
-  res.termination = fit.termination;
-  res.detail = fit.detail;
-  res.iterations = fit.iterations;
-  if (!ok) return res;
-
-  const Eigen::Isometry3d T = uncentre(fit.T);
+  PairProblem problem(source, target, settings, res);
+  if (!problem.run()) return res;
+  const Eigen::Isometry3d T = problem.transform();
   if (!T.matrix().allFinite() || rotation_defect(T.linear()) > 1e-9) {
     res.termination = Termination::Failed;
     res.detail = "the estimator returned a transform that is not rigid (" + res.detail + ")";
     return res;
   }
   res.T_target_source = T;
-  res.residual_mm = residuals(fit.T);
-  double ss = 0;
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (res.inlier[i]) {
-      ss += res.residual_mm[static_cast<Eigen::Index>(i)] *
-            res.residual_mm[static_cast<Eigen::Index>(i)];
-      ++k;
-    }
-  res.rms_inliers_mm = std::sqrt(ss / static_cast<double>(k));
-  res.posedness = assess_posedness(source, res.residual_mm, &res.inlier, settings.posedness);
-  // Why each pair was left out, in the terms of its rejector.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (res.inlier[i]) continue;
-    RejectedPair rp;
-    rp.index = i;
-    rp.residual_mm = res.residual_mm[static_cast<Eigen::Index>(i)];
-    rp.reason = rj.rule->reason(rp.residual_mm, res.residual_mm);
-    res.rejected.push_back(rp);
-  }
+  res.residual_mm = problem.residuals();
+  describe_fit(source, settings, res);
   return res;
 }
 
