@@ -20,6 +20,7 @@ from ._coreg import (  # noqa: F401
     PointSet,
     ReflectorReport,
     RegistrationReport,
+    SimulationReport,
     ValidationReport,
     __version__,
     analyze,
@@ -34,6 +35,7 @@ from ._coreg import (  # noqa: F401
     read_points,
     read_transform,
     register,
+    simulate,
     validate,
     write_transform,
 )

@@ -130,6 +130,17 @@ def calibrate_cooperative(cell: str, plan: str, tool: str, workpiece: str, *, fo
                           allow_unpaired: bool = ..., redundancy_tolerance: float = ...,
                           max_iterations: int = ..., threads: int = ...) -> CooperativeReport: ...
 
+class SimulationReport:
+    files: dict[str, str]
+    text: str
+    def write(self, folder: str, *, overwrite: bool = ...) -> None: ...
+
+def simulate(cell: str, plan: str, *, seed: int = ..., sweeps: bool = ...,
+             compensation: Optional[str] = ..., allow_ill_conditioned: bool = ...,
+             perfect_robots: bool = ..., tracker_noise: Optional[float] = ...,
+             repeatability: Optional[float] = ..., outliers: Optional[float] = ...,
+             plan_cell: Optional[str] = ...) -> SimulationReport: ...
+
 class CircleReport:
     centre: Array  # mm
     normal: Array

@@ -24,6 +24,7 @@
 #include "coreg/jobs/maps.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/jobs/register.hpp"
+#include "coreg/jobs/simulate.hpp"
 #include "coreg/registration/result_json.hpp"
 #include "coreg/robot/kinematics.hpp"
 #include "coreg/viz/figures.hpp"
@@ -616,6 +617,59 @@ void bind_cooperative(pyb::module_& m) {
       "the rigid T_C's, on fitting and held-out points.");
 }
 
+// coreg simulate: a laser tracker measuring two simulated robots along a plan.
+void bind_simulation(pyb::module_& m) {
+  pyb::class_<SimulationReport>(m, "SimulationReport", "coreg simulate's result.")
+      .def_property_readonly("files",
+                             [](const SimulationReport& r) {
+                               pyb::dict d;
+                               for (const auto& [name, text] : r.files) d[pyb::str(name)] = text;
+                               return d;
+                             },
+                             "every file by its path under the output folder, with its text")
+      .def_property_readonly("text", [](const SimulationReport& r) { return python_text(r.text); })
+      .def(
+          "write",
+          [](const SimulationReport& r, const std::string& folder, bool overwrite) {
+            write_simulation(r, folder, overwrite, {});
+          },
+          "folder"_a, pyb::kw_only(), "overwrite"_a = false,
+          "writes the files into `folder`; a file of an earlier measurement that differs is an "
+          "InputError unless overwrite");
+  m.def(
+      "simulate",
+      [](const std::string& cell, const std::string& plan, std::uint64_t seed, bool sweeps,
+         const pyb::object& compensation, bool allow_ill_conditioned, bool perfect_robots,
+         std::optional<double> tracker_noise, std::optional<double> repeatability,
+         std::optional<double> outliers, const pyb::object& plan_cell) {
+        SimulateJob job;
+        job.cell = load_cell(cell);
+        SimulationOverrides changes;
+        changes.perfect_robots = perfect_robots;
+        changes.tracker_noise_mm = tracker_noise;
+        changes.repeatability_mm = repeatability;
+        changes.outlier_fraction = outliers;
+        job.spec = simulation_spec(job.cell, changes);
+        if (!plan_cell.is_none()) job.plan_cell = load_cell(plan_cell.cast<std::string>());
+        job.plan = read_plan(plan);
+        job.plan_name = std::filesystem::path(plan).filename().string();
+        job.seed = seed;
+        job.sweeps = sweeps;
+        if (!compensation.is_none())
+          job.compensation =
+              read_compensation(compensation.cast<std::string>(), allow_ill_conditioned);
+        job.command = "python: coreg.simulate";
+        pyb::gil_scoped_release release;
+        return run_simulate(job);
+      },
+      "cell"_a, "plan"_a, pyb::kw_only(), "seed"_a = 1, "sweeps"_a = false,
+      "compensation"_a = pyb::none(), "allow_ill_conditioned"_a = false,
+      "perfect_robots"_a = false, "tracker_noise"_a = pyb::none(), "repeatability"_a = pyb::none(),
+      "outliers"_a = pyb::none(), "plan_cell"_a = pyb::none(),
+      "coreg simulate: the measurement of a cell (a file or preset) along a plan file, as the "
+      "files the command writes (.files, .write(folder)); the same seed gives the same bytes.");
+}
+
 // Exceptions carry the library's message with its settings named as this module's keywords.
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
@@ -659,4 +713,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_circles(m);
   coreg::py::bind_validation(m);
   coreg::py::bind_cooperative(m);
+  coreg::py::bind_simulation(m);
 }

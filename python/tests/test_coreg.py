@@ -213,3 +213,16 @@ def test_cooperative_calibration_gives_the_commands_json(tmp_path):
     # What the calibrated models leave is far below the rigid T_C's (README: 0.41 -> 0.057 mm).
     rel = r.to_json()["relative_error"]
     assert rel["kinematic"]["held_out"]["eps"]["mean"] < 0.2 * rel["rigid"]["held_out"]["eps"]["mean"]
+
+
+def test_simulate_gives_the_commands_bytes(tmp_path):
+    """The shipped cell is coreg simulate --seed 472 of the paper cell along its plan: the same
+    bytes from Python."""
+    r = coreg.simulate("paper", cell("plan.csv"), seed=472, sweeps=True)
+    for name in ("tool.csv", "workpiece.csv", "tool_base.json", "truth.json", "sweeps/tool_a1.csv"):
+        assert r.files[name] == open(cell(name)).read(), name
+    r.write(str(tmp_path / "sim"))
+    assert (tmp_path / "sim" / "tool.csv").read_text() == open(cell("tool.csv")).read()
+    other = coreg.simulate("paper", cell("plan.csv"), seed=473)
+    with pytest.raises(coreg.InputError, match="holds an earlier measurement"):
+        other.write(str(tmp_path / "sim"))
