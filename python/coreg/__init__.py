@@ -37,5 +37,6 @@ from ._coreg import (  # noqa: F401
     register,
     simulate,
     validate,
+    write_report,
     write_transform,
 )

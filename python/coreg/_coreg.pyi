@@ -130,6 +130,10 @@ def calibrate_cooperative(cell: str, plan: str, tool: str, workpiece: str, *, fo
                           allow_unpaired: bool = ..., redundancy_tolerance: float = ...,
                           max_iterations: int = ..., threads: int = ...) -> CooperativeReport: ...
 
+def write_report(result: Union[CompensationReport, dict[str, Any], str], folder: str, *,
+                 plan: Optional[str] = ..., title: str = ..., colormap: str = ...,
+                 size: Sequence[float] = ..., dpi: float = ...) -> int: ...
+
 class SimulationReport:
     files: dict[str, str]
     text: str

@@ -24,6 +24,7 @@
 #include "coreg/jobs/maps.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/jobs/register.hpp"
+#include "coreg/jobs/report.hpp"
 #include "coreg/jobs/simulate.hpp"
 #include "coreg/registration/result_json.hpp"
 #include "coreg/robot/kinematics.hpp"
@@ -367,6 +368,30 @@ KinematicSamples samples(const pyb::object& joints, const pyb::object& measured,
   return s;
 }
 
+// A compensation or analysis as the maps and the report read it: a report, its JSON dict, or a
+// JSON file.
+PointResults results_of(const pyb::object& result) {
+  if (pyb::isinstance<CompensationReport>(result))
+    return point_results(result.cast<const CompensationReport&>().to_json(), "the report");
+  if (pyb::isinstance<pyb::str>(result) || pyb::hasattr(result, "__fspath__"))
+    return read_point_results(pyb::str(result).cast<std::string>());
+  return point_results(
+      nlohmann::json::parse(pyb::module_::import("json").attr("dumps")(result).cast<std::string>()),
+      "the result");
+}
+
+FigureStyle figure_style(const std::string& colormap, const std::vector<double>& size, double dpi) {
+  if (size.size() != 2 ||
+      !(size[0] >= 2 && size[1] >= 2 && size[0] * dpi <= 20000 && size[1] * dpi <= 20000))
+    throw InputError("size: (width, height) in inches, at least 2 and at most 20000 pixels");
+  FigureStyle style;
+  style.width_in = size[0];
+  style.height_in = size[1];
+  style.dpi = dpi;
+  style.colormap = parse_colormap(colormap);
+  return style;
+}
+
 void bind_maps(pyb::module_& m) {
   m.def(
       "draw_maps",
@@ -374,25 +399,11 @@ void bind_maps(pyb::module_& m) {
          const std::string& components, const std::string& colormap,
          std::vector<double> size, double dpi, std::optional<std::vector<double>> range,
          double scale) {
-        PointResults r;
-        if (pyb::isinstance<CompensationReport>(result))
-          r = point_results(result.cast<const CompensationReport&>().to_json(), "the report");
-        else if (pyb::isinstance<pyb::str>(result) || pyb::hasattr(result, "__fspath__"))
-          r = read_point_results(pyb::str(result).cast<std::string>());
-        else
-          r = point_results(nlohmann::json::parse(
-                                pyb::module_::import("json").attr("dumps")(result).cast<std::string>()),
-                            "the result");
+        const PointResults r = results_of(result);
         MapOptions o;
         o.views = views;
         o.components = components;
-        if (size.size() != 2 || !(size[0] >= 2 && size[1] >= 2 && size[0] * dpi <= 20000 &&
-                                  size[1] * dpi <= 20000))
-          throw InputError("size: (width, height) in inches, at least 2 and at most 20000 pixels");
-        o.style.width_in = size[0];
-        o.style.height_in = size[1];
-        o.style.dpi = dpi;
-        o.style.colormap = parse_colormap(colormap);
+        o.style = figure_style(colormap, size, dpi);
         if (range) {
           if (range->size() != 2 || !((*range)[1] > (*range)[0]))
             throw InputError("range: (lo, hi) in mm with lo < hi");
@@ -410,6 +421,27 @@ void bind_maps(pyb::module_& m) {
       "range"_a = pyb::none(), "scale"_a = 0.0,
       "coreg map: the accuracy maps (Figure 8) of a compensation (a report, its JSON dict, or "
       "a JSON file of analyze or compensate) as PNG files in `folder`; returns their names.");
+  m.def(
+      "write_report",
+      [](const pyb::object& result, const std::string& folder, const pyb::object& plan,
+         const std::string& title, const std::string& colormap, std::vector<double> size,
+         double dpi) {
+        ReportJob job;
+        job.results = results_of(result);
+        if (!plan.is_none()) job.plan = read_plan(pyb::str(plan).cast<std::string>());
+        job.title = title;
+        job.maps.style = figure_style(colormap, size, dpi);
+        job.command = "python: coreg.write_report";
+        check_folder_outputs(folder, report_files(job), {job.results.source}, "folder");
+        pyb::gil_scoped_release release;
+        return write_report(job, folder);
+      },
+      "result"_a, "folder"_a, pyb::kw_only(), "plan"_a = pyb::none(),
+      "title"_a = "coreg accuracy report", "colormap"_a = "viridis",
+      "size"_a = std::vector<double>{8, 6}, "dpi"_a = 150.0,
+      "coreg report: index.html with Tables 1 and 2 beside the paper's, T_C, the rejected pairs "
+      "and every figure, from a compensation (a report, its JSON dict or file), into `folder`; "
+      "returns the number of figures.");
 }
 
 void bind_kinematics(pyb::module_& m) {

@@ -226,3 +226,19 @@ def test_simulate_gives_the_commands_bytes(tmp_path):
     other = coreg.simulate("paper", cell("plan.csv"), seed=473)
     with pytest.raises(coreg.InputError, match="holds an earlier measurement"):
         other.write(str(tmp_path / "sim"))
+
+
+def test_report_gives_the_commands_page(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--bootstrap", "20", "--json", "c.json"], tmp_path)
+    run(["report", "--compensation", "c.json", "--plan", cell("plan.csv"), "-o", "cli"], tmp_path)
+    figures = coreg.write_report(str(tmp_path / "c.json"), str(tmp_path / "py"),
+                                 plan=cell("plan.csv"))
+    cli_page = (tmp_path / "cli" / "index.html").read_text()
+    py_page = (tmp_path / "py" / "index.html").read_text()
+    # The same page but for the line that says what made it.
+    cut = lambda page: page[:page.index("<h2>Provenance</h2>")]
+    assert cut(py_page).replace(str(tmp_path / "c.json"), "c.json") == cut(cli_page)
+    assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
+    assert figures == len([f for f in os.listdir(tmp_path / "py") if f.endswith(".png")])
