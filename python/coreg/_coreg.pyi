@@ -134,6 +134,17 @@ def write_report(result: Union[CompensationReport, dict[str, Any], str], folder:
                  plan: Optional[str] = ..., title: str = ..., colormap: str = ...,
                  size: Sequence[float] = ..., dpi: float = ...) -> int: ...
 
+class ComparisonReport:
+    table: str
+    methods: list[str]
+    def to_json(self) -> dict[str, Any]: ...
+    def write_csv(self, path: str) -> None: ...
+
+def compare(source: Points, target: Points, *, problem: str = ..., methods: Sequence[str] = ...,
+            truth: Optional[Transform] = ..., noise: float = ..., outliers: float = ...,
+            seeds: int = ..., folds: int = ..., pair_by: str = ...,
+            max_correspondence_distance: float = ..., max_iterations: int = ...) -> ComparisonReport: ...
+
 class SimulationReport:
     files: dict[str, str]
     text: str

@@ -18,6 +18,7 @@
 #include "coreg/core/warnings.hpp"
 #include "coreg/jobs/analyze.hpp"
 #include "coreg/jobs/calibrate.hpp"
+#include "coreg/jobs/compare.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/cooperative.hpp"
 #include "coreg/jobs/kinematics.hpp"
@@ -702,6 +703,54 @@ void bind_simulation(pyb::module_& m) {
       "files the command writes (.files, .write(folder)); the same seed gives the same bytes.");
 }
 
+// coreg compare: registration methods side by side over seeded perturbations.
+void bind_comparison(pyb::module_& m) {
+  pyb::class_<ComparisonReport>(m, "ComparisonReport", "coreg compare's result.")
+      .def_property_readonly("table", [](const ComparisonReport& r) { return r.table(); })
+      .def_property_readonly("methods", [](const ComparisonReport& r) { return r.methods; })
+      .def("to_json", [](const ComparisonReport& r) { return to_python(r.to_json()); })
+      .def(
+          "write_csv",
+          [](const ComparisonReport& r, const std::string& path) {
+            write_file_atomic(path, [&](std::ostream& out) { r.write_csv(out); });
+          },
+          "path"_a);
+  m.def(
+      "compare",
+      [](const pyb::object& source, const pyb::object& target, const std::string& problem,
+         const std::vector<std::string>& methods, const pyb::object& truth, double noise,
+         double outliers, int seeds, int folds, const std::string& pairing,
+         double max_correspondence_distance, int max_iterations) {
+        CompareJob job;
+        job.source = to_points(source, "source", true);
+        job.target = to_points(target, "target", true);
+        if (problem != "auto" && problem != "pairs" && problem != "clouds")
+          throw InputError("problem: '" + problem + "' is not auto, pairs or clouds");
+        job.paired = problem == "pairs" ||
+                     (problem == "auto" && job.source.has_ids() && job.target.has_ids());
+        job.methods = methods;
+        if (!truth.is_none()) job.truth = to_transform(truth, "truth");
+        job.noise_mm = noise;
+        job.outliers = outliers;
+        job.seeds = seeds;
+        job.folds = folds;
+        job.pair_by = pair_by(pairing);
+        job.cloud.max_correspondence_distance_mm = max_correspondence_distance;
+        job.cloud.max_iterations = max_iterations;
+        job.source_file = job.source.source;
+        job.target_file = job.target.source;
+        pyb::gil_scoped_release release;
+        return run_compare(std::move(job));
+      },
+      "source"_a, "target"_a, pyb::kw_only(), "problem"_a = "auto",
+      "methods"_a = std::vector<std::string>{}, "truth"_a = pyb::none(), "noise"_a = 0.0,
+      "outliers"_a = 0.0, "seeds"_a = 1, "folds"_a = 5, "pair_by"_a = "id",
+      "max_correspondence_distance"_a = kInf, "max_iterations"_a = 50,
+      "coreg compare: METHOD[+REJECTION] items side by side on one problem (paired points or "
+      "two clouds), over seeds of noise (mm) and outliers (a share), against a known truth "
+      "(4x4) where given.");
+}
+
 // Exceptions carry the library's message with its settings named as this module's keywords.
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
@@ -746,4 +795,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_validation(m);
   coreg::py::bind_cooperative(m);
   coreg::py::bind_simulation(m);
+  coreg::py::bind_comparison(m);
 }

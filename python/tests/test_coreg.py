@@ -242,3 +242,18 @@ def test_report_gives_the_commands_page(tmp_path):
     assert cut(py_page).replace(str(tmp_path / "c.json"), "c.json") == cut(cli_page)
     assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
     assert figures == len([f for f in os.listdir(tmp_path / "py") if f.endswith(".png")])
+
+
+def test_compare_gives_the_commands_rows(tmp_path):
+    args = ["compare", cell("tool.csv"), cell("workpiece.csv"), "--methods", "svd,svd+median:3",
+            "--noise", "0.1", "--outliers", "0.05", "--seeds", "2", "--folds", "3",
+            "--json", "c.json"]
+    run(args, tmp_path)
+    cli = json.loads((tmp_path / "c.json").read_text())
+    r = coreg.compare(cell("tool.csv"), cell("workpiece.csv"), methods=["svd", "svd+median:3"],
+                      noise=0.1, outliers=0.05, seeds=2, folds=3)
+    assert r.methods == ["svd", "svd+median:3"]
+    py = r.to_json()
+    keys = [k for k in py["rows"][0] if k != "seconds"]
+    for a, b in zip(py["rows"], cli["rows"]):
+        assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
