@@ -273,6 +273,9 @@ SimulationReport run_simulate(const SimulateJob& job) {
   const std::string origin = "coreg simulate, cell '" + cell.name + "', plan " + job.plan_name +
                              ", seed " + std::to_string(job.seed);
   SimulationReport rep;
+  rep.inputs = {job.cell.source, job.plan.source};
+  if (job.plan_cell) rep.inputs.push_back(job.plan_cell->source);
+  if (job.compensation) rep.inputs.push_back(job.compensation->path);
   const int dec = job.spec.decimals;
   rep.files.emplace_back("tool.csv", points_text(ids, m.tool_s,
                                                  "tool robot reflector, measured by the simulated "
@@ -341,10 +344,12 @@ std::string slurp(const std::filesystem::path& path) {
 void write_simulation(const SimulationReport& report, const std::string& dir, bool overwrite,
                       const std::vector<std::string>& inputs) {
   namespace fs = std::filesystem;
+  std::vector<std::string> read = report.inputs;
+  read.insert(read.end(), inputs.begin(), inputs.end());
   std::vector<std::pair<fs::path, const std::string*>> changed;
   for (const auto& [name, text] : report.files) {
     const fs::path path = fs::path(dir) / name;
-    check_output(path.string(), inputs, "-o");
+    check_output(path.string(), read, "-o");
     if (fs::exists(path) && slurp(path) == text) continue;
     if (fs::exists(path) && !overwrite)
       throw InputError(path.string() +

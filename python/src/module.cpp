@@ -411,10 +411,12 @@ void bind_maps(pyb::module_& m) {
           o.range = std::make_pair((*range)[0], (*range)[1]);
         }
         o.scale = scale;
-        std::filesystem::create_directories(folder);
-        pyb::gil_scoped_release release;
         std::vector<std::string> files;
-        for (const MapFile& f : draw_maps(r, o, folder)) files.push_back(f.file);
+        for (const MapFile& f : draw_maps(r, o, folder, false)) files.push_back(f.file);
+        check_folder_outputs(folder, files, {r.source}, "folder");  // no map over its input
+        make_output_folder(folder);
+        pyb::gil_scoped_release release;
+        draw_maps(r, o, folder);
         return files;
       },
       "result"_a, "folder"_a, pyb::kw_only(), "views"_a = "all", "components"_a = "all",
@@ -429,11 +431,12 @@ void bind_maps(pyb::module_& m) {
          double dpi) {
         ReportJob job;
         job.results = results_of(result);
-        if (!plan.is_none()) job.plan = read_plan(pyb::str(plan).cast<std::string>());
+        const std::string plan_file = plan.is_none() ? "" : pyb::str(plan).cast<std::string>();
+        if (!plan_file.empty()) job.plan = read_plan(plan_file);
         job.title = title;
         job.maps.style = figure_style(colormap, size, dpi);
         job.command = "python: coreg.write_report";
-        check_folder_outputs(folder, report_files(job), {job.results.source}, "folder");
+        check_folder_outputs(folder, report_files(job), {job.results.source, plan_file}, "folder");
         pyb::gil_scoped_release release;
         return write_report(job, folder);
       },

@@ -226,6 +226,13 @@ def test_simulate_gives_the_commands_bytes(tmp_path):
     other = coreg.simulate("paper", cell("plan.csv"), seed=473)
     with pytest.raises(coreg.InputError, match="holds an earlier measurement"):
         other.write(str(tmp_path / "sim"))
+    # A file the simulation read is never written over, whatever its name.
+    (tmp_path / "own").mkdir()
+    plan = tmp_path / "own" / "truth_points.csv"
+    plan.write_text(open(cell("plan.csv")).read())
+    with pytest.raises(coreg.InputError, match="is an input file"):
+        coreg.simulate("paper", str(plan), seed=472).write(str(tmp_path / "own"), overwrite=True)
+    assert plan.read_text() == open(cell("plan.csv")).read()
 
 
 def test_report_gives_the_commands_page(tmp_path):
@@ -257,3 +264,16 @@ def test_compare_gives_the_commands_rows(tmp_path):
     keys = [k for k in py["rows"][0] if k != "seconds"]
     for a, b in zip(py["rows"], cli["rows"]):
         assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
+
+
+def test_maps_never_replace_their_input(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--bootstrap", "0", "--folds", "0", "--json", "map_eps_xy_before.png"], tmp_path)
+    given = (tmp_path / "map_eps_xy_before.png").read_text()
+    with pytest.raises(coreg.InputError, match="is an input file"):
+        coreg.draw_maps(str(tmp_path / "map_eps_xy_before.png"), str(tmp_path))
+    with pytest.raises(coreg.InputError, match="is an input file"):
+        coreg.write_report(str(tmp_path / "map_eps_xy_before.png"), str(tmp_path))
+    assert (tmp_path / "map_eps_xy_before.png").read_text() == given
+    assert not (tmp_path / "index.html").exists()

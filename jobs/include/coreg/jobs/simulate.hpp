@@ -56,6 +56,8 @@ struct SimulationReport {
   /// with its text.
   std::vector<std::pair<std::string, std::string>> files;
   std::string text;  ///< the summary the command prints
+  /// The files the job read (cell, plan, plan cell, compensation): never written over.
+  std::vector<std::string> inputs;
 };
 
 /// The job. Throws InputError for a plan the cell does not reach, a compensation made for
@@ -65,7 +67,8 @@ SimulationReport run_simulate(const SimulateJob& job);
 /// Writes the report's files into `dir` (created, with its sweeps folder, when missing), each
 /// whole or not at all, after checking every one: a file of an earlier measurement that differs
 /// from this run's is an InputError before anything is written unless `overwrite`; one with the
-/// same bytes (the same seed and plan) is left as it is. None may be one of `inputs`.
+/// same bytes (the same seed and plan) is left as it is. None may be one of the report's inputs
+/// or of `inputs`.
 void write_simulation(const SimulationReport& report, const std::string& dir, bool overwrite,
                       const std::vector<std::string>& inputs);
 
