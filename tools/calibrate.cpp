@@ -58,10 +58,10 @@ int run_circle(const Options& o) {
 
 int run_pair(const Options& o) {
   check_outputs({{o.output, "-o"}}, {o.tool, o.workpiece});
-  const nlohmann::json j =
-      base_to_base_json(read_transform(o.tool), read_transform(o.workpiece), o.tool, o.workpiece);
-  std::cerr << "B_T_T_B_W (Eq. 7): " << pose_line(transform_from_json(j, o.tool)) << "\n";
-  write_json(o.output, j);
+  const BaseToBase b =
+      base_to_base(read_transform(o.tool), read_transform(o.workpiece), o.tool, o.workpiece);
+  std::cerr << "B_T_T_B_W (Eq. 7): " << pose_line(b.B_T_T_B_W) << "\n";
+  write_json(o.output, b.to_json());
   return kOk;
 }
 

@@ -194,9 +194,13 @@ nlohmann::json CircleReport::to_json() const {
   return j;
 }
 
-nlohmann::json base_to_base_json(const Eigen::Isometry3d& S_T_B_T, const Eigen::Isometry3d& S_T_B_W,
-                                 const std::string& tool_file, const std::string& workpiece_file) {
-  nlohmann::json j = transform_to_json(S_T_B_T.inverse() * S_T_B_W);
+BaseToBase base_to_base(const Eigen::Isometry3d& S_T_B_T, const Eigen::Isometry3d& S_T_B_W,
+                        const std::string& tool_file, const std::string& workpiece_file) {
+  return {S_T_B_T.inverse() * S_T_B_W, tool_file, workpiece_file};
+}
+
+nlohmann::json BaseToBase::to_json() const {
+  nlohmann::json j = transform_to_json(B_T_T_B_W);
   j["what"] = "B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W (Eq. 7)";
   j["tool_base_file"] = tool_file;
   j["workpiece_base_file"] = workpiece_file;

@@ -73,25 +73,23 @@ nlohmann::json robot_json(const RobotCalibrationResult& r, const CooperativeSett
   return j;
 }
 
-bool all_converged(const CooperativeCalibration& c) {
+// Warns of each solver that stopped before converging (both robots' and their folds'); true
+// when none did.
+bool converged_or_warn(const CooperativeCalibration& c) {
+  bool converged = true;
   for (Role r : {Role::Tool, Role::Workpiece}) {
     const RobotCalibrationResult& rc = c.robot(r);
-    if (!rc.fit.converged) return false;
-    if (rc.base_only && rc.full && (!rc.base_only->all_converged || !rc.full->all_converged))
-      return false;
-  }
-  return true;
-}
-
-void warn_unconverged(const CooperativeCalibration& c) {
-  for (Role r : {Role::Tool, Role::Workpiece}) {
-    const RobotCalibrationResult& rc = c.robot(r);
-    if (!rc.fit.converged)
+    if (!rc.fit.converged) {
       warn("the " + role_name(r) + " robot's solver stopped before converging: " +
            rc.fit.termination);
-    if (rc.base_only && rc.full && (!rc.base_only->all_converged || !rc.full->all_converged))
+      converged = false;
+    }
+    if (rc.base_only && rc.full && (!rc.base_only->all_converged || !rc.full->all_converged)) {
       warn("a fold of the " + role_name(r) + " robot's solver stopped before converging");
+      converged = false;
+    }
   }
+  return converged;
 }
 
 nlohmann::json relative_error_json(const CooperativeCalibration& c, const CooperativeSettings& s) {
@@ -162,8 +160,7 @@ CooperativeReport run_calibrate_cooperative(const CooperativeJob& job) {
   r.plan_file = job.plan_file;
   r.points = plan.points.size();
   r.skipped = job.measured.skipped;
-  r.converged = all_converged(r.calibration);
-  warn_unconverged(r.calibration);
+  r.converged = converged_or_warn(r.calibration);
   if (!job.corrected_plan) return r;
   r.corrected = corrected_plan(job.cell, r.calibration.calibrated, plan, &r.unreachable);
   for (const auto& id : r.unreachable)

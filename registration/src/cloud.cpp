@@ -566,6 +566,7 @@ bool run_gicp(const Prepared& p, const CloudSettings& s, CloudResult& r, Eigen::
   const Matrix4f& guess_f = p.guess_f;
   Gicp g;
   set_common(g, s);
+  // GICP compares each entry's change, not the squared step set_common gives the ICP family.
   g.setTransformationEpsilon(s.translation_epsilon_mm > 0 ? s.translation_epsilon_mm
                                                           : kPclTranslationEpsilon);
   g.setRotationEpsilon(s.rotation_epsilon_deg > 0 ? s.rotation_epsilon_deg * kRadPerDeg : 1e-6);

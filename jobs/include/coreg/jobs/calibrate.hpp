@@ -72,9 +72,15 @@ struct CircleReport {
 /// A plain 3-D circle through the points.
 CircleReport run_fit_circle(const Eigen::Matrix3Xd& points, const std::string& what);
 
-/// Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W, as the JSON of coreg calibrate pair.
-nlohmann::json base_to_base_json(const Eigen::Isometry3d& S_T_B_T, const Eigen::Isometry3d& S_T_B_W,
-                                 const std::string& tool_file, const std::string& workpiece_file);
+/// Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W, with the files it came from; to_json() is the
+/// JSON of coreg calibrate pair.
+struct BaseToBase {
+  Eigen::Isometry3d B_T_T_B_W;
+  std::string tool_file, workpiece_file;
+  nlohmann::json to_json() const;
+};
+BaseToBase base_to_base(const Eigen::Isometry3d& S_T_B_T, const Eigen::Isometry3d& S_T_B_W,
+                        const std::string& tool_file, const std::string& workpiece_file);
 
 /// offset_mm of the JSON coreg calibrate reflector writes; InputError naming the file.
 double read_reflector_offset(const std::string& path);
