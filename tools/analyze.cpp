@@ -6,8 +6,8 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/core/memory.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -98,17 +98,10 @@ Runner add_analyze(CLI::App& app) {
       "One robot (Eq. 1, 2): --measured M --desired D; the desired points are fitted rigidly into "
       "the measuring frame and e = p_a - p_d.");
   const std::string g = "Inputs";
-  auto* tool =
-      add_input(*cmd, "--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
-          ->group(g);
-  auto* work =
-      add_input(*cmd, "--workpiece", o->workpiece, "measured workpiece robot reflector positions")
-          ->group(g);
-  auto* meas =
-      add_input(*cmd, "--measured", o->measured, "one robot: measured positions p_a")->group(g);
-  auto* des =
-      add_input(*cmd, "--desired", o->desired, "one robot: desired (commanded) positions p_d")
-          ->group(g);
+  auto* tool = add_input(*cmd, "analyze.tool", o->tool)->group(g);
+  auto* work = add_input(*cmd, "analyze.workpiece", o->workpiece)->group(g);
+  auto* meas = add_input(*cmd, "analyze.measured", o->measured)->group(g);
+  auto* des = add_input(*cmd, "analyze.desired", o->desired)->group(g);
   tool->needs(work);
   work->needs(tool);
   meas->needs(des);
@@ -117,13 +110,8 @@ Runner add_analyze(CLI::App& app) {
   tool->excludes(des);
   work->excludes(meas);
   work->excludes(des);
-  cmd->add_option(
-         "--json", o->json,
-         "write the statistics as JSON to this file ('-': stdout, the table goes to stderr)")
-      ->group("Outputs");
-  cmd->add_option("--per-point", o->per_point,
-                  "write id,e_x,e_y,e_z,eps (mm) per pair to this CSV file ('-': stdout)")
-      ->group("Outputs");
+  add_parameter(*cmd, "analyze.json", o->json)->group("Outputs");
+  add_parameter(*cmd, "analyze.per_point", o->per_point)->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd, "svd", "Estimation (one robot: the fit of the desired points)");

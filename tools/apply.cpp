@@ -7,8 +7,8 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/output_file.hpp"
 #include "coreg/core/pose.hpp"
+#include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/simulate.hpp"
@@ -57,23 +57,14 @@ Runner add_apply(CLI::App& app) {
       "tool robot's target poses, with the corrected base transform of a compensation. Output: "
       "CSV\n"
       "id,X,Y,Z,A,B,C (mm, deg; KUKA: R = Rz(A) Ry(B) Rx(C)), ids kept.");
-  add_input(*cmd, "--compensation", o->compensation, "the JSON written by coreg compensate --json")
-      ->required();
-  add_input(*cmd, "--poses", o->poses,
-            "the tool robot's target poses B_T_T_P: text with a header id,X,Y,Z,A,B,C (mm, deg) "
-            "or 7 fields per row without header")
-      ->required();
-  cmd->add_option("-o,--output", o->output, "write the CSV to this file (default: stdout)");
-  cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,
-                "use a compensation that compensate marked ill-conditioned (its data did not "
-                "determine T_C)");
-  cmd->add_option("--id-column", o->format.id_column,
-                  "the id column of --poses: header name or 1-based index (default: id)");
-  cmd->add_option("--delimiter", o->format.delimiter,
-                  "field delimiter of --poses: auto, comma, semicolon, tab or space")
+  add_input(*cmd, "apply.compensation", o->compensation)->required();
+  add_input(*cmd, "apply.poses", o->poses)->required();
+  add_parameter(*cmd, "apply.output", o->output);
+  add_parameter(*cmd, "apply.allow_ill_conditioned", o->allow_ill_conditioned);
+  add_parameter(*cmd, "apply.id_column", o->format.id_column);
+  add_parameter(*cmd, "apply.delimiter", o->format.delimiter)
       ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}));
-  cmd->add_option("--decimal", o->format.decimal,
-                  "decimal separator of --poses: auto, point or comma")
+  add_parameter(*cmd, "apply.decimal", o->format.decimal)
       ->check(CLI::IsMember({"auto", "point", "comma"}));
   return [o]() { return run(*o); };
 }

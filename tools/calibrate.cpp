@@ -95,49 +95,43 @@ Runner add_calibrate(CLI::App& app) {
   cmd->require_subcommand(1);
   CLI::App* base = cmd->add_subcommand(
       "base", "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)");
-  base->add_option("--robot", o->robot, "robot description file or preset");
-  add_input(*base, "--a1", o->a1, "the A1 sweep")->required();
-  add_input(*base, "--a2", o->a2, "the A2 sweep")->required();
-  base->add_option("--a1-during-a2", o->a1_during_a2, "A1 (deg) while A2 was swept");
-  base->add_option("-o,--output", o->output, "S_T_B JSON (coreg transform form with the fit)")
-      ->required();
+  add_parameter(*base, "calibrate_base.robot", o->robot);
+  add_input(*base, "calibrate_base.a1", o->a1)->required();
+  add_input(*base, "calibrate_base.a2", o->a2)->required();
+  add_parameter(*base, "calibrate_base.a1_during_a2", o->a1_during_a2);
+  add_parameter(*base, "calibrate_base.output", o->output)->required();
   o->posedness.add_to(*base);
-  base->add_option("--angle-column", o->angle_column,
-                   "the column of the swept joint's angle (deg): header name or 1-based index");
+  add_parameter(*base, "calibrate_base.angle_column", o->angle_column);
   o->format.add_to(*base, {"a1", "a2"});
   CLI::App* refl = cmd->add_subcommand(
       "reflector",
       "the flange -> reflector z offset from a wrist pitch sweep: radius minus the "
       "model's axis-to-flange distance");
-  add_input(*refl, "--sweep", o->sweep, "the sweep (x, y, z; angles optional)")->required();
-  refl->add_option("--robot", o->robot, "robot description file or preset");
-  refl->add_option("--joint", o->joint, "the swept joint (1-based)")->check(CLI::Range(1, 6));
-  refl->add_option("--at", o->at,
-                   "the configuration A1..A6 (deg) of the sweep, the swept joint at 0")
-      ->expected(6)
-      ->delimiter(',');
-  refl->add_option("-o,--output", o->output, "JSON with radius_mm, offset_mm and the fit")
-      ->required();
+  add_input(*refl, "reflector.sweep", o->sweep)->required();
+  add_parameter(*refl, "reflector.robot", o->robot);
+  add_parameter(*refl, "reflector.joint", o->joint)->check(CLI::Range(1, 6));
+  add_parameter(*refl, "reflector.at", o->at)->expected(6)->delimiter(',');
+  add_parameter(*refl, "reflector.output", o->output)->required();
   o->format.add_to(*refl, {"sweep"});
   CLI::App* circ = cmd->add_subcommand(
       "circle", "a 3-D circle fitted to any point file: centre, normal, radius, uncertainties");
-  add_input(*circ, "--points", o->points, "the points (text, PCD, PLY; mm)")->required();
-  circ->add_option("-o,--output", o->output, "JSON with the circle ('-': stdout)")->required();
+  add_input(*circ, "circle.points", o->points)->required();
+  add_parameter(*circ, "circle.output", o->output)->required();
   o->format.add_to(*circ, {"points"});
   CLI::App* pair = cmd->add_subcommand("pair", "Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W");
-  add_input(*pair, "--tool", o->tool, "S_T_B_T (transform file)")->required();
-  add_input(*pair, "--workpiece", o->workpiece, "S_T_B_W (transform file)")->required();
-  pair->add_option("-o,--output", o->output, "B_T_T_B_W JSON")->required();
+  add_input(*pair, "pair.tool", o->tool)->required();
+  add_input(*pair, "pair.workpiece", o->workpiece)->required();
+  add_parameter(*pair, "pair.output", o->output)->required();
   CLI::App* cell = cmd->add_subcommand(
       "cell",
       "a cell file with calibrated bases and reflector offsets, for coreg grid and "
       "simulate --plan-cell (its simulation section is dropped)");
   cell->add_option("--cell", o->cell, kCellHelp)->required();
-  add_input(*cell, "--tool-base", o->tool, "S_T_B_T of calibrate base");
-  add_input(*cell, "--workpiece-base", o->workpiece, "S_T_B_W of calibrate base");
-  add_input(*cell, "--tool-reflector", o->tool_reflector, "JSON of calibrate reflector");
-  add_input(*cell, "--workpiece-reflector", o->workpiece_reflector, "JSON of calibrate reflector");
-  cell->add_option("-o,--output", o->output, "the cell file to write")->required();
+  add_input(*cell, "cell.tool_base", o->tool);
+  add_input(*cell, "cell.workpiece_base", o->workpiece);
+  add_input(*cell, "cell.tool_reflector", o->tool_reflector);
+  add_input(*cell, "cell.workpiece_reflector", o->workpiece_reflector);
+  add_parameter(*cell, "cell.output", o->output)->required();
   Runner kinematics;
   CLI::App* kin = add_calibrate_kinematics(*cmd, kinematics);
   Runner cooperative;

@@ -72,16 +72,11 @@ int run_cooperative(const CoopOptions& o) {
 
 void add_cooperative_validation(CLI::App& v, CoopValidateOptions& o) {
   const std::string g = "A calibrated cell (both robots, pair by pair)";
-  v.add_option("--cell", o.cell,
-               "a cell file of calibrate cooperative -o (its models, bases and reflector offsets)")
-      ->group(g);
-  v.add_option("--nominal-cell", o.nominal_cell,
-               "the cell whose nominal models the calibrated ones are compared with")
-      ->group(g);
-  add_input(v, "--plan", o.plan, "the plan the robots were measured along (its joints)")->group(g);
-  add_input(v, "--tool", o.tool, "the tool robot's measured reflector positions (id,x,y,z, S)")
-      ->group(g);
-  add_input(v, "--workpiece", o.workpiece, "the workpiece robot's, likewise")->group(g);
+  add_parameter(v, "cooperative_validation.cell", o.cell)->group(g);
+  add_parameter(v, "cooperative_validation.nominal_cell", o.nominal_cell)->group(g);
+  add_input(v, "cooperative_validation.plan", o.plan)->group(g);
+  add_input(v, "cooperative_validation.tool", o.tool)->group(g);
+  add_input(v, "cooperative_validation.workpiece", o.workpiece)->group(g);
 }
 
 int run_cooperative_validation(const CoopValidateOptions& o, const std::string& refit_text,
@@ -112,40 +107,19 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
       "--plan-cell) and, with --corrected-plan, the plan's points with the calibrated models'\n"
       "joint values (for coreg program).");
   k->add_option("--cell", o->cell, kCellHelp)->required();
-  add_input(*k, "--plan", o->plan, "the plan CSV the robots were measured along (its joints)")
-      ->required();
-  k->add_flag("--allow-unpaired", o->allow_unpaired,
-              "leave out (and list) the plan's points that either file did not measure instead of "
-              "stopping with an error");
-  add_input(*k, "--tool", o->tool,
-            "the tool robot's measured reflector positions, id,x,y,z (frame S, mm)")
-      ->required();
-  add_input(*k, "--workpiece", o->workpiece,
-            "the workpiece robot's measured reflector positions, id,x,y,z (frame S, mm)")
-      ->required();
-  k->add_option("--folds", o->folds,
-                "k-fold cross-validation by grid point (0: none): held-out e' of both the rigid "
-                "T_C and the calibrated models, and each robot's held-out residuals")
-      ->check(CLI::Range(0, 100000));
-  k->add_option("--seed", o->seed, "seed of the fold shuffle");
+  add_input(*k, "cooperative.plan", o->plan)->required();
+  add_parameter(*k, "cooperative.allow_unpaired", o->allow_unpaired);
+  add_input(*k, "cooperative.tool", o->tool)->required();
+  add_input(*k, "cooperative.workpiece", o->workpiece)->required();
+  add_parameter(*k, "cooperative.folds", o->folds)->check(CLI::Range(0, 100000));
+  add_parameter(*k, "cooperative.seed", o->seed);
   o->method.add_to(*k, "svd", "Rigid T_C (for comparison)");
-  k->add_option("--redundancy-tolerance", o->tolerance,
-                "a parameter whose Jacobian column lies within this share of the span of those "
-                "kept before it is fixed as redundant")
-      ->check(positive_number());
-  k->add_option("--lm-iterations", o->max_iterations,
-                "iteration cap of each robot's Levenberg-Marquardt fit (--max-iterations is the "
-                "rigid method's)")
-      ->check(CLI::Range(1, 100000));
-  k->add_option("--threads", o->threads,
-                "folds fitted at a time (0: the machine's cores; results do not depend on it)");
-  k->add_option("--json", o->json,
-                "every figure: both calibrations (parameters, residuals, held_out), T_C, the "
-                "relative errors (mm); '-': stdout (the tables go to stderr)");
-  k->add_option("--corrected-plan", o->corrected_plan,
-                "write the plan's points with joint values from the calibrated models (IK "
-                "nearest the plan's joints), for coreg program and simulate --plan-cell");
-  k->add_option("-o,--output", o->output, "the calibrated cell (JSON)")->required();
+  add_parameter(*k, "cooperative.redundancy_tolerance", o->tolerance)->check(positive_number());
+  add_parameter(*k, "cooperative.lm_iterations", o->max_iterations)->check(CLI::Range(1, 100000));
+  add_parameter(*k, "cooperative.threads", o->threads);
+  add_parameter(*k, "cooperative.json", o->json);
+  add_parameter(*k, "cooperative.corrected_plan", o->corrected_plan);
+  add_parameter(*k, "cooperative.output", o->output)->required();
   run = [o]() { return run_cooperative(*o); };
   return k;
 }

@@ -12,8 +12,8 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/calib/kinematic.hpp"
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
@@ -22,18 +22,6 @@
 #include "coreg/jobs/kinematics.hpp"
 
 namespace coreg::cli {
-
-nlohmann::json summary_json(const ResidualSummary& s) {
-  return residuals_to_json(s);
-}
-
-void print_summary(const std::string& what, const ResidualSummary& s) {
-  std::cerr << residuals_line(what, s);
-}
-
-nlohmann::json calibration_json(const KinematicCalibration& c) {
-  return calibration_to_json(c);
-}
 
 namespace {
 
@@ -121,21 +109,14 @@ int run_validate(const KinOptions& o, const std::string& refit, const std::strin
 
 // The flags that say where the samples are: shared by kinematics and validate.
 void add_sample_flags(CLI::App& k, KinOptions& o, bool required = true) {
-  add_input(k, "--joints", o.joints, "table of joint values, one row a sample")->required(required);
-  k.add_option("--joint-columns", o.joint_columns,
-               "the six columns A1..A6 of --joints (header names or 1-based indices)");
-  k.add_option("--joint-unit", o.joint_unit, "unit of the joint values: deg or rad");
-  add_input(k, "--measured", o.measured,
-            "the measured points (tracker frame; may be the --joints file)")
-      ->required(required);
-  k.add_option("--measured-columns", o.measured_columns, "x, y, z columns of --measured");
-  k.add_option("--measured-unit", o.measured_unit, "unit of --measured: mm or m");
-  k.add_option("--id-column", o.id_column,
-               "pair joint rows and measured points by this column of both files (default: by "
-               "order)");
-  k.add_flag("--allow-unpaired", o.allow_unpaired,
-             "with --id-column: leave out (and list) joint rows whose id is not measured instead "
-             "of stopping with an error");
+  add_input(k, "samples.joints", o.joints)->required(required);
+  add_parameter(k, "samples.joint_columns", o.joint_columns);
+  add_parameter(k, "samples.joint_unit", o.joint_unit);
+  add_input(k, "samples.measured", o.measured)->required(required);
+  add_parameter(k, "samples.measured_columns", o.measured_columns);
+  add_parameter(k, "samples.measured_unit", o.measured_unit);
+  add_parameter(k, "samples.id_column", o.id_column);
+  add_parameter(k, "samples.allow_unpaired", o.allow_unpaired);
 }
 
 }  // namespace
@@ -152,25 +133,14 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
       "measurement series: the error statistics beside the nominal model's on the same points;\n"
       "with --cell, both robots of a calibrated cell on a paired measurement, pair by pair");
   o->robot.clear();
-  v->add_option("--robot", o->robot,
-                "the robot model: a file of calibrate kinematics -o (its calibration section "
-                "gives its base, point offset and nominal model), another robot file, or a preset");
-  v->add_option("--nominal", *nominal,
-                "the nominal model to compare with (default: the one the file was calibrated "
-                "from; a preset is its own)");
+  add_parameter(*v, "validate.robot", o->robot);
+  add_parameter(*v, "validate.nominal", *nominal);
   add_sample_flags(*v, *o, false);
-  v->add_option("--refit", *refit,
-                "none (the model's own base and point offset: the same tracker set-up), base (the "
-                "tracker base refit, the model's point offset kept; a model without one has both "
-                "refit) or base+offset")
+  add_parameter(*v, "validate.refit", *refit)
       ->check(CLI::IsMember({"none", "base", "base+offset"}));
-  v->add_option("--tool-offset", o->tool_start,
-                "the point offset x,y,z (mm, flange frame) to use instead of the model's")
-      ->expected(3)
-      ->delimiter(',');
-  v->add_option("--json", o->json, "write the statistics as JSON ('-': stdout)");
-  v->add_option("--per-point", *per_point,
-                "write per sample its error and the nominal model's (mm) as CSV ('-': stdout)");
+  add_parameter(*v, "validate.tool_offset", o->tool_start)->expected(3)->delimiter(',');
+  add_parameter(*v, "validate.json", o->json);
+  add_parameter(*v, "validate.per_point", *per_point);
   add_cooperative_validation(*v, *coop);
   run = [o, refit, nominal, per_point, coop, v]() {
     if (!coop->cell.empty()) {
@@ -199,49 +169,22 @@ CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
       "tracker measurements of a point on its flange, by Levenberg-Marquardt (Ceres);\n"
       "parameters the data cannot separate are fixed and listed. Writes a robot description\n"
       "(the calibrated rows, readable wherever a robot file is) with a 'calibration' section.");
-  k->add_option("--robot", o->robot, "nominal robot description file or preset");
+  add_parameter(*k, "kinematics.robot", o->robot);
   add_sample_flags(*k, *o);
-  k->add_option("--model", o->model,
-                "the parameters freed, nested: base (base and offset only), offsets (and the "
-                "joints' zero offsets), lengths (and a, d), full (every DH parameter), or auto "
-                "(the one of these with the lowest held-out error; needs --folds)")
+  add_parameter(*k, "kinematics.model", o->model)
       ->check(CLI::IsMember({"base", "offsets", "lengths", "full", "auto"}));
-  k->add_option("--prior", o->prior,
-                "how far the parameters may plausibly deviate from the nominal robot, as a "
-                "regularising term (MAP): default (lengths 1 mm, angles 0.1 deg, joint zero "
-                "offsets 0.1 deg, the point offset 25 mm from --tool-offset), "
-                "LENGTH_MM,ANGLE_DEG,OFFSET_DEG,TOOL_MM, or none (plain least squares)");
-  k->add_option("--tool-offset", o->tool_start,
-                "start of the flange -> point offset x,y,z (mm, flange frame)")
-      ->expected(3)
-      ->delimiter(',');
-  k->add_flag("--compliance", o->compliance,
-              "also identify joint compliance under gravity (base z up): per joint, a yield "
-              "(deg per m) of the measured point's lever and of the next axis's (a payload, the "
-              "link's own mass); not part of the written robot, reported in the calibration");
-  k->add_option("--temperature-column", o->temperature_column,
-                "a column of --joints with each sample's temperature (any unit, e.g. deg C): "
-                "also identify a thermal drift of the point (mm per unit) and a thermal scale of "
-                "the arm (ppm per unit), linear in the departure from the mean");
-  k->add_option("--folds", o->folds,
-                "k-fold cross-validation (0: none): held-out errors of the base + offset fit and "
-                "of the full one")
-      ->check(CLI::Range(0, 1000));
-  k->add_option("--fold-by", o->fold_by,
-                "columns of --joints whose equal values keep rows in one fold (for instance the "
-                "commanded position); default: each row on its own");
-  k->add_option("--seed", o->seed, "seed of the fold shuffle");
-  k->add_option("--redundancy-tolerance", o->tolerance,
-                "a parameter whose Jacobian column lies within this share of the span of those "
-                "kept before it is fixed as redundant")
-      ->check(positive_number());
-  k->add_option("--max-iterations", o->max_iterations, "Levenberg-Marquardt iteration cap")
-      ->check(CLI::Range(1, 100000));
-  k->add_option("--threads", o->threads,
-                "folds fitted at a time (0: the machine's cores; results do not depend on it)");
-  k->add_option("--json", o->json,
-                "the calibration section alone (parameters, residuals in mm, held_out)");
-  k->add_option("-o,--output", o->output, "the calibrated robot description (JSON)")->required();
+  add_parameter(*k, "kinematics.prior", o->prior);
+  add_parameter(*k, "kinematics.tool_offset", o->tool_start)->expected(3)->delimiter(',');
+  add_parameter(*k, "kinematics.compliance", o->compliance);
+  add_parameter(*k, "kinematics.temperature_column", o->temperature_column);
+  add_parameter(*k, "kinematics.folds", o->folds)->check(CLI::Range(0, 1000));
+  add_parameter(*k, "kinematics.fold_by", o->fold_by);
+  add_parameter(*k, "kinematics.seed", o->seed);
+  add_parameter(*k, "kinematics.redundancy_tolerance", o->tolerance)->check(positive_number());
+  add_parameter(*k, "kinematics.max_iterations", o->max_iterations)->check(CLI::Range(1, 100000));
+  add_parameter(*k, "kinematics.threads", o->threads);
+  add_parameter(*k, "kinematics.json", o->json);
+  add_parameter(*k, "kinematics.output", o->output)->required();
   run = [o]() { return run_kinematics(*o); };
   return k;
 }

@@ -5,11 +5,6 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace coreg {
-struct KinematicCalibration;
-struct ResidualSummary;
-}  // namespace coreg
-
 namespace coreg::cli {
 using Runner = std::function<int()>;
 Runner add_analyze(CLI::App& app);
@@ -36,11 +31,6 @@ int run_cooperative_validation(const CoopValidateOptions& o, const std::string& 
                                const std::string& json);
 /// `calibrate cooperative` (calibrate_cooperative.cpp), likewise.
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run);
-/// A calibration's JSON (base, offset, parameters with status and uncertainty, fit residuals),
-/// a residual summary's {n, mean, rms, max} and its line on stderr (calibrate_kinematics.cpp).
-nlohmann::json calibration_json(const KinematicCalibration& c);
-nlohmann::json summary_json(const ResidualSummary& s);
-void print_summary(const std::string& what, const ResidualSummary& s);
 Runner add_register(CLI::App& app);
 Runner add_compare(CLI::App& app);
 }  // namespace coreg::cli

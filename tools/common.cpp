@@ -1,7 +1,7 @@
 #include "common.hpp"
 
-#include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -12,12 +12,13 @@
 #include <sstream>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/messages.hpp"
+#include "coreg/jobs/parameters.hpp"
 #include "coreg/registration/geometry.hpp"
 
 #ifndef COREG_VERSION
@@ -27,40 +28,24 @@
 namespace coreg::cli {
 namespace {
 
-const char* kColumnsHelp =
-    "three columns holding x,y,z: header names or 1-based indices, e.g. 'x,y,z' or '2,3,4' "
-    "(default: the columns named x, y, z, or ending in _x, _y, _z; without a header 3 fields "
-    "x,y,z or 4 fields id,x,y,z)";
-const char* kIdHelp =
-    "the column holding point ids: header name or 1-based index; 'none' reads no ids (default: a "
-    "column named id, point, name or point_id; column 1 of a 4-field file without header)";
-const char* kUnitHelp = "unit of the coordinates in the file: mm or m (converted to mm on reading)";
-const char* kDelimHelp = "field delimiter: auto, comma, semicolon, tab or space (runs of blanks)";
-const char* kDecimalHelp =
-    "decimal separator: auto (a field with ',' and no '.' reads as decimal comma unless ',' "
-    "delimits), point or comma";
-const char* kHeaderHelp =
-    "whether the first non-comment line is a header: auto (when none of its fields is a number), "
-    "yes or no";
-
+// The format flags of every file (`prefix` empty) or of one (prefix "tool-", which "--tool").
 void add_format(CLI::App& cmd, FormatFlags& f, const std::string& prefix, const std::string& group,
                 const std::string& which) {
   const FlagGroup in_group(cmd, group);
-  auto help = [&](const char* h) {
-    return which.empty() ? std::string(h) : std::string(h) + "; for " + which + " only";
+  auto add = [&](const std::string& name, std::string& value, const std::string& default_) {
+    std::string help = parameter_text("format." + name);
+    help += which.empty() ? default_ : "; for " + which + " only";
+    std::string flag = prefix + name;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    return cmd.add_option("--" + flag, value, help);
   };
-  cmd.add_option("--" + prefix + "columns", f.columns, help(kColumnsHelp));
-  cmd.add_option("--" + prefix + "id-column", f.id_column, help(kIdHelp));
-  cmd.add_option("--" + prefix + "unit", f.unit,
-                 help(kUnitHelp) + (which.empty() ? " (default: mm)" : ""))
-      ->check(CLI::IsMember({"mm", "m"}));
-  cmd.add_option("--" + prefix + "delimiter", f.delimiter,
-                 help(kDelimHelp) + (which.empty() ? " (default: auto)" : ""))
+  add("columns", f.columns, "");
+  add("id_column", f.id_column, "");
+  add("unit", f.unit, " (default: mm)")->check(CLI::IsMember({"mm", "m"}));
+  add("delimiter", f.delimiter, " (default: auto)")
       ->check(CLI::IsMember({"auto", "comma", "semicolon", "tab", "space"}));
-  cmd.add_option("--" + prefix + "decimal", f.decimal, help(kDecimalHelp))
-      ->check(CLI::IsMember({"auto", "point", "comma"}));
-  cmd.add_option("--" + prefix + "header", f.header, help(kHeaderHelp))
-      ->check(CLI::IsMember({"auto", "yes", "no"}));
+  add("decimal", f.decimal, "")->check(CLI::IsMember({"auto", "point", "comma"}));
+  add("header", f.header, "")->check(CLI::IsMember({"auto", "yes", "no"}));
 }
 
 }  // namespace
@@ -118,17 +103,9 @@ PointReadOptions FormatOptions::for_file(const std::string& file_flag) const {
 
 void PairOptions::add_to(CLI::App& cmd) {
   const FlagGroup in_group(cmd, "Pairing");
-  cmd.add_option("--pair-by", pair_by,
-                 "how points of the two files are paired: id (the same point id in both files) or "
-                 "order (row i with row i; only when the files have no ids)")
-      ->check(CLI::IsMember({"id", "order"}));
-  cmd.add_flag("--allow-unpaired", allow_unpaired,
-               "skip ids that are in one file only (they are listed in the result) instead of "
-               "stopping with an error");
-  cmd.add_option("--max-scale-difference", max_scale_difference,
-                 "the paired sets must have one scale: a similarity fit's scale beyond 1 +- this "
-                 "share stops with exit 2 (the files' units differ, or the points are paired "
-                 "wrongly)")
+  add_parameter(cmd, "pairing.pair_by", pair_by)->check(CLI::IsMember({"id", "order"}));
+  add_parameter(cmd, "pairing.allow_unpaired", allow_unpaired);
+  add_parameter(cmd, "pairing.max_scale_difference", max_scale_difference)
       ->check(CLI::Range(0.0, 1.0));
 }
 
@@ -139,16 +116,10 @@ PairBy PairOptions::by() const {
 void BaseOptions::add_to(CLI::App& cmd) {
   const FlagGroup in_group(cmd,
                            "Frames (transform files: coreg JSON, 4x4 text, or KUKA X Y Z A B C)");
-  cmd.add_option("--frame", frame,
-                 "frame of the measured positions: S (laser tracker) or B_T (already in the tool "
-                 "robot's base frame)")
-      ->check(CLI::IsMember({"S", "B_T"}));
-  add_input(cmd, "--tool-base", tool_base, "S_T_B_T: the tool robot's base in the tracker frame");
-  add_input(cmd, "--workpiece-base", workpiece_base,
-            "S_T_B_W: the workpiece robot's base in the tracker frame (with --tool-base, "
-            "Eq. 7 gives B_T_T_B_W)");
-  add_input(cmd, "--base", base,
-            "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame");
+  add_parameter(cmd, "bases.frame", frame)->check(CLI::IsMember({"S", "B_T"}));
+  add_input(cmd, "bases.tool_base", tool_base);
+  add_input(cmd, "bases.workpiece_base", workpiece_base);
+  add_input(cmd, "bases.base", base);
 }
 
 BaseInputs BaseOptions::read() const {
@@ -163,37 +134,16 @@ BaseInputs BaseOptions::read() const {
 void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, const std::string& g) {
   const FlagGroup in_group(cmd, g);
   method = default_method;
-  cmd.add_option(
-         "--method", method,
-         "how the rigid transform is estimated from the pairs: kabsch (coreg's closed form: one "
-         "pass in double precision, 3x3 SVD; the fastest), or through PCL: svd "
-         "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
-         "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), "
-         "icp "
-         "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the "
-         "paper)")
+  add_parameter(cmd, "estimation.method", method)
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}));
-  cmd.add_option(
-      "--reject", reject,
-      "outlier rejection through PCL's rejectors: none; distance:<mm> (residual above the "
-      "threshold, CorrespondenceRejectorDistance); median:<factor> (residual above factor x "
-      "the median residual, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the "
-      "RANSAC consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
-      "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). "
-      "distance, median and trimmed fit, reject and refit until the rejected set is stable");
+  add_parameter(cmd, "estimation.reject", reject);
   auto& icp = settings.icp;
-  cmd.add_option("--max-iterations", icp.max_iterations, "icp: iteration cap");
-  cmd.add_option("--max-correspondence-distance", icp.max_correspondence_distance_mm,
-                 "icp: nearest neighbours farther than this (mm) are not correspondences (default: "
-                 "no limit)");
-  cmd.add_option("--translation-epsilon", icp.translation_epsilon_mm,
-                 "icp: converged when an iteration moves the points by less than this (mm) ...");
-  cmd.add_option("--rotation-epsilon", icp.rotation_epsilon_deg,
-                 "icp: ... and turns them by less than this (deg)");
-  cmd.add_option("--ransac-iterations", rejector.ransac_iterations,
-                 "ransac: number of random 3-pair samples");
-  cmd.add_option("--max-rounds", settings.rejection.max_rounds,
-                 "distance, median, trimmed: cap on fit-reject rounds");
+  add_parameter(cmd, "estimation.max_iterations", icp.max_iterations);
+  add_parameter(cmd, "estimation.max_correspondence_distance", icp.max_correspondence_distance_mm);
+  add_parameter(cmd, "estimation.translation_epsilon", icp.translation_epsilon_mm);
+  add_parameter(cmd, "estimation.rotation_epsilon", icp.rotation_epsilon_deg);
+  add_parameter(cmd, "estimation.ransac_iterations", rejector.ransac_iterations);
+  add_parameter(cmd, "estimation.max_rounds", settings.rejection.max_rounds);
   add_min_kept(cmd, settings.rejection, g);
 }
 
@@ -227,67 +177,40 @@ CLI::Validator positive_number() {
 
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group) {
   const FlagGroup in_group(cmd, group);
-  cmd.add_option("--min-kept", r.min_kept_fraction,
-                 "the floor under rejection: a rejector that keeps fewer than this share of the "
-                 "pairs (or fewer than the estimator needs: 3, lm 6) gives no result (exit 3)")
-      ->check(CLI::Range(0.0, 1.0));
+  add_parameter(cmd, "rejection.min_kept", r.min_kept_fraction)->check(CLI::Range(0.0, 1.0));
 }
 
 void PosednessOptions::add_to(CLI::App& cmd) {
   const FlagGroup in_group(cmd, "Posedness (when the data determine the fit; docs/cli.md)");
-  cmd.add_option("--max-rotation-uncertainty", policy.max_rotation_deg,
-                 "the largest standard uncertainty (1 sigma, deg) of the fitted rotation about "
-                 "its worst-determined axis, from the fit's covariance; beyond it the fit is "
-                 "ill-conditioned: no result (exit 3)")
+  add_parameter(cmd, "posedness.max_rotation_uncertainty", policy.max_rotation_deg)
       ->check(positive_number());
-  cmd.add_option("--max-translation-uncertainty", policy.max_translation,
-                 "the largest standard uncertainty (1 sigma, mm) of the fitted translation at the "
-                 "points' centroid (default: 1 % of the points' RMS extent along their principal "
-                 "axis)")
+  add_parameter(cmd, "posedness.max_translation_uncertainty", policy.max_translation)
       ->check(positive_number());
-  cmd.add_flag("--allow-ill-conditioned", policy.allow_ill_conditioned,
-               "give an ill-conditioned fit anyway: a warning on stderr and \"ill_conditioned\": "
-               "true in the JSON; apply and simulate refuse such a compensation unless given "
-               "this flag too");
+  add_parameter(cmd, "posedness.allow_ill_conditioned", policy.allow_ill_conditioned);
 }
 
 std::string cli_text(const std::string& message) {
-  static const std::map<std::string, std::string> flags = {
-      {"allow_ill_conditioned", "--allow-ill-conditioned"},
-      {"allow_unpaired", "--allow-unpaired"},
-      {"angle_column", "--angle-column"},
-      {"fold_by", "--fold-by"},
-      {"folds", "--folds"},
-      {"id_column", "--id-column"},
-      {"initial", "--initial"},
-      {"joint_columns", "--joint-columns"},
-      {"joint_unit", "--joint-unit"},
-      {"max_correspondence_distance", "--max-correspondence-distance"},
-      {"max_scale_difference", "--max-scale-difference"},
-      {"measured_unit", "--measured-unit"},
-      {"min_inlier_fraction", "--min-inlier-fraction"},
-      {"min_kept", "--min-kept"},
-      {"model", "--model"},
-      {"pair_by", "--pair-by"},
-      {"prior", "--prior"},
-      {"refit", "--refit"},
-      {"rotation_epsilon", "--rotation-epsilon"},
-      {"translation_epsilon", "--translation-epsilon"},
-      {"unit", "--unit"},
-      {"robot", "--robot"},
-      {"joint", "--joint"},
-      {"temperature_column", "--temperature-column"},
-      {"voxel", "--voxel"},
-      {"view", "--view"},
-      {"methods", "--methods"},
-      {"seeds", "--seeds"},
-      {"noise", "--noise"},
-      {"outliers", "--outliers"},
-      {"outlier_distance", "--outlier-distance"},
-      {"initial_error", "--initial-error"},
-      {"component", "--component"},
-  };
-  return name_settings(message, flags);
+  return name_parameters(message, [](const std::string& name) { return flag_name(name); });
+}
+
+std::string flag_name(const std::string& name) {
+  if (name == "output") return "-o";
+  std::string flag = "--" + name;
+  std::replace(flag.begin(), flag.end(), '_', '-');
+  return flag;
+}
+
+std::string parameter_flags(const std::string& key) {
+  const std::string name = parameter_name(key);
+  return name == "output" ? "-o,--output" : flag_name(name);
+}
+
+std::string parameter_text(const std::string& key) {
+  return cli_text(parameter_help(key));
+}
+
+CLI::Option* add_input(CLI::App& cmd, const std::string& key, std::string& file) {
+  return add_input(cmd, parameter_flags(key), file, parameter_text(key));
 }
 
 void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
@@ -362,19 +285,5 @@ namespace coreg::cli {
 
 const char* const kCellHelp =
     "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
-
-Progress::Progress(std::string what) : what_(std::move(what)), tty_(isatty(fileno(stderr)) != 0) {}
-
-Progress::~Progress() {
-  if (tty_ && shown_ >= 0) std::cerr << "\r\033[K" << std::flush;
-}
-
-void Progress::operator()(std::size_t done, std::size_t total) {
-  if (!tty_ || total == 0) return;
-  const int pct = static_cast<int>(100 * done / total);
-  if (pct == shown_) return;
-  shown_ = pct;
-  std::cerr << "\r" << what_ << ": " << pct << " % (" << done << "/" << total << ")" << std::flush;
-}
 
 }  // namespace coreg::cli

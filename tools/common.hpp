@@ -5,6 +5,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "coreg/io/output_file.hpp"
@@ -105,8 +106,31 @@ void refuse_unused(const CLI::App& cmd, const std::vector<std::string>& flags,
 /// refuse_unused for the estimation flags the chosen method and rejection do not use.
 void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es);
 
-/// A library message with its {setting} names replaced by this command line's flags.
+/// A library message with its {name} references to parameters replaced by this command line's
+/// flags (min_kept: --min-kept; output: -o).
 std::string cli_text(const std::string& message);
+
+/// The flag of parameter NAME (jobs/parameters.hpp): --name-with-dashes, -o for output.
+std::string flag_name(const std::string& name);
+
+/// The flags CLI11 declares for parameter `key` (SCOPE.NAME): "--name", "-o,--output".
+std::string parameter_flags(const std::string& key);
+
+/// The library's description of parameter `key`, in this command line's terms: its help.
+std::string parameter_text(const std::string& key);
+
+/// The option of parameter `key` (SCOPE.NAME), bound to `value`, its help the library's
+/// description; a bool is a flag.
+template <class T>
+CLI::Option* add_parameter(CLI::App& cmd, const std::string& key, T& value) {
+  if constexpr (std::is_same_v<T, bool>)
+    return cmd.add_flag(parameter_flags(key), value, parameter_text(key));
+  else
+    return cmd.add_option(parameter_flags(key), value, parameter_text(key));
+}
+
+/// add_parameter for a parameter naming an input file, which must exist.
+CLI::Option* add_input(CLI::App& cmd, const std::string& key, std::string& file);
 
 /// A JSON result with the version and command that made it, to a file or "-" for stdout.
 /// The commands check the path against their inputs (check_output) before they start work.
@@ -129,19 +153,6 @@ std::string& command_line();
 }  // namespace coreg::cli
 
 namespace coreg::cli {
-
-/// "N %" progress on stderr for long loops, only when stderr is a terminal; erased when done.
-class Progress {
- public:
-  explicit Progress(std::string what);
-  ~Progress();
-  void operator()(std::size_t done, std::size_t total);
-
- private:
-  std::string what_;
-  bool tty_ = false;
-  int shown_ = -1;
-};
 
 /// The help text of --cell.
 extern const char* const kCellHelp;

@@ -106,8 +106,6 @@ int run(const CompareOptions& o) {
   job.target_file = o.target;
   FigureStyle style = o.style.style();
   read_problem(o, job);
-  Progress progress("compare");
-  job.progress = [&](std::size_t done, std::size_t total) { progress(done, total); };
   const ComparisonReport rep = run_compare(std::move(job));
   table_stream({o.json, o.csv}) << rep.table();
   if (!o.csv.empty()) write_output(o.csv, [&](std::ostream& f) { rep.write_csv(f); });
@@ -126,23 +124,11 @@ int run(const CompareOptions& o) {
 // --noise, --outliers, --outlier-distance, --initial-error, --seeds.
 void add_perturbation(CLI::App& cmd, CompareOptions& o) {
   const FlagGroup in_group(cmd, "Perturbation");
-  cmd.add_option("--noise", o.noise_mm,
-                 "add Gaussian noise of this standard deviation (mm, per axis) to the target "
-                 "points, drawn anew for each seed");
-  cmd.add_option("--outliers", o.outliers,
-                 "move this share of the target points (0 to 1) by a random direction and a "
-                 "distance from --outlier-distance, drawn anew for each seed");
-  cmd.add_option("--outlier-distance", o.outlier_distance,
-                 "LO:HI, how far outliers move (mm; default: 2 % to 10 % of the target's "
-                 "bounding-box diagonal)");
-  cmd.add_option("--initial-error", o.initial_error,
-                 "DEG,MM: clouds start from the truth (or --initial) turned by DEG about a random "
-                 "axis through the moved source's centroid and shifted by MM in a random "
-                 "direction");
-  cmd.add_option("--seeds", o.seeds,
-                 "run seeds 1..N of the perturbation (at most 1000: every row is kept for the "
-                 "table and the chart)")
-      ->check(CLI::Range(1, 1000));
+  add_parameter(cmd, "compare.noise", o.noise_mm);
+  add_parameter(cmd, "compare.outliers", o.outliers);
+  add_parameter(cmd, "compare.outlier_distance", o.outlier_distance);
+  add_parameter(cmd, "compare.initial_error", o.initial_error);
+  add_parameter(cmd, "compare.seeds", o.seeds)->check(CLI::Range(1, 1000));
 }
 
 }  // namespace
@@ -157,51 +143,23 @@ Runner add_compare(CLI::App& app) {
       "run time. Lengths in mm, angles in deg.");
   add_input(*cmd, "SOURCE", o->source, "the points to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the points to move them onto")->required();
-  cmd->add_option("--problem", o->problem,
-                  "pairs (SOURCE and TARGET paired by id or order), clouds (no pairing), or auto "
-                  "(pairs when both files have ids)")
+  add_parameter(*cmd, "compare.problem", o->problem)
       ->check(CLI::IsMember({"auto", "pairs", "clouds"}))
       ->group("Problem");
-  cmd->add_option("--methods", o->methods,
-                  "comma-separated METHOD[+REJECTION] list. Pairs: svd, dq, lm, icp (default: "
-                  "svd,dq,lm,icp,svd+median:3,svd+trimmed:0.9). Clouds: icp, icp-nl, "
-                  "point-to-plane, gicp, ndt (default: all five and icp+median:3). REJECTION as "
-                  "--reject of coreg register: distance:<mm>, median:<factor>, ransac:<mm>, "
-                  "trimmed:<ratio>")
-      ->group("Problem");
-  add_input(*cmd, "--truth", o->truth,
-            "the true T_target_source (transform file), for the rotation error (angle of R "
-            "R_true^T, deg) and the translation error (|t - t_true|, at the source frame's "
-            "origin, mm)")
-      ->group("Problem");
-  cmd->add_option("--truth-key", o->truth_key,
-                  "the key of the truth in a JSON file holding several transforms, e.g. "
-                  "C_ideal_B_T in coreg simulate's truth.json")
-      ->group("Problem");
-  add_input(*cmd, "--into", o->into,
-            "a transform F (e.g. S_T_B_T, the tool robot's base): both files are mapped by "
-            "inverse(F) first, so that the estimate is in F's frame (as coreg compensate "
-            "fits C in B_T)")
-      ->group("Problem");
-  add_input(*cmd, "--initial", o->initial,
-            "clouds: the initial guess of T_target_source (default: identity)")
-      ->group("Problem");
-  cmd->add_option("--folds", o->folds,
-                  "pairs: k of the k-fold cross-validation (seeded split; held-out residuals)")
-      ->group("Problem");
+  add_parameter(*cmd, "compare.methods", o->methods)->group("Problem");
+  add_input(*cmd, "compare.truth", o->truth)->group("Problem");
+  add_parameter(*cmd, "compare.truth_key", o->truth_key)->group("Problem");
+  add_input(*cmd, "compare.into", o->into)->group("Problem");
+  add_input(*cmd, "compare.initial", o->initial)->group("Problem");
+  add_parameter(*cmd, "compare.folds", o->folds)->group("Problem");
   o->pairing.add_to(*cmd);
   add_perturbation(*cmd, *o);
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");
   o->posedness.add_to(*cmd);
-  cmd->add_option("--csv", o->csv, "write one row per method x seed as CSV ('-': stdout)")
-      ->group("Outputs");
-  cmd->add_option("--json", o->json, "write the rows and the perturbation as JSON ('-': stdout)")
-      ->group("Outputs");
-  cmd->add_option("--chart", o->chart,
-                  "draw box plots per method as PNG: held-out residuals (pairs) or inlier "
-                  "distances (clouds) over every seed, and the errors against the truth")
-      ->group("Outputs");
+  add_parameter(*cmd, "compare.csv", o->csv)->group("Outputs");
+  add_parameter(*cmd, "compare.json", o->json)->group("Outputs");
+  add_parameter(*cmd, "compare.chart", o->chart)->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Size);
   o->format.add_to(*cmd, {"source", "target"}, true);
   return [o, cmd]() {

@@ -8,8 +8,8 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/core/memory.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/jobs/compensate.hpp"
@@ -74,35 +74,16 @@ Runner add_compensate(CLI::App& app) {
       "B_W);\n"
       "Eq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the residuals after\n"
       "are e' = p_T - inverse(C) * p_W (Table 2).");
-  add_input(*cmd, "--tool", o->tool, "measured tool robot reflector positions (text, PCD, PLY)")
-      ->required()
-      ->group("Inputs");
-  add_input(*cmd, "--workpiece", o->workpiece, "measured workpiece robot reflector positions")
-      ->required()
-      ->group("Inputs");
-  cmd->add_option(
-         "--json", o->json,
-         "write the result (T_C, B_T_T_B_W_corrected, before, after, rejected, ...) as JSON "
-         "to this file ('-': stdout, the tables go to stderr)")
-      ->group("Outputs");
-  cmd->add_flag("--no-json-points", o->no_json_points,
-                "leave the per-pair array (\"points\") out of --json: about 360 bytes a pair, "
-                "360 MB for a million; map and report need it (or read --per-point)")
-      ->group("Outputs");
-  cmd->add_option(
-         "--per-point", o->per_point,
-         "write per pair: id, e before, e after (mm) and inlier (1/0) as CSV ('-': stdout)")
-      ->group("Outputs");
-  cmd->add_option("--bootstrap", o->bootstrap,
-                  "resamples of the inlier pairs for T_C's 95 % bootstrap intervals (0: none; "
-                  "the covariance from the fit is always given)")
+  add_input(*cmd, "compensate.tool", o->tool)->required()->group("Inputs");
+  add_input(*cmd, "compensate.workpiece", o->workpiece)->required()->group("Inputs");
+  add_parameter(*cmd, "compensate.json", o->json)->group("Outputs");
+  add_parameter(*cmd, "compensate.no_json_points", o->no_json_points)->group("Outputs");
+  add_parameter(*cmd, "compensate.per_point", o->per_point)->group("Outputs");
+  add_parameter(*cmd, "compensate.bootstrap", o->bootstrap)
       ->check(CLI::Range(0, 1000000))
       ->group("Outputs");
-  cmd->add_option("--seed", o->seed, "seed of the bootstrap resampling")->group("Outputs");
-  cmd->add_option("--folds", o->folds,
-                  "k-fold cross-validation (0: none; at least 2; more than the pairs: one a "
-                  "pair): the Table 2 statistics of every pair predicted by a C fitted without "
-                  "its fold, beside those on the fitting points")
+  add_parameter(*cmd, "compensate.seed", o->seed)->group("Outputs");
+  add_parameter(*cmd, "compensate.folds", o->folds)
       ->check(CLI::Range(0, 100000) &
               CLI::Validator(
                   [](std::string& v) {
@@ -110,7 +91,7 @@ Runner add_compensate(CLI::App& app) {
                   },
                   "0 or >= 2"))
       ->group("Outputs");
-  cmd->add_option("--fold-seed", o->fold_seed, "seed of the fold shuffle")->group("Outputs");
+  add_parameter(*cmd, "compensate.fold_seed", o->fold_seed)->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd, "svd");

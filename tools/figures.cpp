@@ -5,33 +5,24 @@
 #include <iostream>
 
 #include "common.hpp"
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg::cli {
-namespace {}  // namespace
-
 void StyleOptions::add_to(CLI::App& cmd, Flags which) {
-  cmd.add_option("--size", size, "figure size WxH (inches), e.g. 8x6");
-  cmd.add_option("--dpi", dpi, "pixels per inch; text and lines scale with it")
-      ->check(CLI::Range(30.0, 1200.0));
+  add_parameter(cmd, "style.size", size);
+  add_parameter(cmd, "style.dpi", dpi)->check(CLI::Range(30.0, 1200.0));
   if (which == Flags::Size) return;
-  cmd.add_option("--colormap", colormap, "heat map: viridis, turbo, plasma or jet")
+  add_parameter(cmd, "style.colormap", colormap)
       ->check(CLI::IsMember({"viridis", "turbo", "plasma", "jet"}));
   if (which == Flags::Colour) {
-    cmd.add_option("--range", range,
-                   "LO:HI: the colour scale (mm), e.g. 0:2 (default: 0 to the largest value)");
+    add_parameter(cmd, "style.range", range);
     return;
   }
-  cmd.add_option("--range", range,
-                 "LO:HI: the colour scale of every accuracy map (mm), e.g. 0:8 (default: 0 to "
-                 "the largest value, shared by the before and after maps)");
-  cmd.add_option("--scale", scale,
-                 "drawn line length per mm of deviation (default: a round factor that draws the "
-                 "largest deviation about 1/12 of the workspace)")
-      ->check(positive_number());
+  add_parameter(cmd, "maps.range", range);
+  add_parameter(cmd, "maps.scale", scale)->check(positive_number());
 }
 
 FigureStyle StyleOptions::style() const {

@@ -5,8 +5,8 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/grid/plan.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/grid/plan.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg::cli {
@@ -33,11 +33,7 @@ int run(const GridOptions& o) {
   if (o.output.empty()) throw InputError("-o/--output: required (the plan CSV to write)");
   check_outputs({{o.output, "-o"}}, {o.cell});
   const double margin = o.margin_deg >= 0 ? o.margin_deg : cell.joint_margin_deg;
-  Plan plan;
-  {
-    Progress progress("grid");
-    plan = make_plan(cell, margin, [&](std::size_t d, std::size_t t) { progress(d, t); });
-  }
+  const Plan plan = make_plan(cell, margin);
   const auto& b = cell.box;
   std::ostringstream box;
   box << "box x " << format_number(b.min_mm.x()) << ".." << format_number(b.max_mm.x()) << ", y "
@@ -72,16 +68,10 @@ Runner add_grid(CLI::App& app) {
       "orientation, every joint inside its limits less the margin. Output: CSV with a header\n"
       "id,x,y,z (reflector in B_T, mm), tool_A1..tool_A6, workpiece_A1..workpiece_A6 (deg).");
   cmd->add_option("--cell", o->cell, kCellHelp)->required();
-  cmd->add_option("-o,--output", o->output, "the plan CSV to write (required unless --print-cell)");
-  cmd->add_option("--margin", o->margin_deg,
-                  "joint-limit margin (deg): every joint of a kept point stays this far inside "
-                  "its limits (default: the cell's joint_margin_deg, 0 for the presets)")
-      ->check(CLI::Range(0.0, 89.0));
-  cmd->add_option("--step", o->step_mm, "grid step (mm), replacing the cell's box.step_mm")
-      ->check(positive_number());
-  cmd->add_flag("--print-cell", o->print_cell,
-                "print the cell as JSON (a preset written out in full, to start a cell file "
-                "from) and exit");
+  add_parameter(*cmd, "grid.output", o->output);
+  add_parameter(*cmd, "grid.margin", o->margin_deg)->check(CLI::Range(0.0, 89.0));
+  add_parameter(*cmd, "grid.step", o->step_mm)->check(positive_number());
+  add_parameter(*cmd, "grid.print_cell", o->print_cell);
   return [o]() { return run(*o); };
 }
 

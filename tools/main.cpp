@@ -1,4 +1,8 @@
 // coreg: accuracy analysis and compensation for cooperating industrial robots.
+#include <unistd.h>
+
+#include <cstdio>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -6,8 +10,23 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/output_file.hpp"
+#include "coreg/core/progress.hpp"
 #include "coreg/core/warnings.hpp"
+#include "coreg/io/output_file.hpp"
+
+namespace {
+
+// --quiet on every subcommand (and theirs): no progress line even on a terminal.
+void add_quiet(CLI::App& cmd, bool& quiet) {
+  for (CLI::App* sub : cmd.get_subcommands({})) {
+    if (sub->get_subcommands({}).empty())
+      sub->add_flag("--quiet", quiet, "no progress line on stderr (shown only on a terminal)")
+          ->group("Outputs");
+    add_quiet(*sub, quiet);
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;
@@ -45,12 +64,15 @@ int main(int argc, char** argv) {
   runners["report"] = add_report(app);
   runners["register"] = add_register(app);
   runners["compare"] = add_compare(app);
+  bool quiet = false;
+  add_quiet(app, quiet);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? kOk : kBadInput;
   }
+  if (!quiet && isatty(fileno(stderr))) coreg::set_progress_sink(coreg::terminal_progress());
   try {
     return runners.at(app.get_subcommands().front()->get_name())();
   } catch (const coreg::InputError& e) {

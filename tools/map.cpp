@@ -49,16 +49,11 @@ Runner add_map(CLI::App& app) {
       "times a scale printed on the image, coloured by a heat map of the absolute value, with a\n"
       "colour bar in mm. PNG files map_<component>_<view>_before.png (and _after.png for a\n"
       "compensation; before and after share one colour range and one line scale).");
-  add_input(*cmd, "--compensation", o->compensation, "the JSON of coreg compensate --json");
-  add_input(*cmd, "--analysis", o->analysis,
-            "the JSON of coreg analyze --json (two robots): before compensation only");
-  cmd->add_option("--view", o->view,
-                  "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all");
-  cmd->add_option("--component", o->component,
-                  "x, y, z, eps, a comma list, or all (views that "
-                  "cannot show a component's lines are skipped)");
-  cmd->add_option("-o,--output", o->output, "the folder for the PNG files (created if missing)")
-      ->required();
+  add_input(*cmd, "map.compensation", o->compensation);
+  add_input(*cmd, "map.analysis", o->analysis);
+  add_parameter(*cmd, "map.view", o->view);
+  add_parameter(*cmd, "map.component", o->component);
+  add_parameter(*cmd, "map.output", o->output)->required();
   o->style.add_to(*cmd);
   return [o]() { return run(*o); };
 }

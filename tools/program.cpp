@@ -5,8 +5,8 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/grid/program.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/grid/program.hpp"
 #include "coreg/io/output_file.hpp"
 
 namespace coreg::cli {
@@ -57,22 +57,15 @@ Runner add_program(CLI::App& app) {
       "motion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker can\n"
       "measure. krl: NAME.src and NAME.dat (KUKA KRL; the .dat declares each point as E6AXIS\n"
       "XPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg).");
-  add_input(*cmd, "--plan", o->plan, "the plan CSV written by coreg grid")->required();
-  cmd->add_option("--robot", o->robot, "which robot's program: tool or workpiece")
+  add_input(*cmd, "program.plan", o->plan)->required();
+  add_parameter(*cmd, "program.robot", o->robot)
       ->check(CLI::IsMember({"tool", "workpiece"}))
       ->required();
-  cmd->add_option("--format", o->format, "krl (NAME.src + NAME.dat) or csv (NAME.csv)")
-      ->check(CLI::IsMember({"krl", "csv"}));
-  cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
-      ->required();
-  cmd->add_option("--name", o->name,
-                  "program name: a KRL name, at most 24 characters (default: coreg_tool or "
-                  "coreg_workpiece)");
-  cmd->add_option("--wait", o->wait_s, "wait after every motion (s), for the tracker to measure")
-      ->check(CLI::Range(0.0, 3600.0));
-  cmd->add_option("--velocity", o->velocity_pct,
-                  "axis velocity $VEL_AXIS (% of each axis' maximum speed)")
-      ->check(CLI::Range(0.1, 100.0));
+  add_parameter(*cmd, "program.format", o->format)->check(CLI::IsMember({"krl", "csv"}));
+  add_parameter(*cmd, "program.output", o->output)->required();
+  add_parameter(*cmd, "program.name", o->name);
+  add_parameter(*cmd, "program.wait", o->wait_s)->check(CLI::Range(0.0, 3600.0));
+  add_parameter(*cmd, "program.velocity", o->velocity_pct)->check(CLI::Range(0.1, 100.0));
   cmd->add_option("--cell", o->cell,
                   std::string(kCellHelp) +
                       "; when given, the plan is checked against it (joint limits, and the "

@@ -140,53 +140,26 @@ Runner add_register(CLI::App& app) {
       "Exit 3 when no transform results (too few correspondences, degenerate points, failure).");
   add_input(*cmd, "SOURCE", o->source, "the point file to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the point file to move it onto")->required();
-  cmd->add_option("--method", o->method,
-                  "icp (IterativeClosestPoint, point to point), icp-nl "
-                  "(IterativeClosestPointNonLinear, Levenberg-Marquardt), point-to-plane "
-                  "(IterativeClosestPointWithNormals; normals from the files or estimated), gicp "
-                  "(GeneralizedIterativeClosestPoint), ndt (NormalDistributionsTransform), pairs "
-                  "(known correspondences by id or order: --estimator)")
+  add_parameter(*cmd, "register.method", o->method)
       ->check(CLI::IsMember({"icp", "icp-nl", "point-to-plane", "gicp", "ndt", "pairs"}))
       ->group("Method");
-  add_input(*cmd, "--initial", o->initial,
-            "initial guess of T_target_source: coreg transform JSON or a 4x4 text matrix "
-            "(translation in mm; default: identity)")
-      ->group("Method");
-  cmd->add_option("--estimator", o->estimator,
-                  "pairs: kabsch (coreg's one-pass closed form), svd "
-                  "(TransformationEstimationSVD), dq (dual quaternion) or lm "
-                  "(Levenberg-Marquardt)")
+  add_input(*cmd, "register.initial", o->initial)->group("Method");
+  add_parameter(*cmd, "register.estimator", o->estimator)
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm"}))
       ->group("Method");
   o->pairing.add_to(*cmd);
   o->cloud.add_to(*cmd, true, "PCL parameters");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters");
   o->posedness.add_to(*cmd);
-  cmd->add_option("--json", o->json,
-                  "write T_target_source (matrix, translation_mm, rotation_deg, kuka_xyzabc), "
-                  "the parameters and the summary as JSON ('-': stdout)")
-      ->group("Outputs");
-  cmd->add_option("--matrix", o->matrix,
-                  "write the 4x4 matrix (row-major text, translation in mm) to this file instead "
-                  "of stdout ('-': stdout)")
-      ->group("Outputs");
-  cmd->add_option("-o,--output", o->output,
-                  "write the registered source (every point moved by T, normals turned) in the "
-                  "source's unit; format by --output-format, else the name's ending .pcd, .ply, "
-                  ".csv, else the source's format (PCD and PLY: binary doubles)")
-      ->group("Outputs");
-  cmd->add_option("--output-format", o->output_format, "format of -o: pcd, ply or csv")
+  add_parameter(*cmd, "register.json", o->json)->group("Outputs");
+  add_parameter(*cmd, "register.matrix", o->matrix)->group("Outputs");
+  add_parameter(*cmd, "register.output", o->output)->group("Outputs");
+  add_parameter(*cmd, "register.output_format", o->output_format)
       ->check(CLI::IsMember({"pcd", "ply", "csv"}))
       ->group("Outputs");
-  cmd->add_option("--distances", o->distances,
-                  "write per source point (pairs: per pair) id, the moved position (mm), its "
-                  "distance to the nearest target point (pairs: to its partner; mm) and inlier "
-                  "1/0 as CSV ('-': stdout; the matrix then needs --matrix)")
-      ->group("Outputs");
-  cmd->add_option("--map", o->map,
-                  "draw the moved source coloured by its distance to the target as PNG")
-      ->group("Outputs");
-  cmd->add_option("--view", o->view, "view of --map: xy, xz, yz or 3d (oblique)")
+  add_parameter(*cmd, "register.distances", o->distances)->group("Outputs");
+  add_parameter(*cmd, "register.map", o->map)->group("Outputs");
+  add_parameter(*cmd, "register.view", o->view)
       ->check(CLI::IsMember({"xy", "xz", "yz", "3d"}))
       ->group("Outputs");
   o->style.add_to(*cmd, StyleOptions::Flags::Colour);

@@ -42,11 +42,10 @@ Runner add_report(CLI::App& app) {
       "transform in all their forms, the rejected pairs, every figure (accuracy maps, deviations\n"
       "per point, box plot, and the measurement path with --plan) and the command and version\n"
       "that made it. No network access needed to view it.");
-  add_input(*cmd, "--compensation", o->compensation, "the JSON of coreg compensate --json")
-      ->required();
-  add_input(*cmd, "--plan", o->plan, "the plan CSV of coreg grid, for the measurement path figure");
-  cmd->add_option("-o,--output", o->output, "the report folder (created if missing)")->required();
-  cmd->add_option("--title", o->title, "the page title");
+  add_input(*cmd, "report.compensation", o->compensation)->required();
+  add_input(*cmd, "report.plan", o->plan);
+  add_parameter(*cmd, "report.output", o->output)->required();
+  add_parameter(*cmd, "report.title", o->title);
   o->style.add_to(*cmd);
   return [o]() { return run(*o); };
 }

@@ -67,45 +67,19 @@ Runner add_simulate(CLI::App& app) {
       "frame S, mm), tool_base.json (S_T_B_T), workpiece_base.json (nominal S_T_B_W),\n"
       "truth.json (every true value), truth_points.csv. The same seed gives the same bytes.");
   cmd->add_option("--cell", o->cell, kCellHelp)->required();
-  add_input(*cmd, "--plan", o->plan, "the plan CSV written by coreg grid for this cell")
-      ->required();
-  cmd->add_option("-o,--output", o->output, "the folder to write into (created if missing)")
-      ->required();
-  cmd->add_option("--seed", o->seed, "seed of every random draw (robot errors, noise, outliers)");
-  add_input(*cmd, "--compensation", o->compensation,
-            "closed loop: the JSON of coreg compensate --json for this cell; measures "
-            "again with the workpiece robot driven by Eq. 6 and writes "
-            "tool_compensated.csv, workpiece_compensated.csv and closed_loop.json "
-            "(predicted and measured residuals)");
-  cmd->add_flag("--allow-ill-conditioned", o->allow_ill_conditioned,
-                "closed loop: use a compensation that compensate marked ill-conditioned");
-  cmd->add_flag("--overwrite", o->overwrite,
-                "replace the files of an earlier measurement in -o that differ from this one's "
-                "(without it such a file stops the run before anything is written)");
-  cmd->add_option("--tracker-noise", o->tracker_noise,
-                  "tracker noise, per-axis standard deviation (mm), replacing the cell's")
-      ->check(CLI::Range(0.0, 10.0));
-  cmd->add_option("--repeatability", o->repeatability,
-                  "both robots' repeatability RP (ISO 9283, mm), replacing the cell's")
-      ->check(CLI::Range(0.0, 10.0));
-  cmd->add_option("--outliers", o->outliers,
-                  "fraction of points (0..0.5) with a gross error of 3 to 10 mm (outlier_min_mm, "
-                  "outlier_max_mm) on one of the two measurements, replacing the cell's")
-      ->check(CLI::Range(0.0, 0.5));
-  cmd->add_flag("--perfect-robots", o->perfect,
-                "robots exactly as their nominal models (no DH, compliance or reflector errors); "
-                "T_C, repeatability, noise and outliers stay");
-  cmd->add_flag(
-      "--sweeps", o->sweeps,
-      "also measure the calibration sweeps of both robots into DIR/sweeps: <robot>_a1.csv "
-      "(a reflector on link 1, A1 -120..120 deg), _a2.csv (on link 2, A2 -150..-30 deg, A1 "
-      "at 0), _a5.csv (the flange reflector, A5 -90..90 deg), every 2 deg at HOME, "
-      "id,x,y,z,angle_deg; and sweeps/truth.json");
-  cmd->add_option("--plan-cell", o->plan_cell,
-                  "the cell the plan was made with, as the controllers believe it (e.g. from "
-                  "coreg calibrate cell); --cell stays the truth measured (default: --cell)");
-  add_input(*cmd, "--true-compensation", o->true_T_C,
-            "a transform file with the true T_C (frame B_W), replacing the cell's");
+  add_input(*cmd, "simulate.plan", o->plan)->required();
+  add_parameter(*cmd, "simulate.output", o->output)->required();
+  add_parameter(*cmd, "simulate.seed", o->seed);
+  add_input(*cmd, "simulate.compensation", o->compensation);
+  add_parameter(*cmd, "simulate.allow_ill_conditioned", o->allow_ill_conditioned);
+  add_parameter(*cmd, "simulate.overwrite", o->overwrite);
+  add_parameter(*cmd, "simulate.tracker_noise", o->tracker_noise)->check(CLI::Range(0.0, 10.0));
+  add_parameter(*cmd, "simulate.repeatability", o->repeatability)->check(CLI::Range(0.0, 10.0));
+  add_parameter(*cmd, "simulate.outliers", o->outliers)->check(CLI::Range(0.0, 0.5));
+  add_parameter(*cmd, "simulate.perfect_robots", o->perfect);
+  add_parameter(*cmd, "simulate.sweeps", o->sweeps);
+  add_parameter(*cmd, "simulate.plan_cell", o->plan_cell);
+  add_input(*cmd, "simulate.true_compensation", o->true_T_C);
   return [o]() { return run(*o); };
 }
 

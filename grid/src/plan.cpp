@@ -5,8 +5,9 @@
 #include <map>
 #include <sstream>
 
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/progress.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 
@@ -52,8 +53,7 @@ std::optional<Joints> reflector_ik(const CellRobot& r, const Eigen::Vector3d& p_
   return q;
 }
 
-Plan make_plan(const Cell& cell, double margin_deg,
-               const std::function<void(std::size_t, std::size_t)>& progress) {
+Plan make_plan(const Cell& cell, double margin_deg) {
   const MeasurementBox& b = cell.box;
   if (!(b.step_mm > 0)) throw InputError(cell.source + ": box step must be positive");
   int n[3];
@@ -76,6 +76,7 @@ Plan make_plan(const Cell& cell, double margin_deg,
   Joints prev_t = cell.tool.reference, prev_w = cell.workpiece.reference;
   bool toggle = true;
   std::size_t done = 0;
+  ProgressStep progress("grid", plan.counts.candidates);
   for (int iz = 0; iz <= n[2]; ++iz)
     for (int iy = 0; iy <= n[1]; ++iy) {
       for (int j = 0; j <= n[0]; ++j) {
@@ -92,7 +93,7 @@ Plan make_plan(const Cell& cell, double margin_deg,
           pt.workpiece = prev_w = *qw;
           plan.points.push_back(pt);
         }
-        if (progress) progress(++done, plan.counts.candidates);
+        progress(++done);
       }
       toggle = !toggle;
     }

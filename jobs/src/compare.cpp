@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/progress.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/core/warnings.hpp"
@@ -239,6 +240,7 @@ ComparisonReport run_compare(CompareJob job) {
   if (job.seeds > 1 && !perturbed)
     warn("{seeds} without {noise}, {outliers} or {initial_error} repeats the same problem");
   const std::size_t total = specs.size() * static_cast<std::size_t>(job.seeds);
+  ProgressStep progress("compare", total);
   for (int seed = 1; seed <= job.seeds; ++seed) {
     const Perturbed p = perturb(job, target0, rep.outlier_mm, seed);
     for (const Spec& sp : specs) {
@@ -254,14 +256,13 @@ ComparisonReport run_compare(CompareJob job) {
         row.trans_err = e.translation_mm;
       }
       rep.rows.push_back(std::move(row));
-      if (job.progress) job.progress(rep.rows.size(), total);
+      progress(rep.rows.size());
     }
   }
   rep.problem_size = job.paired ? pairs.size() : job.source.size();
   rep.target_size = job.target.size();
   for (const Spec& sp : specs) rep.methods.push_back(sp.label);
   job.source = job.target = PointSet();
-  job.progress = nullptr;
   rep.settings = std::move(job);
   if (std::none_of(rep.rows.begin(), rep.rows.end(),
                    [&](const CompareRow& r) { return rep.counts(r); })) {

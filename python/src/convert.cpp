@@ -5,39 +5,22 @@
 #include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/jobs/messages.hpp"
+#include "coreg/jobs/parameters.hpp"
 
 namespace coreg::py {
 
 std::string python_text(const std::string& message) {
+  // Where Python's keyword differs from the parameter's name, or is a switch.
   static const std::map<std::string, std::string> keywords = {
       {"allow_ill_conditioned", "allow_ill_conditioned=True"},
       {"allow_unpaired", "allow_unpaired=True"},
-      {"angle_column", "angle_column="},
       {"fold_by", "groups="},
-      {"folds", "folds="},
-      {"id_column", "id_column="},
-      {"initial", "initial="},
-      {"joint_columns", "joint_columns="},
-      {"joint_unit", "joint_unit="},
-      {"max_correspondence_distance", "max_correspondence_distance="},
-      {"max_scale_difference", "max_scale_difference="},
-      {"measured_unit", "measured_unit="},
-      {"min_inlier_fraction", "min_inlier_fraction="},
-      {"min_kept", "min_kept="},
-      {"model", "model="},
-      {"pair_by", "pair_by="},
-      {"prior", "prior="},
-      {"refit", "refit="},
-      {"rotation_epsilon", "rotation_epsilon="},
-      {"translation_epsilon", "translation_epsilon="},
-      {"unit", "unit="},
-      {"robot", "robot="},
-      {"joint", "joint="},
       {"temperature_column", "temperature="},
-      {"voxel", "voxel="},
   };
-  return name_settings(message, keywords);
+  return name_parameters(message, [](const std::string& name) {
+    const auto it = keywords.find(name);
+    return it != keywords.end() ? it->second : name + "=";
+  });
 }
 
 pyb::array_t<double> to_array(const Eigen::Matrix3Xd& m) {

@@ -48,9 +48,8 @@ Joints round_joints(const Joints& q);
 /// every joint at least `margin_deg` inside its limits; each robot's solution is the one
 /// nearest (largest joint difference) to its previous point's, starting from the cell's
 /// reference configuration. Joint values are rounded to kJointDecimals. Ids are P001, P002, ...
-/// `progress(done, total)` is called after every candidate when given.
-Plan make_plan(const Cell& cell, double margin_deg,
-               const std::function<void(std::size_t, std::size_t)>& progress = {});
+/// Reports its progress per candidate (core/progress.hpp).
+Plan make_plan(const Cell& cell, double margin_deg);
 
 /// The flange pose that puts robot r's reflector at `p` (in r's own base frame) in its
 /// measuring orientation: B_T_F = [B_R_R, p] * inverse(F_T_R).

@@ -35,7 +35,6 @@ struct CompareJob {
   CloudSettings cloud;  ///< the cloud methods' settings; its rejection floor and posedness apply
                         ///< to every method
   RejectorOptions rejector;
-  std::function<void(std::size_t done, std::size_t total)> progress;
 };
 
 struct CompareRow {
