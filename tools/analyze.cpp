@@ -1,5 +1,4 @@
 // coreg analyze: Eq. 3/4 (two robots) or Eq. 1/2 (one robot) and the Table 1 statistics.
-#include <iostream>
 #include <memory>
 #include <tuple>
 
@@ -90,13 +89,7 @@ void refuse_other_mode(const CLI::App& cmd, bool two_robots) {
 
 Runner add_analyze(CLI::App& app) {
   auto o = std::make_shared<AnalyzeOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "analyze",
-      "Deviations between paired measurements and their statistics (paper Table 1).\n"
-      "Two robots (Eq. 3, 4): --tool T --workpiece W, e = p_T - p_W in the tool robot's base "
-      "frame.\n"
-      "One robot (Eq. 1, 2): --measured M --desired D; the desired points are fitted rigidly into "
-      "the measuring frame and e = p_a - p_d.");
+  CLI::App* cmd = app.add_subcommand("analyze", job_text("analyze"));
   const std::string g = "Inputs";
   auto* tool = add_input(*cmd, "analyze.tool", o->tool)->group(g);
   auto* work = add_input(*cmd, "analyze.workpiece", o->workpiece)->group(g);

@@ -51,12 +51,7 @@ int run(const ApplyOptions& o) {
 
 Runner add_apply(CLI::App& app) {
   auto o = std::make_shared<ApplyOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "apply",
-      "Eq. 6: the workpiece robot's target poses B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P for the\n"
-      "tool robot's target poses, with the corrected base transform of a compensation. Output: "
-      "CSV\n"
-      "id,X,Y,Z,A,B,C (mm, deg; KUKA: R = Rz(A) Ry(B) Rx(C)), ids kept.");
+  CLI::App* cmd = app.add_subcommand("apply", job_text("apply"));
   add_input(*cmd, "apply.compensation", o->compensation)->required();
   add_input(*cmd, "apply.poses", o->poses)->required();
   add_parameter(*cmd, "apply.output", o->output);

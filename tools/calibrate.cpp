@@ -84,17 +84,9 @@ int run_cell(const Options& o) {
 
 Runner add_calibrate(CLI::App& app) {
   auto o = std::make_shared<Options>();
-  CLI::App* cmd = app.add_subcommand(
-      "calibrate",
-      "Calibrations by circle fits (paper sections 3.1, 4.2): a robot's base frame from its A1\n"
-      "and A2 circles, a reflector's offset from a wrist sweep, the base-to-base transform\n"
-      "(Eq. 7), and a cell with the calibrated values; and a robot's kinematic calibration\n"
-      "(section 2.4) from tracker measurements. Sweep files: any point file (the format flags\n"
-      "of every command) with x, y, z (tracker frame S) and the swept joint's angle (deg,\n"
-      "--angle-column, default angle_deg).");
+  CLI::App* cmd = app.add_subcommand("calibrate", job_text("calibrate"));
   cmd->require_subcommand(1);
-  CLI::App* base = cmd->add_subcommand(
-      "base", "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)");
+  CLI::App* base = cmd->add_subcommand("base", job_text("calibrate base"));
   add_parameter(*base, "calibrate_base.robot", o->robot);
   add_input(*base, "calibrate_base.a1", o->a1)->required();
   add_input(*base, "calibrate_base.a2", o->a2)->required();
@@ -103,29 +95,22 @@ Runner add_calibrate(CLI::App& app) {
   o->posedness.add_to(*base);
   add_parameter(*base, "calibrate_base.angle_column", o->angle_column);
   o->format.add_to(*base, {"a1", "a2"});
-  CLI::App* refl = cmd->add_subcommand(
-      "reflector",
-      "the flange -> reflector z offset from a wrist pitch sweep: radius minus the "
-      "model's axis-to-flange distance");
+  CLI::App* refl = cmd->add_subcommand("reflector", job_text("calibrate reflector"));
   add_input(*refl, "reflector.sweep", o->sweep)->required();
   add_parameter(*refl, "reflector.robot", o->robot);
   add_parameter(*refl, "reflector.joint", o->joint)->check(CLI::Range(1, 6));
   add_parameter(*refl, "reflector.at", o->at)->expected(6)->delimiter(',');
   add_parameter(*refl, "reflector.output", o->output)->required();
   o->format.add_to(*refl, {"sweep"});
-  CLI::App* circ = cmd->add_subcommand(
-      "circle", "a 3-D circle fitted to any point file: centre, normal, radius, uncertainties");
+  CLI::App* circ = cmd->add_subcommand("circle", job_text("calibrate circle"));
   add_input(*circ, "circle.points", o->points)->required();
   add_parameter(*circ, "circle.output", o->output)->required();
   o->format.add_to(*circ, {"points"});
-  CLI::App* pair = cmd->add_subcommand("pair", "Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W");
+  CLI::App* pair = cmd->add_subcommand("pair", job_text("calibrate pair"));
   add_input(*pair, "pair.tool", o->tool)->required();
   add_input(*pair, "pair.workpiece", o->workpiece)->required();
   add_parameter(*pair, "pair.output", o->output)->required();
-  CLI::App* cell = cmd->add_subcommand(
-      "cell",
-      "a cell file with calibrated bases and reflector offsets, for coreg grid and "
-      "simulate --plan-cell (its simulation section is dropped)");
+  CLI::App* cell = cmd->add_subcommand("cell", job_text("calibrate cell"));
   cell->add_option("--cell", o->cell, kCellHelp)->required();
   add_input(*cell, "cell.tool_base", o->tool);
   add_input(*cell, "cell.workpiece_base", o->workpiece);

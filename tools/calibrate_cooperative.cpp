@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <thread>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -27,9 +26,7 @@ CooperativeSettings cooperative_settings(const CoopOptions& o) {
   CooperativeSettings s;
   s.kinematic.redundancy_tolerance = o.tolerance;
   s.kinematic.max_iterations = o.max_iterations;
-  s.kinematic.threads = o.threads > 0
-                            ? o.threads
-                            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  s.kinematic.threads = o.threads;
   s.rigid = o.method.read();
   s.folds = o.folds;
   s.seed = o.seed;
@@ -40,29 +37,14 @@ int run_cooperative(const CoopOptions& o) {
   refuse_stdout(o.corrected_plan, "--corrected-plan", "a plan file");
   check_outputs({{o.output, "-o"}, {o.json, "--json"}, {o.corrected_plan, "--corrected-plan"}},
                 {o.cell, o.plan, o.tool, o.workpiece});
-  CooperativeJob job;
-  job.cell = load_cell(o.cell);
-  const Plan plan = read_plan(o.plan);
-  check_plan_against_cell(plan, job.cell, 0.01);
-  job.measured = pair_with_plan(plan, o.tool, o.workpiece, o.allow_unpaired);
-  const std::size_t n = job.measured.plan.points.size();
-  if (o.folds == 1 || static_cast<std::size_t>(o.folds) > n)
-    throw InputError("--folds " + std::to_string(o.folds) +
-                     ": give 0 or between 2 and the plan's " + std::to_string(n) + " points");
-  job.plan_file = o.plan;
+  CooperativeJob job = read_cooperative_job(o.cell, o.plan, o.tool, o.workpiece, o.allow_unpaired);
   job.settings = cooperative_settings(o);
   job.corrected_plan = !o.corrected_plan.empty();
   const CooperativeReport r = run_calibrate_cooperative(job);
   std::cerr << r.progress_text();
   (o.json == "-" ? std::cerr : std::cout) << r.text();  // stdout holds the JSON then
   // Every output is made before any is written; the cell last, as the result the rest refer to.
-  if (job.corrected_plan)
-    write_plan(o.corrected_plan, r.corrected,
-               {"coreg calibrate cooperative: the points of " +
-                    std::filesystem::path(o.plan).filename().string() +
-                    ", joint values from the calibrated models of cell '" +
-                    r.calibration.calibrated.name + "'",
-                "reflector positions in the calibrated B_T (mm), joints in deg"});
+  if (job.corrected_plan) r.write_corrected_plan(o.corrected_plan);
   if (!o.json.empty()) write_json(o.json, r.to_json(o.corrected_plan));
   write_json(o.output, cell_to_json(r.calibration.calibrated));
   return kOk;
@@ -97,15 +79,7 @@ int run_cooperative_validation(const CoopValidateOptions& o, const std::string& 
 
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   auto o = std::make_shared<CoopOptions>();
-  CLI::App* k = calibrate.add_subcommand(
-      "cooperative",
-      "both robots of a cell calibrated from the paired grid measurements (each robot's plan\n"
-      "joints and its measured reflector): base pose, reflector offset and geometric\n"
-      "parameters as calibrate kinematics finds them; prints the relative error e' the\n"
-      "calibrated models leave (Table 2 layout) beside the rigid T_C's, on the fitting points\n"
-      "and on held-out ones. Writes the calibrated cell (-o; for grid, program and simulate\n"
-      "--plan-cell) and, with --corrected-plan, the plan's points with the calibrated models'\n"
-      "joint values (for coreg program).");
+  CLI::App* k = calibrate.add_subcommand("cooperative", job_text("calibrate cooperative"));
   k->add_option("--cell", o->cell, kCellHelp)->required();
   add_input(*k, "cooperative.plan", o->plan)->required();
   add_parameter(*k, "cooperative.allow_unpaired", o->allow_unpaired);

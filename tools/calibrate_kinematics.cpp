@@ -2,12 +2,8 @@
 // parameters from tracker measurements (calib/kinematic.hpp), with held-out accuracy by k-fold
 // cross-validation.
 #include <fstream>
-#include <iomanip>
 #include <iostream>
-#include <map>
 #include <memory>
-#include <optional>
-#include <thread>
 
 #include "commands.hpp"
 #include "common.hpp"
@@ -59,8 +55,7 @@ KinematicSettings kinematic_settings(const KinOptions& o) {
   ks.prior = parse_kinematic_prior(o.prior);
   ks.redundancy_tolerance = o.tolerance;
   ks.max_iterations = o.max_iterations;
-  ks.threads = o.threads > 0 ? o.threads
-                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  ks.threads = o.threads;
   if (o.tool_start.size() != 3) throw InputError("--tool-offset: expected x,y,z (mm)");
   ks.tool_start = Eigen::Vector3d(o.tool_start[0], o.tool_start[1], o.tool_start[2]);
   ks.compliance = o.compliance;
@@ -127,11 +122,7 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
   auto nominal = std::make_shared<std::string>();
   auto per_point = std::make_shared<std::string>();
   auto coop = std::make_shared<CoopValidateOptions>();
-  CLI::App* v = calibrate.add_subcommand(
-      "validate",
-      "how well a robot model (a calibrated description, or a preset) predicts a separate\n"
-      "measurement series: the error statistics beside the nominal model's on the same points;\n"
-      "with --cell, both robots of a calibrated cell on a paired measurement, pair by pair");
+  CLI::App* v = calibrate.add_subcommand("validate", job_text("calibrate validate"));
   o->robot.clear();
   add_parameter(*v, "validate.robot", o->robot);
   add_parameter(*v, "validate.nominal", *nominal);
@@ -162,13 +153,7 @@ CLI::App* add_calibrate_validate(CLI::App& calibrate, Runner& run) {
 
 CLI::App* add_calibrate_kinematics(CLI::App& calibrate, Runner& run) {
   auto o = std::make_shared<KinOptions>();
-  CLI::App* k = calibrate.add_subcommand(
-      "kinematics",
-      "one robot's base pose (tracker frame), flange -> point offset and geometric parameters\n"
-      "(DH deltas of every row, joint zero offsets, Hayati's tilt for parallel axes) from\n"
-      "tracker measurements of a point on its flange, by Levenberg-Marquardt (Ceres);\n"
-      "parameters the data cannot separate are fixed and listed. Writes a robot description\n"
-      "(the calibrated rows, readable wherever a robot file is) with a 'calibration' section.");
+  CLI::App* k = calibrate.add_subcommand("kinematics", job_text("calibrate kinematics"));
   add_parameter(*k, "kinematics.robot", o->robot);
   add_sample_flags(*k, *o);
   add_parameter(*k, "kinematics.model", o->model)

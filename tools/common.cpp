@@ -1,15 +1,11 @@
 #include "common.hpp"
 
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <iomanip>
 #include <iostream>
-#include <map>
-#include <sstream>
 
 #include "coreg/core/error.hpp"
 #include "coreg/core/pose.hpp"
@@ -175,6 +171,17 @@ CLI::Validator positive_number() {
       "POSITIVE");
 }
 
+std::pair<double, double> two_numbers(const std::string& spec, char sep, const std::string& flag,
+                                      const std::pair<std::string, std::string>& names,
+                                      const std::string& note) {
+  const auto at = spec.find(sep);
+  if (at == std::string::npos || spec.find(sep, at + 1) != std::string::npos)
+    throw InputError(flag + " '" + spec + "': expected " + names.first + sep + names.second + note);
+  const TextFormat f;
+  return {parse_number(spec.substr(0, at), f, flag, 0, names.first),
+          parse_number(spec.substr(at + 1), f, flag, 0, names.second)};
+}
+
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group) {
   const FlagGroup in_group(cmd, group);
   add_parameter(cmd, "rejection.min_kept", r.min_kept_fraction)->check(CLI::Range(0.0, 1.0));
@@ -207,6 +214,10 @@ std::string parameter_flags(const std::string& key) {
 
 std::string parameter_text(const std::string& key) {
   return cli_text(parameter_help(key));
+}
+
+std::string job_text(const std::string& job) {
+  return cli_text(job_help(job));
 }
 
 CLI::Option* add_input(CLI::App& cmd, const std::string& key, std::string& file) {

@@ -88,6 +88,12 @@ CLI::Option* add_input(CLI::App& cmd, const std::string& name, std::string& file
 /// largest double, 309 digits, as its bound).
 CLI::Validator positive_number();
 
+/// The two numbers A and B of a flag's value A<sep>B ("5,20", "0:8", "8x6"); an InputError
+/// naming `flag`, the form (A<sep>B, then `note`) and the number that is not one otherwise.
+std::pair<double, double> two_numbers(const std::string& spec, char sep, const std::string& flag,
+                                      const std::pair<std::string, std::string>& names,
+                                      const std::string& note);
+
 /// --min-kept: the floor under rejection (RejectionSettings::min_kept_fraction).
 void add_min_kept(CLI::App& cmd, RejectionSettings& r, const std::string& group);
 
@@ -118,6 +124,9 @@ std::string parameter_flags(const std::string& key);
 
 /// The library's description of parameter `key`, in this command line's terms: its help.
 std::string parameter_text(const std::string& key);
+
+/// The library's description of job `job` ("register"), in this command line's terms.
+std::string job_text(const std::string& job);
 
 /// The option of parameter `key` (SCOPE.NAME), bound to `value`, its help the library's
 /// description; a bool is a flag.

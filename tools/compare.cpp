@@ -2,14 +2,8 @@
 // seeds, with held-out residuals for paired problems and errors against a known transform.
 #include <algorithm>
 #include <chrono>
-#include <cmath>
-#include <iomanip>
-#include <iostream>
-#include <limits>
 #include <memory>
-#include <numeric>
 #include <optional>
-#include <sstream>
 
 #include "cloud_options.hpp"
 #include "commands.hpp"
@@ -39,27 +33,6 @@ struct CompareOptions {
   StyleOptions style;
 };
 
-std::pair<double, double> initial_error(const std::string& spec) {
-  if (spec.empty()) return {0, 0};
-  const auto comma = spec.find(',');
-  if (comma == std::string::npos)
-    throw InputError("--initial-error '" + spec + "': expected DEG,MM, e.g. 5,20");
-  const TextFormat f;
-  const double d = parse_number(spec.substr(0, comma), f, "--initial-error", 0, "DEG");
-  const double m = parse_number(spec.substr(comma + 1), f, "--initial-error", 0, "MM");
-  return {d, m};
-}
-
-std::optional<std::pair<double, double>> outlier_distance(const std::string& spec) {
-  if (spec.empty()) return std::nullopt;
-  const auto colon = spec.find(':');
-  const TextFormat f;
-  if (colon == std::string::npos)
-    throw InputError("--outlier-distance '" + spec + "': expected LO:HI in mm, e.g. 10:50");
-  return std::make_pair(parse_number(spec.substr(0, colon), f, "--outlier-distance", 0, "LO"),
-                        parse_number(spec.substr(colon + 1), f, "--outlier-distance", 0, "HI"));
-}
-
 std::optional<Eigen::Isometry3d> read_truth(const CompareOptions& o) {
   if (!o.truth_key.empty() && o.truth.empty())
     throw InputError("--truth-key: give the file with --truth");
@@ -88,8 +61,12 @@ int run(const CompareOptions& o) {
   check_outputs({{o.csv, "--csv"}, {o.json, "--json"}, {o.chart, "--chart"}},
                 {o.source, o.target, o.truth, o.into, o.initial});
   CompareJob job;
-  std::tie(job.initial_error_deg, job.initial_error_mm) = initial_error(o.initial_error);
-  job.outlier_mm = outlier_distance(o.outlier_distance);
+  if (!o.initial_error.empty())
+    std::tie(job.initial_error_deg, job.initial_error_mm) =
+        two_numbers(o.initial_error, ',', "--initial-error", {"DEG", "MM"}, ", e.g. 5,20");
+  if (!o.outlier_distance.empty())
+    job.outlier_mm = two_numbers(o.outlier_distance, ':', "--outlier-distance", {"LO", "HI"},
+                                 " in mm, e.g. 10:50");
   job.noise_mm = o.noise_mm;
   job.outliers = o.outliers;
   job.seeds = o.seeds;
@@ -135,12 +112,7 @@ void add_perturbation(CLI::App& cmd, CompareOptions& o) {
 
 Runner add_compare(CLI::App& app) {
   auto o = std::make_shared<CompareOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "compare",
-      "Runs several registration methods on one problem (paired points, or two point clouds),\n"
-      "optionally perturbed over seeds, and prints them side by side: errors against a known\n"
-      "transform, residuals, k-fold held-out residuals (paired problems), inliers, iterations,\n"
-      "run time. Lengths in mm, angles in deg.");
+  CLI::App* cmd = app.add_subcommand("compare", job_text("compare"));
   add_input(*cmd, "SOURCE", o->source, "the points to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the points to move them onto")->required();
   add_parameter(*cmd, "compare.problem", o->problem)

@@ -1,8 +1,5 @@
 // coreg compensate: C from the pairs, T_C (docs/frames.md), Eq. 5, and the Table 2 residuals.
-#include <iomanip>
-#include <iostream>
 #include <memory>
-#include <optional>
 #include <tuple>
 
 #include "commands.hpp"
@@ -67,13 +64,7 @@ int run(const CompensateOptions& o) {
 
 Runner add_compensate(CLI::App& app) {
   auto o = std::make_shared<CompensateOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "compensate",
-      "Estimates the compensation transform T_C from paired tool and workpiece measurements.\n"
-      "C is fitted in B_T with p_W = C * p_T; T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W (frame "
-      "B_W);\n"
-      "Eq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the residuals after\n"
-      "are e' = p_T - inverse(C) * p_W (Table 2).");
+  CLI::App* cmd = app.add_subcommand("compensate", job_text("compensate"));
   add_input(*cmd, "compensate.tool", o->tool)->required()->group("Inputs");
   add_input(*cmd, "compensate.workpiece", o->workpiece)->required()->group("Inputs");
   add_parameter(*cmd, "compensate.json", o->json)->group("Outputs");

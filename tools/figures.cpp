@@ -1,8 +1,6 @@
 #include "figures.hpp"
 
-#include <algorithm>
 #include <filesystem>
-#include <iostream>
 
 #include "common.hpp"
 #include "coreg/core/error.hpp"
@@ -25,17 +23,14 @@ void StyleOptions::add_to(CLI::App& cmd, Flags which) {
   add_parameter(cmd, "maps.scale", scale)->check(positive_number());
 }
 
+namespace {
+const char* const kRangeNote = " in mm with LO < HI, e.g. 0:8";
+}  // namespace
+
 FigureStyle StyleOptions::style() const {
   FigureStyle s;
-  const auto x = size.find('x');
-  try {
-    if (x == std::string::npos) throw std::invalid_argument("no x");
-    std::size_t used = 0;
-    s.width_in = std::stod(size.substr(0, x), &used);
-    s.height_in = std::stod(size.substr(x + 1));
-  } catch (const std::exception&) {
-    throw InputError("--size '" + size + "': expected WxH in inches, e.g. 8x6");
-  }
+  std::tie(s.width_in, s.height_in) =
+      two_numbers(size, 'x', "--size", {"W", "H"}, " in inches, e.g. 8x6");
   if (!(s.width_in >= 2 && s.height_in >= 2 && s.width_in * dpi <= 20000 &&
         s.height_in * dpi <= 20000))
     throw InputError("--size '" + size + "': at least 2x2 inches and at most 20000 pixels a side");
@@ -46,15 +41,10 @@ FigureStyle StyleOptions::style() const {
 
 std::optional<std::pair<double, double>> StyleOptions::colour_range() const {
   if (range.empty()) return std::nullopt;
-  const auto c = range.find(':');
-  try {
-    if (c == std::string::npos) throw std::invalid_argument("no colon");
-    const double lo = std::stod(range.substr(0, c)), hi = std::stod(range.substr(c + 1));
-    if (!(hi > lo)) throw std::invalid_argument("empty");
-    return std::make_pair(lo, hi);
-  } catch (const std::exception&) {
-    throw InputError("--range '" + range + "': expected LO:HI in mm with LO < HI, e.g. 0:8");
-  }
+  const auto r = two_numbers(range, ':', "--range", {"LO", "HI"}, kRangeNote);
+  if (!(r.second > r.first))
+    throw InputError("--range '" + range + "': expected LO:HI" + kRangeNote);
+  return r;
 }
 
 MapOptions StyleOptions::map_options(const std::string& views,

@@ -4,7 +4,6 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
-#include <vector>
 
 #include "coreg/jobs/maps.hpp"
 #include "coreg/viz/figures.hpp"

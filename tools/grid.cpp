@@ -60,13 +60,7 @@ int run(const GridOptions& o) {
 
 Runner add_grid(CLI::App& app) {
   auto o = std::make_shared<GridOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "grid",
-      "The measurement plan of the paper's Figure 4: the cell's box is walked at a constant step\n"
-      "from bottom to top (z outer, y middle, x inner, x direction toggled on every row); a point\n"
-      "is kept when both robots reach it by inverse kinematics, reflector in its measuring\n"
-      "orientation, every joint inside its limits less the margin. Output: CSV with a header\n"
-      "id,x,y,z (reflector in B_T, mm), tool_A1..tool_A6, workpiece_A1..workpiece_A6 (deg).");
+  CLI::App* cmd = app.add_subcommand("grid", job_text("grid"));
   cmd->add_option("--cell", o->cell, kCellHelp)->required();
   add_parameter(*cmd, "grid.output", o->output);
   add_parameter(*cmd, "grid.margin", o->margin_deg)->check(CLI::Range(0.0, 89.0));

@@ -2,7 +2,6 @@
 #include <unistd.h>
 
 #include <cstdio>
-#include <functional>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -20,8 +19,7 @@ namespace {
 void add_quiet(CLI::App& cmd, bool& quiet) {
   for (CLI::App* sub : cmd.get_subcommands({})) {
     if (sub->get_subcommands({}).empty())
-      sub->add_flag("--quiet", quiet, "no progress line on stderr (shown only on a terminal)")
-          ->group("Outputs");
+      sub->add_flag("--quiet", quiet, "no progress line on stderr (shown only on a terminal)");
     add_quiet(*sub, quiet);
   }
 }

@@ -42,13 +42,7 @@ int run(const MapOptions& o) {
 
 Runner add_map(CLI::App& app) {
   auto o = std::make_shared<MapOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "map",
-      "Accuracy maps (the paper's Figure 8): every measurement point with a line along one\n"
-      "deviation component (x_e, y_e, z_e; eps: the whole vector e), its length the deviation\n"
-      "times a scale printed on the image, coloured by a heat map of the absolute value, with a\n"
-      "colour bar in mm. PNG files map_<component>_<view>_before.png (and _after.png for a\n"
-      "compensation; before and after share one colour range and one line scale).");
+  CLI::App* cmd = app.add_subcommand("map", job_text("map"));
   add_input(*cmd, "map.compensation", o->compensation);
   add_input(*cmd, "map.analysis", o->analysis);
   add_parameter(*cmd, "map.view", o->view);

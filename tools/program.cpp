@@ -51,12 +51,7 @@ int run(const ProgramOptions& o) {
 
 Runner add_program(CLI::App& app) {
   auto o = std::make_shared<ProgramOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "program",
-      "A robot program that walks a plan of coreg grid: for every point in path order a PTP\n"
-      "motion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker can\n"
-      "measure. krl: NAME.src and NAME.dat (KUKA KRL; the .dat declares each point as E6AXIS\n"
-      "XPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg).");
+  CLI::App* cmd = app.add_subcommand("program", job_text("program"));
   add_input(*cmd, "program.plan", o->plan)->required();
   add_parameter(*cmd, "program.robot", o->robot)
       ->check(CLI::IsMember({"tool", "workpiece"}))

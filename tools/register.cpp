@@ -1,12 +1,9 @@
 // coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, or known pairs.
 #include <cctype>
 #include <chrono>
-#include <cmath>
 #include <filesystem>
-#include <iomanip>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include "cloud_options.hpp"
 #include "commands.hpp"
@@ -132,12 +129,9 @@ Runner add_register(CLI::App& app) {
   auto o = std::make_shared<RegisterOptions>();
   CLI::App* cmd = app.add_subcommand(
       "register",
-      "Registers the point file SOURCE onto TARGET: the rigid T_target_source with target = T *\n"
-      "source, by PCL's ICP family, GICP or NDT (no pairing needed), or from known pairs.\n"
-      "Prints the 4x4 matrix on stdout, the summary on stderr. Lengths are mm for text files;\n"
-      "a PCD or PLY file names no unit, so without --unit its lengths are reported in its own\n"
-      "(PCL's clouds: metres). NaN points (organised clouds) are left out and counted.\n"
-      "Exit 3 when no transform results (too few correspondences, degenerate points, failure).");
+      job_text("register") +
+          "\nPrints the 4x4 matrix on stdout, the summary on stderr. Exit 3 when no\ntransform "
+          "results (too few correspondences, degenerate points, failure).");
   add_input(*cmd, "SOURCE", o->source, "the point file to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the point file to move it onto")->required();
   add_parameter(*cmd, "register.method", o->method)

@@ -36,12 +36,7 @@ int run(const ReportOptions& o) {
 
 Runner add_report(CLI::App& app) {
   auto o = std::make_shared<ReportOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "report",
-      "One folder with index.html: Tables 1 and 2 beside the paper's, T_C and the corrected base\n"
-      "transform in all their forms, the rejected pairs, every figure (accuracy maps, deviations\n"
-      "per point, box plot, and the measurement path with --plan) and the command and version\n"
-      "that made it. No network access needed to view it.");
+  CLI::App* cmd = app.add_subcommand("report", job_text("report"));
   add_input(*cmd, "report.compensation", o->compensation)->required();
   add_input(*cmd, "report.plan", o->plan);
   add_parameter(*cmd, "report.output", o->output)->required();

@@ -57,15 +57,7 @@ int run(const SimulateOptions& o) {
 
 Runner add_simulate(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
-  CLI::App* cmd = app.add_subcommand(
-      "simulate",
-      "A laser tracker measuring two simulated robots at every point of a plan. The robots\n"
-      "differ from their nominal models by the cell's simulation section: a true base transform\n"
-      "B_T_T_B_W * T_C, DH deltas and joint zero offsets, joint compliance under gravity,\n"
-      "reflector offsets; each measurement adds the robot's repeatability and the tracker's\n"
-      "noise, optionally gross outliers. Writes into DIR: tool.csv, workpiece.csv (id,x,y,z,\n"
-      "frame S, mm), tool_base.json (S_T_B_T), workpiece_base.json (nominal S_T_B_W),\n"
-      "truth.json (every true value), truth_points.csv. The same seed gives the same bytes.");
+  CLI::App* cmd = app.add_subcommand("simulate", job_text("simulate"));
   cmd->add_option("--cell", o->cell, kCellHelp)->required();
   add_input(*cmd, "simulate.plan", o->plan)->required();
   add_parameter(*cmd, "simulate.output", o->output)->required();

@@ -796,7 +796,8 @@ KinematicCrossValidation cross_validate_kinematics(
       }
     }
   };
-  const int workers = std::min(folds, std::max(1, settings.threads));
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int workers = std::min(folds, settings.threads > 0 ? settings.threads : cores);
   std::vector<std::thread> pool;
   for (int w = 1; w < workers; ++w) pool.emplace_back(worker);
   worker();

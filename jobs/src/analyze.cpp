@@ -1,10 +1,10 @@
 #include "coreg/jobs/analyze.hpp"
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/jobs/text.hpp"
@@ -54,10 +54,13 @@ AnalysisReport run_analyze(AnalyzeJob job) {
     two_robots(job, rep);
   else
     one_robot(job, rep);
-  if (!rep.e.allFinite()) throw NonFiniteResult("a deviation is not finite although every input was");
+  if (!rep.e.allFinite())
+    throw NonFiniteResult("a deviation is not finite although every input was");
   require_finite(rep.to_json(), "analyze's result");
-  const auto& only_first = job.two_robots ? rep.unpaired.only_in_source : rep.unpaired.only_in_target;
-  const auto& only_second = job.two_robots ? rep.unpaired.only_in_target : rep.unpaired.only_in_source;
+  const auto& only_first =
+      job.two_robots ? rep.unpaired.only_in_source : rep.unpaired.only_in_target;
+  const auto& only_second =
+      job.two_robots ? rep.unpaired.only_in_target : rep.unpaired.only_in_source;
   for (const auto& id : only_first) warn("skipped: " + id + " only in " + first);
   for (const auto& id : only_second) warn("skipped: " + id + " only in " + second);
   return rep;
@@ -74,7 +77,8 @@ nlohmann::json AnalysisReport::to_json() const {
          {"std_definition", "sample standard deviation (N - 1)"},
          {"before", stats_to_json(stats)},
          {"unpaired",
-          {{"only_in_tool", unpaired.only_in_source}, {"only_in_workpiece", unpaired.only_in_target}}}};
+          {{"only_in_tool", unpaired.only_in_source},
+           {"only_in_workpiece", unpaired.only_in_target}}}};
     if (B_T_T_B_W) j["B_T_T_B_W"] = transform_to_json(*B_T_T_B_W);
     j["points"] = points_to_json(pairs, e);
   } else {

@@ -6,18 +6,20 @@
 #include <map>
 #include <sstream>
 
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/text.hpp"
 
 namespace coreg {
 namespace {
 
-nlohmann::json v3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+nlohmann::json v3(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 std::string circle_line(const std::string& name, const CircleFit& c) {
   std::ostringstream s;
@@ -43,8 +45,8 @@ std::vector<double> sweep_angles(const PointSet& ps, const TextTable& t, std::si
     if (col >= r.fields.size())
       throw InputError(ps.source, r.line, name,
                        "missing: the row has " + std::to_string(r.fields.size()) + " fields");
-    angle.push_back(within(parse_number(r.fields[col], fmt, ps.source, r.line, name),
-                           kMaxJointDeg, "deg", "joint value", ps.source, r.line, name));
+    angle.push_back(within(parse_number(r.fields[col], fmt, ps.source, r.line, name), kMaxJointDeg,
+                           "deg", "joint value", ps.source, r.line, name));
   }
   return angle;
 }
@@ -80,7 +82,7 @@ Sweep read_sweep(const std::string& path, const PointReadOptions& options,
   const std::size_t col = resolve_column(t, angle_column, "{angle_column}");
   TextFormat fmt = options.text;
   fmt.delimiter = t.delimiter;
-  const std::string name = t.header.empty()       ? "column " + angle_column
+  const std::string name = t.header.empty()        ? "column " + angle_column
                            : col < t.header.size() ? t.header[col]
                                                    : angle_column;
   s.angle = sweep_angles(ps, t, col, fmt, name);
@@ -88,12 +90,18 @@ Sweep read_sweep(const std::string& path, const PointReadOptions& options,
 }
 
 nlohmann::json circle_to_json(const CircleFit& c) {
-  return {{"centre_mm", v3(c.centre)},    {"normal", v3(c.normal)},
-          {"radius_mm", c.radius},        {"n_points", c.n},
-          {"rms_mm", c.rms_mm},           {"max_mm", c.max_mm},
-          {"arc_deg", c.arc_deg},         {"short_arc", c.short_arc},
-          {"centre_u_mm", v3(c.centre_u)}, {"radius_u_mm", c.radius_u},
-          {"normal_u_deg", c.normal_u_deg}, {"iterations", c.iterations}};
+  return {{"centre_mm", v3(c.centre)},
+          {"normal", v3(c.normal)},
+          {"radius_mm", c.radius},
+          {"n_points", c.n},
+          {"rms_mm", c.rms_mm},
+          {"max_mm", c.max_mm},
+          {"arc_deg", c.arc_deg},
+          {"short_arc", c.short_arc},
+          {"centre_u_mm", v3(c.centre_u)},
+          {"radius_u_mm", c.radius_u},
+          {"normal_u_deg", c.normal_u_deg},
+          {"iterations", c.iterations}};
 }
 
 BaseReport run_calibrate_base(const RobotModel& model, const Sweep& a1, const Sweep& a2,
@@ -180,11 +188,10 @@ CircleReport run_fit_circle(const Eigen::Matrix3Xd& points, const std::string& w
 std::string CircleReport::text() const {
   const CircleFit& c = fit;
   std::ostringstream s;
-  s << circle_line("circle", c) << std::fixed << std::setprecision(4) << "centre ("
-    << c.centre.x() << ", " << c.centre.y() << ", " << c.centre.z() << ") mm (u "
-    << c.centre_u.x() << ", " << c.centre_u.y() << ", " << c.centre_u.z() << "), normal ("
-    << c.normal.x() << ", " << c.normal.y() << ", " << c.normal.z() << ") (u " << c.normal_u_deg
-    << " deg)\n";
+  s << circle_line("circle", c) << std::fixed << std::setprecision(4) << "centre (" << c.centre.x()
+    << ", " << c.centre.y() << ", " << c.centre.z() << ") mm (u " << c.centre_u.x() << ", "
+    << c.centre_u.y() << ", " << c.centre_u.z() << "), normal (" << c.normal.x() << ", "
+    << c.normal.y() << ", " << c.normal.z() << ") (u " << c.normal_u_deg << " deg)\n";
   return s.str();
 }
 
@@ -216,9 +223,7 @@ double read_reflector_offset(const std::string& path) {
 }
 
 Cell calibrated_cell(Cell cell, const CellCalibrations& c) {
-  auto reflector = [](double z) {
-    return Eigen::Isometry3d(Eigen::Translation3d(0, 0, z));
-  };
+  auto reflector = [](double z) { return Eigen::Isometry3d(Eigen::Translation3d(0, 0, z)); };
   if (c.tool_base) cell.tool.S_T_B = *c.tool_base;
   if (c.workpiece_base) cell.workpiece.S_T_B = *c.workpiece_base;
   if (c.tool_reflector_mm) cell.tool.F_T_R = reflector(*c.tool_reflector_mm);

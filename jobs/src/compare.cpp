@@ -10,9 +10,9 @@
 
 #include "coreg/core/error.hpp"
 #include "coreg/core/progress.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"
@@ -134,7 +134,8 @@ Perturbed perturb(const CompareJob& job, const Eigen::Matrix3Xd& target0,
     std::vector<std::size_t> idx(n);
     std::iota(idx.begin(), idx.end(), 0);
     for (std::size_t i = 0; i < m; ++i) {  // partial Fisher-Yates with the portable draws
-      const std::size_t j = i + static_cast<std::size_t>(rng.uniform() * static_cast<double>(n - i));
+      const std::size_t j =
+          i + static_cast<std::size_t>(rng.uniform() * static_cast<double>(n - i));
       std::swap(idx[i], idx[std::min(j, n - 1)]);
       p.target.col(static_cast<Eigen::Index>(idx[i])) +=
           rng.unit() * rng.uniform(outlier_mm.first, outlier_mm.second);
@@ -144,7 +145,8 @@ Perturbed perturb(const CompareJob& job, const Eigen::Matrix3Xd& target0,
     const Eigen::Isometry3d base = job.truth ? *job.truth : job.start;
     const Eigen::Vector3d c = base * job.source.xyz.rowwise().mean();
     Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
-    d.linear() = Eigen::AngleAxisd(job.initial_error_deg * kPi / 180, rng.unit()).toRotationMatrix();
+    d.linear() =
+        Eigen::AngleAxisd(job.initial_error_deg * kPi / 180, rng.unit()).toRotationMatrix();
     d.translation() = c - d.linear() * c + job.initial_error_mm * rng.unit();
     p.guess = d * base;
   }
@@ -218,8 +220,16 @@ bool cloud_row(const CompareJob& job, const Spec& sp, const Perturbed& p, Compar
 }  // namespace
 
 CompareRow::CompareRow()
-    : rot_err(kNaN), trans_err(kNaN), res_mean(kNaN), res_rms(kNaN), res_max(kNaN),
-      inlier_rms(kNaN), held_mean(kNaN), held_rms(kNaN), held_max(kNaN), held_median(kNaN) {}
+    : rot_err(kNaN),
+      trans_err(kNaN),
+      res_mean(kNaN),
+      res_rms(kNaN),
+      res_max(kNaN),
+      inlier_rms(kNaN),
+      held_mean(kNaN),
+      held_rms(kNaN),
+      held_max(kNaN),
+      held_median(kNaN) {}
 
 ComparisonReport run_compare(CompareJob job) {
   check_job(job);
@@ -227,7 +237,8 @@ ComparisonReport run_compare(CompareJob job) {
       parse_specs(job.methods.empty() ? default_methods(job.paired) : job.methods, job.paired);
   Pairs pairs;
   if (job.paired)
-    pairs = pair_points(job.source, job.target, job.pair_by, job.allow_unpaired, "SOURCE", "TARGET");
+    pairs =
+        pair_points(job.source, job.target, job.pair_by, job.allow_unpaired, "SOURCE", "TARGET");
   const Eigen::Matrix3Xd& target0 = job.paired ? pairs.target : job.target.xyz;
   const double diag = (target0.rowwise().maxCoeff() - target0.rowwise().minCoeff()).norm();
   ComparisonReport rep;
@@ -235,8 +246,8 @@ ComparisonReport run_compare(CompareJob job) {
   if (!(rep.outlier_mm.first > 0 && rep.outlier_mm.second >= rep.outlier_mm.first))
     throw InputError("{outlier_distance}: need 0 < LO <= HI (mm)");
   if (job.paired) make_folds(pairs.size(), job.folds, 1);  // checks the folds before any work
-  const bool perturbed = job.noise_mm > 0 || job.outliers > 0 || job.initial_error_deg > 0 ||
-                         job.initial_error_mm > 0;
+  const bool perturbed =
+      job.noise_mm > 0 || job.outliers > 0 || job.initial_error_deg > 0 || job.initial_error_mm > 0;
   if (job.seeds > 1 && !perturbed)
     warn("{seeds} without {noise}, {outliers} or {initial_error} repeats the same problem");
   const std::size_t total = specs.size() * static_cast<std::size_t>(job.seeds);
@@ -248,8 +259,8 @@ ComparisonReport run_compare(CompareJob job) {
       row.method = sp.label;
       row.seed = seed;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      const bool usable = job.paired ? paired_row(job, sp, pairs, p.target, row, T)
-                                     : cloud_row(job, sp, p, row, T);
+      const bool usable =
+          job.paired ? paired_row(job, sp, pairs, p.target, row, T) : cloud_row(job, sp, p, row, T);
       if (usable && job.truth) {
         const TransformError e = transform_error(T, *job.truth);
         row.rot_err = e.rotation_deg;
@@ -336,7 +347,8 @@ std::string ComparisonReport::table() const {
     if (r.termination != "converged")
       t << "  " << r.method << ", seed " << r.seed << ": " << r.termination << ": " << r.detail
         << '\n';
-    if (r.ill_conditioned) t << "  " << r.method << ", seed " << r.seed << ": " << r.posedness << '\n';
+    if (r.ill_conditioned)
+      t << "  " << r.method << ", seed " << r.seed << ": " << r.posedness << '\n';
     if (r.low_overlap)
       t << "  " << r.method << ", seed " << r.seed << ": low overlap: " << r.inliers << " of "
         << r.n << " source points within the maximum correspondence distance\n";

@@ -5,11 +5,11 @@
 #include <sstream>
 
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/core/pose.hpp"
+#include "coreg/core/warnings.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/jobs/text.hpp"
 #include "coreg/registration/geometry.hpp"
@@ -73,8 +73,8 @@ HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es
     if (cv.source_residual.col(i).allFinite()) ok.push_back(i);
   if (!ok.empty()) h.stats = deviation_stats(cv.source_residual(Eigen::all, ok));
   if (cv.failed > 0)
-    warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) + " folds gave no usable fit (" +
-         cv.detail + "); their pairs are left out");
+    warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) +
+         " folds gave no usable fit (" + cv.detail + "); their pairs are left out");
   return h;
 }
 
@@ -194,10 +194,9 @@ std::string CompensationReport::text() const {
   out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
       << " %\n";
   const RigidUncertainty& u = uncertainty;
-  out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * kDeg
-      << " ry " << u.std_dev[1] * kDeg << " rz " << u.std_dev[2] * kDeg << " deg, x "
-      << u.std_dev[3] << " y " << u.std_dev[4] << " z " << u.std_dev[5] << " mm (from the fit, "
-      << u.n << " inliers)\n";
+  out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * kDeg << " ry "
+      << u.std_dev[1] * kDeg << " rz " << u.std_dev[2] * kDeg << " deg, x " << u.std_dev[3] << " y "
+      << u.std_dev[4] << " z " << u.std_dev[5] << " mm (from the fit, " << u.n << " inliers)\n";
   if (u.bootstrap > 0)
     out << "T_C bootstrap 95 %:         rotation within " << u.rotation_deg
         << " deg, translation within " << u.translation_mm << " mm (" << u.bootstrap

@@ -1,15 +1,17 @@
 // Both robots of a cell calibrated and validated as library calls (jobs/cooperative.hpp).
 #include "coreg/jobs/cooperative.hpp"
 
+#include <filesystem>
+
 #include <iomanip>
 #include <map>
 #include <sstream>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/kinematics.hpp"
 #include "coreg/jobs/text.hpp"
 #include "coreg/registration/result_json.hpp"
@@ -80,8 +82,8 @@ bool converged_or_warn(const CooperativeCalibration& c) {
   for (Role r : {Role::Tool, Role::Workpiece}) {
     const RobotCalibrationResult& rc = c.robot(r);
     if (!rc.fit.converged) {
-      warn("the " + role_name(r) + " robot's solver stopped before converging: " +
-           rc.fit.termination);
+      warn("the " + role_name(r) +
+           " robot's solver stopped before converging: " + rc.fit.termination);
       converged = false;
     }
     if (rc.base_only && rc.full && (!rc.base_only->all_converged || !rc.full->all_converged)) {
@@ -128,8 +130,7 @@ PlanMeasurements pair_with_plan(const Plan& plan, const std::string& tool_file,
     if (it == tool.end() || iw == work.end()) {
       if (!allow_unpaired)
         throw InputError((it == tool.end() ? tool_file : workpiece_file) + ": the plan's point " +
-                         quote_text(p.id) + " (" + plan.source + " line " +
-                         std::to_string(p.line) +
+                         quote_text(p.id) + " (" + plan.source + " line " + std::to_string(p.line) +
                          ") is not measured; {allow_unpaired} leaves such points out");
       m.skipped.push_back(p.id);
       continue;
@@ -149,11 +150,27 @@ PlanMeasurements pair_with_plan(const Plan& plan, const std::string& tool_file,
   return m;
 }
 
+CooperativeJob read_cooperative_job(const std::string& cell_file, const std::string& plan_file,
+                                    const std::string& tool_file, const std::string& workpiece_file,
+                                    bool allow_unpaired) {
+  CooperativeJob job;
+  job.cell = load_cell(cell_file);
+  const Plan plan = read_plan(plan_file);
+  check_plan_against_cell(plan, job.cell, 0.01);
+  job.measured = pair_with_plan(plan, tool_file, workpiece_file, allow_unpaired);
+  job.plan_file = plan_file;
+  return job;
+}
+
 CooperativeReport run_calibrate_cooperative(const CooperativeJob& job) {
   const Plan& plan = job.measured.plan;
+  const int folds = job.settings.folds;
+  if (folds == 1 || static_cast<std::size_t>(folds) > plan.points.size())
+    throw InputError("{folds} " + std::to_string(folds) + ": give 0 or between 2 and the " +
+                     std::to_string(plan.points.size()) + " measured points of the plan");
   CooperativeReport r;
-  r.calibration = calibrate_cooperative(job.cell, plan, job.measured.tool, job.measured.work,
-                                        job.settings);
+  r.calibration =
+      calibrate_cooperative(job.cell, plan, job.measured.tool, job.measured.work, job.settings);
   r.settings = job.settings;
   r.cell = job.cell.name;
   r.nominal_B_T_T_B_W = job.cell.B_T_T_B_W();
@@ -172,14 +189,23 @@ CooperativeReport run_calibrate_cooperative(const CooperativeJob& job) {
   return r;
 }
 
+void CooperativeReport::write_corrected_plan(const std::string& path) const {
+  write_plan(path, corrected,
+             {"coreg calibrate cooperative: the points of " +
+                  std::filesystem::path(plan_file).filename().string() +
+                  ", joint values from the calibrated models of cell '" +
+                  calibration.calibrated.name + "'",
+              "reflector positions in the calibrated B_T (mm), joints in deg"});
+}
+
 std::string CooperativeReport::progress_text() const {
   std::ostringstream o;
   for (const auto& id : skipped) o << "skipped: " << id << " (not measured by both robots)\n";
   for (Role role : {Role::Tool, Role::Workpiece}) {
     const RobotCalibrationResult& rc = calibration.robot(role);
     o << role_name(role) << " robot: " << rc.fit.n_free << " free parameters, condition number "
-      << std::fixed << std::setprecision(1) << rc.fit.condition_number << ", "
-      << rc.fit.iterations << " iterations\n";
+      << std::fixed << std::setprecision(1) << rc.fit.condition_number << ", " << rc.fit.iterations
+      << " iterations\n";
     o << residuals_line("  fitting points, nominal model (base and offset fitted)", rc.fit.start)
       << residuals_line("  fitting points, calibrated", rc.fit.fit);
     if (rc.base_only && rc.full)

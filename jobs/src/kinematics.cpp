@@ -5,13 +5,13 @@
 #include <map>
 #include <sstream>
 
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/messages.hpp"
 
 namespace coreg {
@@ -29,7 +29,8 @@ Columns resolve_columns(const TextTable& t, const SampleFiles& f) {
   if (f.joint_columns.size() != 6)
     throw InputError("{joint_columns}: expected 6 columns A1..A6, got " +
                      std::to_string(f.joint_columns.size()));
-  for (const auto& name : f.joint_columns) c.joints.push_back(resolve_column(t, name, "{joint_columns}"));
+  for (const auto& name : f.joint_columns)
+    c.joints.push_back(resolve_column(t, name, "{joint_columns}"));
   for (const auto& name : f.fold_by) c.fold.push_back(resolve_column(t, name, "{fold_by}"));
   if (!f.id_column.empty()) c.id = resolve_column(t, f.id_column, "{id_column}");
   if (!f.temperature_column.empty())
@@ -96,8 +97,8 @@ KinematicSamples read_kinematic_samples(const SampleFiles& f) {
                     kMaxJointDeg, "deg", "joint value", f.joints, r.line, name);
     }
     if (!f.temperature_column.empty())
-      s.temperature.push_back(parse_number(field(f, r, col.temperature, f.temperature_column),
-                                           fmt, f.joints, r.line, f.temperature_column));
+      s.temperature.push_back(parse_number(field(f, r, col.temperature, f.temperature_column), fmt,
+                                           f.joints, r.line, f.temperature_column));
     s.p.col(static_cast<Eigen::Index>(s.q.size())) = m.xyz.col(at);
     s.q.push_back(q);
     std::string key;
@@ -172,8 +173,10 @@ nlohmann::json held_out_json(const CalibrateKinematicsJob& job, const KinematicS
   const KinematicCrossValidation rigid =
       cross_validate_kinematics(job.nominal, s.q, s.p, s.group, job.folds, job.seed, base);
   text << residuals_line("held-out points, base + offset", rigid.held_out);
-  nlohmann::json h = {{"points", "held-out"},      {"folds", job.folds},
-                      {"seed", job.seed},          {"groups", s.groups},
+  nlohmann::json h = {{"points", "held-out"},
+                      {"folds", job.folds},
+                      {"seed", job.seed},
+                      {"groups", s.groups},
                       {"base_only", residuals_to_json(rigid.held_out)}};
   bool converged = rigid.all_converged;
   const bool geometric = ks.model != KinematicModel::Base;
@@ -202,8 +205,9 @@ nlohmann::json held_out_json(const CalibrateKinematicsJob& job, const KinematicS
 nlohmann::json select_model(const CalibrateKinematicsJob& job, KinematicSettings& ks,
                             std::ostringstream& text) {
   const KinematicSamples& s = job.samples;
-  const KinematicModelChoice ch = select_kinematic_model(
-      job.nominal, s.q, s.p, s.group, job.folds, job.seed, ks, ks.thermal ? &s.temperature : nullptr);
+  const KinematicModelChoice ch =
+      select_kinematic_model(job.nominal, s.q, s.p, s.group, job.folds, job.seed, ks,
+                             ks.thermal ? &s.temperature : nullptr);
   nlohmann::json selection = nlohmann::json::array();
   for (std::size_t k = 0; k < ch.models.size(); ++k) {
     text << residuals_line("held-out points, model " + kinematic_model_name(ch.models[k]) +
@@ -224,13 +228,15 @@ void summarize(const CalibrateKinematicsJob& job, const KinematicSettings& ks,
        << " free parameters (model " << kinematic_model_name(ks.model) << ", prior "
        << (ks.prior.enabled ? job.prior_name : "none") << "), condition number " << std::fixed
        << std::setprecision(1) << c.condition_number << ", " << c.iterations << " iterations\n";
-  if (!c.converged) text << "warning: the solver stopped before converging: " << c.termination << "\n";
+  if (!c.converged)
+    text << "warning: the solver stopped before converging: " << c.termination << "\n";
   for (const std::string& w : calibration_warnings(c)) text << "warning: " << w << "\n";
   text << residuals_line("fitting points, nominal model (base and offset fitted)", c.start);
   text << residuals_line("fitting points, calibrated", c.fit);
   std::string names;
   for (const KinematicParameter& p : c.parameters)
-    if (p.status == ParameterStatus::Free && !p.by_data) names += (names.empty() ? "" : ", ") + p.name;
+    if (p.status == ParameterStatus::Free && !p.by_data)
+      names += (names.empty() ? "" : ", ") + p.name;
   if (!names.empty())
     text << "determined by the prior (the data do not fix them; they stay near nominal): " << names
          << "\n";
@@ -249,21 +255,21 @@ KinematicsReport run_calibrate_kinematics(const CalibrateKinematicsJob& job) {
   nlohmann::json selection;
   if (job.automatic) selection = select_model(job, ks, text);
   KinematicsReport rep;
-  rep.calibration = calibrate_kinematics(job.nominal, s.q, s.p, ks, ks.thermal ? &s.temperature : nullptr);
+  rep.calibration =
+      calibrate_kinematics(job.nominal, s.q, s.p, ks, ks.thermal ? &s.temperature : nullptr);
   const KinematicCalibration& c = rep.calibration;
   summarize(job, ks, c, text);
   const std::string model = kinematic_model_name(ks.model);
   nlohmann::json cal = calibration_to_json(c);
-  cal["what"] = "kinematic calibration by coreg calibrate kinematics (" + model +
-                " model); residuals in mm";
+  cal["what"] =
+      "kinematic calibration by coreg calibrate kinematics (" + model + " model); residuals in mm";
   cal["model"] = model;
   if (job.automatic) cal["model_selection"] = selection;
-  cal["prior"] = ks.prior.enabled
-                     ? nlohmann::json{{"length_mm", ks.prior.length_mm},
-                                      {"angle_deg", ks.prior.angle_deg},
-                                      {"joint_offset_deg", ks.prior.joint_offset_deg},
-                                      {"tool_mm", ks.prior.tool_mm}}
-                     : nlohmann::json("none");
+  cal["prior"] = ks.prior.enabled ? nlohmann::json{{"length_mm", ks.prior.length_mm},
+                                                   {"angle_deg", ks.prior.angle_deg},
+                                                   {"joint_offset_deg", ks.prior.joint_offset_deg},
+                                                   {"tool_mm", ks.prior.tool_mm}}
+                                  : nlohmann::json("none");
   cal["nominal_robot"] = job.nominal_name;
   cal["nominal_model"] = robot_to_json(job.nominal);
   cal["samples"] = s.q.size();

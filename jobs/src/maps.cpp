@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "coreg/io/bounds.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/io/bounds.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/transform_file.hpp"
 
@@ -49,8 +49,8 @@ PointResults point_results(nlohmann::json json, const std::string& path) {
     r.e.col(i) = json_vec3(q["e_mm"], where + ".e_mm");
     if (r.has_after)
       r.e_after.col(i) = json_vec3(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
-    const double largest = std::max(r.p.col(i).cwiseAbs().maxCoeff(),
-                                    r.e.col(i).cwiseAbs().maxCoeff());
+    const double largest =
+        std::max(r.p.col(i).cwiseAbs().maxCoeff(), r.e.col(i).cwiseAbs().maxCoeff());
     if (!(largest <= kMaxCoordinateMm) ||
         (r.has_after && !(r.e_after.col(i).cwiseAbs().maxCoeff() <= kMaxCoordinateMm)))
       throw InputError(where + ": a position or deviation beyond 1e10 mm: not a measurement");
@@ -65,8 +65,8 @@ PointResults read_point_results(const std::string& path) {
   return point_results(read_json_file(path), path);
 }
 
-std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st,
-                               const std::string& dir, bool draw) {
+std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, const std::string& dir,
+                               bool draw) {
   const std::string& views = st.views;
   const std::string& components = st.components;
   std::vector<MapView> vs;

@@ -424,6 +424,109 @@ const std::map<std::string, std::string>& table() {
   return t;
 }
 
+// What each job does, keyed by its command ("register", "calibrate kinematics").
+const std::map<std::string, std::string>& jobs() {
+  static const std::map<std::string, std::string> t = {
+      {"analyze",
+       "Deviations between paired measurements and their statistics (paper Table 1).\nTwo robots "
+       "(Eq. 3, 4): {tool} T {workpiece} W, e = p_T - p_W in the tool robot's base frame.\nOne "
+       "robot (Eq. 1, 2): {measured} M {desired} D; the desired points are fitted rigidly into the "
+       "measuring frame and e = p_a - p_d."},
+      {"apply",
+       "Eq. 6: the workpiece robot's target poses B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P for "
+       "the\ntool robot's target poses, with the corrected base transform of a compensation. "
+       "Output: CSV\nid,X,Y,Z,A,B,C (mm, deg; KUKA: R = Rz(A) Ry(B) Rx(C)), ids kept."},
+      {"calibrate",
+       "Calibrations by circle fits (paper sections 3.1, 4.2): a robot's base frame from its "
+       "A1\nand A2 circles, a reflector's offset from a wrist sweep, the base-to-base "
+       "transform\n(Eq. 7), and a cell with the calibrated values; and a robot's kinematic "
+       "calibration\n(section 2.4) from tracker measurements. Sweep files: any point file (the "
+       "format flags\nof every command) with x, y, z (tracker frame S) and the swept joint's angle "
+       "(deg,\n--angle-column, default angle_deg)."},
+      {"calibrate base",
+       "S_T_B from an A1 sweep (a reflector on link 1) and an A2 sweep (on link 2)"},
+      {"calibrate reflector",
+       "the flange -> reflector z offset from a wrist pitch sweep: radius minus the model's "
+       "axis-to-flange distance"},
+      {"calibrate circle",
+       "a 3-D circle fitted to any point file: centre, normal, radius, uncertainties"},
+      {"calibrate pair", "Eq. 7: B_T_T_B_W = inverse(S_T_B_T) * S_T_B_W"},
+      {"calibrate cell",
+       "a cell file with calibrated bases and reflector offsets, for coreg grid and simulate "
+       "{plan_cell} (its simulation section is dropped)"},
+      {"calibrate cooperative",
+       "both robots of a cell calibrated from the paired grid measurements (each robot's "
+       "plan\njoints and its measured reflector): base pose, reflector offset and "
+       "geometric\nparameters as calibrate kinematics finds them; prints the relative error e' "
+       "the\ncalibrated models leave (Table 2 layout) beside the rigid T_C's, on the fitting "
+       "points\nand on held-out ones. Writes the calibrated cell ({output}; for grid, program and "
+       "simulate\n--plan-cell) and, with {corrected_plan}, the plan's points with the calibrated "
+       "models'\njoint values (for coreg program)."},
+      {"calibrate validate",
+       "how well a robot model (a calibrated description, or a preset) predicts a "
+       "separate\nmeasurement series: the error statistics beside the nominal model's on the same "
+       "points;\nwith {cell}, both robots of a calibrated cell on a paired measurement, pair by "
+       "pair"},
+      {"calibrate kinematics",
+       "one robot's base pose (tracker frame), flange -> point offset and geometric "
+       "parameters\n(DH deltas of every row, joint zero offsets, Hayati's tilt for parallel axes) "
+       "from\ntracker measurements of a point on its flange, by Levenberg-Marquardt "
+       "(Ceres);\nparameters the data cannot separate are fixed and listed. Writes a robot "
+       "description\n(the calibrated rows, readable wherever a robot file is) with a 'calibration' "
+       "section."},
+      {"compare",
+       "Runs several registration methods on one problem (paired points, or two point "
+       "clouds),\noptionally perturbed over seeds, and prints them side by side: errors against a "
+       "known\ntransform, residuals, k-fold held-out residuals (paired problems), inliers, "
+       "iterations,\nrun time. Lengths in mm, angles in deg."},
+      {"compensate",
+       "Estimates the compensation transform T_C from paired tool and workpiece measurements.\nC "
+       "is fitted in B_T with p_W = C * p_T; T_C = inverse(B_T_T_B_W) * C * B_T_T_B_W (frame "
+       "B_W);\nEq. 5 gives the corrected base transform B_T_T'_B_W = B_T_T_B_W * T_C; the "
+       "residuals after\nare e' = p_T - inverse(C) * p_W (Table 2)."},
+      {"grid",
+       "The measurement plan of the paper's Figure 4: the cell's box is walked at a constant "
+       "step\nfrom bottom to top (z outer, y middle, x inner, x direction toggled on every row); a "
+       "point\nis kept when both robots reach it by inverse kinematics, reflector in its "
+       "measuring\norientation, every joint inside its limits less the margin. Output: CSV with a "
+       "header\nid,x,y,z (reflector in B_T, mm), tool_A1..tool_A6, workpiece_A1..workpiece_A6 "
+       "(deg)."},
+      {"map",
+       "Accuracy maps (the paper's Figure 8): every measurement point with a line along "
+       "one\ndeviation component (x_e, y_e, z_e; eps: the whole vector e), its length the "
+       "deviation\ntimes a scale printed on the image, coloured by a heat map of the absolute "
+       "value, with a\ncolour bar in mm. PNG files map_<component>_<view>_before.png (and "
+       "_after.png for a\ncompensation; before and after share one colour range and one line "
+       "scale)."},
+      {"program",
+       "A robot program that walks a plan of coreg grid: for every point in path order a "
+       "PTP\nmotion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker "
+       "can\nmeasure. krl: NAME.src and NAME.dat (KUKA KRL; the .dat declares each point as "
+       "E6AXIS\nXPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg)."},
+      {"register",
+       "Registers the point file SOURCE onto TARGET: the rigid T_target_source with target = T "
+       "*\nsource, by PCL's ICP family, GICP or NDT (no pairing needed), or from known "
+       "pairs.\nLengths are mm for text files; a PCD or PLY file names no unit, so without {unit} "
+       "its\nlengths are reported in its own (PCL's clouds: metres). NaN points (organised clouds) "
+       "are left out and counted."},
+      {"report",
+       "One folder with index.html: Tables 1 and 2 beside the paper's, T_C and the corrected "
+       "base\ntransform in all their forms, the rejected pairs, every figure (accuracy maps, "
+       "deviations\nper point, box plot, and the measurement path with {plan}) and the command and "
+       "version\nthat made it. No network access needed to view it."},
+      {"simulate",
+       "A laser tracker measuring two simulated robots at every point of a plan. The "
+       "robots\ndiffer from their nominal models by the cell's simulation section: a true base "
+       "transform\nB_T_T_B_W * T_C, DH deltas and joint zero offsets, joint compliance under "
+       "gravity,\nreflector offsets; each measurement adds the robot's repeatability and the "
+       "tracker's\nnoise, optionally gross outliers. Writes into DIR: tool.csv, workpiece.csv "
+       "(id,x,y,z,\nframe S, mm), tool_base.json (S_T_B_T), workpiece_base.json (nominal "
+       "S_T_B_W),\ntruth.json (every true value), truth_points.csv. The same seed gives the same "
+       "bytes."},
+  };
+  return t;
+}
+
 const std::set<std::string>& names() {
   static const std::set<std::string> n = [] {
     std::set<std::string> s;
@@ -439,6 +542,16 @@ const std::string& parameter_help(const std::string& key) {
   const auto it = table().find(key);
   if (it == table().end()) throw std::logic_error("no parameter " + key);
   return it->second;
+}
+
+const std::string& job_help(const std::string& job) {
+  const auto it = jobs().find(job);
+  if (it == jobs().end()) throw std::logic_error("no job " + job);
+  return it->second;
+}
+
+bool is_parameter(const std::string& key) {
+  return table().count(key) > 0;
 }
 
 std::string parameter_name(const std::string& key) {

@@ -5,11 +5,11 @@
 #include <sstream>
 
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/core/pose.hpp"
+#include "coreg/core/warnings.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/compensate.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/registration/result_json.hpp"
@@ -109,7 +109,8 @@ void check_pairs_settings(const RegisterJob& job) {
     throw InputError(
         "{max_correspondence_distance}: pairs has its pairs; reject far ones with a distance "
         "rejection");
-  if (job.pair_by == PairBy::Order && (job.source.nonfinite_removed || job.target.nonfinite_removed))
+  if (job.pair_by == PairBy::Order &&
+      (job.source.nonfinite_removed || job.target.nonfinite_removed))
     throw InputError("{pair_by} order: points with NaN coordinates were left out of " +
                      (job.source.nonfinite_removed ? job.source.source : job.target.source) +
                      ", so the rows no longer line up; pair by id");
@@ -216,11 +217,11 @@ std::string RegistrationReport::text() const {
       << '\n';
   log << "termination: " << termination_name(termination) << " (" << detail << ")\n";
   if (pairs)
-    log << "fitness " << format_number(fitness_mm2)
-        << mm2 << " (mean squared residual of the inlier pairs)\n";
+    log << "fitness " << format_number(fitness_mm2) << mm2
+        << " (mean squared residual of the inlier pairs)\n";
   else
-    log << "fitness " << format_number(fitness_mm2)
-        << mm2 << " (mean squared distance of the source points " << within
+    log << "fitness " << format_number(fitness_mm2) << mm2
+        << " (mean squared distance of the source points " << within
         << " the target: PCL's getFitnessScore formula)\n";
   log << "inliers " << inliers << " of " << distance.size() << " ("
       << format_fixed(100 * inlier_fraction, 1) << " %), inlier RMSE "

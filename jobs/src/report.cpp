@@ -171,7 +171,8 @@ void write_rejected(std::ostream& h, const json& j) {
   h << "<h2>Rejected pairs</h2>\n";
   const auto rej = j.value("rejected_detail", json::array());
   if (rej.empty()) {
-    h << "<p>None (rejection: " << esc(j.value("settings", json::object()).value("reject", std::string("none")))
+    h << "<p>None (rejection: "
+      << esc(j.value("settings", json::object()).value("reject", std::string("none")))
       << ").</p>\n";
     return;
   }
@@ -185,7 +186,8 @@ void write_rejected(std::ostream& h, const json& j) {
 
 void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps) {
   h << "<h2>Figures</h2>\n";
-  if (path) h << "<h3>Measurement path (Figure 7)</h3><img src='path.png' alt='measurement path'>\n";
+  if (path)
+    h << "<h3>Measurement path (Figure 7)</h3><img src='path.png' alt='measurement path'>\n";
   h << "<h3>Accuracy maps (Figure 8), before | after, one colour range and line scale per "
        "pair</h3>\n";
   for (std::size_t i = 0; i + 1 < maps.size(); i += 2)

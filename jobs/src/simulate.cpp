@@ -133,8 +133,8 @@ nlohmann::json truth_json(const SimulateJob& job, const Cell& believed, const Tr
 
 std::string truth_points_text(const Measurement& m, const std::string& origin) {
   std::ostringstream out;
-  out << "# true reflector positions (no repeatability, noise or outliers), frame S, mm; "
-      << origin << "\nid,tool_x,tool_y,tool_z,workpiece_x,workpiece_y,workpiece_z\n";
+  out << "# true reflector positions (no repeatability, noise or outliers), frame S, mm; " << origin
+      << "\nid,tool_x,tool_y,tool_z,workpiece_x,workpiece_y,workpiece_z\n";
   for (std::size_t i = 0; i < m.ids.size(); ++i) {
     const auto c = static_cast<Eigen::Index>(i);
     out << m.ids[i];
@@ -195,7 +195,8 @@ void add_closed_loop(const SimulateJob& job, const Cell& believed, const TrueCel
   rep.files.emplace_back("tool_compensated.csv",
                          points_text(cl.ids, m2.tool_s,
                                      "tool robot reflector, measured again (closed loop), frame "
-                                     "S, mm; " + origin,
+                                     "S, mm; " +
+                                         origin,
                                      job.spec.decimals));
   rep.files.emplace_back("workpiece_compensated.csv",
                          points_text(cl.ids, m2.workpiece_s,
@@ -209,9 +210,11 @@ void add_closed_loop(const SimulateJob& job, const Cell& believed, const TrueCel
   j["std_definition"] = "sample standard deviation (N - 1)";
   j["before_measured"] = stats_to_json(before);
   j["after_predicted"] = cl.predicted;
-  j["after_predicted_note"] = "e' = p_T - inverse(C) p_W of the first measurement (coreg compensate)";
+  j["after_predicted_note"] =
+      "e' = p_T - inverse(C) p_W of the first measurement (coreg compensate)";
   j["after_measured"] = stats_to_json(after);
-  j["after_measured_note"] = "e = p_T - p_W measured again with the workpiece robot driven by Eq. 6";
+  j["after_measured_note"] =
+      "e = p_T - p_W measured again with the workpiece robot driven by Eq. 6";
   j["reduction_measured"] = reduction(before, after);
   j["skipped_unreachable"] = cl.skipped;
   j["coreg_version"] = coreg_version();
@@ -234,7 +237,8 @@ CompensationFile read_compensation(const std::string& path, bool allow_ill_condi
   c.json = read_json_file(path);
   for (const char* key : {"B_T_T_B_W_corrected", "B_T_T_B_W"})
     if (!c.json.is_object() || !c.json.contains(key))
-      throw InputError(path, 0, key, "missing: expected the JSON written by coreg compensate --json");
+      throw InputError(path, 0, key,
+                       "missing: expected the JSON written by coreg compensate --json");
   const auto& t = c.json.value("termination", nlohmann::json("converged"));
   const std::string term = t.is_string() ? t.get<std::string>() : t.dump();
   if (term != "converged" && term != "max_iterations")
@@ -279,17 +283,22 @@ SimulationReport run_simulate(const SimulateJob& job) {
   const int dec = job.spec.decimals;
   rep.files.emplace_back("tool.csv", points_text(ids, m.tool_s,
                                                  "tool robot reflector, measured by the simulated "
-                                                 "tracker, frame S, mm; " + origin,
+                                                 "tracker, frame S, mm; " +
+                                                     origin,
                                                  dec));
   rep.files.emplace_back("workpiece.csv",
                          points_text(ids, m.workpiece_s,
                                      "workpiece robot reflector, measured by the simulated "
-                                     "tracker, frame S, mm; " + origin,
+                                     "tracker, frame S, mm; " +
+                                         origin,
                                      dec));
-  rep.files.emplace_back("tool_base.json", json_text(transform_to_json(believed.tool.S_T_B), "tool_base.json"));
-  rep.files.emplace_back("workpiece_base.json",
-                         json_text(transform_to_json(believed.workpiece.S_T_B), "workpiece_base.json"));
-  rep.files.emplace_back("truth.json", json_text(truth_json(job, believed, truth, m), "truth.json"));
+  rep.files.emplace_back("tool_base.json",
+                         json_text(transform_to_json(believed.tool.S_T_B), "tool_base.json"));
+  rep.files.emplace_back(
+      "workpiece_base.json",
+      json_text(transform_to_json(believed.workpiece.S_T_B), "workpiece_base.json"));
+  rep.files.emplace_back("truth.json",
+                         json_text(truth_json(job, believed, truth, m), "truth.json"));
   rep.files.emplace_back("truth_points.csv", truth_points_text(m, origin));
   if (job.sweeps) add_sweeps(job, truth, origin, rep);
   const DeviationStats before = deviation_stats(deviations_b_t(believed, m));
@@ -325,9 +334,10 @@ SimulationSpec simulation_spec(const Cell& cell, const SimulationOverrides& chan
 }
 
 std::vector<std::string> simulation_files() {
-  return {"tool.csv",       "workpiece.csv",        "tool_base.json",
-          "workpiece_base.json", "truth.json",      "truth_points.csv",
-          "tool_compensated.csv", "workpiece_compensated.csv", "closed_loop.json"};
+  return {
+      "tool.csv",        "workpiece.csv",    "tool_base.json",       "workpiece_base.json",
+      "truth.json",      "truth_points.csv", "tool_compensated.csv", "workpiece_compensated.csv",
+      "closed_loop.json"};
 }
 
 namespace {

@@ -1,6 +1,8 @@
 #include "convert.hpp"
 
+#include <deque>
 #include <map>
+#include <stdexcept>
 
 #include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
@@ -21,6 +23,23 @@ std::string python_text(const std::string& message) {
     const auto it = keywords.find(name);
     return it != keywords.end() ? it->second : name + "=";
   });
+}
+
+const char* docstring(const std::string& summary, const std::vector<std::string>& names,
+                      const std::vector<std::string>& scopes,
+                      const std::map<std::string, std::string>& own) {
+  static std::deque<std::string> texts;  // pybind keeps the pointer, not the text
+  std::string doc = summary + "\n\nParameters\n----------\n";
+  for (const auto& name : names) {
+    std::string text;
+    if (own.count(name)) text = own.at(name);
+    for (auto s = scopes.begin(); text.empty() && s != scopes.end(); ++s)
+      if (is_parameter(*s + "." + name)) text = parameter_help(*s + "." + name);
+    if (text.empty()) throw std::logic_error("docstring: no description of " + name);
+    doc += name + "\n    " + python_text(text) + "\n";
+  }
+  texts.push_back(std::move(doc));
+  return texts.back().c_str();
 }
 
 pyb::array_t<double> to_array(const Eigen::Matrix3Xd& m) {

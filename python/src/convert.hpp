@@ -6,7 +6,9 @@
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "coreg/core/point_set.hpp"
 
@@ -16,6 +18,15 @@ namespace pyb = pybind11;
 
 /// A library message with its {setting} names as this module's keywords ("min_kept=").
 std::string python_text(const std::string& message);
+
+/// A function's docstring: `summary`, then numpydoc's Parameters, each of `names` with its
+/// text in `own` (Python's own forms: arrays, tuples) or else the library's description of
+/// SCOPE.NAME for the first of `scopes` that has one (jobs/parameters.hpp), in Python's terms.
+/// A name described nowhere is a std::logic_error: the module does not import, and every test
+/// fails. The text lives as long as the module.
+const char* docstring(const std::string& summary, const std::vector<std::string>& names,
+                      const std::vector<std::string>& scopes,
+                      const std::map<std::string, std::string>& own = {});
 
 /// (N, 3) float64 array (a copy) of a 3xN matrix; (4, 4) of a transform.
 pyb::array_t<double> to_array(const Eigen::Matrix3Xd& m);

@@ -12,10 +12,10 @@
 
 #include "convert.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
-#include "coreg/core/warnings.hpp"
 #include "coreg/jobs/analyze.hpp"
 #include "coreg/jobs/calibrate.hpp"
 #include "coreg/jobs/compare.hpp"
@@ -111,9 +111,23 @@ void bind_point_set(pyb::module_& m) {
       },
       "path"_a, "columns"_a = pyb::none(), "id_column"_a = "", "unit"_a = "",
       "drop_nonfinite"_a = false,
-      "Reads a point file (CSV/TSV/';' with decimal commas/blank-separated text, PCD, PLY) as the "
-      "coreg command does: coordinates in mm (unit='m' converts; a header 'x [m]' names its own "
-      "unit), ids where the file has them.");
+      docstring("Reads a point file (CSV/TSV/';' with decimal commas/blank-separated text, PCD, "
+                "PLY) as the "
+                "coreg command does: coordinates in mm (unit='m' converts; a header 'x [m]' names "
+                "its own "
+                "unit), ids where the file has them.",
+                {"path", "columns", "id_column", "unit", "drop_nonfinite"}, {"format"},
+                {{"path", "a point file: text (CSV, TSV, semicolons, blanks), PCD or PLY"},
+                 {"columns",
+                  "the three columns holding x, y, z: header names or 1-based indices as strings "
+                  "(default: the columns named x, y, z, or ending in _x, _y, _z; without a header "
+                  "3 fields x,y,z or 4 fields id,x,y,z)"},
+                 {"unit",
+                  "unit of the coordinates in the file: mm or m (converted to mm on reading; "
+                  "default: mm, or the unit a header names)"},
+                 {"drop_nonfinite",
+                  "leave out (and count) points with a NaN coordinate, as organised clouds mark "
+                  "missing depth"}}));
   m.def(
       "points",
       [](const pyb::object& xyz, std::optional<std::vector<std::string>> ids) {
@@ -126,42 +140,55 @@ void bind_point_set(pyb::module_& m) {
         }
         return p;
       },
-      "xyz"_a, "ids"_a = pyb::none(), "A PointSet from an (N, 3) array (mm) and optional ids.");
+      "xyz"_a, "ids"_a = pyb::none(),
+      docstring("A PointSet from an (N, 3) array (mm) and optional ids.", {"xyz", "ids"}, {},
+                {{"xyz", "(N, 3) array of coordinates (mm)"},
+                 {"ids", "N point ids (strings), for pairing by id"}}));
 }
 
 void bind_transforms(pyb::module_& m) {
   m.def(
-      "read_transform",
-      [](const std::string& path) { return to_array(read_transform(path)); }, "path"_a,
-      "A transform file (coreg JSON, 4x4 text, KUKA X Y Z A B C) as a 4x4 array (mm).");
+      "read_transform", [](const std::string& path) { return to_array(read_transform(path)); },
+      "path"_a,
+      docstring(
+          "A transform file (coreg JSON, 4x4 text, KUKA X Y Z A B C) as a 4x4 array (mm).",
+          {"path"}, {},
+          {{"path", "a transform file: coreg JSON, a 4x4 text matrix, or KUKA X Y Z A B C"}}));
   m.def(
       "write_transform",
       [](const std::string& path, const pyb::object& T) {
         write_json_file(path, transform_to_json(to_transform(T, "T")));
       },
-      "path"_a, "T"_a, "Writes a rigid 4x4 transform as coreg's transform JSON (all forms).");
+      "path"_a, "T"_a,
+      docstring("Writes a rigid 4x4 transform as coreg's transform JSON (all forms).",
+                {"path", "T"}, {},
+                {{"path", "the JSON file to write (atomically)"},
+                 {"T", "a rigid 4x4 transform (mm), checked rigid"}}));
 }
 
 void bind_compensation(pyb::module_& m) {
   pyb::class_<CompensationReport>(m, "CompensationReport",
                                   "coreg compensate's result: C, T_C, Tables 1 and 2.")
-      .def_property_readonly("T_C", [](const CompensationReport& r) { return to_array(r.result.T_C); },
-                             "the compensation in B_W (4x4, mm)")
+      .def_property_readonly(
+          "T_C", [](const CompensationReport& r) { return to_array(r.result.T_C); },
+          "the compensation in B_W (4x4, mm)")
       .def_property_readonly(
           "C", [](const CompensationReport& r) { return to_array(r.result.fit.T_target_source); },
           "p_W = C p_T in B_T (4x4, mm)")
-      .def_property_readonly("B_T_T_B_W_corrected",
-                             [](const CompensationReport& r) {
-                               return to_array(r.result.B_T_T_B_W_corrected);
-                             })
-      .def_property_readonly("before", [](const CompensationReport& r) { return stats(r.result.before); },
-                             "Table 1 over every pair (mm)")
-      .def_property_readonly("after", [](const CompensationReport& r) { return stats(r.result.after); },
-                             "Table 2 over the inliers (mm)")
-      .def_property_readonly("reduction", [](const CompensationReport& r) { return r.result.reduction; })
-      .def_property_readonly("termination", [](const CompensationReport& r) {
-        return termination_name(r.result.fit.termination);
-      })
+      .def_property_readonly(
+          "B_T_T_B_W_corrected",
+          [](const CompensationReport& r) { return to_array(r.result.B_T_T_B_W_corrected); })
+      .def_property_readonly(
+          "before", [](const CompensationReport& r) { return stats(r.result.before); },
+          "Table 1 over every pair (mm)")
+      .def_property_readonly(
+          "after", [](const CompensationReport& r) { return stats(r.result.after); },
+          "Table 2 over the inliers (mm)")
+      .def_property_readonly("reduction",
+                             [](const CompensationReport& r) { return r.result.reduction; })
+      .def_property_readonly(
+          "termination",
+          [](const CompensationReport& r) { return termination_name(r.result.fit.termination); })
       .def_property_readonly("text", &CompensationReport::text, "the tables as coreg prints them")
       .def(
           "to_json", [](const CompensationReport& r) { return to_python(r.to_json()); },
@@ -184,10 +211,9 @@ void bind_compensation(pyb::module_& m) {
          const pyb::object& workpiece_base, const pyb::object& base, const std::string& frame,
          const std::string& method, const std::string& reject, const std::string& pairing,
          bool allow_unpaired, double max_scale_difference, int bootstrap, std::uint64_t seed,
-         int folds, std::uint64_t fold_seed, int max_iterations,
-         double max_correspondence_distance, int ransac_iterations, int max_rounds,
-         double min_kept, double max_rotation_uncertainty, double max_translation_uncertainty,
-         bool allow_ill_conditioned) {
+         int folds, std::uint64_t fold_seed, int max_iterations, double max_correspondence_distance,
+         int ransac_iterations, int max_rounds, double min_kept, double max_rotation_uncertainty,
+         double max_translation_uncertainty, bool allow_ill_conditioned) {
         CompensateJob job;
         job.tool = to_points(tool, "tool", false);
         job.workpiece = to_points(workpiece, "workpiece", false);
@@ -213,24 +239,62 @@ void bind_compensation(pyb::module_& m) {
         return run_compensate(std::move(job));
       },
       "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
-      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S",
-      "method"_a = "svd", "reject"_a = "none", "pair_by"_a = "id", "allow_unpaired"_a = false,
+      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "method"_a = "svd",
+      "reject"_a = "none", "pair_by"_a = "id", "allow_unpaired"_a = false,
       "max_scale_difference"_a = 0.02, "bootstrap"_a = 200, "seed"_a = 1, "folds"_a = 5,
       "fold_seed"_a = 1, "max_iterations"_a = 100, "max_correspondence_distance"_a = kInf,
       "ransac_iterations"_a = 5000, "max_rounds"_a = 20, "min_kept"_a = 0.5,
       "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
       "allow_ill_conditioned"_a = false,
-      "coreg compensate: C fitted in B_T with p_W = C p_T from the paired tool and workpiece "
-      "measurements (PointSet, path or (N, 3) array in mm), T_C in B_W, Eq. 5, Tables 1 and 2, "
-      "T_C's uncertainty (bootstrap resamples, seed) and held-out figures (folds). Bases: "
-      "tool_base S_T_B_T, workpiece_base S_T_B_W (or base B_T_T_B_W): paths or 4x4 arrays.");
+      docstring(
+          "coreg compensate: C fitted in B_T with p_W = C p_T from the paired tool and workpiece "
+          "measurements (PointSet, path or (N, 3) array in mm), T_C in B_W, Eq. 5, Tables 1 and 2, "
+          "T_C's uncertainty (bootstrap resamples, seed) and held-out figures (folds). Bases: "
+          "tool_base S_T_B_T, workpiece_base S_T_B_W (or base B_T_T_B_W): paths or 4x4 arrays.",
+          {"tool",
+           "workpiece",
+           "tool_base",
+           "workpiece_base",
+           "base",
+           "frame",
+           "method",
+           "reject",
+           "pair_by",
+           "allow_unpaired",
+           "max_scale_difference",
+           "bootstrap",
+           "seed",
+           "folds",
+           "fold_seed",
+           "max_iterations",
+           "max_correspondence_distance",
+           "ransac_iterations",
+           "max_rounds",
+           "min_kept",
+           "max_rotation_uncertainty",
+           "max_translation_uncertainty",
+           "allow_ill_conditioned"},
+          {"compensate", "bases", "estimation", "pairing", "rejection", "posedness"},
+          {{"tool",
+            "the tool robot's measured reflector positions: a PointSet, a path or an (N, 3) array "
+            "(mm)"},
+           {"workpiece", "the workpiece robot's, likewise"},
+           {"tool_base",
+            "S_T_B_T, the tool robot's base in the tracker frame: a transform file or a 4x4 array "
+            "(mm)"},
+           {"workpiece_base",
+            "S_T_B_W, the workpiece robot's base in the tracker frame (with tool_base, Eq. 7 gives "
+            "B_T_T_B_W), likewise"},
+           {"base",
+            "B_T_T_B_W, the workpiece robot's base in the tool robot's base frame, likewise"}}));
 }
 
 // coreg analyze, two robots: Eq. 3/4 and Table 1.
 void bind_analysis(pyb::module_& m) {
   pyb::class_<AnalysisReport>(m, "AnalysisReport", "coreg analyze's result (two robots).")
-      .def_property_readonly("e", [](const AnalysisReport& r) { return to_array(r.e); },
-                             "(N, 3) e = p_T - p_W per pair (mm, frame B_T)")
+      .def_property_readonly(
+          "e", [](const AnalysisReport& r) { return to_array(r.e); },
+          "(N, 3) e = p_T - p_W per pair (mm, frame B_T)")
       .def_property_readonly("ids",
                              [](const AnalysisReport& r) {
                                std::vector<std::string> v;
@@ -260,19 +324,31 @@ void bind_analysis(pyb::module_& m) {
         return run_analyze(std::move(job));
       },
       "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
-      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S",
-      "pair_by"_a = "id", "allow_unpaired"_a = false, "max_scale_difference"_a = 0.02,
-      "coreg analyze (two robots): e = p_T - p_W per pair in B_T (Eq. 3, 4) and Table 1; "
-      "bases as for compensate.");
+      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "pair_by"_a = "id",
+      "allow_unpaired"_a = false, "max_scale_difference"_a = 0.02,
+      docstring("coreg analyze (two robots): e = p_T - p_W per pair in B_T (Eq. 3, 4) and Table 1; "
+                "bases as for compensate.",
+                {"tool", "workpiece", "tool_base", "workpiece_base", "base", "frame", "pair_by",
+                 "allow_unpaired", "max_scale_difference"},
+                {"bases", "pairing"},
+                {{"tool",
+                  "the tool robot's measured reflector positions: a PointSet, a path or an (N, 3) "
+                  "array (mm)"},
+                 {"workpiece", "the workpiece robot's, likewise"},
+                 {"tool_base", "S_T_B_T: a transform file or a 4x4 array (mm)"},
+                 {"workpiece_base", "S_T_B_W, likewise"},
+                 {"base", "B_T_T_B_W, likewise"}}));
 }
 
 void bind_registration(pyb::module_& m) {
   pyb::class_<RegistrationReport>(m, "RegistrationReport", "coreg register's result.")
-      .def_property_readonly("T_target_source",
-                             [](const RegistrationReport& r) { return to_array(r.T_target_source); },
-                             "target = T @ source (4x4, the data's unit)")
-      .def_property_readonly("termination",
-                             [](const RegistrationReport& r) { return termination_name(r.termination); })
+      .def_property_readonly(
+          "T_target_source",
+          [](const RegistrationReport& r) { return to_array(r.T_target_source); },
+          "target = T @ source (4x4, the data's unit)")
+      .def_property_readonly(
+          "termination",
+          [](const RegistrationReport& r) { return termination_name(r.termination); })
       .def_readonly("detail", &RegistrationReport::detail)
       .def_readonly("iterations", &RegistrationReport::iterations)
       .def_readonly("fitness", &RegistrationReport::fitness_mm2,
@@ -280,11 +356,14 @@ void bind_registration(pyb::module_& m) {
       .def_readonly("inlier_rmse", &RegistrationReport::inlier_rmse_mm)
       .def_readonly("inlier_fraction", &RegistrationReport::inlier_fraction)
       .def_readonly("inliers", &RegistrationReport::inliers)
-      .def_property_readonly("distance", [](const RegistrationReport& r) { return to_array(r.distance); },
-                             "per source point, the distance to its nearest target point")
-      .def_property_readonly("ill_conditioned",
-                             [](const RegistrationReport& r) { return r.posedness.ill_conditioned; })
-      .def_property_readonly("text", [](const RegistrationReport& r) { return python_text(r.text()); })
+      .def_property_readonly(
+          "distance", [](const RegistrationReport& r) { return to_array(r.distance); },
+          "per source point, the distance to its nearest target point")
+      .def_property_readonly(
+          "ill_conditioned",
+          [](const RegistrationReport& r) { return r.posedness.ill_conditioned; })
+      .def_property_readonly("text",
+                             [](const RegistrationReport& r) { return python_text(r.text()); })
       .def("to_json", [](const RegistrationReport& r) { return to_python(r.to_json()); })
       .def(
           "write_json",
@@ -330,10 +409,25 @@ void bind_registration(pyb::module_& m) {
       "voxel"_a = 0.0, "reject"_a = "none", "threads"_a = 0, "min_kept"_a = 0.5,
       "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
       "allow_ill_conditioned"_a = false,
-      "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
-      "point-to-plane, gicp, ndt (PCL's parameters, lengths in the data's unit, angles in deg: "
-      "translation_epsilon and rotation_epsilon as coreg register's flags) or pairs "
-      "(known correspondences by id or order, estimator kabsch/svd/dq/lm).");
+      docstring(
+          "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
+          "point-to-plane, gicp, ndt (PCL's parameters, lengths in the data's unit, angles in deg: "
+          "translation_epsilon and rotation_epsilon as coreg register's flags) or pairs "
+          "(known correspondences by id or order, estimator kabsch/svd/dq/lm).",
+          {"source", "target", "method", "initial", "estimator", "pair_by", "max_iterations",
+           "max_correspondence_distance", "translation_epsilon", "rotation_epsilon",
+           "fitness_epsilon", "reciprocal", "voxel", "reject", "threads", "min_kept",
+           "max_rotation_uncertainty", "max_translation_uncertainty", "allow_ill_conditioned"},
+          {"register", "pairing", "cloud", "rejection", "posedness"},
+          {{"source",
+            "the points to move: a PointSet, a path or an (N, 3) array (the data's unit)"},
+           {"target", "the points to move them onto, likewise"},
+           {"initial",
+            "initial guess of T_target_source: a transform file or a 4x4 array (default: "
+            "identity)"},
+           {"max_correspondence_distance",
+            "source points farther than this (the data's unit) from their nearest target point are "
+            "not correspondences (default: no limit)"}}));
 }
 
 KinematicPrior prior(const pyb::object& p) {
@@ -341,7 +435,8 @@ KinematicPrior prior(const pyb::object& p) {
   if (pyb::isinstance<pyb::str>(p)) return parse_kinematic_prior(p.cast<std::string>());
   const auto v = p.cast<std::vector<double>>();
   if (v.size() != 4)
-    throw InputError("prior: expected 'default', 'none' or (length_mm, angle_deg, offset_deg, tool_mm)");
+    throw InputError(
+        "prior: expected 'default', 'none' or (length_mm, angle_deg, offset_deg, tool_mm)");
   out.length_mm = v[0], out.angle_deg = v[1], out.joint_offset_deg = v[2], out.tool_mm = v[3];
   out.validate();
   return out;
@@ -397,9 +492,8 @@ void bind_maps(pyb::module_& m) {
   m.def(
       "draw_maps",
       [](const pyb::object& result, const std::string& folder, const std::string& views,
-         const std::string& components, const std::string& colormap,
-         std::vector<double> size, double dpi, std::optional<std::vector<double>> range,
-         double scale) {
+         const std::string& components, const std::string& colormap, std::vector<double> size,
+         double dpi, std::optional<std::vector<double>> range, double scale) {
         const PointResults r = results_of(result);
         MapOptions o;
         o.views = views;
@@ -422,8 +516,21 @@ void bind_maps(pyb::module_& m) {
       "result"_a, "folder"_a, pyb::kw_only(), "views"_a = "all", "components"_a = "all",
       "colormap"_a = "viridis", "size"_a = std::vector<double>{8, 6}, "dpi"_a = 150.0,
       "range"_a = pyb::none(), "scale"_a = 0.0,
-      "coreg map: the accuracy maps (Figure 8) of a compensation (a report, its JSON dict, or "
-      "a JSON file of analyze or compensate) as PNG files in `folder`; returns their names.");
+      docstring(
+          "coreg map: the accuracy maps (Figure 8) of a compensation (a report, its JSON dict, or "
+          "a JSON file of analyze or compensate) as PNG files in `folder`; returns their names.",
+          {"result", "folder", "views", "components", "colormap", "size", "dpi", "range", "scale"},
+          {"style", "maps"},
+          {{"result",
+            "a compensation or analysis: a report, its JSON dict, or a JSON file of analyze or "
+            "compensate"},
+           {"folder", "the folder for the PNG files (created if missing)"},
+           {"views", "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all"},
+           {"components", "x_e, y_e, z_e, eps, a comma list, or all"},
+           {"size", "figure size (width, height) in inches"},
+           {"range",
+            "(lo, hi): the colour scale of every map (mm; default: 0 to the largest value, shared "
+            "by the before and after maps)"}}));
   m.def(
       "write_report",
       [](const pyb::object& result, const std::string& folder, const pyb::object& plan,
@@ -443,27 +550,43 @@ void bind_maps(pyb::module_& m) {
       "result"_a, "folder"_a, pyb::kw_only(), "plan"_a = pyb::none(),
       "title"_a = "coreg accuracy report", "colormap"_a = "viridis",
       "size"_a = std::vector<double>{8, 6}, "dpi"_a = 150.0,
-      "coreg report: index.html with Tables 1 and 2 beside the paper's, T_C, the rejected pairs "
-      "and every figure, from a compensation (a report, its JSON dict or file), into `folder`; "
-      "returns the number of figures.");
+      docstring(
+          "coreg report: index.html with Tables 1 and 2 beside the paper's, T_C, the rejected "
+          "pairs "
+          "and every figure, from a compensation (a report, its JSON dict or file), into `folder`; "
+          "returns the number of figures.",
+          {"result", "folder", "plan", "title", "colormap", "size", "dpi"}, {"report", "style"},
+          {{"result", "a compensation: a report, its JSON dict, or a JSON file of compensate"},
+           {"folder", "the report folder (created if missing)"},
+           {"plan", "the plan file of coreg grid, for the measurement path figure"},
+           {"size", "figure size (width, height) in inches"}}));
 }
 
 void bind_kinematics(pyb::module_& m) {
   pyb::class_<KinematicsReport>(m, "KinematicsReport", "coreg calibrate kinematics' result.")
-      .def_property_readonly("parameters",
-                             [](const KinematicsReport& r) { return to_python(r.section["parameters"]); })
-      .def_property_readonly("S_T_B", [](const KinematicsReport& r) { return to_array(r.calibration.S_T_B); })
-      .def_property_readonly("tool", [](const KinematicsReport& r) {
-        return std::vector<double>{r.calibration.tool.x(), r.calibration.tool.y(), r.calibration.tool.z()};
-      })
+      .def_property_readonly(
+          "parameters",
+          [](const KinematicsReport& r) { return to_python(r.section["parameters"]); })
+      .def_property_readonly(
+          "S_T_B", [](const KinematicsReport& r) { return to_array(r.calibration.S_T_B); })
+      .def_property_readonly("tool",
+                             [](const KinematicsReport& r) {
+                               return std::vector<double>{r.calibration.tool.x(),
+                                                          r.calibration.tool.y(),
+                                                          r.calibration.tool.z()};
+                             })
       .def_property_readonly("text", [](const KinematicsReport& r) { return python_text(r.text); })
-      .def("to_json", [](const KinematicsReport& r) { return to_python(r.section); },
-           "the calibration section (calibrate kinematics --json), as a dict")
-      .def("robot_json", [](const KinematicsReport& r) { return to_python(r.robot); },
-           "the calibrated robot description with its calibration section (-o)")
+      .def(
+          "to_json", [](const KinematicsReport& r) { return to_python(r.section); },
+          "the calibration section (calibrate kinematics --json), as a dict")
+      .def(
+          "robot_json", [](const KinematicsReport& r) { return to_python(r.robot); },
+          "the calibrated robot description with its calibration section (-o)")
       .def(
           "write_robot",
-          [](const KinematicsReport& r, const std::string& path) { write_json_file(path, r.robot); },
+          [](const KinematicsReport& r, const std::string& path) {
+            write_json_file(path, r.robot);
+          },
           "path"_a);
   m.def(
       "calibrate_kinematics",
@@ -479,12 +602,13 @@ void bind_kinematics(pyb::module_& m) {
         job.automatic = model == "auto";
         job.settings.model = job.automatic ? KinematicModel::Full : parse_kinematic_model(model);
         job.settings.prior = prior(prior_spec);
-        job.prior_name = pyb::isinstance<pyb::str>(prior_spec) ? prior_spec.cast<std::string>() : "given";
+        job.prior_name =
+            pyb::isinstance<pyb::str>(prior_spec) ? prior_spec.cast<std::string>() : "given";
         job.settings.tool_start = Eigen::Vector3d(tool_offset[0], tool_offset[1], tool_offset[2]);
         job.settings.compliance = compliance;
         job.settings.redundancy_tolerance = redundancy_tolerance;
         job.settings.max_iterations = max_iterations;
-        job.settings.threads = threads > 0 ? threads : 1;
+        job.settings.threads = threads;
         job.folds = folds;
         job.seed = seed;
         pyb::gil_scoped_release release;
@@ -494,9 +618,21 @@ void bind_kinematics(pyb::module_& m) {
       "tool_offset"_a = std::vector<double>{0, 0, 0}, "model"_a = "full", "prior"_a = "default",
       "folds"_a = 0, "groups"_a = pyb::none(), "seed"_a = 1, "compliance"_a = false,
       "redundancy_tolerance"_a = 1e-3, "max_iterations"_a = 100, "threads"_a = 0,
-      "coreg calibrate kinematics: one robot (a preset or robot file) from joint values (N, 6) "
-      "deg and its measured points (N, 3) mm: base, point offset and DH parameters with the "
-      "default prior; folds by groups (one per sample, equal values in one fold).");
+      docstring(
+          "coreg calibrate kinematics: one robot (a preset or robot file) from joint values (N, 6) "
+          "deg and its measured points (N, 3) mm: base, point offset and DH parameters with the "
+          "default prior; folds by groups (one per sample, equal values in one fold).",
+          {"robot", "joints", "measured", "tool_offset", "model", "prior", "folds", "groups",
+           "seed", "compliance", "redundancy_tolerance", "max_iterations", "threads"},
+          {"kinematics"},
+          {{"joints", "joint values A1..A6 per sample: an (N, 6) array (deg)"},
+           {"measured", "the measured points per sample: an (N, 3) array (tracker frame, mm)"},
+           {"groups",
+            "one group label per sample: samples with equal labels stay in one fold (e.g. the "
+            "commanded position); default: each on its own"},
+           {"prior",
+            "how far the parameters may plausibly deviate from the nominal robot (MAP): "
+            "\"default\", \"none\", or (length_mm, angle_deg, offset_deg, tool_mm)"}}));
 }
 
 Sweep sweep(const pyb::handle& points, const pyb::object& angles, const std::string& what) {
@@ -513,8 +649,10 @@ Sweep sweep(const pyb::handle& points, const pyb::object& angles, const std::str
 // The circle calibrations (paper sections 3.1, 4.2): reports with the command's JSON.
 void bind_circles(pyb::module_& m) {
   pyb::class_<CircleReport>(m, "CircleReport", "coreg calibrate circle's result.")
-      .def_property_readonly("centre", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.centre)); })
-      .def_property_readonly("normal", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.normal)); })
+      .def_property_readonly(
+          "centre", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.centre)); })
+      .def_property_readonly(
+          "normal", [](const CircleReport& r) { return to_array(Eigen::VectorXd(r.fit.normal)); })
       .def_property_readonly("radius", [](const CircleReport& r) { return r.fit.radius; })
       .def_property_readonly("rms", [](const CircleReport& r) { return r.fit.rms_mm; })
       .def_property_readonly("text", [](const CircleReport& r) { return python_text(r.text()); })
@@ -527,8 +665,10 @@ void bind_circles(pyb::module_& m) {
         return run_fit_circle(s.p, "points");
       },
       "points"_a,
-      "coreg calibrate circle: a 3-D circle through the points ((N, 3) mm, a PointSet or a "
-      "path): centre, normal, radius and their uncertainties.");
+      docstring(
+          "coreg calibrate circle: a 3-D circle through the points ((N, 3) mm, a PointSet or a "
+          "path): centre, normal, radius and their uncertainties.",
+          {"points"}, {}, {{"points", "an (N, 3) array of points on a circle (mm), N >= 3"}}));
   pyb::class_<BaseReport>(m, "BaseReport", "coreg calibrate base's result.")
       .def_property_readonly("S_T_B", [](const BaseReport& r) { return to_array(r.fit.S_T_B); })
       .def_property_readonly("ill_conditioned",
@@ -551,8 +691,16 @@ void bind_circles(pyb::module_& m) {
       "a1"_a, "a1_angles"_a, "a2"_a, "a2_angles"_a, pyb::kw_only(), "robot"_a = "kr6-r900-sixx",
       "a1_during_a2"_a = 0.0, "max_rotation_uncertainty"_a = 1.0,
       "max_translation_uncertainty"_a = 0.0, "allow_ill_conditioned"_a = false,
-      "coreg calibrate base: S_T_B (4x4, tracker frame, mm) from an A1 sweep (a reflector on "
-      "link 1) and an A2 sweep (on link 2), each (N, 3) mm with its joint angles (deg).");
+      docstring(
+          "coreg calibrate base: S_T_B (4x4, tracker frame, mm) from an A1 sweep (a reflector on "
+          "link 1) and an A2 sweep (on link 2), each (N, 3) mm with its joint angles (deg).",
+          {"a1", "a1_angles", "a2", "a2_angles", "robot", "a1_during_a2",
+           "max_rotation_uncertainty", "max_translation_uncertainty", "allow_ill_conditioned"},
+          {"calibrate_base", "posedness"},
+          {{"a1", "the A1 sweep: an (N, 3) array of reflector positions (tracker frame, mm)"},
+           {"a1_angles", "the A1 angle of each point (deg)"},
+           {"a2", "the A2 sweep, likewise"},
+           {"a2_angles", "the A2 angle of each point (deg)"}}));
   pyb::class_<ReflectorReport>(m, "ReflectorReport", "coreg calibrate reflector's result.")
       .def_property_readonly("offset", [](const ReflectorReport& r) { return r.fit.offset_mm; })
       .def_property_readonly("text", [](const ReflectorReport& r) { return python_text(r.text()); })
@@ -568,16 +716,21 @@ void bind_circles(pyb::module_& m) {
         pyb::gil_scoped_release release;
         return run_calibrate_reflector(model, s, q, joint, "points");
       },
-      "points"_a, pyb::kw_only(), "at"_a = std::vector<double>{0, -90, 90, 0, 0, 0},
-      "joint"_a = 5, "robot"_a = "kr6-r900-sixx",
-      "coreg calibrate reflector: the flange -> reflector z offset (mm) from a sweep about "
-      "`joint` (1-based) at the configuration `at` (deg, the swept joint at 0).");
+      "points"_a, pyb::kw_only(), "at"_a = std::vector<double>{0, -90, 90, 0, 0, 0}, "joint"_a = 5,
+      "robot"_a = "kr6-r900-sixx",
+      docstring(
+          "coreg calibrate reflector: the flange -> reflector z offset (mm) from a sweep about "
+          "`joint` (1-based) at the configuration `at` (deg, the swept joint at 0).",
+          {"points", "at", "joint", "robot"}, {"reflector"},
+          {{"points",
+            "the wrist sweep: an (N, 3) array of reflector positions (tracker frame, mm)"}}));
 }
 
 // coreg calibrate validate (one robot): a model predicting another measurement.
 void bind_validation(pyb::module_& m) {
   pyb::class_<ValidationReport>(m, "ValidationReport", "coreg calibrate validate's result.")
-      .def_property_readonly("text", [](const ValidationReport& r) { return python_text(r.text()); })
+      .def_property_readonly("text",
+                             [](const ValidationReport& r) { return python_text(r.text()); })
       .def("to_json", [](const ValidationReport& r) { return to_python(r.to_json()); });
   m.def(
       "validate",
@@ -598,9 +751,17 @@ void bind_validation(pyb::module_& m) {
       },
       "robot"_a, "joints"_a, "measured"_a, pyb::kw_only(), "nominal"_a = "", "refit"_a = "base",
       "tool_offset"_a = pyb::none(),
-      "coreg calibrate validate: how well a robot model (a file of calibrate kinematics, another "
-      "robot file or a preset) predicts joint values (N, 6) deg and measured points (N, 3) mm, "
-      "beside the nominal model; refit none, base or base+offset.");
+      docstring(
+          "coreg calibrate validate: how well a robot model (a file of calibrate kinematics, "
+          "another "
+          "robot file or a preset) predicts joint values (N, 6) deg and measured points (N, 3) mm, "
+          "beside the nominal model; refit none, base or base+offset.",
+          {"robot", "joints", "measured", "nominal", "refit", "tool_offset"}, {"validate"},
+          {{"joints", "joint values A1..A6 per sample: an (N, 6) array (deg)"},
+           {"measured", "the measured points: an (N, 3) array (tracker frame, mm)"},
+           {"tool_offset",
+            "the point offset (x, y, z) in mm, flange frame, to use instead of the model's "
+            "(default: the model's)"}}));
 }
 
 // coreg calibrate cooperative: both robots of a cell from the paired grid.
@@ -613,9 +774,9 @@ void bind_cooperative(pyb::module_& m) {
       .def_property_readonly(
           "B_T_T_B_W", [](const CooperativeReport& r) { return to_array(r.calibration.B_T_T_B_W); })
       .def_property_readonly("converged", [](const CooperativeReport& r) { return r.converged; })
-      .def_property_readonly("text", [](const CooperativeReport& r) {
-        return python_text(r.progress_text() + r.text());
-      })
+      .def_property_readonly(
+          "text",
+          [](const CooperativeReport& r) { return python_text(r.progress_text() + r.text()); })
       .def("to_json", [](const CooperativeReport& r) { return to_python(r.to_json()); })
       .def(
           "write_cell",
@@ -629,40 +790,44 @@ void bind_cooperative(pyb::module_& m) {
          const std::string& workpiece, int folds, std::uint64_t seed, const std::string& method,
          const std::string& reject, bool allow_unpaired, double redundancy_tolerance,
          int max_iterations, int threads) {
-        CooperativeJob job;
-        job.cell = load_cell(cell);
-        const Plan p = read_plan(plan);
-        check_plan_against_cell(p, job.cell, 0.01);
-        job.measured = pair_with_plan(p, tool, workpiece, allow_unpaired);
-        job.plan_file = plan;
+        CooperativeJob job = read_cooperative_job(cell, plan, tool, workpiece, allow_unpaired);
         job.settings.folds = folds;
         job.settings.seed = seed;
         job.settings.rigid.method = parse_method(method);
         job.settings.rigid.rejection = parse_rejection(reject);
         job.settings.kinematic.redundancy_tolerance = redundancy_tolerance;
         job.settings.kinematic.max_iterations = max_iterations;
-        job.settings.kinematic.threads = threads > 0 ? threads : 1;
+        job.settings.kinematic.threads = threads;
         pyb::gil_scoped_release release;
         return run_calibrate_cooperative(job);
       },
       "cell"_a, "plan"_a, "tool"_a, "workpiece"_a, pyb::kw_only(), "folds"_a = 5, "seed"_a = 1,
       "method"_a = "svd", "reject"_a = "none", "allow_unpaired"_a = false,
       "redundancy_tolerance"_a = 1e-3, "max_iterations"_a = 100, "threads"_a = 0,
-      "coreg calibrate cooperative: both robots of a cell (a file or preset) calibrated from the "
-      "plan and the two measurement files (id,x,y,z, frame S, mm): the relative error left beside "
-      "the rigid T_C's, on fitting and held-out points.");
+      docstring(
+          "coreg calibrate cooperative: both robots of a cell (a file or preset) calibrated from "
+          "the "
+          "plan and the two measurement files (id,x,y,z, frame S, mm): the relative error left "
+          "beside "
+          "the rigid T_C's, on fitting and held-out points.",
+          {"cell", "plan", "tool", "workpiece", "folds", "seed", "method", "reject",
+           "allow_unpaired", "redundancy_tolerance", "max_iterations", "threads"},
+          {"cooperative", "estimation"},
+          {{"cell", "the measurement cell: a cell file (JSON) or a preset name (paper)"},
+           {"max_iterations", "Levenberg-Marquardt iteration cap of each robot's calibration"}}));
 }
 
 // coreg simulate: a laser tracker measuring two simulated robots along a plan.
 void bind_simulation(pyb::module_& m) {
   pyb::class_<SimulationReport>(m, "SimulationReport", "coreg simulate's result.")
-      .def_property_readonly("files",
-                             [](const SimulationReport& r) {
-                               pyb::dict d;
-                               for (const auto& [name, text] : r.files) d[pyb::str(name)] = text;
-                               return d;
-                             },
-                             "every file by its path under the output folder, with its text")
+      .def_property_readonly(
+          "files",
+          [](const SimulationReport& r) {
+            pyb::dict d;
+            for (const auto& [name, text] : r.files) d[pyb::str(name)] = text;
+            return d;
+          },
+          "every file by its path under the output folder, with its text")
       .def_property_readonly("text", [](const SimulationReport& r) { return python_text(r.text); })
       .def(
           "write",
@@ -699,11 +864,21 @@ void bind_simulation(pyb::module_& m) {
         return run_simulate(job);
       },
       "cell"_a, "plan"_a, pyb::kw_only(), "seed"_a = 1, "sweeps"_a = false,
-      "compensation"_a = pyb::none(), "allow_ill_conditioned"_a = false,
-      "perfect_robots"_a = false, "tracker_noise"_a = pyb::none(), "repeatability"_a = pyb::none(),
-      "outliers"_a = pyb::none(), "plan_cell"_a = pyb::none(),
-      "coreg simulate: the measurement of a cell (a file or preset) along a plan file, as the "
-      "files the command writes (.files, .write(folder)); the same seed gives the same bytes.");
+      "compensation"_a = pyb::none(), "allow_ill_conditioned"_a = false, "perfect_robots"_a = false,
+      "tracker_noise"_a = pyb::none(), "repeatability"_a = pyb::none(), "outliers"_a = pyb::none(),
+      "plan_cell"_a = pyb::none(),
+      docstring(
+          "coreg simulate: the measurement of a cell (a file or preset) along a plan file, as the "
+          "files the command writes (.files, .write(folder)); the same seed gives the same bytes.",
+          {"cell", "plan", "seed", "sweeps", "compensation", "allow_ill_conditioned",
+           "perfect_robots", "tracker_noise", "repeatability", "outliers", "plan_cell"},
+          {"simulate"},
+          {{"cell",
+            "the measurement cell with its simulation section: a cell file (JSON) or a preset name "
+            "(paper)"},
+           {"compensation",
+            "closed loop: a compensation (a report, its JSON dict or file) whose corrected base "
+            "the simulated robots use"}}));
 }
 
 // coreg compare: registration methods side by side over seeded perturbations.
@@ -749,9 +924,24 @@ void bind_comparison(pyb::module_& m) {
       "methods"_a = std::vector<std::string>{}, "truth"_a = pyb::none(), "noise"_a = 0.0,
       "outliers"_a = 0.0, "seeds"_a = 1, "folds"_a = 5, "pair_by"_a = "id",
       "max_correspondence_distance"_a = kInf, "max_iterations"_a = 50,
-      "coreg compare: METHOD[+REJECTION] items side by side on one problem (paired points or "
-      "two clouds), over seeds of noise (mm) and outliers (a share), against a known truth "
-      "(4x4) where given.");
+      docstring(
+          "coreg compare: METHOD[+REJECTION] items side by side on one problem (paired points or "
+          "two clouds), over seeds of noise (mm) and outliers (a share), against a known truth "
+          "(4x4) where given.",
+          {"source", "target", "problem", "methods", "truth", "noise", "outliers", "seeds", "folds",
+           "pair_by", "max_correspondence_distance", "max_iterations"},
+          {"compare", "pairing", "cloud"},
+          {{"source", "the points to move: a PointSet, a path or an (N, 3) array (mm)"},
+           {"target", "the points to move them onto, likewise"},
+           {"methods",
+            "METHOD[+RULE] items, e.g. [\"svd\", \"svd+median:3\", \"icp\"] (default: the set for "
+            "the problem's kind)"},
+           {"truth",
+            "the known T_target_source: a transform file or a 4x4 array, for the errors against "
+            "it"},
+           {"max_correspondence_distance",
+            "cloud methods: source points farther than this (mm) from their nearest target point "
+            "are not correspondences (default: no limit)"}}));
 }
 
 // Exceptions carry the library's message with its settings named as this module's keywords.

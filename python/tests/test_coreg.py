@@ -3,6 +3,7 @@ results (the JSON the command writes, to the last digit), and bad or ill-posed i
 coreg's own exceptions. Run by ctest (tests/CMakeLists.txt) with PYTHONPATH=<build>/python."""
 import json
 import os
+import re
 import subprocess
 import warnings
 
@@ -277,3 +278,20 @@ def test_maps_never_replace_their_input(tmp_path):
         coreg.write_report(str(tmp_path / "map_eps_xy_before.png"), str(tmp_path))
     assert (tmp_path / "map_eps_xy_before.png").read_text() == given
     assert not (tmp_path / "index.html").exists()
+
+
+def test_every_parameter_is_described_with_the_commands_words():
+    # Each function's signature (pybind's first docstring line) against its Parameters section;
+    # the texts shared with the command line's --help are the same words.
+    functions = [getattr(coreg, n) for n in dir(coreg)
+                 if type(getattr(coreg, n)).__name__ == "builtin_function_or_method"]
+    assert len(functions) >= 15
+    for f in functions:
+        signature, _, rest = f.__doc__.partition("\n")
+        params = re.findall(r"(\w+): ", signature[signature.index("("):signature.rindex(")")])
+        section = rest.split("Parameters\n----------\n")[1]
+        documented = [line for line in section.split("\n") if line and not line.startswith(" ")]
+        assert params == documented, f.__name__
+    words = "the largest standard uncertainty (1 sigma, deg) of the fitted rotation"
+    assert words in coreg.register.__doc__
+    assert words in run(["register", "--help"], ".").stdout

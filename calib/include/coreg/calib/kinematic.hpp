@@ -102,7 +102,7 @@ struct KinematicSettings {
   /// keeps two more, condition 9,066, with a wrist twist of -15 deg and the same held-out error).
   double redundancy_tolerance = 1e-3;
   int max_iterations = 100;
-  int threads = 1;  ///< cross-validation fits this many folds at a time; a fit uses one
+  int threads = 0;  ///< cross-validation fits this many folds at a time (0: one a core); a fit uses one
   Eigen::Vector3d tool_start = Eigen::Vector3d::Zero();  ///< flange -> point guess (mm)
   bool compliance = false;  ///< joint compliance under gravity (base z up), 2 per joint
   bool thermal = false;     ///< thermal drift and scale; needs the samples' temperatures

@@ -34,6 +34,12 @@ struct CooperativeJob {
   bool corrected_plan = false;  ///< also the plan's points with the calibrated models' joints
 };
 
+/// The job of cell `cell_file` (a file or preset), the plan `plan_file` (checked against the
+/// cell: 0.01 mm) and both measurement files paired with it (pair_with_plan).
+CooperativeJob read_cooperative_job(const std::string& cell_file, const std::string& plan_file,
+                                    const std::string& tool_file,
+                                    const std::string& workpiece_file, bool allow_unpaired);
+
 struct CooperativeReport {
   CooperativeCalibration calibration;
   CooperativeSettings settings;
@@ -46,12 +52,16 @@ struct CooperativeReport {
   std::vector<std::string> unreachable;
   std::string progress_text() const;  ///< each robot's fit (the command's stderr)
   std::string text() const;           ///< the tables and T_C (its stdout)
+  /// The corrected plan (CooperativeJob::corrected_plan) as a plan file, its header naming
+  /// the plan and the cell it came from.
+  void write_corrected_plan(const std::string& path) const;
   /// Every figure; `corrected_plan_file` names the corrected plan where one was written.
   nlohmann::json to_json(const std::string& corrected_plan_file = "") const;
 };
 
-/// Calibrates both robots; NoResultError... as calibrate_cooperative. With corrected_plan, an
-/// InputError when the calibrated models reach fewer than 3 of the plan's points.
+/// Calibrates both robots; NoResultError... as calibrate_cooperative. An InputError for folds
+/// 1 or more than the points; with corrected_plan, when the calibrated models reach fewer than
+/// 3 of the plan's points.
 CooperativeReport run_calibrate_cooperative(const CooperativeJob& job);
 
 struct CooperativeValidationReport {

@@ -15,6 +15,13 @@ namespace coreg {
 /// host that asks for one has a typo, not bad input.
 const std::string& parameter_help(const std::string& key);
 
+/// What job `job` does ("register", "calibrate kinematics"), in the same terms: the command's
+/// description and the Python function's docstring. std::logic_error for an unknown job.
+const std::string& job_help(const std::string& job);
+
+/// Whether `key` (SCOPE.NAME) is a parameter.
+bool is_parameter(const std::string& key);
+
 /// NAME of SCOPE.NAME.
 std::string parameter_name(const std::string& key);
 
