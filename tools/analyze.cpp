@@ -6,12 +6,8 @@
 #include "common.hpp"
 #include "coreg/core/error.hpp"
 #include "coreg/core/memory.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/text_table.hpp"
-#include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/analyze.hpp"
-#include "coreg/registration/result_json.hpp"
 
 namespace coreg::cli {
 namespace {

@@ -6,11 +6,9 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/core/error.hpp"
 #include "coreg/core/pose.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
-#include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/simulate.hpp"
 
 namespace coreg::cli {

@@ -111,7 +111,7 @@ Runner add_calibrate(CLI::App& app) {
   add_input(*pair, "pair.workpiece", o->workpiece)->required();
   add_parameter(*pair, "pair.output", o->output)->required();
   CLI::App* cell = cmd->add_subcommand("cell", job_text("calibrate cell"));
-  cell->add_option("--cell", o->cell, kCellHelp)->required();
+  add_parameter(*cell, "setup.cell", o->cell)->required();
   add_input(*cell, "cell.tool_base", o->tool);
   add_input(*cell, "cell.workpiece_base", o->workpiece);
   add_input(*cell, "cell.tool_reflector", o->tool_reflector);

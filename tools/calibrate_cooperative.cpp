@@ -80,7 +80,7 @@ int run_cooperative_validation(const CoopValidateOptions& o, const std::string& 
 CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   auto o = std::make_shared<CoopOptions>();
   CLI::App* k = calibrate.add_subcommand("cooperative", job_text("calibrate cooperative"));
-  k->add_option("--cell", o->cell, kCellHelp)->required();
+  add_parameter(*k, "setup.cell", o->cell)->required();
   add_input(*k, "cooperative.plan", o->plan)->required();
   add_parameter(*k, "cooperative.allow_unpaired", o->allow_unpaired);
   add_input(*k, "cooperative.tool", o->tool)->required();

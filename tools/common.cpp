@@ -8,14 +8,12 @@
 #include <iostream>
 
 #include "coreg/core/error.hpp"
-#include "coreg/core/pose.hpp"
 #include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/messages.hpp"
 #include "coreg/jobs/parameters.hpp"
-#include "coreg/registration/geometry.hpp"
 
 #ifndef COREG_VERSION
 #define COREG_VERSION "unknown"
@@ -289,12 +287,5 @@ void write_json(const std::string& path, nlohmann::json j) {
   }
   write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
-
-}  // namespace coreg::cli
-
-namespace coreg::cli {
-
-const char* const kCellHelp =
-    "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)";
 
 }  // namespace coreg::cli

@@ -160,10 +160,3 @@ void refuse_stdout(const std::string& path, const std::string& flag, const std::
 std::string& command_line();
 
 }  // namespace coreg::cli
-
-namespace coreg::cli {
-
-/// The help text of --cell.
-extern const char* const kCellHelp;
-
-}  // namespace coreg::cli

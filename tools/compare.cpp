@@ -9,7 +9,6 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
@@ -40,20 +39,14 @@ std::optional<Eigen::Isometry3d> read_truth(const CompareOptions& o) {
   return o.truth_key.empty() ? read_transform(o.truth) : read_transform(o.truth, o.truth_key);
 }
 
-// Both files read as scans (NaN points left out), mapped by inverse(--into) when given.
+// Both files read as scans (NaN points left out).
 void read_problem(const CompareOptions& o, CompareJob& job) {
   PointReadOptions ro_s = o.format.for_file("source"), ro_t = o.format.for_file("target");
   ro_s.drop_nonfinite = ro_t.drop_nonfinite = true;
   job.source = read_points(o.source, ro_s);
   job.target = read_points(o.target, ro_t);
-  job.paired =
-      o.problem == "pairs" || (o.problem == "auto" && job.source.has_ids() && job.target.has_ids());
-  if (o.into.empty()) return;
-  const Eigen::Isometry3d F_inv = read_transform(o.into).inverse();
-  for (PointSet* p : {&job.source, &job.target}) {
-    p->xyz = F_inv * p->xyz;
-    if (p->has_normals()) p->normals = F_inv.linear() * p->normals;
-  }
+  job.problem = o.problem;
+  if (!o.into.empty()) job.into = read_transform(o.into);
 }
 
 int run(const CompareOptions& o) {

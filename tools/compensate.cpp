@@ -4,11 +4,8 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/core/error.hpp"
 #include "coreg/core/memory.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/text_table.hpp"
 #include "coreg/jobs/compensate.hpp"
 
 namespace coreg::cli {
@@ -23,17 +20,14 @@ struct CompensateOptions {
   PosednessOptions posedness;
   std::string json, per_point;
   bool no_json_points = false;
-  int bootstrap = 200;
-  std::uint64_t seed = 1;
-  int folds = 5;
-  std::uint64_t fold_seed = 1;
+  CompensateJob job;  ///< the flags' values of the job itself (bootstrap, folds, seeds)
 };
 
 int run(const CompensateOptions& o) {
   std::vector<std::string> inputs = {o.tool, o.workpiece};
   for (const auto& f : o.bases.files()) inputs.push_back(f);
   check_outputs({{o.json, "--json"}, {o.per_point, "--per-point"}}, inputs);
-  CompensateJob job;
+  CompensateJob job = o.job;
   job.tool_name = "--tool";
   job.workpiece_name = "--workpiece";
   job.pair_by = o.pairing.by();
@@ -42,10 +36,6 @@ int run(const CompensateOptions& o) {
   job.bases = o.bases.read();
   job.estimation = o.method.read();
   job.estimation.posedness = o.posedness.policy;
-  job.bootstrap = o.bootstrap;
-  job.seed = o.seed;
-  job.folds = o.folds;
-  job.fold_seed = o.fold_seed;
   // The deviations of every pair are kept only for the outputs that list them.
   job.keep_deviations = !o.per_point.empty() || (!o.json.empty() && !o.no_json_points);
   resolve_frames(job.bases, true);  // a frame mistake is found before the files are read
@@ -70,19 +60,14 @@ Runner add_compensate(CLI::App& app) {
   add_parameter(*cmd, "compensate.json", o->json)->group("Outputs");
   add_parameter(*cmd, "compensate.no_json_points", o->no_json_points)->group("Outputs");
   add_parameter(*cmd, "compensate.per_point", o->per_point)->group("Outputs");
-  add_parameter(*cmd, "compensate.bootstrap", o->bootstrap)
+  add_parameter(*cmd, "compensate.bootstrap", o->job.bootstrap)
       ->check(CLI::Range(0, 1000000))
       ->group("Outputs");
-  add_parameter(*cmd, "compensate.seed", o->seed)->group("Outputs");
-  add_parameter(*cmd, "compensate.folds", o->folds)
-      ->check(CLI::Range(0, 100000) &
-              CLI::Validator(
-                  [](std::string& v) {
-                    return v == "1" ? "1 fold holds out nothing: give 0 or at least 2" : "";
-                  },
-                  "0 or >= 2"))
+  add_parameter(*cmd, "compensate.seed", o->job.seed)->group("Outputs");
+  add_parameter(*cmd, "compensate.folds", o->job.folds)
+      ->check(CLI::Range(0, 100000))
       ->group("Outputs");
-  add_parameter(*cmd, "compensate.fold_seed", o->fold_seed)->group("Outputs");
+  add_parameter(*cmd, "compensate.fold_seed", o->job.fold_seed)->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd, "svd");
@@ -90,8 +75,8 @@ Runner add_compensate(CLI::App& app) {
   o->format.add_to(*cmd, {"tool", "workpiece"});
   return [o, cmd]() {
     refuse_unused_estimation(*cmd, o->method.read());
-    if (o->bootstrap == 0) refuse_unused(*cmd, {"--seed"}, "with --bootstrap 0");
-    if (o->folds == 0) refuse_unused(*cmd, {"--fold-seed"}, "with --folds 0");
+    if (o->job.bootstrap == 0) refuse_unused(*cmd, {"--seed"}, "with --bootstrap 0");
+    if (o->job.folds == 0) refuse_unused(*cmd, {"--fold-seed"}, "with --folds 0");
     if (o->json.empty()) refuse_unused(*cmd, {"--no-json-points"}, "without --json");
     return run(*o);
   };

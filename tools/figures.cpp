@@ -4,9 +4,6 @@
 
 #include "common.hpp"
 #include "coreg/core/error.hpp"
-#include "coreg/io/bounds.hpp"
-#include "coreg/io/json_fields.hpp"
-#include "coreg/io/transform_file.hpp"
 
 namespace coreg::cli {
 void StyleOptions::add_to(CLI::App& cmd, Flags which) {

@@ -61,7 +61,7 @@ int run(const GridOptions& o) {
 Runner add_grid(CLI::App& app) {
   auto o = std::make_shared<GridOptions>();
   CLI::App* cmd = app.add_subcommand("grid", job_text("grid"));
-  cmd->add_option("--cell", o->cell, kCellHelp)->required();
+  add_parameter(*cmd, "setup.cell", o->cell)->required();
   add_parameter(*cmd, "grid.output", o->output);
   add_parameter(*cmd, "grid.margin", o->margin_deg)->check(CLI::Range(0.0, 89.0));
   add_parameter(*cmd, "grid.step", o->step_mm)->check(positive_number());

@@ -5,7 +5,6 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/core/error.hpp"
 #include "coreg/grid/program.hpp"
 #include "coreg/io/output_file.hpp"
 
@@ -61,10 +60,7 @@ Runner add_program(CLI::App& app) {
   add_parameter(*cmd, "program.name", o->name);
   add_parameter(*cmd, "program.wait", o->wait_s)->check(CLI::Range(0.0, 3600.0));
   add_parameter(*cmd, "program.velocity", o->velocity_pct)->check(CLI::Range(0.1, 100.0));
-  cmd->add_option("--cell", o->cell,
-                  std::string(kCellHelp) +
-                      "; when given, the plan is checked against it (joint limits, and the "
-                      "joints reaching the plan's points to 0.01 mm)");
+  add_parameter(*cmd, "program.cell", o->cell);
   return [o]() { return run(*o); };
 }
 

@@ -15,35 +15,23 @@ namespace {
 
 struct SimulateOptions {
   std::string cell, plan, output, compensation, true_T_C, plan_cell;
-  bool sweeps = false;
-  std::uint64_t seed = 1;
-  std::optional<double> tracker_noise, repeatability, outliers;
-  bool perfect = false;
+  SimulateJob job;                ///< seed, sweeps
+  SimulationOverrides overrides;  ///< noise, repeatability, outliers, perfect robots
   bool allow_ill_conditioned = false, overwrite = false;
 };
-
-SimulationOverrides simulation_changes(const SimulateOptions& o) {
-  SimulationOverrides c;
-  c.perfect_robots = o.perfect;
-  c.tracker_noise_mm = o.tracker_noise;
-  c.repeatability_mm = o.repeatability;
-  c.outlier_fraction = o.outliers;
-  if (!o.true_T_C.empty()) c.T_C = read_transform(o.true_T_C);
-  return c;
-}
 
 int run(const SimulateOptions& o) {
   refuse_stdout(o.output, "-o", "a folder of measurement files");
   const std::vector<std::string> inputs = {o.cell, o.plan, o.compensation, o.true_T_C, o.plan_cell};
   check_folder_outputs(o.output, simulation_files(), inputs, "-o");
-  SimulateJob job;
+  SimulateJob job = o.job;
   job.cell = load_cell(o.cell);
-  job.spec = simulation_spec(job.cell, simulation_changes(o));
+  SimulationOverrides overrides = o.overrides;
+  if (!o.true_T_C.empty()) overrides.T_C = read_transform(o.true_T_C);
+  job.spec = simulation_spec(job.cell, overrides);
   if (!o.plan_cell.empty()) job.plan_cell = load_cell(o.plan_cell);
   job.plan = read_plan(o.plan);
   job.plan_name = std::filesystem::path(o.plan).filename().string();
-  job.seed = o.seed;
-  job.sweeps = o.sweeps;
   if (!o.compensation.empty())
     job.compensation = read_compensation(o.compensation, o.allow_ill_conditioned);
   job.command = command_line();
@@ -58,18 +46,19 @@ int run(const SimulateOptions& o) {
 Runner add_simulate(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
   CLI::App* cmd = app.add_subcommand("simulate", job_text("simulate"));
-  cmd->add_option("--cell", o->cell, kCellHelp)->required();
+  add_parameter(*cmd, "setup.cell", o->cell)->required();
   add_input(*cmd, "simulate.plan", o->plan)->required();
   add_parameter(*cmd, "simulate.output", o->output)->required();
-  add_parameter(*cmd, "simulate.seed", o->seed);
+  add_parameter(*cmd, "simulate.seed", o->job.seed);
   add_input(*cmd, "simulate.compensation", o->compensation);
   add_parameter(*cmd, "simulate.allow_ill_conditioned", o->allow_ill_conditioned);
   add_parameter(*cmd, "simulate.overwrite", o->overwrite);
-  add_parameter(*cmd, "simulate.tracker_noise", o->tracker_noise)->check(CLI::Range(0.0, 10.0));
-  add_parameter(*cmd, "simulate.repeatability", o->repeatability)->check(CLI::Range(0.0, 10.0));
-  add_parameter(*cmd, "simulate.outliers", o->outliers)->check(CLI::Range(0.0, 0.5));
-  add_parameter(*cmd, "simulate.perfect_robots", o->perfect);
-  add_parameter(*cmd, "simulate.sweeps", o->sweeps);
+  SimulationOverrides& c = o->overrides;
+  add_parameter(*cmd, "simulate.tracker_noise", c.tracker_noise_mm)->check(CLI::Range(0.0, 10.0));
+  add_parameter(*cmd, "simulate.repeatability", c.repeatability_mm)->check(CLI::Range(0.0, 10.0));
+  add_parameter(*cmd, "simulate.outliers", c.outlier_fraction)->check(CLI::Range(0.0, 0.5));
+  add_parameter(*cmd, "simulate.perfect_robots", c.perfect_robots);
+  add_parameter(*cmd, "simulate.sweeps", o->job.sweeps);
   add_parameter(*cmd, "simulate.plan_cell", o->plan_cell);
   add_input(*cmd, "simulate.true_compensation", o->true_T_C);
   return [o]() { return run(*o); };

@@ -231,7 +231,22 @@ CompareRow::CompareRow()
       held_max(kNaN),
       held_median(kNaN) {}
 
+// The problem's kind from `problem`, and both sets in the frame `into` names.
+void pose_problem(CompareJob& job) {
+  if (job.problem != "auto" && job.problem != "pairs" && job.problem != "clouds")
+    throw InputError("{problem}: '" + job.problem + "' is not auto, pairs or clouds");
+  job.paired = job.problem == "pairs" ||
+               (job.problem == "auto" && job.source.has_ids() && job.target.has_ids());
+  if (!job.into) return;
+  const Eigen::Isometry3d F_inv = job.into->inverse();
+  for (PointSet* p : {&job.source, &job.target}) {
+    p->xyz = F_inv * p->xyz;
+    if (p->has_normals()) p->normals = F_inv.linear() * p->normals;
+  }
+}
+
 ComparisonReport run_compare(CompareJob job) {
+  pose_problem(job);
   check_job(job);
   const std::vector<Spec> specs =
       parse_specs(job.methods.empty() ? default_methods(job.paired) : job.methods, job.paired);

@@ -128,6 +128,11 @@ void require_usable(const RegistrationResult& r, const std::string& what) {
 }
 
 CompensationReport run_compensate(CompensateJob job) {
+  if (job.folds < 0 || job.folds == 1)
+    throw InputError("{folds} " + std::to_string(job.folds) +
+                     ": 1 fold holds out nothing: give 0 (none) or at least 2");
+  if (job.bootstrap < 0)
+    throw InputError("{bootstrap} " + std::to_string(job.bootstrap) + ": give 0 (none) or more");
   CompensationReport rep;
   rep.tool_file = job.tool.source;
   rep.workpiece_file = job.workpiece.source;

@@ -388,6 +388,12 @@ const std::map<std::string, std::string>& table() {
       {"report.plan", "the plan CSV of coreg grid, for the measurement path figure"},
       {"report.output", "the report folder (created if missing)"},
       {"report.title", "the page title"},
+      {"setup.cell",
+       "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)"},
+      {"program.cell",
+       "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper); when "
+       "given, the plan is checked against it (joint limits, and the joints reaching the plan's "
+       "points to 0.01 mm)"},
       {"simulate.plan", "the plan CSV written by coreg grid for this cell"},
       {"simulate.output", "the folder to write into (created if missing)"},
       {"simulate.seed", "seed of every random draw (robot errors, noise, outliers)"},

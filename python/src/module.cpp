@@ -898,14 +898,12 @@ void bind_comparison(pyb::module_& m) {
       [](const pyb::object& source, const pyb::object& target, const std::string& problem,
          const std::vector<std::string>& methods, const pyb::object& truth, double noise,
          double outliers, int seeds, int folds, const std::string& pairing,
-         double max_correspondence_distance, int max_iterations) {
+         double max_correspondence_distance, int max_iterations, const pyb::object& into) {
         CompareJob job;
         job.source = to_points(source, "source", true);
         job.target = to_points(target, "target", true);
-        if (problem != "auto" && problem != "pairs" && problem != "clouds")
-          throw InputError("problem: '" + problem + "' is not auto, pairs or clouds");
-        job.paired = problem == "pairs" ||
-                     (problem == "auto" && job.source.has_ids() && job.target.has_ids());
+        job.problem = problem;
+        if (!into.is_none()) job.into = to_transform(into, "into");
         job.methods = methods;
         if (!truth.is_none()) job.truth = to_transform(truth, "truth");
         job.noise_mm = noise;
@@ -923,15 +921,18 @@ void bind_comparison(pyb::module_& m) {
       "source"_a, "target"_a, pyb::kw_only(), "problem"_a = "auto",
       "methods"_a = std::vector<std::string>{}, "truth"_a = pyb::none(), "noise"_a = 0.0,
       "outliers"_a = 0.0, "seeds"_a = 1, "folds"_a = 5, "pair_by"_a = "id",
-      "max_correspondence_distance"_a = kInf, "max_iterations"_a = 50,
+      "max_correspondence_distance"_a = kInf, "max_iterations"_a = 50, "into"_a = pyb::none(),
       docstring(
           "coreg compare: METHOD[+REJECTION] items side by side on one problem (paired points or "
           "two clouds), over seeds of noise (mm) and outliers (a share), against a known truth "
           "(4x4) where given.",
           {"source", "target", "problem", "methods", "truth", "noise", "outliers", "seeds", "folds",
-           "pair_by", "max_correspondence_distance", "max_iterations"},
+           "pair_by", "max_correspondence_distance", "max_iterations", "into"},
           {"compare", "pairing", "cloud"},
-          {{"source", "the points to move: a PointSet, a path or an (N, 3) array (mm)"},
+          {{"into",
+            "a transform file or a 4x4 array: both sets are mapped by its inverse first (the "
+            "problem posed in that frame)"},
+           {"source", "the points to move: a PointSet, a path or an (N, 3) array (mm)"},
            {"target", "the points to move them onto, likewise"},
            {"methods",
             "METHOD[+RULE] items, e.g. [\"svd\", \"svd+median:3\", \"icp\"] (default: the set for "

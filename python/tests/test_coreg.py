@@ -295,3 +295,19 @@ def test_every_parameter_is_described_with_the_commands_words():
     words = "the largest standard uncertainty (1 sigma, deg) of the fitted rotation"
     assert words in coreg.register.__doc__
     assert words in run(["register", "--help"], ".").stdout
+
+
+def test_compare_into_poses_the_problem_as_the_command_does(tmp_path):
+    args = ["compare", cell("tool.csv"), cell("workpiece.csv"), "--methods", "svd",
+            "--into", cell("workpiece_base.json"), "--truth", cell("tool_base.json"),
+            "--json", "c.json"]
+    run(args, tmp_path)
+    cli = json.loads((tmp_path / "c.json").read_text())["rows"][0]
+    r = coreg.compare(cell("tool.csv"), cell("workpiece.csv"), methods=["svd"],
+                      into=cell("workpiece_base.json"), truth=cell("tool_base.json"))
+    py = r.to_json()["rows"][0]
+    for key in ("rotation_error_deg", "translation_error_mm", "residual_mm", "held_out_mm"):
+        assert py[key] == cli[key], key
+    plain = coreg.compare(cell("tool.csv"), cell("workpiece.csv"), methods=["svd"],
+                          truth=cell("tool_base.json")).to_json()["rows"][0]
+    assert plain["rotation_error_deg"] != py["rotation_error_deg"]  # the frame changes the question

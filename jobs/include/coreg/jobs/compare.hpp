@@ -20,7 +20,12 @@ namespace coreg {
 struct CompareJob {
   PointSet source, target;
   std::string source_file, target_file;  ///< for the JSON
-  bool paired = true;                    ///< known pairs (by id or order) or two clouds
+  /// pairs (known pairs, by id or order), clouds, or auto: pairs when both sets have ids.
+  std::string problem = "auto";
+  bool paired = true;  ///< the problem's kind, as run_compare resolved it
+  /// Both sets mapped by inverse(into) first: the problem posed in another frame (e.g. the
+  /// base-to-base transform, so that the truth is T_C).
+  std::optional<Eigen::Isometry3d> into;
   PairBy pair_by = PairBy::Id;
   bool allow_unpaired = false;
   /// METHOD[+RULE] items ("svd+median:3"); empty: the default set of the problem's kind.
