@@ -91,14 +91,11 @@ Runner add_analyze(CLI::App& app) {
   auto* work = add_input(*cmd, "analyze.workpiece", o->workpiece)->group(g);
   auto* meas = add_input(*cmd, "analyze.measured", o->measured)->group(g);
   auto* des = add_input(*cmd, "analyze.desired", o->desired)->group(g);
-  tool->needs(work);
-  work->needs(tool);
-  meas->needs(des);
-  des->needs(meas);
-  tool->excludes(meas);
-  tool->excludes(des);
-  work->excludes(meas);
-  work->excludes(des);
+  // Two robots (tool and workpiece) or one (measured and desired), each pair whole.
+  for (auto [a, b] :
+       {std::pair{tool, work}, std::pair{work, tool}, std::pair{meas, des}, std::pair{des, meas}})
+    a->needs(b);
+  for (auto* a : {tool, work}) a->excludes(meas)->excludes(des);  // CLI11: both ways
   add_parameter(*cmd, "analyze.json", o->json)->group("Outputs");
   add_parameter(*cmd, "analyze.per_point", o->per_point)->group("Outputs");
   o->pairing.add_to(*cmd);

@@ -26,22 +26,15 @@ std::string cloud_method_name(CloudMethod m);
 /// Whether the method has a correspondence step that PCL's rejectors can thin out.
 bool cloud_method_rejects(CloudMethod m);
 
-struct CloudSettings {
+/// The criteria (outcome.hpp: 50 iterations; a source point farther than the maximum
+/// correspondence distance is not an inlier either) and each method's own parameters. An
+/// epsilon of 0 is the method's PCL default: translation (ICP family and NDT) a squared 1e-6
+/// mm^2, that is 1e-3 mm, GICP no translation entry changed by more than 1e-6 mm; rotation (ICP
+/// family) 1.4e-4 rad, 0.0081 deg, NDT not watched, GICP no rotation-matrix entry changed by
+/// more than 1e-6, about 5.7e-5 deg. GICP watches entries, so it takes the turn in radians as
+/// its entry bound.
+struct CloudSettings : ConvergenceCriteria {
   CloudMethod method = CloudMethod::Icp;
-  int max_iterations = 50;
-  /// Source points farther than this (mm) from their nearest target point are not
-  /// correspondences (and not inliers); infinity keeps every nearest neighbour.
-  double max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
-  /// Converged when the last step moved the points by at most this (mm) and turned them by at
-  /// most rotation_epsilon_deg; the same criteria, in the same units, as IcpSettings's. 0: the
-  /// method's PCL default (ICP family and NDT: a squared translation of 1e-6 mm^2, that is 1e-3
-  /// mm; GICP: no translation entry of the transform changed by more than 1e-6 mm).
-  double translation_epsilon_mm = 0;
-  /// The largest turn (deg) of a converged last step. 0: the method's default (ICP family: 1.4e-4
-  /// rad, 0.0081 deg; NDT: the rotation is not watched; GICP: no rotation-matrix entry changed
-  /// by more than 1e-6, about 5.7e-5 deg). GICP watches entries, so it takes the turn in radians
-  /// as its entry bound.
-  double rotation_epsilon_deg = 0;
   /// PCL's Euclidean fitness epsilon (ICP family): stop when the mean squared error changes by
   /// less than this share of itself between iterations; 0 leaves it out.
   double fitness_epsilon = 0;
@@ -64,11 +57,10 @@ struct CloudSettings {
   void validate() const;
 };
 
-struct CloudResult {
-  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< target = T * source
-  Termination termination = Termination::Failed;
-  std::string detail;
-  int iterations = 0;
+/// A cloud registration: the outcome (its posedness from the final step's point-to-point
+/// correspondences: every source point within the distance and its nearest target point) and
+/// what the clouds add.
+struct CloudResult : RegistrationOutcome {
   std::size_t source_used = 0, target_used = 0;  ///< points after the voxel grid
   bool normals_estimated = false;                ///< point-to-plane: normals were estimated
   double ndt_resolution_mm = 0, ndt_step_size_mm = 0;
@@ -84,12 +76,6 @@ struct CloudResult {
   double inlier_rmse_mm = 0;   ///< sqrt(fitness): RMS distance of the inliers
   bool low_overlap = false;    ///< inlier_fraction < CloudSettings::min_inlier_fraction
   double seconds = 0;          ///< time in PCL's align (and normal estimation), wall clock
-  /// How well the final step's point-to-point correspondences (every source point within the
-  /// distance and its nearest target point) determine T; judged for usable results.
-  Posedness posedness;
-  bool usable() const {
-    return termination == Termination::Converged || termination == Termination::MaxIterations;
-  }
 };
 
 /// Registers `source` onto `target` (3xN, mm; normals 3xN or empty) from `initial`. Too few or

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "coreg/registration/geometry.hpp"
+#include "coreg/registration/outcome.hpp"
 #include "coreg/registration/posedness.hpp"
 #include "coreg/registration/rejection.hpp"
 
@@ -26,15 +27,13 @@ enum class Method {
 Method parse_method(const std::string& name);
 std::string method_name(Method m);
 
-struct IcpSettings {
-  int max_iterations = 100;
-  /// Pairs farther apart than this (mm) are not correspondences; infinity keeps every nearest
-  /// neighbour (PCL's default).
-  double max_correspondence_distance_mm = std::numeric_limits<double>::infinity();
-  /// Converged when an iteration moves the cloud by less than this (mm) ...
-  double translation_epsilon_mm = 1e-6;
-  /// ... and turns it by less than this (deg).
-  double rotation_epsilon_deg = 1e-6;
+/// Paired ICP's criteria (outcome.hpp): 100 iterations, converged below 1e-6 mm and 1e-6 deg.
+struct IcpSettings : ConvergenceCriteria {
+  IcpSettings() {
+    max_iterations = 100;
+    translation_epsilon_mm = 1e-6;
+    rotation_epsilon_deg = 1e-6;
+  }
   void validate() const;
 };
 
@@ -54,39 +53,22 @@ struct RejectionSettings {
 RejectionSettings parse_rejection(const std::string& spec, const RejectorOptions& options = {});
 std::string rejection_name(const RejectionSettings& r);
 
-enum class Termination {
-  Converged,              ///< closed form solved, or an iterative solver met its criterion
-  MaxIterations,          ///< stopped at the iteration (or rejection-round) cap
-  Degenerate,             ///< the geometry cannot fix a rigid transform (see message)
-  TooFewCorrespondences,  ///< fewer than 3 pairs (or ICP correspondences) left
-  Failed,                 ///< the solver returned no usable transform (see message)
-  TooManyRejected,        ///< rejection kept fewer pairs than its floor (see message)
-};
-std::string termination_name(Termination t);
-
 struct RejectedPair {
   std::size_t index = 0;   ///< index into the pairs given
   double residual_mm = 0;  ///< |T * source - target| with the final transform
   std::string reason;      ///< e.g. "residual 4.1 mm > 3 x median 0.8 mm"
 };
 
-struct RegistrationResult {
-  Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< target = T * source
-  Termination termination = Termination::Failed;
-  std::string detail;  ///< which criterion, in words
+/// A paired fit: the outcome (T, termination, iterations of the final ICP fit, posedness of
+/// the inliers) and what the pairs add.
+struct RegistrationResult : RegistrationOutcome {
   Method method = Method::Svd;
-  int iterations = 0;  ///< ICP iterations of the final fit (0 for closed forms)
-  int rounds = 0;      ///< fit-reject rounds
+  int rounds = 0;  ///< fit-reject rounds
   std::vector<bool> inlier;
   std::vector<RejectedPair> rejected;
   Eigen::VectorXd residual_mm;  ///< |T * source_i - target_i| for every pair, inlier or not
   double rms_inliers_mm = 0;
   GeometryCheck geometry;
-  /// How well the inliers determine T (from the fit's covariance); judged for usable results.
-  Posedness posedness;
-  bool usable() const {
-    return termination == Termination::Converged || termination == Termination::MaxIterations;
-  }
   std::size_t n_inliers() const;
 };
 
