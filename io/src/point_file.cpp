@@ -461,58 +461,106 @@ void read_part(const std::string& path, const FastRows& fast, bool with_ids, Par
 }
 
 // The rows as the scanner hands them over: no table, no allocation a row. A large file is read
-// in parts on several threads (Part); the result does not depend on how many.
-PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
-  std::error_code size_error;
-  std::uintmax_t file_size = std::filesystem::file_size(path, size_error);
-  if (size_error) file_size = 0;
-  std::size_t threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t part_bytes = std::max<std::size_t>(o.part_bytes, 1);
-  threads = static_cast<std::size_t>(
-      std::max<std::uintmax_t>(1, std::min<std::uintmax_t>(threads, file_size / part_bytes)));
-  const Split split = count_lines(path, threads, file_size);
-  const std::size_t capacity = split.lines;
-  PointSet ps;
-  ps.source = path;
-  ps.xyz.resize(3, static_cast<Eigen::Index>(capacity));
-  prefer_huge_pages(ps.xyz.data(), sizeof(double) * static_cast<std::size_t>(ps.xyz.size()));
-  reserve_huge(ps.lines, capacity);
-  ps.lines.resize(capacity);
-  std::optional<Layout> L;
-  TextFormat fmt = o.text;
-  // Fields are trimmed already; with a forced decimal comma every number goes to parse_number.
-  const bool plain = o.text.decimal != Decimal::Comma;
-  std::optional<FastRows> fast;
+// in parts on several threads (Part); the result does not depend on how many. The steps: the
+// parts planned from a count of the lines (plan), part 0 scanned, its first row fixing the
+// layout (on_first_row) and starting the other parts' threads, then each part's rows moved down
+// behind the ones before (merge_part) and the scanner through what its thread left.
+class TextPointReader {
+ public:
+  TextPointReader(const std::string& path, const PointReadOptions& o)
+      : path_(path), o_(o), fmt_(o.text), plain_(o.text.decimal != Decimal::Comma) {}
 
-  std::vector<Part> parts(split.parts() - 1);
-  for (std::size_t k = 0; k < parts.size(); ++k) {
-    Part& p = parts[k];
-    p.begin = p.rest = split.begin[k + 1];
-    // The last part ends where the file does (not where it ended when its lines were counted).
-    p.end = k + 1 < parts.size() ? split.begin[k + 2] : std::numeric_limits<std::uint64_t>::max();
-    p.base = p.rest_lines = split.lines_before[k + 1];
-    p.limit = (k + 2 < split.lines_before.size() ? split.lines_before[k + 2] : capacity) - p.base;
+  ~TextPointReader() { stop_threads(); }
+
+  PointSet read() {
+    plan();
+    TextScanner scanner(
+        path_, o_.text,
+        [&](const TextScan& sc, std::size_t line, const std::vector<std::string_view>& fields) {
+          if (!L_) on_first_row(sc, line, fields);
+          read_row(line, fields);
+        },
+        [&](std::size_t line, std::string_view text) {
+          double xyz[3];
+          std::string_view id;
+          if (!fast_ || !fast_->parse(text, xyz, id)) return false;
+          add(xyz, id, line);
+          return true;
+        });
+    scanner.scan(0, parts_.empty() ? kDone : split_.begin[1], 0);
+    in_part0_ = false;
+    stop_threads(false);
+    for (Part& p : parts_) merge_part(p, scanner);
+    return finish(scanner.finish());
   }
-  std::atomic<bool> cancel{false};
-  std::vector<std::thread> workers;
-  struct Join {
-    std::atomic<bool>& cancel;
-    std::vector<std::thread>& workers;
-    ~Join() {
-      cancel = true;
-      for (std::thread& t : workers) t.join();
+
+ private:
+  // The parts, each from its first line, and the columns the points may take.
+  void plan() {
+    std::error_code size_error;
+    file_size_ = std::filesystem::file_size(path_, size_error);
+    if (size_error) file_size_ = 0;
+    std::size_t threads =
+        o_.threads ? o_.threads : std::max(1u, std::thread::hardware_concurrency());
+    const std::size_t part_bytes = std::max<std::size_t>(o_.part_bytes, 1);
+    threads = static_cast<std::size_t>(
+        std::max<std::uintmax_t>(1, std::min<std::uintmax_t>(threads, file_size_ / part_bytes)));
+    split_ = count_lines(path_, threads, file_size_);
+    capacity_ = split_.lines;
+    ps_.source = path_;
+    ps_.xyz.resize(3, static_cast<Eigen::Index>(capacity_));
+    prefer_huge_pages(ps_.xyz.data(), sizeof(double) * static_cast<std::size_t>(ps_.xyz.size()));
+    reserve_huge(ps_.lines, capacity_);
+    ps_.lines.resize(capacity_);
+    parts_.resize(split_.parts() - 1);
+    for (std::size_t k = 0; k < parts_.size(); ++k) {
+      Part& p = parts_[k];
+      p.begin = p.rest = split_.begin[k + 1];
+      // The last part ends where the file does (not where it ended when its lines were counted).
+      p.end = k + 1 < parts_.size() ? split_.begin[k + 2] : kDone;
+      p.base = p.rest_lines = split_.lines_before[k + 1];
+      p.limit =
+          (k + 2 < split_.lines_before.size() ? split_.lines_before[k + 2] : capacity_) - p.base;
     }
-  } join{cancel, workers};
-  bool in_part0 = true;
-  workers.reserve(parts.size());
-  const auto start_parts = [&] {
-    if (!in_part0) return;  // the scanner has read the parts before this one itself
-    for (Part& p : parts) {
+    limit_ = split_.parts() > 1 ? split_.lines_before[1] : capacity_;
+    workers_.reserve(parts_.size());
+  }
+
+  // The layout from the first row, and the fast reader of its rows where one fits: with it, the
+  // other parts' threads start (the first data row is in part 0).
+  void on_first_row(const TextScan& sc, std::size_t line,
+                    const std::vector<std::string_view>& fields) {
+    TextTable head;
+    head.source = sc.source;
+    head.delimiter = sc.delimiter;
+    head.header = sc.header;
+    L_ = choose_layout(head, o_, fields.size(), line, {"x", "y", "z"}, 4);
+    fmt_.delimiter = sc.delimiter;
+    // The ids' characters: at most the file's size (address space only: pages that are not
+    // written take no memory).
+    if (L_->id) ps_.ids.reserve(capacity_, std::min<std::uintmax_t>(file_size_, 1u << 30));
+    if (!plain_ || !o_.fast_rows) return;
+    const std::size_t last = std::max({L_->xyz[0], L_->xyz[1], L_->xyz[2], L_->id.value_or(0)});
+    // One role a column: a column that is x and the id as well (or x and y) goes the general way.
+    std::vector<std::size_t> used = {L_->xyz[0], L_->xyz[1], L_->xyz[2]};
+    if (L_->id) used.push_back(*L_->id);
+    std::sort(used.begin(), used.end());
+    if (last >= 256 || std::adjacent_find(used.begin(), used.end()) != used.end()) return;
+    std::vector<signed char> role(last + 1, FastRows::kSkip);
+    for (std::size_t k = 0; k < 3; ++k) role[L_->xyz[k]] = static_cast<signed char>(k);
+    if (L_->id) role[*L_->id] = FastRows::kId;
+    fast_.emplace(sc.delimiter, std::move(role), L_->unit_to_mm, fields.size());
+    start_parts();
+  }
+
+  void start_parts() {
+    if (!in_part0_) return;  // the scanner has read the parts before this one itself
+    for (Part& p : parts_) {
       try {
-        workers.emplace_back([&, part = &p] {
+        workers_.emplace_back([this, part = &p] {
           try {
-            read_part(path, *fast, L->id.has_value(), *part, ps.xyz.data(), ps.lines.data(),
-                      cancel);
+            read_part(path_, *fast_, L_->id.has_value(), *part, ps_.xyz.data(), ps_.lines.data(),
+                      cancel_);
           } catch (...) {
             part->error = std::current_exception();
           }
@@ -521,128 +569,118 @@ PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
         break;  // no thread: the scanner reads the part
       }
     }
-  };
+  }
 
-  Eigen::Index n = 0;
-  std::size_t limit = split.parts() > 1 ? split.lines_before[1] : capacity;  // columns to write
-  const auto add = [&](const double xyz[3], std::string_view id, std::size_t line) {
-    if (static_cast<std::size_t>(n) == limit)
-      throw InputError(path, line, "", "the file changed while it was read (it has more lines)");
-    for (Eigen::Index k = 0; k < 3; ++k) ps.xyz(k, n) = xyz[k];
-    if (L->id) {
-      if (!ps.ids.fits(id.size()))
-        throw InputError(path, line, L->id_name, "the ids of this file exceed 4 GiB");
-      ps.ids.push_back(id);
+  void stop_threads(bool cancel = true) {
+    if (cancel) cancel_ = true;
+    for (std::thread& t : workers_) t.join();
+    workers_.clear();
+  }
+
+  // A row the fast reader did not take, with every check and message.
+  void read_row(std::size_t line, const std::vector<std::string_view>& fields) {
+    if (o_.drop_nonfinite) {
+      // "nan" marks a missing point (as organised clouds do): left out and counted. An infinity
+      // or an overflow such as 1e400 stays an error.
+      bool missing = false;
+      for (std::size_t k = 0; k < 3; ++k)
+        missing |= marks_missing(field_at(path_, line, fields, L_->xyz[k], L_->names[k]));
+      if (missing) {
+        ++ps_.nonfinite_removed;
+        return;
+      }
     }
-    ps.lines[static_cast<std::size_t>(n)] = detail::line_number(line, path);
-    ++n;
-  };
-  TextScanner scanner(
-      path, o.text,
-      [&](const TextScan& sc, std::size_t line, const std::vector<std::string_view>& fields) {
-        if (!L) {
-          TextTable head;
-          head.source = sc.source;
-          head.delimiter = sc.delimiter;
-          head.header = sc.header;
-          L = choose_layout(head, o, fields.size(), line, {"x", "y", "z"}, 4);
-          fmt.delimiter = sc.delimiter;
-          // The ids' characters: at most the file's size (address space only: pages that are
-          // not written take no memory).
-          if (L->id) ps.ids.reserve(capacity, std::min<std::uintmax_t>(file_size, 1u << 30));
-          if (plain && o.fast_rows) {
-            std::size_t last = std::max({L->xyz[0], L->xyz[1], L->xyz[2], L->id.value_or(0)});
-            // One role a column: a column that is x and the id as well (or x and y) goes the
-            // general way.
-            std::vector<std::size_t> used = {L->xyz[0], L->xyz[1], L->xyz[2]};
-            if (L->id) used.push_back(*L->id);
-            std::sort(used.begin(), used.end());
-            const bool distinct = std::adjacent_find(used.begin(), used.end()) == used.end();
-            if (last < 256 && distinct) {
-              std::vector<signed char> role(last + 1, FastRows::kSkip);
-              for (std::size_t k = 0; k < 3; ++k) role[L->xyz[k]] = static_cast<signed char>(k);
-              if (L->id) role[*L->id] = FastRows::kId;
-              fast.emplace(sc.delimiter, std::move(role), L->unit_to_mm, fields.size());
-              // The first data row is in part 0: the other parts can be read now.
-              start_parts();
-            }
-          }
-        }
-        if (o.drop_nonfinite) {
-          // "nan" marks a missing point (as organised clouds do): left out and counted. An
-          // infinity or an overflow such as 1e400 stays an error.
-          bool missing = false;
-          for (std::size_t k = 0; k < 3; ++k)
-            missing |= marks_missing(field_at(path, line, fields, L->xyz[k], L->names[k]));
-          if (missing) {
-            ++ps.nonfinite_removed;
-            return;
-          }
-        }
-        double xyz[3];
-        for (std::size_t k = 0; k < 3; ++k) {
-          const std::string_view f = field_at(path, line, fields, L->xyz[k], L->names[k]);
-          // A plain finite number in the C locale is read at once; anything else (a decimal
-          // comma, a '+', an error to report) goes the long way round.
-          double v = 0;
-          const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), v);
-          if (!(plain && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v)))
-            v = parse_number(f, fmt, path, line, L->names[k]);
-          xyz[k] = to_mm(v, L->unit_to_mm, path, line, L->names[k]);
-        }
-        std::string_view id;
-        if (L->id) {
-          id = field_at(path, line, fields, *L->id, L->id_name);
-          if (id.empty()) throw InputError(path, line, L->id_name, "empty id");
-        }
-        add(xyz, id, line);
-      },
-      [&](std::size_t line, std::string_view text) {
-        double xyz[3];
-        std::string_view id;
-        if (!fast || !fast->parse(text, xyz, id)) return false;
-        add(xyz, id, line);
-        return true;
-      });
-  scanner.scan(0, parts.empty() ? std::numeric_limits<std::uint64_t>::max() : split.begin[1], 0);
-  in_part0 = false;
-  for (std::thread& t : workers) t.join();
-  workers.clear();
-  // The parts in turn: their rows moved down behind the ones before (the columns they were
-  // given start at their first line, and lines that are no rows leave gaps), then the scanner
-  // through whatever the thread left.
-  for (std::size_t k = 0; k < parts.size(); ++k) {
-    Part& p = parts[k];
+    double xyz[3];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::string_view f = field_at(path_, line, fields, L_->xyz[k], L_->names[k]);
+      // A plain finite number in the C locale is read at once; anything else (a decimal comma,
+      // a '+', an error to report) goes the long way round.
+      double v = 0;
+      const auto r = fast_float::from_chars(f.data(), f.data() + f.size(), v);
+      if (!(plain_ && r.ec == std::errc() && r.ptr == f.data() + f.size() && std::isfinite(v)))
+        v = parse_number(f, fmt_, path_, line, L_->names[k]);
+      xyz[k] = to_mm(v, L_->unit_to_mm, path_, line, L_->names[k]);
+    }
+    std::string_view id;
+    if (L_->id) {
+      id = field_at(path_, line, fields, *L_->id, L_->id_name);
+      if (id.empty()) throw InputError(path_, line, L_->id_name, "empty id");
+    }
+    add(xyz, id, line);
+  }
+
+  void add(const double xyz[3], std::string_view id, std::size_t line) {
+    if (static_cast<std::size_t>(n_) == limit_)
+      throw InputError(path_, line, "", "the file changed while it was read (it has more lines)");
+    for (Eigen::Index k = 0; k < 3; ++k) ps_.xyz(k, n_) = xyz[k];
+    if (L_->id) {
+      if (!ps_.ids.fits(id.size()))
+        throw InputError(path_, line, L_->id_name, "the ids of this file exceed 4 GiB");
+      ps_.ids.push_back(id);
+    }
+    ps_.lines[static_cast<std::size_t>(n_)] = detail::line_number(line, path_);
+    ++n_;
+  }
+
+  // A part's rows moved down behind the ones before (the columns they were given start at their
+  // first line, and lines that are no rows leave gaps), then the scanner through the rest.
+  void merge_part(Part& p, TextScanner& scanner) {
     if (p.error) std::rethrow_exception(p.error);
     if (p.rows) {
-      const auto c = static_cast<std::size_t>(n);
+      const auto c = static_cast<std::size_t>(n_);
       if (c != p.base) {
-        std::memmove(ps.xyz.data() + 3 * c, ps.xyz.data() + 3 * p.base,
+        std::memmove(ps_.xyz.data() + 3 * c, ps_.xyz.data() + 3 * p.base,
                      3 * sizeof(double) * p.rows);
-        std::memmove(ps.lines.data() + c, ps.lines.data() + p.base, sizeof(std::uint32_t) * p.rows);
+        std::memmove(ps_.lines.data() + c, ps_.lines.data() + p.base,
+                     sizeof(std::uint32_t) * p.rows);
       }
-      if (L->id) {
-        if (!ps.ids.fits(p.ids.chars())) {
-          std::size_t j = 0;
-          while (ps.ids.fits(p.ids[j].size())) ps.ids.push_back(p.ids[j++]);
-          throw InputError(path, ps.lines[c + j], L->id_name, "the ids of this file exceed 4 GiB");
-        }
-        ps.ids.append(p.ids);
-        p.ids = IdList();
-      }
-      n += static_cast<Eigen::Index>(p.rows);
+      if (L_->id) merge_ids(p, c);
+      n_ += static_cast<Eigen::Index>(p.rows);
       scanner.count_rows(p.rows);
     }
-    limit = p.base + p.limit;
+    limit_ = p.base + p.limit;
     if (p.rest != kDone) scanner.scan(p.rest, p.end, p.rest_lines);
   }
-  const TextScan scan = scanner.finish();
-  if (n == 0)
-    throw InputError(path, 0, "", "none of the " + std::to_string(scan.rows) + " points is finite");
-  ps.xyz.conservativeResize(3, n);
-  ps.lines.resize(static_cast<std::size_t>(n));
-  if (L->id) check_unique_ids(ps.ids, ps.lines, path, L->id_name);
-  return ps;
+
+  void merge_ids(Part& p, std::size_t c) {
+    if (!ps_.ids.fits(p.ids.chars())) {
+      std::size_t j = 0;
+      while (ps_.ids.fits(p.ids[j].size())) ps_.ids.push_back(p.ids[j++]);
+      throw InputError(path_, ps_.lines[c + j], L_->id_name, "the ids of this file exceed 4 GiB");
+    }
+    ps_.ids.append(p.ids);
+    p.ids = IdList();
+  }
+
+  PointSet finish(const TextScan& scan) {
+    if (n_ == 0)
+      throw InputError(path_, 0, "",
+                       "none of the " + std::to_string(scan.rows) + " points is finite");
+    ps_.xyz.conservativeResize(3, n_);
+    ps_.lines.resize(static_cast<std::size_t>(n_));
+    if (L_->id) check_unique_ids(ps_.ids, ps_.lines, path_, L_->id_name);
+    return std::move(ps_);
+  }
+
+  const std::string& path_;
+  const PointReadOptions& o_;
+  TextFormat fmt_;
+  const bool plain_;  // with a forced decimal comma every number goes to parse_number
+  std::uintmax_t file_size_ = 0;
+  Split split_;
+  std::size_t capacity_ = 0, limit_ = 0;  // limit_: the columns the scanner may write
+  PointSet ps_;
+  Eigen::Index n_ = 0;
+  std::optional<Layout> L_;
+  std::optional<FastRows> fast_;
+  std::vector<Part> parts_;
+  std::atomic<bool> cancel_{false};
+  std::vector<std::thread> workers_;
+  bool in_part0_ = true;
+};
+
+PointSet read_text_points(const std::string& path, const PointReadOptions& o) {
+  return TextPointReader(path, o).read();
 }
 
 }  // namespace
