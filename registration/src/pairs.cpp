@@ -50,8 +50,8 @@ void find_partners(const IdList& source, const IdList& target, Found&& found) {
 
 // Pairing by order is for files without ids; where both have ids, row i must carry the same id
 // in both, or the rows do not belong together.
-void check_order_ids(const PointSet& source, const PointSet& target,
-                     const std::string& source_flag, const std::string& target_flag) {
+void check_order_ids(const PointSet& source, const PointSet& target, const std::string& source_flag,
+                     const std::string& target_flag) {
   if (!source.has_ids() || !target.has_ids()) return;
   for (std::size_t i = 0; i < source.size(); ++i) {
     if (source.ids[i] == target.ids[i]) continue;
@@ -70,117 +70,154 @@ void check_order_ids(const PointSet& source, const PointSet& target,
 
 // `take_source`/`take_target`: the same sets, whose coordinates and ids may be moved into the
 // pairs (null: copied).
-Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& source,
-                const PointSet& target, PairBy by, bool allow_unpaired,
-                const std::string& source_flag, const std::string& target_flag,
-                PairingReport* report) {
-  Pairs p;
-  if (by == PairBy::Order) {
-    if (source.size() != target.size())
-      throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
-                       " points, " + target_flag + " " + target.source + " has " +
-                       std::to_string(target.size()) + "; pairing by order needs the same number");
-    check_order_ids(source, target, source_flag, target_flag);
-  }
-  // The sets' line numbers serve their readers' messages only.
+// The sets' line numbers serve their readers' messages only: gone once those are checked.
+void forget_lines(PointSet* take_source, PointSet* take_target) {
   if (take_source) take_source->lines = {};
   if (take_target) take_target->lines = {};
-  if (by == PairBy::Order) {
-    if (take_source && take_source->has_ids()) {
-      p.ids = std::move(take_source->ids);
-    } else {
-      p.ids.reserve(source.size());
-      for (std::size_t i = 0; i < source.size(); ++i)
-        if (source.has_ids())
-          p.ids.push_back(source.ids[i]);
-        else
-          p.ids.push_back(std::to_string(i + 1));
-    }
-    p.source = take_source ? std::move(take_source->xyz) : source.xyz;
-    p.target = take_target ? std::move(take_target->xyz) : target.xyz;
-    return p;
+}
+
+void check_order(const PointSet& source, const PointSet& target, const std::string& source_flag,
+                 const std::string& target_flag) {
+  if (source.size() != target.size())
+    throw InputError(source_flag + " " + source.source + " has " + std::to_string(source.size()) +
+                     " points, " + target_flag + " " + target.source + " has " +
+                     std::to_string(target.size()) + "; pairing by order needs the same number");
+  check_order_ids(source, target, source_flag, target_flag);
+}
+
+// Row i with row i: the ids are the source's (or the row numbers).
+Pairs pair_by_order(PointSet* take_source, PointSet* take_target, const PointSet& source,
+                    const PointSet& target) {
+  Pairs p;
+  if (take_source && take_source->has_ids()) {
+    p.ids = std::move(take_source->ids);
+  } else {
+    p.ids.reserve(source.size());
+    for (std::size_t i = 0; i < source.size(); ++i)
+      if (source.has_ids())
+        p.ids.push_back(source.ids[i]);
+      else
+        p.ids.push_back(std::to_string(i + 1));
   }
+  p.source = take_source ? std::move(take_source->xyz) : source.xyz;
+  p.target = take_target ? std::move(take_target->xyz) : target.xyz;
+  return p;
+}
+
+constexpr std::uint32_t kNone = 0xffffffffu;
+
+// partner[i]: the target index of source point i, or kNone; the ids in one set only.
+struct Partners {
+  std::vector<std::uint32_t> partner;
+  std::size_t matched = 0;
+  std::vector<std::string> only_source, only_target;
+};
+
+Partners find_partners_by_id(const PointSet& source, const PointSet& target) {
+  Partners m;
+  reserve_huge(m.partner, source.size());
+  m.partner.assign(source.size(), kNone);
+  std::vector<bool> used(target.size(), false);
+  find_partners(source.ids, target.ids, [&](std::size_t i, std::size_t j) {
+    if (j == IdIndex::npos) {
+      m.only_source.emplace_back(source.ids[i]);
+      return;
+    }
+    m.partner[i] = static_cast<std::uint32_t>(j);
+    used[j] = true;
+    ++m.matched;
+  });
+  if (m.matched < target.size())
+    for (std::size_t j = 0; j < target.size(); ++j)
+      if (!used[j]) m.only_target.emplace_back(target.ids[j]);
+  return m;
+}
+
+void refuse_unpaired(const Partners& m, const PointSet& source, const PointSet& target,
+                     const std::string& source_flag, const std::string& target_flag) {
+  if (m.only_source.empty() && m.only_target.empty()) return;
+  std::string msg = "points without a partner (pair them, or skip them with {allow_unpaired}):";
+  if (!m.only_source.empty())
+    msg += " only in " + source_flag + " " + source.source + ": " + list_ids(m.only_source) + ";";
+  if (!m.only_target.empty())
+    msg += " only in " + target_flag + " " + target.source + ": " + list_ids(m.only_target) + ";";
+  msg.pop_back();
+  throw InputError(msg);
+}
+
+// The target's columns gathered into the source's order. Not in place: following a
+// permutation's cycles reads one column after another at addresses known only from the last
+// (about 70 ns each here, a million in a row); a gather knows every address at once, at the cost
+// of the target's coordinates once more while it runs.
+Eigen::Matrix3Xd gather_targets(const Partners& m, const Eigen::Matrix3Xd& from) {
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(m.matched));
+  prefer_huge_pages(out.data(), sizeof(double) * 3 * m.matched);
+  if (m.matched == m.partner.size()) {
+    detail::parallel_chunks(m.matched,
+                            static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                            std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
+                              for (std::size_t i = b; i < e; ++i)
+                                out.col(static_cast<Eigen::Index>(i)) =
+                                    from.col(static_cast<Eigen::Index>(m.partner[i]));
+                            });
+    return out;
+  }
+  Eigen::Index k = 0;
+  for (std::size_t i = 0; i < m.partner.size(); ++i)
+    if (m.partner[i] != kNone) out.col(k++) = from.col(static_cast<Eigen::Index>(m.partner[i]));
+  return out;
+}
+
+// The same ids in both sets. The index and the target's ids are gone before any coordinates are
+// gathered, so that pairing a million points by id costs the two files, 4 bytes a point and the
+// target's coordinates once more.
+Pairs pair_by_id(PointSet* take_source, PointSet* take_target, const PointSet& source,
+                 const PointSet& target, bool allow_unpaired, const std::string& source_flag,
+                 const std::string& target_flag, PairingReport* report) {
   for (const auto* s : {&source, &target})
     if (!s->has_ids())
       throw InputError((s == &source ? source_flag : target_flag) + " " + s->source +
                        ": has no id column, so points cannot be paired by id; name it with "
-                       "--id-column, or pair by file order with --pair-by order");
-  // partner[i]: the target index of source point i, or kNone. The index and the target's ids are
-  // gone before any coordinates are gathered, so that pairing a million points by id costs the
-  // two files, 4 bytes a point and the target's coordinates once more.
-  constexpr std::uint32_t kNone = 0xffffffffu;
-  std::vector<std::uint32_t> partner;
-  reserve_huge(partner, source.size());
-  partner.assign(source.size(), kNone);
-  std::vector<std::string> only_source;
-  std::vector<std::string> only_target;
-  std::size_t matched = 0;
-  {
-    std::vector<bool> used(target.size(), false);
-    find_partners(source.ids, target.ids, [&](std::size_t i, std::size_t j) {
-      if (j == IdIndex::npos) {
-        only_source.emplace_back(source.ids[i]);
-        return;
-      }
-      partner[i] = static_cast<std::uint32_t>(j);
-      used[j] = true;
-      ++matched;
-    });
-    if (matched < target.size())
-      for (std::size_t j = 0; j < target.size(); ++j)
-        if (!used[j]) only_target.emplace_back(target.ids[j]);
-  }
-  if ((!only_source.empty() || !only_target.empty()) && !allow_unpaired) {
-    std::string msg = "points without a partner (pair them, or skip them with --allow-unpaired):";
-    if (!only_source.empty())
-      msg += " only in " + source_flag + " " + source.source + ": " + list_ids(only_source) + ";";
-    if (!only_target.empty())
-      msg += " only in " + target_flag + " " + target.source + ": " + list_ids(only_target) + ";";
-    msg.pop_back();
-    throw InputError(msg);
-  }
+                       "{id_column}, or pair by file order with {pair_by} order");
+  Partners m = find_partners_by_id(source, target);
+  if (!allow_unpaired) refuse_unpaired(m, source, target, source_flag, target_flag);
   if (report) {
-    report->only_in_source = std::move(only_source);
-    report->only_in_target = std::move(only_target);
+    report->only_in_source = std::move(m.only_source);
+    report->only_in_target = std::move(m.only_target);
   }
-  const auto m = static_cast<Eigen::Index>(matched);
-  // The target's columns gathered into the source's order (its ids gone first). Not in place:
-  // following a permutation's cycles reads one column after another at addresses known only
-  // from the last (about 70 ns each here, a million in a row); a gather knows every address at
-  // once, at the cost of the target's coordinates once more while it runs.
   if (take_target) take_target->ids = IdList();
-  p.target.resize(3, m);
-  prefer_huge_pages(p.target.data(), sizeof(double) * 3 * matched);
-  const Eigen::Matrix3Xd& from = target.xyz;
-  if (matched == source.size()) {
-    detail::parallel_chunks(matched,
-                            static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
-                            std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
-                              for (std::size_t i = b; i < e; ++i)
-                                p.target.col(static_cast<Eigen::Index>(i)) =
-                                    from.col(static_cast<Eigen::Index>(partner[i]));
-                            });
-  } else {
-    Eigen::Index k = 0;
-    for (std::size_t i = 0; i < source.size(); ++i)
-      if (partner[i] != kNone) p.target.col(k++) = from.col(static_cast<Eigen::Index>(partner[i]));
-  }
+  Pairs p;
+  p.target = gather_targets(m, target.xyz);
   if (take_target) take_target->xyz = Eigen::Matrix3Xd();
-  if (take_source && matched == source.size()) {
+  if (take_source && m.matched == source.size()) {
     // Every source point paired, in its order: its coordinates and ids are the pairs'.
     p.source = std::move(take_source->xyz);
     p.ids = std::move(take_source->ids);
     return p;
   }
-  p.ids.reserve(matched);
-  p.source.resize(3, m);
+  p.ids.reserve(m.matched);
+  p.source.resize(3, static_cast<Eigen::Index>(m.matched));
   Eigen::Index k = 0;
   for (std::size_t i = 0; i < source.size(); ++i) {
-    if (partner[i] == kNone) continue;
+    if (m.partner[i] == kNone) continue;
     p.source.col(k++) = source.xyz.col(static_cast<Eigen::Index>(i));
     p.ids.push_back(source.ids[i]);
   }
   return p;
+}
+
+Pairs pair_impl(PointSet* take_source, PointSet* take_target, const PointSet& source,
+                const PointSet& target, PairBy by, bool allow_unpaired,
+                const std::string& source_flag, const std::string& target_flag,
+                PairingReport* report) {
+  if (by == PairBy::Order) {
+    check_order(source, target, source_flag, target_flag);
+    forget_lines(take_source, take_target);
+    return pair_by_order(take_source, take_target, source, target);
+  }
+  forget_lines(take_source, take_target);
+  return pair_by_id(take_source, take_target, source, target, allow_unpaired, source_flag,
+                    target_flag, report);
 }
 
 }  // namespace
