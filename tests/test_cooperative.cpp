@@ -113,8 +113,8 @@ TEST(Cooperative, BothCalibratedRobotsMeetInTheClosedLoop) {
   }
 }
 
-// T_C's bootstrap interval (compensate's: least-squares refits of resampled inliers) against the
-// simulator's true T_C. With perfect robots the residuals are the repeatability and the
+// T_C's bootstrap interval (compensate's: least-squares refits of Poisson-weighted inliers) against
+// the simulator's true T_C. With perfect robots the residuals are the repeatability and the
 // tracker's noise alone, and the ideal C is the true one, so the 90 % intervals of the six
 // parameters should hold the truth in 90 % of seeded measurements: binomial sd 2.1 % over 200
 // trials, so each within 6.5 %, their mean within 3 %.
@@ -231,9 +231,10 @@ TEST_F(CooperativeCli, CalibratesTheShippedCellAndTheClosedLoopMeets) {
                           d + "tool.csv --workpiece short.csv --json b.json -o b_cell.json";
   r = coreg(bad);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("short.csv: the plan's point 'P007' (" + d +
-                       "plan.csv line 12) is not measured; --allow-unpaired leaves such points out"),
-            std::string::npos)
+  EXPECT_NE(
+      r.err.find("short.csv: the plan's point 'P007' (" + d +
+                 "plan.csv line 12) is not measured; --allow-unpaired leaves such points out"),
+      std::string::npos)
       << r.err;
   EXPECT_FALSE(exists("b.json") || exists("b_cell.json"));
   // One lost beam need not end the calibration: the point is left out and listed.

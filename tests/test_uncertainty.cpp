@@ -59,5 +59,36 @@ TEST(Uncertainty, CovarianceAndBootstrapHoldTheirShare) {
       std::invalid_argument);
 }
 
+// At 20,000 pairs the Poisson bootstrap (each pair weighed by a Poisson(1) count) is the
+// covariance: its 95 % intervals are +-1.96 standard deviations of the fit's own covariance
+// (each half-width within 8 %: the Monte-Carlo error of a 2.5 % quantile of 1,000 resamples is
+// about 3 %), centred on the estimate; the pairs left out by `keep` take no part (all kept
+// but the corrupted ones give the same intervals as the clean set alone).
+TEST(Uncertainty, PoissonBootstrapIsTheCovarianceAtLargeN) {
+  std::mt19937_64 g(7);
+  std::normal_distribution<double> noise(0, 0.05);
+  const Eigen::Isometry3d truth = test::random_transform(g, 30, 200);
+  const Eigen::Matrix3Xd src = test::random_points(g, 20000, 400);
+  Eigen::Matrix3Xd dst = truth * src;
+  for (Eigen::Index i = 0; i < dst.size(); ++i) dst.data()[i] += noise(g);
+  const Eigen::Isometry3d est = kabsch(src, dst, 1);
+  const RigidUncertainty u =
+      rigid_uncertainty(src, dst, nullptr, est, Eigen::Isometry3d::Identity(), 1000, 5);
+  for (int k = 0; k < 6; ++k) {
+    const double half = 0.5 * (u.upper[k] - u.lower[k]), mid = 0.5 * (u.upper[k] + u.lower[k]);
+    EXPECT_NEAR(half / (1.959964 * u.std_dev[k]), 1.0, 0.08) << k;
+    EXPECT_LT(std::abs(mid), 0.15 * half) << k;
+  }
+  Eigen::Matrix3Xd src2(3, 20100), dst2(3, 20100);
+  src2 << src, Eigen::Matrix3Xd::Constant(3, 100, 1.0);
+  dst2 << dst, Eigen::Matrix3Xd::Constant(3, 100, 900.0);
+  std::vector<bool> keep(20100, true);
+  for (std::size_t i = 20000; i < keep.size(); ++i) keep[i] = false;
+  const RigidUncertainty v =
+      rigid_uncertainty(src2, dst2, &keep, est, Eigen::Isometry3d::Identity(), 1000, 5);
+  EXPECT_EQ(v.lower, u.lower);
+  EXPECT_EQ(v.upper, u.upper);
+}
+
 }  // namespace
 }  // namespace coreg

@@ -50,7 +50,9 @@ nlohmann::json uncertainty_json(const RigidUncertainty& u) {
     j["bootstrap"] = {{"resamples", u.bootstrap},
                       {"seed", u.seed},
                       {"level", u.level},
-                      {"what", "percentile intervals of least-squares refits of resampled inliers"},
+                      {"what",
+                       "percentile intervals of least-squares refits of Poisson-bootstrap "
+                       "resamples of the inliers"},
                       {"lower_deg_mm", six(u.lower)},
                       {"upper_deg_mm", six(u.upper)},
                       {"rotation_deg", u.rotation_deg},

@@ -5,11 +5,14 @@
 #include "coreg/registration/statistics.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
-#include <random>
 #include <stdexcept>
+#include <thread>
 
+#include "coreg/core/progress.hpp"
 #include "moments.hpp"
+#include "parallel.hpp"
 
 namespace coreg {
 namespace {
@@ -104,30 +107,123 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   u.std_dev = u.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
 }
 
-// The seeded bootstrap over the pairs `use`: each resample draws as many with replacement and
-// refits them from their moments (percentile intervals of inverse(A) T A's motion).
+// SplitMix64's output for position `i` of the stream `key`: a pure function, so that any
+// thread may draw any pair's weight (Steele, Lea and Flood 2014).
+std::uint64_t splitmix(std::uint64_t key, std::uint64_t i) {
+  std::uint64_t z = key + (i + 1) * 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// Poisson(1) counts by inversion of 32-bit uniform draws, two from each SplitMix64 output: a
+// count is the number of the CDF's steps (scaled to 2^32) at or below its draw. The steps'
+// spacing of 2^-32 is far below the bootstrap's Monte-Carlo error; e^-1 is a literal, so the
+// steps are the same on every platform.
+class PoissonOne {
+ public:
+  PoissonOne() {
+    double p = 0.36787944117144233, c = 0;
+    for (int k = 0; k < kSteps; ++k, p /= k) {
+      c += p;
+      step_[k] = static_cast<std::uint32_t>(std::min(std::ldexp(c, 32), 4294967295.0));
+    }
+  }
+  // The counts of pairs i0 .. i0 + n - 1 (i0 even) of the stream `key`, into w.
+  void counts(std::uint64_t key, std::size_t i0, std::size_t n, double* w) const {
+    for (std::size_t i = 0; i < n; i += 2) {
+      const std::uint64_t z = splitmix(key, (i0 + i) / 2);
+      const std::uint32_t u[2] = {static_cast<std::uint32_t>(z),
+                                  static_cast<std::uint32_t>(z >> 32)};
+      for (std::size_t h = 0; h < 2 && i + h < n; ++h) {
+        int k = 0;
+        for (int j = 0; j < kFast; ++j) k += u[h] >= step_[j];  // branch-free: 1 - 1.1e-6 of all
+        if (k == kFast)
+          while (k < kSteps && u[h] >= step_[k]) ++k;
+        w[i + h] = k;
+      }
+    }
+  }
+
+ private:
+  static constexpr int kSteps = 13, kFast = 8;  // P(count > 13) = 3e-11 < 2^-32
+  std::uint32_t step_[kSteps];
+};
+
+// The Poisson bootstrap (Hanley and MacGibbon 2006; Chamandy et al. 2012): each resample weighs
+// every pair by its own Poisson(1) count, the large-sample form of drawing n pairs with
+// replacement (whose counts are multinomial, and Poisson(1) each as n grows). A count is a pure
+// function of (seed, resample, pair), so the pairs are visited block by block, each block's
+// terms (a, b about the reference pair, and b a^T) in cache for every resample, on every core;
+// a resample's sums over a block are one matrix-vector product, and they are reduced in a fixed
+// order of groups of blocks, so the result does not depend on the number of threads.
+std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& source,
+                                                   const Eigen::Matrix3Xd& target,
+                                                   const std::vector<Eigen::Index>& use,
+                                                   const double a0[3], const double b0[3],
+                                                   int resamples, std::uint64_t seed) {
+  constexpr std::size_t kBlock = 1024, kGroups = 64;
+  const std::size_t n = use.size(), blocks = (n + kBlock - 1) / kBlock;
+  const std::size_t groups = std::min(kGroups, blocks);
+  const auto R = static_cast<std::size_t>(resamples);
+  std::vector<std::uint64_t> key(R);
+  for (std::size_t r = 0; r < R; ++r) key[r] = splitmix(seed, r);
+  // Per group and resample: count, then the 15 sums.
+  Eigen::MatrixXd part = Eigen::MatrixXd::Zero(16, static_cast<Eigen::Index>(groups * R));
+  const PoissonOne poisson;
+  ProgressStep progress("bootstrap", groups);
+  std::atomic<std::size_t> done{0};
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  detail::parallel_chunks(groups, threads, 1, [&](std::size_t g0, std::size_t g1) {
+    Eigen::Matrix<double, 16, Eigen::Dynamic> terms(16, static_cast<Eigen::Index>(kBlock));
+    Eigen::VectorXd w(static_cast<Eigen::Index>(kBlock));
+    for (std::size_t g = g0; g < g1; ++g) {
+      for (std::size_t blk = g * blocks / groups; blk < (g + 1) * blocks / groups; ++blk) {
+        const std::size_t i0 = blk * kBlock, len = std::min(n, i0 + kBlock) - i0;
+        for (std::size_t i = 0; i < len; ++i) {
+          const double* s = source.data() + 3 * use[i0 + i];
+          const double* t = target.data() + 3 * use[i0 + i];
+          double* v = terms.col(static_cast<Eigen::Index>(i)).data();
+          v[0] = 1;
+          for (int k = 0; k < 3; ++k) v[1 + k] = s[k] - a0[k], v[4 + k] = t[k] - b0[k];
+          for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) v[7 + 3 * r + c] = v[4 + r] * v[1 + c];
+        }
+        const auto L = static_cast<Eigen::Index>(len);
+        for (std::size_t r = 0; r < R; ++r) {
+          poisson.counts(key[r], i0, len, w.data());
+          part.col(static_cast<Eigen::Index>(g * R + r)).noalias() += terms.leftCols(L) * w.head(L);
+        }
+      }
+      progress(++done);
+    }
+  });
+  std::vector<detail::PairMoments> total(R);
+  for (std::size_t r = 0; r < R; ++r) {
+    Eigen::Matrix<double, 16, 1> sum = Eigen::Matrix<double, 16, 1>::Zero();
+    for (std::size_t g = 0; g < groups; ++g) sum += part.col(static_cast<Eigen::Index>(g * R + r));
+    detail::PairMoments& m = total[r];
+    m.n = static_cast<std::size_t>(std::llround(sum[0]));
+    for (int k = 0; k < 3; ++k) m.sa[k] = sum[1 + k], m.sb[k] = sum[4 + k];
+    for (int k = 0; k < 9; ++k) m.sba[k] = sum[7 + k];
+  }
+  return total;
+}
+
+// The seeded bootstrap over the pairs `use`: each resample's least-squares refit from its
+// moments (bootstrap_moments); percentile intervals of inverse(A) T A's motion.
 void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                          const std::vector<Eigen::Index>& use, const Eigen::Isometry3d& T,
                          const Eigen::Isometry3d& A, RigidUncertainty& u) {
-  const int bootstrap = u.bootstrap;
-  const double level = u.level;
   const Eigen::Isometry3d TA = A.inverse() * T * A;
-  std::mt19937_64 g(u.seed);
+  const Eigen::Index r0 = use.front();
+  const double a0[3] = {source(0, r0), source(1, r0), source(2, r0)};
+  const double b0[3] = {target(0, r0), target(1, r0), target(2, r0)};
+  const std::vector<detail::PairMoments> moments =
+      bootstrap_moments(source, target, use, a0, b0, u.bootstrap, u.seed);
   std::vector<std::vector<double>> par(6);
   std::vector<double> angle, shift;
-  const double* s = source.data();
-  const double* t = target.data();
-  const Eigen::Index r0 = use.front();
-  const double a0[3] = {s[3 * r0], s[3 * r0 + 1], s[3 * r0 + 2]};
-  const double b0[3] = {t[3 * r0], t[3 * r0 + 1], t[3 * r0 + 2]};
-  for (int b = 0; b < bootstrap; ++b) {
-    detail::PairMoments m;
-    for (std::size_t k = 0; k < use.size(); ++k) {
-      const Eigen::Index i = use[g() % use.size()];
-      const double a[3] = {s[3 * i] - a0[0], s[3 * i + 1] - a0[1], s[3 * i + 2] - a0[2]};
-      const double bb[3] = {t[3 * i] - b0[0], t[3 * i + 1] - b0[1], t[3 * i + 2] - b0[2]};
-      m.add(a, bb);
-    }
+  for (const detail::PairMoments& m : moments) {
     const Eigen::Isometry3d Tb =
         m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));
     const Eigen::Matrix<double, 6, 1> x = motion_between(TA, A.inverse() * Tb * A);
@@ -135,13 +231,13 @@ void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
     angle.push_back(x.head<3>().norm() * 180.0 / 3.14159265358979323846);
     shift.push_back(x.tail<3>().norm());
   }
-  const double tail = (1 - level) / 2;
+  const double tail = (1 - u.level) / 2;
   for (int k = 0; k < 6; ++k) {
     u.lower[k] = quantile(par[static_cast<std::size_t>(k)], tail);
     u.upper[k] = quantile(par[static_cast<std::size_t>(k)], 1 - tail);
   }
-  u.rotation_deg = quantile(angle, level);
-  u.translation_mm = quantile(shift, level);
+  u.rotation_deg = quantile(angle, u.level);
+  u.translation_mm = quantile(shift, u.level);
 }
 
 }  // namespace

@@ -28,9 +28,10 @@ struct RigidUncertainty {
 };
 
 /// The uncertainty of T (target_i = T source_i, fitted by least squares) from the pairs with
-/// keep[i] (all when null), reported for inverse(A) T A. Each bootstrap resample draws as many
-/// of those pairs with replacement (a portable generator seeded with `seed`) and refits them by
-/// least squares. Throws std::invalid_argument for fewer than 3 pairs.
+/// keep[i] (all when null), reported for inverse(A) T A. Each bootstrap resample weighs every one
+/// of those pairs by a Poisson(1) count (the Poisson bootstrap; SplitMix64 keyed by `seed`, the
+/// resample and the pair's place among them: the same on every platform and thread count) and
+/// refits them by weighted least squares. Throws std::invalid_argument for fewer than 3 pairs.
 RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                    const std::vector<bool>* keep, const Eigen::Isometry3d& T,
                                    const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
