@@ -70,10 +70,14 @@ HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es
   if (h.folds < 2) return h;
   const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, h.folds, seed);
   h.failed = cv.failed;
-  std::vector<Eigen::Index> ok;
-  for (Eigen::Index i = 0; i < cv.source_residual.cols(); ++i)
-    if (cv.source_residual.col(i).allFinite()) ok.push_back(i);
-  if (!ok.empty()) h.stats = deviation_stats(cv.source_residual(Eigen::all, ok));
+  if (cv.failed == 0) {
+    h.stats = deviation_stats(cv.source_residual);
+  } else {
+    std::vector<Eigen::Index> ok;
+    for (Eigen::Index i = 0; i < cv.source_residual.cols(); ++i)
+      if (cv.source_residual.col(i).allFinite()) ok.push_back(i);
+    if (!ok.empty()) h.stats = deviation_stats(cv.source_residual(Eigen::all, ok));
+  }
   if (cv.failed > 0)
     warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) +
          " folds gave no usable fit (" + cv.detail + "); their pairs are left out");

@@ -82,12 +82,22 @@ Posedness assess_posedness(const Eigen::Matrix3Xd& points, const Eigen::VectorXd
                            const std::vector<bool>* keep, const PosednessPolicy& policy,
                            const std::string& unit) {
   const Scatter s = scatter_of(points, residual, keep);
+  return assess_posedness(s.n, s.S, s.ssr, policy, unit);
+}
+
+Posedness assess_posedness(std::size_t pairs, const Eigen::Matrix3d& scatter, double ssr,
+                           const PosednessPolicy& policy, const std::string& unit) {
+  Scatter s;
+  s.n = pairs;
+  s.S = scatter;
+  s.ssr = ssr;
   Posedness p;
   p.n = s.n;
   const double n = static_cast<double>(s.n);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s.S);
   const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
-  if (s.n > 0) p.spread = Eigen::Vector3d(std::sqrt(ev[2] / n), std::sqrt(ev[1] / n), std::sqrt(ev[0] / n));
+  if (s.n > 0)
+    p.spread = Eigen::Vector3d(std::sqrt(ev[2] / n), std::sqrt(ev[1] / n), std::sqrt(ev[0] / n));
   p.extent = p.spread[0];
   p.weak_axis = es.eigenvectors().col(2);
   const double dof = 3.0 * n - 6.0;

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "coreg/core/error.hpp"
+#include "moments.hpp"
 
 namespace coreg {
 
@@ -26,19 +27,98 @@ std::vector<int> make_folds(std::size_t n, int k, std::uint64_t seed) {
     throw InputError("--folds: " + std::to_string(k) + " folds need at least 2 and at most the " +
                      std::to_string(n) + " pairs");
   // A permutation from sorting by 64-bit draws (ties by index): portable, unlike std::shuffle.
+  // (key, index) sorted together: no indirection, the same order.
   std::mt19937_64 g(seed);
-  std::vector<std::uint64_t> key(n);
-  for (auto& x : key) x = g();
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return key[a] != key[b] ? key[a] < key[b] : a < b;
-  });
+  std::vector<std::pair<std::uint64_t, std::size_t>> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = {g(), i};
+  std::sort(order.begin(), order.end());
   std::vector<int> fold(n);
   for (std::size_t i = 0; i < n; ++i)
-    fold[order[i]] = static_cast<int>(i % static_cast<std::size_t>(k));
+    fold[order[i].second] = static_cast<int>(i % static_cast<std::size_t>(k));
   return fold;
 }
+
+namespace {
+
+// A fold's sums about the reference pair (a = source - a0, b = target - b0): what a closed-form
+// fit and its posedness need, so that the fit without fold f is the total less fold f's sums.
+struct FoldSums {
+  detail::PairMoments m;
+  Eigen::Matrix3d saa = Eigen::Matrix3d::Zero();  // sum of a a^T
+  double sbb = 0;                                 // sum of |b|^2
+  void add(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    m.add(a.data(), b.data());
+    saa.noalias() += a * a.transpose();
+    sbb += b.squaredNorm();
+  }
+  void merge(const FoldSums& o) {
+    m.merge(o.m);
+    saa += o.saa;
+    sbb += o.sbb;
+  }
+  FoldSums minus(const FoldSums& o) const {
+    FoldSums d = *this;
+    for (int k = 0; k < 3; ++k) d.m.sa[k] -= o.m.sa[k], d.m.sb[k] -= o.m.sb[k];
+    for (int k = 0; k < 9; ++k) d.m.sba[k] -= o.m.sba[k];
+    d.m.n -= o.m.n;
+    d.saa -= o.saa;
+    d.sbb -= o.sbb;
+    return d;
+  }
+};
+
+// The posedness of the least-squares fit T (rotation R) of these sums: the source's scatter and
+// the residuals' sum of squares, sum |R (a - ma) - (b - mb)|^2, both from the sums.
+Posedness posedness_of(const FoldSums& s, const Eigen::Matrix3d& R, const PosednessPolicy& p) {
+  const double n = static_cast<double>(s.m.n);
+  const Eigen::Vector3d ma = Eigen::Vector3d(s.m.sa[0], s.m.sa[1], s.m.sa[2]) / n;
+  const Eigen::Vector3d mb = Eigen::Vector3d(s.m.sb[0], s.m.sb[1], s.m.sb[2]) / n;
+  Eigen::Matrix3d H;  // sum (b - mb)(a - ma)^T
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) H(r, c) = s.m.sba[3 * r + c] - n * mb[r] * ma[c];
+  const Eigen::Matrix3d S = s.saa - n * ma * ma.transpose();
+  const double ssr = S.trace() + (s.sbb - n * mb.squaredNorm()) - 2 * (R.transpose() * H).trace();
+  return assess_posedness(s.m.n, S, std::max(0.0, ssr), p);
+}
+
+// Closed-form fits without rejection: every fold's fit from the sums, in one pass over the pairs.
+bool by_subtraction(const EstimationSettings& s) {
+  return !s.rejection.active() && (s.method == Method::Kabsch || s.method == Method::Svd ||
+                                   s.method == Method::DualQuaternion);
+}
+
+std::vector<Eigen::Isometry3d> fits_by_subtraction(const Eigen::Matrix3Xd& source,
+                                                   const Eigen::Matrix3Xd& target,
+                                                   const std::vector<int>& fold, int k,
+                                                   const PosednessPolicy& policy,
+                                                   CrossValidation& cv) {
+  const Eigen::Vector3d a0 = source.col(0), b0 = target.col(0);
+  std::vector<FoldSums> part(static_cast<std::size_t>(k));
+  FoldSums total;
+  for (Eigen::Index i = 0; i < source.cols(); ++i)
+    part[static_cast<std::size_t>(fold[static_cast<std::size_t>(i)])].add(source.col(i) - a0,
+                                                                          target.col(i) - b0);
+  for (const FoldSums& p : part) total.merge(p);
+  std::vector<Eigen::Isometry3d> T(static_cast<std::size_t>(k));
+  std::vector<bool> usable(static_cast<std::size_t>(k), false);
+  for (int f = 0; f < k; ++f) {
+    const FoldSums train = total.minus(part[static_cast<std::size_t>(f)]);
+    std::string why;
+    if (train.m.n < 3) {
+      why = "fewer than 3 pairs to fit";
+    } else {
+      T[static_cast<std::size_t>(f)] = train.m.solve(a0, b0);
+      const Posedness p = posedness_of(train, T[static_cast<std::size_t>(f)].linear(), policy);
+      if (p.ill_conditioned && !policy.allow_ill_conditioned) why = p.message;
+    }
+    if (why.empty()) continue;
+    if (cv.failed++ == 0) cv.detail = "fold " + std::to_string(f + 1) + ": " + why;
+    T[static_cast<std::size_t>(f)].matrix().setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  return T;
+}
+
+}  // namespace
 
 CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                const EstimationSettings& settings, int k, std::uint64_t seed) {
@@ -50,6 +130,19 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
       Eigen::VectorXd::Constant(source.cols(), std::numeric_limits<double>::quiet_NaN());
   cv.source_residual =
       Eigen::Matrix3Xd::Constant(3, source.cols(), std::numeric_limits<double>::quiet_NaN());
+  if (by_subtraction(settings)) {
+    const std::vector<Eigen::Isometry3d> T =
+        fits_by_subtraction(source, target, fold, k, settings.posedness, cv);
+    std::vector<Eigen::Isometry3d> inv;
+    for (const Eigen::Isometry3d& t : T) inv.push_back(t.inverse());
+    for (Eigen::Index i = 0; i < source.cols(); ++i) {
+      const auto f = static_cast<std::size_t>(fold[static_cast<std::size_t>(i)]);
+      if (std::isnan(T[f](0, 0))) continue;  // the fold's fit failed
+      cv.residual_mm[i] = (T[f] * source.col(i) - target.col(i)).norm();
+      cv.source_residual.col(i) = source.col(i) - inv[f] * target.col(i);
+    }
+    return cv;
+  }
   for (int f = 0; f < k; ++f) {
     std::vector<Eigen::Index> train, test;
     for (std::size_t i = 0; i < n; ++i)
@@ -58,8 +151,8 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
         estimate_rigid(source(Eigen::all, train), target(Eigen::all, train), settings);
     // A fold's fit that its own data do not determine predicts nothing (unless the caller
     // takes ill-conditioned fits).
-    const bool ill = r.usable() && r.posedness.ill_conditioned &&
-                     !settings.posedness.allow_ill_conditioned;
+    const bool ill =
+        r.usable() && r.posedness.ill_conditioned && !settings.posedness.allow_ill_conditioned;
     if (!r.usable() || ill) {
       if (cv.failed++ == 0)
         cv.detail = "fold " + std::to_string(f + 1) + ": " + (ill ? r.posedness.message : r.detail);

@@ -10,6 +10,7 @@
 // axis, with standard uncertainty sigma / sqrt(lambda_2 + lambda_3), and the translation at the
 // centroid has sigma / sqrt(n) along every axis. Both are compared with a tolerance.
 #include <Eigen/Core>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,11 @@ struct Posedness {
 Posedness assess_posedness(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& residual,
                            const std::vector<bool>* keep, const PosednessPolicy& policy,
                            const std::string& unit = "mm");
+
+/// The same from the sums alone: `pairs` taking part, the scatter of their points about their
+/// centroid (summed) and the sum of their squared residuals.
+Posedness assess_posedness(std::size_t pairs, const Eigen::Matrix3d& scatter, double ssr,
+                           const PosednessPolicy& policy, const std::string& unit = "mm");
 
 /// Throws IllConditionedError with p.message unless p is determined or the policy allows it.
 void require_well_posed(const Posedness& p, const PosednessPolicy& policy);
