@@ -4,6 +4,7 @@
 
 #include "coreg/registration/estimation.hpp"
 #include "coreg/registration/uncertainty.hpp"
+#include "coreg/registration/validation.hpp"
 #include "support/support.hpp"
 
 namespace coreg {
@@ -88,6 +89,38 @@ TEST(Uncertainty, PoissonBootstrapIsTheCovarianceAtLargeN) {
       rigid_uncertainty(src2, dst2, &keep, est, Eigen::Isometry3d::Identity(), 1000, 5);
   EXPECT_EQ(v.lower, u.lower);
   EXPECT_EQ(v.upper, u.upper);
+}
+
+// Held-out folds of a closed-form fit come from the total sums less each fold's: the same as a
+// refit of every fold's training pairs by the least-squares estimator itself (to 1e-9 mm), on
+// points 2 m from the origin so that the sums' digits matter; a fold left with fewer than 3
+// pairs fails and says so.
+TEST(Uncertainty, FoldsBySubtractionAreTheRefits) {
+  std::mt19937_64 g(11);
+  std::normal_distribution<double> noise(0, 0.05);
+  const Eigen::Isometry3d truth = test::random_transform(g, 30, 200);
+  Eigen::Matrix3Xd src = test::random_points(g, 3000, 400);
+  src.colwise() += Eigen::Vector3d(2000, -1500, 800);
+  Eigen::Matrix3Xd dst = truth * src;
+  for (Eigen::Index i = 0; i < dst.size(); ++i) dst.data()[i] += noise(g);
+  EstimationSettings es;
+  es.method = Method::Svd;
+  const CrossValidation cv = cross_validate(src, dst, es, 5, 3);
+  ASSERT_EQ(cv.failed, 0);
+  const std::vector<int> fold = make_folds(3000, 5, 3);
+  for (int f = 0; f < 5; ++f) {
+    std::vector<Eigen::Index> train, test;
+    for (Eigen::Index i = 0; i < 3000; ++i)
+      (fold[static_cast<std::size_t>(i)] == f ? test : train).push_back(i);
+    const Eigen::Isometry3d T = kabsch(src(Eigen::all, train), dst(Eigen::all, train), 1);
+    for (Eigen::Index i : test) {
+      EXPECT_NEAR(cv.residual_mm[i], (T * src.col(i) - dst.col(i)).norm(), 1e-9) << i;
+      EXPECT_LT((cv.source_residual.col(i) - (src.col(i) - T.inverse() * dst.col(i))).norm(), 1e-9);
+    }
+  }
+  const CrossValidation tiny = cross_validate(src.leftCols(3), dst.leftCols(3), es, 3, 1);
+  EXPECT_EQ(tiny.failed, 3);
+  EXPECT_NE(tiny.detail.find("fewer than 3 pairs"), std::string::npos) << tiny.detail;
 }
 
 }  // namespace
