@@ -1,3 +1,4 @@
+#include "coreg/core/progress.hpp"
 #include "coreg/calib/kinematic.hpp"
 
 #include <ceres/ceres.h>
@@ -785,8 +786,9 @@ KinematicCrossValidation cross_validate_kinematics(
     cv.per_fold[static_cast<std::size_t>(f)] = summarize_residuals(mh, ph);
     converged[static_cast<std::size_t>(f)] = c.converged ? 1 : 0;
   };
-  std::atomic<int> next{0};
+  std::atomic<int> next{0}, done{0};
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(folds));
+  ProgressStep progress("calibration folds", static_cast<std::size_t>(folds));
   auto worker = [&]() {
     for (int f = next++; f < folds; f = next++) {
       try {
@@ -794,6 +796,7 @@ KinematicCrossValidation cross_validate_kinematics(
       } catch (...) {
         errors[static_cast<std::size_t>(f)] = std::current_exception();
       }
+      progress(static_cast<std::size_t>(++done));
     }
   };
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

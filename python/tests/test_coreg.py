@@ -311,3 +311,33 @@ def test_compare_into_poses_the_problem_as_the_command_does(tmp_path):
     plain = coreg.compare(cell("tool.csv"), cell("workpiece.csv"), methods=["svd"],
                           truth=cell("tool_base.json")).to_json()["rows"][0]
     assert plain["rotation_error_deg"] != py["rotation_error_deg"]  # the frame changes the question
+
+
+def run_on_terminal(args, cwd):
+    """stderr of `coreg args` when it is a terminal (a pseudo-terminal), as bytes."""
+    import pty
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([BINARY] + args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # the terminal closed with the process
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    assert proc.wait() == 0, out
+    return out
+
+
+def test_progress_shows_on_a_terminal_only(tmp_path):
+    args = ["compare", cell("tool.csv"), cell("workpiece.csv"), "--methods", "svd,icp",
+            "--seeds", "3", "--noise", "0.1"]
+    shown = run_on_terminal(args, tmp_path)
+    assert re.search(rb"compare: \d+ % \(\d/6\)", shown), shown
+    assert shown.count(b"\r\x1b[K") >= 2  # drawn in place, erased at the end
+    assert b"compare: " not in run_on_terminal(args + ["--quiet"], tmp_path)
+    assert b"compare: " not in run(args, tmp_path).stderr.encode()  # not a terminal

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/progress.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/geometry.hpp"
 #include "coreg/registration/statistics.hpp"
@@ -125,9 +126,16 @@ class ParallelCorrespondences
 
  public:
   // `index`, when given, was built on the points of `indexed` (the target, in that order).
+  // Each search is one ICP iteration: its progress (of `max_iterations`) is reported with the
+  // RMS distance of the correspondences found (the data's unit).
   ParallelCorrespondences(int threads, std::shared_ptr<const NearestIndex> index,
-                          const pcl::PointCloud<Point>* indexed)
-      : threads_(threads), index_(std::move(index)), indexed_(indexed) {}
+                          const pcl::PointCloud<Point>* indexed, int max_iterations)
+      : threads_(threads),
+        index_(std::move(index)),
+        indexed_(indexed),
+        progress_(progress_wanted() ? std::make_shared<ProgressStep>(
+                                          "icp", static_cast<std::size_t>(max_iterations))
+                                    : nullptr) {}
   void determineCorrespondences(pcl::Correspondences& out, double max_distance) override {
     out.clear();
     if (!this->target_) return;
@@ -159,6 +167,7 @@ class ParallelCorrespondences
     for (std::size_t i = 0; i < idx.size(); ++i)
       if (nn_[i] >= 0) out.emplace_back(idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]);
     this->deinitCompute();
+    if (progress_) report(out);
   }
   typename pcl::registration::CorrespondenceEstimationBase<Point, Point, float>::Ptr clone()
       const override {
@@ -166,9 +175,18 @@ class ParallelCorrespondences
   }
 
  private:
+  void report(const pcl::Correspondences& found) {
+    double sum = 0;
+    for (const auto& c : found) sum += c.distance;
+    const double rms = found.empty() ? 0 : std::sqrt(sum / static_cast<double>(found.size()));
+    (*progress_)(++iteration_, "correspondence rms " + format_number(rms));
+  }
+
   int threads_;
   std::shared_ptr<const NearestIndex> index_;
   const pcl::PointCloud<Point>* indexed_;
+  std::shared_ptr<ProgressStep> progress_;
+  std::size_t iteration_ = 0;
   std::vector<std::uint32_t> visit_;
   NearestIndex::Tracks tracks_;
   std::vector<std::int64_t> nn_;
@@ -423,7 +441,8 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   // PCL's k-d tree of the target (which nothing else here reads) is handed over unbuilt.
   if (!s.reciprocal) {
     reg.setCorrespondenceEstimation(
-        std::make_shared<ParallelCorrespondences<Point>>(threads, std::move(index), tgt.get()));
+        std::make_shared<ParallelCorrespondences<Point>>(threads, std::move(index), tgt.get(),
+                                                         s.max_iterations));
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
