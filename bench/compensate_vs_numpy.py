@@ -73,6 +73,8 @@ def peak_mb(cmd, env=None):
 coreg_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--frame", "B_T",
              "--base", base, "--method", "kabsch", "--json", out, "--no-json-points",
              "--bootstrap", "0", "--folds", "0"]  # the numpy script has no uncertainty; the covariance stays
+defaults_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--frame", "B_T",
+                "--base", base, "--json", out + ".defaults"]  # svd, bootstrap 200, 5 folds, points
 numpy_cmd = [sys.executable, os.path.join(here, "numpy_kabsch.py"), tool, work]
 wc_cmd = ["/usr/bin/wc", "-l", tool, work]
 tc, tn, tw = [], [], []
@@ -81,6 +83,10 @@ for _ in range(repeats):
     wall, text = run(numpy_cmd)
     tn.append(wall)
     tw.append(run(wc_cmd)[0])
+# Every default, with and without the per-pair points in the JSON (once each: they are slow).
+lean_cmd = defaults_cmd[:-1] + [out + ".lean", "--no-json-points"]
+td_points, td = run(defaults_cmd)[0], run(lean_cmd)[0]
+md_points, md = peak_mb(defaults_cmd), peak_mb(lean_cmd)
 mc, mn = peak_mb(coreg_cmd), peak_mb(numpy_cmd)
 Tn = np.array(text.split(), float).reshape(4, 4)
 with open(out) as f:
@@ -95,6 +101,11 @@ print(f"# compensate end to end, {n} pairs by id from CSV ({size_mb:.0f} MB of t
 print(f"  numpy script (loadtxt, intersect1d, SVD) : {1e3 * med(tn):9.1f} ms, peak {mn:6.1f} MB")
 print(f"  coreg compensate --method kabsch         : {1e3 * med(tc):9.1f} ms, peak {mc:6.1f} MB "
       f"({mc / raw_mb:.2f} x the {raw_mb:.0f} MB of coordinates)")
+print(f"  coreg compensate, every default, no points: {1e3 * td:9.1f} ms, peak {md:6.1f} MB "
+      f"(svd, bootstrap 200, 5 folds; ratio numpy / coreg {med(tn) / td:.2f})")
+print(f"  coreg compensate, every default           : {1e3 * td_points:9.1f} ms, peak "
+      f"{md_points:6.1f} MB (the JSON with every pair: "
+      f"{os.path.getsize(out + '.defaults') / 1e6:.0f} MB)")
 print(f"  wc -l of both files                      : {1e3 * med(tw):9.1f} ms")
 print(f"  ratio numpy / coreg: {med(tn) / med(tc):.2f}")
 print(f"  difference coreg vs numpy: rotation {rot:.3g} rad, "
