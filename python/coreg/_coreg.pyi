@@ -143,7 +143,8 @@ class ComparisonReport:
 def compare(source: Points, target: Points, *, problem: str = ..., methods: Sequence[str] = ...,
             truth: Optional[Transform] = ..., noise: float = ..., outliers: float = ...,
             seeds: int = ..., folds: int = ..., pair_by: str = ...,
-            max_correspondence_distance: float = ..., max_iterations: int = ...) -> ComparisonReport: ...
+            max_correspondence_distance: float = ..., max_iterations: int = ...,
+            into: Optional[Transform] = ...) -> ComparisonReport: ...
 
 class SimulationReport:
     files: dict[str, str]
