@@ -46,7 +46,10 @@ int run(const CompensateOptions& o) {
   table_stream({o.json, o.per_point}) << rep.text();
   if (!o.per_point.empty())
     write_output(o.per_point, [&](std::ostream& f) { rep.write_per_point(f); });
-  if (!o.json.empty()) write_json(o.json, rep.to_json(!o.no_json_points));
+  if (!o.json.empty())
+    write_output(o.json, [&](std::ostream& f) {
+      rep.write_json(f, !o.no_json_points, {{"command", command_line()}});
+    });
   return kOk;
 }
 

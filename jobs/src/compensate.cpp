@@ -1,5 +1,8 @@
 #include "coreg/jobs/compensate.hpp"
 
+#include <charconv>
+#include <string_view>
+
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -184,6 +187,63 @@ nlohmann::json CompensationReport::to_json(bool with_points) const {
                    {"only_in_workpiece", unpaired.only_in_target}};
   j["coreg_version"] = coreg_version();
   return j;
+}
+
+namespace {
+
+// A number as nlohmann::json writes it: the shortest text that reads back to the same double,
+// with ".0" on an integral value so that it reads back as a floating-point number.
+void append_number(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  const std::string_view s(buf, static_cast<std::size_t>(r.ptr - buf));
+  out += s;
+  if (s.find_first_of(".e") == std::string_view::npos) out += ".0";
+}
+
+void append_vector(std::string& out, const char* key, const Eigen::Vector3d& v) {
+  out += '"';
+  out += key;
+  out += "\":[";
+  for (int k = 0; k < 3; ++k) {
+    if (k) out += ',';
+    append_number(out, v[k]);
+  }
+  out += ']';
+}
+
+}  // namespace
+
+void CompensationReport::write_json(std::ostream& out, bool with_points,
+                                    const nlohmann::json& extra) const {
+  nlohmann::json j = to_json(false);
+  for (const auto& [key, value] : extra.items()) j[key] = value;
+  const bool points =
+      with_points && result.e_before.cols() == static_cast<Eigen::Index>(pairs.size());
+  std::string text = j.dump(2);
+  if (!points) {
+    out << text << '\n';
+    return;
+  }
+  text.resize(text.size() - 2);  // "\n}": the points go last, one line a pair (keys sorted)
+  text += ",\n  \"points\": [\n";
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const auto c = static_cast<Eigen::Index>(i);
+    text += i ? ",\n    {" : "    {";
+    append_vector(text, "e_after_mm", result.e_after.col(c));
+    text += ',';
+    append_vector(text, "e_mm", result.e_before.col(c));
+    text += ",\"id\":";
+    text += nlohmann::json(std::string(pairs.ids[i])).dump();
+    text += result.fit.inlier[i] ? ",\"inlier\":true," : ",\"inlier\":false,";
+    append_vector(text, "p_T_mm", pairs.source.col(c));
+    text += '}';
+    if (text.size() > (1u << 20)) {  // written a megabyte at a time
+      out << text;
+      text.clear();
+    }
+  }
+  out << text << "\n  ]\n}\n";
 }
 
 std::string CompensationReport::text() const {

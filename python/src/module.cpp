@@ -196,7 +196,9 @@ void bind_compensation(pyb::module_& m) {
       .def(
           "write_json",
           [](const CompensationReport& r, const std::string& path) {
-            write_json_file(path, r.to_json());
+            write_file_atomic(path, [&](std::ostream& out) {
+              r.write_json(out, true, {{"command", "python: coreg"}});
+            });
           },
           "path"_a)
       .def(

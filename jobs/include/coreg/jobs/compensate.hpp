@@ -50,6 +50,10 @@ struct CompensationReport {
   /// The JSON of coreg compensate --json (with "points" when asked and kept), coreg_version
   /// included; the caller adds "command".
   nlohmann::json to_json(bool with_points = true) const;
+  /// The same JSON written to `out` with `extra` fields (e.g. "command") and the per-pair
+  /// "points" streamed, one line a pair, without a tree of them: a million pairs are about 190
+  /// MB of text and no more memory than the report holds.
+  void write_json(std::ostream& out, bool with_points, const nlohmann::json& extra = {}) const;
   /// Tables 1 and 2, the fit, T_C and its uncertainty, as the command prints them.
   std::string text() const;
   /// id, e before, e after (mm) and inlier (1/0) per pair, as CSV (the job must keep the
