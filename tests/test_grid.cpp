@@ -3,17 +3,19 @@
 // their own.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <set>
 
+#include "coreg/core/error.hpp"
+#include "coreg/core/pose.hpp"
 #include "coreg/grid/cell.hpp"
 #include "coreg/grid/plan.hpp"
 #include "coreg/grid/program.hpp"
-#include "coreg/core/error.hpp"
-#include "coreg/core/pose.hpp"
 #include "support/cli.hpp"
 
 namespace coreg {
@@ -177,7 +179,8 @@ class PlanFiles : public ::testing::Test {
   void SetUp() override {
     dir_ = (fs::temp_directory_path() /
             ("coreg_grid_" +
-             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name())))
+             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+             std::to_string(::getpid())))
                .string();
     fs::remove_all(dir_);
     fs::create_directories(dir_);

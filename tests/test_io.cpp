@@ -8,6 +8,8 @@
 #include <malloc.h>
 #endif
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -24,10 +26,10 @@
 #include "coreg/core/id_index.hpp"
 #include "coreg/core/id_list.hpp"
 #include "coreg/core/memory.hpp"
+#include "coreg/core/pose.hpp"
+#include "coreg/core/warnings.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/io/point_file.hpp"
-#include "coreg/core/warnings.hpp"
-#include "coreg/core/pose.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "support/mappings.hpp"
@@ -42,7 +44,8 @@ class Files : public ::testing::Test {
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
            ("coreg_io_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -133,16 +136,19 @@ TEST_F(Files, ErrorsNameFileLineAndField) {
   // row) as on the general one.
   const auto longrow = write("long.csv", "id,x,y,z\nP1,1,2,3\nP2,1,7,2,3\nP3,1,2,3\n");
   EXPECT_EQ(error_of(longrow),
-            longrow + ":3: the row has 5 fields, the header 4: a delimiter too many or too few "
-                      "(or one inside a field without quotes)");
+            longrow +
+                ":3: the row has 5 fields, the header 4: a delimiter too many or too few "
+                "(or one inside a field without quotes)");
   const auto blanks = write("blanks.txt", "1 2 3\n4 5 6 7\n");
   EXPECT_EQ(error_of(blanks),
-            blanks + ":2: the row has 4 fields, the first row 3: a delimiter too many or too "
-                     "few (or one inside a field without quotes)");
+            blanks +
+                ":2: the row has 4 fields, the first row 3: a delimiter too many or too "
+                "few (or one inside a field without quotes)");
   // A column beyond every row is named as such.
   PointReadOptions far;
   far.columns = {"2", "3", "9"};
-  EXPECT_EQ(error_of(bad, far), bad + ":2: field 'z': missing: the row has 4 fields, column 9 is needed");
+  EXPECT_EQ(error_of(bad, far),
+            bad + ":2: field 'z': missing: the row has 4 fields, column 9 is needed");
   const auto empty = write("empty.csv", "");
   EXPECT_EQ(error_of(empty), empty + ": the file is empty");
   const auto only_header = write("h.csv", "# nothing measured\nid,x,y,z\n");
@@ -625,11 +631,13 @@ TEST_F(Files, HeaderNamesWithUnitsAreReadInTheirUnit) {
   EXPECT_EQ(error_of(m, given),
             m + ": field 'X [m]': the header says m but {unit} says mm; give the file's unit once");
   const auto mixed = write("mixed.csv", "x [m],y [mm],z [m]\n1,2,3\n");
-  EXPECT_EQ(error_of(mixed), mixed + ": field 'y [mm]': the header gives the axes different "
-                                     "units; coreg reads one unit a file");
+  EXPECT_EQ(error_of(mixed), mixed +
+                                 ": field 'y [mm]': the header gives the axes different "
+                                 "units; coreg reads one unit a file");
   const auto some = write("some.csv", "x [m],y,z\n1,2,3\n");
-  EXPECT_EQ(error_of(some), some + ": the header gives a unit for some of x [m], y, z only; give "
-                                   "it for all three or for none");
+  EXPECT_EQ(error_of(some), some +
+                                ": the header gives a unit for some of x [m], y, z only; give "
+                                "it for all three or for none");
   // A name with a slash or brackets that hold no unit is a name.
   const auto plain = write("plain.csv", "x,y,z,r/g,t (s)\n1,2,3,4,5\n");
   EXPECT_EQ(read_points(plain, {}).xyz.col(0), Eigen::Vector3d(1, 2, 3));

@@ -4,6 +4,8 @@
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 
@@ -46,7 +48,8 @@ TEST(Ipa, SingleRobotModeMatchesAnIndependentFit) {
   const Eigen::Matrix3Xd e = M - T * D;
   const Eigen::VectorXd eps = e.colwise().norm().transpose();
 
-  const std::string dir = (fs::temp_directory_path() / "coreg_ipa").string();
+  const std::string dir =
+      (fs::temp_directory_path() / ("coreg_ipa_" + std::to_string(::getpid()))).string();
   fs::create_directories(dir);
   const auto r = test::run(COREG_BINARY,
                            "analyze --measured '" + kFile + "' --desired '" + kFile +

@@ -1,6 +1,8 @@
 // Kinematic calibration (issue 8): noise-free recovery of every identifiable parameter, the
 // identifiability analysis against the redundancies that the geometry implies, and held-out
 // accuracy on the Fraunhofer IPA UR10 measured by a laser tracker.
+#include <unistd.h>
+
 #include <array>
 #include <filesystem>
 #include <fstream>
@@ -330,8 +332,8 @@ TEST(KinematicCalibration, ThePriorHoldsWhatTheDataDoNotDetermine) {
     truth.rows[j].theta0_deg += dt[j];
   }
   std::mt19937_64 g(21);
-  const Eigen::Isometry3d S_T_B = Eigen::Translation3d(1800, -300, -200) *
-                                  Eigen::AngleAxisd(2.9, Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d S_T_B =
+      Eigen::Translation3d(1800, -300, -200) * Eigen::AngleAxisd(2.9, Eigen::Vector3d::UnitZ());
   const Eigen::Vector3d u(0, 0, 37);
   Joints q0;
   q0 << 10, -80, 80, 20, 40, 30;
@@ -387,8 +389,8 @@ TEST(KinematicCalibration, ModelSelectionTakesTheLowestHeldOutError) {
   RobotModel truth = nominal;
   for (std::size_t j = 1; j < 5; ++j) truth.rows[j].theta0_deg += 0.05 * static_cast<double>(j);
   std::mt19937_64 g(4);
-  const Eigen::Isometry3d S_T_B = Eigen::Translation3d(2000, -1500, 300) *
-                                  Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d S_T_B =
+      Eigen::Translation3d(2000, -1500, 300) * Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ());
   Data d = synthetic(truth, S_T_B, Eigen::Vector3d(0, 0, 100), 200, g);
   std::normal_distribution<double> N(0, 0.02);
   for (Eigen::Index i = 0; i < d.p.cols(); ++i) d.p.col(i) += Eigen::Vector3d(N(g), N(g), N(g));
@@ -413,10 +415,10 @@ TEST(KinematicCalibration, ValidationRefitsWhatTheSetUpChanged) {
   truth.rows[2].a_mm += 0.6;
   truth.rows[1].theta0_deg -= 0.04;
   std::mt19937_64 g(8);
-  const Eigen::Isometry3d A = Eigen::Translation3d(1500, 200, -300) *
-                              Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
-  const Eigen::Isometry3d B = Eigen::Translation3d(900, -700, -250) *
-                              Eigen::AngleAxisd(-1.1, Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d A =
+      Eigen::Translation3d(1500, 200, -300) * Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ());
+  const Eigen::Isometry3d B =
+      Eigen::Translation3d(900, -700, -250) * Eigen::AngleAxisd(-1.1, Eigen::Vector3d::UnitZ());
   const Eigen::Vector3d u(0, 0, 37);
   const Data a = synthetic(truth, A, u, 150, g), b = synthetic(truth, B, u, 150, g);
   KinematicSettings s;
@@ -468,9 +470,8 @@ TEST(KinematicCalibration, IpaUr10HeldOutTransfersFromFivePercentOfThePositions)
     const KinematicValidation ref =
         validate_kinematics(all.robot, all.S_T_B, all.tool, ur10, qb, pb, Refit::Base);
     std::cerr << "seed " << seed << ": " << qa.size() << " points calibrate, " << qb.size()
-              << " validate: " << v.error.mean << " mm (nominal " << v.nominal.mean
-              << ", all of A " << ref.error.mean << "), condition " << part.condition_number
-              << "\n";
+              << " validate: " << v.error.mean << " mm (nominal " << v.nominal.mean << ", all of A "
+              << ref.error.mean << "), condition " << part.condition_number << "\n";
     EXPECT_GT(qa.size(), 450u);
     EXPECT_LT(qa.size(), 750u);
     EXPECT_LE(v.error.mean, v.nominal.mean);
@@ -485,7 +486,8 @@ TEST(KinematicCalibration, IpaUr10HeldOutTransfersFromFivePercentOfThePositions)
 TEST(KinematicCalibration, IpaUr10HeldOutValidatesThroughTheCommand) {
   if (!fs::exists(kIpa))
     GTEST_SKIP() << "skipped: " << kIpa << " is missing (../shared/datasets not present)";
-  const std::string dir = (fs::temp_directory_path() / "coreg_ipa_validate").string();
+  const std::string dir =
+      (fs::temp_directory_path() / ("coreg_ipa_validate_" + std::to_string(::getpid()))).string();
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string files =
@@ -493,20 +495,20 @@ TEST(KinematicCalibration, IpaUr10HeldOutValidatesThroughTheCommand) {
       "' --joint-columns shoulder_pan_joint,shoulder_lift_joint,elbow_joint,wrist_1_joint,"
       "wrist_2_joint,wrist_3_joint --joint-unit rad --measured-columns "
       "measurement_x,measurement_y,measurement_z";
-  auto r = test::run(COREG_BINARY,
-                     "calibrate kinematics --robot ur10 --tool-offset 0,0,100 --json k.json -o a.json" +
-                         files,
-                     dir);
+  auto r = test::run(
+      COREG_BINARY,
+      "calibrate kinematics --robot ur10 --tool-offset 0,0,100 --json k.json -o a.json" + files,
+      dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto k = nlohmann::json::parse(test::slurp(dir + "/k.json"));
-  r = test::run(COREG_BINARY, "calibrate validate --robot a.json --refit none --json v.json" + files,
-                dir);
+  r = test::run(COREG_BINARY,
+                "calibrate validate --robot a.json --refit none --json v.json" + files, dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto v = nlohmann::json::parse(test::slurp(dir + "/v.json"));
   EXPECT_NEAR(v["error"]["mean"].get<double>(), k["fit"]["calibrated"]["mean"].get<double>(), 1e-9);
   EXPECT_NEAR(v["error"]["rms"].get<double>(), k["fit"]["calibrated"]["rms"].get<double>(), 1e-9);
-  EXPECT_NEAR(v["nominal"]["error"]["mean"].get<double>(), k["fit"]["nominal"]["mean"].get<double>(),
-              1e-6);
+  EXPECT_NEAR(v["nominal"]["error"]["mean"].get<double>(),
+              k["fit"]["nominal"]["mean"].get<double>(), 1e-6);
   r = test::run(COREG_BINARY, "calibrate validate --robot ur10 --refit base --json n.json" + files,
                 dir);
   ASSERT_EQ(r.code, 0) << r.err;

@@ -2,6 +2,7 @@
 // Running the coreg binary from tests: exit code, stdout and stderr.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -40,16 +41,16 @@ inline Run run(const std::string& program, const std::string& args, const std::s
   return r;
 }
 
-/// A test with its own empty folder under the temporary directory, removed afterwards.
+/// A test with its own empty folder under the temporary directory, removed afterwards; the
+/// process id in its name keeps two test runs (a plain and a sanitized tree) apart.
 class FolderTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ =
-        (std::filesystem::temp_directory_path() /
-         ("coreg_" +
-          std::string(::testing::UnitTest::GetInstance()->current_test_info()->test_suite_name()) +
-          "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name()))
-            .string();
+    const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = (std::filesystem::temp_directory_path() /
+            ("coreg_" + std::string(t->test_suite_name()) + "_" + t->name() + "_" +
+             std::to_string(::getpid())))
+               .string();
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
   }
