@@ -1,14 +1,11 @@
 // coreg apply: Eq. 6, the workpiece robot's target poses for the tool robot's targets.
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/core/pose.hpp"
 #include "coreg/io/output_file.hpp"
-#include "coreg/io/text_table.hpp"
+#include "coreg/jobs/apply.hpp"
 #include "coreg/jobs/simulate.hpp"
 
 namespace coreg::cli {
@@ -25,23 +22,12 @@ int run(const ApplyOptions& o) {
   // Eq. 6: B_W_T_P = inverse(B_T_T'_B_W) * B_T_T_P.
   const Eigen::Isometry3d B_corr =
       read_compensation(o.compensation, o.allow_ill_conditioned).B_T_T_B_W_corrected;
-  const PoseList poses = read_poses(o.poses, text_format(o.format), o.format.id_column);
-  const Eigen::Isometry3d B_inv = B_corr.inverse();
-  std::ostringstream csv;
-  csv << "id,X,Y,Z,A,B,C\n";
-  for (std::size_t i = 0; i < poses.ids.size(); ++i) {
-    const auto p = pose_to_kuka(B_inv * pose_from_kuka(poses.xyzabc[i]));
-    csv << poses.ids[i];
-    for (int k = 0; k < 6; ++k) csv << ',' << format_number(p[k]);
-    csv << '\n';
-  }
-  if (o.output.empty() || o.output == "-") {
-    std::cout << csv.str();
-  } else {
-    write_file_atomic(o.output, [&](std::ostream& f) { f << csv.str(); });
-    std::cerr << "wrote " << poses.ids.size() << " workpiece robot target poses to " << o.output
+  const ApplyReport r =
+      run_apply(B_corr, read_poses(o.poses, text_format(o.format), o.format.id_column));
+  write_output(o.output.empty() ? "-" : o.output, [&](std::ostream& f) { r.write_csv(f); });
+  if (!o.output.empty() && o.output != "-")
+    std::cerr << "wrote " << r.poses.ids.size() << " workpiece robot target poses to " << o.output
               << "\n";
-  }
   return kOk;
 }
 

@@ -9,6 +9,7 @@ own covariance does not determine it). Warnings go through Python's warnings mod
 """
 from ._coreg import (  # noqa: F401
     AnalysisReport,
+    ApplyReport,
     BaseReport,
     CircleReport,
     ComparisonReport,
@@ -25,6 +26,7 @@ from ._coreg import (  # noqa: F401
     ValidationReport,
     __version__,
     analyze,
+    apply,
     calibrate_base,
     calibrate_cooperative,
     calibrate_kinematics,

@@ -190,3 +190,11 @@ def draw_maps(result: Union[CompensationReport, dict[str, Any], str], folder: st
               views: str = ..., components: str = ..., colormap: str = ...,
               size: Sequence[float] = ..., dpi: float = ..., range: Optional[Sequence[float]] = ...,
               scale: float = ...) -> list[str]: ...
+
+class ApplyReport:
+    poses: Array
+    ids: list[str]
+    def write_csv(self, path: str) -> None: ...
+
+def apply(compensation: Union[CompensationReport, str], poses: str, *, id_column: str = ...,
+          allow_ill_conditioned: bool = ...) -> ApplyReport: ...

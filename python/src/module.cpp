@@ -17,6 +17,7 @@
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/transform_file.hpp"
 #include "coreg/jobs/analyze.hpp"
+#include "coreg/jobs/apply.hpp"
 #include "coreg/jobs/calibrate.hpp"
 #include "coreg/jobs/compare.hpp"
 #include "coreg/jobs/compensate.hpp"
@@ -948,6 +949,65 @@ void bind_comparison(pyb::module_& m) {
 }
 
 // Exceptions carry the library's message with its settings named as this module's keywords.
+// coreg apply: Eq. 6 for the tool robot's target poses.
+void bind_apply(pyb::module_& m) {
+  pyb::class_<ApplyReport>(m, "ApplyReport", "coreg apply's result.")
+      .def_property_readonly(
+          "poses",
+          [](const ApplyReport& r) {
+            pyb::array_t<double> a({static_cast<pyb::ssize_t>(r.poses.xyzabc.size()),
+                                    pyb::ssize_t{6}});
+            auto v = a.mutable_unchecked<2>();
+            for (std::size_t i = 0; i < r.poses.xyzabc.size(); ++i)
+              for (int k = 0; k < 6; ++k)
+                v(static_cast<pyb::ssize_t>(i), k) = r.poses.xyzabc[i][k];
+            return a;
+          },
+          "(N, 6) B_W_T_P per target: X, Y, Z (mm), A, B, C (deg, KUKA)")
+      .def_property_readonly("ids",
+                             [](const ApplyReport& r) {
+                               std::vector<std::string> v;
+                               for (std::size_t i = 0; i < r.poses.ids.size(); ++i)
+                                 v.emplace_back(r.poses.ids[i]);
+                               return v;
+                             })
+      .def(
+          "write_csv",
+          [](const ApplyReport& r, const std::string& path) {
+            write_file_atomic(path, [&](std::ostream& f) { r.write_csv(f); });
+          },
+          "path"_a, "id,X,Y,Z,A,B,C as coreg apply writes it");
+  m.def(
+      "apply",
+      [](const pyb::object& compensation, const std::string& poses, const std::string& id_column,
+         bool allow_ill_conditioned) {
+        Eigen::Isometry3d corrected;
+        if (pyb::isinstance<CompensationReport>(compensation)) {
+          const auto& r = compensation.cast<const CompensationReport&>();
+          if (r.result.fit.posedness.ill_conditioned && !allow_ill_conditioned)
+            throw IllConditionedError(
+                "compensation: ill-conditioned (its data did not determine T_C); "
+                "allow_ill_conditioned=True uses it anyway");
+          corrected = r.result.B_T_T_B_W_corrected;
+        } else {
+          corrected = read_compensation(pyb::str(compensation).cast<std::string>(),
+                                        allow_ill_conditioned)
+                          .B_T_T_B_W_corrected;
+        }
+        const PoseList targets = read_poses(poses, TextFormat(), id_column);
+        pyb::gil_scoped_release release;
+        return run_apply(corrected, targets);
+      },
+      "compensation"_a, "poses"_a, pyb::kw_only(), "id_column"_a = "",
+      "allow_ill_conditioned"_a = false,
+      docstring("coreg apply: Eq. 6, the workpiece robot's target poses "
+                "B_W_T_P = inverse(B_T_T'_B_W) B_T_T_P for the tool robot's targets, with the "
+                "corrected base transform of a compensation.",
+                {"compensation", "poses", "id_column", "allow_ill_conditioned"}, {"apply"},
+                {{"compensation", "a compensation: a CompensationReport or the JSON file of "
+                                  "coreg compensate"}}));
+}
+
 void bind_errors(pyb::module_& m) {
   static pyb::exception<InputError> input(m, "InputError", PyExc_ValueError);
   static pyb::exception<NoResultError> no_result(m, "NoResultError", PyExc_RuntimeError);
@@ -992,4 +1052,5 @@ PYBIND11_MODULE(_coreg, m) {
   coreg::py::bind_cooperative(m);
   coreg::py::bind_simulation(m);
   coreg::py::bind_comparison(m);
+  coreg::py::bind_apply(m);
 }

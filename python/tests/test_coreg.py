@@ -341,3 +341,20 @@ def test_progress_shows_on_a_terminal_only(tmp_path):
     assert shown.count(b"\r\x1b[K") >= 2  # drawn in place, erased at the end
     assert b"compare: " not in run_on_terminal(args + ["--quiet"], tmp_path)
     assert b"compare: " not in run(args, tmp_path).stderr.encode()  # not a terminal
+
+
+def test_apply_gives_the_commands_poses(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--bootstrap", "0", "--folds", "0", "--json", "c.json"], tmp_path)
+    cli = run(["apply", "--compensation", "c.json", "--poses", cell("targets.csv")], tmp_path).stdout
+    from_file = coreg.apply(str(tmp_path / "c.json"), cell("targets.csv"))
+    from_file.write_csv(str(tmp_path / "py.csv"))
+    assert (tmp_path / "py.csv").read_text() == cli
+    report = coreg.compensate(cell("tool.csv"), cell("workpiece.csv"),
+                              tool_base=cell("tool_base.json"),
+                              workpiece_base=cell("workpiece_base.json"), bootstrap=0, folds=0)
+    r = coreg.apply(report, cell("targets.csv"))
+    assert r.ids == from_file.ids and r.poses.shape == (len(r.ids), 6)
+    # The file holds the corrected transform as its JSON forms: the same poses to 1e-11 (mm, deg).
+    assert np.abs(r.poses - from_file.poses).max() < 1e-11
