@@ -174,6 +174,25 @@ TEST_F(Compare, CloudsFromAPerturbedStart) {
     EXPECT_LT(std::stod(row.at("translation_error_mm")), 0.05) << key;
     EXPECT_EQ(row.at("heldout_rms_mm"), "") << key;  // no folds for clouds
   }
+  // Stopped at its cap (2 iterations from 3 deg off): a result, but not "ok" in the table,
+  // whose columns line up with their header however wide a cell is.
+  const auto capped = coreg(
+      "compare s.csv t.csv --methods icp,gicp --truth truth.txt --initial-error 3,5 "
+      "--max-correspondence-distance 30 --max-iterations 2");
+  ASSERT_EQ(capped.code, 0) << capped.err;
+  std::istringstream lines(capped.out);
+  std::string line, header;
+  std::vector<std::string> table;
+  while (std::getline(lines, line)) {
+    if (line.rfind("method", 0) == 0) header = line;
+    if (!header.empty() && line.rfind("ok:", 0) == 0) break;
+    if (!header.empty()) table.push_back(line);
+  }
+  ASSERT_EQ(table.size(), 3u) << capped.out;
+  for (const auto& row : table) EXPECT_EQ(row.size(), header.size()) << row;
+  EXPECT_NE(table[1].find(" 0/1 "), std::string::npos) << table[1];
+  EXPECT_NE(capped.out.find("icp, seed 1: max_iterations"), std::string::npos) << capped.out;
+  EXPECT_EQ(capped.out.find("ho_rms"), std::string::npos);  // clouds: no held-out column
 }
 
 TEST_F(Compare, BadRequestsAreRefused) {

@@ -305,6 +305,62 @@ bool ComparisonReport::counts(const CompareRow& r) const {
          (!r.ill_conditioned || settings.cloud.posedness.allow_ill_conditioned);
 }
 
+bool ComparisonReport::converged(const CompareRow& r) const {
+  return r.termination == "converged" && counts(r);
+}
+
+// One row a method (medians over the seeds), each column as wide as its widest cell, and a
+// legend of the columns shown.
+std::string ComparisonReport::method_table() const {
+  const CompareJob& o = settings;
+  const bool truth = o.truth.has_value();
+  std::vector<std::string> head = {"method", "ok"};
+  if (truth) head.insert(head.end(), {"rot(deg)", "trans(mm)"});
+  head.insert(head.end(), {"rms(mm)", "in_rms"});
+  if (o.paired) head.insert(head.end(), {"ho_rms", "ho_med"});
+  head.insert(head.end(), {"inliers", "iter", "ms"});
+  std::vector<std::vector<std::string>> cells = {head};
+  for (const std::string& label : methods) {
+    std::vector<double> rot, tr, rms, irms, hrms, hmed, inl, it, ms;
+    int ok = 0;
+    for (const CompareRow& r : rows) {
+      if (r.method != label) continue;
+      ok += converged(r);
+      rot.push_back(r.rot_err), tr.push_back(r.trans_err), rms.push_back(r.res_rms);
+      irms.push_back(r.inlier_rms), hrms.push_back(r.held_rms), hmed.push_back(r.held_median);
+      inl.push_back(counts(r) ? static_cast<double>(r.inliers) : kNaN);
+      it.push_back(static_cast<double>(r.iterations)), ms.push_back(1000 * r.seconds);
+    }
+    auto med = [](const std::vector<double>& v) { return stats_of(v).median; };
+    std::vector<std::string> row = {label, std::to_string(ok) + "/" + std::to_string(o.seeds)};
+    if (truth) row.insert(row.end(), {fmt(med(rot), 5), fmt(med(tr), 4)});
+    row.insert(row.end(), {fmt(med(rms), 4), fmt(med(irms), 4)});
+    if (o.paired) row.insert(row.end(), {fmt(med(hrms), 4), fmt(med(hmed), 4)});
+    row.insert(row.end(), {fmt(med(inl), 0), fmt(med(it), 0), fmt(med(ms), 1)});
+    cells.push_back(std::move(row));
+  }
+  std::vector<std::size_t> width(head.size(), 0);
+  for (const auto& row : cells)
+    for (std::size_t c = 0; c < row.size(); ++c) width[c] = std::max(width[c], row[c].size());
+  std::ostringstream t;
+  for (const auto& row : cells) {
+    t << std::left << std::setw(static_cast<int>(width[0])) << row[0] << std::right;
+    for (std::size_t c = 1; c < row.size(); ++c)
+      t << "  " << std::setw(static_cast<int>(width[c])) << row[c];
+    t << '\n';
+  }
+  t << "ok: runs that converged with a well-posed fit (not those stopped at max_iterations), of "
+       "the seeds; "
+    << (truth ? "rot, trans: error against the truth; " : "") << "rms: residual over every "
+    << (o.paired ? "pair" : "source point (distance to the nearest target point)")
+    << "; in_rms: over the inliers"
+    << (o.paired ? "; ho_rms, ho_med: held-out residuals, " + std::to_string(o.folds) +
+                       "-fold cross-validation"
+                 : "")
+    << "; iter: iterations; ms: run time\n";
+  return t.str();
+}
+
 std::string ComparisonReport::table() const {
   const CompareJob& o = settings;
   std::ostringstream t;
@@ -321,43 +377,7 @@ std::string ComparisonReport::table() const {
     t << ", initial error " << format_number(o.initial_error_deg) << " deg, "
       << format_number(o.initial_error_mm) << " mm";
   t << (o.seeds > 1 ? "; medians over the seeds" : "") << '\n';
-  const bool show_truth = o.truth.has_value();
-  const int w = 9;
-  t << std::left << std::setw(22) << "method" << std::right << std::setw(6) << "ok";
-  if (show_truth) t << std::setw(w + 1) << "rot(deg)" << std::setw(w + 1) << "trans(mm)";
-  t << std::setw(w + 1) << "rms(mm)" << std::setw(w + 1) << "in_rms";
-  if (o.paired) t << std::setw(w + 1) << "ho_rms" << std::setw(w + 1) << "ho_med";
-  t << std::setw(w) << "inliers" << std::setw(6) << "iter" << std::setw(w + 1) << "ms" << '\n';
-  for (const std::string& label : methods) {
-    std::vector<double> rot, tr, rms, irms, hrms, hmed, inl, it, ms;
-    int ok = 0;
-    for (const CompareRow& r : rows) {
-      if (r.method != label) continue;
-      const bool good = counts(r);
-      ok += good;
-      rot.push_back(r.rot_err), tr.push_back(r.trans_err), rms.push_back(r.res_rms);
-      irms.push_back(r.inlier_rms), hrms.push_back(r.held_rms), hmed.push_back(r.held_median);
-      inl.push_back(good ? static_cast<double>(r.inliers) : kNaN);
-      it.push_back(static_cast<double>(r.iterations)), ms.push_back(1000 * r.seconds);
-    }
-    auto med = [](const std::vector<double>& v) { return stats_of(v).median; };
-    t << std::left << std::setw(22) << label << std::right << std::setw(6)
-      << (std::to_string(ok) + "/" + std::to_string(o.seeds));
-    if (show_truth)
-      t << std::setw(w + 1) << fmt(med(rot), 5) << std::setw(w + 1) << fmt(med(tr), 4);
-    t << std::setw(w + 1) << fmt(med(rms), 4) << std::setw(w + 1) << fmt(med(irms), 4);
-    if (o.paired)
-      t << std::setw(w + 1) << fmt(med(hrms), 4) << std::setw(w + 1) << fmt(med(hmed), 4);
-    t << std::setw(w) << fmt(med(inl), 0) << std::setw(6) << fmt(med(it), 0) << std::setw(w + 1)
-      << fmt(med(ms), 1) << '\n';
-  }
-  t << "rot, trans: error against the truth; rms: residual over every "
-    << (o.paired ? "pair" : "source point (distance to the nearest target point)")
-    << "; in_rms: over the inliers"
-    << (o.paired ? "; ho_rms, ho_med: held-out residuals, " + std::to_string(o.folds) +
-                       "-fold cross-validation"
-                 : "")
-    << '\n';
+  t << method_table();
   for (const CompareRow& r : rows) {
     if (r.termination != "converged")
       t << "  " << r.method << ", seed " << r.seed << ": " << r.termination << ": " << r.detail

@@ -66,6 +66,9 @@ struct ComparisonReport {
   std::pair<double, double> outlier_mm{0, 0};
   std::vector<CompareRow> rows;  ///< method x seed
   bool counts(const CompareRow& r) const;  ///< usable and well posed (or allowed)
+  /// Counts and converged: not stopped at max_iterations (the table's "ok").
+  bool converged(const CompareRow& r) const;
+  std::string method_table() const;  ///< the methods side by side (part of table())
   std::string table() const;              ///< per method, medians over the seeds
   void write_csv(std::ostream& out) const;
   nlohmann::json to_json() const;
