@@ -1,5 +1,6 @@
 #include "coreg/jobs/compensate.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <string_view>
 
@@ -201,6 +202,21 @@ void append_number(std::string& out, double v) {
   if (s.find_first_of(".e") == std::string_view::npos) out += ".0";
 }
 
+// A JSON string: plain text as it is, anything to escape through nlohmann::json.
+void append_string(std::string& out, std::string_view s) {
+  const bool plain = std::all_of(s.begin(), s.end(), [](char ch) {
+    return ch != '"' && ch != '\\' && static_cast<unsigned char>(ch) >= 0x20 &&
+           static_cast<unsigned char>(ch) < 0x80;
+  });
+  if (plain) {
+    out += '"';
+    out += s;
+    out += '"';
+  } else {
+    out += nlohmann::json(std::string(s)).dump();
+  }
+}
+
 void append_vector(std::string& out, const char* key, const Eigen::Vector3d& v) {
   out += '"';
   out += key;
@@ -234,7 +250,7 @@ void CompensationReport::write_json(std::ostream& out, bool with_points,
     text += ',';
     append_vector(text, "e_mm", result.e_before.col(c));
     text += ",\"id\":";
-    text += nlohmann::json(std::string(pairs.ids[i])).dump();
+    append_string(text, pairs.ids[i]);
     text += result.fit.inlier[i] ? ",\"inlier\":true," : ",\"inlier\":false,";
     append_vector(text, "p_T_mm", pairs.source.col(c));
     text += '}';
@@ -262,8 +278,11 @@ std::string CompensationReport::text() const {
   out << "T_C (frame B_W):            " << pose_line(r.T_C) << '\n';
   out << "B_T_T_B_W (given):          " << pose_line(r.B_T_T_B_W) << '\n';
   out << "B_T_T'_B_W (Eq. 5):         " << pose_line(r.B_T_T_B_W_corrected) << '\n';
-  out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  " << 100.0 * r.reduction
-      << " %\n";
+  out << std::fixed << std::setprecision(1) << "reduction of the mean eps:  ";
+  if (std::isfinite(r.reduction))
+    out << 100.0 * r.reduction << " %\n";
+  else
+    out << "none to make (no deviation before)\n";
   const RigidUncertainty& u = uncertainty;
   out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * kDeg << " ry "
       << u.std_dev[1] * kDeg << " rz " << u.std_dev[2] * kDeg << " deg, x " << u.std_dev[3] << " y "

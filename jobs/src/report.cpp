@@ -1,6 +1,7 @@
 // The report page and its figures as a library call (jobs/report.hpp).
 #include "coreg/jobs/report.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <sstream>
@@ -135,8 +136,11 @@ void write_tables(std::ostream& h, const json& j) {
   h << "<h2>After compensation (Table 2): e' = p<sub>T</sub> &minus; C<sup>&minus;1</sup> "
        "p<sub>W</sub>, inliers</h2>\n"
     << html_stats_table(j.value("after", json::object()), true, 1);
-  h << "<p>Reduction of the mean &epsilon;: <b>" << num(json(100.0 * j.value("reduction", 0.0)), 1)
-    << " %</b> (the paper: 93.4 %). These are figures on the fitting points.</p>\n";
+  const json reduction = j.value("reduction", json());
+  h << "<p>Reduction of the mean &epsilon;: <b>"
+    << (reduction.is_number() ? num(json(100.0 * reduction.get<double>()), 1) + " %"
+                              : std::string("none to make (no deviation before)"))
+    << "</b> (the paper: 93.4 %). These are figures on the fitting points.</p>\n";
   const auto ho = j.value("held_out", json::object());
   if (ho.contains("stats"))
     h << "<h2>Held-out points: e' of each pair with C fitted without its fold ("

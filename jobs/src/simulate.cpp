@@ -1,5 +1,6 @@
 #include "coreg/jobs/simulate.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -215,7 +216,8 @@ void add_closed_loop(const SimulateJob& job, const Cell& believed, const TrueCel
   j["after_measured"] = stats_to_json(after);
   j["after_measured_note"] =
       "e = p_T - p_W measured again with the workpiece robot driven by Eq. 6";
-  j["reduction_measured"] = reduction(before, after);
+  const double measured = reduction(before, after);
+  j["reduction_measured"] = std::isfinite(measured) ? nlohmann::json(measured) : nlohmann::json();
   j["skipped_unreachable"] = cl.skipped;
   j["coreg_version"] = coreg_version();
   j["command"] = job.command;

@@ -358,3 +358,18 @@ def test_apply_gives_the_commands_poses(tmp_path):
     assert r.ids == from_file.ids and r.poses.shape == (len(r.ids), 6)
     # The file holds the corrected transform as its JSON forms: the same poses to 1e-11 (mm, deg).
     assert np.abs(r.poses - from_file.poses).max() < 1e-11
+
+
+def test_streamed_points_escape_their_ids(tmp_path):
+    ids = ["it's", "c\\d", "\u00e9t\u00e9", "x/y"]  # a backslash and UTF-8 to escape
+    rows = ["0,0,0", "100,0,0", "0,100,0", "0,0,100"]
+    (tmp_path / "t.csv").write_text("id;x;y;z\n" + "".join(
+        f"{i};{r.replace(',', ';')}\n" for i, r in zip(ids, rows)))
+    (tmp_path / "w.csv").write_text("id;x;y;z\n" + "".join(
+        f"{i};{r.replace(',', ';')}\n" for i, r in zip(ids, rows)))
+    (tmp_path / "id.txt").write_text("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n")
+    run(["compensate", "--tool", "t.csv", "--workpiece", "w.csv", "--frame", "B_T", "--base",
+         "id.txt", "--bootstrap", "0", "--folds", "0", "--allow-ill-conditioned",
+         "--json", "c.json"], tmp_path)
+    points = json.loads((tmp_path / "c.json").read_text(encoding="utf-8"))["points"]
+    assert [p["id"] for p in points] == coreg.read_points(str(tmp_path / "t.csv")).ids

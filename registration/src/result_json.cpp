@@ -27,7 +27,9 @@ nlohmann::json stats_to_json(const DeviationStats& s) {
 nlohmann::json posedness_to_json(const Posedness& p) {
   auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   // An undetermined rotation's uncertainty is infinite: JSON has no infinity, so null.
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  auto num = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
   nlohmann::json j = {
       {"ill_conditioned", p.ill_conditioned},
       {"what",
@@ -52,9 +54,10 @@ nlohmann::json settings_to_json(const EstimationSettings& s) {
   j["posedness"] = {{"max_rotation_uncertainty_deg", s.posedness.max_rotation_deg},
                     {"allow_ill_conditioned", s.posedness.allow_ill_conditioned}};
   j["posedness"]["max_translation_uncertainty"] =
-      s.posedness.max_translation > 0 ? nlohmann::json(s.posedness.max_translation)
-                                      : nlohmann::json(format_number(100 * s.posedness.translation_share) +
-                                                     " % of the points' extent");
+      s.posedness.max_translation > 0
+          ? nlohmann::json(s.posedness.max_translation)
+          : nlohmann::json(format_number(100 * s.posedness.translation_share) +
+                           " % of the points' extent");
   if (s.rejection.rule) {
     const nlohmann::json extra = s.rejection.rule->settings();
     for (const auto& [k, v] : extra.items()) j[k] = v;
@@ -114,7 +117,8 @@ nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pa
   j["before"] = stats_to_json(r.before);
   j["after"] = stats_to_json(r.after);
   j["after_all_pairs"] = stats_to_json(r.after_all);
-  j["reduction"] = r.reduction;
+  // No deviation before (the sets coincide): no share of it to remove, null in the JSON.
+  j["reduction"] = std::isfinite(r.reduction) ? nlohmann::json(r.reduction) : nlohmann::json();
   return j;
 }
 

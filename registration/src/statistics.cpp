@@ -33,6 +33,7 @@ void for_each_block(std::size_t blocks, const std::function<void(std::size_t)>& 
 }  // namespace detail
 
 double reduction(const DeviationStats& before, const DeviationStats& after) {
+  if (!(before.eps.mean > 0)) return std::numeric_limits<double>::quiet_NaN();  // nothing to reduce
   return 1.0 - after.eps.mean / before.eps.mean;
 }
 

@@ -37,7 +37,7 @@ DeviationStats deviation_stats_of(std::size_t n, const Deviation& e,
 /// The middle value (the mean of the two middle values for an even count); NaN when empty.
 double median(std::vector<double> v);
 
-/// 1 - mean(eps_after) / mean(eps_before).
+/// 1 - mean(eps_after) / mean(eps_before); NaN when there was no deviation before.
 double reduction(const DeviationStats& before, const DeviationStats& after);
 
 namespace detail {
