@@ -196,5 +196,6 @@ class ApplyReport:
     ids: list[str]
     def write_csv(self, path: str) -> None: ...
 
-def apply(compensation: Union[CompensationReport, str], poses: str, *, id_column: str = ...,
+def apply(compensation: Union[CompensationReport, str], poses: Union[str, PathLike, Array], *,
+          id_column: str = ...,
           allow_ill_conditioned: bool = ...) -> ApplyReport: ...

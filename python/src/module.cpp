@@ -949,18 +949,39 @@ void bind_comparison(pyb::module_& m) {
 }
 
 // Exceptions carry the library's message with its settings named as this module's keywords.
+// Target poses from a pose file, or an (N, 6) array of X, Y, Z (mm), A, B, C (deg) whose ids are
+// the row numbers (1, 2, ...).
+PoseList pose_list(const pyb::object& poses, const std::string& id_column) {
+  if (pyb::isinstance<pyb::str>(poses) || pyb::hasattr(poses, "__fspath__"))
+    return read_poses(pyb::str(poses).cast<std::string>(), TextFormat(), id_column);
+  if (!id_column.empty()) throw InputError("id_column: poses given as an array have no columns");
+  const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(poses);
+  if (!a || a.ndim() != 2 || a.shape(1) != 6)
+    throw InputError("poses: expected a pose file or an (N, 6) array of X, Y, Z, A, B, C");
+  PoseList p;
+  p.source = "poses";
+  const auto v = a.unchecked<2>();
+  for (pyb::ssize_t i = 0; i < a.shape(0); ++i) {
+    Eigen::Matrix<double, 6, 1> x;
+    for (int k = 0; k < 6; ++k) x[k] = v(i, k);
+    if (!x.allFinite()) throw InputError("poses: row " + std::to_string(i + 1) + " is not finite");
+    p.ids.push_back(std::to_string(i + 1));
+    p.xyzabc.push_back(x);
+  }
+  return p;
+}
+
 // coreg apply: Eq. 6 for the tool robot's target poses.
 void bind_apply(pyb::module_& m) {
   pyb::class_<ApplyReport>(m, "ApplyReport", "coreg apply's result.")
       .def_property_readonly(
           "poses",
           [](const ApplyReport& r) {
-            pyb::array_t<double> a({static_cast<pyb::ssize_t>(r.poses.xyzabc.size()),
-                                    pyb::ssize_t{6}});
+            pyb::array_t<double> a(
+                {static_cast<pyb::ssize_t>(r.poses.xyzabc.size()), pyb::ssize_t{6}});
             auto v = a.mutable_unchecked<2>();
             for (std::size_t i = 0; i < r.poses.xyzabc.size(); ++i)
-              for (int k = 0; k < 6; ++k)
-                v(static_cast<pyb::ssize_t>(i), k) = r.poses.xyzabc[i][k];
+              for (int k = 0; k < 6; ++k) v(static_cast<pyb::ssize_t>(i), k) = r.poses.xyzabc[i][k];
             return a;
           },
           "(N, 6) B_W_T_P per target: X, Y, Z (mm), A, B, C (deg, KUKA)")
@@ -979,7 +1000,7 @@ void bind_apply(pyb::module_& m) {
           "path"_a, "id,X,Y,Z,A,B,C as coreg apply writes it");
   m.def(
       "apply",
-      [](const pyb::object& compensation, const std::string& poses, const std::string& id_column,
+      [](const pyb::object& compensation, const pyb::object& poses, const std::string& id_column,
          bool allow_ill_conditioned) {
         Eigen::Isometry3d corrected;
         if (pyb::isinstance<CompensationReport>(compensation)) {
@@ -990,11 +1011,11 @@ void bind_apply(pyb::module_& m) {
                 "allow_ill_conditioned=True uses it anyway");
           corrected = r.result.B_T_T_B_W_corrected;
         } else {
-          corrected = read_compensation(pyb::str(compensation).cast<std::string>(),
-                                        allow_ill_conditioned)
-                          .B_T_T_B_W_corrected;
+          corrected =
+              read_compensation(pyb::str(compensation).cast<std::string>(), allow_ill_conditioned)
+                  .B_T_T_B_W_corrected;
         }
-        const PoseList targets = read_poses(poses, TextFormat(), id_column);
+        const PoseList targets = pose_list(poses, id_column);
         pyb::gil_scoped_release release;
         return run_apply(corrected, targets);
       },
@@ -1004,8 +1025,12 @@ void bind_apply(pyb::module_& m) {
                 "B_W_T_P = inverse(B_T_T'_B_W) B_T_T_P for the tool robot's targets, with the "
                 "corrected base transform of a compensation.",
                 {"compensation", "poses", "id_column", "allow_ill_conditioned"}, {"apply"},
-                {{"compensation", "a compensation: a CompensationReport or the JSON file of "
-                                  "coreg compensate"}}));
+                {{"poses",
+                  "the tool robot's target poses B_T_T_P: a pose file (id,X,Y,Z,A,B,C, mm and deg) "
+                  "or an (N, 6) array (ids 1, 2, ...)"},
+                 {"compensation",
+                  "a compensation: a CompensationReport or the JSON file of "
+                  "coreg compensate"}}));
 }
 
 void bind_errors(pyb::module_& m) {

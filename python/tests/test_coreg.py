@@ -358,6 +358,12 @@ def test_apply_gives_the_commands_poses(tmp_path):
     assert r.ids == from_file.ids and r.poses.shape == (len(r.ids), 6)
     # The file holds the corrected transform as its JSON forms: the same poses to 1e-11 (mm, deg).
     assert np.abs(r.poses - from_file.poses).max() < 1e-11
+    targets = np.loadtxt(cell("targets.csv"), delimiter=",", skiprows=2, usecols=range(1, 7))
+    from_array = coreg.apply(report, targets)
+    assert from_array.ids == [str(i + 1) for i in range(len(targets))]
+    assert np.array_equal(from_array.poses, r.poses)
+    with pytest.raises(coreg.InputError, match=r"\(N, 6\) array"):
+        coreg.apply(report, targets[:, :5])
 
 
 def test_streamed_points_escape_their_ids(tmp_path):
