@@ -1,5 +1,6 @@
 // The uncertainty of a rigid fit (registration/uncertainty.hpp) against the spread of the
 // estimates themselves: seeded trials with Gaussian noise of known size on known transforms.
+#include <Eigen/Geometry>
 #include <random>
 
 #include "coreg/registration/estimation.hpp"
@@ -92,7 +93,7 @@ TEST(Uncertainty, PoissonBootstrapIsTheCovarianceAtLargeN) {
 }
 
 // Held-out folds of a closed-form fit come from the total sums less each fold's: the same as a
-// refit of every fold's training pairs by the least-squares estimator itself (to 1e-9 mm), on
+// refit of every fold's training pairs by Eigen's Umeyama (to 1e-9 mm), on
 // points 2 m from the origin so that the sums' digits matter; a fold left with fewer than 3
 // pairs fails and says so.
 TEST(Uncertainty, FoldsBySubtractionAreTheRefits) {
@@ -112,7 +113,9 @@ TEST(Uncertainty, FoldsBySubtractionAreTheRefits) {
     std::vector<Eigen::Index> train, test;
     for (Eigen::Index i = 0; i < 3000; ++i)
       (fold[static_cast<std::size_t>(i)] == f ? test : train).push_back(i);
-    const Eigen::Isometry3d T = kabsch(src(Eigen::all, train), dst(Eigen::all, train), 1);
+    // Eigen's Umeyama on the fold's training pairs: an estimator that shares no code with coreg's.
+    const Eigen::Matrix3Xd s_f = src(Eigen::all, train), t_f = dst(Eigen::all, train);
+    const Eigen::Isometry3d T(Eigen::umeyama(s_f, t_f, false));
     for (Eigen::Index i : test) {
       EXPECT_NEAR(cv.residual_mm[i], (T * src.col(i) - dst.col(i)).norm(), 1e-9) << i;
       EXPECT_LT((cv.source_residual.col(i) - (src.col(i) - T.inverse() * dst.col(i))).norm(), 1e-9);

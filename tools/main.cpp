@@ -30,8 +30,10 @@ int main(int argc, char** argv) {
   using namespace coreg::cli;
   coreg::remove_temporary_files_on_signals();
   // The libraries' warnings on stderr, their settings named by this command line's flags.
-  coreg::set_warning_sink(
-      [](const std::string& m) { std::cerr << "warning: " << cli_text(m) << "\n"; });
+  // A progress line being drawn is erased first, so that the warning starts a line of its own.
+  coreg::set_warning_sink([](const std::string& m) {
+    std::cerr << (coreg::progress_wanted() ? "\r\033[K" : "") << "warning: " << cli_text(m) << "\n";
+  });
   for (int i = 0; i < argc; ++i) {
     std::string a = argv[i];
     if (a.find_first_of(" \t\"'") != std::string::npos) a = "'" + a + "'";

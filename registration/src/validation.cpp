@@ -24,7 +24,7 @@ TransformError transform_error(const Eigen::Isometry3d& estimate, const Eigen::I
 
 std::vector<int> make_folds(std::size_t n, int k, std::uint64_t seed) {
   if (k < 2 || static_cast<std::size_t>(k) > n)
-    throw InputError("--folds: " + std::to_string(k) + " folds need at least 2 and at most the " +
+    throw InputError("{folds}: " + std::to_string(k) + " folds need at least 2 and at most the " +
                      std::to_string(n) + " pairs");
   // A permutation from sorting by 64-bit draws (ties by index): portable, unlike std::shuffle.
   // (key, index) sorted together: no indirection, the same order.
