@@ -192,7 +192,7 @@ TEST_F(Refusals, InconsistentInputsAreErrors) {
           "--reject median:3",
           2, "--reject: has no effect with two robots");
   refused(kCompensate + " --max-iterations 10", 2,
-          "--max-iterations: has no effect with --method svd: it sets --method icp");
+          "--max-iterations: has no effect with --method kabsch: it sets --method icp");
   refused(kCompensate + " --bootstrap 0 --seed 5", 2, "--seed: has no effect with --bootstrap 0");
   refused("register tool.csv workpiece.csv --method icp --estimator dq", 2,
           "--estimator: has no effect with --method icp");

@@ -100,7 +100,7 @@ Runner add_analyze(CLI::App& app) {
   add_parameter(*cmd, "analyze.per_point", o->per_point)->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
-  o->method.add_to(*cmd, "svd", "Estimation (one robot: the fit of the desired points)");
+  o->method.add_to(*cmd, "Estimation (one robot: the fit of the desired points)");
   o->posedness.add_to(*cmd);
   o->format.add_to(*cmd, {"tool", "workpiece", "measured", "desired"});
   return [o, cmd]() -> int {

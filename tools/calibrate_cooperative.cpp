@@ -87,7 +87,7 @@ CLI::App* add_calibrate_cooperative(CLI::App& calibrate, Runner& run) {
   add_input(*k, "cooperative.workpiece", o->workpiece)->required();
   add_parameter(*k, "cooperative.folds", o->folds)->check(CLI::Range(0, 100000));
   add_parameter(*k, "cooperative.seed", o->seed);
-  o->method.add_to(*k, "svd", "Rigid T_C (for comparison)");
+  o->method.add_to(*k, "Rigid T_C (for comparison)");
   add_parameter(*k, "cooperative.redundancy_tolerance", o->tolerance)->check(positive_number());
   add_parameter(*k, "cooperative.lm_iterations", o->max_iterations)->check(CLI::Range(1, 100000));
   add_parameter(*k, "cooperative.threads", o->threads);

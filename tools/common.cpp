@@ -125,9 +125,8 @@ BaseInputs BaseOptions::read() const {
   return b;
 }
 
-void MethodOptions::add_to(CLI::App& cmd, const std::string& default_method, const std::string& g) {
+void MethodOptions::add_to(CLI::App& cmd, const std::string& g) {
   const FlagGroup in_group(cmd, g);
-  method = default_method;
   add_parameter(cmd, "estimation.method", method)
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}));
   add_parameter(cmd, "estimation.reject", reject);

@@ -71,12 +71,11 @@ struct BaseOptions {
 
 /// --method, --reject and the ICP and rejection parameters.
 struct MethodOptions {
-  std::string method = "svd";
+  EstimationSettings settings;  // the library's defaults, shown by --help
+  std::string method = method_name(settings.method);
   std::string reject = "none";
-  EstimationSettings settings;
   RejectorOptions rejector;
-  void add_to(CLI::App& cmd, const std::string& default_method,
-              const std::string& group = "Estimation");
+  void add_to(CLI::App& cmd, const std::string& group = "Estimation");
   EstimationSettings read() const;
 };
 

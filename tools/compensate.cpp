@@ -73,7 +73,7 @@ Runner add_compensate(CLI::App& app) {
   add_parameter(*cmd, "compensate.fold_seed", o->job.fold_seed)->group("Outputs");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
-  o->method.add_to(*cmd, "svd");
+  o->method.add_to(*cmd);
   o->posedness.add_to(*cmd);
   o->format.add_to(*cmd, {"tool", "workpiece"});
   return [o, cmd]() {

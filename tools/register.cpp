@@ -21,7 +21,7 @@ struct RegisterOptions {
   std::string source, target, method = "icp", initial;
   FormatOptions format;
   CloudOptions cloud;
-  std::string estimator = "svd";
+  std::string estimator = method_name(RegisterJob{}.estimator);
   PairOptions pairing;
   PosednessOptions posedness;
   std::string json, matrix, output, output_format, distances, map, view = "xy";

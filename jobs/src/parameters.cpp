@@ -231,8 +231,9 @@ const std::map<std::string, std::string>& table() {
        "B_T_T_B_W)"},
       {"bases.base", "B_T_T_B_W: the workpiece robot's base in the tool robot's base frame"},
       {"estimation.method",
-       "how the rigid transform is estimated from the pairs: kabsch (coreg's closed form: one pass "
-       "in double precision, 3x3 SVD; the fastest), or through PCL: svd "
+       "how the rigid transform is estimated from the pairs: kabsch (coreg's closed form: the "
+       "pairs' moments in one pass in double precision, then the 3x3 SVD; the same least-squares "
+       "minimiser as svd at a fraction of its time and memory), or through PCL: svd "
        "(TransformationEstimationSVD, closed form), dq (TransformationEstimationDualQuaternion, "
        "closed form), lm (TransformationEstimationLM, Levenberg-Marquardt, local, >= 6 pairs), icp "
        "(IterativeClosestPoint: nearest-neighbour correspondences, ids not used, as in the paper)"},

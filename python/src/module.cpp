@@ -39,6 +39,8 @@ namespace coreg::py {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// The library's default estimator, named once there.
+const std::string kMethod = method_name(EstimationSettings{}.method);
 
 pyb::object stats(const DeviationStats& s) {
   return to_python(stats_to_json(s));
@@ -242,7 +244,7 @@ void bind_compensation(pyb::module_& m) {
         return run_compensate(std::move(job));
       },
       "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
-      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "method"_a = "svd",
+      "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "method"_a = kMethod,
       "reject"_a = "none", "pair_by"_a = "id", "allow_unpaired"_a = false,
       "max_scale_difference"_a = 0.02, "bootstrap"_a = 200, "seed"_a = 1, "folds"_a = 5,
       "fold_seed"_a = 1, "max_iterations"_a = 100, "max_correspondence_distance"_a = kInf,
@@ -406,7 +408,7 @@ void bind_registration(pyb::module_& m) {
         return run_register(std::move(job));
       },
       "source"_a, "target"_a, pyb::kw_only(), "method"_a = "icp", "initial"_a = pyb::none(),
-      "estimator"_a = "svd", "pair_by"_a = "id", "max_iterations"_a = 50,
+      "estimator"_a = kMethod, "pair_by"_a = "id", "max_iterations"_a = 50,
       "max_correspondence_distance"_a = kInf, "translation_epsilon"_a = 0.0,
       "rotation_epsilon"_a = 0.0, "fitness_epsilon"_a = 0.0, "reciprocal"_a = false,
       "voxel"_a = 0.0, "reject"_a = "none", "threads"_a = 0, "min_kept"_a = 0.5,
@@ -805,7 +807,7 @@ void bind_cooperative(pyb::module_& m) {
         return run_calibrate_cooperative(job);
       },
       "cell"_a, "plan"_a, "tool"_a, "workpiece"_a, pyb::kw_only(), "folds"_a = 5, "seed"_a = 1,
-      "method"_a = "svd", "reject"_a = "none", "allow_unpaired"_a = false,
+      "method"_a = kMethod, "reject"_a = "none", "allow_unpaired"_a = false,
       "redundancy_tolerance"_a = 1e-3, "max_iterations"_a = 100, "threads"_a = 0,
       docstring(
           "coreg calibrate cooperative: both robots of a cell (a file or preset) calibrated from "

@@ -21,7 +21,7 @@ struct RegisterJob {
   std::string source_name = "source", target_name = "target";
   /// "icp", "icp-nl", "point-to-plane", "gicp", "ndt", or "pairs" (known correspondences).
   std::string method = "icp";
-  Method estimator = Method::Svd;  ///< pairs: kabsch, svd, dq, lm
+  Method estimator = Method::Kabsch;  ///< pairs: kabsch, svd, dq, lm
   PairBy pair_by = PairBy::Id;
   bool allow_unpaired = false;
   double max_scale_difference = 0.02;  ///< pairs: the sets' scales must agree

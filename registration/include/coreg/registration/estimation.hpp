@@ -62,7 +62,7 @@ struct RejectedPair {
 /// A paired fit: the outcome (T, termination, iterations of the final ICP fit, posedness of
 /// the inliers) and what the pairs add.
 struct RegistrationResult : RegistrationOutcome {
-  Method method = Method::Svd;
+  Method method = Method::Kabsch;
   int rounds = 0;  ///< fit-reject rounds
   std::vector<bool> inlier;
   std::vector<RejectedPair> rejected;
@@ -73,7 +73,7 @@ struct RegistrationResult : RegistrationOutcome {
 };
 
 struct EstimationSettings {
-  Method method = Method::Svd;
+  Method method = Method::Kabsch;
   IcpSettings icp;
   RejectionSettings rejection;
   PosednessPolicy posedness;
