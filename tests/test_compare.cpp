@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <random>
 
 #include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
@@ -50,6 +51,23 @@ TEST(Validation, FoldsAreBalancedAndSeeded) {
   for (const auto& [f, n] : size) EXPECT_TRUE(n == 20 || n == 21) << "fold " << f << ": " << n;
   EXPECT_THROW(make_folds(4, 5, 1), InputError);
   EXPECT_THROW(make_folds(10, 1, 1), InputError);
+}
+
+// The folds are defined as the seeded draws sorted in full (ties by index) and dealt in turn;
+// make_folds sorts in buckets of the draws' top bits. Sizes around its bucket counts, and
+// draws that tie, must give the definition's folds.
+TEST(Validation, FoldsAreTheFullSortOfTheSeededDraws) {
+  for (const std::size_t n : {2, 3, 64, 1000, 4097, 300000}) {
+    for (const std::uint64_t seed : {1u, 99u}) {
+      std::mt19937_64 g(seed);
+      std::vector<std::pair<std::uint64_t, std::size_t>> order(n);
+      for (std::size_t i = 0; i < n; ++i) order[i] = {g(), i};
+      std::sort(order.begin(), order.end());
+      std::vector<int> fold(n);
+      for (std::size_t i = 0; i < n; ++i) fold[order[i].second] = static_cast<int>(i % 2);
+      EXPECT_EQ(make_folds(n, 2, seed), fold) << n << " items, seed " << seed;
+    }
+  }
 }
 
 class Compare : public test::FolderTest {

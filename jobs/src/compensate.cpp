@@ -2,13 +2,19 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstring>
+#include <future>
+#include <memory>
 #include <string_view>
+#include <thread>
 
 #include <cmath>
 #include <iomanip>
 #include <sstream>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/memory.hpp"
+#include "coreg/core/parallel.hpp"
 #include "coreg/core/pose.hpp"
 #include "coreg/core/warnings.hpp"
 #include "coreg/io/json_fields.hpp"
@@ -192,40 +198,108 @@ nlohmann::json CompensationReport::to_json(bool with_points) const {
 
 namespace {
 
+// The per-pair lines are written straight into a buffer sized for the longest they can be, a
+// pointer moving on, with no check or call per character: at a million pairs the text is 200 MB.
 // A number as nlohmann::json writes it: the shortest text that reads back to the same double,
-// with ".0" on an integral value so that it reads back as a floating-point number.
-void append_number(std::string& out, double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  const std::string_view s(buf, static_cast<std::size_t>(r.ptr - buf));
-  out += s;
-  if (s.find_first_of(".e") == std::string_view::npos) out += ".0";
+// with ".0" on an integral value so that it reads back as a floating-point number. At most 24
+// characters and the ".0".
+char* put_number(char* p, double v) {
+  char* const end = std::to_chars(p, p + 24, v).ptr;
+  if (std::find_if(p, end, [](char ch) { return ch == '.' || ch == 'e'; }) != end) return end;
+  end[0] = '.';
+  end[1] = '0';
+  return end + 2;
 }
 
-// A JSON string: plain text as it is, anything to escape through nlohmann::json.
-void append_string(std::string& out, std::string_view s) {
+char* put(char* p, std::string_view s) {
+  std::memcpy(p, s.data(), s.size());
+  return p + s.size();
+}
+
+// A JSON string: plain text as it is, anything to escape through nlohmann::json (at most 6
+// characters for each of the text's and two quotes).
+char* put_string(char* p, std::string_view s) {
   const bool plain = std::all_of(s.begin(), s.end(), [](char ch) {
     return ch != '"' && ch != '\\' && static_cast<unsigned char>(ch) >= 0x20 &&
            static_cast<unsigned char>(ch) < 0x80;
   });
-  if (plain) {
-    out += '"';
-    out += s;
-    out += '"';
-  } else {
-    out += nlohmann::json(std::string(s)).dump();
-  }
+  if (!plain) return put(p, nlohmann::json(std::string(s)).dump());
+  *p++ = '"';
+  p = put(p, s);
+  *p++ = '"';
+  return p;
 }
 
-void append_vector(std::string& out, const char* key, const Eigen::Vector3d& v) {
-  out += '"';
-  out += key;
-  out += "\":[";
+// "key":[x,y,z]
+char* put_vector(char* p, std::string_view key, const Eigen::Vector3d& v) {
+  p = put(p, key);
   for (int k = 0; k < 3; ++k) {
-    if (k) out += ',';
-    append_number(out, v[k]);
+    p = put_number(p, v[k]);
+    *p++ = k < 2 ? ',' : ']';
   }
-  out += ']';
+  return p;
+}
+
+// The lines of pairs [i0, i1) of the per-pair array, one object a pair (keys sorted).
+class PointLines {
+ public:
+  void format(const CompensationReport& rep, std::size_t i0, std::size_t i1) {
+    std::size_t bound = 0;
+    for (std::size_t i = i0; i < i1; ++i) bound += kLineBound + 6 * rep.pairs.ids[i].size();
+    if (bound > capacity_) {
+      buffer_.reset(new char[capacity_ = bound]);  // not zeroed: every byte is written first
+      prefer_huge_pages(buffer_.get(), capacity_);
+    }
+    char* p = buffer_.get();
+    const CompensationResult& r = rep.result;
+    for (std::size_t i = i0; i < i1; ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      p = put(p, i ? ",\n    {" : "    {");
+      p = put_vector(p, "\"e_after_mm\":[", r.e_after.col(c));
+      p = put_vector(p, ",\"e_mm\":[", r.e_before.col(c));
+      p = put(p, ",\"id\":");
+      p = put_string(p, rep.pairs.ids[i]);
+      p = put(p, r.fit.inlier[i] ? ",\"inlier\":true," : ",\"inlier\":false,");
+      p = put_vector(p, "\"p_T_mm\":[", rep.pairs.source.col(c));
+      *p++ = '}';
+    }
+    size_ = static_cast<std::size_t>(p - buffer_.get());
+  }
+  std::string_view text() const { return {buffer_.get(), size_}; }
+
+ private:
+  // 7 + 3 x 14 of keys and brackets, 9 numbers of 26, 30 for the rest: 321.
+  static constexpr std::size_t kLineBound = 336;
+  std::unique_ptr<char[]> buffer_;
+  std::size_t capacity_ = 0, size_ = 0;
+};
+
+// The per-pair lines in order. The shortest round-trip numbers are most of the work, so each
+// round formats a chunk on every core while the round before is written.
+void write_point_lines(std::ostream& out, const CompensationReport& rep) {
+  constexpr std::size_t kChunk = 8192;
+  const std::size_t n = rep.pairs.size();
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const auto T = static_cast<std::size_t>(threads);
+  const auto format_round = [&](std::size_t round, std::vector<PointLines>& lines) {
+    parallel_chunks(T, threads, 1, [&](std::size_t t0, std::size_t t1) {
+      for (std::size_t t = t0; t < t1; ++t) {
+        const std::size_t i0 = std::min(n, (round * T + t) * kChunk);
+        lines[t].format(rep, i0, std::min(n, i0 + kChunk));
+      }
+    });
+  };
+  std::vector<PointLines> ready(T), next(T);
+  const std::size_t rounds = (n + T * kChunk - 1) / (T * kChunk);
+  format_round(0, ready);
+  for (std::size_t r = 0; r < rounds; ++r) {
+    std::future<void> formatting;
+    if (r + 1 < rounds)
+      formatting = std::async(std::launch::async, format_round, r + 1, std::ref(next));
+    for (const PointLines& lines : ready) out << lines.text();
+    if (formatting.valid()) formatting.get();
+    std::swap(ready, next);
+  }
 }
 
 }  // namespace
@@ -241,25 +315,10 @@ void CompensationReport::write_json(std::ostream& out, bool with_points,
     out << text << '\n';
     return;
   }
-  text.resize(text.size() - 2);  // "\n}": the points go last, one line a pair (keys sorted)
-  text += ",\n  \"points\": [\n";
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const auto c = static_cast<Eigen::Index>(i);
-    text += i ? ",\n    {" : "    {";
-    append_vector(text, "e_after_mm", result.e_after.col(c));
-    text += ',';
-    append_vector(text, "e_mm", result.e_before.col(c));
-    text += ",\"id\":";
-    append_string(text, pairs.ids[i]);
-    text += result.fit.inlier[i] ? ",\"inlier\":true," : ",\"inlier\":false,";
-    append_vector(text, "p_T_mm", pairs.source.col(c));
-    text += '}';
-    if (text.size() > (1u << 20)) {  // written a megabyte at a time
-      out << text;
-      text.clear();
-    }
-  }
-  out << text << "\n  ]\n}\n";
+  text.resize(text.size() - 2);  // "\n}": the points go last, one line a pair
+  out << text << ",\n  \"points\": [\n";
+  write_point_lines(out, *this);
+  out << "\n  ]\n}\n";
 }
 
 std::string CompensationReport::text() const {

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/memory.hpp"
 
 namespace coreg {
 
@@ -61,7 +62,10 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
     const auto c = static_cast<Eigen::Index>(i);
     return p_T.col(c) - p_W.col(c);
   };
-  if (keep_deviations) r.e_before = cooperative_errors(pairs);
+  if (keep_deviations) {
+    resize_huge(r.e_before, 3, static_cast<Eigen::Index>(n));
+    r.e_before.noalias() = p_T - p_W;  // cooperative_errors(pairs), into huge pages
+  }
   if (n > 0) r.before = deviation_stats_of(n, e);
   r.fit = estimate_rigid(p_T, p_W, settings);
   if (!r.fit.usable()) return r;
@@ -76,7 +80,7 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
     return p_T.col(c) - (R * p_W.col(c) + d);
   };
   if (keep_deviations) {
-    r.e_after.resize(3, static_cast<Eigen::Index>(n));
+    resize_huge(r.e_after, 3, static_cast<Eigen::Index>(n));
     for (std::size_t i = 0; i < n; ++i) r.e_after.col(static_cast<Eigen::Index>(i)) = e_after(i);
   }
   r.after_all = deviation_stats_of(n, e_after);

@@ -5,7 +5,7 @@
 
 #include "coreg/registration/estimation.hpp"
 #include "moments.hpp"
-#include "parallel.hpp"
+#include "coreg/core/parallel.hpp"
 
 namespace coreg {
 
@@ -36,7 +36,7 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
     part[k] = m;
   };
   // Threads only pay off once the pairs no longer fit in the cache.
-  detail::parallel_chunks(blocks, n < (std::size_t{1} << 17) ? 1 : threads, 1,
+  parallel_chunks(blocks, n < (std::size_t{1} << 17) ? 1 : threads, 1,
                           [&](std::size_t b, std::size_t e) {
                             for (std::size_t k = b; k < e; ++k) sum_block(k);
                           });

@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-#include "parallel.hpp"
+#include "coreg/core/parallel.hpp"
 
 namespace coreg::detail {
 

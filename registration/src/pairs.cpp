@@ -7,7 +7,7 @@
 #include "coreg/core/error.hpp"
 #include "coreg/core/id_index.hpp"
 #include "coreg/core/memory.hpp"
-#include "parallel.hpp"
+#include "coreg/core/parallel.hpp"
 
 namespace coreg {
 namespace {
@@ -153,7 +153,7 @@ Eigen::Matrix3Xd gather_targets(const Partners& m, const Eigen::Matrix3Xd& from)
   Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(m.matched));
   prefer_huge_pages(out.data(), sizeof(double) * 3 * m.matched);
   if (m.matched == m.partner.size()) {
-    detail::parallel_chunks(m.matched,
+    parallel_chunks(m.matched,
                             static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
                             std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
                               for (std::size_t i = b; i < e; ++i)

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "parallel.hpp"
+#include "coreg/core/parallel.hpp"
 
 namespace coreg {
 

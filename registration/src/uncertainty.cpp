@@ -7,12 +7,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <thread>
 
+#include "coreg/core/parallel.hpp"
 #include "coreg/core/progress.hpp"
 #include "moments.hpp"
-#include "parallel.hpp"
 
 namespace coreg {
 namespace {
@@ -119,7 +120,9 @@ std::uint64_t splitmix(std::uint64_t key, std::uint64_t i) {
 // Poisson(1) counts by inversion of 32-bit uniform draws, two from each SplitMix64 output: a
 // count is the number of the CDF's steps (scaled to 2^32) at or below its draw. The steps'
 // spacing of 2^-32 is far below the bootstrap's Monte-Carlo error; e^-1 is a literal, so the
-// steps are the same on every platform.
+// steps are the same on every platform. A table of the draws' top 12 bits gives the count at
+// once for every cell of 2^20 draws that no step divides (4,083 of the 4,096); a divided cell
+// counts the steps, so the counts are exactly those of the steps.
 class PoissonOne {
  public:
   PoissonOne() {
@@ -128,26 +131,35 @@ class PoissonOne {
       c += p;
       step_[k] = static_cast<std::uint32_t>(std::min(std::ldexp(c, 32), 4294967295.0));
     }
+    for (std::uint32_t cell = 0; cell < kCells; ++cell) {
+      const int lo = by_steps(cell << kShift), hi = by_steps(((cell + 1) << kShift) - 1);
+      cell_[cell] = static_cast<std::int8_t>(lo == hi ? lo : -1);  // a count is monotone in u
+    }
   }
   // The counts of pairs i0 .. i0 + n - 1 (i0 even) of the stream `key`, into w.
   void counts(std::uint64_t key, std::size_t i0, std::size_t n, double* w) const {
     for (std::size_t i = 0; i < n; i += 2) {
       const std::uint64_t z = splitmix(key, (i0 + i) / 2);
-      const std::uint32_t u[2] = {static_cast<std::uint32_t>(z),
-                                  static_cast<std::uint32_t>(z >> 32)};
-      for (std::size_t h = 0; h < 2 && i + h < n; ++h) {
-        int k = 0;
-        for (int j = 0; j < kFast; ++j) k += u[h] >= step_[j];  // branch-free: 1 - 1.1e-6 of all
-        if (k == kFast)
-          while (k < kSteps && u[h] >= step_[k]) ++k;
-        w[i + h] = k;
-      }
+      w[i] = count(static_cast<std::uint32_t>(z));
+      if (i + 1 < n) w[i + 1] = count(static_cast<std::uint32_t>(z >> 32));
     }
   }
 
  private:
-  static constexpr int kSteps = 13, kFast = 8;  // P(count > 13) = 3e-11 < 2^-32
+  static constexpr int kSteps = 13;  // P(count > 13) = 3e-11 < 2^-32
+  static constexpr int kShift = 20;
+  static constexpr std::uint32_t kCells = 1u << (32 - kShift);
+  int by_steps(std::uint32_t u) const {
+    int k = 0;
+    while (k < kSteps && u >= step_[k]) ++k;
+    return k;
+  }
+  int count(std::uint32_t u) const {
+    const int k = cell_[u >> kShift];
+    return k >= 0 ? k : by_steps(u);
+  }
   std::uint32_t step_[kSteps];
+  std::int8_t cell_[kCells];
 };
 
 // The Poisson bootstrap (Hanley and MacGibbon 2006; Chamandy et al. 2012): each resample weighs
@@ -162,7 +174,9 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
                                                    const std::vector<Eigen::Index>& use,
                                                    const double a0[3], const double b0[3],
                                                    int resamples, std::uint64_t seed) {
-  constexpr std::size_t kBlock = 1024, kGroups = 64;
+  // kBatch resamples' counts at a time make one matrix product over a block (not kBatch
+  // matrix-vector products): the block's terms are read once for all of them.
+  constexpr std::size_t kBlock = 1024, kGroups = 64, kBatch = 16;
   const std::size_t n = use.size(), blocks = (n + kBlock - 1) / kBlock;
   const std::size_t groups = std::min(kGroups, blocks);
   const auto R = static_cast<std::size_t>(resamples);
@@ -174,9 +188,9 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
   ProgressStep progress("bootstrap", groups);
   std::atomic<std::size_t> done{0};
   const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  detail::parallel_chunks(groups, threads, 1, [&](std::size_t g0, std::size_t g1) {
+  parallel_chunks(groups, threads, 1, [&](std::size_t g0, std::size_t g1) {
     Eigen::Matrix<double, 16, Eigen::Dynamic> terms(16, static_cast<Eigen::Index>(kBlock));
-    Eigen::VectorXd w(static_cast<Eigen::Index>(kBlock));
+    Eigen::MatrixXd w(static_cast<Eigen::Index>(kBlock), static_cast<Eigen::Index>(kBatch));
     for (std::size_t g = g0; g < g1; ++g) {
       for (std::size_t blk = g * blocks / groups; blk < (g + 1) * blocks / groups; ++blk) {
         const std::size_t i0 = blk * kBlock, len = std::min(n, i0 + kBlock) - i0;
@@ -190,9 +204,12 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
             for (int c = 0; c < 3; ++c) v[7 + 3 * r + c] = v[4 + r] * v[1 + c];
         }
         const auto L = static_cast<Eigen::Index>(len);
-        for (std::size_t r = 0; r < R; ++r) {
-          poisson.counts(key[r], i0, len, w.data());
-          part.col(static_cast<Eigen::Index>(g * R + r)).noalias() += terms.leftCols(L) * w.head(L);
+        for (std::size_t r0 = 0; r0 < R; r0 += kBatch) {
+          const std::size_t b = std::min(kBatch, R - r0);
+          for (std::size_t r = 0; r < b; ++r)
+            poisson.counts(key[r0 + r], i0, len, w.col(static_cast<Eigen::Index>(r)).data());
+          part.middleCols(static_cast<Eigen::Index>(g * R + r0), static_cast<Eigen::Index>(b))
+              .noalias() += terms.leftCols(L) * w.topLeftCorner(L, static_cast<Eigen::Index>(b));
         }
       }
       progress(++done);

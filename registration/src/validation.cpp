@@ -5,8 +5,11 @@
 #include <limits>
 #include <numeric>
 #include <random>
+#include <thread>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/memory.hpp"
+#include "coreg/core/parallel.hpp"
 #include "moments.hpp"
 
 namespace coreg {
@@ -27,18 +30,38 @@ std::vector<int> make_folds(std::size_t n, int k, std::uint64_t seed) {
     throw InputError("{folds}: " + std::to_string(k) + " folds need at least 2 and at most the " +
                      std::to_string(n) + " pairs");
   // A permutation from sorting by 64-bit draws (ties by index): portable, unlike std::shuffle.
-  // (key, index) sorted together: no indirection, the same order.
+  // The draws are dealt into buckets by their top bits (about one a bucket, in index order),
+  // then each bucket is sorted by (draw, index): a full sort's order in linear time.
   std::mt19937_64 g(seed);
-  std::vector<std::pair<std::uint64_t, std::size_t>> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = {g(), i};
-  std::sort(order.begin(), order.end());
-  std::vector<int> fold(n);
+  std::vector<std::uint64_t> draw;
+  resize_huge(draw, n);
+  for (std::uint64_t& d : draw) d = g();
+  int bits = 1;
+  while (bits < 22 && (std::size_t{1} << bits) < n) ++bits;
+  std::vector<std::uint32_t> start((std::size_t{1} << bits) + 1, 0);
+  for (const std::uint64_t d : draw) ++start[(d >> (64 - bits)) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::pair<std::uint64_t, std::size_t>> order;
+  resize_huge(order, n);
+  std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) order[next[draw[i] >> (64 - bits)]++] = {draw[i], i};
+  for (std::size_t b = 0; b + 1 < start.size(); ++b)
+    if (start[b + 1] - start[b] > 1)
+      std::sort(order.begin() + start[b], order.begin() + start[b + 1]);
+  std::vector<int> fold;
+  resize_huge(fold, n);
   for (std::size_t i = 0; i < n; ++i)
     fold[order[i].second] = static_cast<int>(i % static_cast<std::size_t>(k));
   return fold;
 }
 
 namespace {
+
+constexpr std::size_t kBlock = 1 << 16;  // pairs a core takes at a time
+
+int hardware_threads() {
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 // A fold's sums about the reference pair (a = source - a0, b = target - b0): what a closed-form
 // fit and its posedness need, so that the fit without fold f is the total less fold f's sums.
@@ -93,11 +116,24 @@ std::vector<Eigen::Isometry3d> fits_by_subtraction(const Eigen::Matrix3Xd& sourc
                                                    const PosednessPolicy& policy,
                                                    CrossValidation& cv) {
   const Eigen::Vector3d a0 = source.col(0), b0 = target.col(0);
-  std::vector<FoldSums> part(static_cast<std::size_t>(k));
+  const auto K = static_cast<std::size_t>(k);
+  // Each block of pairs sums its folds on whichever core, merged in block order: the same
+  // sums for any number of threads.
+  const auto n = static_cast<std::size_t>(source.cols());
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<FoldSums> block_sums(blocks * K);
+  parallel_chunks(blocks, hardware_threads(), 1, [&](std::size_t b0_, std::size_t b1_) {
+    for (std::size_t blk = b0_; blk < b1_; ++blk)
+      for (std::size_t i = blk * kBlock; i < std::min(n, (blk + 1) * kBlock); ++i) {
+        const auto c = static_cast<Eigen::Index>(i);
+        block_sums[blk * K + static_cast<std::size_t>(fold[i])].add(source.col(c) - a0,
+                                                                    target.col(c) - b0);
+      }
+  });
+  std::vector<FoldSums> part(K);
+  for (std::size_t blk = 0; blk < blocks; ++blk)
+    for (std::size_t f = 0; f < K; ++f) part[f].merge(block_sums[blk * K + f]);
   FoldSums total;
-  for (Eigen::Index i = 0; i < source.cols(); ++i)
-    part[static_cast<std::size_t>(fold[static_cast<std::size_t>(i)])].add(source.col(i) - a0,
-                                                                          target.col(i) - b0);
   for (const FoldSums& p : part) total.merge(p);
   std::vector<Eigen::Isometry3d> T(static_cast<std::size_t>(k));
   std::vector<bool> usable(static_cast<std::size_t>(k), false);
@@ -126,21 +162,23 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
   const std::vector<int> fold = make_folds(n, k, seed);
   CrossValidation cv;
   cv.folds = k;
-  cv.residual_mm =
-      Eigen::VectorXd::Constant(source.cols(), std::numeric_limits<double>::quiet_NaN());
-  cv.source_residual =
-      Eigen::Matrix3Xd::Constant(3, source.cols(), std::numeric_limits<double>::quiet_NaN());
+  resize_huge(cv.residual_mm, source.cols(), 1);
+  resize_huge(cv.source_residual, 3, source.cols());
+  cv.residual_mm.setConstant(std::numeric_limits<double>::quiet_NaN());  // until predicted
+  cv.source_residual.setConstant(std::numeric_limits<double>::quiet_NaN());
   if (by_subtraction(settings)) {
     const std::vector<Eigen::Isometry3d> T =
         fits_by_subtraction(source, target, fold, k, settings.posedness, cv);
     std::vector<Eigen::Isometry3d> inv;
     for (const Eigen::Isometry3d& t : T) inv.push_back(t.inverse());
-    for (Eigen::Index i = 0; i < source.cols(); ++i) {
-      const auto f = static_cast<std::size_t>(fold[static_cast<std::size_t>(i)]);
-      if (std::isnan(T[f](0, 0))) continue;  // the fold's fit failed
-      cv.residual_mm[i] = (T[f] * source.col(i) - target.col(i)).norm();
-      cv.source_residual.col(i) = source.col(i) - inv[f] * target.col(i);
-    }
+    parallel_chunks(n, hardware_threads(), kBlock, [&](std::size_t i0, std::size_t i1) {
+      for (auto i = static_cast<Eigen::Index>(i0); i < static_cast<Eigen::Index>(i1); ++i) {
+        const auto f = static_cast<std::size_t>(fold[static_cast<std::size_t>(i)]);
+        if (std::isnan(T[f](0, 0))) continue;  // the fold's fit failed
+        cv.residual_mm[i] = (T[f] * source.col(i) - target.col(i)).norm();
+        cv.source_residual.col(i) = source.col(i) - inv[f] * target.col(i);
+      }
+    });
     return cv;
   }
   for (int f = 0; f < k; ++f) {

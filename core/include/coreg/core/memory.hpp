@@ -31,4 +31,20 @@ void reserve_huge(std::vector<T, A>& v, std::size_t n) {
   prefer_huge_pages(v.data(), v.capacity() * sizeof(T));
 }
 
+/// m.resize(rows, cols) for an Eigen matrix, its contents left undefined, a large new buffer in
+/// huge pages (prefer_huge_pages()); nothing when m has that shape already.
+template <typename Matrix>
+void resize_huge(Matrix& m, std::ptrdiff_t rows, std::ptrdiff_t cols) {
+  if (m.rows() == rows && m.cols() == cols) return;
+  m.resize(rows, cols);
+  prefer_huge_pages(m.data(), static_cast<std::size_t>(m.size()) * sizeof(*m.data()));
+}
+
+/// v.resize(n), a large new buffer in huge pages (reserve_huge()).
+template <typename T, typename A>
+void resize_huge(std::vector<T, A>& v, std::size_t n) {
+  reserve_huge(v, n);
+  v.resize(n);
+}
+
 }  // namespace coreg

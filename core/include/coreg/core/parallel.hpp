@@ -1,4 +1,4 @@
-// The one way coreg's registration code spreads work over threads.
+// The one way coreg spreads work over threads.
 #pragma once
 
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-namespace coreg::detail {
+namespace coreg {
 
 // Runs body(begin, end) over [0, n) in chunks of `chunk` items handed to `threads` threads as
 // each finishes its last (work that varies from item to item stays balanced); one call over
@@ -30,4 +30,4 @@ void parallel_chunks(std::size_t n, int threads, std::size_t chunk, const Body& 
   for (auto& th : pool) th.join();
 }
 
-}  // namespace coreg::detail
+}  // namespace coreg
