@@ -5,10 +5,14 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <regex>
 #include <sstream>
 
+#include "coreg/core/error.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/maps.hpp"
 #include "support/cli.hpp"
 
 namespace coreg {
@@ -75,6 +79,44 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
   EXPECT_NE(html.find("KUKA X, Y, Z, A, B, C"), std::string::npos);
   EXPECT_NE(html.find("coreg report --compensation comp.json"), std::string::npos);
   EXPECT_NE(html.find("coreg compensate"), std::string::npos);
+}
+
+std::string text_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// map and report read the per-pair array as it is parsed, never as a tree; the reference is the
+// whole document parsed into one tree.
+TEST_F(ReportCli, PointsReadAsParsedAreThoseOfTheWholeTree) {
+  const nlohmann::json whole = nlohmann::json::parse(text_of(path("comp.json")));
+  const PointResults tree = point_results(whole, path("comp.json"));
+  const PointResults streamed = read_point_results(path("comp.json"));
+  ASSERT_EQ(streamed.ids.size(), whole["points"].size());
+  EXPECT_EQ(streamed.ids, tree.ids);
+  EXPECT_EQ(streamed.p, tree.p);
+  EXPECT_EQ(streamed.e, tree.e);
+  EXPECT_EQ(streamed.e_after, tree.e_after);
+  EXPECT_EQ(streamed.inlier, tree.inlier);
+  EXPECT_TRUE(streamed.has_after);
+  nlohmann::json rest = whole;
+  rest["points"] = nlohmann::json::array();
+  EXPECT_EQ(streamed.json, rest);
+  EXPECT_EQ(read_transform(path("comp.json"), "C_B_T").matrix(),
+            transform_from_json(whole["C_B_T"], "C_B_T").matrix());
+  // A bad element is named by its index, as the tree's reader names it.
+  nlohmann::json bad = whole;
+  bad["points"][3]["e_mm"][1] = "0.5";
+  write("bad.json", bad.dump(1));
+  try {
+    read_point_results(path("bad.json"));
+    FAIL() << "a string as a deviation was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path("bad.json") + ": points[3].e_mm"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(ReportCli, MapsComeInBeforeAfterPairs) {

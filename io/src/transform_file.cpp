@@ -5,14 +5,16 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <optional>
 #include <sstream>
 
 #include "coreg/core/error.hpp"
-#include "coreg/io/json_fields.hpp"
 #include "coreg/core/pose.hpp"
+#include "coreg/core/progress.hpp"
 #include "coreg/io/bounds.hpp"
+#include "coreg/io/json_fields.hpp"
 #include "coreg/io/text_table.hpp"
 
 namespace coreg {
@@ -182,7 +184,8 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
     for (int k = 0; k < 3; ++k) {
       within(t[k], kMaxCoordinateMm, "mm", "translation", where, 0,
              "translation_mm[" + std::to_string(k) + "]");
-      within(r[k], kMaxAngleDeg, "deg", "angle", where, 0, "rotation_deg[" + std::to_string(k) + "]");
+      within(r[k], kMaxAngleDeg, "deg", "angle", where, 0,
+             "rotation_deg[" + std::to_string(k) + "]");
     }
     from_angles = pose_from_deg(t, r);
   }
@@ -213,6 +216,68 @@ nlohmann::json read_json_file(const std::string& path) {
   return parse_json(ss.str(), path);
 }
 
+namespace {
+
+using Event = nlohmann::json::parse_event_t;
+
+// A file read a block at a time, each block's end reported as the progress of "reading".
+class ReadingProgress : public std::streambuf {
+ public:
+  ReadingProgress(std::filebuf& file, std::size_t size) : file_(file), progress_("reading", size) {}
+
+ protected:
+  int_type underflow() override {
+    const std::streamsize got = file_.sgetn(block_, sizeof block_);
+    if (got <= 0) return traits_type::eof();
+    setg(block_, block_, block_ + got);
+    progress_(done_ += static_cast<std::size_t>(got));
+    return traits_type::to_int_type(block_[0]);
+  }
+
+ private:
+  std::filebuf& file_;
+  ProgressStep progress_;
+  std::size_t done_ = 0;
+  char block_[1 << 16];
+};
+
+// The file parsed as it is read, `keep` deciding (nlohmann's parser callback) what goes into
+// the tree; InputError when it cannot be opened or parsed.
+nlohmann::json parse_file(const std::string& path, const nlohmann::json::parser_callback_t& keep) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw InputError(path, 0, "", "cannot open the file");
+  const auto size = static_cast<std::size_t>(std::max<std::streamoff>(0, in.tellg()));
+  in.seekg(0);
+  ReadingProgress blocks(*in.rdbuf(), size);
+  try {
+    return nlohmann::json::parse(std::istreambuf_iterator<char>(&blocks),
+                                 std::istreambuf_iterator<char>(), keep);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, "", std::string("not valid JSON: ") + e.what());
+  }
+}
+
+}  // namespace
+
+nlohmann::json read_json_file(const std::string& path, const std::string& key,
+                              const JsonElement& element) {
+  bool in_array = false, at_key = false;
+  std::size_t index = 0;
+  // The parser's callback sees every event with its depth (the top-level keys at 1); an element
+  // it is told to drop is never added to the tree.
+  const auto keep = [&](int depth, Event event, nlohmann::json& parsed) {
+    if (depth == 1 && event == Event::key) at_key = parsed == key;
+    if (depth == 1 && event == Event::array_start) in_array = at_key;
+    if (depth == 1 && event == Event::array_end) in_array = false;
+    if (!in_array || depth != 2 ||
+        (event != Event::object_end && event != Event::array_end && event != Event::value))
+      return true;
+    element(index++, parsed);
+    return false;
+  };
+  return parse_file(path, keep);
+}
+
 Eigen::Isometry3d read_transform(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the file");
@@ -240,7 +305,10 @@ nlohmann::json transform_to_json(const Eigen::Isometry3d& T) {
 }
 
 Eigen::Isometry3d read_transform(const std::string& path, const std::string& key) {
-  const nlohmann::json j = read_json_file(path);
+  // Only `key` is kept: a compensation's JSON with a million pairs is read in its own size.
+  const nlohmann::json j = parse_file(path, [&](int depth, Event event, nlohmann::json& parsed) {
+    return depth != 1 || event != Event::key || parsed == key;
+  });
   if (!j.is_object() || !j.contains(key))
     throw InputError(path + ": " + quote_text(key) + ": no such key");
   return transform_from_json(j.at(key), path + ": " + key);

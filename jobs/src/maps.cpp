@@ -24,45 +24,83 @@ std::vector<std::string> split_list(const std::string& s) {
 
 }  // namespace
 
+namespace {
+
+constexpr const char* kNoPoints =
+    "missing: expected the JSON of coreg analyze --json (two robots) or coreg compensate --json "
+    "(without --no-json-points), version 0.1.0 or later";
+
+// The elements of "points" checked and gathered one at a time (the file's are read as they are
+// parsed), then moved into the result's matrices.
+class PointCollector {
+ public:
+  explicit PointCollector(PointResults& r) : r_(r) {}
+
+  void add(std::size_t i, const nlohmann::json& q) {
+    const std::string where = r_.source + ": points[" + std::to_string(i) + "]";
+    if (!q.is_object() || !q.contains("id") || !q.contains("p_T_mm") || !q.contains("e_mm"))
+      throw InputError(where + ": expected id, p_T_mm and e_mm");
+    if (i == 0) r_.has_after = q.contains("e_after_mm");
+    r_.ids.push_back(q["id"].is_string() ? q["id"].get<std::string>() : q["id"].dump());
+    const Eigen::Vector3d p = json_vec3(q["p_T_mm"], where + ".p_T_mm");
+    const Eigen::Vector3d e = json_vec3(q["e_mm"], where + ".e_mm");
+    const Eigen::Vector3d a =
+        r_.has_after ? json_vec3(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm")
+                     : Eigen::Vector3d::Zero();
+    const double largest =
+        std::max({p.cwiseAbs().maxCoeff(), e.cwiseAbs().maxCoeff(), a.cwiseAbs().maxCoeff()});
+    if (!(largest <= kMaxCoordinateMm))
+      throw InputError(where + ": a position or deviation beyond 1e10 mm: not a measurement");
+    if (q.contains("inlier") && !q["inlier"].is_boolean())
+      throw InputError(where + ".inlier: expected true or false");
+    r_.inlier.push_back(q.value("inlier", true));
+    p_.insert(p_.end(), p.data(), p.data() + 3);
+    e_.insert(e_.end(), e.data(), e.data() + 3);
+    if (r_.has_after) a_.insert(a_.end(), a.data(), a.data() + 3);
+  }
+
+  // One matrix at a time, each buffer freed as it is copied.
+  void finish() {
+    if (r_.ids.empty()) throw InputError(r_.source, 0, "points", "empty");
+    move_into(p_, r_.p);
+    move_into(e_, r_.e);
+    if (r_.has_after) move_into(a_, r_.e_after);
+  }
+
+ private:
+  static void move_into(std::vector<double>& v, Eigen::Matrix3Xd& m) {
+    m = Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, static_cast<Eigen::Index>(v.size() / 3));
+    std::vector<double>().swap(v);
+  }
+  PointResults& r_;
+  std::vector<double> p_, e_, a_;
+};
+
+}  // namespace
+
 PointResults point_results(nlohmann::json json, const std::string& path) {
   PointResults r;
   r.source = path;
   r.json = std::move(json);
   if (!r.json.is_object() || !r.json.contains("points") || !r.json["points"].is_array())
-    throw InputError(path, 0, "points",
-                     "missing: expected the JSON of coreg analyze --json (two robots) or coreg "
-                     "compensate --json (without --no-json-points), version 0.1.0 or later");
-  const auto& pts = r.json["points"];
-  const auto n = static_cast<Eigen::Index>(pts.size());
-  if (n == 0) throw InputError(path, 0, "points", "empty");
-  r.has_after = pts[0].contains("e_after_mm");
-  r.p.resize(3, n);
-  r.e.resize(3, n);
-  if (r.has_after) r.e_after.resize(3, n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const auto& q = pts[static_cast<std::size_t>(i)];
-    const std::string where = path + ": points[" + std::to_string(i) + "]";
-    if (!q.is_object() || !q.contains("id") || !q.contains("p_T_mm") || !q.contains("e_mm"))
-      throw InputError(where + ": expected id, p_T_mm and e_mm");
-    r.ids.push_back(q["id"].is_string() ? q["id"].get<std::string>() : q["id"].dump());
-    r.p.col(i) = json_vec3(q["p_T_mm"], where + ".p_T_mm");
-    r.e.col(i) = json_vec3(q["e_mm"], where + ".e_mm");
-    if (r.has_after)
-      r.e_after.col(i) = json_vec3(q.value("e_after_mm", nlohmann::json()), where + ".e_after_mm");
-    const double largest =
-        std::max(r.p.col(i).cwiseAbs().maxCoeff(), r.e.col(i).cwiseAbs().maxCoeff());
-    if (!(largest <= kMaxCoordinateMm) ||
-        (r.has_after && !(r.e_after.col(i).cwiseAbs().maxCoeff() <= kMaxCoordinateMm)))
-      throw InputError(where + ": a position or deviation beyond 1e10 mm: not a measurement");
-    if (q.contains("inlier") && !q["inlier"].is_boolean())
-      throw InputError(where + ".inlier: expected true or false");
-    r.inlier.push_back(q.value("inlier", true));
-  }
+    throw InputError(path, 0, "points", kNoPoints);
+  PointCollector collect(r);
+  const auto& points = r.json["points"];
+  for (std::size_t i = 0; i < points.size(); ++i) collect.add(i, points[i]);
+  collect.finish();
   return r;
 }
 
 PointResults read_point_results(const std::string& path) {
-  return point_results(read_json_file(path), path);
+  PointResults r;
+  r.source = path;
+  PointCollector collect(r);
+  r.json = read_json_file(path, "points",
+                          [&](std::size_t i, const nlohmann::json& q) { collect.add(i, q); });
+  if (!r.json.is_object() || !r.json.contains("points") || !r.json["points"].is_array())
+    throw InputError(path, 0, "points", kNoPoints);
+  collect.finish();
+  return r;
 }
 
 std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, const std::string& dir,

@@ -236,7 +236,9 @@ void add_closed_loop(const SimulateJob& job, const Cell& believed, const TrueCel
 CompensationFile read_compensation(const std::string& path, bool allow_ill_conditioned) {
   CompensationFile c;
   c.path = path;
-  c.json = read_json_file(path);
+  // Its per-pair results are not needed here: skipped as they are read (a million of them would
+  // be over a gigabyte as a tree).
+  c.json = read_json_file(path, "points", [](std::size_t, const nlohmann::json&) {});
   for (const char* key : {"B_T_T_B_W_corrected", "B_T_T_B_W"})
     if (!c.json.is_object() || !c.json.contains(key))
       throw InputError(path, 0, key,

@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
 #include "canvas.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/progress.hpp"
 
 namespace coreg {
 namespace {
@@ -493,11 +495,19 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   c.layout.scale = scale;
   auto px = [&](const Eigen::Vector3d& p) { return area.px(p); };
   // Points, then lines from the smallest value up, so that the largest stay on top.
-  for (Eigen::Index i = 0; i < points.cols(); ++i) c.dot(px(points.col(i)), 1.3, kGrey);
+  const auto n = static_cast<std::size_t>(points.cols());
+  ProgressStep progress("drawing " + std::filesystem::path(png).filename().string(), 2 * n);
+  for (Eigen::Index i = 0; i < points.cols(); ++i) {
+    c.dot(px(points.col(i)), 1.3, kGrey);
+    progress(static_cast<std::size_t>(i) + 1);
+  }
   const std::vector<Eigen::Index> order = ascending(val);
-  for (Eigen::Index i : order)
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Index i = order[k];
     c.line(px(points.col(i)), px(ends.col(i)), colormap(style.colormap, (val[i] - lo) / (hi - lo)),
            1.4);
+    progress(n + k + 1);
+  }
   area.colorbar(c, style.colormap, lo, hi, coloured + " (mm)");
   c.save(png);
   return c.layout;

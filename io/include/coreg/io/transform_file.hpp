@@ -3,6 +3,7 @@
 // PCL tools write them, and the KUKA forms "X Y Z A B C" and "{X .., Y .., Z .., A .., B .., C
 // ..}".
 #include <Eigen/Geometry>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -29,6 +30,16 @@ Eigen::Isometry3d transform_from_json(const nlohmann::json& value, const std::st
 nlohmann::json parse_json(const std::string& text, const std::string& path);
 /// Reads and parses a JSON file (InputError when it cannot be opened or parsed).
 nlohmann::json read_json_file(const std::string& path);
+
+/// An element of a long array, handed over as it is parsed: its index and value.
+using JsonElement = std::function<void(std::size_t index, const nlohmann::json& value)>;
+
+/// Reads and parses a JSON file whose top-level array `key` may be too long to hold as a tree
+/// (a million per-pair results are over a gigabyte of it): each element goes to `element`
+/// instead, and the document comes back with that array empty. A top-level `key` that is not
+/// an array is kept as it is. InputError as read_json_file; what `element` throws passes on.
+nlohmann::json read_json_file(const std::string& path, const std::string& key,
+                              const JsonElement& element);
 
 /// {"translation_mm", "rotation_deg", "kuka_xyzabc", "matrix"}: every form of one transform.
 nlohmann::json transform_to_json(const Eigen::Isometry3d& T);
