@@ -86,6 +86,43 @@ TEST(RegisterClouds, EveryMethodRecoversAKnownMotion) {
   }
 }
 
+// An organised scan marks invalid depth as one point, often 1e5 times. Copies of a target point
+// add nothing a source point could pair with: point-to-plane and GICP (normals and covariances
+// from each point's neighbours, found among the distinct points: among the copies, each copy's
+// search visited every copy) recover the known motion as they do without them. Copies of a
+// source point are residuals, each: point-to-plane's linear step still lands on the exact
+// correspondences; GICP's optimiser, with one point weighing 15 times the rest, stops within
+// 6e-4 rad and 0.04 mm (measured), looser than without.
+TEST(RegisterClouds, RepeatedPointsChangeNoResult) {
+  const Eigen::Matrix3Xd src = bumpy_surface(4000, 1);
+  const Eigen::Isometry3d T = known_motion();
+  const Eigen::Matrix3Xd tgt = T * src;
+  constexpr Eigen::Index kCopies = 60000;
+  Eigen::Matrix3Xd tgt_copies(3, tgt.cols() + kCopies), src_copies(3, src.cols() + kCopies);
+  tgt_copies << tgt, tgt.col(17).replicate(1, kCopies);
+  src_copies << src, src.col(5).replicate(1, kCopies);
+  const Eigen::Matrix3Xd none;
+  for (const Case& c :
+       {Case{CloudMethod::PointToPlane, 1e-7, 2e-5}, Case{CloudMethod::Gicp, 3e-5, 5e-3}}) {
+    CloudSettings s;
+    s.method = c.method;
+    s.max_iterations = 100;
+    s.translation_epsilon_mm = 1e-5;
+    s.max_correspondence_distance_mm = 30;
+    for (const int copies : {0, 1, 2}) {  // none, in the target, in the source
+      const CloudResult r =
+          register_clouds(copies == 2 ? src_copies : src, none, copies == 1 ? tgt_copies : tgt,
+                          none, Eigen::Isometry3d::Identity(), s);
+      SCOPED_TRACE(cloud_method_name(c.method) + ", copies " + std::to_string(copies) + ": " +
+                   r.detail);
+      ASSERT_TRUE(r.usable());
+      const bool weighted = copies == 2 && c.method == CloudMethod::Gicp;
+      EXPECT_TRUE(test::near_transform(r.T_target_source, T, weighted ? 1e-3 : c.rot_tol,
+                                       weighted ? 0.1 : c.trans_tol_mm));
+    }
+  }
+}
+
 // --translation-epsilon and --rotation-epsilon are a length and an angle in degrees for every
 // method, as for compensate: a bound the first step already meets stops the run after it, a
 // tight one runs on; an angle beyond 90 deg (a cosine's range once) is refused.
@@ -100,13 +137,15 @@ TEST(RegisterClouds, EpsilonsAreALengthAndAnAngleInDegrees) {
     s.max_correspondence_distance_mm = 30;
     s.translation_epsilon_mm = 1e4;  // any first step is shorter
     s.rotation_epsilon_deg = 89;     // and turns less
-    const CloudResult loose = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    const CloudResult loose =
+        register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
     SCOPED_TRACE(cloud_method_name(m) + ": " + loose.detail);
     EXPECT_EQ(loose.termination, Termination::Converged);
     EXPECT_EQ(loose.iterations, 1);
     s.translation_epsilon_mm = 1e-5;
     s.rotation_epsilon_deg = 1e-6;
-    const CloudResult tight = register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
+    const CloudResult tight =
+        register_clouds(src, none, tgt, none, Eigen::Isometry3d::Identity(), s);
     EXPECT_GT(tight.iterations, 3);
     EXPECT_TRUE(test::near_transform(tight.T_target_source, known_motion(), 5e-5, 5e-3));
   }

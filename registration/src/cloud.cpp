@@ -18,7 +18,10 @@
 #include <pcl/search/kdtree.h>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <numeric>
 #include <thread>
+#include <tuple>
 
 #include "coreg/core/error.hpp"
 #include "coreg/core/progress.hpp"
@@ -87,6 +90,18 @@ class Gicp : public pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::Po
         };
   }
   int iterations() const { return nr_iterations_; }
+  // PCL's covariance of every point from its k nearest neighbours, found among the distinct
+  // points (see distinct_points) and shared by the copies.
+  MatricesVectorPtr covariances_of(const Cloud::Ptr& cloud, const Cloud::Ptr& distinct,
+                                   const std::vector<std::uint32_t>& of) {
+    const auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+    tree->setInputCloud(distinct);
+    MatricesVector own(distinct->size());
+    computeCovariances<pcl::PointXYZ>(distinct, tree, own);
+    auto all = std::make_shared<MatricesVector>(cloud->size());
+    for (std::size_t i = 0; i < cloud->size(); ++i) (*all)[i] = own[of[i]];
+    return all;
+  }
   std::size_t last_pairs = 0;
   double last_step = -1;
 };
@@ -317,6 +332,43 @@ Cloud::Ptr thin(const Cloud::Ptr& in, double leaf, const std::string& what) {
   return out;
 }
 
+// The distinct points of a cloud (in the order first seen) and, for each point, the index of
+// its own among them. An organised scan marks invalid depth as one point, often 1e5 times: a
+// k-nearest search from a copy, or near one, visits every copy, so neighbourhoods (normals,
+// GICP's covariances) are found among the distinct points and shared by the copies.
+struct DistinctPoints {
+  Cloud::Ptr cloud;
+  std::vector<std::uint32_t> of;
+};
+
+DistinctPoints distinct_points(const Cloud::Ptr& in) {
+  const std::size_t n = in->size();
+  const auto xyz = [&](std::uint32_t i) {
+    const auto& q = (*in)[i];
+    return std::make_tuple(q.x, q.y, q.z);
+  };
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::uint32_t a, std::uint32_t b) { return xyz(a) < xyz(b); });
+  std::vector<std::uint32_t> first(n);  // the first copy of each point
+  for (std::size_t k = 0; k < n; ++k)
+    first[order[k]] = k > 0 && xyz(order[k]) == xyz(order[k - 1]) ? first[order[k - 1]] : order[k];
+  DistinctPoints d;
+  d.of.resize(n);
+  std::uint32_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) d.of[i] = first[i] == i ? m++ : d.of[first[i]];
+  if (m == n) {
+    d.cloud = in;
+    return d;
+  }
+  d.cloud.reset(new Cloud);
+  d.cloud->reserve(m);
+  for (std::size_t i = 0; i < n; ++i)
+    if (first[i] == i) d.cloud->push_back((*in)[i]);
+  return d;
+}
+
 NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& normals, int k,
                               int threads, bool& estimated) {
   NormalCloud::Ptr out(new NormalCloud);
@@ -329,17 +381,18 @@ NormalCloud::Ptr with_normals(const Cloud::Ptr& xyz, const Eigen::Matrix3Xd& nor
     }
     return out;
   }
-  if (static_cast<std::size_t>(k) >= xyz->size())
+  const DistinctPoints d = distinct_points(xyz);
+  if (static_cast<std::size_t>(k) >= d.cloud->size())
     throw InputError("--normal-neighbours " + std::to_string(k) + ": the cloud has only " +
-                     std::to_string(xyz->size()) + " points");
-  const std::vector<float> flat = xyz_of(*xyz);
+                     std::to_string(d.cloud->size()) + " distinct points");
+  const std::vector<float> flat = xyz_of(*d.cloud);
   std::vector<float> nrm(flat.size());
-  pcl_plugin::normals(flat.data(), xyz->size(), k, threads, nrm.data());
+  pcl_plugin::normals(flat.data(), d.cloud->size(), k, threads, nrm.data());
   std::size_t bad = 0;
   for (std::size_t i = 0; i < xyz->size(); ++i) {
     auto& p = (*out)[i];
     p.getVector3fMap() = (*xyz)[i].getVector3fMap();
-    p.getNormalVector3fMap() = Eigen::Map<const Eigen::Vector3f>(&nrm[3 * i]);
+    p.getNormalVector3fMap() = Eigen::Map<const Eigen::Vector3f>(&nrm[3 * std::size_t{d.of[i]}]);
     if (!std::isfinite(p.normal_x)) {
       // Too few neighbours for a plane: the point still takes part, with no plane to pull to.
       p.normal_x = p.normal_y = p.normal_z = 0;
@@ -425,6 +478,24 @@ void set_common(Reg& reg, const CloudSettings& s) {
   reg.setTransformationEpsilon(squared_translation_epsilon(s));
 }
 
+// Why a method found fewer than `fewest` correspondences, from what limited them.
+std::string too_few_pairs(const std::string& name, int fewest, const CloudSettings& s,
+                          const Eigen::Matrix4d& T, int iterations) {
+  std::string d = name + " found fewer than " + std::to_string(fewest) + " correspondences after " +
+                  std::to_string(iterations) + " iterations: ";
+  if (!T.allFinite())
+    return d +
+           "its transform was no longer finite (a step the correspondences did not "
+           "determine)";
+  if (std::isfinite(s.max_correspondence_distance_mm))
+    d += "too few source points within the maximum correspondence distance of " +
+         format_number(s.max_correspondence_distance_mm) + " mm";
+  else
+    d += "with no maximum correspondence distance set";
+  if (s.rejection.active()) d += "; the rejection " + rejection_name(s.rejection) + " kept too few";
+  return d;
+}
+
 // The ICP family: PCL's convergence criteria say why it stopped.
 // `index`: a NearestIndex on tgt's points, or null.
 template <typename Reg, typename Point>
@@ -440,9 +511,8 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   // Reciprocal search is PCL's own (it queries both ways); the one-way search is coreg's, and
   // PCL's k-d tree of the target (which nothing else here reads) is handed over unbuilt.
   if (!s.reciprocal) {
-    reg.setCorrespondenceEstimation(
-        std::make_shared<ParallelCorrespondences<Point>>(threads, std::move(index), tgt.get(),
-                                                         s.max_iterations));
+    reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(
+        threads, std::move(index), tgt.get(), s.max_iterations));
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
@@ -459,6 +529,8 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   const bool small = t2 <= squared_translation_epsilon(s) && cos_angle >= icp_rotation_epsilon(s);
   detail::icp_termination<float>(reg.getConvergeCriteria(), name, r.iterations, s.max_iterations,
                                  small, r.termination, r.detail);
+  if (r.termination == Termination::TooFewCorrespondences)
+    r.detail = too_few_pairs(name, 3, s, T, r.iterations);
 }
 
 std::string its(int n) {
@@ -581,8 +653,6 @@ bool prepare(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
 
 bool run_gicp(const Prepared& p, const CloudSettings& s, CloudResult& r, Eigen::Matrix4d& T) {
   const Cloud::Ptr& src = p.src;
-  const Cloud::Ptr& tgt = p.tgt;
-  const Matrix4f& guess_f = p.guess_f;
   Gicp g;
   set_common(g, s);
   // GICP compares each entry's change, not the squared step set_common gives the ICP family.
@@ -590,23 +660,30 @@ bool run_gicp(const Prepared& p, const CloudSettings& s, CloudResult& r, Eigen::
                                                           : kPclTranslationEpsilon);
   g.setRotationEpsilon(s.rotation_epsilon_deg > 0 ? s.rotation_epsilon_deg * kRadPerDeg : 1e-6);
   g.setCorrespondenceRandomness(s.gicp_neighbours);
-  if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(src->size(), tgt->size())) {
+  // Every source point is a residual, copies too; a target copy adds nothing (a source point
+  // pairs with one of them, any one), so the target is its distinct points.
+  const DistinctPoints ds = distinct_points(src), dt = distinct_points(p.tgt);
+  if (static_cast<std::size_t>(s.gicp_neighbours) > std::min(ds.cloud->size(), dt.cloud->size())) {
     r.termination = Termination::TooFewCorrespondences;
-    r.detail = "GICP needs more points than --gicp-neighbours (" +
+    r.detail = "GICP needs more distinct points than --gicp-neighbours (" +
                std::to_string(s.gicp_neighbours) + ") in each cloud";
     return false;
   }
+  std::vector<std::uint32_t> itself(dt.cloud->size());
+  std::iota(itself.begin(), itself.end(), 0u);
+  const auto source_covariances = g.covariances_of(src, ds.cloud, ds.of);
+  const auto target_covariances = g.covariances_of(dt.cloud, dt.cloud, itself);
   g.setInputSource(src);
-  g.setInputTarget(tgt);
+  g.setInputTarget(dt.cloud);
+  g.setSourceCovariances(source_covariances);
+  g.setTargetCovariances(target_covariances);
   Cloud aligned;
-  g.align(aligned, guess_f);
+  g.align(aligned, p.guess_f);
   r.iterations = g.iterations();
   T = g.getFinalTransformation().cast<double>();
   if (g.last_pairs < 4) {
     r.termination = Termination::TooFewCorrespondences;
-    r.detail =
-        "GICP found fewer than 4 correspondences within the maximum correspondence "
-        "distance";
+    r.detail = too_few_pairs("GICP", 4, s, T, r.iterations);
   } else if (!g.hasConverged()) {
     r.termination = Termination::Failed;
     r.detail = "GICP's optimiser failed" + its(r.iterations);
@@ -698,8 +775,13 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
       bool est_s = false, est_t = false;
       auto srcn = with_normals(p.src, s.voxel_mm > 0 ? none : source_normals, s.normal_neighbours,
                                p.threads, est_s);
-      auto tgtn = with_normals(p.tgt, s.voxel_mm > 0 ? none : target_normals, s.normal_neighbours,
-                               p.threads, est_t);
+      // A target copy adds nothing (a source point pairs with one of them, any one): the
+      // distinct target points, unless the file gave every point a normal of its own.
+      const bool file_normals =
+          s.voxel_mm <= 0 && target_normals.cols() == static_cast<Eigen::Index>(p.tgt->size());
+      auto tgtn =
+          with_normals(file_normals ? p.tgt : distinct_points(p.tgt).cloud,
+                       file_normals ? target_normals : none, s.normal_neighbours, p.threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
       run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s, p.threads, nullptr,
@@ -760,6 +842,28 @@ void finish(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, cons
   }
 }
 
+// The origin of the frame the methods work in: the target's centroid. GICP's optimiser turns the
+// source about it, and 1e5 copies of one point (an organised scan's invalid depth) would pull
+// it off the surface, where the optimiser stops short: for GICP, the centroid of the distinct
+// target points.
+Eigen::Vector3d frame_origin(const Eigen::Matrix3Xd& target, CloudMethod method) {
+  if (target.cols() == 0) return Eigen::Vector3d::Zero();
+  if (method != CloudMethod::Gicp) return target.rowwise().mean();
+  const auto xyz = [&](Eigen::Index i) {
+    return std::make_tuple(target(0, i), target(1, i), target(2, i));
+  };
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(target.cols()));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return xyz(a) < xyz(b) || (xyz(a) == xyz(b) && a < b);
+  });
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double n = 0;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    if (k == 0 || xyz(order[k]) != xyz(order[k - 1])) sum += target.col(order[k]), ++n;
+  return sum / n;
+}
+
 }  // namespace
 
 CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
@@ -771,7 +875,7 @@ CloudResult detail::register_clouds_pcl(const Eigen::Matrix3Xd& source,
   if (!source.allFinite() || !target.allFinite())
     throw InputError("register_clouds: the clouds hold NaN or infinite coordinates");
   Prepared p;
-  p.c = target.cols() > 0 ? Eigen::Vector3d(target.rowwise().mean()) : Eigen::Vector3d::Zero();
+  p.c = frame_origin(target, s.method);
   if (!inputs_usable(source, target, initial, p.c, r)) return r;
   const auto t0 = std::chrono::steady_clock::now();
   if (!prepare(source, target, initial, s, p, r)) return r;
