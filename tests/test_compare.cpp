@@ -10,6 +10,7 @@
 
 #include "coreg/core/error.hpp"
 #include "coreg/io/text_table.hpp"
+#include "coreg/jobs/compare.hpp"
 #include "coreg/registration/statistics.hpp"
 #include "coreg/registration/validation.hpp"
 #include "support/cli.hpp"
@@ -68,6 +69,40 @@ TEST(Validation, FoldsAreTheFullSortOfTheSeededDraws) {
       EXPECT_EQ(make_folds(n, 2, seed), fold) << n << " items, seed " << seed;
     }
   }
+}
+
+// compare --seeds N keeps a method's residuals for its chart in memory that does not grow with
+// N: every one up to the capacity (their pooled values exactly), beyond it a uniform sample.
+TEST(ResidualSampleTest, KeepsAllUpToItsCapacityThenAUniformSample) {
+  const std::size_t cap = ResidualSample::kCapacity;
+  ResidualSample few;
+  const std::vector<double> a = {3, 1, 2}, b = {7, 5};
+  few.add(a);
+  few.add(b);
+  EXPECT_EQ(few.values(), (std::vector<double>{3, 1, 2, 7, 5}));
+  ResidualSample many, again;
+  std::vector<double> seed(cap / 4);
+  double total = 0;
+  for (int s = 0; s < 40; ++s) {  // 10 times the capacity, a seed at a time
+    for (std::size_t i = 0; i < seed.size(); ++i)
+      seed[i] = static_cast<double>(s * seed.size() + i), total += seed[i];
+    many.add(seed);
+    again.add(seed);
+  }
+  ASSERT_EQ(many.values().size(), cap);
+  EXPECT_EQ(many.seen(), 10 * cap);
+  EXPECT_EQ(many.values(), again.values());  // seeded
+  // A uniform sample of 65,536 from 0 .. N-1: its mean within 5 standard errors of (N-1)/2
+  // (N / sqrt(12 x 65,536) each), and values from every tenth of the range.
+  const double n = static_cast<double>(10 * cap);
+  double mean = 0;
+  std::vector<int> tenth(10, 0);
+  for (const double v : many.values()) {
+    mean += v / static_cast<double>(cap);
+    ++tenth[static_cast<std::size_t>(10 * v / n)];
+  }
+  EXPECT_NEAR(mean, total / n, 5 * n / std::sqrt(12.0 * static_cast<double>(cap)));
+  for (int t : tenth) EXPECT_NEAR(t, static_cast<double>(cap) / 10, 5 * std::sqrt(cap / 10.0));
 }
 
 class Compare : public test::FolderTest {

@@ -219,6 +219,23 @@ bool cloud_row(const CompareJob& job, const Spec& sp, const Perturbed& p, Compar
 
 }  // namespace
 
+void ResidualSample::add(const std::vector<double>& values) {
+  for (const double v : values) {
+    ++seen_;
+    if (kept_.size() < kCapacity) {
+      kept_.push_back(v);
+      continue;
+    }
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    // An index in [0, seen): the modulo's bias, below seen / 2^64, is nothing here.
+    const auto j = static_cast<std::size_t>(z % seen_);
+    if (j < kCapacity) kept_[j] = v;
+  }
+}
+
 CompareRow::CompareRow()
     : rot_err(kNaN),
       trans_err(kNaN),
@@ -267,9 +284,11 @@ ComparisonReport run_compare(CompareJob job) {
     warn("{seeds} without {noise}, {outliers} or {initial_error} repeats the same problem");
   const std::size_t total = specs.size() * static_cast<std::size_t>(job.seeds);
   ProgressStep progress("compare", total);
+  rep.residuals.resize(specs.size());
   for (int seed = 1; seed <= job.seeds; ++seed) {
     const Perturbed p = perturb(job, target0, rep.outlier_mm, seed);
-    for (const Spec& sp : specs) {
+    for (std::size_t m = 0; m < specs.size(); ++m) {
+      const Spec& sp = specs[m];
       CompareRow row;
       row.method = sp.label;
       row.seed = seed;
@@ -281,6 +300,8 @@ ComparisonReport run_compare(CompareJob job) {
         row.rot_err = e.rotation_deg;
         row.trans_err = e.translation_mm;
       }
+      rep.residuals[m].add(row.residuals);
+      std::vector<double>().swap(row.residuals);
       rep.rows.push_back(std::move(row));
       progress(rep.rows.size());
     }
@@ -455,14 +476,12 @@ void ComparisonReport::draw_chart(FigureStyle style, const std::string& path) co
     panels.push_back({"translation error (mm)", {}});
     panels.push_back({"rotation error (deg)", {}});
   }
-  for (const std::string& label : methods) {
-    std::vector<double> res, tr, rot;
+  for (std::size_t m = 0; m < methods.size(); ++m) {
+    const std::string& label = methods[m];
+    std::vector<double> tr, rot;
     for (const CompareRow& r : rows)
-      if (r.method == label) {
-        res.insert(res.end(), r.residuals.begin(), r.residuals.end());
-        tr.push_back(r.trans_err), rot.push_back(r.rot_err);
-      }
-    panels[0].groups.push_back({label, res});
+      if (r.method == label) tr.push_back(r.trans_err), rot.push_back(r.rot_err);
+    panels[0].groups.push_back({label, residuals[m].values()});
     if (truth) {
       panels[1].groups.push_back({label, tr});
       panels[2].groups.push_back({label, rot});
