@@ -16,3 +16,12 @@ if(BUILD_SHARED_LIBS)  # the registration's PCL half, opened at run time
   add_dependencies(register_vs_pcl coreg_registration_pcl)
   add_dependencies(paired_and_text coreg_registration_pcl)
 endif()
+# small_gicp (headers only, MIT) as a yardstick: built where ../shared/third_party has it.
+set(COREG_SMALL_GICP "${PROJECT_SOURCE_DIR}/../shared/third_party/small_gicp/include")
+find_package(OpenMP)
+if(EXISTS "${COREG_SMALL_GICP}/small_gicp/registration/registration.hpp" AND OpenMP_CXX_FOUND)
+  add_executable(small_gicp_icp small_gicp_icp.cpp)
+  target_include_directories(small_gicp_icp SYSTEM PRIVATE "${COREG_SMALL_GICP}" ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(small_gicp_icp PRIVATE ${PCL_DEFINITIONS})
+  target_link_libraries(small_gicp_icp PRIVATE pcl_io pcl_common OpenMP::OpenMP_CXX Eigen3::Eigen)
+endif()

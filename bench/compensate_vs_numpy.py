@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""`coreg compensate --method kabsch --no-json-points --bootstrap 0 --folds 0` end to end against bench/numpy_kabsch.py on the same two
+"""`coreg compensate --method kabsch --no-json-points --bootstrap 0 --folds 0` (and with every default, and map and report on its JSON) end to end against bench/numpy_kabsch.py on the same two
 `id,x,y,z` CSV files of PAIRS points (the workpiece file in another order, so that pairing by id
 is real work): wall time (median of alternating repeats), peak resident memory of each process
 (getrusage of the child), the ratio, and how far the transforms differ.
@@ -88,6 +88,17 @@ lean_cmd = defaults_cmd[:-1] + [out + ".lean", "--no-json-points"]
 td_points, td = run(defaults_cmd)[0], run(lean_cmd)[0]
 md_points, md = peak_mb(defaults_cmd), peak_mb(lean_cmd)
 mc, mn = peak_mb(coreg_cmd), peak_mb(numpy_cmd)
+# The readers of that JSON (its per-pair array read as it is parsed): map (one view, one
+# component) and report (every figure), peak memory and wall time of one run each.
+readers = {}
+for name, cmd in (("map --view xy --component eps",
+                   [coreg, "map", "--compensation", out + ".defaults", "--view", "xy",
+                    "--component", "eps", "-o", os.path.join(scratch, "maps")]),
+                  ("report", [coreg, "report", "--compensation", out + ".defaults",
+                              "-o", os.path.join(scratch, "report")])):
+    t0 = time.perf_counter()
+    mb = peak_mb(cmd)
+    readers[name] = (time.perf_counter() - t0, mb)
 Tn = np.array(text.split(), float).reshape(4, 4)
 with open(out) as f:
     Tc = np.array(json.load(f)["C_B_T"]["matrix"], float)
@@ -102,10 +113,13 @@ print(f"  numpy script (loadtxt, intersect1d, SVD) : {1e3 * med(tn):9.1f} ms, pe
 print(f"  coreg compensate --method kabsch         : {1e3 * med(tc):9.1f} ms, peak {mc:6.1f} MB "
       f"({mc / raw_mb:.2f} x the {raw_mb:.0f} MB of coordinates)")
 print(f"  coreg compensate, every default, no points: {1e3 * td:9.1f} ms, peak {md:6.1f} MB "
-      f"(svd, bootstrap 200, 5 folds; ratio numpy / coreg {med(tn) / td:.2f})")
+      f"(kabsch, bootstrap 200, 5 folds; ratio numpy / coreg {med(tn) / td:.2f})")
 print(f"  coreg compensate, every default           : {1e3 * td_points:9.1f} ms, peak "
       f"{md_points:6.1f} MB (the JSON with every pair: "
-      f"{os.path.getsize(out + '.defaults') / 1e6:.0f} MB)")
+      f"{os.path.getsize(out + '.defaults') / 1e6:.0f} MB; ratio numpy / coreg "
+      f"{med(tn) / td_points:.2f})")
+for name, (wall, mb) in readers.items():
+    print(f"  coreg {name} on that JSON: {wall:6.1f} s, peak {mb:6.1f} MB")
 print(f"  wc -l of both files                      : {1e3 * med(tw):9.1f} ms")
 print(f"  ratio numpy / coreg: {med(tn) / med(tc):.2f}")
 print(f"  difference coreg vs numpy: rotation {rot:.3g} rad, "
