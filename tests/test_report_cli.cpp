@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <opencv2/imgcodecs.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 
 #include "coreg/core/error.hpp"
@@ -116,6 +118,59 @@ TEST_F(ReportCli, PointsReadAsParsedAreThoseOfTheWholeTree) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(path("bad.json") + ": points[3].e_mm"), std::string::npos)
         << e.what();
+  }
+}
+
+// The field maps of the shipped cell: its 9 layers, each before, after and after on its own
+// range; the plot area mostly the field (not dots on white); after on its own range spreads
+// e' over the colour map (its structure), after on the shared range crowds it at the bottom.
+TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
+  const auto r = coreg("map --compensation comp.json --kind field --component eps -o field");
+  ASSERT_EQ(r.code, 0) << r.err;
+  MapOptions o;
+  o.kind = "field";
+  o.components = "eps";
+  fs::create_directories(path("again"));  // the library's run, for the layouts of the same maps
+  const std::vector<MapFile> maps =
+      draw_maps(read_point_results(path("comp.json")), o, path("again"));
+  ASSERT_EQ(maps.size(), 27u);  // 9 layers x (before, after, after on its own range)
+  std::set<std::string> layers;
+  for (const MapFile& m : maps) {
+    ASSERT_TRUE(fs::exists(path("field/" + m.file))) << m.file;
+    EXPECT_NE(m.file.find("field"), std::string::npos);
+    layers.insert(m.file.substr(0, m.file.find("_z")));
+  }
+  EXPECT_EQ(layers.size(), 9u);
+  // The share of the plot area in colours of the map, and how many of its 256 steps appear.
+  const auto look = [&](const MapFile& m, double& filled, std::size_t& steps) {
+    const cv::Mat img = cv::imread(path("field/" + m.file), cv::IMREAD_COLOR);
+    const PixelBox& b = m.layout.plot;
+    std::set<int> seen;
+    std::size_t in_map = 0, all = 0;
+    for (int y = b.y0 + 2; y < b.y1 - 2; ++y)
+      for (int x = b.x0 + 2; x < b.x1 - 2; ++x, ++all) {
+        const cv::Vec3b v = img.at<cv::Vec3b>(y, x);
+        for (int i = 0; i < 256; ++i) {
+          const Rgb c = colormap(ColorMapKind::Viridis, i / 255.0);
+          if (c.r == v[2] && c.g == v[1] && c.b == v[0]) {
+            ++in_map, seen.insert(i);
+            break;
+          }
+        }
+      }
+    filled = static_cast<double>(in_map) / static_cast<double>(all);
+    steps = seen.size();
+  };
+  for (std::size_t k = 0; k < maps.size(); k += 3) {
+    double filled_before, filled_after, filled_own;
+    std::size_t steps_before, steps_after, steps_own;
+    look(maps[k], filled_before, steps_before);
+    look(maps[k + 1], filled_after, steps_after);
+    look(maps[k + 2], filled_own, steps_own);
+    EXPECT_GT(filled_before, 0.5) << maps[k].file;
+    EXPECT_GT(filled_own, 0.5) << maps[k + 2].file;
+    EXPECT_GE(steps_own, 3 * steps_after)
+        << maps[k + 2].file << ": " << steps_own << " vs " << steps_after << " colour steps";
   }
 }
 

@@ -210,6 +210,106 @@ TEST_F(Figures, TheSameInputGivesTheSamePixelsAndItsDpi) {
   EXPECT_EQ(a[at_phys + 12], '\1');
 }
 
+// ---- field maps ----
+
+// A linear field over a triangle of grid points: linear interpolation over any triangulation
+// gives it back exactly, so every pixel inside the hull has a closed-form colour.
+struct LinearField {
+  Eigen::Matrix3Xd p;
+  Eigen::VectorXd v;
+  // No point's value on a contour level (a multiple of 0.5): 1.13 to 3.07.
+  static double f(double x, double y) { return 1.13 + 0.0097 * x + 0.0041 * y; }
+  LinearField() {
+    std::vector<Eigen::Vector3d> q;
+    for (int i = 0; i <= 2; ++i)
+      for (int j = 0; i + j <= 2; ++j) q.emplace_back(100.0 * i, 100.0 * j, 350.0);
+    p.resize(3, static_cast<Eigen::Index>(q.size()));
+    v.resize(p.cols());
+    for (Eigen::Index k = 0; k < p.cols(); ++k) {
+      p.col(k) = q[static_cast<std::size_t>(k)];
+      v[k] = f(p(0, k), p(1, k));
+    }
+  }
+};
+
+// The B_T x, y a pixel (its centre) shows, from the layout's projection (seen along z).
+Eigen::Vector2d shown_at(const FigureLayout& L, int x, int y) {
+  const Eigen::Matrix2d A = L.projection.block<2, 2>(0, 0);
+  const Eigen::Vector2d b = L.projection.col(3) + L.projection.col(2) * 350.0;
+  return A.inverse() * (Eigen::Vector2d(x, y) - b);
+}
+
+TEST_F(Figures, TheFieldMapIsTheInterpolatedValuesColour) {
+  const LinearField g;
+  FieldMapSettings s;
+  s.range = std::make_pair(0.0, 4.0);
+  const FigureStyle st;
+  const FigureLayout L = render_field_map(g.p, g.v, s, st, path("field.png"));
+  const cv::Mat img = read("field.png");
+  EXPECT_GE(L.triangles, 4u);  // 6 points, a triangle's hull: 4 triangles
+  const auto index_of = [&](double value) {
+    return static_cast<int>(std::lround(value / 4 * 255));
+  };
+  const auto pixel = [&](const Eigen::Vector2d& mm) {
+    const Eigen::Vector2d q = L.projection * Eigen::Vector4d(mm.x(), mm.y(), 350, 1);
+    return cv::Point(static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y())));
+  };
+  // At every measured point (inside its ring) and at a quarter of each hull edge: the colour of
+  // the linear field's value at that pixel, within one step of the map.
+  std::vector<Eigen::Vector2d> probes;
+  for (Eigen::Index k = 0; k < g.p.cols(); ++k) probes.emplace_back(g.p(0, k), g.p(1, k));
+  probes.emplace_back(50, 0);    // bottom edge
+  probes.emplace_back(0, 150);   // left edge
+  probes.emplace_back(150, 50);  // the slanted edge
+  for (const Eigen::Vector2d& mm : probes) {
+    const cv::Point q = pixel(mm);
+    const Eigen::Vector2d shown = shown_at(L, q.x, q.y);
+    // On the hull's edges a pixel's centre may lie up to half a pixel outside: the field there
+    // is the linear one continued.
+    const double value = LinearField::f(shown.x(), shown.y());
+    const int got = nearest_index(st.colormap, at(img, q.x, q.y));
+    EXPECT_NEAR(got, index_of(value), 1) << "at " << mm.transpose() << " mm, pixel " << q;
+  }
+  // Outside the hull (inside the plot area): the background.
+  const cv::Point out = pixel({160, 160});
+  EXPECT_EQ(at(img, out.x, out.y), (Rgb{255, 255, 255}));
+  // A contour at each tick inside the range: the field's line f = 2 is dark at y = 30 mm (x
+  // from the closed form), and 6 pixels away along x the field's colour is back.
+  ASSERT_NE(std::find(L.levels.begin(), L.levels.end(), 2.0), L.levels.end());
+  const double y = 30, x = (2 - 1.13 - 0.0041 * y) / 0.0097;  // f(x, y) = 2
+  const cv::Point on = pixel({x, y});
+  bool dark = false;
+  for (int dx = -1; dx <= 1; ++dx) {
+    const Rgb c = at(img, on.x + dx, on.y);
+    dark = dark || (c.r < 120 && c.g < 120 && c.b < 120);
+  }
+  EXPECT_TRUE(dark) << "no contour line at pixel " << on;
+  const Eigen::Vector2d off = shown_at(L, on.x + 6, on.y);
+  EXPECT_NEAR(nearest_index(st.colormap, at(img, on.x + 6, on.y)),
+              index_of(LinearField::f(off.x(), off.y())), 1);
+}
+
+TEST(ZLayers, AGridsLayersAndSlicesOfAGivenThickness) {
+  Eigen::Matrix3Xd p(3, 7);
+  p << 0, 1, 2, 3, 4, 5, 6,  //
+      0, 0, 0, 0, 0, 0, 0,   //
+      152, 97, 148, 103, 201, 150, 99;
+  const std::vector<ZLayer> layers = z_layers(p, 10);
+  ASSERT_EQ(layers.size(), 3u);
+  EXPECT_EQ(layers[0].points, (std::vector<Eigen::Index>{1, 3, 6}));
+  EXPECT_DOUBLE_EQ(layers[0].z_mm, (97 + 103 + 99) / 3.0);
+  EXPECT_EQ(layers[1].points, (std::vector<Eigen::Index>{0, 2, 5}));
+  EXPECT_EQ(layers[2].points, (std::vector<Eigen::Index>{4}));
+  EXPECT_DOUBLE_EQ(layers[1].z_lo, 148);
+  EXPECT_DOUBLE_EQ(layers[1].z_hi, 152);
+  // Slices of 60 mm from the lowest point (97): [97, 157) and [157, 217).
+  const std::vector<ZLayer> slices = z_layers(p, 10, 60);
+  ASSERT_EQ(slices.size(), 2u);
+  EXPECT_EQ(slices[0].points, (std::vector<Eigen::Index>{0, 1, 2, 3, 5, 6}));
+  EXPECT_DOUBLE_EQ(slices[1].z_lo, 157);
+  EXPECT_DOUBLE_EQ(slices[1].z_hi, 217);
+}
+
 TEST(BoxStats, QuartilesAndWhiskersByHand) {
   // 1..9: type-7 quartiles 3, 5, 7; IQR 4; fences -3 and 13; 100 lies beyond.
   const BoxStats b = box_stats({9, 1, 8, 2, 7, 3, 6, 4, 5, 100});

@@ -13,7 +13,15 @@ namespace {
 
 struct MapOptions {
   std::string compensation, analysis, output, view = "all", component = "all";
+  coreg::MapOptions kind;  // kind, layer_tolerance_mm, slice_mm: the library's defaults
   StyleOptions style;
+  coreg::MapOptions maps() const {
+    coreg::MapOptions m = style.map_options(view, component);
+    m.kind = kind.kind;
+    m.layer_tolerance_mm = kind.layer_tolerance_mm;
+    m.slice_mm = kind.slice_mm;
+    return m;
+  }
 };
 
 int run(const MapOptions& o) {
@@ -28,11 +36,10 @@ int run(const MapOptions& o) {
   o.style.colour_range();
   // No map may replace an input (a map given as --compensation, say).
   std::vector<std::string> names;
-  for (const auto& m : draw_maps(r, o.style.map_options(o.view, o.component), o.output, false))
-    names.push_back(m.file);
+  for (const auto& m : draw_maps(r, o.maps(), o.output, false)) names.push_back(m.file);
   check_folder_outputs(o.output, names, {o.compensation, o.analysis}, "-o");
   make_output_folder(o.output);
-  const auto maps = draw_maps(r, o.style.map_options(o.view, o.component), o.output);
+  const auto maps = draw_maps(r, o.maps(), o.output);
   for (const auto& m : maps)
     std::cerr << "wrote " << (std::filesystem::path(o.output) / m.file).string() << "\n";
   return kOk;
@@ -47,6 +54,9 @@ Runner add_map(CLI::App& app) {
   add_input(*cmd, "map.analysis", o->analysis);
   add_parameter(*cmd, "map.view", o->view);
   add_parameter(*cmd, "map.component", o->component);
+  add_parameter(*cmd, "map.kind", o->kind.kind)->check(CLI::IsMember({"lines", "field"}));
+  add_parameter(*cmd, "map.layer_tolerance", o->kind.layer_tolerance_mm)->check(positive_number());
+  add_parameter(*cmd, "map.slice", o->kind.slice_mm)->check(CLI::NonNegativeNumber);
   add_parameter(*cmd, "map.output", o->output)->required();
   o->style.add_to(*cmd);
   return [o]() { return run(*o); };

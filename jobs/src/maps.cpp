@@ -1,7 +1,10 @@
 #include "coreg/jobs/maps.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 
 #include "coreg/core/error.hpp"
 #include "coreg/io/bounds.hpp"
@@ -103,8 +106,95 @@ PointResults read_point_results(const std::string& path) {
   return r;
 }
 
+namespace {
+
+std::vector<Component> components_of(const std::string& list) {
+  std::vector<Component> cs;
+  for (const auto& c : split_list(list == "all" ? "x,y,z,eps" : list))
+    cs.push_back(parse_component(c));
+  return cs;
+}
+
+// A layer's part of the points and of a component's values.
+Eigen::Matrix3Xd layer_points(const Eigen::Matrix3Xd& p, const ZLayer& l) {
+  return p(Eigen::all, l.points);
+}
+Eigen::VectorXd layer_values(const Eigen::VectorXd& v, const ZLayer& l) {
+  return v(l.points);
+}
+
+std::string z_text(double z) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(z == std::round(z) ? 0 : 1) << z;
+  return s.str();
+}
+
+// One component's field maps of every layer: before and after on one range, after on its own.
+void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
+                   const std::vector<ZLayer>& layers, const std::string& dir, bool draw,
+                   std::vector<MapFile>& out) {
+  const Eigen::VectorXd before = map_values(r.e, c);
+  const Eigen::VectorXd after = r.has_after ? map_values(r.e_after, c) : Eigen::VectorXd();
+  const double top = std::max(before.maxCoeff(), r.has_after ? after.maxCoeff() : 0.0);
+  const std::pair<double, double> shared = st.range.value_or(std::make_pair(0.0, top));
+  const std::pair<double, double> own(0.0, r.has_after ? after.maxCoeff() : 0.0);
+  for (std::size_t k = 0; k < layers.size(); ++k) {
+    const ZLayer& l = layers[k];
+    if (l.points.size() < 3) continue;  // no field to interpolate
+    const std::string stem =
+        "field_" + component_name(c) + "_layer" + std::to_string(k + 1) + "_z" + z_text(l.z_mm);
+    struct Kind {
+      const char* suffix;
+      bool after;
+      std::pair<double, double> range;
+    };
+    std::vector<Kind> kinds = {{"before", false, shared}};
+    if (r.has_after) kinds.push_back({"after", true, shared});
+    if (r.has_after) kinds.push_back({"after_own-range", true, own});
+    for (const Kind& kind : kinds) {
+      MapFile f;
+      f.file = stem + "_" + kind.suffix + ".png";
+      std::string name = component_name(c);
+      if (kind.after) name.insert(c == Component::Eps ? name.size() : 1, "'");
+      f.title = name + (kind.after ? " after compensation" : " before compensation") +
+                (kind.range == own && kind.after ? " (own range)" : "");
+      FieldMapSettings fs;
+      fs.component = c;
+      fs.after = kind.after;
+      fs.title = f.title;
+      fs.range = kind.range;
+      fs.layer = "layer " + std::to_string(k + 1) + " of " + std::to_string(layers.size()) +
+                 ", z = " + z_text(l.z_mm) + " mm (" + z_text(l.z_lo) + " to " + z_text(l.z_hi) +
+                 "), " + std::to_string(l.points.size()) + " points";
+      if (draw)
+        f.layout =
+            render_field_map(layer_points(r.p, l), layer_values(kind.after ? after : before, l), fs,
+                             st.style, (std::filesystem::path(dir) / f.file).string());
+      out.push_back(f);
+    }
+  }
+}
+
+std::vector<MapFile> draw_field_maps(const PointResults& r, const MapOptions& st,
+                                     const std::string& dir, bool draw) {
+  if (st.views != "all")
+    throw InputError("{view}: field maps are seen along z, layer by layer; {view} is for lines");
+  if (!(st.layer_tolerance_mm > 0) || !(st.slice_mm >= 0))
+    throw InputError("{layer_tolerance} must be > 0 mm and {slice} >= 0 mm");
+  const std::vector<ZLayer> layers = z_layers(r.p, st.layer_tolerance_mm, st.slice_mm);
+  std::vector<MapFile> out;
+  for (Component c : components_of(st.components)) field_maps_of(r, st, c, layers, dir, draw, out);
+  if (out.empty())
+    throw InputError("no z layer holds 3 points: nothing to interpolate (try {slice})");
+  return out;
+}
+
+}  // namespace
+
 std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, const std::string& dir,
                                bool draw) {
+  if (st.kind == "field") return draw_field_maps(r, st, dir, draw);
+  if (st.kind != "lines") throw InputError("{kind}: '" + st.kind + "' is not lines or field");
   const std::string& views = st.views;
   const std::string& components = st.components;
   std::vector<MapView> vs;

@@ -349,6 +349,15 @@ const std::map<std::string, std::string>& table() {
        "x, y, z, eps, a comma list, or all (views that cannot show a component's lines are "
        "skipped)"},
       {"map.output", "the folder for the PNG files (created if missing)"},
+      {"map.kind",
+       "lines (Figure 8: a line at each point) or field (a heat map of each z layer: the "
+       "deviations interpolated linearly between its points, with contours; "
+       "field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png)"},
+      {"map.layer_tolerance",
+       "field: points whose z lie within this of the layer's last (mm) are one layer"},
+      {"map.slice",
+       "field: slices of this thickness (mm) in z instead of layers, for points not on a grid "
+       "(0: layers)"},
       {"program.plan", "the plan CSV written by coreg grid"},
       {"program.robot", "which robot's program: tool or workpiece"},
       {"program.format", "krl (NAME.src + NAME.dat) or csv (NAME.csv)"},

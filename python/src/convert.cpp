@@ -18,6 +18,8 @@ std::string python_text(const std::string& message) {
       {"allow_unpaired", "allow_unpaired=True"},
       {"fold_by", "groups="},
       {"temperature_column", "temperature="},
+      {"view", "views="},
+      {"component", "components="},
   };
   return name_parameters(message, [](const std::string& name) {
     const auto it = keywords.find(name);

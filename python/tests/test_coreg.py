@@ -267,6 +267,23 @@ def test_compare_gives_the_commands_rows(tmp_path):
         assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
 
 
+def test_field_maps_are_the_commands_files(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--bootstrap", "0", "--folds", "0", "--json", "comp.json"], tmp_path)
+    run(["map", "--compensation", "comp.json", "--kind", "field", "--component", "eps",
+         "-o", "cli"], tmp_path)
+    files = coreg.draw_maps(str(tmp_path / "comp.json"), str(tmp_path / "py"), kind="field",
+                            components="eps")
+    assert sorted(files) == sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert len(files) == 27  # 9 layers: before, after, after on its own range
+    for f in files:
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
+    with pytest.raises(coreg.InputError, match="views="):
+        coreg.draw_maps(str(tmp_path / "comp.json"), str(tmp_path / "py2"), kind="field",
+                        views="xy")
+
+
 def test_maps_never_replace_their_input(tmp_path):
     bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
     run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,

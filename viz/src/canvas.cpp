@@ -115,6 +115,13 @@ void Canvas::dot(cv::Point2d p, double radius_pt, const Rgb& c) {
              std::max(1, ipx(radius_pt * px_per_pt_ * f)), bgr(c), cv::FILLED, cv::LINE_AA, shift);
 }
 
+void Canvas::ring(cv::Point2d p, double radius_pt, const Rgb& c) {
+  const int shift = 4;
+  const double f = 1 << shift;
+  cv::circle(img_, cv::Point(ipx(p.x * f), ipx(p.y * f)),
+             std::max(2, ipx(radius_pt * px_per_pt_ * f)), bgr(c), 1, cv::LINE_AA, shift);
+}
+
 void Canvas::square(cv::Point2d p, double half_pt, const Rgb& c) {
   const double h = half_pt * px_per_pt_;
   fill({ipx(p.x - h), ipx(p.y - h), ipx(p.x + h), ipx(p.y + h)}, c);

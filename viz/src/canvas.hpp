@@ -26,6 +26,8 @@ class Canvas {
   void line(cv::Point2d a, cv::Point2d b, const Rgb& c, double width_pt);
   void polyline(const std::vector<cv::Point2d>& p, const Rgb& c, double width_pt);
   void dot(cv::Point2d p, double radius_pt, const Rgb& c);
+  /// A circle's outline, one pixel wide: what lies at its centre stays visible.
+  void ring(cv::Point2d p, double radius_pt, const Rgb& c);
   void square(cv::Point2d p, double half_pt, const Rgb& c);
   void rect(const PixelBox& b, const Rgb& c, double width_pt);
   void fill(const PixelBox& b, const Rgb& c);

@@ -10,19 +10,16 @@
 #include <opencv2/imgproc.hpp>
 
 #include "canvas.hpp"
+#include "plot.hpp"
 #include "coreg/core/error.hpp"
 #include "coreg/core/progress.hpp"
 
 namespace coreg {
 namespace {
 
-using viz::Anchor;
-using viz::Canvas;
+using namespace viz;
 
 constexpr double kPi = 3.14159265358979323846;
-const Rgb kBlack{0, 0, 0}, kGrey{110, 110, 110}, kLight{215, 215, 215}, kAxis{60, 60, 60};
-const Rgb kBefore{31, 119, 180}, kAfter{255, 127, 14};  // blue, orange
-const double kTitlePt = 13, kLabelPt = 10, kTickPt = 8.5, kNotePt = 8;
 
 // Oblique view: azimuth -60 deg from x toward y, elevation 25 deg.
 const double kAz = -60 * kPi / 180, kEl = 25 * kPi / 180;
@@ -104,15 +101,6 @@ void draw_box_axes(Canvas& c, const std::function<cv::Point2d(const Eigen::Vecto
   }
 }
 
-// A plot area with data ranges mapped to it, axes, ticks and labels.
-struct Axes {
-  PixelBox box;
-  double u0 = 0, u1 = 1, v0 = 0, v1 = 1;
-  cv::Point2d px(double u, double v) const {
-    return {box.x0 + (u - u0) / (u1 - u0) * (box.x1 - box.x0),
-            box.y1 - (v - v0) / (v1 - v0) * (box.y1 - box.y0)};
-  }
-};
 
 // The range of the points (and, for an oblique view, of their bounding box's corners, which it
 // draws) along the view's directions u and w.
@@ -130,16 +118,6 @@ void view_bounds(const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u, const
     take({(m & 1) ? b.x() : a.x(), (m & 2) ? b.y() : a.y(), (m & 4) ? b.z() : a.z()});
 }
 
-// Equal scale along u and w: the range [u0, u1] x [v0, v1] centred in the pixel area, as large as
-// it fits; the axes and the projection pixel = P * (p, 1).
-struct ViewFit {
-  Axes ax;
-  Eigen::Matrix<double, 2, 4> P;
-  cv::Point2d px(const Eigen::Vector3d& p) const {
-    const Eigen::Vector2d q = P * p.homogeneous();
-    return {q.x(), q.y()};
-  }
-};
 ViewFit fit_view(const Eigen::Vector3d& u, const Eigen::Vector3d& w, double u0, double u1,
                  double v0, double v1, double left, double right, double top, double bottom) {
   const double k = std::min((right - left) / (u1 - u0), (bottom - top) / (v1 - v0));
@@ -191,7 +169,9 @@ void draw_axes(Canvas& c, const Axes& a, const std::string& ulabel, const std::s
            Anchor::End, Anchor::Middle, kBlack, true);
 }
 
-void draw_colorbar(Canvas& c, const PixelBox& b, ColorMapKind cm, double lo, double hi,
+}  // namespace
+
+void viz::draw_colorbar(Canvas& c, const PixelBox& b, ColorMapKind cm, double lo, double hi,
                    const std::string& label) {
   for (int y = b.y0; y < b.y1; ++y) {
     const double t = b.y1 - 1 == b.y0 ? 0.0 : static_cast<double>(b.y1 - 1 - y) / (b.y1 - 1 - b.y0);
@@ -215,6 +195,8 @@ void draw_colorbar(Canvas& c, const PixelBox& b, ColorMapKind cm, double lo, dou
   c.layout.range_lo = lo;
   c.layout.range_hi = hi;
 }
+
+namespace {
 
 double nice_round(double v) {  // 1, 2, 5 x 10^k nearest below v
   if (!(v > 0)) return 1;
@@ -263,11 +245,15 @@ double centred(Canvas& c, const std::string& t, double y, double size_pt, const 
   return y;
 }
 
-double title(Canvas& c, const std::string& t, const std::string& sub) {
+}  // namespace
+
+double viz::title(Canvas& c, const std::string& t, const std::string& sub) {
   double y = centred(c, t, 6 * c.pt(), kTitlePt, kBlack);
   if (!sub.empty()) y = centred(c, sub, y + 1.5 * c.pt(), kNotePt, kGrey);
   return y;
 }
+
+namespace {
 
 // Room for tick labels and axis labels, in pixels.
 struct Room {
@@ -286,21 +272,9 @@ struct Room {
   }
 };
 
-// A map's plot area below the title: equal scale along u and w, room for ticks and labels and
-// the colour bar's block at the right; the axes (oblique: the points' bounding box) drawn.
-struct MapArea {
-  ViewFit fit;
-  double bar_x0 = 0;
-  cv::Point2d px(const Eigen::Vector3d& p) const { return fit.px(p); }
-  /// The colour bar beside the plot area.
-  void colorbar(Canvas& c, ColorMapKind cm, double lo, double hi, const std::string& label) const {
-    draw_colorbar(c,
-                  {static_cast<int>(std::lround(bar_x0)), fit.ax.box.y0,
-                   static_cast<int>(std::lround(bar_x0 + 10 * c.pt())), fit.ax.box.y1},
-                  cm, lo, hi, label);
-  }
-};
-MapArea map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u,
+}  // namespace
+
+viz::MapArea viz::map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u,
                  const Eigen::Vector3d& w, double u0, double u1, double v0, double v1,
                  double title_bottom, bool oblique, const std::string& unit) {
   const Room room(c);
@@ -322,6 +296,8 @@ MapArea map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eigen::Vector3
   }
   return a;
 }
+
+namespace {
 
 // Indices in the order of increasing value (ties in index order): what is drawn last is on top.
 std::vector<Eigen::Index> ascending(const Eigen::VectorXd& v) {

@@ -32,6 +32,10 @@ struct MapOptions {
   FigureStyle style;
   std::optional<std::pair<double, double>> range;  ///< mm; default 0 to the largest value
   double scale = 0;  ///< drawn mm per mm of deviation; 0: a round factor from the data
+  /// "lines" (Figure 8: a line a point) or "field" (a heat map of each z layer's field).
+  std::string kind = "lines";
+  double layer_tolerance_mm = 10;  ///< field: a gap in z above this starts a new layer
+  double slice_mm = 0;             ///< field: > 0, slices this thick instead of layers
 };
 
 struct MapFile {
@@ -42,6 +46,9 @@ struct MapFile {
 
 /// The accuracy maps for every view x component asked ("all" skips the lines a view cannot
 /// show), before and (for a compensation) after, each pair on one colour range, into `dir`.
+/// Field maps (kind "field"): for every component and z layer (z_layers), before and after on
+/// one range per component (over every layer, before and after), and after on the after
+/// values' own range, field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png.
 /// With draw false, only the list of files it would write (their layouts empty).
 std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& options,
                                const std::string& dir, bool draw = true);

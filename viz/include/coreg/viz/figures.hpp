@@ -50,6 +50,9 @@ struct FigureLayout {
   double scale = 0;                   ///< accuracy maps: drawn length = deviation x scale
   /// Accuracy maps: pixel = projection * (x, y, z, 1) (B_T mm -> pixels).
   Eigen::Matrix<double, 2, 4> projection = Eigen::Matrix<double, 2, 4>::Zero();
+  /// Field maps: the contour levels drawn (mm) and the triangles the field was drawn over.
+  std::vector<double> levels;
+  std::size_t triangles = 0;
 };
 
 enum class MapView { XY, XZ, YZ, Oblique };
@@ -82,6 +85,34 @@ double auto_map_scale(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& e,
 /// in mm. Throws InputError when the component cannot be seen in the view.
 FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& e,
                         const MapSettings& s, const FigureStyle& style, const std::string& png);
+
+/// The layers of a measured grid along z (B_T): sorted by z, a layer ends where the next point
+/// lies more than `tolerance_mm` above the last (a grid's layers stay apart although each point
+/// was measured off its planned z); with `slice_mm` > 0, slices of that thickness from the
+/// lowest point instead (for points not on a grid). Empty slices are left out.
+struct ZLayer {
+  double z_mm = 0;                  ///< the mean z of its points
+  double z_lo = 0, z_hi = 0;        ///< its points' extent (a slice: its bounds)
+  std::vector<Eigen::Index> points;  ///< in the order of the input
+};
+std::vector<ZLayer> z_layers(const Eigen::Matrix3Xd& points, double tolerance_mm,
+                             double slice_mm = 0);
+
+struct FieldMapSettings {
+  Component component = Component::Eps;
+  std::string title;                               ///< e.g. "eps before compensation"
+  std::string layer;                               ///< e.g. "layer z = 350 mm, 57 points"
+  std::optional<std::pair<double, double>> range;  ///< colour range (mm); default 0 .. max value
+  bool after = false;  ///< residuals after compensation: labels read x'_e, ..., eps'
+};
+/// A heat map of one layer's accuracy field (frame B_T, seen along z): the values at the
+/// layer's points linearly interpolated over the Delaunay triangulation of their x, y (OpenCV's
+/// Subdiv2D), nothing drawn outside their convex hull, contour lines at the colour bar's ticks
+/// with their values, each measured point a ring (its centre pixel shows the field), a colour bar
+/// in mm. InputError when the points and values differ in number or are fewer than 3.
+FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                              const FieldMapSettings& s, const FigureStyle& style,
+                              const std::string& png);
 
 /// Figure 9: x_e, y_e, z_e and eps against the point index, before and (if given) after.
 FigureLayout render_per_point(const Eigen::Matrix3Xd& before, const Eigen::Matrix3Xd* after,

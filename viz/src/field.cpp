@@ -1,0 +1,218 @@
+// Heat maps of the accuracy field over a grid's layers (render_field_map, z_layers).
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <utility>
+
+#include "canvas.hpp"
+#include "coreg/core/error.hpp"
+#include "coreg/viz/figures.hpp"
+#include "plot.hpp"
+
+namespace coreg {
+namespace {
+
+using namespace viz;
+
+const Rgb kContour{35, 35, 35};
+constexpr double kContourPt = 0.7, kRingPt = 2.2;
+
+struct Triangle {
+  Eigen::Index a, b, c;
+};
+
+// The Delaunay triangles of the points' x, y (indices into the points), from OpenCV's
+// Subdiv2D, without those on the three far vertices it starts from: they cover the points'
+// convex hull and nothing else. Points at one x, y count once (the first of them).
+std::vector<Triangle> delaunay(const Eigen::Matrix3Xd& p) {
+  const Eigen::Vector3d lo = p.rowwise().minCoeff(), hi = p.rowwise().maxCoeff();
+  const cv::Rect rect(static_cast<int>(std::floor(lo.x())) - 1,
+                      static_cast<int>(std::floor(lo.y())) - 1,
+                      static_cast<int>(std::ceil(hi.x() - lo.x())) + 3,
+                      static_cast<int>(std::ceil(hi.y() - lo.y())) + 3);
+  cv::Subdiv2D subdiv(rect);
+  std::map<std::pair<float, float>, Eigen::Index> index_at;
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    const cv::Point2f q(static_cast<float>(p(0, i)), static_cast<float>(p(1, i)));
+    if (index_at.emplace(std::make_pair(q.x, q.y), i).second) subdiv.insert(q);
+  }
+  std::vector<cv::Vec6f> list;
+  subdiv.getTriangleList(list);
+  std::vector<Triangle> out;
+  for (const cv::Vec6f& t : list) {
+    Eigen::Index v[3];
+    bool ours = true;
+    for (int k = 0; k < 3 && ours; ++k) {
+      const auto it = index_at.find({t[2 * k], t[2 * k + 1]});
+      ours = it != index_at.end();
+      if (ours) v[k] = it->second;
+    }
+    if (ours) out.push_back({v[0], v[1], v[2]});
+  }
+  return out;
+}
+
+// One triangle of the field: every pixel whose centre lies in it, or within half a pixel of
+// it (so that the hull's edges and the measured points on them are drawn), takes the linear
+// interpolation of the corners' values, in the colour map's colour.
+void fill_triangle(Canvas& c, const cv::Point2d q[3], const double v[3], double lo, double hi,
+                   ColorMapKind cm) {
+  const double area = (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[2].x - q[0].x) * (q[1].y - q[0].y);
+  if (area == 0) return;
+  double reach[3];  // half a pixel from the edge opposite corner k, in barycentric units
+  for (int k = 0; k < 3; ++k)
+    reach[k] = -0.5 * cv::norm(q[(k + 2) % 3] - q[(k + 1) % 3]) / std::abs(area);
+  const int x0 = static_cast<int>(std::floor(std::min({q[0].x, q[1].x, q[2].x}))) - 1;
+  const int x1 = static_cast<int>(std::ceil(std::max({q[0].x, q[1].x, q[2].x}))) + 1;
+  const int y0 = static_cast<int>(std::floor(std::min({q[0].y, q[1].y, q[2].y}))) - 1;
+  const int y1 = static_cast<int>(std::ceil(std::max({q[0].y, q[1].y, q[2].y}))) + 1;
+  for (int y = std::max(0, y0); y <= std::min(c.height() - 1, y1); ++y)
+    for (int x = std::max(0, x0); x <= std::min(c.width() - 1, x1); ++x) {
+      double l[3];
+      for (int k = 0; k < 3; ++k) {
+        const cv::Point2d& a = q[(k + 1) % 3];
+        const cv::Point2d& b = q[(k + 2) % 3];
+        l[k] = ((b.x - a.x) * (y - a.y) - (x - a.x) * (b.y - a.y)) / area;
+      }
+      if (l[0] < reach[0] || l[1] < reach[1] || l[2] < reach[2]) continue;
+      const double value = l[0] * v[0] + l[1] * v[1] + l[2] * v[2];
+      c.set(x, y, colormap(cm, (value - lo) / (hi - lo)));
+    }
+}
+
+// The segment where a triangle's linear field equals `level`: a corner counts as below or not,
+// so a triangle is crossed on two edges or none.
+std::optional<std::pair<cv::Point2d, cv::Point2d>> crossing(const cv::Point2d q[3],
+                                                            const double v[3], double level) {
+  cv::Point2d at[2];
+  int n = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int j = (k + 1) % 3;
+    if ((v[k] < level) == (v[j] < level)) continue;
+    const double t = (level - v[k]) / (v[j] - v[k]);
+    at[n++] = q[k] + t * (q[j] - q[k]);
+  }
+  if (n != 2) return std::nullopt;
+  return std::make_pair(at[0], at[1]);
+}
+
+// Each level's contour line over the triangles, its value written on a white box at the middle
+// of its longest segment.
+void draw_contours(Canvas& c, const std::vector<Triangle>& tris, const std::vector<cv::Point2d>& px,
+                   const Eigen::VectorXd& values, const std::vector<double>& levels, double step) {
+  for (const double level : levels) {
+    std::optional<std::pair<cv::Point2d, cv::Point2d>> longest;
+    double length = 0;
+    for (const Triangle& t : tris) {
+      const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
+      const double v[3] = {values[t.a], values[t.b], values[t.c]};
+      const auto seg = crossing(q, v, level);
+      if (!seg) continue;
+      c.line(seg->first, seg->second, kContour, kContourPt);
+      const double l = cv::norm(seg->second - seg->first);
+      if (l > length) length = l, longest = seg;
+    }
+    if (!longest) continue;
+    const std::string label = tick_label(level, step);
+    const cv::Point2d mid = 0.5 * (longest->first + longest->second);
+    const cv::Size size = c.text_size(label, kNotePt);
+    const int pad = static_cast<int>(std::lround(c.pt()));
+    c.fill({static_cast<int>(mid.x - size.width / 2.0) - pad,
+            static_cast<int>(mid.y - size.height / 2.0) - pad,
+            static_cast<int>(mid.x + size.width / 2.0) + pad + 1,
+            static_cast<int>(mid.y + size.height / 2.0) + pad + 1},
+           kWhite);
+    c.text(label, mid.x, mid.y, kNotePt, Anchor::Middle, Anchor::Middle, kContour);
+  }
+}
+
+// The contour levels: the colour bar's ticks strictly inside the range.
+std::vector<double> contour_levels(double lo, double hi, double& step) {
+  const std::vector<double> ticks = nice_ticks(lo, hi, 6);
+  step = ticks.size() > 1 ? ticks[1] - ticks[0] : 1;
+  std::vector<double> levels;
+  for (const double t : ticks)
+    if (t > lo + 1e-9 * step && t < hi - 1e-9 * step) levels.push_back(t);
+  return levels;
+}
+
+}  // namespace
+
+std::vector<ZLayer> z_layers(const Eigen::Matrix3Xd& points, double tolerance_mm, double slice_mm) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(points.cols()));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Eigen::Index a, Eigen::Index b) { return points(2, a) < points(2, b); });
+  std::vector<ZLayer> layers;
+  const double z_min = order.empty() ? 0 : points(2, order.front());
+  double slice_of_last = -1;
+  for (const Eigen::Index i : order) {
+    const double z = points(2, i);
+    const double slice = slice_mm > 0 ? std::floor((z - z_min) / slice_mm) : 0;
+    const bool next = layers.empty() || (slice_mm > 0 ? slice != slice_of_last
+                                                      : z - layers.back().z_hi > tolerance_mm);
+    if (next) {
+      layers.emplace_back();
+      layers.back().z_lo = slice_mm > 0 ? z_min + slice * slice_mm : z;
+      slice_of_last = slice;
+    }
+    ZLayer& l = layers.back();
+    l.points.push_back(i);
+    l.z_hi = slice_mm > 0 ? l.z_lo + slice_mm : z;
+  }
+  for (ZLayer& l : layers) {
+    std::sort(l.points.begin(), l.points.end());
+    double sum = 0;
+    for (const Eigen::Index i : l.points) sum += points(2, i);
+    l.z_mm = sum / static_cast<double>(l.points.size());
+  }
+  return layers;
+}
+
+FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                              const FieldMapSettings& s, const FigureStyle& style,
+                              const std::string& png) {
+  if (points.cols() < 3 || points.cols() != values.size())
+    throw InputError("a field map needs at least 3 points and one value per point");
+  Canvas c(style);
+  double lo = 0, hi = values.maxCoeff();
+  if (s.range) std::tie(lo, hi) = *s.range;
+  if (!(hi > lo)) hi = lo + 1e-3;
+  std::string comp = component_name(s.component);
+  if (s.after) comp.insert(s.component == Component::Eps ? comp.size() : 1, "'");
+  const std::string coloured = s.component == Component::Eps ? comp : "|" + comp + "|";
+  const double title_bottom =
+      title(c, (s.title.empty() ? comp : s.title) + ", frame B_T, seen along z",
+            s.layer + (s.layer.empty() ? "" : "; ") + "colour = " + coloured +
+                " interpolated linearly between the measured points (rings), contours at the "
+                "colour bar's ticks; " +
+                colormap_name(style.colormap));
+  const Eigen::Vector3d u(1, 0, 0), w(0, 1, 0);
+  double u0 = points.row(0).minCoeff(), u1 = points.row(0).maxCoeff();
+  double v0 = points.row(1).minCoeff(), v1 = points.row(1).maxCoeff();
+  const double pad = 0.05 * std::max({u1 - u0, v1 - v0, 1.0});
+  u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
+  const MapArea area = map_area(c, points, u, w, u0, u1, v0, v1, title_bottom, false, "mm, B_T");
+  std::vector<cv::Point2d> px(static_cast<std::size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    px[static_cast<std::size_t>(i)] = area.px(points.col(i));
+  const std::vector<Triangle> tris = delaunay(points);
+  for (const Triangle& t : tris) {
+    const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
+    const double v[3] = {values[t.a], values[t.b], values[t.c]};
+    fill_triangle(c, q, v, lo, hi, style.colormap);
+  }
+  double step = 1;
+  c.layout.levels = contour_levels(lo, hi, step);
+  c.layout.triangles = tris.size();
+  draw_contours(c, tris, px, values, c.layout.levels, step);
+  for (const cv::Point2d& q : px) c.ring(q, kRingPt, kContour);
+  area.colorbar(c, style.colormap, lo, hi, coloured + " (mm)");
+  c.save(png);
+  return c.layout;
+}
+
+}  // namespace coreg
