@@ -210,6 +210,37 @@ TEST_F(Figures, TheSameInputGivesTheSamePixelsAndItsDpi) {
   EXPECT_EQ(a[at_phys + 12], '\1');
 }
 
+// The oblique view names its frame, draws the frame's axes as a triad inside the plot area,
+// and sets each axis name beyond its tick labels (the z name used to touch them).
+TEST_F(Figures, TheObliqueViewHasItsTriadAndClearLabels) {
+  Grid g;
+  MapSettings ms;
+  ms.view = MapView::Oblique;
+  ms.component = Component::Eps;
+  const FigureLayout L = render_map(g.p, g.e, ms, FigureStyle(), path("oblique.png"));
+  const auto overlap = [](const PixelBox& a, const PixelBox& b) {
+    return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1;
+  };
+  int triad = 0;
+  bool frame_named = false;
+  for (const TextItem& t : L.texts) {
+    if (t.text == "x" || t.text == "y" || t.text == "z") {
+      ++triad;
+      EXPECT_TRUE(t.box.x0 > L.plot.x0 && t.box.x1 < L.plot.x1 && t.box.y0 > L.plot.y0 &&
+                  t.box.y1 < L.plot.y1)
+          << t.text;
+    }
+    frame_named = frame_named || t.text.find("frame B_T") != std::string::npos;
+    if (t.text.size() < 4 || t.text.substr(t.text.size() - 4) != "(mm)") continue;
+    for (const TextItem& o : L.texts) {
+      if (&o == &t) continue;
+      EXPECT_FALSE(overlap(t.box, o.box)) << "'" << t.text << "' on '" << o.text << "'";
+    }
+  }
+  EXPECT_EQ(triad, 3);
+  EXPECT_TRUE(frame_named);
+}
+
 // ---- field maps ----
 
 // A linear field over a triangle of grid points: linear interpolation over any triangulation

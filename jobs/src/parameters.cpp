@@ -513,7 +513,9 @@ const std::map<std::string, std::string>& jobs() {
        "deviation\ntimes a scale printed on the image, coloured by a heat map of the absolute "
        "value, with a\ncolour bar in mm. PNG files map_<component>_<view>_before.png (and "
        "_after.png for a\ncompensation; before and after share one colour range and one line "
-       "scale)."},
+       "scale). {kind} field: a\nheat map of each z layer's field instead, interpolated between "
+       "its points, with contours\n(field_<component>_layer<k>_z<z>_<before|after|after_own-"
+       "range>.png)."},
       {"program",
        "A robot program that walks a plan of coreg grid: for every point in path order a "
        "PTP\nmotion (exact stop) with the plan's axis values, then WAIT SEC so that the tracker "

@@ -10,9 +10,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "canvas.hpp"
-#include "plot.hpp"
 #include "coreg/core/error.hpp"
 #include "coreg/core/progress.hpp"
+#include "plot.hpp"
 
 namespace coreg {
 namespace {
@@ -88,19 +88,41 @@ void draw_box_axes(Canvas& c, const std::function<cv::Point2d(const Eigen::Vecto
     const Anchor ay = out.y > 0.3 ? Anchor::Start : out.y < -0.3 ? Anchor::End : Anchor::Middle;
     const auto ticks = viz::nice_ticks(a[d], b[d], 4);
     const double step = ticks.size() > 1 ? ticks[1] - ticks[0] : 1;
+    double reach = 0;  // how far the tick labels stand out from the edge, along `out`
     for (double v : ticks) {
       Eigen::Vector3d t = p;
       t[d] = v;
       const cv::Point2d tp = px(t);
       c.line(tp, tp + out * (3 * c.pt()), kAxis, 0.8);
-      c.text(viz::tick_label(v, step), tp.x + out.x * 5 * c.pt(), tp.y + out.y * 5 * c.pt(),
-             kTickPt, ax, ay);
+      const PixelBox tb = c.text(viz::tick_label(v, step), tp.x + out.x * 5 * c.pt(),
+                                 tp.y + out.y * 5 * c.pt(), kTickPt, ax, ay);
+      reach = std::max(reach, 5 * c.pt() + std::abs(out.x) * (tb.x1 - tb.x0) +
+                                  std::abs(out.y) * (tb.y1 - tb.y0));
     }
+    // The axis name beyond its tick labels, so that neither touches the other nor the edge.
     const char* names[3] = {"x (mm)", "y (mm)", "z (mm)"};
-    c.text(names[d], mid.x + out.x * 20 * c.pt(), mid.y + out.y * 20 * c.pt(), kLabelPt, ax, ay);
+    const double at = reach + 6 * c.pt();
+    c.text(names[d], mid.x + out.x * at, mid.y + out.y * at, kLabelPt, ax, ay);
   }
 }
 
+// The frame's axes as three short arrows from one corner of the plot area (x red, y green,
+// z blue, as is usual), each the projection of its unit vector, with its name at the tip.
+void draw_triad(Canvas& c, const std::function<cv::Point2d(const Eigen::Vector3d&)>& px,
+                const PixelBox& plot, const Eigen::Vector3d& at) {
+  const Rgb colour[3] = {{214, 39, 40}, {44, 160, 44}, {31, 119, 180}};
+  const char* name[3] = {"x", "y", "z"};
+  const cv::Point2d o(plot.x0 + 34 * c.pt(), plot.y1 - 34 * c.pt());
+  for (int d = 0; d < 3; ++d) {
+    cv::Point2d dir = px(at + Eigen::Vector3d::Unit(d)) - px(at);
+    const double len = std::hypot(dir.x, dir.y);
+    if (!(len > 0)) continue;
+    dir *= 22 * c.pt() / len;
+    c.line(o, o + dir, colour[d], 1.4);
+    const cv::Point2d tip = o + dir * 1.25;
+    c.text(name[d], tip.x, tip.y, kTickPt, Anchor::Middle, Anchor::Middle, colour[d]);
+  }
+}
 
 // The range of the points (and, for an oblique view, of their bounding box's corners, which it
 // draws) along the view's directions u and w.
@@ -172,7 +194,7 @@ void draw_axes(Canvas& c, const Axes& a, const std::string& ulabel, const std::s
 }  // namespace
 
 void viz::draw_colorbar(Canvas& c, const PixelBox& b, ColorMapKind cm, double lo, double hi,
-                   const std::string& label) {
+                        const std::string& label) {
   for (int y = b.y0; y < b.y1; ++y) {
     const double t = b.y1 - 1 == b.y0 ? 0.0 : static_cast<double>(b.y1 - 1 - y) / (b.y1 - 1 - b.y0);
     const Rgb col = colormap(cm, t);
@@ -275,8 +297,8 @@ struct Room {
 }  // namespace
 
 viz::MapArea viz::map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eigen::Vector3d& u,
-                 const Eigen::Vector3d& w, double u0, double u1, double v0, double v1,
-                 double title_bottom, bool oblique, const std::string& unit) {
+                           const Eigen::Vector3d& w, double u0, double u1, double v0, double v1,
+                           double title_bottom, bool oblique, const std::string& unit) {
   const Room room(c);
   MapArea a;
   a.bar_x0 = c.width() - room.bar_block(c);
@@ -287,9 +309,9 @@ viz::MapArea viz::map_area(Canvas& c, const Eigen::Matrix3Xd& points, const Eige
   c.layout.projection = a.fit.P;
   if (oblique) {
     c.rect(a.fit.ax.box, kAxis, 0.8);
-    draw_box_axes(
-        c, [&](const Eigen::Vector3d& p) { return a.fit.px(p); }, points.rowwise().minCoeff(),
-        points.rowwise().maxCoeff());
+    const auto px = [&](const Eigen::Vector3d& p) { return a.fit.px(p); };
+    draw_box_axes(c, px, points.rowwise().minCoeff(), points.rowwise().maxCoeff());
+    draw_triad(c, px, a.fit.ax.box, points.rowwise().mean());
   } else {
     draw_axes(c, a.fit.ax, std::string(axis_name(u)) + " (" + unit + ")",
               std::string(axis_name(w)) + " (" + unit + ")");
@@ -453,7 +475,7 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   std::string comp = component_name(s.component);
   if (s.after) comp.insert(s.component == Component::Eps ? comp.size() : 1, "'");
   const bool oblique = s.view == MapView::Oblique;
-  const std::string view = oblique ? "oblique view (azimuth -60 deg, elevation 25 deg)"
+  const std::string view = oblique ? "frame B_T, oblique view (azimuth -60 deg, elevation 25 deg)"
                                    : "view " + view_name(s.view) + " (frame B_T)";
   const std::string factor = viz::tick_label(scale, nice_round(scale) < 1 ? scale : 1);
   const std::string what =
