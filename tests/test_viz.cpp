@@ -241,6 +241,31 @@ TEST_F(Figures, TheObliqueViewHasItsTriadAndClearLabels) {
   EXPECT_TRUE(frame_named);
 }
 
+// A method off by orders of magnitude must not flatten the others' boxes: the axis spans the
+// boxes and whiskers, what lies beyond is counted at the edge.
+TEST_F(Figures, OutliersBeyondTheBoxesDoNotFlattenThem) {
+  std::vector<double> good, bad;
+  for (int i = 0; i <= 100; ++i) good.push_back(1 + i / 100.0);  // 1 .. 2
+  bad = good;
+  for (int i = 0; i < 5; ++i) bad.push_back(1e6);
+  const FigureLayout L = render_box_panels({{"residual (mm)", {{"good", good}, {"bad", bad}}}},
+                                           "outliers", FigureStyle(), path("boxes.png"));
+  const cv::Mat img = read("boxes.png");
+  // The first group's whiskers (1 to 1.25 and 1.75 to 2 mm; the box between is an outline) in
+  // its column: a quarter of the axis's 0 to 2 mm, over a fifth of the plot (a few pixels when
+  // the axis reached 1e6 mm).
+  const int x = L.plot.x0 + (L.plot.x1 - L.plot.x0) / 4;
+  int rows = 0;
+  for (int y = L.plot.y0; y < L.plot.y1; ++y) {
+    const Rgb c = at(img, x, y);
+    rows += std::abs(c.r - 31) + std::abs(c.g - 119) + std::abs(c.b - 180) < 60;
+  }
+  EXPECT_GT(rows, (L.plot.y1 - L.plot.y0) / 5);
+  bool counted = false;
+  for (const TextItem& t : L.texts) counted = counted || t.text == "5 above";
+  EXPECT_TRUE(counted);
+}
+
 // ---- field maps ----
 
 // A linear field over a triangle of grid points: linear interpolation over any triangulation

@@ -342,7 +342,44 @@ void draw_box(Canvas& c, const Axes& ax, double xc, double hw, const BoxStats& b
   c.line(ax.px(xc, b.q1), ax.px(xc, b.whisker_lo), col, 1.0);
   c.line(ax.px(xc - hw / 2, b.whisker_hi), ax.px(xc + hw / 2, b.whisker_hi), col, 1.0);
   c.line(ax.px(xc - hw / 2, b.whisker_lo), ax.px(xc + hw / 2, b.whisker_lo), col, 1.0);
-  for (double o : b.outliers) c.dot(ax.px(xc, o), dot_pt, col);
+  // Outliers within the axis as dots; those beyond it (the range is the boxes', see
+  // box_range) as one open marker at the edge with their count.
+  int above = 0, below = 0;
+  for (double o : b.outliers) {
+    if (o > ax.v1) {
+      ++above;
+    } else if (o < ax.v0) {
+      ++below;
+    } else {
+      c.dot(ax.px(xc, o), dot_pt, col);
+    }
+  }
+  for (const int side : {1, -1}) {
+    const int n = side > 0 ? above : below;
+    if (n == 0) continue;
+    const cv::Point2d edge = ax.px(xc, side > 0 ? ax.v1 : ax.v0);
+    const cv::Point2d mark(edge.x, edge.y + side * 5 * c.pt());
+    c.ring(mark, 2.5, col);
+    c.text(std::to_string(n) + (side > 0 ? " above" : " below"), mark.x, mark.y + side * 4 * c.pt(),
+           kNotePt, Anchor::Middle, side > 0 ? Anchor::Start : Anchor::End, col);
+  }
+}
+
+// A panel's value range: every group's box and whiskers and 0, not its outliers, so that a
+// method off by orders of magnitude does not flatten the others' boxes (its outliers are
+// marked at the edge with their count).
+std::pair<double, double> box_range(const BoxPanel& p) {
+  double lo = 0, hi = -1e300;
+  for (const auto& g : p.groups) {
+    std::vector<double> v;
+    for (double x : g.values)
+      if (std::isfinite(x)) v.push_back(x);
+    if (v.empty()) continue;
+    const BoxStats b = box_stats(v);
+    lo = std::min(lo, b.whisker_lo), hi = std::max(hi, b.whisker_hi);
+  }
+  if (!(hi > lo)) hi = lo + 1;
+  return {lo, hi};
 }
 
 }  // namespace
@@ -715,7 +752,7 @@ FigureLayout render_box_panels(const std::vector<BoxPanel>& panels, const std::s
   const double title_bottom = title(
       c, t,
       "boxes: quartiles (linear interpolation), median; whiskers: the extreme data within 1.5 "
-      "IQR; dots: beyond");
+      "IQR; dots: beyond; rings at an edge: how many lie beyond the axis");
   const Room room(c);
   const double label_h = c.text_size("Ag", kTickPt).height + 6 * c.pt();
   const double top = title_bottom + 8 * c.pt(), bottom = H - 6 * c.pt();
@@ -724,12 +761,7 @@ FigureLayout render_box_panels(const std::vector<BoxPanel>& panels, const std::s
   const double ph = (bottom - top - (np - 1) * gap) / np - label_h;
   for (std::size_t k = 0; k < panels.size(); ++k) {
     const BoxPanel& p = panels[k];
-    double lo = 1e300, hi = -1e300;
-    for (const auto& g : p.groups)
-      for (double v : g.values)
-        if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
-    if (lo > hi) lo = 0, hi = 1;
-    lo = std::min(lo, 0.0);
+    const auto [lo, hi] = box_range(p);
     const double pad = 0.06 * (hi - lo + 1e-9);
     Axes ax;
     const double y0 = top + static_cast<double>(k) * (ph + label_h + gap);
