@@ -50,6 +50,10 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
   for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator();
        ++it) {
     const std::string f = (*it)[2];
+    if (f[0] == '#') {  // the navigation: every link has its section
+      EXPECT_NE(html.find("id=" + f.substr(1) + ">"), std::string::npos) << f;
+      continue;
+    }
     EXPECT_EQ(f.find("://"), std::string::npos) << f;  // nothing from the network
     EXPECT_TRUE(exists("rep/" + f)) << f;
     ++refs;
@@ -78,6 +82,10 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
             std::string::npos);
   EXPECT_NE(html.find(">" + fixed4(j["held_out"]["stats"]["eps"]["mean"].get<double>()) + "<"),
             std::string::npos);
+  // The held-out table stands beside coreg's fitting points, not beside the paper's Table 2.
+  const std::string held = html.substr(html.find("id=held-out"));
+  EXPECT_EQ(held.find("Wagner et al., Table 2"), std::string::npos);
+  EXPECT_NE(held.find("fitting points (Table 2)"), std::string::npos);
   EXPECT_NE(html.find("KUKA X, Y, Z, A, B, C"), std::string::npos);
   EXPECT_NE(html.find("coreg report --compensation comp.json"), std::string::npos);
   EXPECT_NE(html.find("coreg compensate"), std::string::npos);

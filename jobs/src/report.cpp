@@ -57,26 +57,43 @@ const double kPaper[2][4][4] = {{{-0.0262, -1.0007, 0.9037, 0.4044},
                                  {0.0000, -0.7086, 0.6213, 0.3077},
                                  {0.3905, 0.0223, 0.7938, 0.1456}}};
 
-std::string html_stats_table(const nlohmann::json& s, bool primed, int paper) {
+// The four values of one row of a statistics table.
+void stats_cells(std::ostream& o, const nlohmann::json& c, const char* cls) {
+  for (const char* k : {"mean", "min", "max", "std"})
+    o << "<td" << cls << ">" << num(c.value(k, nlohmann::json())) << "</td>";
+}
+
+// A statistics table (Table 1 or 2's layout), and beside it in grey what it compares with: the
+// paper's table `paper` (0: Table 1, 1: Table 2), or, when `beside` is given, those statistics
+// under the heading `beside_label`.
+std::string html_stats_table(const nlohmann::json& s, bool primed, int paper,
+                             const nlohmann::json* beside = nullptr,
+                             const std::string& beside_label = "") {
   std::ostringstream o;
   const char* comps[4] = {"x", "y", "z", "eps"};
   const std::string p = primed ? "'" : "";
   const std::string names[4] = {"x" + p + "<sub>e</sub>", "y" + p + "<sub>e</sub>",
                                 "z" + p + "<sub>e</sub>", "&epsilon;" + p};
-  o << "<table><tr><th></th><th>mean</th><th>min</th><th>max</th><th>&sigma;</th>"
-    << "<th class=gap></th><th>paper mean</th><th>min</th><th>max</th><th>&sigma;</th></tr>\n";
+  const std::string right =
+      beside ? beside_label : "paper (Wagner et al., Table " + std::to_string(paper + 1) + ")";
+  o << "<div class=scroll><table><tr><th></th><th colspan=4>coreg</th><th class=gap></th>"
+    << "<th colspan=4 class=paper>" << right << "</th></tr>\n"
+    << "<tr><th></th><th>mean</th><th>min</th><th>max</th><th>&sigma;</th><th class=gap></th>"
+    << "<th>mean</th><th>min</th><th>max</th><th>&sigma;</th></tr>\n";
   for (int k = 0; k < 4; ++k) {
-    const auto& c = s.value(comps[k], nlohmann::json::object());
-    o << "<tr><th>" << names[k] << "</th><td>" << num(c.value("mean", nlohmann::json()))
-      << "</td><td>" << num(c.value("min", nlohmann::json())) << "</td><td>"
-      << num(c.value("max", nlohmann::json())) << "</td><td>"
-      << num(c.value("std", nlohmann::json())) << "</td><td class=gap></td>";
-    for (int m = 0; m < 4; ++m)
-      o << "<td class=paper>" << std::fixed << std::setprecision(4) << kPaper[paper][k][m]
-        << "</td>";
+    o << "<tr><th>" << names[k] << "</th>";
+    stats_cells(o, s.value(comps[k], nlohmann::json::object()), "");
+    o << "<td class=gap></td>";
+    if (beside) {
+      stats_cells(o, beside->value(comps[k], nlohmann::json::object()), " class=paper");
+    } else {
+      for (int m = 0; m < 4; ++m)
+        o << "<td class=paper>" << std::fixed << std::setprecision(4) << kPaper[paper][k][m]
+          << "</td>";
+    }
     o << "</tr>\n";
   }
-  o << "</table>\n";
+  o << "</table></div>\n";
   return o.str();
 }
 
@@ -110,8 +127,12 @@ const char* const kStyle =
     "table{border-collapse:collapse;margin:.5em 0}td,th{padding:2px 10px;text-align:right;"
     "font-variant-numeric:tabular-nums}th{background:#f0f0f0}td.paper{color:#777}"
     ".gap{background:none;width:1.5em}.note{color:#777;font-size:90%;font-weight:normal}"
-    "img{max-width:100%;border:1px solid #ddd;margin:.3em 0}.pair{display:flex;gap:8px}"
-    ".pair img{width:49%}code{background:#f6f6f6;padding:1px 4px}";
+    "img{max-width:100%;height:auto;border:1px solid #ddd}figure{margin:.3em 0}"
+    "figcaption{color:#555;font-size:90%}.pair{display:flex;gap:8px}"
+    ".pair figure{flex:1;min-width:0}.scroll{overflow-x:auto}"
+    "nav{margin:1em 0;padding:.4em .6em;background:#f6f6f6}"
+    "code{background:#f6f6f6;padding:1px 4px;overflow-wrap:anywhere}"
+    "@media(max-width:900px){.pair{flex-direction:column}}";
 
 std::string str(const json& j, const char* key, const std::string& fallback) {
   return j.value(key, fallback);
@@ -128,10 +149,14 @@ void write_head(std::ostream& h, const ReportJob& job) {
     << "). Frame " << esc(str(j, "frame", "B_T")) << "; lengths in mm; &sigma; is the sample "
     << "standard deviation (N &minus; 1). The paper's values (Wagner et al., Tables 1 and 2) in "
        "grey.</p>\n";
+  h << "<nav><a href='#tables'>Tables 1 and 2</a> &middot; <a href='#held-out'>held-out</a> "
+       "&middot; <a href='#transforms'>transforms</a> &middot; <a href='#rejected'>rejected "
+       "pairs</a> &middot; <a href='#figures'>figures</a> &middot; "
+       "<a href='#provenance'>provenance</a></nav>\n";
 }
 
 void write_tables(std::ostream& h, const json& j) {
-  h << "<h2>Before compensation (Table 1): e = p<sub>T</sub> &minus; p<sub>W</sub></h2>\n"
+  h << "<h2 id=tables>Before compensation (Table 1): e = p<sub>T</sub> &minus; p<sub>W</sub></h2>\n"
     << html_stats_table(j.value("before", json::object()), false, 0);
   h << "<h2>After compensation (Table 2): e' = p<sub>T</sub> &minus; C<sup>&minus;1</sup> "
        "p<sub>W</sub>, inliers</h2>\n"
@@ -142,14 +167,17 @@ void write_tables(std::ostream& h, const json& j) {
                               : std::string("none to make (no deviation before)"))
     << "</b> (the paper: 93.4 %). These are figures on the fitting points.</p>\n";
   const auto ho = j.value("held_out", json::object());
+  const json after = j.value("after", json::object());
   if (ho.contains("stats"))
-    h << "<h2>Held-out points: e' of each pair with C fitted without its fold ("
+    h << "<h2 id=held-out>Held-out points: e' of each pair with C fitted without its fold ("
       << ho.value("folds", 0) << " folds, seed " << ho.value("seed", 0) << ")</h2>\n"
-      << html_stats_table(ho["stats"], true, 1);
+      << "<p class=note>Beside it, coreg's own figures on the fitting points (Table 2 above): "
+         "the paper gives no held-out figures.</p>\n"
+      << html_stats_table(ho["stats"], true, 1, &after, "fitting points (Table 2)");
 }
 
 void write_transforms(std::ostream& h, const json& j) {
-  h << "<h2>Transforms</h2>\n"
+  h << "<h2 id=transforms>Transforms</h2>\n"
     << transform_block("T<sub>C</sub>", j.value("T_C", json::object()), "frame B_W")
     << transform_block("B_T T'<sub>B_W</sub> (Eq. 5, corrected)",
                        j.value("B_T_T_B_W_corrected", json::object()), "")
@@ -172,7 +200,7 @@ void write_transforms(std::ostream& h, const json& j) {
 }
 
 void write_rejected(std::ostream& h, const json& j) {
-  h << "<h2>Rejected pairs</h2>\n";
+  h << "<h2 id=rejected>Rejected pairs</h2>\n";
   const auto rej = j.value("rejected_detail", json::array());
   if (rej.empty()) {
     h << "<p>None (rejection: "
@@ -188,17 +216,26 @@ void write_rejected(std::ostream& h, const json& j) {
   h << "</table>\n";
 }
 
+// An image with its caption, as wide as the page allows.
+std::string figure(const std::string& file, const std::string& caption) {
+  return "<figure><img src='" + file + "' alt='" + esc(caption) + "'><figcaption>" + esc(caption) +
+         "</figcaption></figure>";
+}
+
 void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps) {
-  h << "<h2>Figures</h2>\n";
+  h << "<h2 id=figures>Figures</h2>\n";
   if (path)
-    h << "<h3>Measurement path (Figure 7)</h3><img src='path.png' alt='measurement path'>\n";
+    h << "<h3>Measurement path (Figure 7)</h3>"
+      << figure("path.png", "Measurement path in plan order (Figure 7)") << "\n";
   h << "<h3>Accuracy maps (Figure 8), before | after, one colour range and line scale per "
        "pair</h3>\n";
   for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
-    h << "<div class=pair><img src='" << maps[i].file << "' alt='" << esc(maps[i].title)
-      << "'><img src='" << maps[i + 1].file << "' alt='" << esc(maps[i + 1].title) << "'></div>\n";
-  h << "<h3>Deviations per point (Figure 9)</h3><img src='per_point.png' alt='per point'>\n"
-    << "<h3>Box-and-whisker diagram (Figure 10)</h3><img src='boxplot.png' alt='box plot'>\n";
+    h << "<div class=pair>" << figure(maps[i].file, maps[i].title)
+      << figure(maps[i + 1].file, maps[i + 1].title) << "</div>\n";
+  h << "<h3>Deviations per point (Figure 9)</h3>"
+    << figure("per_point.png", "x_e, y_e, z_e and eps per point, before and after (Figure 9)")
+    << "\n<h3>Box-and-whisker diagram (Figure 10)</h3>"
+    << figure("boxplot.png", "Distribution before and after compensation (Figure 10)") << "\n";
 }
 
 void require_compensation(const PointResults& r) {
@@ -225,7 +262,7 @@ std::string report_html(const ReportJob& job, const std::vector<MapFile>& maps) 
   write_transforms(h, j);
   write_rejected(h, j);
   write_figures(h, job.plan.has_value(), maps);
-  h << "<h2>Provenance</h2>\n<p>Compensation made by coreg "
+  h << "<h2 id=provenance>Provenance</h2>\n<p>Compensation made by coreg "
     << esc(j.value("coreg_version", std::string("?"))) << ": <code>"
     << esc(j.value("command", std::string("?"))) << "</code><br>This report made by coreg "
     << coreg_version() << ": <code>" << esc(job.command) << "</code></p>\n</body></html>\n";
