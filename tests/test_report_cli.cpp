@@ -141,12 +141,19 @@ TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
   fs::create_directories(path("again"));  // the library's run, for the layouts of the same maps
   const std::vector<MapFile> maps =
       draw_maps(read_point_results(path("comp.json")), o, path("again"));
-  ASSERT_EQ(maps.size(), 27u);  // 9 layers x (before, after, after on its own range)
+  ASSERT_EQ(maps.size(), 29u);  // the overview before and after, 9 layers x (before, after, own)
+  EXPECT_EQ(maps[0].file, "field_eps_overview_before.png");
+  EXPECT_EQ(maps[0].layout.triangles, [&] {  // every layer's triangles, on one page
+    std::size_t n = 0;
+    for (std::size_t k = 2; k < maps.size(); k += 3) n += maps[k].layout.triangles;
+    return n;
+  }());
   std::set<std::string> layers;
   for (const MapFile& m : maps) {
     ASSERT_TRUE(fs::exists(path("field/" + m.file))) << m.file;
     EXPECT_NE(m.file.find("field"), std::string::npos);
-    layers.insert(m.file.substr(0, m.file.find("_z")));
+    if (m.file.find("_layer") != std::string::npos)
+      layers.insert(m.file.substr(0, m.file.find("_z")));
   }
   EXPECT_EQ(layers.size(), 9u);
   // The share of the plot area in colours of the map, and how many of its 256 steps appear.
@@ -169,7 +176,7 @@ TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
     filled = static_cast<double>(in_map) / static_cast<double>(all);
     steps = seen.size();
   };
-  for (std::size_t k = 0; k < maps.size(); k += 3) {
+  for (std::size_t k = 2; k < maps.size(); k += 3) {
     double filled_before, filled_after, filled_own;
     std::size_t steps_before, steps_after, steps_own;
     look(maps[k], filled_before, steps_before);

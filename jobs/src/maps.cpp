@@ -138,6 +138,23 @@ void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
   const double top = std::max(before.maxCoeff(), r.has_after ? after.maxCoeff() : 0.0);
   const std::pair<double, double> shared = st.range.value_or(std::make_pair(0.0, top));
   const std::pair<double, double> own(0.0, r.has_after ? after.maxCoeff() : 0.0);
+  // Every layer on one page first, on the shared range.
+  for (int a = 0; a < (r.has_after ? 2 : 1); ++a) {
+    MapFile f;
+    f.file = "field_" + component_name(c) + "_overview_" + (a ? "after" : "before") + ".png";
+    std::string name = component_name(c);
+    if (a) name.insert(c == Component::Eps ? name.size() : 1, "'");
+    f.title = name + (a ? " after compensation" : " before compensation") + ", every layer";
+    FieldMapSettings fs;
+    fs.component = c;
+    fs.after = a != 0;
+    fs.title = name + (a ? " after compensation" : " before compensation");
+    fs.range = shared;
+    if (draw)
+      f.layout = render_field_overview(r.p, a ? after : before, layers, fs, st.style,
+                                       (std::filesystem::path(dir) / f.file).string());
+    out.push_back(f);
+  }
   for (std::size_t k = 0; k < layers.size(); ++k) {
     const ZLayer& l = layers[k];
     if (l.points.size() < 3) continue;  // no field to interpolate

@@ -352,7 +352,8 @@ const std::map<std::string, std::string>& table() {
       {"map.kind",
        "lines (Figure 8: a line at each point) or field (a heat map of each z layer: the "
        "deviations interpolated linearly between its points, with contours; "
-       "field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png)"},
+       "field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png, and every layer on "
+       "one page: field_<component>_overview_<before|after>.png)"},
       {"map.layer_tolerance",
        "field: points whose z lie within this of the layer's last (mm) are one layer"},
       {"map.slice",

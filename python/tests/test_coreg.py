@@ -246,7 +246,7 @@ def test_report_gives_the_commands_page(tmp_path):
     cli_page = (tmp_path / "cli" / "index.html").read_text()
     py_page = (tmp_path / "py" / "index.html").read_text()
     # The same page but for the line that says what made it.
-    cut = lambda page: page[:page.index("<h2>Provenance</h2>")]
+    cut = lambda page: page[:page.index("<h2 id=provenance>Provenance</h2>")]
     assert cut(py_page).replace(str(tmp_path / "c.json"), "c.json") == cut(cli_page)
     assert sorted(os.listdir(tmp_path / "py")) == sorted(os.listdir(tmp_path / "cli"))
     assert figures == len([f for f in os.listdir(tmp_path / "py") if f.endswith(".png")])
@@ -276,7 +276,7 @@ def test_field_maps_are_the_commands_files(tmp_path):
     files = coreg.draw_maps(str(tmp_path / "comp.json"), str(tmp_path / "py"), kind="field",
                             components="eps")
     assert sorted(files) == sorted(p.name for p in (tmp_path / "cli").iterdir())
-    assert len(files) == 27  # 9 layers: before, after, after on its own range
+    assert len(files) == 29  # the overview before and after; 9 layers: before, after, own range
     for f in files:
         assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
     with pytest.raises(coreg.InputError, match="views="):

@@ -1,10 +1,13 @@
 // Heat maps of the accuracy field over a grid's layers (render_field_map, z_layers).
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <iomanip>
 #include <map>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <optional>
+#include <sstream>
 #include <utility>
 
 #include "canvas.hpp"
@@ -99,22 +102,30 @@ std::optional<std::pair<cv::Point2d, cv::Point2d>> crossing(const cv::Point2d q[
   return std::make_pair(at[0], at[1]);
 }
 
+// One level's contour line over the triangles; its longest segment, if it has one.
+std::optional<std::pair<cv::Point2d, cv::Point2d>> draw_contour_lines(
+    Canvas& c, const std::vector<Triangle>& tris, const std::vector<cv::Point2d>& px,
+    const Eigen::VectorXd& values, double level) {
+  std::optional<std::pair<cv::Point2d, cv::Point2d>> longest;
+  double length = 0;
+  for (const Triangle& t : tris) {
+    const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
+    const double v[3] = {values[t.a], values[t.b], values[t.c]};
+    const auto seg = crossing(q, v, level);
+    if (!seg) continue;
+    c.line(seg->first, seg->second, kContour, kContourPt);
+    const double l = cv::norm(seg->second - seg->first);
+    if (l > length) length = l, longest = seg;
+  }
+  return longest;
+}
+
 // Each level's contour line over the triangles, its value written on a white box at the middle
 // of its longest segment.
 void draw_contours(Canvas& c, const std::vector<Triangle>& tris, const std::vector<cv::Point2d>& px,
                    const Eigen::VectorXd& values, const std::vector<double>& levels, double step) {
   for (const double level : levels) {
-    std::optional<std::pair<cv::Point2d, cv::Point2d>> longest;
-    double length = 0;
-    for (const Triangle& t : tris) {
-      const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
-      const double v[3] = {values[t.a], values[t.b], values[t.c]};
-      const auto seg = crossing(q, v, level);
-      if (!seg) continue;
-      c.line(seg->first, seg->second, kContour, kContourPt);
-      const double l = cv::norm(seg->second - seg->first);
-      if (l > length) length = l, longest = seg;
-    }
+    const auto longest = draw_contour_lines(c, tris, px, values, level);
     if (!longest) continue;
     const std::string label = tick_label(level, step);
     const cv::Point2d mid = 0.5 * (longest->first + longest->second);
@@ -137,6 +148,47 @@ std::vector<double> contour_levels(double lo, double hi, double& step) {
   for (const double t : ticks)
     if (t > lo + 1e-9 * step && t < hi - 1e-9 * step) levels.push_back(t);
   return levels;
+}
+
+// The field of one layer where `to_px` puts it: the triangles filled, the contours (labelled or
+// not), a ring at each point; the levels go to the layout. Returns the number of triangles.
+std::size_t draw_field(Canvas& c, const std::function<cv::Point2d(const Eigen::Vector3d&)>& to_px,
+                       const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values, double lo,
+                       double hi, ColorMapKind cm, bool labels) {
+  std::vector<cv::Point2d> px(static_cast<std::size_t>(points.cols()));
+  for (Eigen::Index i = 0; i < points.cols(); ++i)
+    px[static_cast<std::size_t>(i)] = to_px(points.col(i));
+  const std::vector<Triangle> tris = delaunay(points);
+  for (const Triangle& t : tris) {
+    const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
+    const double v[3] = {values[t.a], values[t.b], values[t.c]};
+    fill_triangle(c, q, v, lo, hi, cm);
+  }
+  double step = 1;
+  c.layout.levels = contour_levels(lo, hi, step);
+  draw_contours(c, tris, px, values, labels ? c.layout.levels : std::vector<double>{}, step);
+  if (!labels)  // lines only
+    for (const double level : c.layout.levels) draw_contour_lines(c, tris, px, values, level);
+  for (const cv::Point2d& q : px) c.ring(q, labels ? kRingPt : kRingPt / 2, kContour);
+  return tris.size();
+}
+
+// A field figure's colour range (default 0 .. the largest value) and the component's names:
+// as labelled (x'_e after compensation) and as the colour shows it (|x_e|, or eps).
+struct FieldScale {
+  double lo = 0, hi = 1;
+  std::string comp, coloured;
+};
+
+FieldScale field_scale(const Eigen::VectorXd& values, const FieldMapSettings& s) {
+  FieldScale f;
+  f.hi = values.size() ? values.maxCoeff() : 1.0;
+  if (s.range) std::tie(f.lo, f.hi) = *s.range;
+  if (!(f.hi > f.lo)) f.hi = f.lo + 1e-3;
+  f.comp = component_name(s.component);
+  if (s.after) f.comp.insert(s.component == Component::Eps ? f.comp.size() : 1, "'");
+  f.coloured = s.component == Component::Eps ? f.comp : "|" + f.comp + "|";
+  return f;
 }
 
 }  // namespace
@@ -178,12 +230,9 @@ FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::Vecto
   if (points.cols() < 3 || points.cols() != values.size())
     throw InputError("a field map needs at least 3 points and one value per point");
   Canvas c(style);
-  double lo = 0, hi = values.maxCoeff();
-  if (s.range) std::tie(lo, hi) = *s.range;
-  if (!(hi > lo)) hi = lo + 1e-3;
-  std::string comp = component_name(s.component);
-  if (s.after) comp.insert(s.component == Component::Eps ? comp.size() : 1, "'");
-  const std::string coloured = s.component == Component::Eps ? comp : "|" + comp + "|";
+  const FieldScale f = field_scale(values, s);
+  const double lo = f.lo, hi = f.hi;
+  const std::string &comp = f.comp, &coloured = f.coloured;
   const double title_bottom =
       title(c, (s.title.empty() ? comp : s.title) + ", frame B_T, seen along z",
             s.layer + (s.layer.empty() ? "" : "; ") + "colour = " + coloured +
@@ -196,21 +245,90 @@ FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::Vecto
   const double pad = 0.05 * std::max({u1 - u0, v1 - v0, 1.0});
   u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
   const MapArea area = map_area(c, points, u, w, u0, u1, v0, v1, title_bottom, false, "mm, B_T");
-  std::vector<cv::Point2d> px(static_cast<std::size_t>(points.cols()));
-  for (Eigen::Index i = 0; i < points.cols(); ++i)
-    px[static_cast<std::size_t>(i)] = area.px(points.col(i));
-  const std::vector<Triangle> tris = delaunay(points);
-  for (const Triangle& t : tris) {
-    const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
-    const double v[3] = {values[t.a], values[t.b], values[t.c]};
-    fill_triangle(c, q, v, lo, hi, style.colormap);
-  }
-  double step = 1;
-  c.layout.levels = contour_levels(lo, hi, step);
-  c.layout.triangles = tris.size();
-  draw_contours(c, tris, px, values, c.layout.levels, step);
-  for (const cv::Point2d& q : px) c.ring(q, kRingPt, kContour);
+  c.layout.triangles = draw_field(
+      c, [&](const Eigen::Vector3d& q) { return area.px(q); }, points, values, lo, hi,
+      style.colormap, true);
   area.colorbar(c, style.colormap, lo, hi, coloured + " (mm)");
+  c.save(png);
+  return c.layout;
+}
+
+namespace {
+
+// The panels' grid below the title and left of the colour bar: `n` cells, as square as it goes.
+struct PanelGrid {
+  int cols = 1, rows = 1;
+  double left = 0, top = 0, w = 0, h = 0, label_h = 0;
+  PixelBox plot(int k) const {  // a panel's plot area, below its label
+    const double x = left + (k % cols) * w, y = top + (k / cols) * h + label_h;
+    return {static_cast<int>(x + 4), static_cast<int>(y), static_cast<int>(x + w - 4),
+            static_cast<int>(y + h - label_h - 6)};
+  }
+};
+
+PanelGrid panel_grid(const Canvas& c, std::size_t n, double top, double right) {
+  PanelGrid g;
+  g.cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
+  g.rows = static_cast<int>((n + static_cast<std::size_t>(g.cols) - 1) /
+                            static_cast<std::size_t>(g.cols));
+  g.left = 8 * c.pt(), g.top = top;
+  g.w = (right - g.left) / g.cols, g.h = (c.height() - 8 * c.pt() - top) / g.rows;
+  g.label_h = c.text_size("z = 0 mm", kNotePt).height + 3 * c.pt();
+  return g;
+}
+
+}  // namespace
+
+FigureLayout render_field_overview(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                                   const std::vector<ZLayer>& layers, const FieldMapSettings& s,
+                                   const FigureStyle& style, const std::string& png) {
+  if (points.cols() != values.size() || layers.empty())
+    throw InputError("a field overview needs layers and one value per point");
+  Canvas c(style);
+  const FieldScale f = field_scale(values, s);
+  const double lo = f.lo, hi = f.hi;
+  const std::string &comp = f.comp, &coloured = f.coloured;
+  const double title_bottom =
+      title(c, (s.title.empty() ? comp : s.title) + ", frame B_T, every layer seen along z",
+            "one colour range for every layer; colour = " + coloured +
+                " interpolated linearly between the measured points, contours at the colour bar's "
+                "ticks; x to the right, y up; " +
+                colormap_name(style.colormap));
+  const double bar_w = 10 * c.pt();
+  const double bar_x0 = c.width() - bar_w - 16 * c.pt() - c.text_size("00.00", kTickPt).width -
+                        c.text_size("x (mm)", kLabelPt).height;
+  const PanelGrid g = panel_grid(c, layers.size(), title_bottom + 8 * c.pt(), bar_x0 - 10 * c.pt());
+  // One scale and extent for every panel, so that a place is at the same spot in each.
+  double u0 = points.row(0).minCoeff(), u1 = points.row(0).maxCoeff();
+  double v0 = points.row(1).minCoeff(), v1 = points.row(1).maxCoeff();
+  const double pad = 0.04 * std::max({u1 - u0, v1 - v0, 1.0});
+  u0 -= pad, u1 += pad, v0 -= pad, v1 += pad;
+  const PixelBox first = g.plot(0);
+  const double k = std::min((first.x1 - first.x0) / (u1 - u0), (first.y1 - first.y0) / (v1 - v0));
+  for (std::size_t n = 0; n < layers.size(); ++n) {
+    const PixelBox b = g.plot(static_cast<int>(n));
+    const double cx = (b.x0 + b.x1) / 2.0, cy = (b.y0 + b.y1) / 2.0;
+    const auto px = [&](const Eigen::Vector3d& q) {
+      return cv::Point2d(cx + k * (q.x() - (u0 + u1) / 2), cy - k * (q.y() - (v0 + v1) / 2));
+    };
+    const cv::Point2d a = px({u0, v1, 0}), z = px({u1, v0, 0});
+    const PixelBox frame{static_cast<int>(a.x), static_cast<int>(a.y), static_cast<int>(z.x) + 1,
+                         static_cast<int>(z.y) + 1};
+    if (n == 0) c.layout.plot = frame;
+    c.rect(frame, kLight, 0.6);
+    std::ostringstream label;
+    label << "z = " << std::fixed << std::setprecision(0) << layers[n].z_mm << " mm ("
+          << layers[n].points.size() << ")";
+    c.text(label.str(), (frame.x0 + frame.x1) / 2.0, frame.y0 - 2 * c.pt(), kNotePt, Anchor::Middle,
+           Anchor::End);
+    if (layers[n].points.size() < 3) continue;
+    c.layout.triangles += draw_field(c, px, points(Eigen::all, layers[n].points),
+                                     values(layers[n].points), lo, hi, style.colormap, false);
+  }
+  draw_colorbar(c,
+                {static_cast<int>(bar_x0), static_cast<int>(g.top),
+                 static_cast<int>(bar_x0 + bar_w), static_cast<int>(c.height() - 10 * c.pt())},
+                style.colormap, lo, hi, coloured + " (mm)");
   c.save(png);
   return c.layout;
 }

@@ -48,7 +48,8 @@ struct MapFile {
 /// show), before and (for a compensation) after, each pair on one colour range, into `dir`.
 /// Field maps (kind "field"): for every component and z layer (z_layers), before and after on
 /// one range per component (over every layer, before and after), and after on the after
-/// values' own range, field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png.
+/// values' own range, field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png, and
+/// every layer on one page, field_<component>_overview_<before|after>.png (the shared range).
 /// With draw false, only the list of files it would write (their layouts empty).
 std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& options,
                                const std::string& dir, bool draw = true);

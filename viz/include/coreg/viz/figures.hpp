@@ -114,6 +114,13 @@ FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::Vecto
                               const FieldMapSettings& s, const FigureStyle& style,
                               const std::string& png);
 
+/// Every layer's field as small multiples on one range (`s.range`, default 0 .. the largest
+/// value), in z order, each panel seen along z on one scale and extent, its contours unlabelled,
+/// one colour bar. `values`: one per point of `points`, which the layers index into.
+FigureLayout render_field_overview(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
+                                   const std::vector<ZLayer>& layers, const FieldMapSettings& s,
+                                   const FigureStyle& style, const std::string& png);
+
 /// Figure 9: x_e, y_e, z_e and eps against the point index, before and (if given) after.
 FigureLayout render_per_point(const Eigen::Matrix3Xd& before, const Eigen::Matrix3Xd* after,
                               const std::string& title, const FigureStyle& style,
