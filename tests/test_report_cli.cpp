@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -187,6 +188,21 @@ TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
     EXPECT_GE(steps_own, 3 * steps_after)
         << maps[k + 2].file << ": " << steps_own << " vs " << steps_after << " colour steps";
   }
+}
+
+// The page as a browser lays it out, at 1,400 and 800 px: no horizontal overflow, every image
+// loaded, nothing past the window (scripts/check-report-layout.py, headless Chromium).
+TEST_F(ReportCli, ThePageFitsTheWindowInABrowser) {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "chromium is not installed (apt-get install -y chromium): layout not checked";
+  const auto r = coreg("report --compensation comp.json --plan '" + plan_ + "' -o rep");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto check =
+      test::run("/usr/bin/python3",
+                std::string(COREG_SOURCE_DIR) + "/scripts/check-report-layout.py rep", dir_);
+  EXPECT_EQ(check.code, 0) << check.out << check.err;
+  EXPECT_NE(check.out.find("1400 px: ok"), std::string::npos) << check.out;
+  EXPECT_NE(check.out.find("800 px: ok"), std::string::npos) << check.out;
 }
 
 TEST_F(ReportCli, MapsComeInBeforeAfterPairs) {

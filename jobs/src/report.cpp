@@ -100,7 +100,8 @@ std::string html_stats_table(const nlohmann::json& s, bool primed, int paper,
 std::string transform_block(const std::string& name, const nlohmann::json& t,
                             const std::string& frame) {
   std::ostringstream o;
-  o << "<h3>" << name << " <span class=note>" << esc(frame) << "</span></h3>\n<table class=tf>";
+  o << "<h3>" << name << " <span class=note>" << esc(frame)
+    << "</span></h3>\n<div class=scroll><table class=tf>";
   auto row3 = [&](const char* label, const char* key, const char* unit) {
     if (!t.contains(key)) return;
     o << "<tr><th>" << label << "</th><td class=note style='text-align:left'>" << unit << "</td>";
@@ -111,19 +112,21 @@ std::string transform_block(const std::string& name, const nlohmann::json& t,
   row3("rotation &alpha;, &beta;, &gamma;", "rotation_deg",
        "deg, R = Rz(&gamma;) Ry(&beta;) Rx(&alpha;)");
   row3("KUKA X, Y, Z, A, B, C", "kuka_xyzabc", "mm, deg");
-  o << "</table>\n<table class=tf><tr><th>matrix</th></tr>";
+  o << "</table></div>\n<div class=scroll><table class=tf><tr><th>matrix</th></tr>";
   if (t.contains("matrix"))
     for (const auto& r : t["matrix"]) {
       o << "<tr>";
       for (const auto& v : r) o << "<td>" << num(v, 9) << "</td>";
       o << "</tr>";
     }
-  o << "</table>\n";
+  o << "</table></div>\n";
   return o.str();
 }
 
 const char* const kStyle =
-    "body{font-family:DejaVu Sans,sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+    "*{box-sizing:border-box}"
+    "body{font-family:DejaVu Sans,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
+    "color:#222}"
     "table{border-collapse:collapse;margin:.5em 0}td,th{padding:2px 10px;text-align:right;"
     "font-variant-numeric:tabular-nums}th{background:#f0f0f0}td.paper{color:#777}"
     ".gap{background:none;width:1.5em}.note{color:#777;font-size:90%;font-weight:normal}"
