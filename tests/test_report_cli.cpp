@@ -59,7 +59,7 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
     EXPECT_TRUE(exists("rep/" + f)) << f;
     ++refs;
   }
-  EXPECT_EQ(refs, 29u);  // 26 maps, per point, box plot, path
+  EXPECT_EQ(refs, 31u);  // 26 lines maps, the field before and after, per point, box plot, path
   const auto j = nlohmann::json::parse(test::slurp(path("comp.json")));
   for (const char* table : {"before", "after"})
     for (const char* c : {"x", "y", "z", "eps"})

@@ -155,7 +155,7 @@ void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
                                        (std::filesystem::path(dir) / f.file).string());
     out.push_back(f);
   }
-  for (std::size_t k = 0; k < layers.size(); ++k) {
+  for (std::size_t k = 0; st.field_layers && k < layers.size(); ++k) {
     const ZLayer& l = layers[k];
     if (l.points.size() < 3) continue;  // no field to interpolate
     const std::string stem =

@@ -232,13 +232,35 @@ void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps)
       << figure("path.png", "Measurement path in plan order (Figure 7)") << "\n";
   h << "<h3>Accuracy maps (Figure 8), before | after, one colour range and line scale per "
        "pair</h3>\n";
-  for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
-    h << "<div class=pair>" << figure(maps[i].file, maps[i].title)
-      << figure(maps[i + 1].file, maps[i + 1].title) << "</div>\n";
+  const auto pairs = [&](bool field) {
+    for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
+      if ((maps[i].file.rfind("field_", 0) == 0) == field)
+        h << "<div class=pair>" << figure(maps[i].file, maps[i].title)
+          << figure(maps[i + 1].file, maps[i + 1].title) << "</div>\n";
+  };
+  pairs(false);
+  h << "<h3>Heat maps of the field: eps on every z layer, before | after, one colour range</h3>\n"
+       "<p class=note>eps interpolated linearly between the measured points of each layer "
+       "(<code>coreg map --kind field</code> draws each layer on its own and every component)."
+       "</p>\n";
+  pairs(true);
   h << "<h3>Deviations per point (Figure 9)</h3>"
     << figure("per_point.png", "x_e, y_e, z_e and eps per point, before and after (Figure 9)")
     << "\n<h3>Box-and-whisker diagram (Figure 10)</h3>"
     << figure("boxplot.png", "Distribution before and after compensation (Figure 10)") << "\n";
+}
+
+// The report's maps: the lines maps (Figure 8) of `job.maps`, then eps's field on every layer
+// before and after (the field maps' overview, on one range).
+std::vector<MapFile> report_maps(const ReportJob& job, const std::string& dir, bool draw) {
+  std::vector<MapFile> maps = draw_maps(job.results, job.maps, dir, draw);
+  MapOptions field = job.maps;
+  field.kind = "field";
+  field.views = "all";
+  field.components = "eps";
+  field.field_layers = false;
+  for (MapFile& f : draw_maps(job.results, field, dir, draw)) maps.push_back(std::move(f));
+  return maps;
 }
 
 void require_compensation(const PointResults& r) {
@@ -253,7 +275,7 @@ std::vector<std::string> report_files(const ReportJob& job) {
   require_compensation(job.results);
   std::vector<std::string> names = {"index.html", "per_point.png", "boxplot.png"};
   if (job.plan) names.push_back("path.png");
-  for (const auto& m : draw_maps(job.results, job.maps, ".", false)) names.push_back(m.file);
+  for (const auto& m : report_maps(job, ".", false)) names.push_back(m.file);
   return names;
 }
 
@@ -277,9 +299,9 @@ std::size_t write_report(const ReportJob& job, const std::string& dir) {
   const PointResults& r = job.results;
   const std::filesystem::path d(dir);
   // The page first (a bad value fails before any file is made), then the figures, the page last.
-  const std::string page = report_html(job, draw_maps(r, job.maps, dir, false));
+  const std::string page = report_html(job, report_maps(job, dir, false));
   make_output_folder(dir);
-  const auto maps = draw_maps(r, job.maps, dir, true);
+  const auto maps = report_maps(job, dir, true);
   const FigureStyle& style = job.maps.style;
   render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
                    (d / "per_point.png").string());

@@ -36,6 +36,7 @@ struct MapOptions {
   std::string kind = "lines";
   double layer_tolerance_mm = 10;  ///< field: a gap in z above this starts a new layer
   double slice_mm = 0;             ///< field: > 0, slices this thick instead of layers
+  bool field_layers = true;        ///< field: each layer's maps, not only the overview
 };
 
 struct MapFile {
