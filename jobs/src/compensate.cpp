@@ -279,7 +279,7 @@ class PointLines {
 void write_point_lines(std::ostream& out, const CompensationReport& rep) {
   constexpr std::size_t kChunk = 8192;
   const std::size_t n = rep.pairs.size();
-  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = hardware_threads();
   const auto T = static_cast<std::size_t>(threads);
   const auto format_round = [&](std::size_t round, std::vector<PointLines>& lines) {
     parallel_chunks(T, threads, 1, [&](std::size_t t0, std::size_t t1) {

@@ -24,7 +24,7 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   const double* t = target.data();
   const double a0[3] = {s[0], s[1], s[2]};
   const double b0[3] = {t[0], t[1], t[2]};
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (threads <= 0) threads = hardware_threads();
   const auto sum_block = [&](std::size_t k) {
     detail::PairMoments m;
     const std::size_t end = std::min(n, (k + 1) * kBlock);

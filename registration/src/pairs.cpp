@@ -154,7 +154,7 @@ Eigen::Matrix3Xd gather_targets(const Partners& m, const Eigen::Matrix3Xd& from)
   prefer_huge_pages(out.data(), sizeof(double) * 3 * m.matched);
   if (m.matched == m.partner.size()) {
     parallel_chunks(m.matched,
-                            static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                            hardware_threads(),
                             std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
                               for (std::size_t i = b; i < e; ++i)
                                 out.col(static_cast<Eigen::Index>(i)) =

@@ -187,7 +187,7 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
   const PoissonOne poisson;
   ProgressStep progress("bootstrap", groups);
   std::atomic<std::size_t> done{0};
-  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = hardware_threads();
   parallel_chunks(groups, threads, 1, [&](std::size_t g0, std::size_t g1) {
     Eigen::Matrix<double, 16, Eigen::Dynamic> terms(16, static_cast<Eigen::Index>(kBlock));
     Eigen::MatrixXd w(static_cast<Eigen::Index>(kBlock), static_cast<Eigen::Index>(kBatch));

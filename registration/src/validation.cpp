@@ -59,10 +59,6 @@ namespace {
 
 constexpr std::size_t kBlock = 1 << 16;  // pairs a core takes at a time
 
-int hardware_threads() {
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
-
 // A fold's sums about the reference pair (a = source - a0, b = target - b0): what a closed-form
 // fit and its posedness need, so that the fit without fold f is the total less fold f's sums.
 struct FoldSums {

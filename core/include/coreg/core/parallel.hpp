@@ -9,6 +9,11 @@
 
 namespace coreg {
 
+/// The machine's cores (at least 1): what "every core" means to parallel_chunks' callers.
+inline int hardware_threads() {
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 // Runs body(begin, end) over [0, n) in chunks of `chunk` items handed to `threads` threads as
 // each finishes its last (work that varies from item to item stays balanced); one call over
 // all of it when one thread is asked for or n fits one chunk. Which thread runs which chunk
