@@ -3,7 +3,7 @@
 800 px by default) loads a copy of REPORT_DIR/index.html with a check appended, which records
 the page's scroll width, every image that did not load, and every image, table, figure or text
 block that reaches past the window (a table inside its scroll box may). Prints one line a
-width; exit 0 when every width is clean, 1 when not, 2 when Chromium or the page is missing.
+width; nothing is written into REPORT_DIR. Exit 0 when every width is clean, 1 when not, 2 when Chromium or the page is missing.
 Usage: check-report-layout.py REPORT_DIR [WIDTH ...]"""
 import html
 import json
@@ -12,6 +12,8 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
+import urllib.parse
 
 CHECK = """<script>
 window.addEventListener('load', () => {
@@ -38,11 +40,15 @@ def main():
         print(f"check-report-layout: {'no chromium on PATH' if not browser else page + ' is missing'}",
               file=sys.stderr)
         return 2
-    probe = os.path.join(folder, ".layout-check.html")
+    # The probe lives in a folder of its own (nothing is written into the report's), its
+    # relative links resolved against the report's folder.
+    scratch = tempfile.mkdtemp(prefix="coreg-layout-")
+    probe = os.path.join(scratch, "index.html")
     with open(page, encoding="utf-8") as f:
         text = f.read()
+    base = "<base href='file://" + urllib.parse.quote(folder) + "/'>"
     with open(probe, "w", encoding="utf-8") as f:
-        f.write(text.replace("</body>", CHECK + "</body>"))
+        f.write(text.replace("<head>", "<head>" + base, 1).replace("</body>", CHECK + "</body>"))
     clean = True
     try:
         for w in widths:
@@ -61,7 +67,7 @@ def main():
             print(f"{w} px: {'ok' if ok else 'NOT ok'}: scroll width {r['scrollWidth']}, "
                   f"{r['images']} images, not loaded {r['broken']}, past the window {r['cut']}")
     finally:
-        os.remove(probe)
+        shutil.rmtree(scratch)
     return 0 if clean else 1
 
 
