@@ -4,6 +4,7 @@
 // the paper preset against the paper's Tables 1 and 2.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "coreg/grid/cell.hpp"
@@ -12,6 +13,7 @@
 #include "coreg/core/pose.hpp"
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/estimation.hpp"
+#include "coreg/registration/validation.hpp"
 #include "coreg/sim/simulate.hpp"
 #include "support/support.hpp"
 
@@ -252,6 +254,65 @@ TEST_P(PaperPreset, ReproducesTables1And2InShape) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, PaperPreset, ::testing::Values(472, 1, 2, 3));
+
+// The rigid fit of the true positions of the pairs that are not gross outliers: the C an ideal
+// estimator finds from them (ideal_C's over the pairs a rejection or kernel must keep).
+Eigen::Isometry3d ideal_C_without_outliers(const Cell& cell, const Measurement& m) {
+  Measurement clean = m;
+  std::vector<Eigen::Index> keep;
+  for (std::size_t i = 0; i < m.ids.size(); ++i)
+    if (std::find(m.outlier_ids.begin(), m.outlier_ids.end(), m.ids[i]) == m.outlier_ids.end())
+      keep.push_back(static_cast<Eigen::Index>(i));
+  clean.ids.clear();
+  for (Eigen::Index i : keep) clean.ids.push_back(m.ids[static_cast<std::size_t>(i)]);
+  clean.tool_true = m.tool_true(Eigen::all, keep);
+  clean.workpiece_true = m.workpiece_true(Eigen::all, keep);
+  return ideal_C(cell, clean);
+}
+
+// The paper preset with 40 to 65 % of its measurements moved 3 to 50 mm: truncated least squares
+// by graduated non-convexity (K from the data) keeps exactly the clean pairs and lands within
+// 0.05 mm and 0.005 deg of their ideal C; a plain fit does not, nor does the median rule once
+// the outliers are the majority (at 40 % it keeps the same pairs as gnc).
+TEST(Simulator, GncFindsTheIdealCThroughGrossOutliers) {
+  const Fixture& f = Fixture::get();
+  SimulationSpec s = simulation_from_json(f.cell.simulation, "paper");
+  s.outlier_min_mm = 3;
+  s.outlier_max_mm = 50;
+  for (const double share : {0.4, 0.55, 0.65}) {
+    for (const std::uint64_t seed : {472, 1, 2}) {
+      s.outlier_fraction = share;
+      const Measurement m = measure(make_true_cell(f.cell, s, seed), f.ids, f.qt, f.qw, 2);
+      const Pairs p = pairs_in_b_t(f.cell, m);
+      const Eigen::Isometry3d C = ideal_C_without_outliers(f.cell, m);
+      const auto fit = [&](const std::string& robust, const std::string& reject) {
+        EstimationSettings es;
+        es.robust = parse_robust(robust);
+        es.rejection = parse_rejection(reject);
+        es.rejection.min_kept_fraction = 0.3;  // the floor under a majority of outliers
+        return estimate_rigid(p.source, p.target, es);
+      };
+      const auto near = [&](const RegistrationResult& r) {
+        const TransformError e = transform_error(r.T_target_source, C);
+        return r.usable() && e.rotation_deg < 0.005 && e.translation_mm < 0.05;
+      };
+      const RegistrationResult gnc = fit("gnc", "none");
+      const std::string at = std::to_string(share) + " seed " + std::to_string(seed);
+      EXPECT_TRUE(near(gnc)) << at << ": " << gnc.detail;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const bool outlier = std::find(m.outlier_ids.begin(), m.outlier_ids.end(), p.ids[i]) !=
+                             m.outlier_ids.end();
+        EXPECT_EQ(gnc.inlier[i], !outlier) << at << " " << p.ids[i];
+      }
+      EXPECT_FALSE(near(fit("none", "none"))) << at;
+      const RegistrationResult median = fit("none", "median:3");
+      if (share < 0.5)
+        EXPECT_EQ(median.inlier, gnc.inlier) << at;
+      else
+        EXPECT_FALSE(near(median)) << at;
+    }
+  }
+}
 
 TEST(Simulator, BadSimulationSectionsNameTheKey) {
   auto message = [](const nlohmann::json& j) {

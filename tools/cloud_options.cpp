@@ -2,6 +2,8 @@
 
 #include "common.hpp"
 
+#include <utility>
+
 namespace coreg::cli {
 
 void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g) {
@@ -19,7 +21,11 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
   add_parameter(cmd, "cloud.ndt_resolution", s.ndt_resolution_mm);
   add_parameter(cmd, "cloud.ndt_step_size", s.ndt_step_size_mm);
   add_parameter(cmd, "cloud.ndt_outlier_ratio", s.ndt_outlier_ratio);
-  if (with_reject) add_parameter(cmd, "cloud.reject", reject);
+  if (with_reject) {
+    add_parameter(cmd, "cloud.reject", reject);
+    add_parameter(cmd, "cloud.robust", robust);
+    add_parameter(cmd, "cloud.robust_iterations", s.robust.max_iterations);
+  }
   add_parameter(cmd, "cloud.ransac_iterations", rejector.ransac_iterations);
   add_parameter(cmd, "cloud.min_inlier_fraction", s.min_inlier_fraction);
   add_parameter(cmd, "cloud.threads", s.threads);
@@ -29,7 +35,12 @@ CloudSettings CloudOptions::read(CloudMethod method) const {
   CloudSettings s = settings;
   s.method = method;
   s.rejection.rule = parse_rejection(reject, rejector).rule;
+  s.robust = parse_robust(robust);
+  s.robust.max_iterations = settings.robust.max_iterations;
+  // A paired fit takes gnc as well (run_register judges its robust settings apart).
+  const RobustSettings robust_settings = std::exchange(s.robust, RobustSettings{});
   s.validate();
+  s.robust = robust_settings;
   return s;
 }
 

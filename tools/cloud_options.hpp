@@ -11,6 +11,7 @@ namespace coreg::cli {
 struct CloudOptions {
   CloudSettings settings;
   std::string reject = "none";
+  std::string robust = "none";
   RejectorOptions rejector;
   /// Adds every flag; `with_reject` false leaves --reject to the caller (compare takes it per
   /// method).

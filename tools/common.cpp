@@ -130,6 +130,8 @@ void MethodOptions::add_to(CLI::App& cmd, const std::string& g) {
   add_parameter(cmd, "estimation.method", method)
       ->check(CLI::IsMember({"kabsch", "svd", "dq", "lm", "icp"}));
   add_parameter(cmd, "estimation.reject", reject);
+  add_parameter(cmd, "estimation.robust", robust);
+  add_parameter(cmd, "estimation.robust_iterations", settings.robust.max_iterations);
   auto& icp = settings.icp;
   add_parameter(cmd, "estimation.max_iterations", icp.max_iterations);
   add_parameter(cmd, "estimation.max_correspondence_distance", icp.max_correspondence_distance_mm);
@@ -242,15 +244,19 @@ void refuse_unused_estimation(const CLI::App& cmd, const EstimationSettings& es)
   if (!rule || rule->one_shot())
     refuse_unused(cmd, {"--max-rounds"},
                   "without a --reject that runs in fit-reject rounds (distance, median, trimmed)");
-  if (!rule) refuse_unused(cmd, {"--min-kept"}, "without --reject");
+  if (!rule && !es.robust.active())
+    refuse_unused(cmd, {"--min-kept"}, "without --reject or --robust");
+  if (!es.robust.active()) refuse_unused(cmd, {"--robust-iterations"}, "without --robust");
 }
 
 EstimationSettings MethodOptions::read() const {
   EstimationSettings s = settings;
   s.method = parse_method(method);
   s.rejection.rule = parse_rejection(reject, rejector).rule;
-  s.icp.validate();
-  s.rejection.validate();
+  const int iterations = s.robust.max_iterations;
+  s.robust = parse_robust(robust);
+  s.robust.max_iterations = iterations;
+  s.validate();
   return s;
 }
 

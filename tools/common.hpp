@@ -74,6 +74,7 @@ struct MethodOptions {
   EstimationSettings settings;  // the library's defaults, shown by --help
   std::string method = method_name(settings.method);
   std::string reject = "none";
+  std::string robust = robust_name(settings.robust);
   RejectorOptions rejector;
   void add_to(CLI::App& cmd, const std::string& group = "Estimation");
   EstimationSettings read() const;

@@ -19,9 +19,27 @@ struct CompensateOptions {
   MethodOptions method;
   PosednessOptions posedness;
   std::string json, per_point;
+  std::vector<std::string> sigma_columns;
+  std::string tracker_uncertainty;
   bool no_json_points = false;
   CompensateJob job;  ///< the flags' values of the job itself (bootstrap, folds, seeds)
 };
+
+// The measurements' uncertainty: each file's sigma columns (read as a second set of three
+// columns, in the coordinates' unit), or the tracker's model.
+void read_uncertainty(const CompensateOptions& o, CompensateJob& job) {
+  if (!o.tracker_uncertainty.empty())
+    job.tracker = parse_tracker_uncertainty(o.tracker_uncertainty, "--tracker-uncertainty");
+  if (o.sigma_columns.empty()) return;
+  const std::pair<const std::string*, const char*> files[2] = {{&o.tool, "tool"},
+                                                               {&o.workpiece, "workpiece"}};
+  Eigen::Matrix3Xd* sigma[2] = {&job.tool_sigma, &job.workpiece_sigma};
+  for (int k = 0; k < 2; ++k) {
+    PointReadOptions ro = o.format.for_file(files[k].second);
+    ro.columns = o.sigma_columns;
+    *sigma[k] = read_points(*files[k].first, ro).xyz;
+  }
+}
 
 int run(const CompensateOptions& o) {
   std::vector<std::string> inputs = {o.tool, o.workpiece};
@@ -42,6 +60,7 @@ int run(const CompensateOptions& o) {
   release_large_blocks_when_freed();
   std::tie(job.tool, job.workpiece) = read_two_point_files(
       o.tool, o.format.for_file("tool"), o.workpiece, o.format.for_file("workpiece"));
+  read_uncertainty(o, job);
   const CompensationReport rep = run_compensate(std::move(job));
   table_stream({o.json, o.per_point}) << rep.text();
   if (!o.per_point.empty())
@@ -71,6 +90,12 @@ Runner add_compensate(CLI::App& app) {
       ->check(CLI::Range(0, 100000))
       ->group("Outputs");
   add_parameter(*cmd, "compensate.fold_seed", o->job.fold_seed)->group("Outputs");
+  add_parameter(*cmd, "compensate.sigma_columns", o->sigma_columns)
+      ->delimiter(',')
+      ->expected(3)
+      ->group("Measurement uncertainty (a weighted fit)");
+  add_parameter(*cmd, "compensate.tracker_uncertainty", o->tracker_uncertainty)
+      ->group("Measurement uncertainty (a weighted fit)");
   o->pairing.add_to(*cmd);
   o->bases.add_to(*cmd);
   o->method.add_to(*cmd);

@@ -113,8 +113,10 @@ void refuse_unused_flags(const CLI::App& cmd, const RegisterOptions& o) {
                   "without --method ndt");
   if (o.cloud.reject.rfind("ransac", 0) != 0)
     refuse_unused(cmd, {"--ransac-iterations"}, "without --reject ransac:<mm>");
-  if (m == "pairs" && (o.cloud.reject.empty() || o.cloud.reject == "none"))
-    refuse_unused(cmd, {"--min-kept"}, "without --reject");
+  const bool robust = o.cloud.robust != "none";
+  if (m == "pairs" && (o.cloud.reject.empty() || o.cloud.reject == "none") && !robust)
+    refuse_unused(cmd, {"--min-kept"}, "without --reject or --robust");
+  if (!robust) refuse_unused(cmd, {"--robust-iterations"}, "without --robust");
   if (o.output.empty()) refuse_unused(cmd, {"--output-format"}, "without -o");
   if (o.map.empty())
     refuse_unused(cmd, {"--view", "--colormap", "--range", "--size", "--dpi"}, "without --map");

@@ -28,7 +28,27 @@ struct Spec {
   std::string label;      // as given, e.g. "svd+median:3"
   std::string name;       // "svd"
   std::string rejection;  // "median:3", or empty
+  std::string robust;     // "gnc", "tukey:2", or empty
 };
+
+// "+RULE" is a robust kernel when its kind is one (huber, cauchy, geman-mcclure, tukey, gnc).
+bool names_kernel(const std::string& rule) {
+  const std::string kind = rule.substr(0, rule.find(':'));
+  for (const char* k : {"huber", "cauchy", "geman-mcclure", "tukey", "gnc"})
+    if (kind == k) return true;
+  return false;
+}
+
+// A kernel where the method takes one: kabsch for pairs, icp for clouds (not gnc).
+void check_kernel(const Spec& s, bool paired, const std::string& item) {
+  const RobustSettings r = parse_robust(s.robust);
+  if (paired && s.name != "kabsch")
+    throw InputError("{methods}: '" + item + "': a robust kernel reweighs kabsch (kabsch+" +
+                     s.robust + ")");
+  if (!paired && (s.name != "icp" || r.kernel == RobustKernel::Gnc))
+    throw InputError("{methods}: '" + item +
+                     "': among the cloud methods only icp takes a kernel, and not gnc");
+}
 
 std::vector<Spec> parse_specs(const std::vector<std::string>& items, bool paired) {
   std::vector<Spec> out;
@@ -37,7 +57,10 @@ std::vector<Spec> parse_specs(const std::vector<std::string>& items, bool paired
     s.label = item;
     const auto plus = item.find('+');
     s.name = item.substr(0, plus);
-    if (plus != std::string::npos) {
+    if (plus != std::string::npos && names_kernel(item.substr(plus + 1))) {
+      s.robust = item.substr(plus + 1);
+      check_kernel(s, paired, item);  // a bad kernel fails before any work
+    } else if (plus != std::string::npos) {
       s.rejection = item.substr(plus + 1);
       parse_rejection(s.rejection);  // a bad rule fails before any work
     }
@@ -164,6 +187,7 @@ bool paired_row(const CompareJob& job, const Spec& sp, const Pairs& pairs,
   EstimationSettings es;
   es.method = parse_method(sp.name);
   es.rejection.rule = parse_rejection(sp.rejection, job.rejector).rule;
+  es.robust = parse_robust(sp.robust);
   es.rejection.min_kept_fraction = job.cloud.rejection.min_kept_fraction;
   es.posedness = job.cloud.posedness;
   const auto t0 = std::chrono::steady_clock::now();
@@ -196,6 +220,7 @@ bool cloud_row(const CompareJob& job, const Spec& sp, const Perturbed& p, Compar
   CloudSettings cs = job.cloud;
   cs.method = parse_cloud_method(sp.name);
   cs.rejection.rule = parse_rejection(sp.rejection, job.rejector).rule;
+  cs.robust = parse_robust(sp.robust);
   const CloudResult r = register_clouds(job.source.xyz, job.source.normals, p.target,
                                         job.target.normals, p.guess, cs);
   row.seconds = r.seconds;

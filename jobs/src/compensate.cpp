@@ -1,6 +1,7 @@
 #include "coreg/jobs/compensate.hpp"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cstring>
 #include <future>
@@ -73,12 +74,12 @@ nlohmann::json uncertainty_json(const RigidUncertainty& u) {
 // Held-out: every pair predicted by a C fitted (with the same method and rejection) on the
 // folds without it; more folds than pairs is leave-one-out (a fold a pair).
 HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es, int folds,
-                                std::uint64_t seed) {
+                                std::uint64_t seed, const PairCovariances* cov) {
   HeldOutFigures h;
   h.seed = seed;
   h.folds = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(folds), pairs.size()));
   if (h.folds < 2) return h;
-  const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, h.folds, seed);
+  const CrossValidation cv = cross_validate(pairs.source, pairs.target, es, h.folds, seed, cov);
   h.failed = cv.failed;
   if (cv.failed == 0) {
     h.stats = deviation_stats(cv.source_residual);
@@ -92,6 +93,86 @@ HeldOutFigures held_out_figures(const Pairs& pairs, const EstimationSettings& es
     warn(std::to_string(cv.failed) + " of " + std::to_string(h.folds) +
          " folds gave no usable fit (" + cv.detail + "); their pairs are left out");
   return h;
+}
+
+// Which tool and which workpiece point each pair holds: the job's pairing of the points' places.
+std::vector<std::array<std::size_t, 2>> paired_places(const CompensateJob& job) {
+  PointSet places[2] = {{}, {}};
+  const PointSet* sets[2] = {&job.tool, &job.workpiece};
+  for (int k = 0; k < 2; ++k) {
+    places[k].ids = sets[k]->ids;
+    places[k].xyz = Eigen::Matrix3Xd::Zero(3, sets[k]->xyz.cols());
+    for (Eigen::Index i = 0; i < sets[k]->xyz.cols(); ++i)
+      places[k].xyz(0, i) = static_cast<double>(i);
+  }
+  const Pairs p = pair_points(places[0], places[1], job.pair_by, job.allow_unpaired,
+                              job.tool_name, job.workpiece_name);
+  std::vector<std::array<std::size_t, 2>> out(p.size());
+  for (std::size_t k = 0; k < p.size(); ++k)
+    out[k] = {static_cast<std::size_t>(p.source(0, static_cast<Eigen::Index>(k))),
+              static_cast<std::size_t>(p.target(0, static_cast<Eigen::Index>(k)))};
+  return out;
+}
+
+// A point's covariance in the measured frame: its sigmas' (diagonal), or the tracker's model at
+// its position (`origin`: the tracker there).
+Eigen::Matrix3d point_covariance(const CompensateJob& job, const PointSet& set,
+                                 const Eigen::Matrix3Xd& sigma, std::size_t i,
+                                 const Eigen::Vector3d& origin) {
+  const auto c = static_cast<Eigen::Index>(i);
+  if (job.tracker) {
+    TrackerUncertainty t = *job.tracker;
+    t.origin = origin;
+    return tracker_covariance(set.xyz.col(c), t);
+  }
+  if (sigma.cols() == 0) return Eigen::Matrix3d::Zero();
+  return sigma.col(c).cwiseAbs2().asDiagonal();
+}
+
+// Each sigma column holds a finite sigma >= 0 for every point of its file.
+void check_sigmas(const Eigen::Matrix3Xd& sigma, const PointSet& set, const std::string& name) {
+  if (sigma.cols() == 0) return;
+  if (sigma.cols() != set.xyz.cols())
+    throw InputError(name + ": " + std::to_string(sigma.cols()) + " sigmas for " +
+                     std::to_string(set.xyz.cols()) + " points");
+  for (Eigen::Index i = 0; i < sigma.cols(); ++i)
+    if (!sigma.col(i).allFinite() || (sigma.col(i).array() < 0).any())
+      throw InputError(name + ": point " + std::to_string(i + 1) +
+                       (set.has_ids() ? " (" + std::string(set.ids[static_cast<std::size_t>(i)]) + ")" : "") +
+                       ": a sigma is negative or not finite");
+}
+
+// The pairs' measurement covariances in B_T (empty without sigmas or a tracker model), before
+// the pairing moves the points away.
+PairCovariances measurement_covariances(const CompensateJob& job, const Frames& frames,
+                                        std::string& what) {
+  const bool sigmas = job.tool_sigma.cols() > 0 || job.workpiece_sigma.cols() > 0;
+  if (!sigmas && !job.tracker) return {};
+  if (sigmas && job.tracker)
+    throw InputError("{sigma_columns} and {tracker_uncertainty} both give the measurements' "
+                     "uncertainty: give one of them");
+  check_sigmas(job.tool_sigma, job.tool, job.tool_name);
+  check_sigmas(job.workpiece_sigma, job.workpiece, job.workpiece_name);
+  // The tracker sits at the origin of S: in B_T (points measured there) from the tool base.
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  if (job.tracker && job.bases.frame == MeasuredFrame::B_T) {
+    if (!job.bases.S_T_B_T)
+      throw InputError("{tracker_uncertainty} with points in B_T needs the tracker's place: "
+                       "give {tool_base}");
+    origin = job.bases.S_T_B_T->inverse().translation();
+  }
+  const Eigen::Matrix3d R = frames.B_T_T_S.linear();
+  PairCovariances cov;
+  for (const auto& [t, w] : paired_places(job)) {
+    cov.source.push_back(R * point_covariance(job, job.tool, job.tool_sigma, t, origin) *
+                         R.transpose());
+    cov.target.push_back(R * point_covariance(job, job.workpiece, job.workpiece_sigma, w, origin) *
+                         R.transpose());
+  }
+  what = job.tracker ? "the tracker model (range " + format_number(job.tracker->range_sigma_mm) +
+                           " mm, angle " + format_number(job.tracker->angle_sigma_urad) + " urad)"
+                     : "each point's sigmas";
+  return cov;
 }
 
 // The pairs in B_T: paired by id or order, their scales checked, moved into B_T when measured
@@ -154,18 +235,26 @@ CompensationReport run_compensate(CompensateJob job) {
   rep.workpiece_file = job.workpiece.source;
   rep.settings = job.estimation;
   const Frames frames = resolve_frames(job.bases, true);
+  rep.covariances = measurement_covariances(job, frames, rep.weighted_by);
+  const PairCovariances* cov = rep.covariances.empty() ? nullptr : &rep.covariances;
   rep.pairs = pairs_in_b_t(job, frames, rep.unpaired);
   for (const auto& id : rep.unpaired.only_in_source)
     warn("skipped: " + id + " only in " + job.tool_name);
   for (const auto& id : rep.unpaired.only_in_target)
     warn("skipped: " + id + " only in " + job.workpiece_name);
-  rep.result = compensate(rep.pairs, *frames.B_T_T_B_W, rep.settings, job.keep_deviations);
+  rep.result =
+      compensate(rep.pairs, *frames.B_T_T_B_W, rep.settings, job.keep_deviations, cov);
   require_usable(rep.result.fit, "no compensation");
   judge_posedness(rep.result.fit.posedness, rep.settings.posedness, "compensate");
-  rep.uncertainty = rigid_uncertainty(rep.pairs.source, rep.pairs.target, &rep.result.fit.inlier,
-                                      rep.result.fit.T_target_source, rep.result.B_T_T_B_W,
-                                      job.bootstrap, job.seed, 0.95);
-  rep.held_out = held_out_figures(rep.pairs, rep.settings, job.folds, job.fold_seed);
+  const Eigen::VectorXd& weight = rep.result.fit.weight;
+  const RegistrationResult& fit = rep.result.fit;
+  rep.uncertainty =
+      cov ? rigid_uncertainty(rep.pairs.source, rep.pairs.target, &fit.inlier, *cov,
+                              fit.T_target_source, rep.result.B_T_T_B_W, job.bootstrap, job.seed)
+          : rigid_uncertainty(rep.pairs.source, rep.pairs.target, &fit.inlier,
+                              fit.T_target_source, rep.result.B_T_T_B_W, job.bootstrap, job.seed,
+                              0.95, weight.size() ? &weight : nullptr);
+  rep.held_out = held_out_figures(rep.pairs, rep.settings, job.folds, job.fold_seed, cov);
   require_finite(rep.to_json(false), "compensate's result");
   if (job.keep_deviations && (!rep.result.e_before.allFinite() || !rep.result.e_after.allFinite()))
     throw NonFiniteResult("a per-pair deviation is not finite although every input was");
@@ -178,6 +267,10 @@ CompensationReport run_compensate(CompensateJob job) {
 nlohmann::json CompensationReport::to_json(bool with_points) const {
   nlohmann::json j = compensation_to_json(result, pairs, settings);
   j["T_C_uncertainty"] = uncertainty_json(uncertainty);
+  if (!weighted_by.empty())
+    j["weighted_by"] = {{"what", weighted_by},
+                        {"fit", "Mahalanobis: sum r^T (R S_T R^T + S_W)^-1 r, r = C p_T - p_W"},
+                        {"unit_weight_sd", uncertainty.unit_weight_sd}};
   j["after_points"] = "fitting";
   if (held_out.stats)
     j["held_out"] = {{"points", "held-out"},
@@ -187,7 +280,8 @@ nlohmann::json CompensationReport::to_json(bool with_points) const {
                      {"failed_folds", held_out.failed},
                      {"stats", stats_to_json(*held_out.stats)}};
   if (with_points && result.e_before.cols() == static_cast<Eigen::Index>(pairs.size()))
-    j["points"] = points_to_json(pairs, result.e_before, &result.e_after, &result.fit.inlier);
+    j["points"] = points_to_json(pairs, result.e_before, &result.e_after, &result.fit.inlier,
+                                 result.fit.weight.size() ? &result.fit.weight : nullptr);
   j["tool_file"] = tool_file;
   j["workpiece_file"] = workpiece_file;
   j["unpaired"] = {{"only_in_tool", unpaired.only_in_source},
@@ -261,6 +355,10 @@ class PointLines {
       p = put_string(p, rep.pairs.ids[i]);
       p = put(p, r.fit.inlier[i] ? ",\"inlier\":true," : ",\"inlier\":false,");
       p = put_vector(p, "\"p_T_mm\":[", rep.pairs.source.col(c));
+      if (r.fit.weight.size()) {
+        p = put(p, ",\"weight\":");
+        p = put_number(p, r.fit.weight[c]);
+      }
       *p++ = '}';
     }
     size_ = static_cast<std::size_t>(p - buffer_.get());
@@ -268,8 +366,8 @@ class PointLines {
   std::string_view text() const { return {buffer_.get(), size_}; }
 
  private:
-  // 7 + 3 x 14 of keys and brackets, 9 numbers of 26, 30 for the rest: 321.
-  static constexpr std::size_t kLineBound = 336;
+  // 7 + 3 x 14 of keys and brackets, 9 numbers of 26, 30 for the rest, a weight's 36: 357.
+  static constexpr std::size_t kLineBound = 372;
   std::unique_ptr<char[]> buffer_;
   std::size_t capacity_ = 0, size_ = 0;
 };
@@ -327,9 +425,13 @@ std::string CompensationReport::text() const {
   out << stats_table("Before compensation: e = p_T - p_W, frame B_T", r.before, false) << '\n';
   out << stats_table("After compensation: e' = p_T - inverse(C) p_W, inliers", r.after, true)
       << '\n';
-  out << "method " << method_name(settings.method) << ", reject "
-      << rejection_name(settings.rejection) << ": " << termination_name(r.fit.termination) << " ("
-      << r.fit.detail << ")\n";
+  out << "method " << method_name(settings.method);
+  if (settings.robust.active())
+    out << ", robust " << robust_name(settings.robust) << " (K "
+        << format_fixed(r.fit.robust_scale_mm, 4) << " mm)";
+  else
+    out << ", reject " << rejection_name(settings.rejection);
+  out << ": " << termination_name(r.fit.termination) << " (" << r.fit.detail << ")\n";
   out << "pairs " << pairs.size() << ", inliers " << r.fit.n_inliers() << ", rejected "
       << r.fit.rejected.size() << '\n';
   for (const auto& rp : r.fit.rejected)
@@ -346,6 +448,9 @@ std::string CompensationReport::text() const {
   out << std::setprecision(4) << "T_C standard uncertainty:   rx " << u.std_dev[0] * kDeg << " ry "
       << u.std_dev[1] * kDeg << " rz " << u.std_dev[2] * kDeg << " deg, x " << u.std_dev[3] << " y "
       << u.std_dev[4] << " z " << u.std_dev[5] << " mm (from the fit, " << u.n << " inliers)\n";
+  if (!weighted_by.empty())
+    out << "weighted by " << weighted_by << ": residuals " << u.unit_weight_sd
+        << " x what the measurements' covariances say (1: they explain them)\n";
   if (u.bootstrap > 0)
     out << "T_C bootstrap 95 %:         rotation within " << u.rotation_deg
         << " deg, translation within " << u.translation_mm << " mm (" << u.bootstrap

@@ -206,6 +206,11 @@ const std::map<std::string, std::string>& table() {
        "distance, CorrespondenceRejectorMedianDistance); ransac:<mm> (outside the RANSAC "
        "consensus, CorrespondenceRejectorSampleConsensus); trimmed:<ratio> (keep the closest "
        "ratio, CorrespondenceRejectorTrimmed)"},
+      {"cloud.robust",
+       "a robust kernel instead of --reject, as {robust} of coreg compensate: pairs take every "
+       "kernel (huber:<K>, cauchy:<K>, geman-mcclure:<K>, tukey:<K>, gnc, gnc:<K>; K in mm); icp "
+       "weighs each correspondence by its distance under huber, cauchy, geman-mcclure or tukey"},
+      {"cloud.robust_iterations", "pairs --robust: cap on weighted fits (gnc: all its stages)"},
       {"cloud.ransac_iterations", "ransac: random 3-point samples per rejection"},
       {"cloud.min_inlier_fraction",
        "flag (warning, 'low_overlap' in the JSON) a result with fewer source points within the "
@@ -244,6 +249,15 @@ const std::map<std::string, std::string>& table() {
        "consensus with this inlier threshold, CorrespondenceRejectorSampleConsensus); "
        "trimmed:<ratio> (keep the best ratio of pairs, CorrespondenceRejectorTrimmed). distance, "
        "median and trimmed fit, reject and refit until the rejected set is stable"},
+      {"estimation.robust",
+       "a robust kernel instead of --reject: every pair weighed by its residual r, refitted by "
+       "weighted kabsch until stable (iteratively reweighted least squares, from the "
+       "least-squares fit): none; huber:<K> (weight 1 up to K mm, K/r above); cauchy:<K> "
+       "(1/(1+(r/K)^2)); geman-mcclure:<K> (1/(1+(r/K)^2)^2); tukey:<K> ((1-(r/K)^2)^2, 0 beyond "
+       "K); gnc or gnc:<K> (truncated least squares at K by graduated non-convexity, which needs "
+       "no initial guess; without K, K is found in the data: 4.03 robust standard deviations of "
+       "the pairs kept). A pair whose weight ends below 0.01 counts as rejected"},
+      {"estimation.robust_iterations", "--robust: cap on weighted fits (gnc: all its stages)"},
       {"estimation.max_iterations", "icp: iteration cap"},
       {"estimation.max_correspondence_distance",
        "icp: nearest neighbours farther than this (mm) are not correspondences (default: no "
@@ -285,10 +299,12 @@ const std::map<std::string, std::string>& table() {
        "pairs (SOURCE and TARGET paired by id or order), clouds (no pairing), or auto (pairs when "
        "both files have ids)"},
       {"compare.methods",
-       "comma-separated METHOD[+REJECTION] list. Pairs: svd, dq, lm, icp (default: "
-       "svd,dq,lm,icp,svd+median:3,svd+trimmed:0.9). Clouds: icp, icp-nl, point-to-plane, gicp, "
-       "ndt (default: all five and icp+median:3). REJECTION as {reject} of coreg register: "
-       "distance:<mm>, median:<factor>, ransac:<mm>, trimmed:<ratio>"},
+       "comma-separated METHOD[+REJECTION|+KERNEL] list. Pairs: kabsch, svd, dq, lm, icp "
+       "(default: svd,dq,lm,icp,svd+median:3,svd+trimmed:0.9). Clouds: icp, icp-nl, "
+       "point-to-plane, gicp, ndt (default: all five and icp+median:3). REJECTION as {reject} of "
+       "coreg register: distance:<mm>, median:<factor>, ransac:<mm>, trimmed:<ratio>; KERNEL as "
+       "{robust}: kabsch+huber:<K>, +cauchy:<K>, +geman-mcclure:<K>, +tukey:<K>, +gnc, +gnc:<K>; "
+       "icp+ the four with K"},
       {"compare.truth",
        "the true T_target_source (transform file), for the rotation error (angle of R R_true^T, "
        "deg) and the translation error (|t - t_true|, at the source frame's origin, mm)"},
@@ -325,6 +341,16 @@ const std::map<std::string, std::string>& table() {
        "2 statistics of every pair predicted by a C fitted without its fold, beside those on the "
        "fitting points"},
       {"compensate.fold_seed", "seed of the fold shuffle"},
+      {"compensate.sigma_columns",
+       "X,Y,Z: the columns (header names or 1-based indices) of each point's standard "
+       "uncertainty per axis, in both files, in the coordinates' unit (e.g. std_x,std_y,std_z): "
+       "the fit minimises the pairs' Mahalanobis distances, and T_C's covariance, bootstrap and "
+       "held-out figures use them"},
+      {"compensate.tracker_uncertainty",
+       "R,A: the laser tracker's standard uncertainty, R mm along its line of sight and A "
+       "micro-radians (um per m) across it, the tracker at the origin of S: each point gets the "
+       "anisotropic covariance of its distance and direction, and the fit is weighted as with "
+       "{sigma_columns}"},
       {"style.size", "figure size WxH (inches), e.g. 8x6"},
       {"style.dpi", "pixels per inch; text and lines scale with it"},
       {"style.colormap", "heat map: viridis, turbo, plasma or jet"},

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "coreg/core/error.hpp"
 #include "coreg/core/pose.hpp"
@@ -17,6 +18,7 @@
 namespace coreg {
 namespace {
 
+
 void fill_from_pairs(RegistrationReport& out, const RegisterJob& job) {
   EstimationSettings es;
   es.method = job.estimator;
@@ -24,6 +26,7 @@ void fill_from_pairs(RegistrationReport& out, const RegisterJob& job) {
     throw InputError("the estimator icp is a method of its own: register by the icp method");
   es.rejection = job.settings.rejection;
   es.rejection.max_rounds = 20;
+  es.robust = job.settings.robust;
   es.posedness = job.settings.posedness;
   const Pairs pairs = pair_points(job.source, job.target, job.pair_by, job.allow_unpaired,
                                   job.source_name, job.target_name);
@@ -49,6 +52,10 @@ void fill_from_pairs(RegistrationReport& out, const RegisterJob& job) {
   out.source_used = out.target_used = pairs.size();
   out.extra["estimator"] = method_name(es.method);
   out.extra["rejected"] = r.rejected.size();
+  if (es.robust.active())
+    out.extra["robust"] = {{"K_mm", r.robust_scale_mm},
+                           {"weighted_fits", r.iterations},
+                           {"weight_sum", r.weight.sum()}};
 }
 
 void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
@@ -90,6 +97,7 @@ nlohmann::json parameters_json(const CloudSettings& s, const std::string& method
                       {"reciprocal", s.reciprocal},
                       {"voxel_mm", s.voxel_mm},
                       {"reject", rejection_name(s.rejection)},
+                      {"robust", robust_name(s.robust)},
                       {"min_inlier_fraction", s.min_inlier_fraction}};
   // JSON has no infinity: no limit is null.
   p["max_correspondence_distance_mm"] = std::isfinite(s.max_correspondence_distance_mm)
@@ -123,7 +131,12 @@ RegistrationReport run_register(RegisterJob job) {
   out.pairs = job.method == "pairs";
   out.method = out.pairs ? "pairs (" + method_name(job.estimator) + ")" : job.method;
   if (!out.pairs) job.settings.method = parse_cloud_method(job.method);
+  // A pairs fit takes every kernel (gnc too), a cloud method only its own: judged apart.
+  const RobustSettings robust = std::exchange(job.settings.robust, RobustSettings{});
+  if (!out.pairs) job.settings.robust = robust;
   job.settings.validate();
+  job.settings.robust = robust;
+  robust.validate();
   if (out.pairs) check_pairs_settings(job);
   for (const PointSet* p : {&job.source, &job.target})
     if (p->nonfinite_removed)

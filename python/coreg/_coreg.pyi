@@ -49,13 +49,16 @@ class CompensationReport:
 
 def compensate(tool: Points, workpiece: Points, *, tool_base: Optional[Transform] = ...,
                workpiece_base: Optional[Transform] = ..., base: Optional[Transform] = ...,
-               frame: str = ..., method: str = ..., reject: str = ..., pair_by: str = ...,
+               frame: str = ..., method: str = ..., reject: str = ..., robust: str = ...,
+               robust_iterations: int = ..., pair_by: str = ...,
                allow_unpaired: bool = ..., max_scale_difference: float = ...,
                bootstrap: int = ..., seed: int = ..., folds: int = ..., fold_seed: int = ...,
                max_iterations: int = ..., max_correspondence_distance: float = ...,
                ransac_iterations: int = ..., max_rounds: int = ..., min_kept: float = ...,
                max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,
-               allow_ill_conditioned: bool = ...) -> CompensationReport: ...
+               allow_ill_conditioned: bool = ..., tool_sigma: Optional[Any] = ...,
+               workpiece_sigma: Optional[Any] = ...,
+               tracker_uncertainty: str = ...) -> CompensationReport: ...
 
 class RegistrationReport:
     T_target_source: Array

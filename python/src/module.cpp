@@ -214,12 +214,20 @@ void bind_compensation(pyb::module_& m) {
       "compensate",
       [](const pyb::object& tool, const pyb::object& workpiece, const pyb::object& tool_base,
          const pyb::object& workpiece_base, const pyb::object& base, const std::string& frame,
-         const std::string& method, const std::string& reject, const std::string& pairing,
-         bool allow_unpaired, double max_scale_difference, int bootstrap, std::uint64_t seed,
-         int folds, std::uint64_t fold_seed, int max_iterations, double max_correspondence_distance,
+         const std::string& method, const std::string& reject, const std::string& robust,
+         int robust_iterations, const std::string& pairing, bool allow_unpaired,
+         double max_scale_difference, int bootstrap, std::uint64_t seed, int folds,
+         std::uint64_t fold_seed, int max_iterations, double max_correspondence_distance,
          int ransac_iterations, int max_rounds, double min_kept, double max_rotation_uncertainty,
-         double max_translation_uncertainty, bool allow_ill_conditioned) {
+         double max_translation_uncertainty, bool allow_ill_conditioned,
+         const pyb::object& tool_sigma, const pyb::object& workpiece_sigma,
+         const std::string& tracker_uncertainty) {
         CompensateJob job;
+        if (!tool_sigma.is_none()) job.tool_sigma = to_matrix(tool_sigma, "tool_sigma");
+        if (!workpiece_sigma.is_none())
+          job.workpiece_sigma = to_matrix(workpiece_sigma, "workpiece_sigma");
+        if (!tracker_uncertainty.empty())
+          job.tracker = parse_tracker_uncertainty(tracker_uncertainty, "tracker_uncertainty");
         job.tool = to_points(tool, "tool", false);
         job.workpiece = to_points(workpiece, "workpiece", false);
         job.bases = bases(tool_base, workpiece_base, base, frame);
@@ -234,6 +242,8 @@ void bind_compensation(pyb::module_& m) {
         job.estimation.rejection = parse_rejection(reject, ro);
         job.estimation.rejection.max_rounds = max_rounds;
         job.estimation.rejection.min_kept_fraction = min_kept;
+        job.estimation.robust = parse_robust(robust);
+        job.estimation.robust.max_iterations = robust_iterations;
         job.estimation.posedness =
             posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
         job.bootstrap = bootstrap;
@@ -245,12 +255,14 @@ void bind_compensation(pyb::module_& m) {
       },
       "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
       "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "method"_a = kMethod,
-      "reject"_a = "none", "pair_by"_a = "id", "allow_unpaired"_a = false,
-      "max_scale_difference"_a = 0.02, "bootstrap"_a = 200, "seed"_a = 1, "folds"_a = 5,
+      "reject"_a = "none", "robust"_a = "none",
+      "robust_iterations"_a = RobustSettings().max_iterations, "pair_by"_a = "id",
+      "allow_unpaired"_a = false, "max_scale_difference"_a = 0.02, "bootstrap"_a = 200, "seed"_a = 1, "folds"_a = 5,
       "fold_seed"_a = 1, "max_iterations"_a = 100, "max_correspondence_distance"_a = kInf,
       "ransac_iterations"_a = 5000, "max_rounds"_a = 20, "min_kept"_a = 0.5,
       "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
-      "allow_ill_conditioned"_a = false,
+      "allow_ill_conditioned"_a = false, "tool_sigma"_a = pyb::none(),
+      "workpiece_sigma"_a = pyb::none(), "tracker_uncertainty"_a = "",
       docstring(
           "coreg compensate: C fitted in B_T with p_W = C p_T from the paired tool and workpiece "
           "measurements (PointSet, path or (N, 3) array in mm), T_C in B_W, Eq. 5, Tables 1 and 2, "
@@ -264,6 +276,8 @@ void bind_compensation(pyb::module_& m) {
            "frame",
            "method",
            "reject",
+           "robust",
+           "robust_iterations",
            "pair_by",
            "allow_unpaired",
            "max_scale_difference",
@@ -278,7 +292,10 @@ void bind_compensation(pyb::module_& m) {
            "min_kept",
            "max_rotation_uncertainty",
            "max_translation_uncertainty",
-           "allow_ill_conditioned"},
+           "allow_ill_conditioned",
+           "tool_sigma",
+           "workpiece_sigma",
+           "tracker_uncertainty"},
           {"compensate", "bases", "estimation", "pairing", "rejection", "posedness"},
           {{"tool",
             "the tool robot's measured reflector positions: a PointSet, a path or an (N, 3) array "
@@ -291,7 +308,11 @@ void bind_compensation(pyb::module_& m) {
             "S_T_B_W, the workpiece robot's base in the tracker frame (with tool_base, Eq. 7 gives "
             "B_T_T_B_W), likewise"},
            {"base",
-            "B_T_T_B_W, the workpiece robot's base in the tool robot's base frame, likewise"}}));
+            "B_T_T_B_W, the workpiece robot's base in the tool robot's base frame, likewise"},
+           {"tool_sigma",
+            "each tool point's standard uncertainty per axis: an (N, 3) array in the points' "
+            "order (mm, their frame), for a fit weighted by it; None: none"},
+           {"workpiece_sigma", "the workpiece points', likewise"}}));
 }
 
 // coreg analyze, two robots: Eq. 3/4 and Table 1.

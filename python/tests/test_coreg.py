@@ -53,6 +53,37 @@ def test_compensate_gives_the_commands_json(tmp_path):
     assert np.abs(a.T_C - r.T_C).max() <= 1e-12
 
 
+def test_robust_and_weighted_compensate_give_the_commands_json(tmp_path):
+    bases = ["--tool-base", cell("tool_base.json"), "--workpiece-base", cell("workpiece_base.json")]
+    kw = dict(tool_base=cell("tool_base.json"), workpiece_base=cell("workpiece_base.json"))
+    run(["compensate", "--tool", cell("tool.csv"), "--workpiece", cell("workpiece.csv"), *bases,
+         "--robust", "tukey:1", "--json", "t.json"], tmp_path)
+    cli = json.loads((tmp_path / "t.json").read_text())
+    r = coreg.compensate(cell("tool.csv"), cell("workpiece.csv"), robust="tukey:1", **kw)
+    assert without_command(r.to_json()) == without_command(cli)
+    assert cli["settings"]["robust"] == "tukey:1"
+    assert all(0 <= p["weight"] <= 1 for p in cli["points"])
+    # Per-point sigmas from columns (files written with std_x..std_z) against the same arrays.
+    t, w = coreg.read_points(cell("tool.csv")), coreg.read_points(cell("workpiece.csv"))
+    rng = np.random.default_rng(5)
+    sig = {"tool": 0.01 + 0.02 * rng.random((len(t.ids), 3)),
+           "workpiece": 0.01 + 0.02 * rng.random((len(w.ids), 3))}
+    for name, pts in (("tool", t), ("workpiece", w)):
+        rows = ["id,x,y,z,std_x,std_y,std_z"] + [
+            ",".join([i] + [repr(v) for v in p] + [repr(v) for v in s])
+            for i, p, s in zip(pts.ids, pts.xyz, sig[name])]
+        (tmp_path / (name + ".csv")).write_text("\n".join(rows) + "\n")
+    run(["compensate", "--tool", "tool.csv", "--workpiece", "workpiece.csv", *bases,
+         "--sigma-columns", "std_x,std_y,std_z", "--json", "s.json"], tmp_path)
+    cli = json.loads((tmp_path / "s.json").read_text())
+    r = coreg.compensate(t, w, tool_sigma=sig["tool"], workpiece_sigma=sig["workpiece"], **kw)
+    assert np.abs(r.T_C - np.array(cli["T_C"]["matrix"])).max() <= 1e-12
+    assert cli["weighted_by"]["what"] == "each point's sigmas"
+    assert r.to_json()["weighted_by"] == cli["weighted_by"]
+    with pytest.raises(coreg.InputError, match="give one of them"):
+        coreg.compensate(t, w, tool_sigma=sig["tool"], tracker_uncertainty="0.01,5", **kw)
+
+
 def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
     pcl = os.path.join(SHARED, "pcl")
     if not os.path.exists(os.path.join(pcl, "bun0.pcd")):

@@ -18,6 +18,7 @@
 #include <pcl/search/kdtree.h>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstdint>
 #include <numeric>
 #include <thread>
@@ -212,18 +213,16 @@ class ParallelCorrespondences
 // double precision: PCL's TransformationEstimationSVD copies every pair into float matrices
 // first, and on large clouds that copy (its allocations and page faults) costs as much as the
 // nearest-neighbour search. Same solution, fewer round-offs. Fewer than 3 pairs: identity, as
-// PCL's (ICP checks the count before it calls this).
+// PCL's (ICP checks the count before it calls this). With a robust kernel, each correspondence
+// is weighed by its distance (one reweighting a step: ICP's iterations are the IRLS's).
 class StreamingSvd
     : public pcl::registration::TransformationEstimation<pcl::PointXYZ, pcl::PointXYZ, float> {
  public:
   using Cloud3 = pcl::PointCloud<pcl::PointXYZ>;
+  explicit StreamingSvd(const RobustSettings& robust = {}) : robust_(robust) {}
   void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, Matrix4& T) const override {
     solve(
-        s.size(),
-        [&](std::size_t i) {
-          return std::pair{i, i};
-        },
-        s, t, T);
+        s.size(), [&](std::size_t i) { return std::pair{i, i}; }, s, t, T);
   }
   void estimateRigidTransformation(const Cloud3& s, const pcl::Indices& is, const Cloud3& t,
                                    Matrix4& T) const override {
@@ -245,18 +244,24 @@ class StreamingSvd
   }
   void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, const pcl::Correspondences& c,
                                    Matrix4& T) const override {
+    // A correspondence's distance is squared (PCL's, and coreg's search's).
+    const auto weight = [&](std::size_t i) {
+      return robust_weight(robust_.kernel, std::sqrt(static_cast<double>(c[i].distance)),
+                           robust_.scale_mm);
+    };
     solve(
         c.size(),
         [&](std::size_t i) {
           return std::pair{static_cast<std::size_t>(c[i].index_query),
                            static_cast<std::size_t>(c[i].index_match)};
         },
-        s, t, T);
+        s, t, T, robust_.active() ? std::function<double(std::size_t)>(weight) : nullptr);
   }
 
  private:
   template <typename Pair>
-  static void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T) {
+  static void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T,
+                    const std::function<double(std::size_t)>& weight = nullptr) {
     T.setIdentity();
     if (n < 3) return;
     // Sums about the first pair's points, so that the covariance keeps its digits.
@@ -269,12 +274,18 @@ class StreamingSvd
       const pcl::PointXYZ &p = s[si], &q = t[ti];
       const double a[3] = {p.x - a0[0], p.y - a0[1], p.z - a0[2]};
       const double b[3] = {q.x - b0[0], q.y - b0[1], q.z - b0[2]};
-      m.add(a, b);
+      if (!weight)
+        m.add(a, b);
+      else if (const double w = weight(i); w > 0)
+        m.add(a, b, w);
     }
+    if (m.n < 3) return;  // too few correspondences of positive weight: no step
     T = m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]))
             .matrix()
             .cast<float>();
   }
+
+  RobustSettings robust_;
 };
 
 Eigen::Isometry3d to_iso(const Eigen::Matrix4d& M) {
@@ -756,7 +767,7 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      icp.setTransformationEstimation(std::make_shared<StreamingSvd>());
+      icp.setTransformationEstimation(std::make_shared<StreamingSvd>(s.robust));
       run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
                                             r, T);

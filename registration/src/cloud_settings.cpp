@@ -66,6 +66,18 @@ void CloudSettings::validate() const {
                      " has no correspondence step PCL's rejectors can thin out; use icp, "
                      "icp-nl or point-to-plane");
   rejection.validate();
+  robust.validate();
+  if (robust.active()) {
+    if (method != CloudMethod::Icp)
+      throw InputError("--robust: " + cloud_method_name(method) +
+                       " takes no kernel; icp weighs its correspondences by one");
+    if (robust.kernel == RobustKernel::Gnc)
+      throw InputError("--robust gnc: a paired fit's schedule (register --method pairs); icp "
+                       "takes huber, cauchy, geman-mcclure or tukey with K in mm");
+    if (rejection.active())
+      throw InputError("--robust " + robust_name(robust) + " weighs the correspondences that "
+                       "--reject " + rejection_name(rejection) + " would drop: give one of them");
+  }
   posedness.validate();
 }
 

@@ -52,7 +52,8 @@ Eigen::Isometry3d workpiece_target(const Eigen::Isometry3d& T_C, const Eigen::Is
 }
 
 CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
-                              const EstimationSettings& settings, bool keep_deviations) {
+                              const EstimationSettings& settings, bool keep_deviations,
+                              const PairCovariances* covariances) {
   CompensationResult r;
   r.B_T_T_B_W = B;
   const std::size_t n = pairs.size();
@@ -67,7 +68,7 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
     r.e_before.noalias() = p_T - p_W;  // cooperative_errors(pairs), into huge pages
   }
   if (n > 0) r.before = deviation_stats_of(n, e);
-  r.fit = estimate_rigid(p_T, p_W, settings);
+  r.fit = estimate_rigid(p_T, p_W, settings, covariances);
   if (!r.fit.usable()) return r;
   const Eigen::Isometry3d& C = r.fit.T_target_source;
   r.T_C = compensation_from_c(C, B);

@@ -9,6 +9,7 @@
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/registration/statistics.hpp"
+#include "coreg/registration/weighted.hpp"
 #include "pcl_backend.hpp"
 
 namespace coreg {
@@ -19,9 +20,17 @@ using detail::PairFit;
 // Fits target = T * source with the chosen estimator on the given (centred) pairs: coreg's own
 // Kabsch here, PCL's through the backend.
 PairFit fit_pairs(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
-                  const EstimationSettings& es) {
+                  const EstimationSettings& es, const PairCovariances* cov) {
   if (es.method != Method::Kabsch) return detail::pcl_backend().fit_pairs(s, t, es);
   PairFit f;
+  if (cov) {
+    const MahalanobisFit m = fit_mahalanobis(s, t, *cov);
+    f.T = m.T;
+    f.termination = m.termination;
+    f.detail = m.detail;
+    f.iterations = m.iterations;
+    return f;
+  }
   f.T = kabsch(s, t);
   f.termination = Termination::Converged;
   f.detail = "closed-form solution (one pass in double precision, 3x3 SVD)";
@@ -38,13 +47,27 @@ std::size_t rejection_floor(std::size_t n, const EstimationSettings& es) {
 
 // "kept 3 of 511 pairs (0.6 %), fewer than the floor of 256 (50 % of the pairs, at least 3)".
 std::string below_floor(std::size_t kept, std::size_t n, const EstimationSettings& es) {
-  return "the rejection (" + rejection_name(es.rejection) + ") kept " + std::to_string(kept) +
+  const std::string who = es.robust.active() ? "the kernel (" + robust_name(es.robust) + ")"
+                                              : "the rejection (" + rejection_name(es.rejection) + ")";
+  return who + " kept " + std::to_string(kept) +
          " of " + std::to_string(n) + " pairs (" +
          format_fixed(100.0 * static_cast<double>(kept) / static_cast<double>(n), 1) +
          " %), fewer than its floor of " + std::to_string(rejection_floor(n, es)) + " (" +
          format_number(100 * es.rejection.min_kept_fraction) + " % of the pairs, at least " +
          std::to_string(min_pairs(es.method)) + " for " + method_name(es.method) +
          "); a fit on so few pairs describes them, not the data";
+}
+
+// What a fit weighted by the measurements' covariances takes: coreg's closed form's problem
+// (kabsch), the rules, not yet a kernel.
+void check_weighted(const EstimationSettings& es, const PairCovariances& cov, std::size_t n) {
+  cov.validate(n);
+  if (es.method != Method::Kabsch)
+    throw InputError("measurement covariances weigh kabsch's problem (a Mahalanobis fit), not " +
+                     method_name(es.method) + ": leave {method} at kabsch");
+  if (es.robust.active())
+    throw InputError("--robust with measurement covariances: not combined yet; give one of them "
+                     "(--reject rules work with covariances)");
 }
 
 }  // namespace
@@ -112,6 +135,21 @@ void RejectionSettings::validate() const {
     throw InputError("--min-kept must be a share of the pairs from 0 to 1");
 }
 
+void EstimationSettings::validate() const {
+  icp.validate();
+  rejection.validate();
+  robust.validate();
+  posedness.validate();
+  if (!robust.active()) return;
+  // The kernels reweigh coreg's closed form; PCL's estimators take no weights.
+  if (method != Method::Kabsch)
+    throw InputError("--robust " + robust_name(robust) + " fits with kabsch (weighted), not " +
+                     method_name(method) + ": leave {method} at kabsch");
+  if (rejection.active())
+    throw InputError("--robust " + robust_name(robust) + " weighs the pairs that --reject " +
+                     rejection_name(rejection) + " would drop: give one of them");
+}
+
 std::size_t min_pairs(Method m) {
   return m == Method::Lm ? 6 : 3;
 }
@@ -133,8 +171,9 @@ namespace {
 class PairProblem {
  public:
   PairProblem(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-              const EstimationSettings& settings, RegistrationResult& res)
-      : settings_(settings), res_(res), n_(static_cast<std::size_t>(source.cols())) {
+              const EstimationSettings& settings, const PairCovariances* cov,
+              RegistrationResult& res)
+      : settings_(settings), cov_(cov), res_(res), n_(static_cast<std::size_t>(source.cols())) {
     // PCL's estimators compute in float: they work in coordinates shifted by the source
     // centroid (the same shift for both sets, so that the iterative methods still start from
     // the identity), numbers of the size of the workspace, not of the distance to the tracker.
@@ -154,7 +193,7 @@ class PairProblem {
     const std::size_t k =
         static_cast<std::size_t>(std::count(res_.inlier.begin(), res_.inlier.end(), true));
     if (k == n_) {
-      fit_ = fit_pairs(*s_, *t_, settings_);  // every pair: checked already, and no copy
+      fit_ = fit_pairs(*s_, *t_, settings_, cov_);  // every pair: checked already, and no copy
     } else {
       const Eigen::Matrix3Xd si = select_columns(*s_, res_.inlier);
       const Eigen::Matrix3Xd ti = select_columns(*t_, res_.inlier);
@@ -165,7 +204,8 @@ class PairProblem {
         fit_.detail = g.message;
         return false;
       }
-      fit_ = fit_pairs(si, ti, settings_);
+      const PairCovariances kept = cov_ ? cov_->select(res_.inlier) : PairCovariances{};
+      fit_ = fit_pairs(si, ti, settings_, cov_ ? &kept : nullptr);
     }
     return fit_.termination == Termination::Converged ||
            fit_.termination == Termination::MaxIterations;
@@ -231,10 +271,40 @@ class PairProblem {
     return true;
   }
 
+  /// A robust kernel's fit (fit_robust); a pair whose weight ends below zero_weight is not an
+  /// inlier.
+  bool fit_robustly() {
+    const RobustFit f = fit_robust(*s_, *t_, settings_.robust);
+    res_.weight = f.weight;
+    res_.robust_scale_mm = f.scale_mm;
+    fit_.T = f.T;
+    fit_.termination = f.termination;
+    fit_.detail = f.detail;
+    fit_.iterations = f.iterations;
+    res_.rounds = f.iterations;
+    if (f.termination != Termination::Converged && f.termination != Termination::MaxIterations) {
+      res_.termination = f.termination;
+      res_.detail = f.detail;
+      return false;
+    }
+    for (std::size_t i = 0; i < n_; ++i)
+      res_.inlier[i] = f.weight[static_cast<Eigen::Index>(i)] >= settings_.robust.zero_weight;
+    if (too_many_rejected(res_.inlier)) return false;
+    const GeometryCheck g = check_geometry(select_columns(*s_, res_.inlier),
+                                           "the pairs the kernel kept");
+    if (!g.ok()) {
+      res_.termination = Termination::Degenerate;
+      res_.detail = g.message;
+    }
+    return g.ok();
+  }
+
   /// The fit, rejection included; false when it ended without a result (res says why).
   bool run() {
     const RejectionSettings& rj = settings_.rejection;
-    if (!rj.rule)
+    if (settings_.robust.active()) {
+      if (!fit_robustly()) return false;
+    } else if (!rj.rule)
       ok_ = fit_inliers();
     else if (!(rj.rule->one_shot() ? reject_once() : reject_in_rounds()))
       return false;
@@ -251,6 +321,7 @@ class PairProblem {
 
  private:
   const EstimationSettings& settings_;
+  const PairCovariances* cov_;
   RegistrationResult& res_;
   std::size_t n_;
   Eigen::Vector3d c_;
@@ -279,7 +350,12 @@ void describe_fit(const Eigen::Matrix3Xd& source, const EstimationSettings& sett
     RejectedPair rp;
     rp.index = i;
     rp.residual_mm = res.residual_mm[static_cast<Eigen::Index>(i)];
-    rp.reason = settings.rejection.rule->reason(rp.residual_mm, res.residual_mm);
+    rp.reason = settings.robust.active()
+                    ? "weight " + format_fixed(res.weight[static_cast<Eigen::Index>(i)], 4) +
+                          " under " + robust_name(settings.robust) + " (K " +
+                          format_fixed(res.robust_scale_mm, 4) + " mm) at residual " +
+                          format_fixed(rp.residual_mm, 4) + " mm"
+                    : settings.rejection.rule->reason(rp.residual_mm, res.residual_mm);
     res.rejected.push_back(rp);
   }
 }
@@ -287,12 +363,12 @@ void describe_fit(const Eigen::Matrix3Xd& source, const EstimationSettings& sett
 }  // namespace
 
 RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                                  const EstimationSettings& settings) {
-  settings.icp.validate();
-  settings.rejection.validate();
-  settings.posedness.validate();
+                                  const EstimationSettings& settings,
+                                  const PairCovariances* covariances) {
+  settings.validate();
   if (source.cols() != target.cols())
     throw std::invalid_argument("estimate_rigid: source and target differ in size");
+  if (covariances) check_weighted(settings, *covariances, static_cast<std::size_t>(source.cols()));
   RegistrationResult res;
   res.method = settings.method;
   const auto n = static_cast<std::size_t>(source.cols());
@@ -308,7 +384,7 @@ RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::M
     res.detail = res.geometry.message;
     return res;
   }
-  PairProblem problem(source, target, settings, res);
+  PairProblem problem(source, target, settings, covariances, res);
   if (!problem.run()) return res;
   const Eigen::Isometry3d T = problem.transform();
   if (!T.matrix().allFinite() || rotation_defect(T.linear()) > 1e-9) {

@@ -50,7 +50,12 @@ nlohmann::json posedness_to_json(const Posedness& p) {
 
 nlohmann::json settings_to_json(const EstimationSettings& s) {
   nlohmann::json j = {{"method", method_name(s.method)}, {"reject", rejection_name(s.rejection)}};
-  if (s.rejection.rule) j["min_kept"] = s.rejection.min_kept_fraction;
+  if (s.rejection.rule || s.robust.active()) j["min_kept"] = s.rejection.min_kept_fraction;
+  j["robust"] = robust_name(s.robust);
+  if (s.robust.active()) {
+    j["robust_iterations"] = s.robust.max_iterations;
+    j["robust_zero_weight"] = s.robust.zero_weight;
+  }
   j["posedness"] = {{"max_rotation_uncertainty_deg", s.posedness.max_rotation_deg},
                     {"allow_ill_conditioned", s.posedness.allow_ill_conditioned}};
   j["posedness"]["max_translation_uncertainty"] =
@@ -93,6 +98,15 @@ nlohmann::json registration_to_json(const RegistrationResult& r, const IdList& i
   }
   j["rejected"] = rej;
   j["rejected_detail"] = detail;
+  if (r.weight.size() > 0) {
+    // The kernel's K as used (gnc: found in the data unless given) and how the weights ended.
+    const auto n = static_cast<double>(r.weight.size());
+    j["robust"] = {{"K_mm", r.robust_scale_mm},
+                   {"weighted_fits", r.iterations},
+                   {"weight_sum", r.weight.sum()},
+                   {"full_weight_share",
+                    static_cast<double>((r.weight.array() >= 1.0 - 1e-12).count()) / n}};
+  }
   if (r.usable()) {
     j["ill_conditioned"] = r.posedness.ill_conditioned;
     j["posedness"] = posedness_to_json(r.posedness);
@@ -123,7 +137,8 @@ nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pa
 }
 
 nlohmann::json points_to_json(const Pairs& pairs, const Eigen::Matrix3Xd& e,
-                              const Eigen::Matrix3Xd* e_after, const std::vector<bool>* inlier) {
+                              const Eigen::Matrix3Xd* e_after, const std::vector<bool>* inlier,
+                              const Eigen::VectorXd* weight) {
   nlohmann::json out = nlohmann::json::array();
   auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   for (std::size_t i = 0; i < pairs.size(); ++i) {
@@ -132,6 +147,7 @@ nlohmann::json points_to_json(const Pairs& pairs, const Eigen::Matrix3Xd& e,
         {"id", pairs.ids[i]}, {"p_T_mm", v3(pairs.source.col(c))}, {"e_mm", v3(e.col(c))}};
     if (e_after) p["e_after_mm"] = v3(e_after->col(c));
     if (inlier) p["inlier"] = static_cast<bool>((*inlier)[i]);
+    if (weight) p["weight"] = (*weight)[c];
     out.push_back(p);
   }
   return out;

@@ -14,15 +14,14 @@
 #include "coreg/core/parallel.hpp"
 #include "coreg/core/progress.hpp"
 #include "moments.hpp"
+#include "coreg/registration/pairs.hpp"
+#include "coreg/registration/weighted.hpp"
+#include "skew.hpp"
 
 namespace coreg {
 namespace {
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
+using detail::skew;
 
 // The value below which the share p of the sorted values lies (linear between neighbours).
 double quantile(std::vector<double> v, double p) {
@@ -47,11 +46,33 @@ Eigen::Matrix<double, 6, 1> motion_between(const Eigen::Isometry3d& T,
 
 namespace {
 
+// u.covariance and u.std_dev from the normal matrix N of the motion about c, scaled by s2, for
+// inverse(A) T A.
+void set_covariance(const Eigen::Matrix<double, 6, 6>& N, const Eigen::Vector3d& c, double s2,
+                    const Eigen::Isometry3d& A, RigidUncertainty& u) {
+  // About the centroid c: E_c x = exp(w)(x - c) + c + v_c, so v = v_c + (I - exp(w)) c, to
+  // first order v = v_c + [c]x w.
+  Eigen::Matrix<double, 6, 6> toOrigin = Eigen::Matrix<double, 6, 6>::Identity();
+  toOrigin.bottomLeftCorner<3, 3>() = skew(c);
+  const Eigen::Matrix<double, 6, 6> cov_c =
+      N.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity()) * s2;
+  const Eigen::Matrix<double, 6, 6> cov = toOrigin * cov_c * toOrigin.transpose();
+  // For inverse(A) T A: w' = R_A^T w, v' = R_A^T (v + w x t_A).
+  const Eigen::Matrix3d Rt = A.linear().transpose();
+  Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Zero();
+  M.topLeftCorner<3, 3>() = Rt;
+  M.bottomLeftCorner<3, 3>() = -Rt * skew(A.translation());
+  M.bottomRightCorner<3, 3>() = Rt;
+  u.covariance = M * cov * M.transpose();
+  u.std_dev = u.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+}
+
 // The covariance of the fit at its solution (Gauss-Newton, isotropic residuals), for
 // inverse(A) T A: u.sigma_mm, u.covariance, u.std_dev.
 void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                            const std::vector<Eigen::Index>& use, const Eigen::Isometry3d& T,
-                            const Eigen::Isometry3d& A, RigidUncertainty& u) {
+                            const std::vector<Eigen::Index>& use, const double* weight,
+                            const Eigen::Isometry3d& T, const Eigen::Isometry3d& A,
+                            RigidUncertainty& u) {
   // Gauss-Newton at the solution: d(E T s)/d(w, v) = [-[x]x, I] with x = T s - c, the points
   // about their centroid c (the motion about c, moved back to the origin below). Summed over
   // the pairs, J^T J = [tr(S) I - S, 0; 0, n I] with S = sum (x x^T): one pass of moments
@@ -60,7 +81,7 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   struct Moments {
     Eigen::Vector3d s1 = Eigen::Vector3d::Zero();
     Eigen::Matrix3d s2 = Eigen::Matrix3d::Zero();
-    double ssr = 0;
+    double ssr = 0, w = 0;
   };
   const Eigen::Vector3d c0 = T * source.col(use.front());
   const std::size_t blocks = (use.size() + detail::kStatsBlock - 1) / detail::kStatsBlock;
@@ -71,9 +92,11 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     for (std::size_t k = b * detail::kStatsBlock; k < end; ++k) {
       const Eigen::Vector3d q = T * source.col(use[k]);
       const Eigen::Vector3d x = q - c0;
-      m.s1 += x;
-      m.s2 += x * x.transpose();
-      m.ssr += (target.col(use[k]) - q).squaredNorm();
+      const double w = weight ? weight[use[k]] : 1.0;
+      m.s1 += w * x;
+      m.s2 += w * x * x.transpose();
+      m.ssr += w * (target.col(use[k]) - q).squaredNorm();
+      m.w += w;
     }
   });
   Moments all;
@@ -81,8 +104,11 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     all.s1 += m.s1;
     all.s2 += m.s2;
     all.ssr += m.ssr;
+    all.w += m.w;
   }
-  const auto count = static_cast<double>(use.size());
+  // Weighted pairs: sigma is the deviation of unit weight, sqrt(sum w r^2 / (3n - 6)), and
+  // J^T W J the normal matrix; for weights 0 or 1 the fit of the pairs of weight 1.
+  const double count = all.w;
   const Eigen::Vector3d c = c0 + all.s1 / count;
   const Eigen::Matrix3d S = all.s2 - all.s1 * all.s1.transpose() / count;
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
@@ -91,21 +117,7 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   const double ssr = all.ssr;
   const double dof = 3.0 * static_cast<double>(use.size()) - 6.0;
   u.sigma_mm = dof > 0 ? std::sqrt(ssr / dof) : 0.0;
-  // About the centroid c: E_c x = exp(w)(x - c) + c + v_c, so v = v_c + (I - exp(w)) c, to
-  // first order v = v_c + [c]x w.
-  Eigen::Matrix<double, 6, 6> toOrigin = Eigen::Matrix<double, 6, 6>::Identity();
-  toOrigin.bottomLeftCorner<3, 3>() = skew(c);
-  const Eigen::Matrix<double, 6, 6> cov_c =
-      N.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity()) * (u.sigma_mm * u.sigma_mm);
-  const Eigen::Matrix<double, 6, 6> cov = toOrigin * cov_c * toOrigin.transpose();
-  // For inverse(A) T A: w' = R_A^T w, v' = R_A^T (v + w x t_A).
-  const Eigen::Matrix3d Rt = A.linear().transpose();
-  Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Zero();
-  M.topLeftCorner<3, 3>() = Rt;
-  M.bottomLeftCorner<3, 3>() = -Rt * skew(A.translation());
-  M.bottomRightCorner<3, 3>() = Rt;
-  u.covariance = M * cov * M.transpose();
-  u.std_dev = u.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+  set_covariance(N, c, u.sigma_mm * u.sigma_mm, A, u);
 }
 
 // SplitMix64's output for position `i` of the stream `key`: a pure function, so that any
@@ -172,7 +184,8 @@ class PoissonOne {
 std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& source,
                                                    const Eigen::Matrix3Xd& target,
                                                    const std::vector<Eigen::Index>& use,
-                                                   const double a0[3], const double b0[3],
+                                                   const double* weight, const double a0[3],
+                                                   const double b0[3],
                                                    int resamples, std::uint64_t seed) {
   // kBatch resamples' counts at a time make one matrix product over a block (not kBatch
   // matrix-vector products): the block's terms are read once for all of them.
@@ -202,6 +215,9 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
           for (int k = 0; k < 3; ++k) v[1 + k] = s[k] - a0[k], v[4 + k] = t[k] - b0[k];
           for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) v[7 + 3 * r + c] = v[4 + r] * v[1 + c];
+          // A weighted fit's pair counts its weight times its resample count.
+          if (weight)
+            for (int k = 0; k < 16; ++k) v[k] *= weight[use[i0 + i]];
         }
         const auto L = static_cast<Eigen::Index>(len);
         for (std::size_t r0 = 0; r0 < R; r0 += kBatch) {
@@ -220,29 +236,21 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
     Eigen::Matrix<double, 16, 1> sum = Eigen::Matrix<double, 16, 1>::Zero();
     for (std::size_t g = 0; g < groups; ++g) sum += part.col(static_cast<Eigen::Index>(g * R + r));
     detail::PairMoments& m = total[r];
-    m.n = static_cast<std::size_t>(std::llround(sum[0]));
+    m.weight = sum[0];
+    m.n = weight ? 0 : static_cast<std::size_t>(std::llround(sum[0]));  // a count if unweighted
     for (int k = 0; k < 3; ++k) m.sa[k] = sum[1 + k], m.sb[k] = sum[4 + k];
     for (int k = 0; k < 9; ++k) m.sba[k] = sum[7 + k];
   }
   return total;
 }
 
-// The seeded bootstrap over the pairs `use`: each resample's least-squares refit from its
-// moments (bootstrap_moments); percentile intervals of inverse(A) T A's motion.
-void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                         const std::vector<Eigen::Index>& use, const Eigen::Isometry3d& T,
-                         const Eigen::Isometry3d& A, RigidUncertainty& u) {
+// Percentile intervals of inverse(A) T_b A's motion from inverse(A) T A over the resamples' fits.
+void set_intervals(const std::vector<Eigen::Isometry3d>& fits, const Eigen::Isometry3d& T,
+                   const Eigen::Isometry3d& A, RigidUncertainty& u) {
   const Eigen::Isometry3d TA = A.inverse() * T * A;
-  const Eigen::Index r0 = use.front();
-  const double a0[3] = {source(0, r0), source(1, r0), source(2, r0)};
-  const double b0[3] = {target(0, r0), target(1, r0), target(2, r0)};
-  const std::vector<detail::PairMoments> moments =
-      bootstrap_moments(source, target, use, a0, b0, u.bootstrap, u.seed);
   std::vector<std::vector<double>> par(6);
   std::vector<double> angle, shift;
-  for (const detail::PairMoments& m : moments) {
-    const Eigen::Isometry3d Tb =
-        m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]));
+  for (const Eigen::Isometry3d& Tb : fits) {
     const Eigen::Matrix<double, 6, 1> x = motion_between(TA, A.inverse() * Tb * A);
     for (int k = 0; k < 6; ++k) par[static_cast<std::size_t>(k)].push_back(x[k]);
     angle.push_back(x.head<3>().norm() * 180.0 / 3.14159265358979323846);
@@ -257,12 +265,30 @@ void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   u.translation_mm = quantile(shift, u.level);
 }
 
+// The seeded bootstrap over the pairs `use`: each resample's least-squares refit from its
+// moments (bootstrap_moments); percentile intervals of inverse(A) T A's motion.
+void bootstrap_intervals(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                         const std::vector<Eigen::Index>& use, const double* weight,
+                         const Eigen::Isometry3d& T, const Eigen::Isometry3d& A,
+                         RigidUncertainty& u) {
+  const Eigen::Index r0 = use.front();
+  const double a0[3] = {source(0, r0), source(1, r0), source(2, r0)};
+  const double b0[3] = {target(0, r0), target(1, r0), target(2, r0)};
+  const std::vector<detail::PairMoments> moments =
+      bootstrap_moments(source, target, use, weight, a0, b0, u.bootstrap, u.seed);
+  std::vector<Eigen::Isometry3d> fits;
+  for (const detail::PairMoments& m : moments)
+    fits.push_back(
+        m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2])));
+  set_intervals(fits, T, A, u);
+}
+
 }  // namespace
 
 RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                    const std::vector<bool>* keep, const Eigen::Isometry3d& T,
                                    const Eigen::Isometry3d& A, int bootstrap, std::uint64_t seed,
-                                   double level) {
+                                   double level, const Eigen::VectorXd* weight) {
   if (source.cols() != target.cols())
     throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
   std::vector<Eigen::Index> use;
@@ -277,8 +303,52 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   u.seed = seed;
   u.level = level;
 
-  covariance_at_solution(source, target, use, T, A, u);
-  if (bootstrap > 0) bootstrap_intervals(source, target, use, T, A, u);
+  if (weight && weight->size() != source.cols())
+    throw std::invalid_argument("rigid_uncertainty: a weight for every pair, or none");
+  const double* w = weight ? weight->data() : nullptr;
+  covariance_at_solution(source, target, use, w, T, A, u);
+  if (bootstrap > 0) bootstrap_intervals(source, target, use, w, T, A, u);
+  return u;
+}
+
+RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                                   const std::vector<bool>* keep, const PairCovariances& cov,
+                                   const Eigen::Isometry3d& T, const Eigen::Isometry3d& A,
+                                   int bootstrap, std::uint64_t seed, double level) {
+  if (source.cols() != target.cols())
+    throw std::invalid_argument("rigid_uncertainty: source and target differ in size");
+  std::vector<bool> all(static_cast<std::size_t>(source.cols()), true);
+  const std::vector<bool>& k = keep ? *keep : all;
+  const Eigen::Matrix3Xd s = select_columns(source, k), t = select_columns(target, k);
+  const PairCovariances c = cov.select(k);
+  if (s.cols() < 3) throw std::invalid_argument("rigid_uncertainty: fewer than 3 pairs");
+  RigidUncertainty u;
+  u.n = static_cast<std::size_t>(s.cols());
+  u.bootstrap = bootstrap;
+  u.seed = seed;
+  u.level = level;
+  // The covariances' scale from the fit itself (the deviation of unit weight): residuals
+  // larger than the measurements' own sigmas (a robot's errors) widen it, smaller narrow it.
+  const MahalanobisFit at = fit_mahalanobis(s, t, c, nullptr, &T, 0);
+  const double dof = 3.0 * static_cast<double>(u.n) - 6.0;
+  u.unit_weight_sd = dof > 0 ? std::sqrt(at.chi2 / dof) : 0.0;
+  u.sigma_mm = dof > 0 ? std::sqrt((T * s - t).colwise().squaredNorm().sum() / dof) : 0.0;
+  const Eigen::Vector3d about = T * Eigen::Vector3d(s.rowwise().mean());
+  set_covariance(mahalanobis_normal(s, c, T, about), about, u.unit_weight_sd * u.unit_weight_sd,
+                 A, u);
+  if (bootstrap <= 0) return u;
+  // Each resample refitted from T by Gauss-Newton with its Poisson counts, on every core.
+  std::vector<Eigen::Isometry3d> fits(static_cast<std::size_t>(bootstrap));
+  const PoissonOne poisson;
+  const auto n = static_cast<std::size_t>(s.cols());
+  parallel_chunks(fits.size(), hardware_threads(), 1, [&](std::size_t r0, std::size_t r1) {
+    std::vector<double> counts(n + 1);
+    for (std::size_t r = r0; r < r1; ++r) {
+      poisson.counts(splitmix(seed, r), 0, n, counts.data());
+      fits[r] = fit_mahalanobis(s, t, c, counts.data(), &T, 20).T;
+    }
+  });
+  set_intervals(fits, T, A, u);
   return u;
 }
 

@@ -11,6 +11,7 @@
 #include "coreg/core/memory.hpp"
 #include "coreg/core/parallel.hpp"
 #include "moments.hpp"
+#include "coreg/registration/weighted.hpp"
 
 namespace coreg {
 
@@ -80,6 +81,7 @@ struct FoldSums {
     for (int k = 0; k < 3; ++k) d.m.sa[k] -= o.m.sa[k], d.m.sb[k] -= o.m.sb[k];
     for (int k = 0; k < 9; ++k) d.m.sba[k] -= o.m.sba[k];
     d.m.n -= o.m.n;
+    d.m.weight -= o.m.weight;
     d.saa -= o.saa;
     d.sbb -= o.sbb;
     return d;
@@ -102,7 +104,7 @@ Posedness posedness_of(const FoldSums& s, const Eigen::Matrix3d& R, const Posedn
 
 // Closed-form fits without rejection: every fold's fit from the sums, in one pass over the pairs.
 bool by_subtraction(const EstimationSettings& s) {
-  return !s.rejection.active() && (s.method == Method::Kabsch || s.method == Method::Svd ||
+  return !s.rejection.active() && !s.robust.active() && (s.method == Method::Kabsch || s.method == Method::Svd ||
                                    s.method == Method::DualQuaternion);
 }
 
@@ -153,7 +155,8 @@ std::vector<Eigen::Isometry3d> fits_by_subtraction(const Eigen::Matrix3Xd& sourc
 }  // namespace
 
 CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                               const EstimationSettings& settings, int k, std::uint64_t seed) {
+                               const EstimationSettings& settings, int k, std::uint64_t seed,
+                               const PairCovariances* covariances) {
   const auto n = static_cast<std::size_t>(source.cols());
   const std::vector<int> fold = make_folds(n, k, seed);
   CrossValidation cv;
@@ -162,7 +165,7 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
   resize_huge(cv.source_residual, 3, source.cols());
   cv.residual_mm.setConstant(std::numeric_limits<double>::quiet_NaN());  // until predicted
   cv.source_residual.setConstant(std::numeric_limits<double>::quiet_NaN());
-  if (by_subtraction(settings)) {
+  if (!covariances && by_subtraction(settings)) {
     const std::vector<Eigen::Isometry3d> T =
         fits_by_subtraction(source, target, fold, k, settings.posedness, cv);
     std::vector<Eigen::Isometry3d> inv;
@@ -181,8 +184,12 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
     std::vector<Eigen::Index> train, test;
     for (std::size_t i = 0; i < n; ++i)
       (fold[i] == f ? test : train).push_back(static_cast<Eigen::Index>(i));
+    std::vector<bool> in_train(n, false);
+    for (Eigen::Index i : train) in_train[static_cast<std::size_t>(i)] = true;
+    const PairCovariances train_cov = covariances ? covariances->select(in_train) : PairCovariances{};
     const RegistrationResult r =
-        estimate_rigid(source(Eigen::all, train), target(Eigen::all, train), settings);
+        estimate_rigid(source(Eigen::all, train), target(Eigen::all, train), settings,
+                       covariances ? &train_cov : nullptr);
     // A fold's fit that its own data do not determine predicts nothing (unless the caller
     // takes ill-conditioned fits).
     const bool ill =

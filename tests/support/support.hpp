@@ -21,6 +21,13 @@ inline double uniform(std::mt19937_64& g, double lo, double hi) {
   return lo + (hi - lo) * (static_cast<double>(g() >> 11) * (1.0 / 9007199254740992.0));
 }
 
+/// A standard normal draw (Box-Muller, portable).
+inline double normal(std::mt19937_64& g) {
+  const double u = 1 - uniform(g, 0, 1);  // (0, 1]
+  const double v = uniform(g, 0, 1);
+  return std::sqrt(-2 * std::log(u)) * std::cos(2 * kPi * v);
+}
+
 inline Eigen::Vector3d random_unit(std::mt19937_64& g) {
   // Uniform on the sphere: z uniform in [-1, 1], azimuth uniform.
   const double z = uniform(g, -1, 1);

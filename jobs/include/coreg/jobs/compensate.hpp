@@ -13,6 +13,7 @@
 #include "coreg/registration/compensation.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/registration/uncertainty.hpp"
+#include "coreg/registration/weighted.hpp"
 
 namespace coreg {
 
@@ -31,6 +32,12 @@ struct CompensateJob {
   int folds = 5;  ///< held-out figures (0: none; more than the pairs: leave-one-out)
   std::uint64_t fold_seed = 1;
   bool keep_deviations = true;  ///< per-pair e and e' (the JSON's points, per-point CSV)
+  /// Measurement uncertainty, for a fit weighted by it (weighted.hpp): each point's sigma per
+  /// axis (mm, the files' frame; one column a point of `tool` / `workpiece`, in their order, or
+  /// empty for a side without), or a tracker model (the tracker at the origin of S); one of the
+  /// two. None: every pair weighs the same.
+  Eigen::Matrix3Xd tool_sigma, workpiece_sigma;
+  std::optional<TrackerUncertainty> tracker;
 };
 
 struct HeldOutFigures {
@@ -45,6 +52,9 @@ struct CompensationReport {
   PairingReport unpaired;
   EstimationSettings settings;
   RigidUncertainty uncertainty;
+  /// The pairs' measurement covariances in B_T (empty for an unweighted fit) and what gave them.
+  PairCovariances covariances;
+  std::string weighted_by;
   HeldOutFigures held_out;
   std::string tool_file, workpiece_file;
   /// The JSON of coreg compensate --json (with "points" when asked and kept), coreg_version

@@ -46,6 +46,9 @@ struct CloudSettings : ConvergenceCriteria {
   double ndt_step_size_mm = 0;   ///< NDT largest Newton step (mm); 0: the resolution
   double ndt_outlier_ratio = 0.55;
   RejectionSettings rejection;  ///< ICP family only
+  /// icp only: each correspondence weighed by its distance under a kernel (robust.hpp; not gnc,
+  /// whose schedule is the paired fit's), instead of a rejection.
+  RobustSettings robust;
   /// A result with fewer source points within max_correspondence_distance than this share is
   /// flagged (low_overlap).
   double min_inlier_fraction = 0.3;

@@ -61,7 +61,9 @@ struct CompensationResult {
 /// residuals. When fit.usable() is false the transforms stay identity and must not be used.
 /// Without `keep_deviations`, e_before and e_after stay empty (the statistics are the same):
 /// 48 MB less for a million pairs.
+/// `covariances` (B_T): the fit weighted by the measurements' uncertainty (estimate_rigid).
 CompensationResult compensate(const Pairs& pairs_in_b_t, const Eigen::Isometry3d& B_T_T_B_W,
-                              const EstimationSettings& settings, bool keep_deviations = true);
+                              const EstimationSettings& settings, bool keep_deviations = true,
+                              const PairCovariances* covariances = nullptr);
 
 }  // namespace coreg

@@ -11,8 +11,11 @@
 #include "coreg/registration/outcome.hpp"
 #include "coreg/registration/posedness.hpp"
 #include "coreg/registration/rejection.hpp"
+#include "coreg/registration/robust.hpp"
 
 namespace coreg {
+
+struct PairCovariances;
 
 enum class Method {
   Kabsch,          ///< coreg's: one pass in double precision, then a 3x3 SVD (see kabsch())
@@ -67,6 +70,10 @@ struct RegistrationResult : RegistrationOutcome {
   std::vector<bool> inlier;
   std::vector<RejectedPair> rejected;
   Eigen::VectorXd residual_mm;  ///< |T * source_i - target_i| for every pair, inlier or not
+  /// A robust fit's final weight of each pair (0 to 1; inlier: at least the settings'
+  /// zero_weight); empty for a plain or rejecting fit.
+  Eigen::VectorXd weight;
+  double robust_scale_mm = 0;  ///< the kernel's K (gnc: as found in the data when not given)
   double rms_inliers_mm = 0;
   GeometryCheck geometry;
   std::size_t n_inliers() const;
@@ -76,7 +83,11 @@ struct EstimationSettings {
   Method method = Method::Kabsch;
   IcpSettings icp;
   RejectionSettings rejection;
+  /// A kernel instead of a rule (robust.hpp): the pairs weighed by their residuals, with
+  /// coreg's weighted kabsch; only with Method::Kabsch and no rejection.
+  RobustSettings robust;
   PosednessPolicy posedness;
+  void validate() const;
 };
 
 /// The fewest pairs the method can fit: 6 for lm (PCL's LM returns the identity below), else 3.
@@ -92,11 +103,15 @@ Eigen::Isometry3d kabsch(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
                          int threads = 0);
 
 /// Estimates T with target_i = T * source_i from paired points (3xN, mm). Rejection picks the
-/// pairs that take part; the method estimates T from them (ICP re-pairs them by nearest
+/// pairs that take part (or a robust kernel weighs them: fit_robust); the method estimates T from them (ICP re-pairs them by nearest
 /// neighbour). Degenerate geometry, too few pairs and a rejection below its floor are outcomes
 /// (termination), not exceptions; a usable result has a finite rotation with det +1 and its
 /// posedness judged (result.posedness: the caller decides with require_well_posed).
+/// With `covariances` (weighted.hpp: each measurement's), kabsch's problem is weighted by them:
+/// the T minimising the pairs' Mahalanobis distances (fit_mahalanobis), rejection rules judging
+/// the Euclidean residuals as before.
 RegistrationResult estimate_rigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                                  const EstimationSettings& settings);
+                                  const EstimationSettings& settings,
+                                  const PairCovariances* covariances = nullptr);
 
 }  // namespace coreg

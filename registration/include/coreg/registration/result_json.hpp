@@ -30,9 +30,11 @@ nlohmann::json compensation_to_json(const CompensationResult& r, const Pairs& pa
                                     const EstimationSettings& s);
 
 /// Per-point data for figures: [{"id", "p_T_mm": [x, y, z], "e_mm": [..], and when given
-/// "e_after_mm": [..], "inlier": bool}], positions and deviations in the result's frame.
+/// "e_after_mm": [..], "inlier": bool, "weight": a robust fit's}], positions and deviations in
+/// the result's frame.
 nlohmann::json points_to_json(const Pairs& pairs, const Eigen::Matrix3Xd& e,
                               const Eigen::Matrix3Xd* e_after = nullptr,
-                              const std::vector<bool>* inlier = nullptr);
+                              const std::vector<bool>* inlier = nullptr,
+                              const Eigen::VectorXd* weight = nullptr);
 
 }  // namespace coreg

@@ -34,7 +34,9 @@ struct CrossValidation {
 };
 
 /// k-fold cross-validation of an estimator on paired points.
+/// `covariances`: each fold's fit weighted by its pairs' (estimate_rigid).
 CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                               const EstimationSettings& settings, int k, std::uint64_t seed);
+                               const EstimationSettings& settings, int k, std::uint64_t seed,
+                               const PairCovariances* covariances = nullptr);
 
 }  // namespace coreg
