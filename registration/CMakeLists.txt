@@ -2,7 +2,7 @@
 file(GLOB coreg_rejectors CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/rejectors/*.cpp)
 coreg_library(registration SOURCES src/pairs.cpp src/rejection.cpp ${coreg_rejectors} src/statistics.cpp src/geometry.cpp
               src/estimation.cpp src/posedness.cpp src/cloud_settings.cpp src/nearest.cpp src/kabsch.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp src/uncertainty.cpp
-              src/pcl_backend.cpp)
+              src/pcl_backend.cpp src/pcl_plugin_loader.cpp src/global.cpp src/consensus.cpp)
 target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE ${CMAKE_DL_LIBS})
 # Where open_module looks when a module is not beside the library that loads it (a static
 # build: the library is then part of the executable).
@@ -15,7 +15,7 @@ set_source_files_properties(src/nearest.cpp PROPERTIES COMPILE_OPTIONS -ffp-cont
 # PCL's estimators, rejectors and cloud registration (src/pcl_backend.hpp): in a shared build a
 # module opened on first use, since linked in, libpcl_registration and what it loads cost every
 # coreg process about 30 ms of start-up; in a static build part of the library.
-set(coreg_pcl_sources src/pcl_estimation.cpp src/cloud.cpp src/pcl_plugin_loader.cpp)
+set(coreg_pcl_sources src/pcl_estimation.cpp src/cloud.cpp)
 set(coreg_pcl_libraries pcl_registration pcl_sample_consensus pcl_search pcl_kdtree pcl_common)
 if(BUILD_SHARED_LIBS)
   add_library(coreg_registration_pcl MODULE ${coreg_pcl_sources})
@@ -44,12 +44,14 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
                               "-Wno-use-after-free;-Wno-maybe-uninitialized;-Wno-array-bounds")
 endif()
 
-# PCL's normal estimation and voxel grid, loaded on first use (src/pcl_plugin.hpp): linked in,
+# PCL's normal estimation, voxel grid and FPFH features, loaded on first use (src/pcl_plugin.hpp;
+# its loader is part of the library, which global.cpp and the PCL module both call): linked in,
 # libpcl_features alone costs every coreg process about 0.1 s of start-up.
 add_library(coreg_pcl_plugin MODULE src/pcl_plugin.cpp)
 set_target_properties(coreg_pcl_plugin PROPERTIES PREFIX "lib" OUTPUT_NAME coreg_pcl_plugin
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(coreg_pcl_plugin PRIVATE pcl_features pcl_filters pcl_search pcl_kdtree pcl_common)
+# FLANN's headers, instantiated here by the feature search, call LZ4 (libpcl_kdtree's dependency).
+target_link_libraries(coreg_pcl_plugin PRIVATE pcl_features pcl_filters pcl_search pcl_kdtree pcl_common lz4)
 target_include_directories(coreg_pcl_plugin SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(coreg_pcl_plugin PRIVATE ${PCL_DEFINITIONS})
 target_compile_features(coreg_pcl_plugin PRIVATE cxx_std_17)
