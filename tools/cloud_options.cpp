@@ -33,4 +33,29 @@ CloudSettings CloudOptions::read(CloudMethod method) const {
   return s;
 }
 
+void GlobalOptions::add_to(CLI::App& cmd, const std::string& g) {
+  const FlagGroup in_group(cmd, g);
+  GlobalSettings& s = settings;
+  add_parameter(cmd, "global.refine", refine)->check(CLI::IsMember({"point-to-plane", "icp"}));
+  add_parameter(cmd, "global.feature_voxel", s.voxel_mm);
+  add_parameter(cmd, "global.normal_radius", s.normal_radius);
+  add_parameter(cmd, "global.feature_radius", s.feature_radius);
+  add_parameter(cmd, "global.match_ratio", s.match_ratio);
+  add_parameter(cmd, "global.mutual", s.mutual);
+  add_parameter(cmd, "global.consensus_iterations", s.max_iterations);
+  add_parameter(cmd, "global.consensus_confidence", s.confidence);
+  add_parameter(cmd, "global.inlier_distance", s.inlier_distance);
+  add_parameter(cmd, "global.edge_similarity", s.edge_similarity);
+  add_parameter(cmd, "global.min_consensus", s.min_consensus);
+  add_parameter(cmd, "global.refine_voxel", s.refine_voxel);
+  add_parameter(cmd, "global.seed", s.seed);
+}
+
+std::vector<std::string> GlobalOptions::flags() {
+  return {"--refine",           "--feature-voxel",        "--normal-radius",
+          "--feature-radius",   "--match-ratio",          "--mutual",
+          "--consensus-iterations", "--consensus-confidence", "--inlier-distance",
+          "--edge-similarity",  "--min-consensus",        "--refine-voxel", "--seed"};
+}
+
 }  // namespace coreg::cli

@@ -3,8 +3,10 @@
 // PCL's meaning, in mm.
 #include <CLI/CLI.hpp>
 #include <string>
+#include <vector>
 
 #include "coreg/registration/cloud.hpp"
+#include "coreg/registration/global.hpp"
 
 namespace coreg::cli {
 
@@ -17,6 +19,15 @@ struct CloudOptions {
   void add_to(CLI::App& cmd, bool with_reject, const std::string& group);
   /// The settings for `method` (validated), --reject applied.
   CloudSettings read(CloudMethod method) const;
+};
+
+/// The flags of global registration's coarse stages (coreg register and coreg compare).
+struct GlobalOptions {
+  GlobalSettings settings;
+  std::string refine = "point-to-plane";
+  void add_to(CLI::App& cmd, const std::string& group);
+  /// Every flag add_to declares, for refusing them where they do not apply.
+  static std::vector<std::string> flags();
 };
 
 }  // namespace coreg::cli

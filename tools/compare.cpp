@@ -24,6 +24,7 @@ struct CompareOptions {
   FormatOptions format;
   PairOptions pairing;
   CloudOptions cloud;
+  GlobalOptions global;
   PosednessOptions posedness;
   double noise_mm = 0, outliers = 0;
   std::string outlier_distance, initial_error;
@@ -72,6 +73,8 @@ int run(const CompareOptions& o) {
   job.cloud = o.cloud.read(CloudMethod::Icp);
   job.cloud.posedness = o.posedness.policy;
   job.rejector = o.cloud.rejector;
+  job.global = o.global.settings;
+  job.refine = o.global.refine;
   job.source_file = o.source;
   job.target_file = o.target;
   FigureStyle style = o.style.style();
@@ -120,6 +123,7 @@ Runner add_compare(CLI::App& app) {
   o->pairing.add_to(*cmd);
   add_perturbation(*cmd, *o);
   o->cloud.add_to(*cmd, false, "PCL parameters (clouds)");
+  o->global.add_to(*cmd, "Global registration (clouds: the method global)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters (clouds)");
   o->posedness.add_to(*cmd);
   add_parameter(*cmd, "compare.csv", o->csv)->group("Outputs");

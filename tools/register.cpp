@@ -1,4 +1,5 @@
-// coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, or known pairs.
+// coreg register: one point file onto another, by PCL's ICP family, GICP, NDT, globally from
+// no guess, or known pairs.
 #include <cctype>
 #include <chrono>
 #include <filesystem>
@@ -21,6 +22,7 @@ struct RegisterOptions {
   std::string source, target, method = "icp", initial;
   FormatOptions format;
   CloudOptions cloud;
+  GlobalOptions global;
   std::string estimator = method_name(RegisterJob{}.estimator);
   PairOptions pairing;
   PosednessOptions posedness;
@@ -75,8 +77,11 @@ int run(const RegisterOptions& o) {
   job.max_scale_difference = o.pairing.max_scale_difference;
   job.source_name = "SOURCE";
   job.target_name = "TARGET";
-  job.settings =
-      o.cloud.read(o.method == "pairs" ? CloudMethod::Icp : parse_cloud_method(o.method));
+  job.global = o.global.settings;
+  job.refine = o.global.refine;
+  job.settings = o.cloud.read(o.method == "pairs"    ? CloudMethod::Icp
+                              : o.method == "global" ? parse_cloud_method(o.global.refine)
+                                                     : parse_cloud_method(o.method));
   job.settings.posedness = o.posedness.policy;
   if (!o.initial.empty()) job.initial = read_transform(o.initial);
   o.style.style();  // bad figure flags fail before any work
@@ -105,8 +110,13 @@ void refuse_unused_flags(const CLI::App& cmd, const RegisterOptions& o) {
         cmd,
         {"--estimator", "--pair-by", "--allow-unpaired", "--max-scale-difference", "--min-kept"},
         "with --method " + m + ": it pairs nothing (--method pairs does)");
-  if (m != "point-to-plane")
-    refuse_unused(cmd, {"--normal-neighbours"}, "without --method point-to-plane");
+  const bool plane = m == "point-to-plane" || (m == "global" && o.global.refine == "point-to-plane");
+  if (!plane)
+    refuse_unused(cmd, {"--normal-neighbours"}, "without --method point-to-plane (or its refinement)");
+  if (m != "global")
+    refuse_unused(cmd, GlobalOptions::flags(), "without --method global");
+  else
+    refuse_unused(cmd, {"--initial"}, "with --method global: it starts from no guess");
   if (m != "gicp") refuse_unused(cmd, {"--gicp-neighbours"}, "without --method gicp");
   if (m != "ndt")
     refuse_unused(cmd, {"--ndt-resolution", "--ndt-step-size", "--ndt-outlier-ratio"},
@@ -132,7 +142,7 @@ Runner add_register(CLI::App& app) {
   add_input(*cmd, "SOURCE", o->source, "the point file to move (text, PCD, PLY)")->required();
   add_input(*cmd, "TARGET", o->target, "the point file to move it onto")->required();
   add_parameter(*cmd, "register.method", o->method)
-      ->check(CLI::IsMember({"icp", "icp-nl", "point-to-plane", "gicp", "ndt", "pairs"}))
+      ->check(CLI::IsMember({"icp", "icp-nl", "point-to-plane", "gicp", "ndt", "global", "pairs"}))
       ->group("Method");
   add_input(*cmd, "register.initial", o->initial)->group("Method");
   add_parameter(*cmd, "register.estimator", o->estimator)
@@ -140,6 +150,7 @@ Runner add_register(CLI::App& app) {
       ->group("Method");
   o->pairing.add_to(*cmd);
   o->cloud.add_to(*cmd, true, "PCL parameters");
+  o->global.add_to(*cmd, "Global registration (--method global)");
   add_min_kept(*cmd, o->cloud.settings.rejection, "PCL parameters");
   o->posedness.add_to(*cmd);
   add_parameter(*cmd, "register.json", o->json)->group("Outputs");

@@ -47,7 +47,7 @@ std::vector<Spec> parse_specs(const std::vector<std::string>& items, bool paired
         throw InputError("{methods}: '" + item +
                          "': a paired problem takes kabsch, svd, dq, lm or icp, each with an "
                          "optional +rejection (e.g. svd+median:3)");
-    } else {
+    } else if (s.name != "global") {
       const CloudMethod m = parse_cloud_method(s.name);
       if (!s.rejection.empty() && !cloud_method_rejects(m))
         throw InputError("{methods}: '" + item + "': " + s.name +
@@ -158,6 +158,24 @@ void fill_stats(CompareRow& row, const Eigen::VectorXd& residual) {
   row.res_mean = all.mean, row.res_rms = all.rms, row.res_max = all.max;
 }
 
+// What a cloud row reports of a cloud result.
+void fill_cloud_row(const CloudResult& r, double distance_mm, CompareRow& row) {
+  row.seconds = r.seconds;
+  row.termination = termination_name(r.termination);
+  row.detail = r.detail;
+  row.iterations = r.iterations;
+  row.n = static_cast<std::size_t>(r.distance_mm.size());
+  if (!r.usable()) return;
+  row.ill_conditioned = r.posedness.ill_conditioned;
+  row.posedness = r.posedness.message;
+  fill_stats(row, r.distance_mm);
+  row.inlier_rms = r.inlier_rmse_mm;
+  row.inliers = r.inliers;
+  row.low_overlap = r.low_overlap;
+  for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
+    if (r.distance_mm[i] <= distance_mm) row.residuals.push_back(r.distance_mm[i]);
+}
+
 // One paired method on one seed's pairs, with its held-out residuals on the seed's folds.
 bool paired_row(const CompareJob& job, const Spec& sp, const Pairs& pairs,
                 const Eigen::Matrix3Xd& target, CompareRow& row, Eigen::Isometry3d& T) {
@@ -198,23 +216,28 @@ bool cloud_row(const CompareJob& job, const Spec& sp, const Perturbed& p, Compar
   cs.rejection.rule = parse_rejection(sp.rejection, job.rejector).rule;
   const CloudResult r = register_clouds(job.source.xyz, job.source.normals, p.target,
                                         job.target.normals, p.guess, cs);
-  row.seconds = r.seconds;
-  row.termination = termination_name(r.termination);
-  row.detail = r.detail;
-  row.iterations = r.iterations;
   row.n = job.source.size();
-  if (!r.usable()) return false;
+  fill_cloud_row(r, cs.max_correspondence_distance_mm, row);
   T = r.T_target_source;
-  row.ill_conditioned = r.posedness.ill_conditioned;
-  row.posedness = r.posedness.message;
-  fill_stats(row, r.distance_mm);
-  row.inlier_rms = r.inlier_rmse_mm;
-  row.inliers = r.inliers;
-  row.low_overlap = r.low_overlap;
-  for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
-    if (r.distance_mm[i] <= cs.max_correspondence_distance_mm)
-      row.residuals.push_back(r.distance_mm[i]);
-  return true;
+  return r.usable();
+}
+
+// Global registration on one seed: it takes no guess, so the source is moved by the seed's
+// start and the start composed back onto what it finds (T = T_moved * start).
+bool global_row(const CompareJob& job, const Spec& sp, const Perturbed& p, CompareRow& row,
+                Eigen::Isometry3d& T) {
+  GlobalSettings g = job.global;
+  g.refine = job.cloud;
+  g.refine.method = parse_cloud_method(job.refine);
+  g.refine.rejection.rule = parse_rejection(sp.rejection, job.rejector).rule;
+  g.threads = job.cloud.threads;
+  const GlobalResult r = register_global(p.guess * job.source.xyz, p.target, g);
+  const double limit = std::isfinite(g.refine.max_correspondence_distance_mm)
+                           ? g.refine.max_correspondence_distance_mm
+                           : r.inlier_distance_mm;
+  fill_cloud_row(r, limit, row);
+  T = r.T_target_source * p.guess;
+  return r.usable();
 }
 
 }  // namespace
@@ -293,8 +316,9 @@ ComparisonReport run_compare(CompareJob job) {
       row.method = sp.label;
       row.seed = seed;
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      const bool usable =
-          job.paired ? paired_row(job, sp, pairs, p.target, row, T) : cloud_row(job, sp, p, row, T);
+      const bool usable = job.paired           ? paired_row(job, sp, pairs, p.target, row, T)
+                          : sp.name == "global" ? global_row(job, sp, p, row, T)
+                                                : cloud_row(job, sp, p, row, T);
       if (usable && job.truth) {
         const TransformError e = transform_error(T, *job.truth);
         row.rot_err = e.rotation_deg;

@@ -213,6 +213,44 @@ const std::map<std::string, std::string>& table() {
       {"cloud.threads",
        "threads for the nearest-neighbour queries and normal estimation (0: every core; the result "
        "does not depend on it)"},
+      {"global.feature_voxel",
+       "global: voxel-grid leaf (mm) of the thinned copies the FPFH features are computed on; the "
+       "radii below are multiples of it (0: the larger of 1/50 of the smaller cloud's "
+       "bounding-box diagonal and twice its point spacing)"},
+      {"global.normal_radius",
+       "global: the features' normals from the neighbours within this many voxels (PCL's "
+       "NormalEstimationOMP, radius search)"},
+      {"global.feature_radius",
+       "global: each FPFH histogram over the neighbours within this many voxels (PCL's "
+       "FPFHEstimationOMP)"},
+      {"global.match_ratio",
+       "global: keep a source feature's nearest target feature when it is nearer than this share "
+       "of the second nearest (Lowe's ratio test; 1: keep every nearest)"},
+      {"global.mutual",
+       "global: keep only matches that are each other's nearest feature both ways"},
+      {"global.consensus_iterations",
+       "global: RANSAC hypotheses (3 matches each) at most; a run that reaches it before "
+       "{consensus_confidence} says max_iterations"},
+      {"global.consensus_confidence",
+       "global: stop drawing when a better consensus is this unlikely to have been missed (from "
+       "the best's inlier share)"},
+      {"global.inlier_distance",
+       "global: a match within this many voxels under a hypothesis supports it; also the "
+       "refinement's {max_correspondence_distance} unless that is given"},
+      {"global.edge_similarity",
+       "global: try a 3-match sample only when every edge in one cloud is at least this share of "
+       "the same edge in the other (a rigid motion keeps lengths)"},
+      {"global.min_consensus",
+       "global: fewer matches supporting the best hypothesis than this is no consensus: no "
+       "transform (exit 3)"},
+      {"global.seed", "global: seed of the RANSAC's draws (the result does not depend on {threads})"},
+      {"global.refine_voxel",
+       "global: the refinement runs on copies thinned to this many voxels (0: every point; "
+       "point-to-plane's normals need neighbourhoods wider than the noise); its fitness and "
+       "distances use every point"},
+      {"global.refine",
+       "global: the refinement on every point from the consensus: point-to-plane or icp (the "
+       "icp family's flags apply to it)"},
       {"pairing.pair_by",
        "how points of the two files are paired: id (the same point id in both files) or order (row "
        "i with row i; only when the files have no ids)"},
@@ -371,7 +409,9 @@ const std::map<std::string, std::string>& table() {
        "icp (IterativeClosestPoint, point to point), icp-nl (IterativeClosestPointNonLinear, "
        "Levenberg-Marquardt), point-to-plane (IterativeClosestPointWithNormals; normals from the "
        "files or estimated), gicp (GeneralizedIterativeClosestPoint), ndt "
-       "(NormalDistributionsTransform), pairs (known correspondences by id or order: {estimator})"},
+       "(NormalDistributionsTransform), pairs (known correspondences by id or order: {estimator}); "
+       "global (no initial guess: FPFH features matched, a RANSAC over the matches, then "
+       "{refine} on every point)"},
       {"register.initial",
        "initial guess of T_target_source: coreg transform JSON or a 4x4 text matrix (translation "
        "in mm; default: identity)"},
@@ -524,8 +564,9 @@ const std::map<std::string, std::string>& jobs() {
        "E6AXIS\nXPn with the plan id as comment); csv: NAME.csv with id,A1..A6 (deg)."},
       {"register",
        "Registers the point file SOURCE onto TARGET: the rigid T_target_source with target = T "
-       "*\nsource, by PCL's ICP family, GICP or NDT (no pairing needed), or from known "
-       "pairs.\nLengths are mm for text files; a PCD or PLY file names no unit, so without {unit} "
+       "*\nsource, by PCL's ICP family, GICP or NDT (no pairing needed), from known "
+       "pairs, or\nglobally from no guess (features, RANSAC, refinement). Lengths are mm for text files; "
+       "a PCD or\nPLY file names no unit, so without {unit} "
        "its\nlengths are reported in its own (PCL's clouds: metres). NaN points (organised clouds) "
        "are left out and counted."},
       {"report",

@@ -51,10 +51,9 @@ void fill_from_pairs(RegistrationReport& out, const RegisterJob& job) {
   out.extra["rejected"] = r.rejected.size();
 }
 
-void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
-  const CloudSettings& cs = job.settings;
-  const CloudResult r = register_clouds(job.source.xyz, job.source.normals, job.target.xyz,
-                                        job.target.normals, job.initial, cs);
+// What every cloud method reports, `distance_mm` the limit of its inliers.
+void fill_from_cloud_result(RegistrationReport& out, const RegisterJob& job, const CloudResult& r,
+                            double distance_mm) {
   out.T_target_source = r.T_target_source;
   out.termination = r.termination;
   out.detail = r.detail;
@@ -64,7 +63,7 @@ void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
   if (!r.usable()) return;
   out.distance = r.distance_mm;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
-    out.inlier.push_back(r.distance_mm[i] <= cs.max_correspondence_distance_mm);
+    out.inlier.push_back(r.distance_mm[i] <= distance_mm);
   out.ids = job.source.ids;
   out.moved = r.T_target_source * job.source.xyz;
   out.fitness_mm2 = r.fitness_mm2;
@@ -75,10 +74,84 @@ void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
   out.normals_estimated = r.normals_estimated;
   out.source_used = r.source_used;
   out.target_used = r.target_used;
+}
+
+void fill_from_clouds(RegistrationReport& out, const RegisterJob& job) {
+  const CloudSettings& cs = job.settings;
+  const CloudResult r = register_clouds(job.source.xyz, job.source.normals, job.target.xyz,
+                                        job.target.normals, job.initial, cs);
+  fill_from_cloud_result(out, job, r, cs.max_correspondence_distance_mm);
   if (cs.method == CloudMethod::Ndt)
     out.extra["ndt"] = {{"resolution_mm", r.ndt_resolution_mm},
                         {"step_size_mm", r.ndt_step_size_mm},
                         {"outlier_ratio", cs.ndt_outlier_ratio}};
+}
+
+nlohmann::json stage_json(const std::string& name, const GlobalStage& st) {
+  return {{"stage", name},
+          {"termination", termination_name(st.termination)},
+          {"detail", st.detail},
+          {"iterations", st.iterations},
+          {"candidates", st.candidates},
+          {"inliers", st.inliers},
+          {"inlier_fraction", st.inlier_fraction},
+          {"fitness_mm2", st.fitness_mm2},
+          {"seconds", st.seconds}};
+}
+
+nlohmann::json global_json(const GlobalResult& r, const GlobalSettings& g) {
+  nlohmann::json j = {{"voxel_mm", r.voxel_mm},
+                      {"voxel_automatic", r.voxel_automatic},
+                      {"point_spacing_mm", r.spacing_mm},
+                      {"normal_radius_mm", r.normal_radius_mm},
+                      {"feature_radius_mm", r.feature_radius_mm},
+                      {"inlier_distance_mm", r.inlier_distance_mm},
+                      {"settings",
+                       {{"normal_radius_voxels", g.normal_radius},
+                        {"feature_radius_voxels", g.feature_radius},
+                        {"match_ratio", g.match_ratio},
+                        {"mutual", g.mutual},
+                        {"consensus_iterations", g.max_iterations},
+                        {"consensus_confidence", g.confidence},
+                        {"inlier_distance_voxels", g.inlier_distance},
+                        {"edge_similarity", g.edge_similarity},
+                        {"min_consensus", g.min_consensus},
+                        {"seed", g.seed},
+                        {"refine_voxel_voxels", g.refine_voxel},
+                        {"refine", cloud_method_name(g.refine.method)}}},
+                      {"T_coarse", transform_to_json(r.T_coarse)}};
+  j["stages"] = {stage_json("features (source)", r.features_source),
+                 stage_json("features (target)", r.features_target),
+                 stage_json("matching", r.matching), stage_json("consensus", r.consensus),
+                 stage_json("refinement", r.refinement)};
+  return j;
+}
+
+// The stages' lines of the summary.
+std::string global_text(const GlobalResult& r) {
+  std::ostringstream log;
+  log << "features: voxel " << format_number(r.voxel_mm) << (r.voxel_automatic ? " (automatic)" : "")
+      << ", normals within " << format_number(r.normal_radius_mm) << ", FPFH within "
+      << format_number(r.feature_radius_mm) << "; " << r.features_source.inliers << " source and "
+      << r.features_target.inliers << " target features\n";
+  log << "matching: " << r.matching.detail << "\n";
+  log << "consensus: " << termination_name(r.consensus.termination) << " (" << r.consensus.detail
+      << ")\n";
+  return log.str();
+}
+
+void fill_from_global(RegistrationReport& out, RegisterJob& job) {
+  if (!job.initial.isApprox(Eigen::Isometry3d::Identity(), 0))
+    throw InputError("{initial}: global registration takes no initial guess");
+  GlobalSettings g = job.global;
+  g.refine = job.settings;
+  const GlobalResult r = register_global(job.source.xyz, job.target.xyz, g);
+  // The report's limit of an inlier is the refinement's, which defaults to the inlier distance.
+  if (!std::isfinite(job.settings.max_correspondence_distance_mm) && r.inlier_distance_mm > 0)
+    job.settings.max_correspondence_distance_mm = r.inlier_distance_mm;
+  fill_from_cloud_result(out, job, r, job.settings.max_correspondence_distance_mm);
+  out.extra["global"] = global_json(r, g);
+  out.stages = global_text(r);
 }
 
 nlohmann::json parameters_json(const CloudSettings& s, const std::string& method) {
@@ -95,6 +168,7 @@ nlohmann::json parameters_json(const CloudSettings& s, const std::string& method
   p["max_correspondence_distance_mm"] = std::isfinite(s.max_correspondence_distance_mm)
                                             ? nlohmann::json(s.max_correspondence_distance_mm)
                                             : nlohmann::json(nullptr);
+  if (method == "global") p["refine"] = cloud_method_name(s.method);
   if (s.method == CloudMethod::PointToPlane) p["normal_neighbours"] = s.normal_neighbours;
   if (s.method == CloudMethod::Gicp) p["gicp_neighbours"] = s.gicp_neighbours;
   return p;
@@ -121,8 +195,15 @@ void check_pairs_settings(const RegisterJob& job) {
 RegistrationReport run_register(RegisterJob job) {
   RegistrationReport out;
   out.pairs = job.method == "pairs";
-  out.method = out.pairs ? "pairs (" + method_name(job.estimator) + ")" : job.method;
-  if (!out.pairs) job.settings.method = parse_cloud_method(job.method);
+  const bool global = job.method == "global";
+  out.method = out.pairs    ? "pairs (" + method_name(job.estimator) + ")"
+               : global ? "global (" + job.refine + ")"
+                        : job.method;
+  if (!out.pairs) job.settings.method = parse_cloud_method(global ? job.refine : job.method);
+  if (global) {
+    job.global.threads = job.settings.threads;
+    job.global.validate();
+  }
   job.settings.validate();
   if (out.pairs) check_pairs_settings(job);
   for (const PointSet* p : {&job.source, &job.target})
@@ -141,6 +222,8 @@ RegistrationReport run_register(RegisterJob job) {
   out.target_normals = job.target.has_normals();
   if (out.pairs)
     fill_from_pairs(out, job);
+  else if (global)
+    fill_from_global(out, job);
   else
     fill_from_clouds(out, job);
   if (out.termination != Termination::Converged && out.termination != Termination::MaxIterations)
@@ -215,6 +298,7 @@ std::string RegistrationReport::text() const {
               ? " (" + std::to_string(target_used) + " after the voxel grid)"
               : "")
       << '\n';
+  log << stages;
   log << "termination: " << termination_name(termination) << " (" << detail << ")\n";
   if (pairs)
     log << "fitness " << format_number(fitness_mm2) << mm2

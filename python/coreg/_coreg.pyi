@@ -79,7 +79,12 @@ def register(source: Points, target: Points, *, method: str = ...,
              fitness_epsilon: float = ..., reciprocal: bool = ..., voxel: float = ...,
              reject: str = ..., threads: int = ..., min_kept: float = ...,
              max_rotation_uncertainty: float = ..., max_translation_uncertainty: float = ...,
-             allow_ill_conditioned: bool = ...) -> RegistrationReport: ...
+             allow_ill_conditioned: bool = ..., refine: str = ..., feature_voxel: float = ...,
+             normal_radius: float = ..., feature_radius: float = ..., match_ratio: float = ...,
+             mutual: bool = ..., consensus_iterations: int = ...,
+             consensus_confidence: float = ..., inlier_distance: float = ...,
+             edge_similarity: float = ..., min_consensus: int = ...,
+             refine_voxel: float = ..., seed: int = ...) -> RegistrationReport: ...
 
 class KinematicsReport:
     parameters: list[dict[str, Any]]

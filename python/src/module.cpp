@@ -383,8 +383,25 @@ void bind_registration(pyb::module_& m) {
          int max_iterations, double max_correspondence_distance, double translation_epsilon,
          double rotation_epsilon, double fitness_epsilon, bool reciprocal, double voxel,
          const std::string& reject, int threads, double min_kept, double max_rotation_uncertainty,
-         double max_translation_uncertainty, bool allow_ill_conditioned) {
+         double max_translation_uncertainty, bool allow_ill_conditioned, const std::string& refine,
+         double feature_voxel, double normal_radius, double feature_radius, double match_ratio,
+         bool mutual, int consensus_iterations, double consensus_confidence,
+         double inlier_distance, double edge_similarity, int min_consensus, double refine_voxel, std::uint64_t seed) {
         RegisterJob job;
+        job.refine = refine;
+        GlobalSettings& g = job.global;
+        g.voxel_mm = feature_voxel;
+        g.normal_radius = normal_radius;
+        g.feature_radius = feature_radius;
+        g.match_ratio = match_ratio;
+        g.mutual = mutual;
+        g.max_iterations = consensus_iterations;
+        g.confidence = consensus_confidence;
+        g.inlier_distance = inlier_distance;
+        g.edge_similarity = edge_similarity;
+        g.min_consensus = min_consensus;
+        g.seed = seed;
+        g.refine_voxel = refine_voxel;
         job.source = to_points(source, "source", true);
         job.target = to_points(target, "target", true);
         job.method = method;
@@ -413,17 +430,30 @@ void bind_registration(pyb::module_& m) {
       "rotation_epsilon"_a = 0.0, "fitness_epsilon"_a = 0.0, "reciprocal"_a = false,
       "voxel"_a = 0.0, "reject"_a = "none", "threads"_a = 0, "min_kept"_a = 0.5,
       "max_rotation_uncertainty"_a = 1.0, "max_translation_uncertainty"_a = 0.0,
-      "allow_ill_conditioned"_a = false,
+      "allow_ill_conditioned"_a = false, "refine"_a = "point-to-plane",
+      "feature_voxel"_a = GlobalSettings{}.voxel_mm, "normal_radius"_a = GlobalSettings{}.normal_radius,
+      "feature_radius"_a = GlobalSettings{}.feature_radius,
+      "match_ratio"_a = GlobalSettings{}.match_ratio, "mutual"_a = GlobalSettings{}.mutual,
+      "consensus_iterations"_a = GlobalSettings{}.max_iterations,
+      "consensus_confidence"_a = GlobalSettings{}.confidence,
+      "inlier_distance"_a = GlobalSettings{}.inlier_distance,
+      "edge_similarity"_a = GlobalSettings{}.edge_similarity,
+      "min_consensus"_a = GlobalSettings{}.min_consensus,
+      "refine_voxel"_a = GlobalSettings{}.refine_voxel, "seed"_a = GlobalSettings{}.seed,
       docstring(
           "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
           "point-to-plane, gicp, ndt (PCL's parameters, lengths in the data's unit, angles in deg: "
-          "translation_epsilon and rotation_epsilon as coreg register's flags) or pairs "
+          "translation_epsilon and rotation_epsilon as coreg register's flags), global (no "
+          "initial guess: features, RANSAC, then refine on every point) or pairs "
           "(known correspondences by id or order, estimator kabsch/svd/dq/lm).",
           {"source", "target", "method", "initial", "estimator", "pair_by", "max_iterations",
            "max_correspondence_distance", "translation_epsilon", "rotation_epsilon",
            "fitness_epsilon", "reciprocal", "voxel", "reject", "threads", "min_kept",
-           "max_rotation_uncertainty", "max_translation_uncertainty", "allow_ill_conditioned"},
-          {"register", "pairing", "cloud", "rejection", "posedness"},
+           "max_rotation_uncertainty", "max_translation_uncertainty", "allow_ill_conditioned",
+           "refine", "feature_voxel", "normal_radius", "feature_radius", "match_ratio", "mutual",
+           "consensus_iterations", "consensus_confidence", "inlier_distance", "edge_similarity",
+           "min_consensus", "refine_voxel", "seed"},
+          {"register", "pairing", "cloud", "rejection", "posedness", "global"},
           {{"source",
             "the points to move: a PointSet, a path or an (N, 3) array (the data's unit)"},
            {"target", "the points to move them onto, likewise"},

@@ -13,6 +13,7 @@
 
 #include "coreg/core/point_set.hpp"
 #include "coreg/registration/cloud.hpp"
+#include "coreg/registration/global.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/viz/figures.hpp"
 
@@ -41,6 +42,10 @@ struct CompareJob {
   CloudSettings cloud;  ///< the cloud methods' settings; its rejection floor and posedness apply
                         ///< to every method
   RejectorOptions rejector;
+  /// The method global's coarse stages; its refinement is `cloud` by the method `refine`. It
+  /// takes no guess: the seed's start (perturbed by the initial error) moves its source instead.
+  GlobalSettings global;
+  std::string refine = "point-to-plane";
 };
 
 struct CompareRow {

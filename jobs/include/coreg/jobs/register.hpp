@@ -1,6 +1,6 @@
 #pragma once
 // coreg register as one call: one point set onto another by a cloud method (PCL's ICP family,
-// GICP, NDT) or from known pairs, with the summary, distances and the JSON the command writes.
+// GICP, NDT), globally from no guess (global.hpp) or from known pairs, with the summary, distances and the JSON the command writes.
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -11,6 +11,7 @@
 
 #include "coreg/core/point_set.hpp"
 #include "coreg/registration/cloud.hpp"
+#include "coreg/registration/global.hpp"
 #include "coreg/registration/pairs.hpp"
 #include "coreg/viz/figures.hpp"
 
@@ -19,7 +20,8 @@ namespace coreg {
 struct RegisterJob {
   PointSet source, target;
   std::string source_name = "source", target_name = "target";
-  /// "icp", "icp-nl", "point-to-plane", "gicp", "ndt", or "pairs" (known correspondences).
+  /// "icp", "icp-nl", "point-to-plane", "gicp", "ndt", "global" (no initial guess), or "pairs"
+  /// (known correspondences).
   std::string method = "icp";
   Method estimator = Method::Kabsch;  ///< pairs: kabsch, svd, dq, lm
   PairBy pair_by = PairBy::Id;
@@ -28,7 +30,10 @@ struct RegisterJob {
   /// The cloud method's settings (its method is taken from `method`); for pairs, its rejection,
   /// rejection floor, posedness and min_inlier_fraction.
   CloudSettings settings;
-  Eigen::Isometry3d initial = Eigen::Isometry3d::Identity();  ///< clouds only
+  Eigen::Isometry3d initial = Eigen::Isometry3d::Identity();  ///< clouds only, not global
+  /// global: the coarse stages (their refinement is `settings`, by the method `refine`).
+  GlobalSettings global;
+  std::string refine = "point-to-plane";  ///< global: icp or point-to-plane
 };
 
 struct RegistrationReport {
@@ -52,6 +57,7 @@ struct RegistrationReport {
   /// read without one): every length is then in the files' own unit.
   std::string unit = "mm";
   nlohmann::json extra = nlohmann::json::object();
+  std::string stages;  ///< global: the coarse stages' lines of the summary
   // What it ran on, for the JSON.
   RegisterJob inputs_summary;  ///< the job without its points (sizes and names kept below)
   std::size_t source_points = 0, target_points = 0, source_nonfinite = 0, target_nonfinite = 0;
