@@ -25,6 +25,7 @@ endfunction()
 
 coreg_test(test_registration test_registration.cpp)
 coreg_test(test_nearest test_nearest.cpp)
+coreg_test(test_global test_global.cpp)
 coreg_test(test_paper_cell test_paper_cell.cpp)
 coreg_test(test_io test_io.cpp)
 target_link_libraries(test_io PRIVATE pcl_io pcl_common)
