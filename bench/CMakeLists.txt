@@ -25,3 +25,11 @@ if(EXISTS "${COREG_SMALL_GICP}/small_gicp/registration/registration.hpp" AND Ope
   target_compile_definitions(small_gicp_icp PRIVATE ${PCL_DEFINITIONS})
   target_link_libraries(small_gicp_icp PRIVATE pcl_io pcl_common OpenMP::OpenMP_CXX Eigen3::Eigen)
 endif()
+# coreg's global registration on issue 28's crop trials, against Open3D (bench/open3d_global.py).
+add_executable(global_vs_open3d global_vs_open3d.cpp)
+target_link_libraries(global_vs_open3d PRIVATE coreg::registration coreg::io)
+target_include_directories(global_vs_open3d PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+coreg_warnings(global_vs_open3d)
+if(BUILD_SHARED_LIBS)
+  add_dependencies(global_vs_open3d coreg_registration_pcl)
+endif()

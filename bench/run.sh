@@ -9,7 +9,10 @@
 #     GICP against ICP on clouds with 100,000 copies of one point;
 #  2. paired estimation on 1e6 pairs: coreg's kabsch against PCL's SVD estimator, Eigen::umeyama
 #     and the memory-bound limit; reading 1e6 points of text against PCL's ASCII PCD reader;
-#  3. `coreg compensate` end to end on 1e6 pairs from CSV against a numpy script, peak memory.
+#  3. `coreg compensate` end to end on 1e6 pairs from CSV against a numpy script, peak memory;
+#  4. global registration (no initial guess) on issue 28's 20 crop trials of the Kinect frame:
+#     coreg's global against Open3D's FPFH + RANSAC + ICP (bench/open3d_global.py), success
+#     rates (within 0.5 deg and 10 mm) and times, reading included.
 # Builds the bench into build/ (or $COREG_BUILD_DIR) first. Needs ../shared/datasets/pcl.
 # COREG_BENCH_PAIRS (1000000) sets the size of parts 2 and 3.
 set -euo pipefail
@@ -21,7 +24,7 @@ if [ ! -d "$data" ]; then
   exit 2
 fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCOREG_BUILD_TESTS=ON >/dev/null
-cmake --build "$build" --target register_vs_pcl paired_and_text coreg >/dev/null
+cmake --build "$build" --target register_vs_pcl paired_and_text global_vs_open3d coreg >/dev/null
 cmake --build "$build" --target small_gicp_icp >/dev/null 2>&1 || true  # where small_gicp is
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/coreg-bench.XXXXXX")
 trap 'rm -rf "$scratch"' EXIT
@@ -116,3 +119,26 @@ awk -v i="${dup[icp]}" -v p="${dup[point-to-plane]}" -v g="${dup[gicp]}" 'BEGIN 
   printf "  icp %s s; point-to-plane %s s (%.2f x icp); gicp %s s (%.2f x icp)\n", i, p, p / i, g, g / i }'
 "$build/bench/paired_and_text" "$pairs" 11 "$scratch"
 "$py" "$root/bench/compensate_vs_numpy.py" "$build/tools/coreg" "$pairs" 5 "$scratch"
+# Global registration: the same crop trials (written once by global_vs_open3d) for both.
+trials=${COREG_BENCH_GLOBAL_TRIALS:-20}
+echo "# global registration, $trials crop trials (70 % overlap, uniform random rotation, 1 m, 1 mm noise)"
+"$build/bench/global_vs_open3d" "$k1" "$scratch" "$trials" >"$scratch/global_coreg.txt"
+if [ "$have_open3d" = 1 ]; then
+  "$py" "$root/bench/open3d_global.py" "$scratch" "$trials" >"$scratch/global_open3d.txt"
+else
+  : >"$scratch/global_open3d.txt"
+  echo "  (Open3D left out: apt-get install -y python3-open3d python3-numpy)"
+fi
+"$py" - "$scratch/global_coreg.txt" "$scratch/global_open3d.txt" <<'PY'
+import sys
+def rates(path):
+    rows = [line.split() for line in open(path) if line.strip()]
+    ok = sum(int(r[2]) for r in rows)
+    return ok, len(rows), sum(float(r[5]) for r in rows) / max(1, len(rows))
+c = rates(sys.argv[1])
+print(f"  coreg global : {c[0]}/{c[1]} within 0.5 deg and 10 mm, {c[2]:.2f} s a trial")
+o = rates(sys.argv[2])
+if o[1]:
+    print(f"  open3d 0.16  : {o[0]}/{o[1]} within 0.5 deg and 10 mm, {o[2]:.2f} s a trial")
+    print(f"  coreg / open3d: success {c[0] / max(o[0], 1):.2f} x, time {c[2] / o[2]:.2f} x")
+PY
