@@ -112,7 +112,9 @@ TEST(Global, BadInputIsAnInputError) {
     register_global(p, p, huge);
     ADD_FAILURE() << "a voxel larger than the cloud was taken";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("leaves 1 points"), std::string::npos) << e.what();
+    // The grid's cells meet at the centroid, so a huge voxel leaves one point an octant.
+    EXPECT_NE(std::string(e.what()).find("features need at least 20"), std::string::npos)
+        << e.what();
   }
   GlobalSettings bad;
   bad.match_ratio = 0;
