@@ -11,6 +11,12 @@ work=${2:-$root}
 [[ -n ${2:-} ]] && rm -rf "$work/out"
 mkdir -p "$work/out"
 [[ -e $work/datasets ]] || ln -s "$root/datasets" "$work/datasets"
-script=$(awk '/^```sh$/{on=1; next} /^```$/{on=0} on' "$root/docs/cli.md" | sed "s#^coreg #\"$bin\" #")
+# Blocks fenced as ```sh shared read ../shared/datasets (beside the repository, as the tests do):
+# they run where it is, and are skipped, saying so, where it is not.
+shared=$(cd "$root/.." && pwd)/shared/datasets
+with_shared=0
+if [[ -d $shared ]]; then with_shared=1; else echo "skipped the examples on $shared (missing)"; fi
+script=$(awk -v shared="$with_shared" '/^```sh$/{on=1; next} /^```sh shared$/{on=shared; next}
+  /^```$/{on=0} on' "$root/docs/cli.md" | sed -e "s#^coreg #\"$bin\" #" -e "s#\.\./shared/datasets#$shared#g")
 cd "$work"
 bash -euo pipefail -c "$script"

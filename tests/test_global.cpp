@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <iostream>
 #include <string>
 
 #include "coreg/core/error.hpp"
@@ -44,10 +45,10 @@ TEST(Global, FindsTheCropTrialsTruthFromNoGuess) {
     const TransformError e = transform_error(r.T_target_source, c.T_target_source);
     const bool ok = r.usable() && e.rotation_deg < 0.5 && e.translation_mm < 10;
     good += ok;
-    if (!ok)
-      ADD_FAILURE() << "seed " << seed << " (a miss; 1 of 20 is allowed, see the count): "
-                    << termination_name(r.termination) << " (" << r.detail << "), rotation "
-                    << e.rotation_deg << " deg, translation " << e.translation_mm << " mm";
+    if (!ok)  // a miss is allowed once in 20: the count below decides
+      std::cout << "seed " << seed << " missed: " << termination_name(r.termination) << " ("
+                << r.detail << "), rotation " << e.rotation_deg << " deg, translation "
+                << e.translation_mm << " mm\n";
     // A landed trial's stages say what they found: a consensus, most matches inliers or not.
     if (ok) {
       EXPECT_NE(r.consensus.termination, Termination::Failed) << "seed " << seed;

@@ -456,6 +456,11 @@ TEST(Robust, IcpWeighsItsCorrespondencesByTheKernel) {
   EXPECT_LT(r.translation_mm, 0.05) << r.rotation_deg;
   EXPECT_LT(r.rotation_deg, 0.01);
   EXPECT_GT(p.translation_mm, 1.0) << p.rotation_deg;
+  // A K below every correspondence's distance leaves no weight: no step, and it says so.
+  cs.robust = parse_robust("tukey:0.001");
+  const CloudResult starved =
+      register_clouds(source, none, target, none, Eigen::Isometry3d::Identity(), cs);
+  EXPECT_EQ(starved.termination, Termination::TooFewCorrespondences) << starved.detail;
   cs.robust = parse_robust("gnc");
   EXPECT_THROW(cs.validate(), InputError);
   cs.robust = parse_robust("tukey:3");

@@ -4,6 +4,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
+#include "coreg/core/error.hpp"
 #include "coreg/core/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/jobs/compensate.hpp"
@@ -34,9 +35,16 @@ void read_uncertainty(const CompensateOptions& o, CompensateJob& job) {
   const std::pair<const std::string*, const char*> files[2] = {{&o.tool, "tool"},
                                                                {&o.workpiece, "workpiece"}};
   Eigen::Matrix3Xd* sigma[2] = {&job.tool_sigma, &job.workpiece_sigma};
+  const PointSet* points[2] = {&job.tool, &job.workpiece};
   for (int k = 0; k < 2; ++k) {
+    if (points[k]->format != "text")
+      throw InputError("--sigma-columns: " + *files[k].first +
+                       " is a point cloud file; sigma columns are read from text files");
+    // The sigmas in the coordinates' unit: a header's "x [m]" holds for std_x too.
     PointReadOptions ro = o.format.for_file(files[k].second);
     ro.columns = o.sigma_columns;
+    ro.unit_to_mm = points[k]->unit_to_mm;
+    ro.unit_given = true;
     *sigma[k] = read_points(*files[k].first, ro).xyz;
   }
 }

@@ -659,6 +659,7 @@ class TextPointReader {
     ps_.xyz.conservativeResize(3, n_);
     ps_.lines.resize(static_cast<std::size_t>(n_));
     if (L_->id) check_unique_ids(ps_.ids, ps_.lines, path_, L_->id_name);
+    ps_.unit_to_mm = L_->unit_to_mm;
     return std::move(ps_);
   }
 

@@ -379,6 +379,12 @@ std::string format_fixed(double value, int decimals) {
   return s;
 }
 
+std::string format_significant(double value, int digits) {
+  std::array<char, 64> buf{};
+  std::snprintf(buf.data(), buf.size(), "%.*g", digits, value);
+  return buf.data();
+}
+
 std::vector<std::string> split_list(const std::string& s) {
   std::vector<std::string> out;
   std::string cur;

@@ -137,9 +137,11 @@ nlohmann::json global_json(const GlobalResult& r, const GlobalSettings& g) {
 // The stages' lines of the summary.
 std::string global_text(const GlobalResult& r) {
   std::ostringstream log;
-  log << "features: voxel " << format_number(r.voxel_mm) << (r.voxel_automatic ? " (automatic)" : "")
-      << ", normals within " << format_number(r.normal_radius_mm) << ", FPFH within "
-      << format_number(r.feature_radius_mm) << "; " << r.features_source.inliers << " source and "
+  log << "features: voxel " << format_significant(r.voxel_mm, 4)
+      << (r.voxel_automatic ? " (automatic)" : "") << ", normals within "
+      << format_significant(r.normal_radius_mm, 4) << ", FPFH within "
+      << format_significant(r.feature_radius_mm, 4) << "; " << r.features_source.inliers
+      << " source and "
       << r.features_target.inliers << " target features\n";
   log << "matching: " << r.matching.detail << "\n";
   log << "consensus: " << termination_name(r.consensus.termination) << " (" << r.consensus.detail

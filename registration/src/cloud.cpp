@@ -260,8 +260,8 @@ class StreamingSvd
 
  private:
   template <typename Pair>
-  static void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T,
-                    const std::function<double(std::size_t)>& weight = nullptr) {
+  void solve(std::size_t n, const Pair& pair, const Cloud3& s, const Cloud3& t, Matrix4& T,
+             const std::function<double(std::size_t)>& weight = nullptr) const {
     T.setIdentity();
     if (n < 3) return;
     // Sums about the first pair's points, so that the covariance keeps its digits.
@@ -279,13 +279,22 @@ class StreamingSvd
       else if (const double w = weight(i); w > 0)
         m.add(a, b, w);
     }
-    if (m.n < 3) return;  // too few correspondences of positive weight: no step
+    // Fewer than 3 correspondences of positive weight: no step, which PCL would take for
+    // convergence; starved() tells the run it was not.
+    starved_ = weight && m.n < 3;
+    if (m.n < 3) return;
     T = m.solve(Eigen::Vector3d(a0[0], a0[1], a0[2]), Eigen::Vector3d(b0[0], b0[1], b0[2]))
             .matrix()
             .cast<float>();
   }
 
+ public:
+  /// The last step had fewer than 3 correspondences of positive weight under the kernel.
+  bool starved() const { return starved_; }
+
+ private:
   RobustSettings robust_;
+  mutable bool starved_ = false;
 };
 
 Eigen::Isometry3d to_iso(const Eigen::Matrix4d& M) {
@@ -767,10 +776,17 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      icp.setTransformationEstimation(std::make_shared<StreamingSvd>(s.robust));
+      const auto step = std::make_shared<StreamingSvd>(s.robust);
+      icp.setTransformationEstimation(step);
       run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
                                             r, T);
+      if (step->starved()) {
+        r.termination = Termination::TooFewCorrespondences;
+        r.detail = "ICP: fewer than 3 correspondences kept a positive weight under --robust " +
+                   robust_name(s.robust) +
+                   " (K below the correspondences' distances at the start?); no step was made";
+      }
       break;
     }
     case CloudMethod::IcpNonLinear: {

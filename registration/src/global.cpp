@@ -190,7 +190,7 @@ void run_consensus(const Matches& m, const GlobalSettings& gs, int threads, Glob
       st.candidates ? static_cast<double>(c.inliers) / static_cast<double>(st.candidates) : 0;
   st.fitness_mm2 = c.fitness_mm2;
   const std::string counts = std::to_string(c.inliers) + " of " + std::to_string(st.candidates) +
-                             " matches within " + format_number(r.inlier_distance_mm) +
+                             " matches within " + format_significant(r.inlier_distance_mm, 4) +
                              " mm after " + std::to_string(c.iterations) + " hypotheses";
   if (c.inliers < static_cast<std::size_t>(gs.min_consensus)) {
     st.termination = Termination::Failed;
@@ -285,6 +285,12 @@ GlobalResult register_global(const Eigen::Matrix3Xd& source, const Eigen::Matrix
   refine(source, target, gs, r);
   r.seconds = r.features_source.seconds + r.features_target.seconds + r.matching.seconds +
               r.consensus.seconds + r.refinement.seconds;
+  // A consensus that ran out of draws before its confidence is not hidden behind a refinement
+  // that converged: the run says max_iterations (a transform, with a warning) and why.
+  if (r.usable() && r.consensus.termination == Termination::MaxIterations) {
+    r.termination = Termination::MaxIterations;
+    r.detail = "consensus: " + r.consensus.detail + "; refinement: " + r.detail;
+  }
   return r;
 }
 

@@ -67,6 +67,8 @@ Eigen::Isometry3d weighted_kabsch(const Eigen::Matrix3Xd& source, const Eigen::M
                                   const Eigen::VectorXd& weights) {
   if (source.cols() != target.cols() || weights.size() != source.cols())
     throw std::invalid_argument("weighted_kabsch: source, target and weights differ in size");
+  if (!weights.allFinite() || (weights.array() < 0).any())
+    throw std::invalid_argument("weighted_kabsch: a weight is negative or not finite");
   // About the first pair that counts: the sums stay of the size of the pairs' spread.
   Eigen::Index first = 0;
   while (first < weights.size() && !(weights[first] > 0)) ++first;

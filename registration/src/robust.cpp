@@ -99,9 +99,7 @@ namespace {
 
 // "1.021 mm": four significant digits, for messages.
 std::string mm(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g mm", v);
-  return buf;
+  return format_significant(v, 4) + " mm";
 }
 
 // The pairs, their extent and what every stage of a robust fit shares.
@@ -231,12 +229,15 @@ class RobustProblem {
     const bool given = rs_.scale_mm > 0;
     f_.scale_mm = given ? rs_.scale_mm : scale_from_data();
     if (!graduate(f_.scale_mm) || !truncate(f_.scale_mm)) return false;
-    if (given) return true;
+    if (given || f_.termination == Termination::MaxIterations) return true;
     constexpr int kStages = 10;
     for (int stage = 1; stage <= kStages; ++stage) {
+      // At the cap the fit stops where it is, K the one it was fitted at (said in detail).
+      if (f_.termination == Termination::MaxIterations) return true;
       const Eigen::VectorXd before = f_.weight;
       f_.scale_mm = scale_from_data();
       if (!truncate(f_.scale_mm)) return false;
+      if (f_.termination == Termination::MaxIterations) return true;
       if (f_.weight == before) {
         f_.detail += "; K from the data (4.03 robust sd of the pairs kept), stable after " +
                      std::to_string(stage + 1) + " stages";

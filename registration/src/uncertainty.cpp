@@ -327,25 +327,47 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   u.bootstrap = bootstrap;
   u.seed = seed;
   u.level = level;
-  // The covariances' scale from the fit itself (the deviation of unit weight): residuals
-  // larger than the measurements' own sigmas (a robot's errors) widen it, smaller narrow it.
+  // The deviation of unit weight: how far the residuals exceed what the covariances say.
   const MahalanobisFit at = fit_mahalanobis(s, t, c, nullptr, &T, 0);
   const double dof = 3.0 * static_cast<double>(u.n) - 6.0;
   u.unit_weight_sd = dof > 0 ? std::sqrt(at.chi2 / dof) : 0.0;
   u.sigma_mm = dof > 0 ? std::sqrt((T * s - t).colwise().squaredNorm().sum() / dof) : 0.0;
   const Eigen::Vector3d about = T * Eigen::Vector3d(s.rowwise().mean());
-  set_covariance(mahalanobis_normal(s, c, T, about), about, u.unit_weight_sd * u.unit_weight_sd,
-                 A, u);
+  // Scaled by s0 where the residuals exceed what the covariances say, never narrowed below the
+  // covariances' own (a small s0 of few pairs is chance more often than better measurements).
+  const double scale = std::max(1.0, u.unit_weight_sd);
+  set_covariance(mahalanobis_normal(s, c, T, about), about, scale * scale, A, u);
   if (bootstrap <= 0) return u;
-  // Each resample refitted from T by Gauss-Newton with its Poisson counts, on every core.
+  // Each resample is one Gauss-Newton step from T with its Poisson counts (T is the fit of
+  // counts of 1, so one step lands within second order of the resample's own fit): the pairs'
+  // terms a block at a time, kBatch resamples' counts one matrix product, batches on every core.
+  constexpr Eigen::Index kBlock = 1024, kBatch = 16;
+  const Eigen::Index n = s.cols();
+  const auto R = static_cast<Eigen::Index>(bootstrap);
   std::vector<Eigen::Isometry3d> fits(static_cast<std::size_t>(bootstrap));
   const PoissonOne poisson;
-  const auto n = static_cast<std::size_t>(s.cols());
-  parallel_chunks(fits.size(), hardware_threads(), 1, [&](std::size_t r0, std::size_t r1) {
-    std::vector<double> counts(n + 1);
-    for (std::size_t r = r0; r < r1; ++r) {
-      poisson.counts(splitmix(seed, r), 0, n, counts.data());
-      fits[r] = fit_mahalanobis(s, t, c, counts.data(), &T, 20).T;
+  const std::size_t batches = static_cast<std::size_t>((R + kBatch - 1) / kBatch);
+  ProgressStep progress("bootstrap", batches);
+  std::atomic<std::size_t> done{0};
+  parallel_chunks(batches, hardware_threads(), 1, [&](std::size_t b0, std::size_t b1) {
+    Eigen::Matrix<double, kGaussNewtonTerms, Eigen::Dynamic> terms(kGaussNewtonTerms, kBlock);
+    Eigen::MatrixXd counts(kBlock, kBatch);
+    for (std::size_t b = b0; b < b1; ++b) {
+      const Eigen::Index r0 = static_cast<Eigen::Index>(b) * kBatch;
+      const Eigen::Index m = std::min(kBatch, R - r0);
+      Eigen::MatrixXd sums = Eigen::MatrixXd::Zero(kGaussNewtonTerms, m);
+      for (Eigen::Index i0 = 0; i0 < n; i0 += kBlock) {
+        const Eigen::Index len = std::min(kBlock, n - i0);
+        gauss_newton_terms(s, t, c, T, about, i0, len, terms.data());
+        for (Eigen::Index r = 0; r < m; ++r)
+          poisson.counts(splitmix(seed, static_cast<std::uint64_t>(r0 + r)),
+                         static_cast<std::size_t>(i0), static_cast<std::size_t>(len),
+                         counts.col(r).data());
+        sums.noalias() += terms.leftCols(len) * counts.topLeftCorner(len, m);
+      }
+      for (Eigen::Index r = 0; r < m; ++r)
+        fits[static_cast<std::size_t>(r0 + r)] = gauss_newton_update(sums.col(r).data(), T, about);
+      progress(++done);
     }
   });
   set_intervals(fits, T, A, u);

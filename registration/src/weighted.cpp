@@ -16,21 +16,27 @@ namespace {
 
 using detail::skew;
 
+// Finite, symmetric and positive semi-definite (LDLT's D not negative): cheap for a million.
+bool is_covariance(const Eigen::Matrix3d& S) {
+  if (!S.allFinite() || (S - S.transpose()).cwiseAbs().maxCoeff() > 1e-12 * S.norm()) return false;
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(S);
+  return ldlt.info() == Eigen::Success && ldlt.vectorD().minCoeff() >= 0;
+}
+
 void check_side(const std::vector<Eigen::Matrix3d>& side, std::size_t n, const char* which) {
   if (side.empty()) return;
   if (side.size() != n)
     throw InputError(std::string("the ") + which + " covariances: " + std::to_string(side.size()) +
                      " for " + std::to_string(n) + " pairs");
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Matrix3d& S = side[i];
-    const bool symmetric = (S - S.transpose()).cwiseAbs().maxCoeff() <= 1e-12 * S.norm();
-    if (!S.allFinite() || !symmetric ||
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvalues().minCoeff() < 0)
+  for (std::size_t i = 0; i < n; ++i)
+    if (!is_covariance(side[i]))
       throw InputError(std::string("the ") + which + " covariance of pair " +
                        std::to_string(i + 1) +
-                       " is not a finite symmetric positive semi-definite "
-                       "matrix");
-  }
+                       " is not a finite symmetric positive semi-definite matrix");
+}
+
+bool positive_definite(const std::vector<Eigen::Matrix3d>& side, std::size_t i) {
+  return !side.empty() && Eigen::LLT<Eigen::Matrix3d>(side[i]).info() == Eigen::Success;
 }
 
 // The pair's covariance of r = T s - t: R S R^T + T (a side without covariances adds nothing).
@@ -48,14 +54,12 @@ void PairCovariances::validate(std::size_t n) const {
   check_side(source, n, "source");
   check_side(target, n, "target");
   if (empty()) throw InputError("no measurement covariances given for a weighted fit");
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Matrix3d S = residual_covariance(*this, i, Eigen::Matrix3d::Identity());
-    if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(S).eigenvalues().minCoeff() <=
-        1e-15 * std::max(1.0, S.norm()))
+  // One side positive definite keeps R S R^T + T positive definite at every rotation R.
+  for (std::size_t i = 0; i < n; ++i)
+    if (!positive_definite(source, i) && !positive_definite(target, i))
       throw InputError("pair " + std::to_string(i + 1) +
-                       ": its measurements' covariances leave a direction without uncertainty "
-                       "(a zero sigma): a weighted fit would give it infinite weight");
-  }
+                       ": neither measurement's covariance is positive definite (a zero sigma on "
+                       "both): a direction without uncertainty would get infinite weight");
 }
 
 PairCovariances PairCovariances::select(const std::vector<bool>& keep) const {
@@ -122,31 +126,33 @@ Eigen::Matrix<double, 6, 6> mahalanobis_normal(const Eigen::Matrix3Xd& source,
   return N;
 }
 
-namespace {
-
-// One Gauss-Newton step for the motion about the moved source's centroid, with the weights of
-// T's rotation; returns the next T and chi2 at T.
-Eigen::Isometry3d gauss_newton_step(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
-                                    const PairCovariances& cov, const double* counts,
-                                    const Eigen::Isometry3d& T, double& chi2) {
-  const Eigen::Vector3d about = T * Eigen::Vector3d(s.rowwise().mean());
-  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
-  Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-  chi2 = 0;
-  for (Eigen::Index i = 0; i < s.cols(); ++i) {
-    const double c = counts ? counts[i] : 1.0;
-    if (c == 0) continue;
-    const Eigen::Matrix3d W =
-        residual_covariance(cov, static_cast<std::size_t>(i), T.linear()).inverse();
-    const Eigen::Vector3d q = T * s.col(i);
-    const Eigen::Vector3d r = q - t.col(i);
+void gauss_newton_terms(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                        const PairCovariances& cov, const Eigen::Isometry3d& T,
+                        const Eigen::Vector3d& about, Eigen::Index i0, Eigen::Index len,
+                        double* out) {
+  const Eigen::Matrix3d R = T.linear();
+  for (Eigen::Index k = 0; k < len; ++k) {
+    const Eigen::Index i = i0 + k;
+    const Eigen::Matrix3d W = residual_covariance(cov, static_cast<std::size_t>(i), R).inverse();
+    const Eigen::Vector3d q = T * source.col(i);
     Eigen::Matrix<double, 3, 6> J;
     J.leftCols<3>() = -skew(q - about);
     J.rightCols<3>().setIdentity();
-    N.noalias() += c * J.transpose() * W * J;
-    g.noalias() += c * J.transpose() * (W * r);
-    chi2 += c * r.dot(W * r);
+    const Eigen::Matrix<double, 6, 6> N = J.transpose() * W * J;
+    const Eigen::Matrix<double, 6, 1> g = J.transpose() * (W * (q - target.col(i)));
+    double* o = out + kGaussNewtonTerms * k;
+    for (int r = 0, at = 0; r < 6; ++r)
+      for (int c = r; c < 6; ++c) o[at++] = N(r, c);
+    for (int r = 0; r < 6; ++r) o[21 + r] = g[r];
   }
+}
+
+Eigen::Isometry3d gauss_newton_update(const double* sums, const Eigen::Isometry3d& T,
+                                      const Eigen::Vector3d& about) {
+  Eigen::Matrix<double, 6, 6> N;
+  for (int r = 0, at = 0; r < 6; ++r)
+    for (int c = r; c < 6; ++c) N(r, c) = N(c, r) = sums[at++];
+  const Eigen::Matrix<double, 6, 1> g = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(sums + 21);
   const Eigen::Matrix<double, 6, 1> x = -N.ldlt().solve(g);
   const Eigen::Vector3d w = x.head<3>();
   Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
@@ -154,6 +160,25 @@ Eigen::Isometry3d gauss_newton_step(const Eigen::Matrix3Xd& s, const Eigen::Matr
   // E x = exp(w) (x - about) + about + v.
   E.translation() = about - E.linear() * about + x.tail<3>();
   return E * T;
+}
+
+namespace {
+
+// One Gauss-Newton step for the motion about the moved source's centroid, with the weights of
+// T's rotation: the pairs' terms summed (each `counts` times), then the update.
+Eigen::Isometry3d gauss_newton_step(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
+                                    const PairCovariances& cov, const double* counts,
+                                    const Eigen::Isometry3d& T) {
+  const Eigen::Vector3d about = T * Eigen::Vector3d(s.rowwise().mean());
+  double sums[kGaussNewtonTerms] = {};
+  double terms[kGaussNewtonTerms];
+  for (Eigen::Index i = 0; i < s.cols(); ++i) {
+    const double c = counts ? counts[i] : 1.0;
+    if (c == 0) continue;
+    gauss_newton_terms(s, t, cov, T, about, i, 1, terms);
+    for (int k = 0; k < kGaussNewtonTerms; ++k) sums[k] += c * terms[k];
+  }
+  return gauss_newton_update(sums, T, about);
 }
 
 }  // namespace
@@ -170,8 +195,7 @@ MahalanobisFit fit_mahalanobis(const Eigen::Matrix3Xd& source, const Eigen::Matr
   const double tolerance = std::max(1e-12 * extent, 1e-9);
   f.termination = Termination::MaxIterations;
   for (f.iterations = 1; f.iterations <= max_iterations; ++f.iterations) {
-    double chi2 = 0;
-    const Eigen::Isometry3d next = gauss_newton_step(source, target, cov, counts, f.T, chi2);
+    const Eigen::Isometry3d next = gauss_newton_step(source, target, cov, counts, f.T);
     const Eigen::AngleAxisd turn(next.linear() * f.T.linear().transpose());
     const double step = (next * centroid - f.T * centroid).norm() + std::abs(turn.angle()) * extent;
     f.T = next;

@@ -116,4 +116,7 @@ std::vector<std::string> split_list(const std::string& s);
 /// `value` with exactly `decimals` decimals ("%.*f"), without a sign on a zero ("0.0000").
 std::string format_fixed(double value, int decimals);
 
+/// `value` with `digits` significant digits ("%.*g": "42.5", "1.405e-11"), for messages.
+std::string format_significant(double value, int digits);
+
 }  // namespace coreg

@@ -48,8 +48,8 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
 struct PairCovariances;
 
 /// The same for T fitted by fit_mahalanobis with the measurements' covariances `cov`: the
-/// covariance unit_weight_sd^2 (sum J^T W J)^-1, and each bootstrap resample refitted (Gauss-
-/// Newton from T) with its Poisson counts.
+/// covariance max(1, unit_weight_sd)^2 (sum J^T W J)^-1, and each bootstrap resample one
+/// Gauss-Newton step from T with its Poisson counts.
 RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                    const std::vector<bool>* keep, const PairCovariances& cov,
                                    const Eigen::Isometry3d& T, const Eigen::Isometry3d& A,

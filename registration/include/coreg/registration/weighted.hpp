@@ -59,6 +59,18 @@ MahalanobisFit fit_mahalanobis(const Eigen::Matrix3Xd& source, const Eigen::Matr
                                const PairCovariances& cov, const double* counts = nullptr,
                                const Eigen::Isometry3d* start = nullptr, int max_iterations = 50);
 
+/// The Gauss-Newton terms of pairs i0 .. i0 + len - 1 at T for the motion about `about` (E x =
+/// exp(w) (x - about) + about + v): per pair the upper triangle of J^T W J, row by row (21), then
+/// J^T W r (6), into out (kGaussNewtonTerms a pair). Summed with counts they make one step.
+constexpr int kGaussNewtonTerms = 27;
+void gauss_newton_terms(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                        const PairCovariances& cov, const Eigen::Isometry3d& T,
+                        const Eigen::Vector3d& about, Eigen::Index i0, Eigen::Index len,
+                        double* out);
+/// The step those summed terms give: exp(w) about `about`, + v, applied to T.
+Eigen::Isometry3d gauss_newton_update(const double* sums, const Eigen::Isometry3d& T,
+                                      const Eigen::Vector3d& about);
+
 /// Sum J_i^T W_i J_i over the pairs (counts as above) for the motion E T of T (E x = exp(w) x +
 /// v about `about`): the normal matrix of the fit, whose inverse is the covariance of (w, v) when
 /// the covariances are right.
