@@ -2,8 +2,6 @@
 
 #include "common.hpp"
 
-#include <utility>
-
 namespace coreg::cli {
 
 void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g) {
@@ -35,12 +33,12 @@ CloudSettings CloudOptions::read(CloudMethod method) const {
   CloudSettings s = settings;
   s.method = method;
   s.rejection.rule = parse_rejection(reject, rejector).rule;
-  s.robust = parse_robust(robust);
-  s.robust.max_iterations = settings.robust.max_iterations;
-  // A paired fit takes gnc as well (run_register judges its robust settings apart).
-  const RobustSettings robust_settings = std::exchange(s.robust, RobustSettings{});
+  // The kernel after the check: a paired fit takes gnc as well (run_register judges it).
+  s.robust = RobustSettings{};
   s.validate();
-  s.robust = robust_settings;
+  const int iterations = settings.robust.max_iterations;
+  s.robust = parse_robust(robust);
+  s.robust.max_iterations = iterations;
   return s;
 }
 
@@ -63,10 +61,19 @@ void GlobalOptions::add_to(CLI::App& cmd, const std::string& g) {
 }
 
 std::vector<std::string> GlobalOptions::flags() {
-  return {"--refine",           "--feature-voxel",        "--normal-radius",
-          "--feature-radius",   "--match-ratio",          "--mutual",
-          "--consensus-iterations", "--consensus-confidence", "--inlier-distance",
-          "--edge-similarity",  "--min-consensus",        "--refine-voxel", "--seed"};
+  return {"--refine",
+          "--feature-voxel",
+          "--normal-radius",
+          "--feature-radius",
+          "--match-ratio",
+          "--mutual",
+          "--consensus-iterations",
+          "--consensus-confidence",
+          "--inlier-distance",
+          "--edge-similarity",
+          "--min-consensus",
+          "--refine-voxel",
+          "--seed"};
 }
 
 }  // namespace coreg::cli

@@ -4,7 +4,6 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "coreg/core/error.hpp"
 #include "coreg/core/memory.hpp"
 #include "coreg/io/output_file.hpp"
 #include "coreg/jobs/compensate.hpp"
@@ -26,27 +25,16 @@ struct CompensateOptions {
   CompensateJob job;  ///< the flags' values of the job itself (bootstrap, folds, seeds)
 };
 
-// The measurements' uncertainty: each file's sigma columns (read as a second set of three
-// columns, in the coordinates' unit), or the tracker's model.
+// The measurements' uncertainty: each file's sigma columns, or the tracker's model.
 void read_uncertainty(const CompensateOptions& o, CompensateJob& job) {
   if (!o.tracker_uncertainty.empty())
     job.tracker = parse_tracker_uncertainty(o.tracker_uncertainty, "--tracker-uncertainty");
   if (o.sigma_columns.empty()) return;
-  const std::pair<const std::string*, const char*> files[2] = {{&o.tool, "tool"},
-                                                               {&o.workpiece, "workpiece"}};
-  Eigen::Matrix3Xd* sigma[2] = {&job.tool_sigma, &job.workpiece_sigma};
-  const PointSet* points[2] = {&job.tool, &job.workpiece};
-  for (int k = 0; k < 2; ++k) {
-    if (points[k]->format != "text")
-      throw InputError("--sigma-columns: " + *files[k].first +
-                       " is a point cloud file; sigma columns are read from text files");
-    // The sigmas in the coordinates' unit: a header's "x [m]" holds for std_x too.
-    PointReadOptions ro = o.format.for_file(files[k].second);
-    ro.columns = o.sigma_columns;
-    ro.unit_to_mm = points[k]->unit_to_mm;
-    ro.unit_given = true;
-    *sigma[k] = read_points(*files[k].first, ro).xyz;
-  }
+  job.tool_sigma = read_point_columns(o.tool, job.tool, o.format.for_file("tool"), o.sigma_columns,
+                                      "--sigma-columns");
+  job.workpiece_sigma =
+      read_point_columns(o.workpiece, job.workpiece, o.format.for_file("workpiece"),
+                         o.sigma_columns, "--sigma-columns");
 }
 
 int run(const CompensateOptions& o) {

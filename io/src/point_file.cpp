@@ -692,6 +692,23 @@ double unit_factor(const std::string& unit, const std::string& option_name) {
   throw InputError(option_name + ": unit '" + unit + "' is not one of mm, m");
 }
 
+Eigen::Matrix3Xd read_point_columns(const std::string& path, const PointSet& points,
+                                    PointReadOptions options,
+                                    const std::vector<std::string>& columns,
+                                    const std::string& flag) {
+  if (points.format != "text")
+    throw InputError(flag + ": " + path + " is a point cloud file; these columns are read from " +
+                     "text files");
+  options.columns = columns;
+  options.unit_to_mm = points.unit_to_mm;
+  options.unit_given = true;
+  Eigen::Matrix3Xd out = read_points(path, options).xyz;
+  if (out.cols() != points.xyz.cols())
+    throw InputError(flag + ": " + path + " gave " + std::to_string(out.cols()) + " rows of " +
+                     "them for " + std::to_string(points.xyz.cols()) + " points");
+  return out;
+}
+
 PointSet read_points(const std::string& path, const PointReadOptions& options) {
   const std::string ext = ext_of(path);
   if (ext == ".pcd" || ext == ".ply") {

@@ -328,9 +328,9 @@ RigidUncertainty rigid_uncertainty(const Eigen::Matrix3Xd& source, const Eigen::
   u.seed = seed;
   u.level = level;
   // The deviation of unit weight: how far the residuals exceed what the covariances say.
-  const MahalanobisFit at = fit_mahalanobis(s, t, c, nullptr, &T, 0);
+  const double chi2 = mahalanobis_distances(s, t, c, T).squaredNorm();
   const double dof = 3.0 * static_cast<double>(u.n) - 6.0;
-  u.unit_weight_sd = dof > 0 ? std::sqrt(at.chi2 / dof) : 0.0;
+  u.unit_weight_sd = dof > 0 ? std::sqrt(chi2 / dof) : 0.0;
   u.sigma_mm = dof > 0 ? std::sqrt((T * s - t).colwise().squaredNorm().sum() / dof) : 0.0;
   const Eigen::Vector3d about = T * Eigen::Vector3d(s.rowwise().mean());
   // Scaled by s0 where the residuals exceed what the covariances say, never narrowed below the

@@ -184,9 +184,12 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
     std::vector<Eigen::Index> train, test;
     for (std::size_t i = 0; i < n; ++i)
       (fold[i] == f ? test : train).push_back(static_cast<Eigen::Index>(i));
-    std::vector<bool> in_train(n, false);
-    for (Eigen::Index i : train) in_train[static_cast<std::size_t>(i)] = true;
-    const PairCovariances train_cov = covariances ? covariances->select(in_train) : PairCovariances{};
+    PairCovariances train_cov;
+    if (covariances) {
+      std::vector<bool> in_train(n, false);
+      for (Eigen::Index i : train) in_train[static_cast<std::size_t>(i)] = true;
+      train_cov = covariances->select(in_train);
+    }
     const RegistrationResult r =
         estimate_rigid(source(Eigen::all, train), target(Eigen::all, train), settings,
                        covariances ? &train_cov : nullptr);

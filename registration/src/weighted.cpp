@@ -1,7 +1,6 @@
 #include "coreg/registration/weighted.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -183,6 +182,19 @@ Eigen::Isometry3d gauss_newton_step(const Eigen::Matrix3Xd& s, const Eigen::Matr
 
 }  // namespace
 
+Eigen::VectorXd mahalanobis_distances(const Eigen::Matrix3Xd& source,
+                                      const Eigen::Matrix3Xd& target, const PairCovariances& cov,
+                                      const Eigen::Isometry3d& T) {
+  Eigen::VectorXd d(source.cols());
+  for (Eigen::Index i = 0; i < source.cols(); ++i) {
+    const Eigen::Vector3d r = T * source.col(i) - target.col(i);
+    const Eigen::Matrix3d W =
+        residual_covariance(cov, static_cast<std::size_t>(i), T.linear()).inverse();
+    d[i] = std::sqrt(r.dot(W * r));
+  }
+  return d;
+}
+
 MahalanobisFit fit_mahalanobis(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                                const PairCovariances& cov, const double* counts,
                                const Eigen::Isometry3d* start, int max_iterations) {
@@ -210,15 +222,10 @@ MahalanobisFit fit_mahalanobis(const Eigen::Matrix3Xd& source, const Eigen::Matr
     }
   }
   f.iterations = std::min(f.iterations, max_iterations);
-  f.distance.resize(source.cols());
+  f.distance = mahalanobis_distances(source, target, cov, f.T);
   f.chi2 = 0;
-  for (Eigen::Index i = 0; i < source.cols(); ++i) {
-    const Eigen::Vector3d r = f.T * source.col(i) - target.col(i);
-    const Eigen::Matrix3d W =
-        residual_covariance(cov, static_cast<std::size_t>(i), f.T.linear()).inverse();
-    f.distance[i] = std::sqrt(r.dot(W * r));
+  for (Eigen::Index i = 0; i < source.cols(); ++i)
     f.chi2 += (counts ? counts[i] : 1.0) * f.distance[i] * f.distance[i];
-  }
   char buf[160];
   std::snprintf(buf, sizeof buf, "%s after %d Gauss-Newton steps (chi2 %.6g)",
                 f.termination == Termination::Converged

@@ -45,6 +45,14 @@ double unit_factor(const std::string& unit, const std::string& option_name);
 /// InputError otherwise.
 PointSet read_points(const std::string& path, const PointReadOptions& options);
 
+/// Three more columns of a text file already read as `points` (e.g. std_x, std_y, std_z: each
+/// point's sigma per axis), in the same rows and the coordinates' unit (a header's "x [m]" holds
+/// for them too). Throws InputError for a PCD or PLY file, or columns the file does not have.
+Eigen::Matrix3Xd read_point_columns(const std::string& path, const PointSet& points,
+                                    PointReadOptions options,
+                                    const std::vector<std::string>& columns,
+                                    const std::string& flag);
+
 /// Two files read at the same time, the second on a thread of its own, each on half the cores
 /// (options.threads is replaced); an error in the first file is reported first.
 std::pair<PointSet, PointSet> read_two_point_files(const std::string& first,

@@ -59,6 +59,11 @@ MahalanobisFit fit_mahalanobis(const Eigen::Matrix3Xd& source, const Eigen::Matr
                                const PairCovariances& cov, const double* counts = nullptr,
                                const Eigen::Isometry3d* start = nullptr, int max_iterations = 50);
 
+/// Each pair's Mahalanobis distance sqrt(r^T W r) at T, W = (R S R^T + T)^-1 (R: T's rotation).
+Eigen::VectorXd mahalanobis_distances(const Eigen::Matrix3Xd& source,
+                                      const Eigen::Matrix3Xd& target, const PairCovariances& cov,
+                                      const Eigen::Isometry3d& T);
+
 /// The Gauss-Newton terms of pairs i0 .. i0 + len - 1 at T for the motion about `about` (E x =
 /// exp(w) (x - about) + about + v): per pair the upper triangle of J^T W J, row by row (21), then
 /// J^T W r (6), into out (kGaussNewtonTerms a pair). Summed with counts they make one step.
