@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """The report page as a reader's browser lays it out: headless Chromium at each width (1400 and
-800 px by default) loads a copy of REPORT_DIR/index.html with a check appended, which records
-the page's scroll width, every image that did not load, and every image, table, figure or text
-block that reaches past the window (a table inside its scroll box may). Prints one line a
-width; nothing is written into REPORT_DIR. Exit 0 when every width is clean, 1 when not, 2 when Chromium or the page is missing.
+800 px by default) loads a copy of REPORT_DIR/index.html with a check appended, which opens
+every folded part (details) and records the page's scroll width, every image that did not load,
+and every image, table, figure or text block that reaches past the window (a table inside its
+scroll box may). Prints one line a width; nothing is written into REPORT_DIR. Exit 0 when every
+width is clean, 1 when not, 2 when Chromium or the page is missing.
 Usage: check-report-layout.py REPORT_DIR [WIDTH ...]"""
 import html
 import json
@@ -17,6 +18,7 @@ import urllib.parse
 
 CHECK = """<script>
 window.addEventListener('load', () => {
+  document.querySelectorAll('details').forEach(d => { d.open = true; });  // what a reader unfolds
   const w = window.innerWidth, doc = document.documentElement;
   const imgs = [...document.images];
   const broken = imgs.filter(i => !i.complete || i.naturalWidth === 0).map(i => i.getAttribute('src'));

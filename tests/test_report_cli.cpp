@@ -4,10 +4,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <set>
@@ -59,7 +61,14 @@ TEST_F(ReportCli, TheReportHoldsBothTablesAndOnlyExistingFiles) {
     EXPECT_TRUE(exists("rep/" + f)) << f;
     ++refs;
   }
-  EXPECT_EQ(refs, 31u);  // 26 lines maps, the field before and after, per point, box plot, path
+  // 26 lines maps; per component the field's overview before and after and 9 layers x 3; per
+  // point, box plot, path.
+  EXPECT_EQ(refs, 26u + 4u * (2u + 27u) + 3u);
+  std::size_t folded = 0;
+  for (std::size_t at = html.find("<details>"); at != std::string::npos;
+       at = html.find("<details>", at + 1))
+    ++folded;
+  EXPECT_EQ(folded, 4u);  // each component's layers folded under its overview
   const auto j = nlohmann::json::parse(test::slurp(path("comp.json")));
   for (const char* table : {"before", "after"})
     for (const char* c : {"x", "y", "z", "eps"})
@@ -158,6 +167,11 @@ TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
   }
   EXPECT_EQ(layers.size(), 9u);
   // The share of the plot area in colours of the map, and how many of its 256 steps appear.
+  std::map<std::array<unsigned char, 3>, int> step_of;  // BGR -> the step, the first one
+  for (int i = 255; i >= 0; --i) {
+    const Rgb c = colormap(ColorMapKind::Viridis, i / 255.0);
+    step_of[{c.b, c.g, c.r}] = i;
+  }
   const auto look = [&](const MapFile& m, double& filled, std::size_t& steps) {
     const cv::Mat img = cv::imread(path("field/" + m.file), cv::IMREAD_COLOR);
     const PixelBox& b = m.layout.plot;
@@ -166,13 +180,8 @@ TEST_F(ReportCli, FieldMapsShowEveryLayerFilledAndTheAfterStructure) {
     for (int y = b.y0 + 2; y < b.y1 - 2; ++y)
       for (int x = b.x0 + 2; x < b.x1 - 2; ++x, ++all) {
         const cv::Vec3b v = img.at<cv::Vec3b>(y, x);
-        for (int i = 0; i < 256; ++i) {
-          const Rgb c = colormap(ColorMapKind::Viridis, i / 255.0);
-          if (c.r == v[2] && c.g == v[1] && c.b == v[0]) {
-            ++in_map, seen.insert(i);
-            break;
-          }
-        }
+        if (const auto it = step_of.find({v[0], v[1], v[2]}); it != step_of.end())
+          ++in_map, seen.insert(it->second);
       }
     filled = static_cast<double>(in_map) / static_cast<double>(all);
     steps = seen.size();
@@ -220,6 +229,89 @@ TEST_F(ReportCli, MapsComeInBeforeAfterPairs) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(exists("amaps/map_z_e_yz_before.png"));
   EXPECT_FALSE(exists("amaps/map_z_e_yz_after.png"));
+}
+
+// Lines maps a layer at a time: two layers on the same xy square, their points apart. The
+// stacked xy map has ink at both layers' points; each layer's own map at its points only, on
+// the whole's colour range and line scale, its layer named.
+class LinesMaps : public test::FolderTest {};
+
+TEST_F(LinesMaps, EachLayerAloneShowsOnlyItsPoints) {
+  nlohmann::json points = nlohmann::json::array();
+  const double layer1[5][2] = {{0, 0}, {100, 0}, {0, 100}, {100, 100}, {50, 50}};
+  const double layer2[4][2] = {{50, 0}, {0, 50}, {100, 50}, {50, 100}};
+  int id = 0;
+  const auto add = [&](const double(&xy)[2], double z, double ey) {
+    points.push_back({{"id", std::to_string(++id)},
+                      {"p_T_mm", {xy[0], xy[1], z}},
+                      {"e_mm", {0.0, ey, 0.0}},
+                      {"e_after_mm", {0.0, ey / 4, 0.0}}});
+  };
+  for (const auto& xy : layer1) add(xy, 0.0, 1.0);
+  for (const auto& xy : layer2) add(xy, 200.0, 3.0);
+  const PointResults r = point_results({{"points", points}}, "two-layers");
+  MapOptions o;
+  o.views = "xy";
+  o.components = "y";
+  const std::vector<MapFile> whole = draw_maps(r, o, dir_);
+  o.per_layer = true;
+  const std::vector<MapFile> layers = draw_maps(r, o, dir_);
+  ASSERT_EQ(whole.size(), 2u);
+  ASSERT_EQ(layers.size(), 4u);
+  EXPECT_EQ(layers[0].file, "map_y_e_xy_layer1_z0_before.png");
+  EXPECT_EQ(layers[3].file, "map_y_e_xy_layer2_z200_after.png");
+  EXPECT_NE(layers[2].title.find("layer 2 of 2, z = 200 mm"), std::string::npos) << layers[2].title;
+  for (const MapFile& m : layers) {
+    EXPECT_EQ(m.layout.scale, whole[0].layout.scale) << m.file;
+    EXPECT_EQ(m.layout.range_hi, 3.0) << m.file;
+  }
+  // Ink (anything but white) within 1 px of where a point is drawn.
+  const auto ink_at = [&](const MapFile& m, const double(&xy)[2], double z) {
+    const cv::Mat img = cv::imread(path(m.file), cv::IMREAD_COLOR);
+    const Eigen::Vector2d px = m.layout.projection * Eigen::Vector4d(xy[0], xy[1], z, 1);
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const cv::Vec3b v = img.at<cv::Vec3b>(static_cast<int>(std::lround(px.y())) + dy,
+                                              static_cast<int>(std::lround(px.x())) + dx);
+        if (v[0] < 250 || v[1] < 250 || v[2] < 250) return true;
+      }
+    return false;
+  };
+  for (const auto& xy : layer1) {
+    EXPECT_TRUE(ink_at(whole[0], xy, 0));
+    EXPECT_TRUE(ink_at(layers[0], xy, 0));
+  }
+  for (const auto& xy : layer2) {
+    EXPECT_TRUE(ink_at(whole[0], xy, 200));
+    EXPECT_FALSE(ink_at(layers[0], xy, 200)) << "layer 2's point at " << xy[0] << ", " << xy[1];
+    EXPECT_TRUE(ink_at(layers[2], xy, 200));
+  }
+  for (const auto& xy : layer1) EXPECT_FALSE(ink_at(layers[2], xy, 0));
+}
+
+TEST_F(ReportCli, LinesMapsOneLayerAtATimeOnTheShippedCell) {
+  const auto r = coreg("map --compensation comp.json --view xy --component eps --per-layer -o l");
+  ASSERT_EQ(r.code, 0) << r.err;
+  MapOptions o;
+  o.views = "xy";
+  o.components = "eps";
+  o.per_layer = true;
+  const std::vector<MapFile> maps = draw_maps(read_point_results(path("comp.json")), o, "l", false);
+  ASSERT_EQ(maps.size(), 18u);  // 9 layers, before and after
+  std::size_t points = 0;
+  const std::regex count(", ([0-9]+) points$");
+  for (std::size_t k = 0; k < maps.size(); ++k) {
+    EXPECT_TRUE(exists("l/" + maps[k].file)) << maps[k].file;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(maps[k].title, m, count)) << maps[k].title;
+    if (k % 2 == 0) points += std::stoul(m[1]);
+  }
+  EXPECT_EQ(points, nlohmann::json::parse(test::slurp(path("comp.json")))["points"].size());
+  const auto field = coreg("map --compensation comp.json --kind field --per-layer -o f");
+  EXPECT_EQ(field.code, 2);
+  EXPECT_NE(field.err.find("--per-layer: field maps are drawn a layer at a time"),
+            std::string::npos)
+      << field.err;
 }
 
 TEST_F(ReportCli, BadRequestsAreNamed) {

@@ -13,11 +13,12 @@ namespace {
 
 struct MapOptions {
   std::string compensation, analysis, output, view = "all", component = "all";
-  coreg::MapOptions kind;  // kind, layer_tolerance_mm, slice_mm: the library's defaults
+  coreg::MapOptions kind;  // kind, per_layer, layer_tolerance_mm, slice_mm: the library's defaults
   StyleOptions style;
   coreg::MapOptions maps() const {
     coreg::MapOptions m = style.map_options(view, component);
     m.kind = kind.kind;
+    m.per_layer = kind.per_layer;
     m.layer_tolerance_mm = kind.layer_tolerance_mm;
     m.slice_mm = kind.slice_mm;
     return m;
@@ -55,6 +56,7 @@ Runner add_map(CLI::App& app) {
   add_parameter(*cmd, "map.view", o->view);
   add_parameter(*cmd, "map.component", o->component);
   add_parameter(*cmd, "map.kind", o->kind.kind)->check(CLI::IsMember({"lines", "field"}));
+  add_parameter(*cmd, "map.per_layer", o->kind.per_layer);
   add_parameter(*cmd, "map.layer_tolerance", o->kind.layer_tolerance_mm)->check(positive_number());
   add_parameter(*cmd, "map.slice", o->kind.slice_mm)->check(CLI::NonNegativeNumber);
   add_parameter(*cmd, "map.output", o->output)->required();

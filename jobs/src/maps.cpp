@@ -129,6 +129,33 @@ std::string z_text(double z) {
   return s.str();
 }
 
+// "y_e before compensation", "y'_e after compensation", "eps' after compensation".
+std::string map_title(Component c, bool after) {
+  std::string name = component_name(c);
+  if (after) name.insert(c == Component::Eps ? name.size() : 1, "'");
+  return name + (after ? " after compensation" : " before compensation");
+}
+
+// "layer3_z350": a layer's part of its maps' file names.
+std::string layer_stem(std::size_t k, const std::vector<ZLayer>& layers) {
+  return "layer" + std::to_string(k + 1) + "_z" + z_text(layers[k].z_mm);
+}
+
+// "layer 3 of 9, z = 350 mm (348.2 to 351.7), 57 points".
+std::string layer_text(std::size_t k, const std::vector<ZLayer>& layers) {
+  const ZLayer& l = layers[k];
+  return "layer " + std::to_string(k + 1) + " of " + std::to_string(layers.size()) +
+         ", z = " + z_text(l.z_mm) + " mm (" + z_text(l.z_lo) + " to " + z_text(l.z_hi) + "), " +
+         std::to_string(l.points.size()) + " points";
+}
+
+// The z layers of the results' points (or slices of them), the settings checked.
+std::vector<ZLayer> layers_of(const PointResults& r, const MapOptions& st) {
+  if (!(st.layer_tolerance_mm > 0) || !(st.slice_mm >= 0))
+    throw InputError("{layer_tolerance} must be > 0 mm and {slice} >= 0 mm");
+  return z_layers(r.p, st.layer_tolerance_mm, st.slice_mm);
+}
+
 // One component's field maps of every layer: before and after on one range, after on its own.
 void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
                    const std::vector<ZLayer>& layers, const std::string& dir, bool draw,
@@ -142,13 +169,11 @@ void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
   for (int a = 0; a < (r.has_after ? 2 : 1); ++a) {
     MapFile f;
     f.file = "field_" + component_name(c) + "_overview_" + (a ? "after" : "before") + ".png";
-    std::string name = component_name(c);
-    if (a) name.insert(c == Component::Eps ? name.size() : 1, "'");
-    f.title = name + (a ? " after compensation" : " before compensation") + ", every layer";
     FieldMapSettings fs;
     fs.component = c;
     fs.after = a != 0;
-    fs.title = name + (a ? " after compensation" : " before compensation");
+    fs.title = map_title(c, fs.after);
+    f.title = fs.title + ", every layer";
     fs.range = shared;
     if (draw)
       f.layout = render_field_overview(r.p, a ? after : before, layers, fs, st.style,
@@ -158,8 +183,7 @@ void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
   for (std::size_t k = 0; st.field_layers && k < layers.size(); ++k) {
     const ZLayer& l = layers[k];
     if (l.points.size() < 3) continue;  // no field to interpolate
-    const std::string stem =
-        "field_" + component_name(c) + "_layer" + std::to_string(k + 1) + "_z" + z_text(l.z_mm);
+    const std::string stem = "field_" + component_name(c) + "_" + layer_stem(k, layers);
     struct Kind {
       const char* suffix;
       bool after;
@@ -171,18 +195,14 @@ void field_maps_of(const PointResults& r, const MapOptions& st, Component c,
     for (const Kind& kind : kinds) {
       MapFile f;
       f.file = stem + "_" + kind.suffix + ".png";
-      std::string name = component_name(c);
-      if (kind.after) name.insert(c == Component::Eps ? name.size() : 1, "'");
-      f.title = name + (kind.after ? " after compensation" : " before compensation") +
-                (kind.range == own && kind.after ? " (own range)" : "");
+      f.title = map_title(c, kind.after) + (kind.range == own && kind.after ? " (own range)" : "");
       FieldMapSettings fs;
       fs.component = c;
       fs.after = kind.after;
       fs.title = f.title;
       fs.range = kind.range;
-      fs.layer = "layer " + std::to_string(k + 1) + " of " + std::to_string(layers.size()) +
-                 ", z = " + z_text(l.z_mm) + " mm (" + z_text(l.z_lo) + " to " + z_text(l.z_hi) +
-                 "), " + std::to_string(l.points.size()) + " points";
+      fs.layer = layer_text(k, layers);
+      f.title += ", " + fs.layer;
       if (draw)
         f.layout =
             render_field_map(layer_points(r.p, l), layer_values(kind.after ? after : before, l), fs,
@@ -196,14 +216,57 @@ std::vector<MapFile> draw_field_maps(const PointResults& r, const MapOptions& st
                                      const std::string& dir, bool draw) {
   if (st.views != "all")
     throw InputError("{view}: field maps are seen along z, layer by layer; {view} is for lines");
-  if (!(st.layer_tolerance_mm > 0) || !(st.slice_mm >= 0))
-    throw InputError("{layer_tolerance} must be > 0 mm and {slice} >= 0 mm");
-  const std::vector<ZLayer> layers = z_layers(r.p, st.layer_tolerance_mm, st.slice_mm);
+  if (st.per_layer)
+    throw InputError(
+        "{per_layer}: field maps are drawn a layer at a time already; it is for lines");
+  const std::vector<ZLayer> layers = layers_of(r, st);
   std::vector<MapFile> out;
   for (Component c : components_of(st.components)) field_maps_of(r, st, c, layers, dir, draw, out);
   if (out.empty())
     throw InputError("no z layer holds 3 points: nothing to interpolate (try {slice})");
   return out;
+}
+
+}  // namespace
+
+namespace {
+
+// The lines maps of one view and component, before and after: of every point, or with
+// per_layer of each z layer on its own (the same colour range and line scale throughout).
+void lines_maps_of(const PointResults& r, const MapOptions& st, Component c, MapView v,
+                   const std::vector<ZLayer>& layers, const std::string& dir, bool draw,
+                   std::vector<MapFile>& out) {
+  MapSettings ms;
+  ms.view = v;
+  ms.component = c;
+  ms.range = st.range;
+  if (!ms.range) {
+    double hi = map_values(r.e, c).maxCoeff();
+    if (r.has_after) hi = std::max(hi, map_values(r.e_after, c).maxCoeff());
+    ms.range = std::make_pair(0.0, hi);
+  }
+  // One line scale for before and after, from the larger deviations.
+  ms.scale = st.scale > 0 ? st.scale : auto_map_scale(r.p, r.e, c, v);
+  const std::string stem = "map_" + component_name(c) + "_" + view_name(v);
+  for (std::size_t k = 0; k < (st.per_layer ? layers.size() : 1); ++k) {
+    const ZLayer* l = st.per_layer ? &layers[k] : nullptr;
+    ms.layer = l ? layer_text(k, layers) : "";
+    for (int after = 0; after < (r.has_after ? 2 : 1); ++after) {
+      MapFile f;
+      f.file =
+          stem + (l ? "_" + layer_stem(k, layers) : "") + (after ? "_after" : "_before") + ".png";
+      ms.after = after != 0;
+      ms.title = map_title(c, ms.after);
+      f.title = ms.title + (l ? ", " + ms.layer : "");
+      const Eigen::Matrix3Xd& e = after ? r.e_after : r.e;
+      if (draw)
+        f.layout =
+            l ? render_map(layer_points(r.p, *l), layer_points(e, *l), ms, st.style,
+                           (std::filesystem::path(dir) / f.file).string())
+              : render_map(r.p, e, ms, st.style, (std::filesystem::path(dir) / f.file).string());
+      out.push_back(f);
+    }
+  }
 }
 
 }  // namespace
@@ -215,54 +278,23 @@ std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, cons
   const std::string& views = st.views;
   const std::string& components = st.components;
   std::vector<MapView> vs;
-  std::vector<Component> cs;
   for (const auto& v : split_list(views == "all" ? "xy,xz,yz,3d" : views))
     vs.push_back(parse_view(v));
-  for (const auto& c : split_list(components == "all" ? "x,y,z,eps" : components))
-    cs.push_back(parse_component(c));
+  const std::vector<Component> cs = components_of(components);
   const bool pick = views != "all" && components != "all";
+  const auto perpendicular = [&](Component c, MapView v) {
+    return InputError("{view} " + view_name(v) + " {component} " + components + ": the " +
+                      component_name(c) + " lines are perpendicular to that view");
+  };
   if (pick)  // every pair named must be drawable before the first file is written
     for (Component c : cs)
       for (MapView v : vs)
-        if (!visible_in(c, v))
-          throw InputError("{view} " + view_name(v) + " {component} " + components + ": the " +
-                           component_name(c) + " lines are perpendicular to that view");
-  const FigureStyle& style = st.style;
+        if (!visible_in(c, v)) throw perpendicular(c, v);
+  const std::vector<ZLayer> layers = st.per_layer ? layers_of(r, st) : std::vector<ZLayer>();
   std::vector<MapFile> out;
   for (Component c : cs)
-    for (MapView v : vs) {
-      if (!visible_in(c, v)) {
-        if (pick)
-          throw InputError("{view} " + view_name(v) + " {component} " + components + ": the " +
-                           component_name(c) + " lines are perpendicular to that view");
-        continue;
-      }
-      MapSettings ms;
-      ms.view = v;
-      ms.component = c;
-      ms.range = st.range;
-      if (!ms.range) {
-        double hi = map_values(r.e, c).maxCoeff();
-        if (r.has_after) hi = std::max(hi, map_values(r.e_after, c).maxCoeff());
-        ms.range = std::make_pair(0.0, hi);
-      }
-      // One line scale for before and after, from the larger deviations.
-      ms.scale = st.scale > 0 ? st.scale : auto_map_scale(r.p, r.e, c, v);
-      for (int after = 0; after < (r.has_after ? 2 : 1); ++after) {
-        MapFile f;
-        f.file = "map_" + component_name(c) + "_" + view_name(v) + (after ? "_after" : "_before") +
-                 ".png";
-        ms.after = after != 0;
-        std::string name = component_name(c);
-        if (after) name.insert(c == Component::Eps ? name.size() : 1, "'");
-        ms.title = name + (after ? " after compensation" : " before compensation");
-        f.title = ms.title;
-        if (draw)
-          f.layout = render_map(r.p, after ? r.e_after : r.e, ms, style,
-                                (std::filesystem::path(dir) / f.file).string());
-        out.push_back(f);
-      }
-    }
+    for (MapView v : vs)
+      if (visible_in(c, v)) lines_maps_of(r, st, c, v, layers, dir, draw, out);
   return out;
 }
 

@@ -248,7 +248,8 @@ const std::map<std::string, std::string>& table() {
       {"global.min_consensus",
        "global: fewer matches supporting the best hypothesis than this is no consensus: no "
        "transform (exit 3)"},
-      {"global.seed", "global: seed of the RANSAC's draws (the result does not depend on {threads})"},
+      {"global.seed",
+       "global: seed of the RANSAC's draws (the result does not depend on {threads})"},
       {"global.refine_voxel",
        "global: the refinement runs on copies thinned to this many voxels (0: every point; "
        "point-to-plane's normals need neighbourhoods wider than the noise); its fitness and "
@@ -418,11 +419,16 @@ const std::map<std::string, std::string>& table() {
        "deviations interpolated linearly between its points, with contours; "
        "field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png, and every layer on "
        "one page: field_<component>_overview_<before|after>.png)"},
+      {"map.per_layer",
+       "lines: one map a z layer in each view (map_<component>_<view>_layer<k>_z<z>_<before|"
+       "after>.png, one colour range and line scale for all), so that the xy view shows each "
+       "layer unhidden"},
       {"map.layer_tolerance",
-       "field: points whose z lie within this of the layer's last (mm) are one layer"},
+       "field and {per_layer}: points whose z lie within this of the layer's last (mm) are one "
+       "layer"},
       {"map.slice",
-       "field: slices of this thickness (mm) in z instead of layers, for points not on a grid "
-       "(0: layers)"},
+       "field and {per_layer}: slices of this thickness (mm) in z instead of layers, for points "
+       "not on a grid (0: layers)"},
       {"program.plan", "the plan CSV written by coreg grid"},
       {"program.robot", "which robot's program: tool or workpiece"},
       {"program.format", "krl (NAME.src + NAME.dat) or csv (NAME.csv)"},

@@ -135,6 +135,7 @@ const char* const kStyle =
     ".pair figure{flex:1;min-width:0}.scroll{overflow-x:auto}"
     "nav{margin:1em 0;padding:.4em .6em;background:#f6f6f6}"
     "code{background:#f6f6f6;padding:1px 4px;overflow-wrap:anywhere}"
+    "details{margin:.3em 0 1em}summary{cursor:pointer;color:#444}"
     "@media(max-width:900px){.pair{flex-direction:column}}";
 
 std::string str(const json& j, const char* key, const std::string& fallback) {
@@ -154,7 +155,8 @@ void write_head(std::ostream& h, const ReportJob& job) {
        "grey.</p>\n";
   h << "<nav><a href='#tables'>Tables 1 and 2</a> &middot; <a href='#held-out'>held-out</a> "
        "&middot; <a href='#transforms'>transforms</a> &middot; <a href='#rejected'>rejected "
-       "pairs</a> &middot; <a href='#figures'>figures</a> &middot; "
+       "pairs</a> &middot; <a href='#figures'>figures</a> &middot; <a href='#field'>field "
+       "maps</a> &middot; "
        "<a href='#provenance'>provenance</a></nav>\n";
 }
 
@@ -225,6 +227,39 @@ std::string figure(const std::string& file, const std::string& caption) {
          "</figcaption></figure>";
 }
 
+bool is_field(const MapFile& m) {
+  return m.file.rfind("field_", 0) == 0;
+}
+
+// Each component's field maps (draw_maps's order: the overview before and after, then each
+// layer's before, after and after on its own range): the overviews side by side, the layers
+// folded under them, three to a row.
+void write_field_figures(std::ostream& h, const std::vector<MapFile>& maps) {
+  h << "<h3 id=field>Heat maps of the field on every z layer</h3>\n"
+       "<p class=note>Each component interpolated linearly between the measured points of "
+       "each layer (Delaunay triangles, nothing outside their hull), with contours: every layer "
+       "on one page before | after on one colour range, then each layer on its own, where the "
+       "after map also has its own range to show what is left.</p>\n";
+  for (const Component c : {Component::Eps, Component::X, Component::Y, Component::Z}) {
+    const std::string prefix = "field_" + component_name(c) + "_";
+    std::vector<const MapFile*> own;
+    for (const MapFile& m : maps)
+      if (m.file.rfind(prefix, 0) == 0) own.push_back(&m);
+    if (own.size() < 2) continue;
+    h << "<h4>" << esc(component_name(c)) << "</h4>\n<div class=pair>"
+      << figure(own[0]->file, own[0]->title) << figure(own[1]->file, own[1]->title) << "</div>\n";
+    const std::size_t layers = (own.size() - 2) / 3;
+    if (layers == 0) continue;
+    h << "<details><summary>" << esc(component_name(c)) << " on each of the " << layers
+      << " layers: before | after on the shared range | after on its own range</summary>\n";
+    for (std::size_t k = 2; k + 2 < own.size(); k += 3)
+      h << "<div class=pair>" << figure(own[k]->file, own[k]->title)
+        << figure(own[k + 1]->file, own[k + 1]->title)
+        << figure(own[k + 2]->file, own[k + 2]->title) << "</div>\n";
+    h << "</details>\n";
+  }
+}
+
 void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps) {
   h << "<h2 id=figures>Figures</h2>\n";
   if (path)
@@ -232,33 +267,27 @@ void write_figures(std::ostream& h, bool path, const std::vector<MapFile>& maps)
       << figure("path.png", "Measurement path in plan order (Figure 7)") << "\n";
   h << "<h3>Accuracy maps (Figure 8), before | after, one colour range and line scale per "
        "pair</h3>\n";
-  const auto pairs = [&](bool field) {
-    for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
-      if ((maps[i].file.rfind("field_", 0) == 0) == field)
-        h << "<div class=pair>" << figure(maps[i].file, maps[i].title)
-          << figure(maps[i + 1].file, maps[i + 1].title) << "</div>\n";
-  };
-  pairs(false);
-  h << "<h3>Heat maps of the field: eps on every z layer, before | after, one colour range</h3>\n"
-       "<p class=note>eps interpolated linearly between the measured points of each layer "
-       "(<code>coreg map --kind field</code> draws each layer on its own and every component)."
-       "</p>\n";
-  pairs(true);
+  for (std::size_t i = 0; i + 1 < maps.size(); i += 2)
+    if (!is_field(maps[i]))
+      h << "<div class=pair>" << figure(maps[i].file, maps[i].title)
+        << figure(maps[i + 1].file, maps[i + 1].title) << "</div>\n";
+  write_field_figures(h, maps);
   h << "<h3>Deviations per point (Figure 9)</h3>"
     << figure("per_point.png", "x_e, y_e, z_e and eps per point, before and after (Figure 9)")
     << "\n<h3>Box-and-whisker diagram (Figure 10)</h3>"
     << figure("boxplot.png", "Distribution before and after compensation (Figure 10)") << "\n";
 }
 
-// The report's maps: the lines maps (Figure 8) of `job.maps`, then eps's field on every layer
-// before and after (the field maps' overview, on one range).
+// The report's maps: the lines maps (Figure 8) of `job.maps`, then the field of every component
+// on every layer (map --kind field).
 std::vector<MapFile> report_maps(const ReportJob& job, const std::string& dir, bool draw) {
   std::vector<MapFile> maps = draw_maps(job.results, job.maps, dir, draw);
   MapOptions field = job.maps;
   field.kind = "field";
   field.views = "all";
-  field.components = "eps";
-  field.field_layers = false;
+  field.components = "eps,x,y,z";
+  field.field_layers = true;
+  field.per_layer = false;
   for (MapFile& f : draw_maps(job.results, field, dir, draw)) maps.push_back(std::move(f));
   return maps;
 }

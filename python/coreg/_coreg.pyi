@@ -197,7 +197,8 @@ def calibrate_reflector(points: Points, *, at: Sequence[float] = ..., joint: int
 def draw_maps(result: Union[CompensationReport, dict[str, Any], str], folder: str, *,
               views: str = ..., components: str = ..., colormap: str = ...,
               size: Sequence[float] = ..., dpi: float = ..., range: Optional[Sequence[float]] = ...,
-              scale: float = ...) -> list[str]: ...
+              scale: float = ..., kind: str = ..., per_layer: bool = ...,
+              layer_tolerance: float = ..., slice: float = ...) -> list[str]: ...
 
 class ApplyReport:
     poses: Array

@@ -550,12 +550,13 @@ void bind_maps(pyb::module_& m) {
       [](const pyb::object& result, const std::string& folder, const std::string& views,
          const std::string& components, const std::string& colormap, std::vector<double> size,
          double dpi, std::optional<std::vector<double>> range, double scale,
-         const std::string& kind, double layer_tolerance, double slice) {
+         const std::string& kind, bool per_layer, double layer_tolerance, double slice) {
         const PointResults r = results_of(result);
         MapOptions o;
         o.views = views;
         o.components = components;
         o.kind = kind;
+        o.per_layer = per_layer;
         o.layer_tolerance_mm = layer_tolerance;
         o.slice_mm = slice;
         o.style = figure_style(colormap, size, dpi);
@@ -576,13 +577,14 @@ void bind_maps(pyb::module_& m) {
       "result"_a, "folder"_a, pyb::kw_only(), "views"_a = "all", "components"_a = "all",
       "colormap"_a = "viridis", "size"_a = std::vector<double>{8, 6}, "dpi"_a = 150.0,
       "range"_a = pyb::none(), "scale"_a = 0.0, "kind"_a = MapOptions{}.kind,
-      "layer_tolerance"_a = MapOptions{}.layer_tolerance_mm, "slice"_a = MapOptions{}.slice_mm,
+      "per_layer"_a = MapOptions{}.per_layer, "layer_tolerance"_a = MapOptions{}.layer_tolerance_mm,
+      "slice"_a = MapOptions{}.slice_mm,
       docstring(
           "coreg map: the accuracy maps (Figure 8, or heat maps of the field per z layer) of a "
           "compensation (a report, its JSON dict, or a JSON file of analyze or compensate) as PNG "
           "files in `folder`; returns their names.",
           {"result", "folder", "views", "components", "colormap", "size", "dpi", "range", "scale",
-           "kind", "layer_tolerance", "slice"},
+           "kind", "per_layer", "layer_tolerance", "slice"},
           {"style", "maps", "map"},
           {{"result",
             "a compensation or analysis: a report, its JSON dict, or a JSON file of analyze or "

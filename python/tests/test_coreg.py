@@ -313,6 +313,15 @@ def test_field_maps_are_the_commands_files(tmp_path):
     with pytest.raises(coreg.InputError, match="views="):
         coreg.draw_maps(str(tmp_path / "comp.json"), str(tmp_path / "py2"), kind="field",
                         views="xy")
+    # Lines maps a layer at a time: the command's files, byte for byte, 9 layers x 2.
+    run(["map", "--compensation", "comp.json", "--view", "xy", "--component", "eps",
+         "--per-layer", "-o", "cli-layers"], tmp_path)
+    files = coreg.draw_maps(str(tmp_path / "comp.json"), str(tmp_path / "py-layers"),
+                            views="xy", components="eps", per_layer=True)
+    assert sorted(files) == sorted(p.name for p in (tmp_path / "cli-layers").iterdir())
+    assert len(files) == 18 and files[0] == "map_eps_xy_layer1_z149.3_before.png", files[:2]
+    for f in files:
+        assert (tmp_path / "py-layers" / f).read_bytes() == (tmp_path / "cli-layers" / f).read_bytes(), f
 
 
 def test_maps_never_replace_their_input(tmp_path):

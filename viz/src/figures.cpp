@@ -522,9 +522,10 @@ FigureLayout render_map(const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& 
   const std::string coloured = s.component == Component::Eps ? comp : "|" + comp + "|";
   const double title_bottom =
       title(c, (s.title.empty() ? comp : s.title) + ", " + view,
-            "line = " + what + " x " + factor + " (1 mm drawn as " + factor +
-                " mm); colour = " + coloured + ", " + colormap_name(style.colormap) + "; " +
-                std::to_string(points.cols()) + " points");
+            s.layer + (s.layer.empty() ? "" : "; ") + "line = " + what + " x " + factor +
+                " (1 mm drawn as " + factor + " mm); colour = " + coloured + ", " +
+                colormap_name(style.colormap) +
+                (s.layer.empty() ? "; " + std::to_string(points.cols()) + " points" : ""));
   // Plot area: equal scale in both directions, room for ticks, labels and the colour bar.
   const MapArea area = map_area(c, points, u, w, u0, u1, v0, v1, title_bottom, oblique, "mm, B_T");
   c.layout.scale = scale;

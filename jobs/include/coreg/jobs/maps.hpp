@@ -37,6 +37,8 @@ struct MapOptions {
   double layer_tolerance_mm = 10;  ///< field: a gap in z above this starts a new layer
   double slice_mm = 0;             ///< field: > 0, slices this thick instead of layers
   bool field_layers = true;        ///< field: each layer's maps, not only the overview
+  /// lines: one map a z layer (found as for field) in each view, not every point at once.
+  bool per_layer = false;
 };
 
 struct MapFile {
@@ -46,7 +48,9 @@ struct MapFile {
 };
 
 /// The accuracy maps for every view x component asked ("all" skips the lines a view cannot
-/// show), before and (for a compensation) after, each pair on one colour range, into `dir`.
+/// show), before and (for a compensation) after, each pair on one colour range, into `dir`:
+/// map_<component>_<view>_<before|after>.png, or with per_layer one pair a z layer on the same
+/// range and line scale, map_<component>_<view>_layer<k>_z<z>_<before|after>.png.
 /// Field maps (kind "field"): for every component and z layer (z_layers), before and after on
 /// one range per component (over every layer, before and after), and after on the after
 /// values' own range, field_<component>_layer<k>_z<z>_<before|after|after_own-range>.png, and

@@ -71,6 +71,9 @@ struct MapSettings {
   std::optional<std::pair<double, double>> range;  ///< colour range (mm); default 0 .. max |value|
   double scale = 0;    ///< drawn length per deviation; 0 picks a round factor
   bool after = false;  ///< residuals after compensation: labels read x'_e, ..., eps'
+  /// The points' part of the whole, e.g. "layer 2 of 9, z = 350 mm, 57 points" (it then says
+  /// how many points, instead of the subtitle's count).
+  std::string layer;
 };
 
 /// The value a point is coloured by: |e_c| for a component, |e| for eps.
