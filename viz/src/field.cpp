@@ -1,6 +1,8 @@
 // Heat maps of the accuracy field over a grid's layers (render_field_map, z_layers).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <functional>
 #include <iomanip>
 #include <map>
@@ -8,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
+#include <unordered_map>
 #include <utility>
 
 #include "canvas.hpp"
@@ -27,6 +30,43 @@ struct Triangle {
   Eigen::Index a, b, c;
 };
 
+// A float's bits (-0 as +0), two to a key: points at one x, y share a key.
+std::uint64_t xy_key(float x, float y) {
+  std::uint32_t a, b;
+  x += 0.0f, y += 0.0f;
+  std::memcpy(&a, &x, 4);
+  std::memcpy(&b, &y, 4);
+  return std::uint64_t{a} << 32 | b;
+}
+
+// The points in the order of a Morton curve over their x, y box (ties in input order):
+// Subdiv2D looks for each new point's triangle from the last one it made, so that points
+// given near each other take a few steps each, where input order (a million points in random
+// order) makes every search cross the mesh.
+std::vector<Eigen::Index> insertion_order(const Eigen::Matrix3Xd& p, const Eigen::Vector3d& lo,
+                                          const Eigen::Vector3d& hi) {
+  const auto spread = [](std::uint64_t v) {  // bit k to bit 2k, 16 bits
+    v &= 0xffff;
+    v = (v | v << 8) & 0x00ff00ffULL;
+    v = (v | v << 4) & 0x0f0f0f0fULL;
+    v = (v | v << 2) & 0x33333333ULL;
+    return (v | v << 1) & 0x55555555ULL;
+  };
+  const auto cell = [&](double v, int d) {
+    const double span = hi[d] - lo[d];
+    return static_cast<std::uint64_t>(span > 0 ? std::clamp((v - lo[d]) / span, 0.0, 1.0) * 65535
+                                               : 0);
+  };
+  std::vector<std::pair<std::uint64_t, Eigen::Index>> keyed(static_cast<std::size_t>(p.cols()));
+  for (Eigen::Index i = 0; i < p.cols(); ++i)
+    keyed[static_cast<std::size_t>(i)] = {spread(cell(p(0, i), 0)) | spread(cell(p(1, i), 1)) << 1,
+                                          i};
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<Eigen::Index> order(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = keyed[k].second;
+  return order;
+}
+
 // The Delaunay triangles of the points' x, y (indices into the points), from OpenCV's
 // Subdiv2D, without those on the three far vertices it starts from: they cover the points'
 // convex hull and nothing else. Points at one x, y count once (the first of them).
@@ -37,10 +77,11 @@ std::vector<Triangle> delaunay(const Eigen::Matrix3Xd& p) {
                       static_cast<int>(std::ceil(hi.x() - lo.x())) + 3,
                       static_cast<int>(std::ceil(hi.y() - lo.y())) + 3);
   cv::Subdiv2D subdiv(rect);
-  std::map<std::pair<float, float>, Eigen::Index> index_at;
-  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+  std::unordered_map<std::uint64_t, Eigen::Index> index_at;
+  index_at.reserve(static_cast<std::size_t>(p.cols()));
+  for (const Eigen::Index i : insertion_order(p, lo, hi)) {
     const cv::Point2f q(static_cast<float>(p(0, i)), static_cast<float>(p(1, i)));
-    if (index_at.emplace(std::make_pair(q.x, q.y), i).second) subdiv.insert(q);
+    if (index_at.emplace(xy_key(q.x, q.y), i).second) subdiv.insert(q);
   }
   std::vector<cv::Vec6f> list;
   subdiv.getTriangleList(list);
@@ -49,7 +90,7 @@ std::vector<Triangle> delaunay(const Eigen::Matrix3Xd& p) {
     Eigen::Index v[3];
     bool ours = true;
     for (int k = 0; k < 3 && ours; ++k) {
-      const auto it = index_at.find({t[2 * k], t[2 * k + 1]});
+      const auto it = index_at.find(xy_key(t[2 * k], t[2 * k + 1]));
       ours = it != index_at.end();
       if (ours) v[k] = it->second;
     }
