@@ -2,15 +2,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <functional>
 #include <iomanip>
+#include <limits>
+#include <list>
 #include <map>
+#include <mutex>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
-#include <unordered_map>
 #include <utility>
 
 #include "canvas.hpp"
@@ -26,25 +27,18 @@ using namespace viz;
 const Rgb kContour{35, 35, 35};
 constexpr double kContourPt = 0.7, kRingPt = 2.2;
 
-struct Triangle {
-  Eigen::Index a, b, c;
-};
+constexpr std::uint32_t kNoPoint = 0xffffffffu;
 
-// A float's bits (-0 as +0), two to a key: points at one x, y share a key.
-std::uint64_t xy_key(float x, float y) {
-  std::uint32_t a, b;
-  x += 0.0f, y += 0.0f;
-  std::memcpy(&a, &x, 4);
-  std::memcpy(&b, &y, 4);
-  return std::uint64_t{a} << 32 | b;
-}
+struct Triangle {
+  std::uint32_t a, b, c;  // indices into the layer's points
+};
 
 // The points in the order of a Morton curve over their x, y box (ties in input order):
 // Subdiv2D looks for each new point's triangle from the last one it made, so that points
 // given near each other take a few steps each, where input order (a million points in random
 // order) makes every search cross the mesh.
-std::vector<Eigen::Index> insertion_order(const Eigen::Matrix3Xd& p, const Eigen::Vector3d& lo,
-                                          const Eigen::Vector3d& hi) {
+std::vector<std::uint32_t> insertion_order(const std::vector<cv::Point2f>& xy,
+                                           const cv::Point2f& lo, const cv::Point2f& hi) {
   const auto spread = [](std::uint64_t v) {  // bit k to bit 2k, 16 bits
     v &= 0xffff;
     v = (v | v << 8) & 0x00ff00ffULL;
@@ -52,51 +46,113 @@ std::vector<Eigen::Index> insertion_order(const Eigen::Matrix3Xd& p, const Eigen
     v = (v | v << 2) & 0x33333333ULL;
     return (v | v << 1) & 0x55555555ULL;
   };
-  const auto cell = [&](double v, int d) {
-    const double span = hi[d] - lo[d];
-    return static_cast<std::uint64_t>(span > 0 ? std::clamp((v - lo[d]) / span, 0.0, 1.0) * 65535
-                                               : 0);
+  const auto cell = [](float v, float l, float h) {
+    const double span = static_cast<double>(h) - static_cast<double>(l);
+    return static_cast<std::uint64_t>(
+        span > 0 ? std::clamp((static_cast<double>(v) - l) / span, 0.0, 1.0) * 65535 : 0);
   };
-  std::vector<std::pair<std::uint64_t, Eigen::Index>> keyed(static_cast<std::size_t>(p.cols()));
-  for (Eigen::Index i = 0; i < p.cols(); ++i)
-    keyed[static_cast<std::size_t>(i)] = {spread(cell(p(0, i), 0)) | spread(cell(p(1, i), 1)) << 1,
-                                          i};
+  std::vector<std::uint64_t> keyed(xy.size());
+  for (std::size_t i = 0; i < xy.size(); ++i)
+    keyed[i] =
+        (spread(cell(xy[i].x, lo.x, hi.x)) | spread(cell(xy[i].y, lo.y, hi.y)) << 1) << 32 | i;
   std::sort(keyed.begin(), keyed.end());
-  std::vector<Eigen::Index> order(keyed.size());
-  for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = keyed[k].second;
+  std::vector<std::uint32_t> order(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = static_cast<std::uint32_t>(keyed[k]);
   return order;
 }
+
+// OpenCV's Delaunay subdivision, its triangles read by vertex (getTriangleList gives only
+// coordinates, which a lookup would have to map back to the points).
+class Subdivision : public cv::Subdiv2D {
+ public:
+  // Room for n points (about 3 n edges) at once: growing by doubling held up to three times
+  // the edges' memory while it copied.
+  Subdivision(const cv::Rect& rect, std::size_t n) : cv::Subdiv2D(rect) {
+    vtx.reserve(n + 4);
+    qedges.reserve(3 * n + 8);
+  }
+  // Each triangle once, as vertex ids, except those on the three far vertices (ids 1 to 3)
+  // the subdivision starts from; OpenCV's getTriangleList walks the edges the same way.
+  template <typename F>
+  void triangles(const F& each) const {
+    const int total = static_cast<int>(qedges.size() * 4);
+    std::vector<bool> seen(static_cast<std::size_t>(total), false);
+    for (int e = 4; e < total; e += 2) {
+      if (seen[static_cast<std::size_t>(e)]) continue;
+      const int e2 = getEdge(e, NEXT_AROUND_LEFT), e3 = getEdge(e2, NEXT_AROUND_LEFT);
+      const int v[3] = {edgeOrg(e), edgeOrg(e2), edgeOrg(e3)};
+      if (std::min({v[0], v[1], v[2]}) < 4) continue;
+      seen[static_cast<std::size_t>(e)] = seen[static_cast<std::size_t>(e2)] =
+          seen[static_cast<std::size_t>(e3)] = true;
+      each(v);
+    }
+  }
+};
 
 // The Delaunay triangles of the points' x, y (indices into the points), from OpenCV's
 // Subdiv2D, without those on the three far vertices it starts from: they cover the points'
 // convex hull and nothing else. Points at one x, y count once (the first of them).
-std::vector<Triangle> delaunay(const Eigen::Matrix3Xd& p) {
-  const Eigen::Vector3d lo = p.rowwise().minCoeff(), hi = p.rowwise().maxCoeff();
-  const cv::Rect rect(static_cast<int>(std::floor(lo.x())) - 1,
-                      static_cast<int>(std::floor(lo.y())) - 1,
-                      static_cast<int>(std::ceil(hi.x() - lo.x())) + 3,
-                      static_cast<int>(std::ceil(hi.y() - lo.y())) + 3);
-  cv::Subdiv2D subdiv(rect);
-  std::unordered_map<std::uint64_t, Eigen::Index> index_at;
-  index_at.reserve(static_cast<std::size_t>(p.cols()));
-  for (const Eigen::Index i : insertion_order(p, lo, hi)) {
-    const cv::Point2f q(static_cast<float>(p(0, i)), static_cast<float>(p(1, i)));
-    if (index_at.emplace(xy_key(q.x, q.y), i).second) subdiv.insert(q);
+std::vector<Triangle> triangulate(const std::vector<cv::Point2f>& xy) {
+  cv::Point2f lo(std::numeric_limits<float>::max(), std::numeric_limits<float>::max());
+  cv::Point2f hi(std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest());
+  for (const cv::Point2f& q : xy) {
+    lo = {std::min(lo.x, q.x), std::min(lo.y, q.y)};
+    hi = {std::max(hi.x, q.x), std::max(hi.y, q.y)};
   }
-  std::vector<cv::Vec6f> list;
-  subdiv.getTriangleList(list);
+  const cv::Rect rect(
+      static_cast<int>(std::floor(lo.x)) - 1, static_cast<int>(std::floor(lo.y)) - 1,
+      static_cast<int>(std::ceil(hi.x - lo.x)) + 3, static_cast<int>(std::ceil(hi.y - lo.y)) + 3);
+  Subdivision subdiv(rect, xy.size());
+  std::vector<std::uint32_t> point_of;  // vertex id -> point (the first at its place)
+  for (const std::uint32_t i : insertion_order(xy, lo, hi)) {
+    const auto id = static_cast<std::size_t>(subdiv.insert(xy[i]));
+    if (id >= point_of.size()) point_of.resize(id + 1, kNoPoint), point_of[id] = i;
+  }
   std::vector<Triangle> out;
-  for (const cv::Vec6f& t : list) {
-    Eigen::Index v[3];
-    bool ours = true;
-    for (int k = 0; k < 3 && ours; ++k) {
-      const auto it = index_at.find(xy_key(t[2 * k], t[2 * k + 1]));
-      ours = it != index_at.end();
-      if (ours) v[k] = it->second;
-    }
-    if (ours) out.push_back({v[0], v[1], v[2]});
-  }
+  subdiv.triangles([&](const int(&v)[3]) {
+    const Triangle t{point_of.at(static_cast<std::size_t>(v[0])),
+                     point_of.at(static_cast<std::size_t>(v[1])),
+                     point_of.at(static_cast<std::size_t>(v[2]))};
+    if (std::max({t.a, t.b, t.c}) != kNoPoint) out.push_back(t);
+  });
   return out;
+}
+
+// The triangles of the layers drawn last (a report draws each layer's field about twenty
+// times: every component, before and after, alone and on the overview), up to about two
+// million points' worth, found by their x, y.
+std::vector<Triangle> delaunay(std::vector<cv::Point2f> xy) {
+  struct Entry {
+    std::vector<cv::Point2f> xy;
+    std::vector<Triangle> triangles;
+  };
+  static std::mutex mutex;
+  static std::list<Entry> cache;  // the latest first
+  constexpr std::size_t kCachedPoints = std::size_t{1} << 21;
+  const auto same = [&](const Entry& e) {
+    return e.xy.size() == xy.size() &&
+           std::equal(xy.begin(), xy.end(), e.xy.begin(),
+                      [](const auto& a, const auto& b) { return a.x == b.x && a.y == b.y; });
+  };
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    for (auto it = cache.begin(); it != cache.end(); ++it)
+      if (same(*it)) {
+        cache.splice(cache.begin(), cache, it);
+        return cache.front().triangles;
+      }
+  }
+  std::vector<Triangle> triangles = triangulate(xy);
+  if (xy.size() > kCachedPoints) return triangles;
+  const std::lock_guard<std::mutex> lock(mutex);
+  cache.push_front({std::move(xy), triangles});
+  std::size_t held = 0;
+  for (auto it = cache.begin(); it != cache.end(); ++it)
+    if ((held += it->xy.size()) > kCachedPoints) {
+      cache.erase(it, cache.end());
+      break;
+    }
+  return triangles;
 }
 
 // One triangle of the field: every pixel whose centre lies in it, or within half a pixel of
@@ -191,15 +247,45 @@ std::vector<double> contour_levels(double lo, double hi, double& step) {
   return levels;
 }
 
+// The points drawn: one a square of kCellPx pixels, the first given (finer than that the picture
+// cannot show it, and a million points would cost the triangulation many times what the
+// pixels do); every point of a grid's layer.
+constexpr int kCellPx = 2;
+std::vector<std::size_t> drawn_points(const std::vector<cv::Point2d>& px, int w, int h) {
+  const int cw = w / kCellPx + 1, ch = h / kCellPx + 1;
+  std::vector<bool> taken(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), false);
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < px.size(); ++i) {
+    const int x = std::clamp(static_cast<int>(std::floor(px[i].x / kCellPx)), 0, cw - 1);
+    const int y = std::clamp(static_cast<int>(std::floor(px[i].y / kCellPx)), 0, ch - 1);
+    const std::size_t cell =
+        static_cast<std::size_t>(y) * static_cast<std::size_t>(cw) + static_cast<std::size_t>(x);
+    if (!taken[cell]) taken[cell] = true, kept.push_back(i);
+  }
+  return kept;
+}
+
 // The field of one layer where `to_px` puts it: the triangles filled, the contours (labelled or
-// not), a ring at each point; the levels go to the layout. Returns the number of triangles.
+// not), a ring at each point while they stand apart; the levels go to the layout. Returns the
+// number of triangles.
 std::size_t draw_field(Canvas& c, const std::function<cv::Point2d(const Eigen::Vector3d&)>& to_px,
-                       const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values, double lo,
+                       const Eigen::Matrix3Xd& points, const Eigen::VectorXd& all_values, double lo,
                        double hi, ColorMapKind cm, bool labels) {
-  std::vector<cv::Point2d> px(static_cast<std::size_t>(points.cols()));
+  std::vector<cv::Point2d> all_px(static_cast<std::size_t>(points.cols()));
   for (Eigen::Index i = 0; i < points.cols(); ++i)
-    px[static_cast<std::size_t>(i)] = to_px(points.col(i));
-  const std::vector<Triangle> tris = delaunay(points);
+    all_px[static_cast<std::size_t>(i)] = to_px(points.col(i));
+  const std::vector<std::size_t> kept = drawn_points(all_px, c.width(), c.height());
+  std::vector<cv::Point2d> px(kept.size());
+  std::vector<cv::Point2f> xy(kept.size());
+  Eigen::VectorXd values(static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    const auto i = static_cast<Eigen::Index>(kept[k]);
+    px[k] = all_px[kept[k]];
+    xy[k] = {static_cast<float>(points(0, i)), static_cast<float>(points(1, i))};
+    values[static_cast<Eigen::Index>(k)] = all_values[i];
+  }
+  std::vector<cv::Point2d>().swap(all_px);
+  const std::vector<Triangle> tris = delaunay(std::move(xy));
   for (const Triangle& t : tris) {
     const cv::Point2d q[3] = {px[t.a], px[t.b], px[t.c]};
     const double v[3] = {values[t.a], values[t.b], values[t.c]};
@@ -210,7 +296,10 @@ std::size_t draw_field(Canvas& c, const std::function<cv::Point2d(const Eigen::V
   draw_contours(c, tris, px, values, labels ? c.layout.levels : std::vector<double>{}, step);
   if (!labels)  // lines only
     for (const double level : c.layout.levels) draw_contour_lines(c, tris, px, values, level);
-  for (const cv::Point2d& q : px) c.ring(q, labels ? kRingPt : kRingPt / 2, kContour);
+  // Rings where they stand apart (a grid's points); past that they would hide the field.
+  const double area = static_cast<double>(c.width()) * c.height();
+  if (static_cast<double>(px.size()) <= area / 400)
+    for (const cv::Point2d& q : px) c.ring(q, labels ? kRingPt : kRingPt / 2, kContour);
   return tris.size();
 }
 

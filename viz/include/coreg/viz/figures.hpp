@@ -111,8 +111,11 @@ struct FieldMapSettings {
 /// A heat map of one layer's accuracy field (frame B_T, seen along z): the values at the
 /// layer's points linearly interpolated over the Delaunay triangulation of their x, y (OpenCV's
 /// Subdiv2D), nothing drawn outside their convex hull, contour lines at the colour bar's ticks
-/// with their values, each measured point a ring (its centre pixel shows the field), a colour bar
-/// in mm. InputError when the points and values differ in number or are fewer than 3.
+/// with their values, each measured point a ring (its centre pixel shows the field) while they
+/// stand apart (one a 400 px² at most), a colour bar in mm. Of points within one 2 x 2 pixel
+/// square only the first given is drawn (the picture cannot show more; a million points
+/// triangulate as fast as the pixels allow). InputError when the points and values differ in
+/// number or are fewer than 3.
 FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
                               const FieldMapSettings& s, const FigureStyle& style,
                               const std::string& png);
