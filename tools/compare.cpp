@@ -4,6 +4,7 @@
 #include <chrono>
 #include <memory>
 #include <optional>
+#include <tuple>
 
 #include "cloud_options.hpp"
 #include "commands.hpp"
@@ -44,8 +45,7 @@ std::optional<Eigen::Isometry3d> read_truth(const CompareOptions& o) {
 void read_problem(const CompareOptions& o, CompareJob& job) {
   PointReadOptions ro_s = o.format.for_file("source"), ro_t = o.format.for_file("target");
   ro_s.drop_nonfinite = ro_t.drop_nonfinite = true;
-  job.source = read_points(o.source, ro_s);
-  job.target = read_points(o.target, ro_t);
+  std::tie(job.source, job.target) = read_two_point_files(o.source, ro_s, o.target, ro_t);
   job.problem = o.problem;
   if (!o.into.empty()) job.into = read_transform(o.into);
 }

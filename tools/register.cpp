@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <tuple>
 
 #include "cloud_options.hpp"
 #include "commands.hpp"
@@ -88,8 +89,7 @@ int run(const RegisterOptions& o) {
   parse_view(o.view);
   PointReadOptions ro_s = o.format.for_file("source"), ro_t = o.format.for_file("target");
   ro_s.drop_nonfinite = ro_t.drop_nonfinite = true;
-  job.source = read_points(o.source, ro_s);
-  job.target = read_points(o.target, ro_t);
+  std::tie(job.source, job.target) = read_two_point_files(o.source, ro_s, o.target, ro_t);
   const PointSet src = job.source;  // for -o: every point with its ids and normals
   const RegistrationReport r = run_register(std::move(job));
   std::cerr << cli_text(r.text());

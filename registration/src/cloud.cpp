@@ -144,9 +144,12 @@ class ParallelCorrespondences
   // `index`, when given, was built on the points of `indexed` (the target, in that order).
   // Each search is one ICP iteration: its progress (of `max_iterations`) is reported with the
   // RMS distance of the correspondences found (the data's unit).
+  // `in_order`: the source comes in_visit_order already (no order of its own to find).
   ParallelCorrespondences(int threads, std::shared_ptr<const NearestIndex> index,
-                          const pcl::PointCloud<Point>* indexed, int max_iterations)
-      : threads_(threads),
+                          const pcl::PointCloud<Point>* indexed, int max_iterations,
+                          bool in_order = false)
+      : in_order_(in_order),
+        threads_(threads),
         index_(std::move(index)),
         indexed_(indexed),
         progress_(progress_wanted() ? std::make_shared<ProgressStep>(
@@ -169,7 +172,7 @@ class ParallelCorrespondences
       q[2] = p.z;
     };
     // ICP moves the source rigidly: the order found on its first position stays a good one.
-    if (visit_.size() != idx.size()) {
+    if (!in_order_ && visit_.size() != idx.size()) {
       std::vector<float> xyz(3 * idx.size());
       for (std::size_t i = 0; i < idx.size(); ++i) query(i, &xyz[3 * i]);
       visit_ = detail::morton_order(xyz);
@@ -198,6 +201,7 @@ class ParallelCorrespondences
     (*progress_)(++iteration_, "correspondence rms " + format_number(rms));
   }
 
+  bool in_order_;
   int threads_;
   std::shared_ptr<const NearestIndex> index_;
   const pcl::PointCloud<Point>* indexed_;
@@ -517,6 +521,30 @@ std::string too_few_pairs(const std::string& name, int fewest, const CloudSettin
 }
 
 // The ICP family: PCL's convergence criteria say why it stopped.
+// The source in the order coreg's search visits it (a Morton curve of where the guess puts
+// it): each iteration's queries, answers and kept neighbours are then read and written in
+// turn, where a scan's row order sent each to another cache line. Only the order of the
+// correspondences' sums changes.
+template <typename Point>
+typename pcl::PointCloud<Point>::Ptr in_visit_order(const pcl::PointCloud<Point>& src,
+                                                    const Matrix4f& guess) {
+  std::vector<float> xyz = xyz_of(src);
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    const Eigen::Vector3f q =
+        guess.topLeftCorner<3, 3>() * Eigen::Vector3f(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]) +
+        guess.topRightCorner<3, 1>();
+    for (int d = 0; d < 3; ++d) xyz[3 * i + static_cast<std::size_t>(d)] = q[d];
+  }
+  const std::vector<std::uint32_t> order = detail::morton_order(xyz);
+  auto out = std::make_shared<pcl::PointCloud<Point>>();
+  out->resize(src.size());
+  for (std::size_t k = 0; k < order.size(); ++k) (*out)[k] = src[order[k]];
+  out->width = static_cast<std::uint32_t>(src.size());
+  out->height = 1;
+  out->is_dense = src.is_dense;
+  return out;
+}
+
 // `index`: a NearestIndex on tgt's points, or null.
 template <typename Reg, typename Point>
 void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
@@ -532,11 +560,11 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   // PCL's k-d tree of the target (which nothing else here reads) is handed over unbuilt.
   if (!s.reciprocal) {
     reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(
-        threads, std::move(index), tgt.get(), s.max_iterations));
+        threads, std::move(index), tgt.get(), s.max_iterations, true));
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
-  reg.setInputSource(src);
+  reg.setInputSource(s.reciprocal ? src : in_visit_order(*src, guess));
   reg.setInputTarget(tgt);
   pcl::PointCloud<Point> aligned;
   reg.align(aligned, guess);

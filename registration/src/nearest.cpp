@@ -101,7 +101,9 @@ struct NearestIndex::Tree {
     std::uint32_t last;   // inner: kInner + axis; leaf: one past the last slot
   };
   static constexpr std::uint32_t kInner = 0x80000000u;
-  static constexpr std::size_t kLeaf = 8;
+  // Up to 16 points a leaf: fewer nodes to descend, each leaf scanned in one run (the Kinect
+  // ICP's registration measured about 4 % faster than with 8, and 4 slower).
+  static constexpr std::size_t kLeaf = 16;
   // Midpoint splits of float coordinates end within 3 x 278 levels (each halves an axis's
   // extent, which a float can do 278 times); the cap only bounds the search's stack.
   static constexpr std::size_t kMaxDepth = 1000;
