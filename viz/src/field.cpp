@@ -119,8 +119,8 @@ std::vector<Triangle> triangulate(const std::vector<cv::Point2f>& xy) {
 }
 
 // The triangles of the layers drawn last (a report draws each layer's field about twenty
-// times: every component, before and after, alone and on the overview), up to about two
-// million points' worth, found by their x, y.
+// times: every component, before and after, alone and on the overview), up to kCachedPoints
+// points' worth, found by their x, y.
 std::vector<Triangle> delaunay(std::vector<cv::Point2f> xy) {
   struct Entry {
     std::vector<cv::Point2f> xy;
@@ -128,7 +128,9 @@ std::vector<Triangle> delaunay(std::vector<cv::Point2f> xy) {
   };
   static std::mutex mutex;
   static std::list<Entry> cache;  // the latest first
-  constexpr std::size_t kCachedPoints = std::size_t{1} << 21;
+  // 2^18 points (about 8 MB, held while the process lives): more than a drawn layer keeps
+  // (one point a 2 x 2 pixel square) at the default size.
+  constexpr std::size_t kCachedPoints = std::size_t{1} << 18;
   const auto same = [&](const Entry& e) {
     return e.xy.size() == xy.size() &&
            std::equal(xy.begin(), xy.end(), e.xy.begin(),
