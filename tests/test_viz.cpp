@@ -345,6 +345,51 @@ TEST_F(Figures, TheFieldMapIsTheInterpolatedValuesColour) {
               index_of(LinearField::f(off.x(), off.y())), 1);
 }
 
+// 200,000 points of the same linear field, too dense to draw each: one a 2 x 2 pixel cell is
+// triangulated, and linear interpolation between any of them gives the field back, so a
+// wrong point behind a kept index would show as a wrong colour; the subtitle says no rings.
+TEST_F(Figures, ADenseFieldIsDrawnFromOnePointACell) {
+  const LinearField corners;
+  std::vector<Eigen::Vector3d> q;
+  for (Eigen::Index k = 0; k < corners.p.cols(); ++k) q.emplace_back(corners.p.col(k));
+  std::uint64_t state = 20261222;
+  const auto uniform = [&] {  // SplitMix64 to [0, 1)
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  while (q.size() < 200000) {
+    const double x = 200 * uniform(), y = 200 * uniform();
+    if (x + y <= 200) q.emplace_back(x, y, 350.0);
+  }
+  Eigen::Matrix3Xd p(3, static_cast<Eigen::Index>(q.size()));
+  Eigen::VectorXd v(p.cols());
+  for (Eigen::Index k = 0; k < p.cols(); ++k) {
+    p.col(k) = q[static_cast<std::size_t>(k)];
+    v[k] = LinearField::f(p(0, k), p(1, k));
+  }
+  FieldMapSettings s;
+  s.range = std::make_pair(0.0, 4.0);
+  const FigureStyle st;
+  const FigureLayout L = render_field_map(p, v, s, st, path("dense.png"));
+  const cv::Mat img = read("dense.png");
+  EXPECT_LT(L.triangles, q.size());  // every point triangulated would give about 2 a point
+  bool said = false;
+  for (const TextItem& t : L.texts)
+    said = said || t.text.find("too dense for rings") != std::string::npos;
+  EXPECT_TRUE(said);
+  for (const Eigen::Vector2d& mm : {Eigen::Vector2d(40, 40), Eigen::Vector2d(120, 20),
+                                    Eigen::Vector2d(20, 140), Eigen::Vector2d(70, 90)}) {
+    const Eigen::Vector2d px = L.projection * Eigen::Vector4d(mm.x(), mm.y(), 350, 1);
+    const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+    const Eigen::Vector2d shown = shown_at(L, x, y);
+    EXPECT_NEAR(nearest_index(st.colormap, at(img, x, y)),
+                static_cast<int>(std::lround(LinearField::f(shown.x(), shown.y()) / 4 * 255)), 1)
+        << "at " << mm.transpose() << " mm";
+  }
+}
+
 TEST(ZLayers, AGridsLayersAndSlicesOfAGivenThickness) {
   Eigen::Matrix3Xd p(3, 7);
   p << 0, 1, 2, 3, 4, 5, 6,  //

@@ -251,7 +251,8 @@ void write_field_figures(std::ostream& h, const std::vector<MapFile>& maps) {
     const std::size_t layers = (own.size() - 2) / 3;
     if (layers == 0) continue;
     h << "<details><summary>" << esc(component_name(c)) << " on each of the " << layers
-      << " layers: before | after on the shared range | after on its own range</summary>\n";
+      << " layers of 3 points or more: before | after on the shared range | after on its own "
+         "range</summary>\n";
     for (std::size_t k = 2; k + 2 < own.size(); k += 3)
       h << "<div class=pair>" << figure(own[k]->file, own[k]->title)
         << figure(own[k + 1]->file, own[k + 1]->title)

@@ -521,10 +521,19 @@ std::string too_few_pairs(const std::string& name, int fewest, const CloudSettin
 }
 
 // The ICP family: PCL's convergence criteria say why it stopped.
+// Whether a rejection keeps the same correspondences in whatever order they come: none, a
+// distance or a median. PCL's RANSAC draws its samples by place in the list and its trimmed
+// rejector breaks ties by it; a rule of the caller's sees the distances in that order.
+bool order_free(const RejectionSettings& r) {
+  if (!r.rule) return true;
+  const PclRejection::Kind k = r.rule->pcl().kind;
+  return k == PclRejection::Distance || k == PclRejection::Median;
+}
+
 // The source in the order coreg's search visits it (a Morton curve of where the guess puts
 // it): each iteration's queries, answers and kept neighbours are then read and written in
 // turn, where a scan's row order sent each to another cache line. Only the order of the
-// correspondences' sums changes.
+// correspondences' sums changes (used where the rejection is order_free).
 template <typename Point>
 typename pcl::PointCloud<Point>::Ptr in_visit_order(const pcl::PointCloud<Point>& src,
                                                     const Matrix4f& guess) {
@@ -558,13 +567,14 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   reg.setUseReciprocalCorrespondences(s.reciprocal);
   // Reciprocal search is PCL's own (it queries both ways); the one-way search is coreg's, and
   // PCL's k-d tree of the target (which nothing else here reads) is handed over unbuilt.
+  const bool reorder = !s.reciprocal && order_free(s.rejection);
   if (!s.reciprocal) {
     reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(
-        threads, std::move(index), tgt.get(), s.max_iterations, true));
+        threads, std::move(index), tgt.get(), s.max_iterations, reorder));
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
-  reg.setInputSource(s.reciprocal ? src : in_visit_order(*src, guess));
+  reg.setInputSource(reorder ? in_visit_order(*src, guess) : src);
   reg.setInputTarget(tgt);
   pcl::PointCloud<Point> aligned;
   reg.align(aligned, guess);

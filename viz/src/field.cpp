@@ -249,6 +249,12 @@ std::vector<double> contour_levels(double lo, double hi, double& step) {
   return levels;
 }
 
+// Whether n points are marked by rings: while they stand apart (a grid's points, at most one a
+// 400 px² of the canvas); past that they would hide the field.
+bool rings_drawn(const Canvas& c, std::size_t n) {
+  return static_cast<double>(n) <= static_cast<double>(c.width()) * c.height() / 400;
+}
+
 // The points drawn: one a square of kCellPx pixels, the first given (finer than that the picture
 // cannot show it, and a million points would cost the triangulation many times what the
 // pixels do); every point of a grid's layer.
@@ -298,9 +304,7 @@ std::size_t draw_field(Canvas& c, const std::function<cv::Point2d(const Eigen::V
   draw_contours(c, tris, px, values, labels ? c.layout.levels : std::vector<double>{}, step);
   if (!labels)  // lines only
     for (const double level : c.layout.levels) draw_contour_lines(c, tris, px, values, level);
-  // Rings where they stand apart (a grid's points); past that they would hide the field.
-  const double area = static_cast<double>(c.width()) * c.height();
-  if (static_cast<double>(px.size()) <= area / 400)
+  if (rings_drawn(c, static_cast<std::size_t>(points.cols())))
     for (const cv::Point2d& q : px) c.ring(q, labels ? kRingPt : kRingPt / 2, kContour);
   return tris.size();
 }
@@ -368,9 +372,11 @@ FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::Vecto
   const double title_bottom =
       title(c, (s.title.empty() ? comp : s.title) + ", frame B_T, seen along z",
             s.layer + (s.layer.empty() ? "" : "; ") + "colour = " + coloured +
-                " interpolated linearly between the measured points (rings), contours at the "
-                "colour bar's ticks; " +
-                colormap_name(style.colormap));
+                " interpolated linearly between the measured points" +
+                (rings_drawn(c, static_cast<std::size_t>(points.cols()))
+                     ? " (rings)"
+                     : " (too dense for rings; one a 2 x 2 pixel cell drawn)") +
+                ", contours at the colour bar's ticks; " + colormap_name(style.colormap));
   const Eigen::Vector3d u(1, 0, 0), w(0, 1, 0);
   double u0 = points.row(0).minCoeff(), u1 = points.row(0).maxCoeff();
   double v0 = points.row(1).minCoeff(), v1 = points.row(1).maxCoeff();

@@ -112,17 +112,18 @@ struct FieldMapSettings {
 /// layer's points linearly interpolated over the Delaunay triangulation of their x, y (OpenCV's
 /// Subdiv2D), nothing drawn outside their convex hull, contour lines at the colour bar's ticks
 /// with their values, each measured point a ring (its centre pixel shows the field) while they
-/// stand apart (one a 400 px² at most), a colour bar in mm. Of points within one 2 x 2 pixel
-/// square only the first given is drawn (the picture cannot show more; a million points
-/// triangulate as fast as the pixels allow). InputError when the points and values differ in
-/// number or are fewer than 3.
+/// stand apart (at most one a 400 px² of the canvas), a colour bar in mm. Of the points in one
+/// cell of a 2 x 2 pixel grid only the first given is drawn (the picture cannot show more; a
+/// million points triangulate as fast as the pixels allow), the colour range over them all.
+/// InputError when the points and values differ in number or are fewer than 3.
 FigureLayout render_field_map(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
                               const FieldMapSettings& s, const FigureStyle& style,
                               const std::string& png);
 
 /// Every layer's field as small multiples on one range (`s.range`, default 0 .. the largest
 /// value), in z order, each panel seen along z on one scale and extent, its contours unlabelled,
-/// one colour bar. `values`: one per point of `points`, which the layers index into.
+/// one colour bar, each panel's points thinned as render_field_map's (its small panels thin
+/// more). `values`: one per point of `points`, which the layers index into.
 FigureLayout render_field_overview(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& values,
                                    const std::vector<ZLayer>& layers, const FieldMapSettings& s,
                                    const FigureStyle& style, const std::string& png);
