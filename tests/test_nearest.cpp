@@ -95,7 +95,7 @@ TEST(Nearest, AnswersDoNotDependOnThreadsOrOrder) {
   std::vector<std::int64_t> i1, i2;
   std::vector<float> d1, d2;
   index.nearest_all(30000, query, {}, bound, 1, i1, d1);
-  index.nearest_all(30000, query, detail::morton_order(queries), bound, 2, i2, d2);
+  index.nearest_all(30000, query, morton_order(queries), bound, 2, i2, d2);
   EXPECT_EQ(i1, i2);
   EXPECT_EQ(d1, d2);
   std::size_t found = 0;
@@ -161,7 +161,7 @@ TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
         q[1] = static_cast<float>(still ? y : std::sin(a) * x + std::cos(a) * y);
         q[2] = static_cast<float>(still ? z : z - 0.5 * shift);
       };
-      const std::vector<std::uint32_t> visit = detail::morton_order(base);
+      const std::vector<std::uint32_t> visit = morton_order(base);
       std::vector<std::int64_t> i1, i2;
       std::vector<float> d1, d2;
       index.nearest_all(n, query, visit, bound, 1, i1, d1, &one);
@@ -203,7 +203,7 @@ TEST(Nearest, TracksOfAnotherIndexAreNotRead) {
   const auto query = [&](std::size_t i, float q[3]) {
     for (std::size_t d = 0; d < 3; ++d) q[d] = base[3 * i + d];
   };
-  const std::vector<std::uint32_t> visit = detail::morton_order(base);
+  const std::vector<std::uint32_t> visit = morton_order(base);
   const float bound = detail::search_bound(std::numeric_limits<double>::infinity());
   std::optional<detail::NearestIndex> index;
   index.emplace(a);
@@ -235,10 +235,10 @@ TEST(Nearest, MortonOrderIsAPermutationAlongTheCurve) {
   std::vector<float> xyz;
   for (int k = 7; k >= 0; --k)
     for (int d = 0; d < 3; ++d) xyz.push_back(static_cast<float>((k >> d) & 1));
-  const std::vector<std::uint32_t> o = detail::morton_order(xyz);
+  const std::vector<std::uint32_t> o = morton_order(xyz);
   EXPECT_EQ(o, (std::vector<std::uint32_t>{7, 6, 5, 4, 3, 2, 1, 0}));
   // All points at one place: every order is Z order; the input's stays.
-  const std::vector<std::uint32_t> same = detail::morton_order(std::vector<float>(9, 1.5f));
+  const std::vector<std::uint32_t> same = morton_order(std::vector<float>(9, 1.5f));
   EXPECT_EQ(same, (std::vector<std::uint32_t>{0, 1, 2}));
 }
 

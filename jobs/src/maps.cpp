@@ -282,14 +282,12 @@ std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, cons
     vs.push_back(parse_view(v));
   const std::vector<Component> cs = components_of(components);
   const bool pick = views != "all" && components != "all";
-  const auto perpendicular = [&](Component c, MapView v) {
-    return InputError("{view} " + view_name(v) + " {component} " + components + ": the " +
-                      component_name(c) + " lines are perpendicular to that view");
-  };
   if (pick)  // every pair named must be drawable before the first file is written
     for (Component c : cs)
       for (MapView v : vs)
-        if (!visible_in(c, v)) throw perpendicular(c, v);
+        if (!visible_in(c, v))
+          throw InputError("{view} " + view_name(v) + " {component} " + components + ": the " +
+                           component_name(c) + " lines are perpendicular to that view");
   const std::vector<ZLayer> layers = st.per_layer ? layers_of(r, st) : std::vector<ZLayer>();
   std::vector<MapFile> out;
   for (Component c : cs)

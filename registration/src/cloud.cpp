@@ -3,6 +3,7 @@
 #include "coreg/registration/cloud.hpp"
 
 #include <pcl/common/common.h>
+#include <pcl/common/io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/correspondence_estimation.h>
@@ -18,8 +19,8 @@
 #include <pcl/search/kdtree.h>
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <cstdint>
+#include <functional>
 #include <numeric>
 #include <thread>
 #include <tuple>
@@ -175,7 +176,7 @@ class ParallelCorrespondences
     if (!in_order_ && visit_.size() != idx.size()) {
       std::vector<float> xyz(3 * idx.size());
       for (std::size_t i = 0; i < idx.size(); ++i) query(i, &xyz[3 * i]);
-      visit_ = detail::morton_order(xyz);
+      visit_ = morton_order(xyz);
     }
     // ICP's steps are small: most source points' answers are among the target points kept
     // nearest to them at their last search.
@@ -520,7 +521,6 @@ std::string too_few_pairs(const std::string& name, int fewest, const CloudSettin
   return d;
 }
 
-// The ICP family: PCL's convergence criteria say why it stopped.
 // Whether a rejection keeps the same correspondences in whatever order they come: none, a
 // distance or a median. PCL's RANSAC draws its samples by place in the list and its trimmed
 // rejector breaks ties by it; a rule of the caller's sees the distances in that order.
@@ -530,30 +530,20 @@ bool order_free(const RejectionSettings& r) {
   return k == PclRejection::Distance || k == PclRejection::Median;
 }
 
-// The source in the order coreg's search visits it (a Morton curve of where the guess puts
-// it): each iteration's queries, answers and kept neighbours are then read and written in
-// turn, where a scan's row order sent each to another cache line. Only the order of the
-// correspondences' sums changes (used where the rejection is order_free).
+// The source in the order of a Morton curve of its points, the order coreg's search visits it
+// in (a rigid guess keeps neighbours neighbours): each iteration's queries, answers and kept
+// neighbours are then read and written in turn, where a scan's row order sent each to another
+// cache line. Only the order of the correspondences' sums changes (used where the rejection
+// is order_free).
 template <typename Point>
-typename pcl::PointCloud<Point>::Ptr in_visit_order(const pcl::PointCloud<Point>& src,
-                                                    const Matrix4f& guess) {
-  std::vector<float> xyz = xyz_of(src);
-  for (std::size_t i = 0; i < src.size(); ++i) {
-    const Eigen::Vector3f q =
-        guess.topLeftCorner<3, 3>() * Eigen::Vector3f(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]) +
-        guess.topRightCorner<3, 1>();
-    for (int d = 0; d < 3; ++d) xyz[3 * i + static_cast<std::size_t>(d)] = q[d];
-  }
-  const std::vector<std::uint32_t> order = detail::morton_order(xyz);
+typename pcl::PointCloud<Point>::Ptr in_visit_order(const pcl::PointCloud<Point>& src) {
+  const std::vector<std::uint32_t> order = morton_order(xyz_of(src));
   auto out = std::make_shared<pcl::PointCloud<Point>>();
-  out->resize(src.size());
-  for (std::size_t k = 0; k < order.size(); ++k) (*out)[k] = src[order[k]];
-  out->width = static_cast<std::uint32_t>(src.size());
-  out->height = 1;
-  out->is_dense = src.is_dense;
+  pcl::copyPointCloud(src, pcl::Indices(order.begin(), order.end()), *out);
   return out;
 }
 
+// The ICP family: PCL's convergence criteria say why it stopped.
 // `index`: a NearestIndex on tgt's points, or null.
 template <typename Reg, typename Point>
 void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
@@ -574,7 +564,7 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
-  reg.setInputSource(reorder ? in_visit_order(*src, guess) : src);
+  reg.setInputSource(reorder ? in_visit_order(*src) : src);
   reg.setInputTarget(tgt);
   pcl::PointCloud<Point> aligned;
   reg.align(aligned, guess);

@@ -17,14 +17,10 @@
 #include <utility>
 #include <vector>
 
+#include "coreg/core/morton.hpp"
 #include "coreg/core/parallel.hpp"
 
 namespace coreg::detail {
-
-// The order that visits the points along a Morton (Z-order) curve of their bounding box (21 bits
-// an axis up to 2^21 points, 10 at 2^32); `xyz` holds x, y, z of each point in turn (at most
-// 2^32 - 1 points). Ties keep the input order.
-std::vector<std::uint32_t> morton_order(const std::vector<float>& xyz);
 
 // The float bound the search compares squared float distances with, so that a point counts as
 // within reach exactly when its squared distance, as a double, is at most `max_sq` (PCL's test).

@@ -16,6 +16,7 @@
 
 #include "canvas.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/core/morton.hpp"
 #include "coreg/viz/figures.hpp"
 #include "plot.hpp"
 
@@ -33,32 +34,17 @@ struct Triangle {
   std::uint32_t a, b, c;  // indices into the layer's points
 };
 
-// The points in the order of a Morton curve over their x, y box (ties in input order):
-// Subdiv2D looks for each new point's triangle from the last one it made, so that points
-// given near each other take a few steps each, where input order (a million points in random
-// order) makes every search cross the mesh.
-std::vector<std::uint32_t> insertion_order(const std::vector<cv::Point2f>& xy,
-                                           const cv::Point2f& lo, const cv::Point2f& hi) {
-  const auto spread = [](std::uint64_t v) {  // bit k to bit 2k, 16 bits
-    v &= 0xffff;
-    v = (v | v << 8) & 0x00ff00ffULL;
-    v = (v | v << 4) & 0x0f0f0f0fULL;
-    v = (v | v << 2) & 0x33333333ULL;
-    return (v | v << 1) & 0x55555555ULL;
-  };
-  const auto cell = [](float v, float l, float h) {
-    const double span = static_cast<double>(h) - static_cast<double>(l);
-    return static_cast<std::uint64_t>(
-        span > 0 ? std::clamp((static_cast<double>(v) - l) / span, 0.0, 1.0) * 65535 : 0);
-  };
-  std::vector<std::uint64_t> keyed(xy.size());
-  for (std::size_t i = 0; i < xy.size(); ++i)
-    keyed[i] =
-        (spread(cell(xy[i].x, lo.x, hi.x)) | spread(cell(xy[i].y, lo.y, hi.y)) << 1) << 32 | i;
-  std::sort(keyed.begin(), keyed.end());
-  std::vector<std::uint32_t> order(keyed.size());
-  for (std::size_t k = 0; k < keyed.size(); ++k) order[k] = static_cast<std::uint32_t>(keyed[k]);
-  return order;
+// The points in the order of a Morton curve over their x, y (ties in input order): Subdiv2D
+// looks for each new point's triangle from the last one it made, so that points given near
+// each other take a few steps each, where input order (a million points in random order) makes
+// every search cross the mesh.
+std::vector<std::uint32_t> insertion_order(const std::vector<cv::Point2f>& xy) {
+  std::vector<float> xyz(3 * xy.size(), 0.0f);  // z flat: the order of x, y alone
+  for (std::size_t i = 0; i < xy.size(); ++i) {
+    xyz[3 * i] = xy[i].x;
+    xyz[3 * i + 1] = xy[i].y;
+  }
+  return morton_order(xyz);
 }
 
 // OpenCV's Delaunay subdivision, its triangles read by vertex (getTriangleList gives only
@@ -104,7 +90,7 @@ std::vector<Triangle> triangulate(const std::vector<cv::Point2f>& xy) {
       static_cast<int>(std::ceil(hi.x - lo.x)) + 3, static_cast<int>(std::ceil(hi.y - lo.y)) + 3);
   Subdivision subdiv(rect, xy.size());
   std::vector<std::uint32_t> point_of;  // vertex id -> point (the first at its place)
-  for (const std::uint32_t i : insertion_order(xy, lo, hi)) {
+  for (const std::uint32_t i : insertion_order(xy)) {
     const auto id = static_cast<std::size_t>(subdiv.insert(xy[i]));
     if (id >= point_of.size()) point_of.resize(id + 1, kNoPoint), point_of[id] = i;
   }
