@@ -25,6 +25,7 @@ endfunction()
 
 coreg_test(test_registration test_registration.cpp)
 coreg_test(test_nearest test_nearest.cpp)
+coreg_test(test_parallel test_parallel.cpp)
 coreg_test(test_robust test_robust.cpp)
 target_link_libraries(test_robust PRIVATE Ceres::ceres)
 coreg_test(test_global test_global.cpp)

@@ -4,10 +4,8 @@
 #include <array>
 #include <charconv>
 #include <cstring>
-#include <future>
 #include <memory>
 #include <string_view>
-#include <thread>
 
 #include <cmath>
 #include <iomanip>
@@ -310,6 +308,13 @@ char* put(char* p, std::string_view s) {
   return p + s.size();
 }
 
+// A literal's length is known where it is put: a few moves, not a call of memcpy.
+template <std::size_t N>
+char* put(char* p, const char (&s)[N]) {
+  std::memcpy(p, s, N - 1);
+  return p + N - 1;
+}
+
 // A JSON string: plain text as it is, anything to escape through nlohmann::json (at most 6
 // characters for each of the text's and two quotes).
 char* put_string(char* p, std::string_view s) {
@@ -325,7 +330,8 @@ char* put_string(char* p, std::string_view s) {
 }
 
 // "key":[x,y,z]
-char* put_vector(char* p, std::string_view key, const Eigen::Vector3d& v) {
+template <std::size_t N>
+char* put_vector(char* p, const char (&key)[N], const Eigen::Vector3d& v) {
   p = put(p, key);
   for (int k = 0; k < 3; ++k) {
     p = put_number(p, v[k]);
@@ -348,7 +354,7 @@ class PointLines {
     const CompensationResult& r = rep.result;
     for (std::size_t i = i0; i < i1; ++i) {
       const auto c = static_cast<Eigen::Index>(i);
-      p = put(p, i ? ",\n    {" : "    {");
+      p = i ? put(p, ",\n    {") : put(p, "    {");
       p = put_vector(p, "\"e_after_mm\":[", r.e_after.col(c));
       p = put_vector(p, ",\"e_mm\":[", r.e_before.col(c));
       p = put(p, ",\"id\":");
@@ -372,32 +378,18 @@ class PointLines {
   std::size_t capacity_ = 0, size_ = 0;
 };
 
-// The per-pair lines in order. The shortest round-trip numbers are most of the work, so each
-// round formats a chunk on every core while the round before is written.
+// The per-pair lines in order, formatted a chunk at a time on every core (the shortest
+// round-trip numbers are most of the work) while this thread writes the chunks made.
 void write_point_lines(std::ostream& out, const CompensationReport& rep) {
   constexpr std::size_t kChunk = 8192;
   const std::size_t n = rep.pairs.size();
   const int threads = hardware_threads();
-  const auto T = static_cast<std::size_t>(threads);
-  const auto format_round = [&](std::size_t round, std::vector<PointLines>& lines) {
-    parallel_chunks(T, threads, 1, [&](std::size_t t0, std::size_t t1) {
-      for (std::size_t t = t0; t < t1; ++t) {
-        const std::size_t i0 = std::min(n, (round * T + t) * kChunk);
-        lines[t].format(rep, i0, std::min(n, i0 + kChunk));
-      }
-    });
-  };
-  std::vector<PointLines> ready(T), next(T);
-  const std::size_t rounds = (n + T * kChunk - 1) / (T * kChunk);
-  format_round(0, ready);
-  for (std::size_t r = 0; r < rounds; ++r) {
-    std::future<void> formatting;
-    if (r + 1 < rounds)
-      formatting = std::async(std::launch::async, format_round, r + 1, std::ref(next));
-    for (const PointLines& lines : ready) out << lines.text();
-    if (formatting.valid()) formatting.get();
-    std::swap(ready, next);
-  }
+  std::vector<PointLines> slots(2 * static_cast<std::size_t>(threads));
+  parallel_in_order((n + kChunk - 1) / kChunk, threads, slots.size(),
+                    [&](std::size_t c, std::size_t slot) {
+                      slots[slot].format(rep, c * kChunk, std::min(n, (c + 1) * kChunk));
+                    },
+                    [&](std::size_t slot) { out << slots[slot].text(); });
 }
 
 }  // namespace
