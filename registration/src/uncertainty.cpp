@@ -174,21 +174,51 @@ class PoissonOne {
   std::int8_t cell_[kCells];
 };
 
+// Four doubles: one AVX register in the AVX2 clone below, two SSE2 registers in the other.
+typedef double Quad __attribute__((vector_size(32), aligned(8)));
+
+// sums[16 r + k] = sum over the block's pairs i of counts[r * stride + i] * terms[16 i + k], for
+// each of the resamples r: two resamples at a time, so that a pair's terms are loaded once for
+// both. A sum is a product and then an add a pair, in the pairs' order, with no fused
+// multiply-add (AVX2 does not have it), so that both clones give the same bits: a seeded
+// bootstrap gives the same intervals on every x86-64. Eigen's matrix product did this work at
+// about half the speed, its build being for the SSE2 baseline.
+__attribute__((target_clones("avx2", "default"))) void block_sums(
+    const double* terms, std::size_t len, const double* counts, std::size_t stride,
+    std::size_t resamples, double* sums) {
+  for (std::size_t r = 0; r < resamples; r += 2) {
+    const bool pair = r + 1 < resamples;
+    const double* w0 = counts + r * stride;
+    const double* w1 = pair ? w0 + stride : w0;
+    // Eight named sums, not arrays: they stay in registers.
+    Quad a0 = {}, a1 = {}, a2 = {}, a3 = {}, b0 = {}, b1 = {}, b2 = {}, b3 = {};
+    for (std::size_t i = 0; i < len; ++i) {
+      const Quad* v = reinterpret_cast<const Quad*>(terms + 16 * i);
+      const double x = w0[i], y = w1[i];
+      a0 += x * v[0], a1 += x * v[1], a2 += x * v[2], a3 += x * v[3];
+      b0 += y * v[0], b1 += y * v[1], b2 += y * v[2], b3 += y * v[3];
+    }
+    Quad* out = reinterpret_cast<Quad*>(sums + 16 * r);
+    out[0] = a0, out[1] = a1, out[2] = a2, out[3] = a3;
+    if (pair) out[4] = b0, out[5] = b1, out[6] = b2, out[7] = b3;
+  }
+}
+
 // The Poisson bootstrap (Hanley and MacGibbon 2006; Chamandy et al. 2012): each resample weighs
 // every pair by its own Poisson(1) count, the large-sample form of drawing n pairs with
 // replacement (whose counts are multinomial, and Poisson(1) each as n grows). A count is a pure
 // function of (seed, resample, pair), so the pairs are visited block by block, each block's
 // terms (a, b about the reference pair, and b a^T) in cache for every resample, on every core;
-// a resample's sums over a block are one matrix-vector product, and they are reduced in a fixed
-// order of groups of blocks, so the result does not depend on the number of threads.
+// a resample's sums over a block are added to its group's in the blocks' order, and the groups are
+// reduced in a fixed order of groups of blocks, so the result does not depend on the number of
+// threads.
 std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& source,
                                                    const Eigen::Matrix3Xd& target,
                                                    const std::vector<Eigen::Index>& use,
                                                    const double* weight, const double a0[3],
                                                    const double b0[3],
                                                    int resamples, std::uint64_t seed) {
-  // kBatch resamples' counts at a time make one matrix product over a block (not kBatch
-  // matrix-vector products): the block's terms are read once for all of them.
+  // kBatch resamples' counts at a time, their sums over a block in one pass (block_sums).
   constexpr std::size_t kBlock = 1024, kGroups = 64, kBatch = 16;
   const std::size_t n = use.size(), blocks = (n + kBlock - 1) / kBlock;
   const std::size_t groups = std::min(kGroups, blocks);
@@ -204,6 +234,7 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
   parallel_chunks(groups, threads, 1, [&](std::size_t g0, std::size_t g1) {
     Eigen::Matrix<double, 16, Eigen::Dynamic> terms(16, static_cast<Eigen::Index>(kBlock));
     Eigen::MatrixXd w(static_cast<Eigen::Index>(kBlock), static_cast<Eigen::Index>(kBatch));
+    std::vector<double> sums(16 * kBatch);
     for (std::size_t g = g0; g < g1; ++g) {
       for (std::size_t blk = g * blocks / groups; blk < (g + 1) * blocks / groups; ++blk) {
         const std::size_t i0 = blk * kBlock, len = std::min(n, i0 + kBlock) - i0;
@@ -219,13 +250,14 @@ std::vector<detail::PairMoments> bootstrap_moments(const Eigen::Matrix3Xd& sourc
           if (weight)
             for (int k = 0; k < 16; ++k) v[k] *= weight[use[i0 + i]];
         }
-        const auto L = static_cast<Eigen::Index>(len);
         for (std::size_t r0 = 0; r0 < R; r0 += kBatch) {
           const std::size_t b = std::min(kBatch, R - r0);
           for (std::size_t r = 0; r < b; ++r)
             poisson.counts(key[r0 + r], i0, len, w.col(static_cast<Eigen::Index>(r)).data());
-          part.middleCols(static_cast<Eigen::Index>(g * R + r0), static_cast<Eigen::Index>(b))
-              .noalias() += terms.leftCols(L) * w.topLeftCorner(L, static_cast<Eigen::Index>(b));
+          block_sums(terms.data(), len, w.data(), kBlock, b, sums.data());
+          for (std::size_t r = 0; r < b; ++r)
+            part.col(static_cast<Eigen::Index>(g * R + r0 + r)) +=
+                Eigen::Map<const Eigen::Matrix<double, 16, 1>>(sums.data() + 16 * r);
         }
       }
       progress(++done);
