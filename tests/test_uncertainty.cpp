@@ -123,6 +123,10 @@ TEST(Uncertainty, FoldsBySubtractionAreTheRefits) {
   }
   const CrossValidation tiny = cross_validate(src.leftCols(3), dst.leftCols(3), es, 3, 1);
   EXPECT_EQ(tiny.failed, 3);
+  for (Eigen::Index i = 0; i < 3; ++i) {  // a failed fold predicts nothing
+    EXPECT_TRUE(std::isnan(tiny.residual_mm[i])) << i;
+    EXPECT_TRUE(tiny.source_residual.col(i).array().isNaN().all()) << i;
+  }
   EXPECT_NE(tiny.detail.find("fewer than 3 pairs"), std::string::npos) << tiny.detail;
 }
 

@@ -163,23 +163,28 @@ CrossValidation cross_validate(const Eigen::Matrix3Xd& source, const Eigen::Matr
   cv.folds = k;
   resize_huge(cv.residual_mm, source.cols(), 1);
   resize_huge(cv.source_residual, 3, source.cols());
-  cv.residual_mm.setConstant(std::numeric_limits<double>::quiet_NaN());  // until predicted
-  cv.source_residual.setConstant(std::numeric_limits<double>::quiet_NaN());
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();  // not predicted
   if (!covariances && by_subtraction(settings)) {
     const std::vector<Eigen::Isometry3d> T =
         fits_by_subtraction(source, target, fold, k, settings.posedness, cv);
     std::vector<Eigen::Isometry3d> inv;
     for (const Eigen::Isometry3d& t : T) inv.push_back(t.inverse());
+    // Every pair written once, on every core (a failed fold's NaN here too: no serial fill).
     parallel_chunks(n, hardware_threads(), kBlock, [&](std::size_t i0, std::size_t i1) {
       for (auto i = static_cast<Eigen::Index>(i0); i < static_cast<Eigen::Index>(i1); ++i) {
         const auto f = static_cast<std::size_t>(fold[static_cast<std::size_t>(i)]);
-        if (std::isnan(T[f](0, 0))) continue;  // the fold's fit failed
-        cv.residual_mm[i] = (T[f] * source.col(i) - target.col(i)).norm();
-        cv.source_residual.col(i) = source.col(i) - inv[f] * target.col(i);
+        const bool failed = std::isnan(T[f](0, 0));
+        cv.residual_mm[i] = failed ? kNaN : (T[f] * source.col(i) - target.col(i)).norm();
+        if (failed)
+          cv.source_residual.col(i).setConstant(kNaN);
+        else
+          cv.source_residual.col(i) = source.col(i) - inv[f] * target.col(i);
       }
     });
     return cv;
   }
+  cv.residual_mm.setConstant(kNaN);
+  cv.source_residual.setConstant(kNaN);
   for (int f = 0; f < k; ++f) {
     std::vector<Eigen::Index> train, test;
     for (std::size_t i = 0; i < n; ++i)
