@@ -77,15 +77,18 @@ defaults_cmd = [coreg, "compensate", "--tool", tool, "--workpiece", work, "--fra
                 "--base", base, "--json", out + ".defaults"]  # svd, bootstrap 200, 5 folds, points
 numpy_cmd = [sys.executable, os.path.join(here, "numpy_kabsch.py"), tool, work]
 wc_cmd = ["/usr/bin/wc", "-l", tool, work]
-tc, tn, tw = [], [], []
+# Every default, with and without the per-pair points in the JSON: in the same alternating
+# repeats as the rest, so that each ratio is of two medians of the same stretch of time.
+lean_cmd = defaults_cmd[:-1] + [out + ".lean", "--no-json-points"]
+tc, tn, tw, tdp, tdl = [], [], [], [], []
 for _ in range(repeats):
     tc.append(run(coreg_cmd)[0])
     wall, text = run(numpy_cmd)
     tn.append(wall)
     tw.append(run(wc_cmd)[0])
-# Every default, with and without the per-pair points in the JSON (once each: they are slow).
-lean_cmd = defaults_cmd[:-1] + [out + ".lean", "--no-json-points"]
-td_points, td = run(defaults_cmd)[0], run(lean_cmd)[0]
+    tdp.append(run(defaults_cmd)[0])
+    tdl.append(run(lean_cmd)[0])
+td_points, td = float(np.median(tdp)), float(np.median(tdl))
 md_points, md = peak_mb(defaults_cmd), peak_mb(lean_cmd)
 mc, mn = peak_mb(coreg_cmd), peak_mb(numpy_cmd)
 # The readers of that JSON (its per-pair array read as it is parsed): map (one view, one
