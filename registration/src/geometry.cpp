@@ -108,7 +108,9 @@ double similarity_scale(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& 
   const CrossAndSpread sums =
       sum_in_blocks(n, CrossAndSpread{}, [&](Eigen::Index b, Eigen::Index m, CrossAndSpread& sum) {
         add_products(target, mt, source, ms, b, m, sum.cross);
-        for (Eigen::Index i = b; i < b + m; ++i) sum.spread += (source.col(i) - ms).squaredNorm();
+        double spread = 0;
+        for (Eigen::Index i = b; i < b + m; ++i) spread += (source.col(i) - ms).squaredNorm();
+        sum.spread += spread;
       });
   const Eigen::Matrix3d& cross = sums.cross;
   const double var = sums.spread;

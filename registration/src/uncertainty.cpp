@@ -87,7 +87,7 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
   const std::size_t blocks = (use.size() + detail::kStatsBlock - 1) / detail::kStatsBlock;
   std::vector<Moments> part(blocks);
   detail::for_each_block(blocks, [&](std::size_t b) {
-    Moments& m = part[b];
+    Moments m;  // stored once: blocks side by side in part share cache lines
     const std::size_t end = std::min(use.size(), (b + 1) * detail::kStatsBlock);
     for (std::size_t k = b * detail::kStatsBlock; k < end; ++k) {
       const Eigen::Vector3d q = T * source.col(use[k]);
@@ -98,6 +98,7 @@ void covariance_at_solution(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
       m.ssr += w * (target.col(use[k]) - q).squaredNorm();
       m.w += w;
     }
+    part[b] = m;
   });
   Moments all;
   for (const Moments& m : part) {

@@ -67,8 +67,10 @@ DeviationStats deviation_stats_of(std::size_t n, const Deviation& e,
       body(f);
     }
   };
+  // Each block's sums are kept on the stack and stored once: blocks side by side in `part`
+  // share cache lines, which two threads writing at every point would pass back and forth.
   detail::for_each_block(blocks, [&](std::size_t b) {
-    Part& p = part[b];
+    Part p;
     range(b, [&](const double* f) {
       for (int k = 0; k < 4; ++k) {
         p.sum[k] += f[k];
@@ -77,6 +79,7 @@ DeviationStats deviation_stats_of(std::size_t n, const Deviation& e,
       }
       ++p.n;
     });
+    part[b] = p;
   });
   DeviationStats d;
   ComponentStats* c[4] = {&d.x, &d.y, &d.z, &d.eps};
@@ -100,10 +103,11 @@ DeviationStats deviation_stats_of(std::size_t n, const Deviation& e,
   }
   // Second pass: the squared deviations from the means.
   detail::for_each_block(blocks, [&](std::size_t b) {
-    Part& p = part[b];
+    double block_ss[4] = {0, 0, 0, 0};
     range(b, [&](const double* f) {
-      for (int k = 0; k < 4; ++k) p.ss[k] += (f[k] - mean[k]) * (f[k] - mean[k]);
+      for (int k = 0; k < 4; ++k) block_ss[k] += (f[k] - mean[k]) * (f[k] - mean[k]);
     });
+    std::copy(block_ss, block_ss + 4, part[b].ss);
   });
   double ss[4] = {0, 0, 0, 0};
   for (const Part& p : part)
