@@ -4,6 +4,7 @@
 
 #include "coreg/core/error.hpp"
 #include "coreg/core/memory.hpp"
+#include "coreg/core/parallel.hpp"
 
 namespace coreg {
 
@@ -51,6 +52,18 @@ Eigen::Isometry3d workpiece_target(const Eigen::Isometry3d& T_C, const Eigen::Is
   return T_C.inverse() * B.inverse() * B_T_T_P;
 }
 
+namespace {
+
+// fn(c) for every column c < n, on the machine's cores (each column written by one of them).
+template <typename Fn>
+void for_columns(std::size_t n, const Fn& fn) {
+  parallel_chunks(n, hardware_threads(), std::size_t{1} << 16, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) fn(static_cast<Eigen::Index>(i));
+  });
+}
+
+}  // namespace
+
 CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
                               const EstimationSettings& settings, bool keep_deviations,
                               const PairCovariances* covariances) {
@@ -65,7 +78,7 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
   };
   if (keep_deviations) {
     resize_huge(r.e_before, 3, static_cast<Eigen::Index>(n));
-    r.e_before.noalias() = p_T - p_W;  // cooperative_errors(pairs), into huge pages
+    for_columns(n, [&](Eigen::Index c) { r.e_before.col(c) = e(static_cast<std::size_t>(c)); });
   }
   if (n > 0) r.before = deviation_stats_of(n, e);
   r.fit = estimate_rigid(p_T, p_W, settings, covariances);
@@ -82,7 +95,8 @@ CompensationResult compensate(const Pairs& pairs, const Eigen::Isometry3d& B,
   };
   if (keep_deviations) {
     resize_huge(r.e_after, 3, static_cast<Eigen::Index>(n));
-    for (std::size_t i = 0; i < n; ++i) r.e_after.col(static_cast<Eigen::Index>(i)) = e_after(i);
+    for_columns(n,
+                [&](Eigen::Index c) { r.e_after.col(c) = e_after(static_cast<std::size_t>(c)); });
   }
   r.after_all = deviation_stats_of(n, e_after);
   // Every pair an inlier (no rejection, or none rejected): the same sums in the same order.

@@ -146,16 +146,18 @@ class PoissonOne {
     }
     for (std::uint32_t cell = 0; cell < kCells; ++cell) {
       const int lo = by_steps(cell << kShift), hi = by_steps(((cell + 1) << kShift) - 1);
-      cell_[cell] = static_cast<std::int8_t>(lo == hi ? lo : -1);  // a count is monotone in u
+      cell_[cell] = lo == hi ? lo : -1.0;  // a count is monotone in u
     }
   }
   // The counts of pairs i0 .. i0 + n - 1 (i0 even) of the stream `key`, into w.
   void counts(std::uint64_t key, std::size_t i0, std::size_t n, double* w) const {
-    for (std::size_t i = 0; i < n; i += 2) {
+    std::size_t i = 0;
+    for (; i + 1 < n; i += 2) {
       const std::uint64_t z = splitmix(key, (i0 + i) / 2);
       w[i] = count(static_cast<std::uint32_t>(z));
-      if (i + 1 < n) w[i + 1] = count(static_cast<std::uint32_t>(z >> 32));
+      w[i + 1] = count(static_cast<std::uint32_t>(z >> 32));
     }
+    if (i < n) w[i] = count(static_cast<std::uint32_t>(splitmix(key, (i0 + i) / 2)));
   }
 
  private:
@@ -167,12 +169,12 @@ class PoissonOne {
     while (k < kSteps && u >= step_[k]) ++k;
     return k;
   }
-  int count(std::uint32_t u) const {
-    const int k = cell_[u >> kShift];
+  double count(std::uint32_t u) const {
+    const double k = cell_[u >> kShift];
     return k >= 0 ? k : by_steps(u);
   }
   std::uint32_t step_[kSteps];
-  std::int8_t cell_[kCells];
+  double cell_[kCells];  // the count as the sums take it (no conversion a draw); -1: divided
 };
 
 // Four doubles: one AVX register in the AVX2 clone below, two SSE2 registers in the other.

@@ -31,28 +31,34 @@ std::vector<int> make_folds(std::size_t n, int k, std::uint64_t seed) {
     throw InputError("{folds}: " + std::to_string(k) + " folds need at least 2 and at most the " +
                      std::to_string(n) + " pairs");
   // A permutation from sorting by 64-bit draws (ties by index): portable, unlike std::shuffle.
-  // The draws are dealt into buckets by their top bits (about one a bucket, in index order),
-  // then each bucket is sorted by (draw, index): a full sort's order in linear time.
+  // The draws are dealt by their top 12 bits into 4,096 buckets, in index order (the counts
+  // and the buckets' write positions stay in the cache, where a bucket a draw sent every draw
+  // to another cache line; the generator runs twice, to count and to deal, rather than keep
+  // its draws), and each bucket is sorted by (draw, index) on every core: a full sort's order.
+  constexpr int kBits = 12;
+  constexpr std::size_t kBuckets = std::size_t{1} << kBits;
+  std::vector<std::size_t> start(kBuckets + 1, 0);
   std::mt19937_64 g(seed);
-  std::vector<std::uint64_t> draw;
-  resize_huge(draw, n);
-  for (std::uint64_t& d : draw) d = g();
-  int bits = 1;
-  while (bits < 22 && (std::size_t{1} << bits) < n) ++bits;
-  std::vector<std::uint32_t> start((std::size_t{1} << bits) + 1, 0);
-  for (const std::uint64_t d : draw) ++start[(d >> (64 - bits)) + 1];
+  for (std::size_t i = 0; i < n; ++i) ++start[(g() >> (64 - kBits)) + 1];
   std::partial_sum(start.begin(), start.end(), start.begin());
   std::vector<std::pair<std::uint64_t, std::size_t>> order;
   resize_huge(order, n);
-  std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) order[next[draw[i] >> (64 - bits)]++] = {draw[i], i};
-  for (std::size_t b = 0; b + 1 < start.size(); ++b)
-    if (start[b + 1] - start[b] > 1)
-      std::sort(order.begin() + start[b], order.begin() + start[b + 1]);
+  std::vector<std::size_t> next(start.begin(), start.end() - 1);
+  g.seed(seed);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t d = g();
+    order[next[d >> (64 - kBits)]++] = {d, i};
+  }
   std::vector<int> fold;
   resize_huge(fold, n);
-  for (std::size_t i = 0; i < n; ++i)
-    fold[order[i].second] = static_cast<int>(i % static_cast<std::size_t>(k));
+  parallel_chunks(kBuckets, hardware_threads(), 64, [&](std::size_t b0, std::size_t b1) {
+    for (std::size_t b = b0; b < b1; ++b) {
+      std::sort(order.begin() + static_cast<std::ptrdiff_t>(start[b]),
+                order.begin() + static_cast<std::ptrdiff_t>(start[b + 1]));
+      for (std::size_t r = start[b]; r < start[b + 1]; ++r)
+        fold[order[r].second] = static_cast<int>(r % static_cast<std::size_t>(k));
+    }
+  });
   return fold;
 }
 
