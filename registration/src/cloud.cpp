@@ -26,6 +26,7 @@
 #include <tuple>
 
 #include "coreg/core/error.hpp"
+#include "coreg/core/parallel.hpp"
 #include "coreg/core/progress.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/geometry.hpp"
@@ -273,17 +274,28 @@ class StreamingSvd
     const auto [s0, t0] = pair(0);
     const double a0[3] = {s[s0].x, s[s0].y, s[s0].z};
     const double b0[3] = {t[t0].x, t[t0].y, t[t0].z};
+    // A block's sums each, on every core, added in the blocks' order: the same step on any
+    // number of threads, and one block (a plain loop) below kBlock pairs.
+    constexpr std::size_t kBlock = std::size_t{1} << 15;
+    std::vector<detail::PairMoments> part((n + kBlock - 1) / kBlock);
+    parallel_chunks(part.size(), hardware_threads(), 1, [&](std::size_t k0, std::size_t k1) {
+      for (std::size_t k = k0; k < k1; ++k) {
+        detail::PairMoments sums;  // here, not in part[k]: neighbours in part share cache lines
+        for (std::size_t i = k * kBlock; i < std::min(n, (k + 1) * kBlock); ++i) {
+          const auto [si, ti] = pair(i);
+          const pcl::PointXYZ &p = s[si], &q = t[ti];
+          const double a[3] = {p.x - a0[0], p.y - a0[1], p.z - a0[2]};
+          const double b[3] = {q.x - b0[0], q.y - b0[1], q.z - b0[2]};
+          if (!weight)
+            sums.add(a, b);
+          else if (const double w = weight(i); w > 0)
+            sums.add(a, b, w);
+        }
+        part[k] = sums;
+      }
+    });
     detail::PairMoments m;
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto [si, ti] = pair(i);
-      const pcl::PointXYZ &p = s[si], &q = t[ti];
-      const double a[3] = {p.x - a0[0], p.y - a0[1], p.z - a0[2]};
-      const double b[3] = {q.x - b0[0], q.y - b0[1], q.z - b0[2]};
-      if (!weight)
-        m.add(a, b);
-      else if (const double w = weight(i); w > 0)
-        m.add(a, b, w);
-    }
+    for (const detail::PairMoments& block : part) m.merge(block);
     // Fewer than 3 correspondences of positive weight: no step, which PCL would take for
     // convergence; starved() tells the run it was not.
     starved_ = weight && m.n < 3;
