@@ -92,6 +92,25 @@ PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonf
   return ps;
 }
 
+namespace {
+bool is_path(const pyb::handle& o) {
+  return !pyb::isinstance<PointSet>(o) &&
+         (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__"));
+}
+}  // namespace
+
+std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std::string& first_what,
+                                            const pyb::handle& second,
+                                            const std::string& second_what, bool drop_nonfinite) {
+  if (!is_path(first) || !is_path(second))
+    return {to_points(first, first_what, drop_nonfinite),
+            to_points(second, second_what, drop_nonfinite)};
+  PointReadOptions ro;
+  ro.drop_nonfinite = drop_nonfinite;
+  return read_two_point_files(pyb::str(first).cast<std::string>(), ro,
+                              pyb::str(second).cast<std::string>(), ro);
+}
+
 Eigen::Isometry3d to_transform(const pyb::handle& o, const std::string& what) {
   if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__"))
     return read_transform(pyb::str(o).cast<std::string>());

@@ -41,6 +41,12 @@ Eigen::Matrix3Xd to_matrix(const pyb::handle& a, const std::string& what);
 /// register reads scans), or an (N, 3) array (no ids).
 PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonfinite);
 
+/// to_points of two inputs; two paths are read at the same time (read_two_point_files), as the
+/// command line reads them.
+std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std::string& first_what,
+                                            const pyb::handle& second,
+                                            const std::string& second_what, bool drop_nonfinite);
+
 /// A rigid transform from a path (any transform file coreg reads) or a 4x4 array (checked
 /// rigid).
 Eigen::Isometry3d to_transform(const pyb::handle& o, const std::string& what);

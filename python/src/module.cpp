@@ -4,6 +4,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <tuple>
 
 #include <cmath>
 #include <filesystem>
@@ -228,8 +229,8 @@ void bind_compensation(pyb::module_& m) {
           job.workpiece_sigma = to_matrix(workpiece_sigma, "workpiece_sigma");
         if (!tracker_uncertainty.empty())
           job.tracker = parse_tracker_uncertainty(tracker_uncertainty, "tracker_uncertainty");
-        job.tool = to_points(tool, "tool", false);
-        job.workpiece = to_points(workpiece, "workpiece", false);
+        std::tie(job.tool, job.workpiece) =
+            to_two_points(tool, "tool", workpiece, "workpiece", false);
         job.bases = bases(tool_base, workpiece_base, base, frame);
         job.pair_by = pair_by(pairing);
         job.allow_unpaired = allow_unpaired;
@@ -338,8 +339,8 @@ void bind_analysis(pyb::module_& m) {
          const std::string& pairing, bool allow_unpaired, double max_scale_difference) {
         AnalyzeJob job;
         job.two_robots = true;
-        job.first = to_points(tool, "tool", false);
-        job.second = to_points(workpiece, "workpiece", false);
+        std::tie(job.first, job.second) =
+            to_two_points(tool, "tool", workpiece, "workpiece", false);
         job.first_name = "tool";
         job.second_name = "workpiece";
         job.bases = bases(tool_base, workpiece_base, base, frame);
@@ -423,8 +424,7 @@ void bind_registration(pyb::module_& m) {
         g.min_consensus = min_consensus;
         g.seed = seed;
         g.refine_voxel = refine_voxel;
-        job.source = to_points(source, "source", true);
-        job.target = to_points(target, "target", true);
+        std::tie(job.source, job.target) = to_two_points(source, "source", target, "target", true);
         job.method = method;
         if (!initial.is_none()) job.initial = to_transform(initial, "initial");
         job.estimator = parse_method(estimator);
@@ -965,8 +965,7 @@ void bind_comparison(pyb::module_& m) {
          double outliers, int seeds, int folds, const std::string& pairing,
          double max_correspondence_distance, int max_iterations, const pyb::object& into) {
         CompareJob job;
-        job.source = to_points(source, "source", true);
-        job.target = to_points(target, "target", true);
+        std::tie(job.source, job.target) = to_two_points(source, "source", target, "target", true);
         job.problem = problem;
         if (!into.is_none()) job.into = to_transform(into, "into");
         job.methods = methods;

@@ -160,6 +160,14 @@ def test_bad_and_ill_posed_input_raise_coregs_exceptions(tmp_path):
     assert any("ill-conditioned" in str(w.message) for w in caught)
     with pytest.raises(coreg.InputError, match="expected an .N, 3. array"):
         coreg.register(np.zeros((4, 2)), b)
+    # Two paths are read at the same time; the first one's error is the one reported, as the
+    # command reports it.
+    also_bad = tmp_path / "also_bad.csv"
+    also_bad.write_text("id,x,y,z\nP1,1,2,3\nP2,4,5,\n")
+    with pytest.raises(coreg.InputError, match=r"also_bad.csv:3: field 'z'"):
+        coreg.compensate(cell("tool.csv"), str(also_bad), base=np.eye(4), frame="B_T")
+    with pytest.raises(coreg.InputError, match=r"bad.csv:3: field 'y'"):
+        coreg.register(str(bad), str(also_bad))
 
 
 def test_transforms_round_trip(tmp_path):
