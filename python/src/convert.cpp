@@ -80,7 +80,10 @@ PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonf
   if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__")) {
     PointReadOptions ro;
     ro.drop_nonfinite = drop_nonfinite;
-    return read_points(pyb::str(o).cast<std::string>(), ro);
+    const std::string path = pyb::str(o).cast<std::string>();
+    // A large file is read on every core, whose warnings take the GIL: let go of it meanwhile.
+    pyb::gil_scoped_release release;
+    return read_points(path, ro);
   }
   PointSet ps;
   ps.xyz = to_matrix(o, what);
@@ -107,8 +110,12 @@ std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std:
             to_points(second, second_what, drop_nonfinite)};
   PointReadOptions ro;
   ro.drop_nonfinite = drop_nonfinite;
-  return read_two_point_files(pyb::str(first).cast<std::string>(), ro,
-                              pyb::str(second).cast<std::string>(), ro);
+  const std::string a = pyb::str(first).cast<std::string>(),
+                    b = pyb::str(second).cast<std::string>();
+  // The second file is read on a thread of its own, whose warnings take the GIL to reach
+  // Python's warnings: this thread lets go of it meanwhile.
+  pyb::gil_scoped_release release;
+  return read_two_point_files(a, ro, b, ro);
 }
 
 Eigen::Isometry3d to_transform(const pyb::handle& o, const std::string& what) {

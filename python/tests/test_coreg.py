@@ -170,6 +170,22 @@ def test_bad_and_ill_posed_input_raise_coregs_exceptions(tmp_path):
         coreg.register(str(bad), str(also_bad))
 
 
+def test_a_warning_while_two_files_are_read_reaches_python(tmp_path):
+    # The second file is read on a thread of its own, and its warning (lines padded with NUL
+    # bytes) must reach Python's warnings while the first is read: no deadlock on the GIL.
+    rows = open(cell("workpiece.csv")).read().splitlines()
+    padded = tmp_path / "padded.csv"
+    padded.write_bytes(("\n".join(rows[:1] + [r + "\0\0" for r in rows[1:]]) + "\n").encode())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = coreg.compensate(cell("tool.csv"), str(padded), tool_base=cell("tool_base.json"),
+                             workpiece_base=cell("workpiece_base.json"))
+    assert any("ended in NUL bytes" in str(w.message) for w in caught), [str(w.message) for w in caught]
+    plain = coreg.compensate(cell("tool.csv"), cell("workpiece.csv"),
+                             tool_base=cell("tool_base.json"), workpiece_base=cell("workpiece_base.json"))
+    assert np.array_equal(r.T_C, plain.T_C)
+
+
 def test_transforms_round_trip(tmp_path):
     T = coreg.read_transform(cell("tool_base.json"))
     coreg.write_transform(str(tmp_path / "t.json"), T)
