@@ -8,9 +8,11 @@ target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE ${CMAKE_DL_LIB
 # build: the library is then part of the executable).
 target_compile_definitions(coreg_registration PRIVATE
   COREG_PLUGIN_DIRS="${CMAKE_INSTALL_FULL_LIBDIR}:${CMAKE_CURRENT_BINARY_DIR}")
-# The search's pruning bounds and its distances must round alike (nearest.cpp): no fused
-# multiply-adds, whatever the target CPU.
-set_source_files_properties(src/nearest.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The search's pruning bounds and its distances must round alike (nearest.cpp), and the
+# bootstrap's sums must be the same bits in its AVX2 clone and the baseline one (uncertainty.cpp):
+# no fused multiply-adds, whatever the target CPU.
+set_source_files_properties(src/nearest.cpp src/uncertainty.cpp PROPERTIES
+                            COMPILE_OPTIONS -ffp-contract=off)
 
 # PCL's estimators, rejectors and cloud registration (src/pcl_backend.hpp): in a shared build a
 # module opened on first use, since linked in, libpcl_registration and what it loads cost every

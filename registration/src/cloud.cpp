@@ -225,7 +225,9 @@ class StreamingSvd
     : public pcl::registration::TransformationEstimation<pcl::PointXYZ, pcl::PointXYZ, float> {
  public:
   using Cloud3 = pcl::PointCloud<pcl::PointXYZ>;
-  explicit StreamingSvd(const RobustSettings& robust = {}) : robust_(robust) {}
+  // `threads`: the cores the sums may use (the run's --threads).
+  explicit StreamingSvd(const RobustSettings& robust, int threads)
+      : robust_(robust), threads_(threads) {}
   void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, Matrix4& T) const override {
     solve(
         s.size(), [&](std::size_t i) { return std::pair{i, i}; }, s, t, T);
@@ -278,7 +280,7 @@ class StreamingSvd
     // number of threads, and one block (a plain loop) below kBlock pairs.
     constexpr std::size_t kBlock = std::size_t{1} << 15;
     std::vector<detail::PairMoments> part((n + kBlock - 1) / kBlock);
-    parallel_chunks(part.size(), hardware_threads(), 1, [&](std::size_t k0, std::size_t k1) {
+    parallel_chunks(part.size(), threads_, 1, [&](std::size_t k0, std::size_t k1) {
       for (std::size_t k = k0; k < k1; ++k) {
         detail::PairMoments sums;  // here, not in part[k]: neighbours in part share cache lines
         for (std::size_t i = k * kBlock; i < std::min(n, (k + 1) * kBlock); ++i) {
@@ -311,6 +313,7 @@ class StreamingSvd
 
  private:
   RobustSettings robust_;
+  int threads_;
   mutable bool starved_ = false;
 };
 
@@ -816,7 +819,7 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      const auto step = std::make_shared<StreamingSvd>(s.robust);
+      const auto step = std::make_shared<StreamingSvd>(s.robust, p.threads);
       icp.setTransformationEstimation(step);
       run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
