@@ -1,8 +1,10 @@
 // parallel_in_order (core/parallel.hpp): every chunk used once, in order, never more than
 // `slots` made ahead of the last used, and a failure in either half stops both and reaches the
-// caller (no hang, no chunk used after it).
+// caller (no hang, no chunk used after it). ThreadTeam: every item of every step run once, on
+// more than one thread, a failure rethrown to the caller and the team still usable after it.
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -77,6 +79,70 @@ TEST(ParallelInOrder, NoChunksUsesNothing) {
       0, 2, 2, [&](std::size_t, std::size_t) { touched = true; },
       [&](std::size_t) { touched = true; });
   EXPECT_FALSE(touched);
+}
+
+// Many short steps, as ICP's iterations: each item of each step exactly once (the sum of the
+// items' squares against the closed form n(n-1)(2n-1)/6).
+TEST(ThreadTeam, RunsEveryItemOfEveryStepOnce) {
+  ThreadTeam team(3);
+  EXPECT_GE(team.threads(), 1);
+  for (std::size_t n : {0u, 1u, 7u, 1000u, 4097u, 100000u}) {
+    for (int step = 0; step < 20; ++step) {
+      std::vector<unsigned char> seen(n, 0);
+      std::atomic<std::uint64_t> sum{0};
+      team.chunks(n, 64, [&](std::size_t b, std::size_t e) {
+        std::uint64_t s = 0;
+        for (std::size_t i = b; i < e; ++i) {
+          ++seen[i];
+          s += static_cast<std::uint64_t>(i) * i;
+        }
+        sum += s;
+      });
+      const std::uint64_t m = n;
+      EXPECT_EQ(sum.load(), m == 0 ? 0 : m * (m - 1) * (2 * m - 1) / 6) << n;
+      for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(seen[i], 1) << "item " << i << " of " << n;
+    }
+  }
+}
+
+// Two chunks that each wait for the other to start: done only when two threads run them at once
+// (a team that ran its steps on the caller alone would wait here for ever; the test gives up
+// after 20 s).
+TEST(ThreadTeam, RunsAStepOnMoreThanOneThread) {
+  ThreadTeam team(2);
+  ASSERT_EQ(team.threads(), 2);
+  for (int step = 0; step < 50; ++step) {
+    std::atomic<int> started{0};
+    std::atomic<bool> timed_out{false};
+    team.chunks(2, 1, [&](std::size_t, std::size_t) {
+      ++started;
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (started.load() < 2)
+        if (std::chrono::steady_clock::now() > give_up) {
+          timed_out = true;
+          return;
+        }
+    });
+    ASSERT_FALSE(timed_out) << "step " << step;
+  }
+}
+
+// A body's exception reaches the caller; the chunks still to hand out are not run; the next
+// step runs whole on the same team.
+TEST(ThreadTeam, AFailedStepIsRethrownAndTheTeamGoesOn) {
+  ThreadTeam team(2);
+  std::atomic<std::size_t> run{0};
+  EXPECT_THROW(team.chunks(100000, 10,
+                           [&](std::size_t b, std::size_t) {
+                             ++run;
+                             if (b == 500) throw std::runtime_error("chunk at 500");
+                             uneven_pause(b);
+                           }),
+               std::runtime_error);
+  EXPECT_LT(run.load(), 10000u);  // stopped long before all 10,000 chunks
+  std::atomic<std::size_t> items{0};
+  team.chunks(1000, 10, [&](std::size_t b, std::size_t e) { items += e - b; });
+  EXPECT_EQ(items.load(), 1000u);
 }
 
 }  // namespace

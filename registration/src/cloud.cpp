@@ -147,11 +147,13 @@ class ParallelCorrespondences
   // Each search is one ICP iteration: its progress (of `max_iterations`) is reported with the
   // RMS distance of the correspondences found (the data's unit).
   // `in_order`: the source comes in_visit_order already (no order of its own to find).
-  ParallelCorrespondences(int threads, std::shared_ptr<const NearestIndex> index,
+  // `team`: the threads the searches run on, kept from one iteration to the next.
+  ParallelCorrespondences(std::shared_ptr<ThreadTeam> team,
+                          std::shared_ptr<const NearestIndex> index,
                           const pcl::PointCloud<Point>* indexed, int max_iterations,
                           bool in_order = false)
       : in_order_(in_order),
-        threads_(threads),
+        team_(std::move(team)),
         index_(std::move(index)),
         indexed_(indexed),
         progress_(progress_wanted() ? std::make_shared<ProgressStep>(
@@ -182,8 +184,8 @@ class ParallelCorrespondences
     // ICP's steps are small: most source points' answers are among the target points kept
     // nearest to them at their last search.
     index_->nearest_all(idx.size(), query, visit_,
-                        detail::search_bound(max_distance * max_distance), threads_, nn_, d2_,
-                        &tracks_);
+                        detail::search_bound(max_distance * max_distance), team_->threads(), nn_,
+                        d2_, &tracks_, team_.get());
     out.reserve(idx.size());
     for (std::size_t i = 0; i < idx.size(); ++i)
       if (nn_[i] >= 0) out.emplace_back(idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]);
@@ -204,7 +206,7 @@ class ParallelCorrespondences
   }
 
   bool in_order_;
-  int threads_;
+  std::shared_ptr<ThreadTeam> team_;
   std::shared_ptr<const NearestIndex> index_;
   const pcl::PointCloud<Point>* indexed_;
   std::shared_ptr<ProgressStep> progress_;
@@ -225,9 +227,9 @@ class StreamingSvd
     : public pcl::registration::TransformationEstimation<pcl::PointXYZ, pcl::PointXYZ, float> {
  public:
   using Cloud3 = pcl::PointCloud<pcl::PointXYZ>;
-  // `threads`: the cores the sums may use (the run's --threads).
-  explicit StreamingSvd(const RobustSettings& robust, int threads)
-      : robust_(robust), threads_(threads) {}
+  // `team`: the threads the sums run on (the run's --threads), kept between iterations.
+  StreamingSvd(const RobustSettings& robust, std::shared_ptr<ThreadTeam> team)
+      : robust_(robust), team_(std::move(team)) {}
   void estimateRigidTransformation(const Cloud3& s, const Cloud3& t, Matrix4& T) const override {
     solve(
         s.size(), [&](std::size_t i) { return std::pair{i, i}; }, s, t, T);
@@ -280,7 +282,7 @@ class StreamingSvd
     // number of threads, and one block (a plain loop) below kBlock pairs.
     constexpr std::size_t kBlock = std::size_t{1} << 15;
     std::vector<detail::PairMoments> part((n + kBlock - 1) / kBlock);
-    parallel_chunks(part.size(), threads_, 1, [&](std::size_t k0, std::size_t k1) {
+    team_->chunks(part.size(), 1, [&](std::size_t k0, std::size_t k1) {
       for (std::size_t k = k0; k < k1; ++k) {
         detail::PairMoments sums;  // here, not in part[k]: neighbours in part share cache lines
         for (std::size_t i = k * kBlock; i < std::min(n, (k + 1) * kBlock); ++i) {
@@ -313,7 +315,7 @@ class StreamingSvd
 
  private:
   RobustSettings robust_;
-  int threads_;
+  std::shared_ptr<ThreadTeam> team_;
   mutable bool starved_ = false;
 };
 
@@ -563,8 +565,9 @@ typename pcl::PointCloud<Point>::Ptr in_visit_order(const pcl::PointCloud<Point>
 template <typename Reg, typename Point>
 void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
              const typename pcl::PointCloud<Point>::Ptr& tgt, const Matrix4f& guess,
-             const CloudSettings& s, int threads, std::shared_ptr<const NearestIndex> index,
-             const std::string& name, CloudResult& r, Eigen::Matrix4d& T) {
+             const CloudSettings& s, const std::shared_ptr<ThreadTeam>& team,
+             std::shared_ptr<const NearestIndex> index, const std::string& name, CloudResult& r,
+             Eigen::Matrix4d& T) {
   set_common(reg, s);
   reg.setTransformationRotationEpsilon(icp_rotation_epsilon(s));
   reg.setEuclideanFitnessEpsilon(s.fitness_epsilon > 0 ? s.fitness_epsilon
@@ -575,7 +578,7 @@ void run_icp(Reg& reg, const typename pcl::PointCloud<Point>::Ptr& src,
   const bool reorder = !s.reciprocal && order_free(s.rejection);
   if (!s.reciprocal) {
     reg.setCorrespondenceEstimation(std::make_shared<ParallelCorrespondences<Point>>(
-        threads, std::move(index), tgt.get(), s.max_iterations, reorder));
+        team, std::move(index), tgt.get(), s.max_iterations, reorder));
     reg.setSearchMethodTarget(std::make_shared<pcl::search::KdTree<Point>>(), true);
   }
   add_rejector<Reg, Point>(reg, s.rejection);
@@ -819,9 +822,10 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      const auto step = std::make_shared<StreamingSvd>(s.robust, p.threads);
+      const auto team = std::make_shared<ThreadTeam>(p.threads);
+      const auto step = std::make_shared<StreamingSvd>(s.robust, team);
       icp.setTransformationEstimation(step);
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, team,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
                                             r, T);
       if (step->starved()) {
@@ -834,7 +838,8 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
     }
     case CloudMethod::IcpNonLinear: {
       Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.threads,
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s,
+                                            std::make_shared<ThreadTeam>(p.threads),
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr,
                                             "ICP-NL", r, T);
       break;
@@ -854,7 +859,8 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
                        file_normals ? target_normals : none, s.normal_neighbours, p.threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
-      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s, p.threads, nullptr,
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s,
+                                               std::make_shared<ThreadTeam>(p.threads), nullptr,
                                                "point-to-plane ICP", r, T);
       break;
     }

@@ -71,12 +71,13 @@ class NearestIndex {
   // in Morton order of the queries (`visit`, from morton_order, or empty for 0..n-1); index[i]
   // and d2[i] receive query i's answer. With `tracks`, query i first tries what tracks kept of
   // it and searches only when that cannot decide; ICP hands the same Tracks back each
-  // iteration, with the same visit. The answers do not depend on the order, the threads or the
-  // tracks.
+  // iteration, with the same visit. With `team`, its threads run the search (`threads` is not
+  // read). The answers do not depend on the order, the threads or the tracks.
   template <typename Query>
   void nearest_all(std::size_t n, const Query& query, const std::vector<std::uint32_t>& visit,
                    float bound, int threads, std::vector<std::int64_t>& index,
-                   std::vector<float>& d2, Tracks* tracks = nullptr) const;
+                   std::vector<float>& d2, Tracks* tracks = nullptr,
+                   ThreadTeam* team = nullptr) const;
 
  private:
   struct Tree;
@@ -99,7 +100,7 @@ template <typename Query>
 void NearestIndex::nearest_all(std::size_t n, const Query& query,
                                const std::vector<std::uint32_t>& visit, float bound, int threads,
                                std::vector<std::int64_t>& index, std::vector<float>& d2,
-                               Tracks* tracks) const {
+                               Tracks* tracks, ThreadTeam* team) const {
   index.resize(n);
   d2.resize(n);
   if (tracks && (tracks->valid.size() != n || tracks->bound != bound || tracks->index != id_)) {
@@ -112,7 +113,7 @@ void NearestIndex::nearest_all(std::size_t n, const Query& query,
   }
   const bool ordered = visit.size() == n;
   std::atomic<std::size_t> searched{0};
-  parallel_chunks(n, threads, 4096, [&](std::size_t b, std::size_t e) {
+  const auto part = [&](std::size_t b, std::size_t e) {
     float q[3];
     std::size_t count = 0, previous = kNoQuery;
     for (std::size_t k = b; k < e; ++k) {
@@ -126,7 +127,11 @@ void NearestIndex::nearest_all(std::size_t n, const Query& query,
       index[i] = index_of(slot);
     }
     searched += count;
-  });
+  };
+  if (team)
+    team->chunks(n, 4096, part);
+  else
+    parallel_chunks(n, threads, 4096, part);
   if (tracks) tracks->searched = searched;
 }
 

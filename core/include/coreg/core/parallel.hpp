@@ -6,9 +6,12 @@
 #include <condition_variable>
 #include <cstddef>
 #include <exception>
+#include <functional>
 #include <limits>
 #include <mutex>
+#include <system_error>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace coreg {
@@ -99,5 +102,109 @@ void parallel_in_order(std::size_t chunks, int threads, std::size_t slots, const
   for (auto& th : pool) th.join();
   if (error) std::rethrow_exception(error);
 }
+
+// Threads that stay for a run of many short parallel steps (an ICP's iterations, a few
+// milliseconds each): parallel_chunks starts its threads afresh, and on this 2-core machine a
+// new thread waited for the scheduler to move it to the idle core while the caller did the
+// step alone (ICP's late iterations took as long on 2 threads as on 1). A team's threads wait
+// between steps where they ran and take the next one up at once. Not for use by two callers
+// at a time; a step must not run another step of the same team.
+class ThreadTeam {
+ public:
+  // `threads` in all, the caller's included; fewer when the system gives no more.
+  explicit ThreadTeam(int threads) {
+    for (int k = 1; k < threads; ++k) {
+      try {
+        helpers_.emplace_back([this] { serve(); });
+      } catch (const std::system_error&) {
+        break;  // the steps run on the threads there are: their results do not depend on it
+      }
+    }
+  }
+  ~ThreadTeam() {
+    {
+      const std::lock_guard<std::mutex> lock(m_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& th : helpers_) th.join();
+  }
+  ThreadTeam(const ThreadTeam&) = delete;
+  ThreadTeam& operator=(const ThreadTeam&) = delete;
+
+  int threads() const { return static_cast<int>(helpers_.size()) + 1; }
+
+  // parallel_chunks on the team: body(begin, end) over [0, n) in chunks of `chunk`, handed out
+  // as threads finish their last. The first exception of a body is rethrown here once every
+  // thread has stopped (the chunks not yet handed out are not run).
+  template <typename Body>
+  void chunks(std::size_t n, std::size_t chunk, const Body& body) {
+    if (helpers_.empty() || n <= chunk) {
+      body(std::size_t{0}, n);
+      return;
+    }
+    std::atomic<std::size_t> next{0};
+    const std::function<void()> work = [&] {
+      for (std::size_t b; (b = next.fetch_add(chunk)) < n;) body(b, std::min(n, b + chunk));
+    };
+    run(work, next, n);
+  }
+
+ private:
+  // `work` on every thread, the caller's too; returns when all have finished it.
+  void run(const std::function<void()>& work, std::atomic<std::size_t>& next, std::size_t n) {
+    {
+      const std::lock_guard<std::mutex> lock(m_);
+      job_ = &work;
+      next_ = &next;
+      end_ = n;
+      running_ = helpers_.size();
+      error_ = nullptr;
+      ++generation_;
+    }
+    wake_.notify_all();
+    attempt(work);
+    std::unique_lock<std::mutex> lock(m_);
+    done_.wait(lock, [&] { return running_ == 0; });
+    job_ = nullptr;
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+  // Runs work; a failure is kept (the first) and hands out the rest of the chunks, so that the
+  // other threads stop at their next one.
+  void attempt(const std::function<void()>& work) {
+    try {
+      work();
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(m_);
+      if (!error_) error_ = std::current_exception();
+      next_->store(end_);
+    }
+  }
+  void serve() {
+    std::size_t seen = 0;
+    for (;;) {
+      const std::function<void()>* job = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(m_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        job = job_;
+      }
+      attempt(*job);
+      const std::lock_guard<std::mutex> lock(m_);
+      if (--running_ == 0) done_.notify_one();
+    }
+  }
+
+  std::mutex m_;
+  std::condition_variable wake_, done_;
+  const std::function<void()>* job_ = nullptr;
+  std::atomic<std::size_t>* next_ = nullptr;
+  std::size_t end_ = 0, generation_ = 0, running_ = 0;
+  bool stop_ = false;
+  std::exception_ptr error_;
+  std::vector<std::thread> helpers_;  // last: started once the rest is in place
+};
 
 }  // namespace coreg
