@@ -160,13 +160,12 @@ class ParallelCorrespondences
                                           "icp", static_cast<std::size_t>(max_iterations))
                                     : nullptr) {}
   void determineCorrespondences(pcl::Correspondences& out, double max_distance) override {
-    out.clear();
-    if (!this->target_) return;
+    if (!this->target_) return out.clear();
     if (!index_ || indexed_ != this->target_.get()) {
       index_ = std::make_shared<const NearestIndex>(xyz_of(*this->target_));
       indexed_ = this->target_.get();  // tracks_ of the old index are dropped by the new one
     }
-    if (!pcl::PCLBase<Point>::initCompute()) return;
+    if (!pcl::PCLBase<Point>::initCompute()) return out.clear();
     const pcl::Indices& idx = *this->indices_;
     const pcl::PointCloud<Point>& src = *this->input_;
     const auto query = [&](std::size_t i, float q[3]) {
@@ -186,9 +185,7 @@ class ParallelCorrespondences
     index_->nearest_all(idx.size(), query, visit_,
                         detail::search_bound(max_distance * max_distance), team_->threads(), nn_,
                         d2_, &tracks_, team_.get());
-    out.reserve(idx.size());
-    for (std::size_t i = 0; i < idx.size(); ++i)
-      if (nn_[i] >= 0) out.emplace_back(idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]);
+    write_found(idx, out);
     this->deinitCompute();
     if (progress_) report(out);
   }
@@ -198,6 +195,31 @@ class ParallelCorrespondences
   }
 
  private:
+  // The pairs found, by source index, written on the team: each block's count, then its pairs
+  // at the block's offset (the same list on any number of threads).
+  void write_found(const pcl::Indices& idx, pcl::Correspondences& out) const {
+    constexpr std::size_t kBlock = std::size_t{1} << 15;
+    const std::size_t blocks = (idx.size() + kBlock - 1) / kBlock;
+    std::vector<std::size_t> offset(blocks + 1, 0);
+    const auto each_block = [&](const auto& body) {
+      team_->chunks(blocks, 1, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k)
+          body(k, k * kBlock, std::min(idx.size(), (k + 1) * kBlock));
+      });
+    };
+    each_block([&](std::size_t k, std::size_t b, std::size_t e) {
+      offset[k + 1] = static_cast<std::size_t>(std::count_if(
+          nn_.begin() + static_cast<std::ptrdiff_t>(b),
+          nn_.begin() + static_cast<std::ptrdiff_t>(e), [](auto m) { return m >= 0; }));
+    });
+    std::partial_sum(offset.begin(), offset.end(), offset.begin());
+    out.resize(offset.back());  // the last iteration's elements are overwritten, not made anew
+    each_block([&](std::size_t k, std::size_t b, std::size_t e) {
+      for (std::size_t i = b, j = offset[k]; i < e; ++i)
+        if (nn_[i] >= 0) out[j++] = {idx[i], static_cast<pcl::index_t>(nn_[i]), d2_[i]};
+    });
+  }
+
   void report(const pcl::Correspondences& found) {
     double sum = 0;
     for (const auto& c : found) sum += c.distance;
@@ -613,10 +635,10 @@ double median_of(const Eigen::VectorXd& v) {
 
 namespace {
 // Distances (mm, double) of the points to their nearest target point, found in `index` (built
-// on the target centred at c).
+// on the target centred at c) on the team's threads.
 Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c,
                              const Eigen::Matrix3Xd& points, const Eigen::Matrix3Xd& target,
-                             int threads) {
+                             ThreadTeam& team) {
   const auto n = static_cast<std::size_t>(points.cols());
   std::vector<std::int64_t> nn;
   std::vector<float> d2;
@@ -628,7 +650,7 @@ Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c
         q[1] = p.y();
         q[2] = p.z();
       },
-      {}, std::numeric_limits<float>::infinity(), threads, nn, d2);
+      {}, std::numeric_limits<float>::infinity(), team.threads(), nn, d2, nullptr, &team);
   Eigen::VectorXd d(points.cols());
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     const auto k = nn[static_cast<std::size_t>(i)];
@@ -643,10 +665,13 @@ namespace {
 
 // The clouds as PCL sees them: about the target's centroid c, thinned, with the initial guess;
 // one k-d tree of the whole target for the distances before and after (and the ICP search when
-// no voxel grid thins the target); an even sample of the source for the divergence check.
+// no voxel grid thins the target); an even sample of the source for the divergence check; the
+// threads coreg's own steps run on, from the distances before to those after (PCL's methods
+// are given `threads`).
 struct Prepared {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   int threads = 1;
+  std::shared_ptr<ThreadTeam> team;
   Cloud::Ptr target_cloud, src, tgt;
   std::shared_ptr<const NearestIndex> full_tree;
   std::vector<Eigen::Index> sample;
@@ -697,7 +722,8 @@ bool prepare(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
       std::max<Eigen::Index>(1, std::min<Eigen::Index>(16, source.cols() / 64));
   for (Eigen::Index i = 0; i < source.cols(); i += stride) p.sample.push_back(i);
   const Eigen::Matrix3Xd sampled = source(Eigen::all, p.sample);
-  p.median_before = median_of(distances_in(*p.full_tree, c, initial * sampled, target, p.threads));
+  p.team = std::make_shared<ThreadTeam>(p.threads);
+  p.median_before = median_of(distances_in(*p.full_tree, c, initial * sampled, target, *p.team));
   p.src = thin(to_cloud(source, c), s.voxel_mm, "source");
   p.tgt = thin(p.target_cloud, s.voxel_mm, "target");
   r.source_used = p.src->size();
@@ -822,10 +848,9 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
   switch (s.method) {
     case CloudMethod::Icp: {
       Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      const auto team = std::make_shared<ThreadTeam>(p.threads);
-      const auto step = std::make_shared<StreamingSvd>(s.robust, team);
+      const auto step = std::make_shared<StreamingSvd>(s.robust, p.team);
       icp.setTransformationEstimation(step);
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, team,
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.team,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr, "ICP",
                                             r, T);
       if (step->starved()) {
@@ -838,8 +863,7 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
     }
     case CloudMethod::IcpNonLinear: {
       Counted<pcl::IterativeClosestPointNonLinear<pcl::PointXYZ, pcl::PointXYZ>> icp;
-      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s,
-                                            std::make_shared<ThreadTeam>(p.threads),
+      run_icp<decltype(icp), pcl::PointXYZ>(icp, p.src, p.tgt, p.guess_f, s, p.team,
                                             p.tgt == p.target_cloud ? p.full_tree : nullptr,
                                             "ICP-NL", r, T);
       break;
@@ -859,8 +883,7 @@ bool run_method(const Prepared& p, const Eigen::Matrix3Xd& source_normals,
                        file_normals ? target_normals : none, s.normal_neighbours, p.threads, est_t);
       r.normals_estimated = est_s || est_t;
       Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> icp;
-      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s,
-                                               std::make_shared<ThreadTeam>(p.threads), nullptr,
+      run_icp<decltype(icp), pcl::PointNormal>(icp, srcn, tgtn, p.guess_f, s, p.team, nullptr,
                                                "point-to-plane ICP", r, T);
       break;
     }
@@ -889,7 +912,7 @@ void finish(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, cons
   T.topLeftCorner<3, 3>() = R;
   r.T_target_source = shift(p.c) * to_iso(T) * shift(-p.c);
   // Fitness on the full clouds, in double precision.
-  r.distance_mm = distances_in(*p.full_tree, p.c, r.T_target_source * source, target, p.threads);
+  r.distance_mm = distances_in(*p.full_tree, p.c, r.T_target_source * source, target, *p.team);
   double sum = 0;
   for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
     if (r.distance_mm[i] <= s.max_correspondence_distance_mm) {
