@@ -104,11 +104,12 @@ void parallel_in_order(std::size_t chunks, int threads, std::size_t slots, const
 }
 
 // Threads that stay for a run of many short parallel steps (an ICP's iterations, a few
-// milliseconds each): parallel_chunks starts its threads afresh, and on this 2-core machine a
-// new thread waited for the scheduler to move it to the idle core while the caller did the
-// step alone (ICP's late iterations took as long on 2 threads as on 1). A team's threads wait
-// between steps where they ran and take the next one up at once. Not for use by two callers
-// at a time; a step must not run another step of the same team.
+// milliseconds each), the caller one of them. With parallel_chunks' threads started afresh for
+// each step, ICP's late iterations took 21 ms on 2 threads against 19 ms on 1, and the whole
+// Kinect run 14 % more CPU time for the same work (the new threads began within 0.2 ms, and
+// page faults and migrations were the same: the loss lies in running on a new thread, not in
+// starting it); on a team they take 10 ms. Not for use by two callers at a time; a step must
+// not run another step of the same team.
 class ThreadTeam {
  public:
   // `threads` in all, the caller's included; fewer when the system gives no more.
