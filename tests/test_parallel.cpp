@@ -1,7 +1,8 @@
 // parallel_in_order (core/parallel.hpp): every chunk used once, in order, never more than
 // `slots` made ahead of the last used, and a failure in either half stops both and reaches the
 // caller (no hang, no chunk used after it). ThreadTeam: every item of every step run once, on
-// more than one thread, a failure rethrown to the caller and the team still usable after it.
+// more than one thread, a failure rethrown to the caller (from either thread) and the team still
+// usable after it, a step asked within a step run on its caller.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -85,7 +86,7 @@ TEST(ParallelInOrder, NoChunksUsesNothing) {
 // items' squares against the closed form n(n-1)(2n-1)/6).
 TEST(ThreadTeam, RunsEveryItemOfEveryStepOnce) {
   ThreadTeam team(3);
-  EXPECT_GE(team.threads(), 1);
+  ASSERT_EQ(team.threads(), 3);
   for (std::size_t n : {0u, 1u, 7u, 1000u, 4097u, 100000u}) {
     for (int step = 0; step < 20; ++step) {
       std::vector<unsigned char> seen(n, 0);
@@ -127,9 +128,39 @@ TEST(ThreadTeam, RunsAStepOnMoreThanOneThread) {
   }
 }
 
-// A body's exception reaches the caller; the chunks still to hand out are not run; the next
-// step runs whole on the same team.
-TEST(ThreadTeam, AFailedStepIsRethrownAndTheTeamGoesOn) {
+// Two chunks, one a thread, each waiting for the other to start (false after 20 s): then `fail`
+// says, from the thread's id, whether its chunk throws.
+template <typename Fail>
+void two_chunks_one_failing(ThreadTeam& team, const Fail& fail) {
+  std::atomic<int> started{0};
+  team.chunks(2, 1, [&](std::size_t, std::size_t) {
+    ++started;
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (started.load() < 2 && std::chrono::steady_clock::now() < give_up) {
+    }
+    if (fail(std::this_thread::get_id())) throw std::runtime_error("this chunk failed");
+  });
+}
+
+// A body's exception reaches the caller whichever thread ran it, the caller's or a helper's, and
+// the next step runs whole on the same team.
+TEST(ThreadTeam, AFailedStepIsRethrownFromEitherThreadAndTheTeamGoesOn) {
+  ThreadTeam team(2);
+  ASSERT_EQ(team.threads(), 2);
+  const std::thread::id caller = std::this_thread::get_id();
+  for (const bool on_caller : {true, false}) {
+    EXPECT_THROW(two_chunks_one_failing(
+                     team, [&](std::thread::id id) { return (id == caller) == on_caller; }),
+                 std::runtime_error)
+        << (on_caller ? "the caller's chunk" : "the helper's chunk");
+    std::atomic<std::size_t> items{0};
+    team.chunks(1000, 10, [&](std::size_t b, std::size_t e) { items += e - b; });
+    EXPECT_EQ(items.load(), 1000u);
+  }
+}
+
+// After a failure the chunks not yet handed out are not run.
+TEST(ThreadTeam, AFailedStepStopsTheChunksNotYetHandedOut) {
   ThreadTeam team(2);
   std::atomic<std::size_t> run{0};
   EXPECT_THROW(team.chunks(100000, 10,
@@ -140,9 +171,20 @@ TEST(ThreadTeam, AFailedStepIsRethrownAndTheTeamGoesOn) {
                            }),
                std::runtime_error);
   EXPECT_LT(run.load(), 10000u);  // stopped long before all 10,000 chunks
+}
+
+// A step asked from within a step of the same team runs whole on the asking thread.
+TEST(ThreadTeam, AStepWithinAStepRunsOnItsCaller) {
+  ThreadTeam team(2);
   std::atomic<std::size_t> items{0};
-  team.chunks(1000, 10, [&](std::size_t b, std::size_t e) { items += e - b; });
-  EXPECT_EQ(items.load(), 1000u);
+  team.chunks(8, 1, [&](std::size_t, std::size_t) {
+    const std::thread::id here = std::this_thread::get_id();
+    team.chunks(1000, 10, [&](std::size_t b, std::size_t e) {
+      EXPECT_EQ(std::this_thread::get_id(), here);
+      items += e - b;
+    });
+  });
+  EXPECT_EQ(items.load(), 8000u);
 }
 
 }  // namespace

@@ -108,12 +108,14 @@ void parallel_in_order(std::size_t chunks, int threads, std::size_t slots, const
 // each step, ICP's late iterations took 21 ms on 2 threads against 19 ms on 1, and the whole
 // Kinect run 14 % more CPU time for the same work (the new threads began within 0.2 ms, and
 // page faults and migrations were the same: the loss lies in running on a new thread, not in
-// starting it); on a team they take 10 ms. Not for use by two callers at a time; a step must
-// not run another step of the same team.
+// starting it); on a team they take 10 ms. A step asked of a team already running one (from
+// another thread, or from within a step) runs on its caller's thread alone.
 class ThreadTeam {
  public:
   // `threads` in all, the caller's included; fewer when the system gives no more.
   explicit ThreadTeam(int threads) {
+    // Room first: a vector that grew (and threw) with helpers running would end them unjoined.
+    helpers_.reserve(static_cast<std::size_t>(std::max(0, threads - 1)));
     for (int k = 1; k < threads; ++k) {
       try {
         helpers_.emplace_back([this] { serve(); });
@@ -140,10 +142,14 @@ class ThreadTeam {
   // thread has stopped (the chunks not yet handed out are not run).
   template <typename Body>
   void chunks(std::size_t n, std::size_t chunk, const Body& body) {
-    if (helpers_.empty() || n <= chunk) {
+    if (helpers_.empty() || n <= chunk || busy_.exchange(true)) {
       body(std::size_t{0}, n);
       return;
     }
+    struct Free {
+      std::atomic<bool>& busy;
+      ~Free() { busy = false; }
+    } free{busy_};
     std::atomic<std::size_t> next{0};
     const std::function<void()> work = [&] {
       for (std::size_t b; (b = next.fetch_add(chunk)) < n;) body(b, std::min(n, b + chunk));
@@ -204,6 +210,7 @@ class ThreadTeam {
   std::atomic<std::size_t>* next_ = nullptr;
   std::size_t end_ = 0, generation_ = 0, running_ = 0;
   bool stop_ = false;
+  std::atomic<bool> busy_{false};  // a step is running
   std::exception_ptr error_;
   std::vector<std::thread> helpers_;  // last: started once the rest is in place
 };
