@@ -84,6 +84,7 @@ TEST(Nearest, TheBoundKeepsExactlyWhatPclKeeps) {
 }
 
 TEST(Nearest, AnswersDoNotDependOnThreadsOrOrder) {
+  ThreadTeam one_thread(1), two_threads(2);
   std::mt19937_64 g(42);
   const std::vector<float> xyz = test_points(g, 50000);
   const detail::NearestIndex index(xyz);
@@ -94,8 +95,8 @@ TEST(Nearest, AnswersDoNotDependOnThreadsOrOrder) {
   const float bound = detail::search_bound(2.0);
   std::vector<std::int64_t> i1, i2;
   std::vector<float> d1, d2;
-  index.nearest_all(30000, query, {}, bound, 1, i1, d1);
-  index.nearest_all(30000, query, morton_order(queries), bound, 2, i2, d2);
+  index.nearest_all(30000, query, {}, bound, one_thread, i1, d1);
+  index.nearest_all(30000, query, morton_order(queries), bound, two_threads, i2, d2);
   EXPECT_EQ(i1, i2);
   EXPECT_EQ(d1, d2);
   std::size_t found = 0;
@@ -129,6 +130,7 @@ std::int64_t brute_nearest(const std::vector<float>& xyz, const float q[3], floa
 // or two, through clusters of more equally near points than the tracks keep, and most queries
 // are answered without a search once the steps are small.
 TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
+  ThreadTeam one_thread(1), two_threads(2);
   std::mt19937_64 g(1216);
   std::vector<float> xyz = test_points(g, 2000);
   // 12 copies of one point, and 12 points on a sphere about another, for ties beyond kKept.
@@ -164,8 +166,8 @@ TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
       const std::vector<std::uint32_t> visit = morton_order(base);
       std::vector<std::int64_t> i1, i2;
       std::vector<float> d1, d2;
-      index.nearest_all(n, query, visit, bound, 1, i1, d1, &one);
-      index.nearest_all(n, query, visit, bound, 2, i2, d2, &two);
+      index.nearest_all(n, query, visit, bound, one_thread, i1, d1, &one);
+      index.nearest_all(n, query, visit, bound, two_threads, i2, d2, &two);
       ASSERT_EQ(i1, i2) << "call " << call;
       ASSERT_EQ(d1, d2) << "call " << call;
       EXPECT_EQ(one.searched, two.searched);
@@ -194,6 +196,7 @@ TEST(Nearest, TrackedQueriesAnswerAsABruteForceSearch) {
 // Tracks kept in one index are dropped by another, even one built in the same place after the
 // first is gone: its slots would name other points.
 TEST(Nearest, TracksOfAnotherIndexAreNotRead) {
+  ThreadTeam two_threads(2);
   std::mt19937_64 g(1217);
   const std::vector<float> a = test_points(g, 3000);
   std::vector<float> b = a;
@@ -212,13 +215,13 @@ TEST(Nearest, TracksOfAnotherIndexAreNotRead) {
   detail::NearestIndex::Tracks tracks;
   std::vector<std::int64_t> found;
   std::vector<float> d2;
-  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  index->nearest_all(n, query, visit, bound, two_threads, found, d2, &tracks);
   EXPECT_EQ(tracks.searched, n);
   index.reset();
   index.emplace(b);
   ASSERT_EQ(&*index, place) << "the second index is built where the first was";
   EXPECT_NE(index->id(), first);
-  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  index->nearest_all(n, query, visit, bound, two_threads, found, d2, &tracks);
   EXPECT_EQ(tracks.searched, n) << "every query searches the new index";
   for (std::size_t i = 0; i < n; ++i) {
     float q[3];
@@ -226,7 +229,7 @@ TEST(Nearest, TracksOfAnotherIndexAreNotRead) {
     ASSERT_EQ(found[i], brute_nearest(b, q, bound)) << "query " << i;
   }
   // Handed back to the same index, they are read (no query moved).
-  index->nearest_all(n, query, visit, bound, 2, found, d2, &tracks);
+  index->nearest_all(n, query, visit, bound, two_threads, found, d2, &tracks);
   EXPECT_EQ(tracks.searched, 0u);
 }
 

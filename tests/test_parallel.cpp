@@ -2,7 +2,8 @@
 // `slots` made ahead of the last used, and a failure in either half stops both and reaches the
 // caller (no hang, no chunk used after it). ThreadTeam: every item of every step run once, on
 // more than one thread, a failure rethrown to the caller (from either thread) and the team still
-// usable after it, a step asked within a step run on its caller.
+// usable after it, a step asked within a step run on its caller. parallel_chunks: a failed chunk
+// reaches the caller from either thread.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -128,12 +129,12 @@ TEST(ThreadTeam, RunsAStepOnMoreThanOneThread) {
   }
 }
 
-// Two chunks, one a thread, each waiting for the other to start (false after 20 s): then `fail`
-// says, from the thread's id, whether its chunk throws.
-template <typename Fail>
-void two_chunks_one_failing(ThreadTeam& team, const Fail& fail) {
+// Two chunks, one a thread, each waiting for the other to start (going on after 20 s), run by
+// steps(n, chunk, body): then `fail` says, from the thread's id, whether its chunk throws.
+template <typename Steps, typename Fail>
+void two_chunks_one_failing(const Steps& steps, const Fail& fail) {
   std::atomic<int> started{0};
-  team.chunks(2, 1, [&](std::size_t, std::size_t) {
+  steps(2, 1, [&](std::size_t, std::size_t) {
     ++started;
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (started.load() < 2 && std::chrono::steady_clock::now() < give_up) {
@@ -150,7 +151,10 @@ TEST(ThreadTeam, AFailedStepIsRethrownFromEitherThreadAndTheTeamGoesOn) {
   const std::thread::id caller = std::this_thread::get_id();
   for (const bool on_caller : {true, false}) {
     EXPECT_THROW(two_chunks_one_failing(
-                     team, [&](std::thread::id id) { return (id == caller) == on_caller; }),
+                     [&](std::size_t n, std::size_t chunk, const auto& body) {
+                       team.chunks(n, chunk, body);
+                     },
+                     [&](std::thread::id id) { return (id == caller) == on_caller; }),
                  std::runtime_error)
         << (on_caller ? "the caller's chunk" : "the helper's chunk");
     std::atomic<std::size_t> items{0};
@@ -185,6 +189,25 @@ TEST(ThreadTeam, AStepWithinAStepRunsOnItsCaller) {
     });
   });
   EXPECT_EQ(items.load(), 8000u);
+}
+
+// parallel_chunks is a team for one step: a body's failure on any thread reaches the caller
+// (threads started by hand ended the process there), and every item runs once otherwise.
+TEST(ParallelChunks, AFailedChunkIsRethrownToTheCaller) {
+  const std::thread::id caller = std::this_thread::get_id();
+  for (const bool on_caller : {true, false})
+    EXPECT_THROW(two_chunks_one_failing(
+                     [](std::size_t n, std::size_t chunk, const auto& body) {
+                       parallel_chunks(n, 2, chunk, body);
+                     },
+                     [&](std::thread::id id) { return (id == caller) == on_caller; }),
+                 std::runtime_error)
+        << (on_caller ? "the caller's chunk" : "the helper's chunk");
+  std::vector<unsigned char> seen(10000, 0);
+  parallel_chunks(seen.size(), 3, 7, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) ++seen[i];
+  });
+  for (std::size_t i = 0; i < seen.size(); ++i) ASSERT_EQ(seen[i], 1) << i;
 }
 
 }  // namespace

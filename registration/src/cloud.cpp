@@ -183,8 +183,8 @@ class ParallelCorrespondences
     // ICP's steps are small: most source points' answers are among the target points kept
     // nearest to them at their last search.
     index_->nearest_all(idx.size(), query, visit_,
-                        detail::search_bound(max_distance * max_distance), team_->threads(), nn_,
-                        d2_, &tracks_, team_.get());
+                        detail::search_bound(max_distance * max_distance), *team_, nn_, d2_,
+                        &tracks_);
     write_found(idx, out);
     this->deinitCompute();
     if (progress_) report(out);
@@ -650,7 +650,7 @@ Eigen::VectorXd distances_in(const NearestIndex& index, const Eigen::Vector3d& c
         q[1] = p.y();
         q[2] = p.z();
       },
-      {}, std::numeric_limits<float>::infinity(), team.threads(), nn, d2, nullptr, &team);
+      {}, std::numeric_limits<float>::infinity(), team, nn, d2);
   Eigen::VectorXd d(points.cols());
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     const auto k = nn[static_cast<std::size_t>(i)];

@@ -67,17 +67,16 @@ class NearestIndex {
   // in one index are dropped, not read, by another, even one built at the same address.
   std::uint64_t id() const { return id_; }
 
-  // nearest() for n queries (query(i, q) fills q[0..2] for query i), run over `threads` threads
+  // nearest() for n queries (query(i, q) fills q[0..2] for query i), run on the team's threads
   // in Morton order of the queries (`visit`, from morton_order, or empty for 0..n-1); index[i]
   // and d2[i] receive query i's answer. With `tracks`, query i first tries what tracks kept of
   // it and searches only when that cannot decide; ICP hands the same Tracks back each
-  // iteration, with the same visit. With `team`, its threads run the search (`threads` is not
-  // read). The answers do not depend on the order, the threads or the tracks.
+  // iteration, with the same visit and team. The answers do not depend on the order, the
+  // threads or the tracks.
   template <typename Query>
   void nearest_all(std::size_t n, const Query& query, const std::vector<std::uint32_t>& visit,
-                   float bound, int threads, std::vector<std::int64_t>& index,
-                   std::vector<float>& d2, Tracks* tracks = nullptr,
-                   ThreadTeam* team = nullptr) const;
+                   float bound, ThreadTeam& team, std::vector<std::int64_t>& index,
+                   std::vector<float>& d2, Tracks* tracks = nullptr) const;
 
  private:
   struct Tree;
@@ -98,9 +97,9 @@ class NearestIndex {
 
 template <typename Query>
 void NearestIndex::nearest_all(std::size_t n, const Query& query,
-                               const std::vector<std::uint32_t>& visit, float bound, int threads,
-                               std::vector<std::int64_t>& index, std::vector<float>& d2,
-                               Tracks* tracks, ThreadTeam* team) const {
+                               const std::vector<std::uint32_t>& visit, float bound,
+                               ThreadTeam& team, std::vector<std::int64_t>& index,
+                               std::vector<float>& d2, Tracks* tracks) const {
   index.resize(n);
   d2.resize(n);
   if (tracks && (tracks->valid.size() != n || tracks->bound != bound || tracks->index != id_)) {
@@ -128,10 +127,7 @@ void NearestIndex::nearest_all(std::size_t n, const Query& query,
     }
     searched += count;
   };
-  if (team)
-    team->chunks(n, 4096, part);
-  else
-    parallel_chunks(n, threads, 4096, part);
+  team.chunks(n, 4096, part);
   if (tracks) tracks->searched = searched;
 }
 
