@@ -75,12 +75,20 @@ Eigen::Matrix3Xd to_matrix(const pyb::handle& h, const std::string& what) {
   return m;
 }
 
+bool is_path(const pyb::handle& o) {
+  return pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__");
+}
+
+std::string path_of(const pyb::handle& o) {
+  return pyb::module_::import("os").attr("fspath")(o).cast<std::string>();
+}
+
 PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonfinite) {
   if (pyb::isinstance<PointSet>(o)) return o.cast<PointSet>();
-  if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__")) {
+  if (is_path(o)) {
     PointReadOptions ro;
     ro.drop_nonfinite = drop_nonfinite;
-    const std::string path = pyb::str(o).cast<std::string>();
+    const std::string path = path_of(o);
     // A large file is read on every core, whose warnings take the GIL: let go of it meanwhile.
     pyb::gil_scoped_release release;
     return read_points(path, ro);
@@ -95,23 +103,16 @@ PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonf
   return ps;
 }
 
-namespace {
-bool is_path(const pyb::handle& o) {
-  return !pyb::isinstance<PointSet>(o) &&
-         (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__"));
-}
-}  // namespace
-
 std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std::string& first_what,
                                             const pyb::handle& second,
                                             const std::string& second_what, bool drop_nonfinite) {
-  if (!is_path(first) || !is_path(second))
+  if (pyb::isinstance<PointSet>(first) || pyb::isinstance<PointSet>(second) || !is_path(first) ||
+      !is_path(second))
     return {to_points(first, first_what, drop_nonfinite),
             to_points(second, second_what, drop_nonfinite)};
   PointReadOptions ro;
   ro.drop_nonfinite = drop_nonfinite;
-  const std::string a = pyb::str(first).cast<std::string>(),
-                    b = pyb::str(second).cast<std::string>();
+  const std::string a = path_of(first), b = path_of(second);
   // The second file is read on a thread of its own, whose warnings take the GIL to reach
   // Python's warnings: this thread lets go of it meanwhile.
   pyb::gil_scoped_release release;
@@ -119,8 +120,7 @@ std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std:
 }
 
 Eigen::Isometry3d to_transform(const pyb::handle& o, const std::string& what) {
-  if (pyb::isinstance<pyb::str>(o) || pyb::hasattr(o, "__fspath__"))
-    return read_transform(pyb::str(o).cast<std::string>());
+  if (is_path(o)) return read_transform(path_of(o));
   const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(o);
   if (!a || a.ndim() != 2 || a.shape(0) != 4 || a.shape(1) != 4)
     throw InputError(what + ": expected a transform file or a 4x4 array");

@@ -41,6 +41,11 @@ Eigen::Matrix3Xd to_matrix(const pyb::handle& a, const std::string& what);
 /// register reads scans), or an (N, 3) array (no ids).
 PointSet to_points(const pyb::handle& o, const std::string& what, bool drop_nonfinite);
 
+/// A path: a str or an os.PathLike.
+bool is_path(const pyb::handle& o);
+/// The file system path a str or an os.PathLike names (os.fspath, not str()).
+std::string path_of(const pyb::handle& o);
+
 /// to_points of two inputs; two paths are read at the same time (read_two_point_files), as the
 /// command line reads them.
 std::pair<PointSet, PointSet> to_two_points(const pyb::handle& first, const std::string& first_what,

@@ -525,8 +525,7 @@ KinematicSamples samples(const pyb::object& joints, const pyb::object& measured,
 PointResults results_of(const pyb::object& result) {
   if (pyb::isinstance<CompensationReport>(result))
     return point_results(result.cast<const CompensationReport&>().to_json(), "the report");
-  if (pyb::isinstance<pyb::str>(result) || pyb::hasattr(result, "__fspath__"))
-    return read_point_results(pyb::str(result).cast<std::string>());
+  if (is_path(result)) return read_point_results(path_of(result));
   return point_results(
       nlohmann::json::parse(pyb::module_::import("json").attr("dumps")(result).cast<std::string>()),
       "the result");
@@ -603,7 +602,7 @@ void bind_maps(pyb::module_& m) {
          double dpi) {
         ReportJob job;
         job.results = results_of(result);
-        const std::string plan_file = plan.is_none() ? "" : pyb::str(plan).cast<std::string>();
+        const std::string plan_file = plan.is_none() ? "" : path_of(plan);
         if (!plan_file.empty()) job.plan = read_plan(plan_file);
         job.title = title;
         job.maps.style = figure_style(colormap, size, dpi);
@@ -1013,8 +1012,7 @@ void bind_comparison(pyb::module_& m) {
 // Target poses from a pose file, or an (N, 6) array of X, Y, Z (mm), A, B, C (deg) whose ids are
 // the row numbers (1, 2, ...).
 PoseList pose_list(const pyb::object& poses, const std::string& id_column) {
-  if (pyb::isinstance<pyb::str>(poses) || pyb::hasattr(poses, "__fspath__"))
-    return read_poses(pyb::str(poses).cast<std::string>(), TextFormat(), id_column);
+  if (is_path(poses)) return read_poses(path_of(poses), TextFormat(), id_column);
   if (!id_column.empty()) throw InputError("id_column: poses given as an array have no columns");
   const auto a = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(poses);
   if (!a || a.ndim() != 2 || a.shape(1) != 6)
@@ -1073,7 +1071,7 @@ void bind_apply(pyb::module_& m) {
           corrected = r.result.B_T_T_B_W_corrected;
         } else {
           corrected =
-              read_compensation(pyb::str(compensation).cast<std::string>(), allow_ill_conditioned)
+              read_compensation(path_of(compensation), allow_ill_conditioned)
                   .B_T_T_B_W_corrected;
         }
         const PoseList targets = pose_list(poses, id_column);

@@ -186,6 +186,24 @@ def test_a_warning_while_two_files_are_read_reaches_python(tmp_path):
     assert np.array_equal(r.T_C, plain.T_C)
 
 
+def test_a_path_like_is_read_by_its_fspath(tmp_path):
+    # os.PathLike names its file by __fspath__; its str() may be anything else.
+    class Named:
+        def __init__(self, path):
+            self.path = path
+
+        def __fspath__(self):
+            return self.path
+
+        def __str__(self):
+            return "not a file"
+
+    kw = dict(tool_base=cell("tool_base.json"), workpiece_base=cell("workpiece_base.json"))
+    by_name = coreg.compensate(Named(cell("tool.csv")), Named(cell("workpiece.csv")), **kw)
+    plain = coreg.compensate(cell("tool.csv"), cell("workpiece.csv"), **kw)
+    assert np.array_equal(by_name.T_C, plain.T_C)
+
+
 def test_transforms_round_trip(tmp_path):
     T = coreg.read_transform(cell("tool_base.json"))
     coreg.write_transform(str(tmp_path / "t.json"), T)
