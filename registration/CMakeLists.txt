@@ -2,7 +2,7 @@
 file(GLOB coreg_rejectors CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/rejectors/*.cpp)
 coreg_library(registration SOURCES src/pairs.cpp src/rejection.cpp ${coreg_rejectors} src/statistics.cpp src/geometry.cpp
               src/estimation.cpp src/posedness.cpp src/cloud_settings.cpp src/nearest.cpp src/kabsch.cpp src/robust.cpp src/weighted.cpp src/validation.cpp src/compensation.cpp src/result_json.cpp src/uncertainty.cpp
-              src/pcl_backend.cpp src/pcl_plugin_loader.cpp src/global.cpp src/consensus.cpp)
+              src/pcl_backend.cpp src/pcl_plugin_loader.cpp src/global.cpp src/consensus.cpp src/spacing.cpp src/determinacy.cpp)
 target_link_libraries(coreg_registration PUBLIC coreg::io PRIVATE ${CMAKE_DL_LIBS})
 # Where open_module looks when a module is not beside the library that loads it (a static
 # build: the library is then part of the executable).

@@ -21,9 +21,12 @@ cd "$sanitized_dir"
 status=0
 # The IPA UR10 calibration (5 folds of Levenberg-Marquardt on 11,911 real rows) takes 472 s
 # under ASan against 8 s plain, where ../shared/datasets exists: its numbers are checked by the
-# plain run, its code (calib/kinematic.cpp) by the other kinematic tests here.
+# plain run, its code (calib/kinematic.cpp) by the other kinematic tests here. Likewise the 60
+# low-overlap crop trials of global registration (about 90 s plain): their code runs here in the
+# 70 % trials.
 ctest --output-on-failure --parallel "$(nproc)" --timeout 900 \
-  --exclude-regex 'KinematicCalibration\.IpaUr10HeldOut' || status=$?
+  --exclude-regex 'KinematicCalibration\.IpaUr10HeldOut|Global\.EveryLowOverlapRunIsRightOrRefused' \
+  || status=$?
 done=$(date +%s)
 echo "sanitized build: $((built - start)) s, tests: $((done - built)) s" >&2
 exit "$status"

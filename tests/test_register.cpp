@@ -6,12 +6,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "coreg/core/error.hpp"
 #include "coreg/io/point_file.hpp"
 #include "coreg/io/text_table.hpp"
 #include "coreg/registration/cloud.hpp"
 #include "support/cli.hpp"
+#include "support/shapes.hpp"
 #include "support/support.hpp"
 
 namespace coreg {
@@ -464,6 +466,71 @@ TEST_F(Register, NothingIsWrittenWhenItFailsOrWouldOverwriteAnInput) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("nan.pcd"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("none of the 300 points is finite"), std::string::npos) << r.err;
+}
+
+// The shapes that fix no pose, on the command line: exit 3 naming what is free, and no output
+// written (an earlier file left as it was); --allow-ill-conditioned gives the result with the
+// per-motion figures in the JSON.
+TEST_F(Register, ShapesThatFixNoPoseAreRefusedAndWriteNothing) {
+  std::mt19937_64 g(21);
+  const Eigen::Matrix3Xd sphere = test::with_noise(test::sphere(4000, 100, g), 0.2, g);
+  const Eigen::Matrix3Xd cylinder = test::with_noise(test::cylinder(4000, 50, 300, g), 0.2, g);
+  write("sphere.pcd", ascii_pcd(sphere, 0));
+  write("sphere40.pcd", ascii_pcd(test::motion({0.3, 0.5, 0.8}, 40) *
+                                      test::with_noise(test::sphere(4000, 100, g), 0.2, g), 0));
+  write("cyl.pcd", ascii_pcd(cylinder, 0));
+  write("cyl30.pcd", ascii_pcd(test::motion({0, 0, 1}, 30) *
+                                   test::with_noise(test::cylinder(4000, 50, 300, g), 0.2, g), 0));
+  write("r.json", "{\"earlier\": true}\n");
+  const std::string earlier = test::slurp(path("r.json"));
+  struct Refusal {
+    std::string args, fragment;
+  };
+  for (const Refusal& c : {Refusal{"sphere40.pcd sphere.pcd --method global", "a sphere"},
+                           Refusal{"sphere40.pcd sphere.pcd --method icp", "a sphere"},
+                           Refusal{"cyl30.pcd cyl.pcd --method icp", "a cylinder"},
+                           Refusal{"cyl30.pcd cyl.pcd --method point-to-plane", "a cylinder"},
+                           Refusal{"cyl30.pcd cyl.pcd --method gicp", "a cylinder"}}) {
+    const auto r = coreg("register " + c.args + " --json r.json -o moved.pcd --distances d.csv");
+    EXPECT_EQ(r.code, 3) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.fragment), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find("--allow-ill-conditioned gives the result anyway"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+    EXPECT_EQ(test::slurp(path("r.json")), earlier) << c.args;
+    EXPECT_FALSE(exists("moved.pcd")) << c.args;
+    EXPECT_FALSE(exists("d.csv")) << c.args;
+  }
+  const auto r = coreg("register cyl30.pcd cyl.pcd --method icp --allow-ill-conditioned --json r.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: register: undetermined by the surfaces"), std::string::npos)
+      << r.err;
+  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
+  EXPECT_TRUE(j["ill_conditioned"].get<bool>());
+  const auto& motions = j["posedness"]["surfaces"]["motions"];
+  ASSERT_EQ(motions.size(), 6u);
+  // The two least constrained: the turn about the axis (z) and the slide along it.
+  EXPECT_NE(motions[0]["kind"], motions[1]["kind"]);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_GT(std::abs(motions[k]["axis"][2].get<double>()), 0.999) << motions[k];
+    EXPECT_FALSE(motions[k]["determined"].get<bool>());
+  }
+  EXPECT_TRUE(motions[2]["determined"].get<bool>());
+  EXPECT_LT(motions[0]["constraint"].get<double>(), 0.05);
+  EXPECT_GT(motions[2]["constraint"].get<double>(), 0.3);
+}
+
+// An exact start is not divergence: NDT's Gaussians move an exact copy by a fraction of the
+// point spacing, which a floor of one spacing does not call growth.
+TEST_F(Register, AnExactCopyIsNotDivergence) {
+  const std::string b0 = kPcl + "/bun0.pcd";
+  if (!fs::exists(b0))
+    GTEST_SKIP() << "skipped: " << kPcl << " is missing (../shared/datasets not present)";
+  for (const char* method : {"ndt", "icp", "gicp", "point-to-plane"}) {
+    const auto r = coreg("register " + b0 + " " + b0 + " --method " + method);
+    EXPECT_EQ(r.code, 0) << method << ": " << r.err;
+    EXPECT_EQ(r.err.find("diverged"), std::string::npos) << method << ": " << r.err;
+  }
 }
 
 // PCL's own registration test: bun0 -> bun4 with IterativeClosestPoint, 50 iterations,

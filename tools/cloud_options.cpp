@@ -26,6 +26,7 @@ void CloudOptions::add_to(CLI::App& cmd, bool with_reject, const std::string& g)
   }
   add_parameter(cmd, "cloud.ransac_iterations", rejector.ransac_iterations);
   add_parameter(cmd, "cloud.min_inlier_fraction", s.min_inlier_fraction);
+  add_parameter(cmd, "cloud.min_surface_constraint", s.posedness.min_surface_constraint);
   add_parameter(cmd, "cloud.threads", s.threads);
 }
 
@@ -58,6 +59,14 @@ void GlobalOptions::add_to(CLI::App& cmd, const std::string& g) {
   add_parameter(cmd, "global.min_consensus", s.min_consensus);
   add_parameter(cmd, "global.refine_voxel", s.refine_voxel);
   add_parameter(cmd, "global.seed", s.seed);
+  add_parameter(cmd, "global.ambiguity", s.ambiguity);
+  add_parameter(cmd, "global.no_cross_check", no_cross_check);
+}
+
+GlobalSettings GlobalOptions::read() const {
+  GlobalSettings s = settings;
+  s.cross_check = !no_cross_check;
+  return s;
 }
 
 std::vector<std::string> GlobalOptions::flags() {
@@ -73,7 +82,9 @@ std::vector<std::string> GlobalOptions::flags() {
           "--edge-similarity",
           "--min-consensus",
           "--refine-voxel",
-          "--seed"};
+          "--seed",
+          "--ambiguity",
+          "--no-cross-check"};
 }
 
 }  // namespace coreg::cli

@@ -26,7 +26,10 @@ struct CloudOptions {
 struct GlobalOptions {
   GlobalSettings settings;
   std::string refine = "point-to-plane";
+  bool no_cross_check = false;
   void add_to(CLI::App& cmd, const std::string& group);
+  /// The settings the flags give.
+  GlobalSettings read() const;
   /// Every flag add_to declares, for refusing them where they do not apply.
   static std::vector<std::string> flags();
 };

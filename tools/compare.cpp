@@ -72,8 +72,9 @@ int run(const CompareOptions& o) {
   job.allow_unpaired = o.pairing.allow_unpaired;
   job.cloud = o.cloud.read(CloudMethod::Icp);
   job.cloud.posedness = o.posedness.policy;
+  job.cloud.posedness.min_surface_constraint = o.cloud.settings.posedness.min_surface_constraint;
   job.rejector = o.cloud.rejector;
-  job.global = o.global.settings;
+  job.global = o.global.read();
   job.refine = o.global.refine;
   job.source_file = o.source;
   job.target_file = o.target;

@@ -78,12 +78,14 @@ int run(const RegisterOptions& o) {
   job.max_scale_difference = o.pairing.max_scale_difference;
   job.source_name = "SOURCE";
   job.target_name = "TARGET";
-  job.global = o.global.settings;
+  job.global = o.global.read();
   job.refine = o.global.refine;
   job.settings = o.cloud.read(o.method == "pairs"    ? CloudMethod::Icp
                               : o.method == "global" ? parse_cloud_method(o.global.refine)
                                                      : parse_cloud_method(o.method));
   job.settings.posedness = o.posedness.policy;
+  job.settings.posedness.min_surface_constraint =
+      o.cloud.settings.posedness.min_surface_constraint;
   if (!o.initial.empty()) job.initial = read_transform(o.initial);
   o.style.style();  // bad figure flags fail before any work
   parse_view(o.view);

@@ -254,6 +254,14 @@ const std::map<std::string, std::string>& table() {
        "global: the refinement runs on copies thinned to this many voxels (0: every point; "
        "point-to-plane's normals need neighbourhoods wider than the noise); its fitness and "
        "distances use every point"},
+      {"global.ambiguity",
+       "global: the best hypothesis distinct from the winner is refined too; when it lands "
+       "elsewhere with at least this share of the winner's overlap, the data hold two answers: "
+       "ambiguous, no result (exit 3)"},
+      {"global.no_cross_check",
+       "global: do not register the target onto the source as well (from the same features); by "
+       "default a result the other way does not land on (within the refinement's voxel) is "
+       "refused (exit 3): a wrong answer found by chance does not repeat"},
       {"global.refine",
        "global: the refinement on every point from the consensus: point-to-plane or icp (the "
        "icp family's flags apply to it)"},
@@ -316,6 +324,10 @@ const std::map<std::string, std::string>& table() {
       {"posedness.max_translation_uncertainty",
        "the largest standard uncertainty (1 sigma, mm) of the fitted translation at the points' "
        "centroid (default: 1 % of the points' RMS extent along their principal axis)"},
+      {"cloud.min_surface_constraint",
+       "cloud methods: a motion that moves the overlapping source points off the target's surface "
+       "by less than this share of its size (RMS) is not fixed by the shapes (a sphere's turns, a "
+       "cylinder's turn about its axis, a plane's slides): ill-conditioned, no result (exit 3)"},
       {"posedness.allow_ill_conditioned",
        "give an ill-conditioned fit anyway: a warning on stderr and \"ill_conditioned\": true in "
        "the JSON; apply and simulate refuse such a compensation unless given this flag too"},

@@ -125,12 +125,29 @@ nlohmann::json global_json(const GlobalResult& r, const GlobalSettings& g) {
                         {"min_consensus", g.min_consensus},
                         {"seed", g.seed},
                         {"refine_voxel_voxels", g.refine_voxel},
-                        {"refine", cloud_method_name(g.refine.method)}}},
-                      {"T_coarse", transform_to_json(r.T_coarse)}};
+                        {"refine", cloud_method_name(g.refine.method)},
+                        {"ambiguity", g.ambiguity},
+                        {"cross_check", g.cross_check}}},
+                      {"T_coarse", transform_to_json(r.T_coarse)},
+                      {"overlap",
+                       {{"distance_mm", r.overlap_distance_mm},
+                        {"fraction", r.overlap_fraction},
+                        {"what",
+                         "the source points within 3 robust sigma of the refined distances (at "
+                         "least the point spacing) of the target"}}},
+                      {"hypotheses",
+                       {{"winner_support", r.winner_support},
+                        {"runner_up_support", r.runner_up_support}}}};
   j["stages"] = {stage_json("features (source)", r.features_source),
                  stage_json("features (target)", r.features_target),
                  stage_json("matching", r.matching), stage_json("consensus", r.consensus),
                  stage_json("refinement", r.refinement)};
+  if (r.runner_up.candidates > 0) j["stages"].push_back(stage_json("runner-up", r.runner_up));
+  if (g.cross_check) {
+    j["stages"].push_back(stage_json("cross-check", r.cross_check));
+    j["cross_check"] = {{"T_target_source", transform_to_json(r.T_reverse)},
+                        {"apart_mm", r.cross_check_mm}};
+  }
   return j;
 }
 
@@ -146,6 +163,15 @@ std::string global_text(const GlobalResult& r) {
   log << "matching: " << r.matching.detail << "\n";
   log << "consensus: " << termination_name(r.consensus.termination) << " (" << r.consensus.detail
       << ")\n";
+  if (r.runner_up.candidates > 0)
+    log << "runner-up: " << r.runner_up_support << " against " << r.winner_support
+        << " matches, refined: " << r.runner_up.detail << "\n";
+  if (r.usable())
+    log << "overlap: " << format_fixed(100 * r.overlap_fraction, 1) << " % of the source within "
+        << format_significant(r.overlap_distance_mm, 3) << " mm of the target\n";
+  if (r.cross_check.termination != Termination::Failed || !r.cross_check.detail.empty())
+    log << "cross-check (target onto source): " << termination_name(r.cross_check.termination)
+        << " (" << r.cross_check.detail << ")\n";
   return log.str();
 }
 

@@ -87,7 +87,9 @@ def register(source: Points, target: Points, *, method: str = ...,
              mutual: bool = ..., consensus_iterations: int = ...,
              consensus_confidence: float = ..., inlier_distance: float = ...,
              edge_similarity: float = ..., min_consensus: int = ...,
-             refine_voxel: float = ..., seed: int = ...) -> RegistrationReport: ...
+             refine_voxel: float = ..., seed: int = ...,
+             min_surface_constraint: float = ..., ambiguity: float = ...,
+             cross_check: bool = ...) -> RegistrationReport: ...
 
 class KinematicsReport:
     parameters: list[dict[str, Any]]

@@ -408,7 +408,8 @@ void bind_registration(pyb::module_& m) {
          double max_translation_uncertainty, bool allow_ill_conditioned, const std::string& refine,
          double feature_voxel, double normal_radius, double feature_radius, double match_ratio,
          bool mutual, int consensus_iterations, double consensus_confidence,
-         double inlier_distance, double edge_similarity, int min_consensus, double refine_voxel, std::uint64_t seed) {
+         double inlier_distance, double edge_similarity, int min_consensus, double refine_voxel, std::uint64_t seed,
+         double min_surface_constraint, double ambiguity, bool cross_check) {
         RegisterJob job;
         job.refine = refine;
         GlobalSettings& g = job.global;
@@ -424,6 +425,8 @@ void bind_registration(pyb::module_& m) {
         g.min_consensus = min_consensus;
         g.seed = seed;
         g.refine_voxel = refine_voxel;
+        g.ambiguity = ambiguity;
+        g.cross_check = cross_check;
         std::tie(job.source, job.target) = to_two_points(source, "source", target, "target", true);
         job.method = method;
         if (!initial.is_none()) job.initial = to_transform(initial, "initial");
@@ -442,6 +445,7 @@ void bind_registration(pyb::module_& m) {
         s.threads = threads;
         s.posedness =
             posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
+        s.posedness.min_surface_constraint = min_surface_constraint;
         pyb::gil_scoped_release release;
         return run_register(std::move(job));
       },
@@ -461,6 +465,8 @@ void bind_registration(pyb::module_& m) {
       "edge_similarity"_a = GlobalSettings{}.edge_similarity,
       "min_consensus"_a = GlobalSettings{}.min_consensus,
       "refine_voxel"_a = GlobalSettings{}.refine_voxel, "seed"_a = GlobalSettings{}.seed,
+      "min_surface_constraint"_a = PosednessPolicy{}.min_surface_constraint,
+      "ambiguity"_a = GlobalSettings{}.ambiguity, "cross_check"_a = GlobalSettings{}.cross_check,
       docstring(
           "coreg register: source onto target (PointSet, path or (N, 3) array) by icp, icp-nl, "
           "point-to-plane, gicp, ndt (PCL's parameters, lengths in the data's unit, angles in deg: "
@@ -473,7 +479,8 @@ void bind_registration(pyb::module_& m) {
            "max_rotation_uncertainty", "max_translation_uncertainty", "allow_ill_conditioned",
            "refine", "feature_voxel", "normal_radius", "feature_radius", "match_ratio", "mutual",
            "consensus_iterations", "consensus_confidence", "inlier_distance", "edge_similarity",
-           "min_consensus", "refine_voxel", "seed"},
+           "min_consensus", "refine_voxel", "seed", "min_surface_constraint", "ambiguity",
+           "cross_check"},
           {"register", "pairing", "cloud", "rejection", "posedness", "global"},
           {{"source",
             "the points to move: a PointSet, a path or an (N, 3) array (the data's unit)"},
@@ -483,7 +490,10 @@ void bind_registration(pyb::module_& m) {
             "identity)"},
            {"max_correspondence_distance",
             "source points farther than this (the data's unit) from their nearest target point are "
-            "not correspondences (default: no limit)"}}));
+            "not correspondences (default: no limit)"},
+           {"cross_check",
+            "global: register the target onto the source as well (from the same features) and "
+            "refuse a result the other way does not land on (default True)"}}));
 }
 
 KinematicPrior prior(const pyb::object& p) {

@@ -36,6 +36,7 @@
 #include "nearest.hpp"
 #include "pcl_backend.hpp"
 #include "pcl_plugin.hpp"
+#include "spacing.hpp"
 
 namespace coreg {
 namespace {
@@ -676,6 +677,7 @@ struct Prepared {
   std::shared_ptr<const NearestIndex> full_tree;
   std::vector<Eigen::Index> sample;
   double median_before = 0;
+  double spacing = 0;  // the target's point spacing: the divergence test's floor
   Matrix4f guess_f = Matrix4f::Identity();
 };
 
@@ -724,6 +726,7 @@ bool prepare(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
   const Eigen::Matrix3Xd sampled = source(Eigen::all, p.sample);
   p.team = std::make_shared<ThreadTeam>(p.threads);
   p.median_before = median_of(distances_in(*p.full_tree, c, initial * sampled, target, *p.team));
+  p.spacing = detail::point_spacing(target);
   p.src = thin(to_cloud(source, c), s.voxel_mm, "source");
   p.tgt = thin(p.target_cloud, s.voxel_mm, "target");
   r.source_used = p.src->size();
@@ -923,9 +926,11 @@ void finish(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, cons
   r.inlier_rmse_mm = std::sqrt(r.fitness_mm2);
   r.inlier_fraction = static_cast<double>(r.inliers) / static_cast<double>(source.cols());
   r.low_overlap = r.inlier_fraction < s.min_inlier_fraction;
-  // A run that ends farther from the target than it started diverged, whatever PCL says.
+  // A run that ends farther from the target than it started diverged, whatever PCL says; but
+  // one that ends within the target's point spacing is still on its surface (an exact start,
+  // median 0, that a method's own model moves by a fraction of the spacing has not diverged).
   const double median_after = median_of(Eigen::VectorXd(r.distance_mm(p.sample)));
-  if (median_after > 1.5 * p.median_before + 1e-9) {
+  if (median_after > 1.5 * p.median_before + p.spacing) {
     r.termination = Termination::Failed;
     r.detail = name + " diverged: the median distance to the target grew from " +
                format_number(p.median_before) + " to " + format_number(median_after) + " mm (" +

@@ -69,17 +69,74 @@ Hypothesis try_draw(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
   return h;
 }
 
-// Draws [begin, end): the best, the earliest among equals.
-Hypothesis best_of_block(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
-                         const ConsensusSettings& cs, std::uint64_t begin, std::uint64_t end) {
+// How far apart two hypotheses put the matched source points (RMS), from the points'
+// centroid and scatter alone: |dR c + dt|^2 + tr(dR S dR^T) / n.
+struct Spread {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();  // scatter about c, over n
+};
+
+Spread spread_of(const Eigen::Matrix3Xd& s) {
+  Spread sp;
+  sp.c = s.rowwise().mean();
+  const Eigen::Matrix3Xd d = s.colwise() - sp.c;
+  sp.S = d * d.transpose() / static_cast<double>(s.cols());
+  return sp;
+}
+
+double apart(const Spread& sp, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  const Eigen::Matrix3d dR = a.linear() - b.linear();
+  const Eigen::Vector3d at_c = a * sp.c - b * sp.c;
+  return std::sqrt(at_c.squaredNorm() + (dR * sp.S * dR.transpose()).trace());
+}
+
+// The best hypotheses seen, one for each region of the motions (hypotheses closer than the
+// distinct distance to a kept one improve it or are dropped), at most kModes, best first; among
+// equal support the earliest draw.
+class Modes {
+ public:
+  Modes(const Eigen::Matrix3Xd& s, double distinct) : spread_(spread_of(s)), distinct_(distinct) {}
+  void add(const Hypothesis& h) {
+    if (h.support < 3) return;
+    for (Hypothesis& m : modes_)
+      if (apart(spread_, m.T, h.T) <= distinct_) {
+        if (better(h, m)) m = h;
+        settle();
+        return;
+      }
+    modes_.push_back(h);
+    settle();
+    if (modes_.size() > kModes) modes_.pop_back();
+  }
+  const Hypothesis* best() const { return modes_.empty() ? nullptr : &modes_[0]; }
+  // The best kept hypothesis distinct from the best (modes merged into a better one may have
+  // drifted within its distance: skipped).
+  const Hypothesis* runner_up() const {
+    for (std::size_t k = 1; k < modes_.size(); ++k)
+      if (apart(spread_, modes_[0].T, modes_[k].T) > distinct_) return &modes_[k];
+    return nullptr;
+  }
+
+ private:
+  static constexpr std::size_t kModes = 16;
+  static bool better(const Hypothesis& x, const Hypothesis& y) {
+    return x.support > y.support || (x.support == y.support && x.index < y.index);
+  }
+  void settle() { std::stable_sort(modes_.begin(), modes_.end(), better); }
+  Spread spread_;
+  double distinct_;
+  std::vector<Hypothesis> modes_;
+};
+
+// Draws [begin, end), each into the modes in index order.
+void draw_block(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t, const ConsensusSettings& cs,
+                std::uint64_t begin, std::uint64_t end, Modes& modes) {
   const std::size_t n = end - begin;
-  std::vector<Hypothesis> best(n);
+  std::vector<Hypothesis> drawn(n);
   parallel_chunks(n, cs.threads, 64, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) best[i] = try_draw(s, t, cs, begin + i);
+    for (std::size_t i = b; i < e; ++i) drawn[i] = try_draw(s, t, cs, begin + i);
   });
-  return *std::max_element(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) {
-    return x.support < y.support || (x.support == y.support && x.index > y.index);
-  });
+  for (const Hypothesis& h : drawn) modes.add(h);
 }
 
 // Draws needed to see an all-inlier sample with the confidence, at inlier share w.
@@ -119,22 +176,28 @@ Consensus find_consensus(const Eigen::Matrix3Xd& s, const Eigen::Matrix3Xd& t,
   constexpr std::uint64_t kBlock = 256;
   Consensus c;
   if (s.cols() < 3) return c;
-  Hypothesis best;
+  Modes modes(s, cs.distinct_mm);
   double needed = cs.max_iterations;
   std::uint64_t done = 0;
   while (static_cast<double>(done) < needed) {
     const std::uint64_t end =
         std::min<std::uint64_t>(done + kBlock, static_cast<std::uint64_t>(cs.max_iterations));
-    const Hypothesis h = best_of_block(s, t, cs, done, end);
-    if (h.support > best.support) best = h;
+    draw_block(s, t, cs, done, end, modes);
     done = end;
-    const double w = static_cast<double>(best.support) / static_cast<double>(s.cols());
+    const std::size_t best = modes.best() ? modes.best()->support : 0;
+    const double w = static_cast<double>(best) / static_cast<double>(s.cols());
     needed = std::min<double>(cs.max_iterations, draws_needed(w, cs.confidence));
   }
   c.iterations = static_cast<int>(done);
-  c.confident = best.support >= 3 && needed < cs.max_iterations;
-  c.T = best.T;
-  if (best.support >= 3) refit(s, t, cs.inlier_distance_mm * cs.inlier_distance_mm, c);
+  if (!modes.best()) return c;
+  c.confident = needed < cs.max_iterations;
+  c.T = modes.best()->T;
+  c.support = modes.best()->support;
+  refit(s, t, cs.inlier_distance_mm * cs.inlier_distance_mm, c);
+  if (const Hypothesis* r = modes.runner_up()) {
+    c.runner_up_support = r->support;
+    c.runner_up = r->T;
+  }
   return c;
 }
 

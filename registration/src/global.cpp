@@ -13,6 +13,7 @@
 #include "consensus.hpp"
 #include "nearest.hpp"
 #include "pcl_plugin.hpp"
+#include "spacing.hpp"
 
 namespace coreg {
 namespace {
@@ -24,6 +25,11 @@ double since(Clock::time_point t0) {
 
 constexpr std::size_t kFeatureSize = 33;  // FPFH: 3 x 11 bins
 constexpr std::size_t kMinThinned = 20;   // fewer thinned points carry no usable features
+// Two hypotheses are distinct when they put the matched points this many inlier distances
+// apart (RMS): they then share few supporting matches.
+constexpr double kDistinct = 2;
+// The overlap is judged at this many times the noise scale of the refined fit's distances.
+constexpr double kOverlapSigmas = 3;
 
 void check_cloud(const Eigen::Matrix3Xd& p, const std::string& what) {
   if (p.cols() < 3) throw InputError("global registration: the " + what + " cloud has " +
@@ -36,32 +42,11 @@ double diagonal(const Eigen::Matrix3Xd& p) {
   return (p.rowwise().maxCoeff() - p.rowwise().minCoeff()).norm();
 }
 
-// The median distance from a sample of points to the nearest of another sample (odd against
-// even positions, at most 4,000 each): the spacing of a scan whose neighbours alternate, up to
-// about 1.4 x the spacing of one in random order. Duplicates are skipped.
-double point_spacing(const Eigen::Matrix3Xd& p) {
-  const auto n = static_cast<std::size_t>(p.cols());
-  const std::size_t stride = std::max<std::size_t>(1, n / 8000);
-  std::vector<float> even;
-  for (std::size_t i = 0; i < n; i += 2 * stride)
-    for (int k = 0; k < 3; ++k) even.push_back(static_cast<float>(p(k, static_cast<Eigen::Index>(i))));
-  const detail::NearestIndex index(even);
-  std::vector<double> d;
-  for (std::size_t i = stride; i < n; i += 2 * stride) {
-    const Eigen::Vector3f q = p.col(static_cast<Eigen::Index>(i)).cast<float>();
-    float d2 = 0;
-    if (index.nearest(q.data(), INFINITY, d2) >= 0 && d2 > 0) d.push_back(std::sqrt(d2));
-  }
-  if (d.empty()) return 0;
-  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
-  return d[d.size() / 2];
-}
-
 // The lengths of the settings' multiples, the voxel chosen from the clouds when it is 0.
 void resolve_lengths(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                      const GlobalSettings& s, GlobalResult& r) {
   const Eigen::Matrix3Xd& smaller = diagonal(source) <= diagonal(target) ? source : target;
-  r.spacing_mm = point_spacing(smaller);
+  r.spacing_mm = detail::point_spacing(smaller);
   r.voxel_automatic = s.voxel_mm == 0;
   r.voxel_mm = r.voxel_automatic ? std::max(diagonal(smaller) / 50, 2 * r.spacing_mm) : s.voxel_mm;
   if (!(r.voxel_mm > 0))
@@ -179,9 +164,13 @@ void run_consensus(const Matches& m, const GlobalSettings& gs, int threads, Glob
   cs.confidence = gs.confidence;
   cs.inlier_distance_mm = r.inlier_distance_mm;
   cs.edge_similarity = gs.edge_similarity;
+  cs.distinct_mm = kDistinct * r.inlier_distance_mm;
   cs.seed = gs.seed;
   cs.threads = threads;
   const detail::Consensus c = detail::find_consensus(m.source, m.target, cs);
+  r.winner_support = c.support;
+  r.runner_up_support = c.runner_up_support;
+  r.T_runner_up = c.runner_up;
   GlobalStage& st = r.consensus;
   st.iterations = c.iterations;
   st.candidates = static_cast<std::size_t>(m.source.cols());
@@ -208,24 +197,34 @@ void run_consensus(const Matches& m, const GlobalSettings& gs, int threads, Glob
   st.seconds = since(t0);
 }
 
-void refine(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-            const GlobalSettings& gs, GlobalResult& r) {
+// The refinement's settings: thinned to refine_voxel, its distance the inlier distance unless
+// given.
+CloudSettings refine_settings(const GlobalSettings& gs, const GlobalResult& r) {
   CloudSettings cs = gs.refine;
   if (!std::isfinite(cs.max_correspondence_distance_mm))
     cs.max_correspondence_distance_mm = r.inlier_distance_mm;
   if (cs.threads == 0) cs.threads = gs.threads;
   cs.voxel_mm = gs.refine_voxel * r.voxel_mm;
+  return cs;
+}
+
+void account(const CloudResult& c, std::size_t candidates, GlobalStage& st) {
+  st.termination = c.termination;
+  st.detail = c.detail;
+  st.iterations = c.iterations;
+  st.candidates = candidates;
+  st.inliers = c.inliers;
+  st.inlier_fraction = c.inlier_fraction;
+  st.fitness_mm2 = c.fitness_mm2;
+  st.seconds = c.seconds;
+}
+
+void refine(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+            const GlobalSettings& gs, GlobalResult& r) {
   static_cast<CloudResult&>(r) = register_clouds(source, Eigen::Matrix3Xd(), target,
-                                                 Eigen::Matrix3Xd(), r.T_coarse, cs);
-  GlobalStage& st = r.refinement;
-  st.termination = r.termination;
-  st.detail = r.detail;
-  st.iterations = r.iterations;
-  st.candidates = static_cast<std::size_t>(source.cols());
-  st.inliers = r.inliers;
-  st.inlier_fraction = r.inlier_fraction;
-  st.fitness_mm2 = r.fitness_mm2;
-  st.seconds = r.seconds;
+                                                 Eigen::Matrix3Xd(), r.T_coarse,
+                                                 refine_settings(gs, r));
+  account(r, static_cast<std::size_t>(source.cols()), r.refinement);
 }
 
 // The stage that ended the run, as the run's outcome.
@@ -255,6 +254,7 @@ void GlobalSettings::validate() const {
   if (!(edge_similarity >= 0 && edge_similarity < 1))
     throw InputError("{edge_similarity}: must lie in [0, 1)");
   if (min_consensus < 3) throw InputError("{min_consensus}: must be at least 3");
+  if (!(ambiguity > 0 && ambiguity <= 1)) throw InputError("{ambiguity}: must lie in (0, 1]");
   if (!(refine_voxel >= 0 && refine_voxel < 1e6))
     throw InputError("{refine_voxel}: must be finite and not negative (x the feature voxel)");
   if (refine.voxel_mm > 0)
@@ -264,6 +264,126 @@ void GlobalSettings::validate() const {
     throw InputError("{refine}: global registration refines by icp or point-to-plane");
   refine.validate();
 }
+
+namespace {
+
+// Matching, consensus and refinement of `source` onto `target` from their features; false (with
+// the stage's termination) when a stage found nothing.
+bool one_way(const Described& s, const Described& t, const Eigen::Matrix3Xd& source,
+             const Eigen::Matrix3Xd& target, const GlobalSettings& gs, int threads,
+             GlobalResult& r) {
+  const Matches m = match(s, t, gs, r.matching);
+  if (stopped_at(r.matching, "matching", r)) return false;
+  run_consensus(m, gs, threads, r);
+  if (stopped_at(r.consensus, "consensus", r)) return false;
+  refine(source, target, gs, r);
+  return true;
+}
+
+// Marks the result untrustworthy (exit 3 from the command unless allowed), saying why.
+void refuse(GlobalResult& r, const std::string& why) {
+  Posedness& p = r.posedness;
+  p.message = p.ill_conditioned ? p.message + "; " + why : why;
+  p.ill_conditioned = true;
+}
+
+// The noise scale of the refined distances: 1.4826 x the median of the inliers' (a robust
+// sigma; the inliers within the inlier distance hold the overlap and whatever lies near it).
+double noise_scale(const CloudResult& c, double within) {
+  std::vector<double> d;
+  for (Eigen::Index i = 0; i < c.distance_mm.size(); ++i)
+    if (c.distance_mm[i] <= within) d.push_back(c.distance_mm[i]);
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return 1.4826 * d[d.size() / 2];
+}
+
+double share_within(const Eigen::VectorXd& distance, double d) {
+  if (distance.size() == 0) return 0;
+  return static_cast<double>((distance.array() <= d).count()) /
+         static_cast<double>(distance.size());
+}
+
+// The overlap at the noise scale, not at the inlier distance (1.5 voxels let a wrong alignment
+// of a room's planes look like half the points overlap): the source points within 3 sigma (at
+// least the point spacing).
+void judge_overlap(const GlobalSettings& gs, double within, GlobalResult& r) {
+  r.overlap_distance_mm = std::max(kOverlapSigmas * noise_scale(r, within), r.spacing_mm);
+  r.overlap_fraction = share_within(r.distance_mm, r.overlap_distance_mm);
+  if (r.overlap_fraction < gs.refine.min_inlier_fraction)
+    refuse(r, "too little overlap: " + format_fixed(100 * r.overlap_fraction, 1) +
+                  " % of the source points lie within " +
+                  format_significant(r.overlap_distance_mm, 3) +
+                  " mm (3 sigma of the refined distances) of the target ({min_inlier_fraction} " +
+                  format_number(gs.refine.min_inlier_fraction) + ")");
+}
+
+// RMS distance between where two transforms put the points.
+double rms_apart(const Eigen::Matrix3Xd& p, const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return p.cols() ? std::sqrt(((a * p) - (b * p)).colwise().squaredNorm().mean()) : 0.0;
+}
+
+// The source points of the overlap.
+Eigen::Matrix3Xd overlap_points(const Eigen::Matrix3Xd& source, const GlobalResult& r) {
+  std::vector<Eigen::Index> in;
+  for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
+    if (r.distance_mm[i] <= r.overlap_distance_mm) in.push_back(i);
+  return source(Eigen::all, in);
+}
+
+// The best hypothesis distinct from the winner is refined too (its support says little: the
+// matches of a room's planes support slides along them, and two copies of a part split their
+// matches unevenly): when it lands elsewhere with nearly the winner's overlap, the data hold two
+// answers.
+void judge_runner_up(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                     const GlobalSettings& gs, double tolerance, GlobalResult& r) {
+  if (r.runner_up_support < static_cast<std::size_t>(gs.min_consensus)) return;
+  const CloudResult alt = register_clouds(source, Eigen::Matrix3Xd(), target, Eigen::Matrix3Xd(),
+                                          r.T_runner_up, refine_settings(gs, r));
+  account(alt, static_cast<std::size_t>(source.cols()), r.runner_up);
+  if (!alt.usable()) return;
+  const double apart = rms_apart(overlap_points(source, r), alt.T_target_source, r.T_target_source);
+  const double overlap = share_within(alt.distance_mm, r.overlap_distance_mm);
+  r.runner_up.detail += "; lands " + format_significant(apart, 3) + " mm (RMS) from the winner, " +
+                        format_fixed(100 * overlap, 1) + " % overlap";
+  if (apart > tolerance && overlap >= gs.ambiguity * r.overlap_fraction)
+    refuse(r, "ambiguous: a second alignment, " + format_significant(apart, 3) +
+                  " mm (RMS) from this one, is supported by " +
+                  std::to_string(r.runner_up_support) + " matches against " +
+                  std::to_string(r.winner_support) + " and overlaps " +
+                  format_fixed(100 * overlap, 1) + " % of the source against " +
+                  format_fixed(100 * r.overlap_fraction, 1) + " %");
+}
+
+// The target registered onto the source, from the same features: an answer the data hold lands
+// there again; a wrong one found by chance does not.
+void cross_check(const Described& s, const Described& t, const Eigen::Matrix3Xd& source,
+                 const Eigen::Matrix3Xd& target, const GlobalSettings& gs, int threads,
+                 double tolerance, GlobalResult& r) {
+  GlobalResult back;
+  back.voxel_mm = r.voxel_mm;
+  back.inlier_distance_mm = r.inlier_distance_mm;
+  back.spacing_mm = r.spacing_mm;
+  if (!one_way(t, s, target, source, gs, threads, back) || !back.usable()) {
+    r.cross_check.termination = back.termination;
+    r.cross_check.detail = back.detail;
+    refuse(r, "not confirmed: registering the target onto the source gave no transform (" +
+                  back.detail + ")");
+    return;
+  }
+  account(back, static_cast<std::size_t>(target.cols()), r.cross_check);
+  r.cross_check.seconds += back.matching.seconds + back.consensus.seconds;
+  r.T_reverse = back.T_target_source.inverse();
+  r.cross_check_mm = rms_apart(overlap_points(source, r), r.T_reverse, r.T_target_source);
+  r.cross_check.detail += "; lands " + format_significant(r.cross_check_mm, 3) +
+                          " mm (RMS over the overlap) from the forward result";
+  if (r.cross_check_mm > tolerance)
+    refuse(r, "not confirmed: registering the target onto the source lands " +
+                  format_significant(r.cross_check_mm, 3) + " mm (RMS over the overlap) from " +
+                  "this result, beyond " + format_significant(tolerance, 3) + " mm");
+}
+
+}  // namespace
 
 GlobalResult register_global(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                              const GlobalSettings& gs) {
@@ -278,19 +398,25 @@ GlobalResult register_global(const Eigen::Matrix3Xd& source, const Eigen::Matrix
   if (stopped_at(r.features_source, "source features", r) ||
       stopped_at(r.features_target, "target features", r))
     return r;
-  const Matches m = match(s, t, gs, r.matching);
-  if (stopped_at(r.matching, "matching", r)) return r;
-  run_consensus(m, gs, threads, r);
-  if (stopped_at(r.consensus, "consensus", r)) return r;
-  refine(source, target, gs, r);
-  r.seconds = r.features_source.seconds + r.features_target.seconds + r.matching.seconds +
-              r.consensus.seconds + r.refinement.seconds;
+  if (!one_way(s, t, source, target, gs, threads, r)) return r;
   // A consensus that ran out of draws before its confidence is not hidden behind a refinement
   // that converged: the run says max_iterations (a transform, with a warning) and why.
   if (r.usable() && r.consensus.termination == Termination::MaxIterations) {
     r.termination = Termination::MaxIterations;
     r.detail = "consensus: " + r.consensus.detail + "; refinement: " + r.detail;
   }
+  if (r.usable()) {
+    const double within = refine_settings(gs, r).max_correspondence_distance_mm;
+    judge_overlap(gs, within, r);
+    // Two answers are the same when they put the overlap within the refinement's voxel (or the
+    // noise scale) of each other.
+    const double tolerance = std::max(gs.refine_voxel * r.voxel_mm, r.overlap_distance_mm);
+    judge_runner_up(source, target, gs, tolerance, r);
+    if (gs.cross_check) cross_check(s, t, source, target, gs, threads, tolerance, r);
+  }
+  r.seconds = r.features_source.seconds + r.features_target.seconds + r.matching.seconds +
+              r.consensus.seconds + r.refinement.seconds + r.runner_up.seconds +
+              r.cross_check.seconds;
   return r;
 }
 

@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "coreg/core/parallel.hpp"
+#include "coreg/registration/determinacy.hpp"
+
 namespace coreg {
 namespace detail {
 
@@ -58,6 +61,24 @@ const PclBackend& pcl_backend() {
 
 }  // namespace detail
 
+namespace {
+
+// The final pairs are not known correspondences: what the target's surface fixes where the
+// source overlaps it is judged too (determinacy.hpp), and a motion it leaves free makes the
+// result ill-conditioned.
+void judge_surfaces(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                    const std::vector<bool>& inlier, const CloudSettings& s, CloudResult& r) {
+  const int threads = s.threads > 0 ? s.threads : hardware_threads();
+  Posedness& p = r.posedness;
+  p.surfaces = assess_surface_determinacy(r.T_target_source * source, inlier,
+                                          target, s.posedness, threads);
+  if (!p.surfaces.undetermined) return;
+  p.message = p.ill_conditioned ? p.message + "; " + p.surfaces.message : p.surfaces.message;
+  p.ill_conditioned = true;
+}
+
+}  // namespace
+
 CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& source_normals,
                             const Eigen::Matrix3Xd& target, const Eigen::Matrix3Xd& target_normals,
                             const Eigen::Isometry3d& initial, const CloudSettings& s) {
@@ -71,6 +92,7 @@ CloudResult register_clouds(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     for (Eigen::Index i = 0; i < r.distance_mm.size(); ++i)
       inlier[static_cast<std::size_t>(i)] = r.distance_mm[i] <= s.max_correspondence_distance_mm;
     r.posedness = assess_posedness(source, r.distance_mm, &inlier, s.posedness);
+    judge_surfaces(source, target, inlier, s, r);
   }
   return r;
 }

@@ -76,6 +76,8 @@ void PosednessPolicy::validate() const {
     throw InputError("the translation tolerance must be a positive length (0: relative)");
   if (!(translation_share > 0) || !std::isfinite(translation_share))
     throw InputError("the relative translation tolerance must be positive");
+  if (!(min_surface_constraint > 0 && min_surface_constraint < 1))
+    throw InputError("{min_surface_constraint}: must lie between 0 and 1 (a share)");
 }
 
 Posedness assess_posedness(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& residual,

@@ -14,6 +14,39 @@ nlohmann::json component(const ComponentStats& c) {
   return j;
 }
 
+nlohmann::json v3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+// What the target's surface fixes (determinacy.hpp), each motion least constrained first.
+nlohmann::json surfaces_to_json(const SurfaceDeterminacy& d) {
+  nlohmann::json motions = nlohmann::json::array();
+  for (const SurfaceMotion& m : d.motions) {
+    nlohmann::json j = {{"constraint", m.constraint},
+                        {"rotation_share", m.rotation_share},
+                        {"kind", m.rotation_share >= 0.5 ? "rotation" : "translation"},
+                        {"axis", v3(m.axis)},
+                        {"std_displacement", number_or_null(m.std_displacement)},
+                        {"std_rotation_deg", number_or_null(m.std_rotation_deg)},
+                        {"determined", m.determined}};
+    if (m.rotation_share >= 0.5) j["through"] = v3(m.point);
+    motions.push_back(j);
+  }
+  return {{"what",
+           "the motions the target's surface resists least to most where the source overlaps "
+           "it: constraint = the share of a motion that moves the overlapping points off the "
+           "surface (RMS); below min_constraint a motion is undetermined"},
+          {"undetermined", d.undetermined},
+          {"min_constraint", d.min_constraint},
+          {"overlapping_points", d.overlap},
+          {"covered_surface_points", d.covered},
+          {"voxel", d.voxel},
+          {"sigma_point_to_plane", d.sigma},
+          {"motions", motions}};
+}
+
 }  // namespace
 
 nlohmann::json stats_to_json(const DeviationStats& s) {
@@ -44,6 +77,7 @@ nlohmann::json posedness_to_json(const Posedness& p) {
       {"extent", p.extent},
       {"spread", v3(p.spread)},
       {"tolerance", {{"rotation_deg", p.max_rotation_deg}, {"translation", p.max_translation}}}};
+  if (p.surfaces.assessed) j["surfaces"] = surfaces_to_json(p.surfaces);
   if (!p.message.empty()) j["message"] = p.message;
   return j;
 }

@@ -48,6 +48,14 @@ struct GlobalSettings {
     c.method = CloudMethod::PointToPlane;
     return c;
   }();
+  /// The best hypothesis distinct from the winner (2 inlier distances apart, RMS over the
+  /// matched points; at least min_consensus matches) is refined too; when it lands elsewhere
+  /// with at least this share of the winner's overlap, the result is ambiguous.
+  double ambiguity = 0.8;
+  /// Register the target onto the source as well (from the same features) and refuse a result
+  /// the other way does not land on: a wrong answer found by chance does not repeat. About
+  /// doubles the matching, consensus and refinement time.
+  bool cross_check = true;
   void validate() const;
 };
 
@@ -64,13 +72,29 @@ struct GlobalStage {
 };
 
 /// The refined cloud result (its T, termination and distances are the refinement's; when an
-/// earlier stage fails, that stage's termination and no transform) and each stage.
+/// earlier stage fails, that stage's termination and no transform) and each stage. A result
+/// the checks do not trust (too little overlap at the noise scale, an ambiguous runner-up, a
+/// cross-check that lands elsewhere) is marked in posedness (ill_conditioned, the message), as
+/// a fit its data do not determine is.
 struct GlobalResult : CloudResult {
   double voxel_mm = 0, normal_radius_mm = 0, feature_radius_mm = 0, inlier_distance_mm = 0;
   double spacing_mm = 0;        ///< estimated point spacing of the smaller cloud
   bool voxel_automatic = true;  ///< voxel_mm chosen from the clouds
   GlobalStage features_source, features_target, matching, consensus, refinement;
   Eigen::Isometry3d T_coarse = Eigen::Isometry3d::Identity();  ///< the consensus' transform
+  /// The overlap at the noise scale: the source points within overlap_distance_mm (3 x the
+  /// robust sigma of the refined distances, at least the point spacing) of the target.
+  double overlap_distance_mm = 0, overlap_fraction = 0;
+  /// The consensus' winner and the best hypothesis distinct from it, their supports as drawn;
+  /// runner_up is its refinement when it was close enough to be refined.
+  std::size_t winner_support = 0, runner_up_support = 0;
+  Eigen::Isometry3d T_runner_up = Eigen::Isometry3d::Identity();
+  GlobalStage runner_up;
+  /// The target registered onto the source (cross_check), inverted, and how far from this
+  /// result it puts the overlap's source points (RMS).
+  GlobalStage cross_check;
+  Eigen::Isometry3d T_reverse = Eigen::Isometry3d::Identity();
+  double cross_check_mm = 0;
 };
 
 /// Registers `source` onto `target` (3xN, mm) from no guess. Empty or non-finite clouds, a voxel

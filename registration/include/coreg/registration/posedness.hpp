@@ -29,10 +29,45 @@ struct PosednessPolicy {
   /// share of the points' extent as noise (1 ppm; a laser tracker's best is about 10 ppm), so
   /// that round-off never makes a weak geometry look determined.
   double noise_floor_share = 1e-6;
+  /// A cloud registration's motion that moves the overlapping points off the target's surface
+  /// by less than this share of its size is not determined by the surfaces
+  /// (determinacy.hpp: sqrt(s); the shapes that fix nothing measure at most 0.08, PCL's bunny
+  /// pair and the Kinect pair at least 0.21).
+  double min_surface_constraint = 0.1;
   /// Give an ill-conditioned result anyway (marked so) instead of no result.
   bool allow_ill_conditioned = false;
   /// Throws InputError for tolerances that are not positive numbers.
   void validate() const;
+};
+
+/// One of the six generalised eigen-motions of the overlap, in the target's frame.
+struct SurfaceMotion {
+  /// sqrt(s): how far the motion moves the overlap's points off the target's surface, as a
+  /// share of how far it moves them (RMS): 0 the surface does not see it, 1 it is all across it.
+  double constraint = 0;
+  /// The rotation's share of the motion's mean square (0: a translation, 1: a pure turn).
+  double rotation_share = 0;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();   ///< turn axis, or translation direction
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   ///< a point on the turn axis
+  /// 1-sigma uncertainty of the motion's size from the fit's residuals: sigma /
+  /// sqrt(covered s), as an RMS displacement of the points (the data's unit) and, for the
+  /// turn, in deg.
+  double std_displacement = 0, std_rotation_deg = 0;
+  bool determined = true;
+};
+
+struct SurfaceDeterminacy {
+  bool assessed = false;         ///< false: too few overlapping points to judge (see posedness)
+  std::size_t overlap = 0;       ///< source points taking part (within the distance)
+  std::size_t covered = 0;       ///< thinned target points they lie on
+  double voxel = 0;              ///< the thinning voxel (the data's unit)
+  /// RMS distance of the overlap's points from the target's surface along its normals
+  double sigma = 0;
+  double min_constraint = 0;     ///< the bound applied
+  std::vector<SurfaceMotion> motions;  ///< the six, least constrained first
+  bool undetermined = false;
+  /// Empty when determined; else what the surface leaves free, with the figures.
+  std::string message;
 };
 
 struct Posedness {
@@ -48,6 +83,9 @@ struct Posedness {
   double translation = 0;       ///< 1-sigma translation uncertainty at the centroid
   double max_rotation_deg = 0;  ///< the tolerances applied
   double max_translation = 0;
+  /// Cloud registration: what the target's surface fixes where the source overlaps it
+  /// (determinacy.hpp); not assessed for known pairs.
+  SurfaceDeterminacy surfaces;
   bool ill_conditioned = false;
   /// Empty when determined; else "ill-conditioned: ..." with the figures.
   std::string message;
