@@ -1,6 +1,6 @@
 find_package(FastFloat REQUIRED)
 coreg_library(io SOURCES src/json_fields.cpp src/text_table.cpp src/point_file.cpp src/pcd_header.cpp src/cloud_file.cpp
-              src/transform_file.cpp src/output_file.cpp)
+              src/transform_file.cpp src/output_file.cpp src/output_transaction.cpp)
 # No PCL here: pcl_io would load VTK and its dependencies into every coreg run. PCD's
 # binary_compressed blocks are LZF (liblzf, the library PCL's own copy comes from).
 find_package(liblzf REQUIRED)

@@ -530,6 +530,57 @@ TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
   EXPECT_THROW(check_not_an_input(p, {p}, "--json"), InputError);
 }
 
+// Every file of a transaction appears at its commit, none without it; a transaction opened
+// inside another joins it; a staged folder replaces its target whole.
+TEST_F(Files, ATransactionPutsEveryOutputInPlaceAtItsCommit) {
+  const std::string a = (dir_ / "a.txt").string(), b = (dir_ / "b.txt").string();
+  write_file_atomic(a, [](std::ostream& o) { o << "earlier a\n"; });
+  auto text = [](const std::string& f) {
+    std::ifstream in(f);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  {
+    OutputTransaction outputs;
+    write_file_atomic(a, [](std::ostream& o) { o << "new a\n"; });
+    write_file_atomic(b, [](std::ostream& o) { o << "new b\n"; });
+    EXPECT_EQ(text(a), "earlier a\n");  // staged, not yet in place
+    EXPECT_FALSE(fs::exists(b));
+  }  // no commit: an exception on the way
+  EXPECT_EQ(text(a), "earlier a\n");
+  EXPECT_FALSE(fs::exists(b));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator{}), 1);
+  {
+    OutputTransaction outputs;
+    {
+      OutputTransaction inner;  // joins: its commit leaves the outer one to put files in place
+      write_file_atomic(b, [](std::ostream& o) { o << "new b\n"; });
+      inner.commit();
+    }
+    EXPECT_FALSE(fs::exists(b));
+    write_file_atomic(a, [](std::ostream& o) { o << "new a\n"; });
+    outputs.commit();
+  }
+  EXPECT_EQ(text(a), "new a\n");
+  EXPECT_EQ(text(b), "new b\n");
+  const fs::path folder = dir_ / "maps";
+  fs::create_directories(folder / "own");
+  write_file_atomic((folder / "map_old.png").string(), [](std::ostream& o) { o << "old\n"; });
+  write_file_atomic((folder / "own" / "x").string(), [](std::ostream& o) { o << "x\n"; });
+  {
+    OutputTransaction outputs;
+    const fs::path staging = stage_folder(folder.string(), {"map_*.png"}, "-o");
+    EXPECT_EQ(staging.parent_path(), fs::weakly_canonical(dir_));
+    write_file_atomic((staging / "map_new.png").string(), [](std::ostream& o) { o << "new\n"; });
+    EXPECT_TRUE(fs::exists(folder / "map_old.png"));
+    outputs.commit();
+    EXPECT_FALSE(fs::exists(staging));
+  }
+  EXPECT_FALSE(fs::exists(folder / "map_old.png"));  // an earlier output
+  EXPECT_EQ(text((folder / "map_new.png").string()), "new\n");
+  EXPECT_EQ(text((folder / "own" / "x").string()), "x\n");  // the folder's other files stay
+  EXPECT_THROW(stage_folder(folder.string(), {}, "-o"), std::logic_error);  // no transaction
+}
+
 }  // namespace
 }  // namespace coreg
 

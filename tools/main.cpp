@@ -28,7 +28,7 @@ void add_quiet(CLI::App& cmd, bool& quiet) {
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;
-  coreg::remove_temporary_files_on_signals();
+  coreg::handle_output_signals();
   // The libraries' warnings on stderr, their settings named by this command line's flags.
   // A progress line being drawn is erased first, so that the warning starts a line of its own.
   coreg::set_warning_sink([](const std::string& m) {
