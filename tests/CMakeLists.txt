@@ -91,6 +91,8 @@ add_dependencies(test_cooperative coreg)
 coreg_test(test_posedness test_posedness.cpp)
 coreg_test(test_refusals test_refusals.cpp)
 add_dependencies(test_refusals coreg)
+coreg_test(test_outputs test_outputs.cpp)
+add_dependencies(test_outputs coreg)
 
 # The Python module against the command (python/tests, pytest with Debian's interpreter).
 if(COREG_BUILD_PYTHON)

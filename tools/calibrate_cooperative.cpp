@@ -42,7 +42,7 @@ int run_cooperative(const CoopOptions& o) {
   job.corrected_plan = !o.corrected_plan.empty();
   const CooperativeReport r = run_calibrate_cooperative(job);
   std::cerr << r.progress_text();
-  (o.json == "-" ? std::cerr : std::cout) << r.text();  // stdout holds the JSON then
+  table_stream({o.json}) << r.text();  // stdout holds the JSON then
   // Every output is made before any is written; the cell last, as the result the rest refer to.
   if (job.corrected_plan) r.write_corrected_plan(o.corrected_plan);
   if (!o.json.empty()) write_json(o.json, r.to_json(o.corrected_plan));
@@ -72,7 +72,7 @@ int run_cooperative_validation(const CoopValidateOptions& o, const std::string& 
       pair_with_plan(read_plan(o.plan), o.tool, o.workpiece, o.allow_unpaired);
   const CooperativeValidationReport r = run_validate_cooperative(model, nominal, pm, refit);
   std::cerr << r.progress_text();
-  (json == "-" ? std::cerr : std::cout) << r.text();
+  table_stream({json}) << r.text();
   if (!json.empty()) write_json(json, r.to_json());
   return kOk;
 }

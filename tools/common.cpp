@@ -266,31 +266,26 @@ std::string& command_line() {
 }
 
 void write_output(const std::string& path, const std::function<void(std::ostream&)>& write) {
-  if (path != "-") return write_file_atomic(path, write);
-  write(std::cout);
-  std::cout.flush();
-  if (!std::cout) throw InputError("-: cannot write to standard output");
+  if (path == "-") return write_stdout(write);
+  write_file_atomic(path, write);
 }
 
 std::ostream& table_stream(const std::vector<std::string>& outputs) {
   for (const auto& o : outputs)
-    if (o == "-") return std::cerr;
+    if (is_stdout(o)) return std::cerr;
   return std::cout;
 }
 
 void refuse_stdout(const std::string& path, const std::string& flag, const std::string& what) {
-  if (path == "-") throw InputError(flag + " -: writes " + what + ", not to standard output");
+  if (is_stdout(path))
+    throw InputError(flag + " " + path + ": writes " + what + ", not to standard output");
 }
 
 void write_json(const std::string& path, nlohmann::json j) {
   j["coreg_version"] = COREG_VERSION;
   j["command"] = command_line();
   require_finite(j, path == "-" ? "the JSON result" : path);
-  if (path == "-") {
-    std::cout << j.dump(2) << '\n';
-    return;
-  }
-  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+  write_output(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
 }
 
 }  // namespace coreg::cli

@@ -28,6 +28,7 @@ void add_quiet(CLI::App& cmd, bool& quiet) {
 
 int main(int argc, char** argv) {
   using namespace coreg::cli;
+  coreg::guard_standard_descriptors();
   coreg::handle_output_signals();
   // The libraries' warnings on stderr, their settings named by this command line's flags.
   // A progress line being drawn is erased first, so that the warning starts a line of its own.
@@ -74,7 +75,11 @@ int main(int argc, char** argv) {
   }
   if (!quiet && isatty(fileno(stderr))) coreg::set_progress_sink(coreg::terminal_progress());
   try {
-    return runners.at(app.get_subcommands().front()->get_name())();
+    // Every output is staged, and put in place only when the command has done all its work.
+    coreg::OutputTransaction outputs(/*hold_stdout=*/true);
+    const int code = runners.at(app.get_subcommands().front()->get_name())();
+    outputs.commit();
+    return code;
   } catch (const coreg::InputError& e) {
     std::cerr << "coreg: error: " << cli_text(e.what()) << "\n";
     return kBadInput;

@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "coreg/core/error.hpp"
+#include "coreg/io/output_file.hpp"
 #include "figures.hpp"
 
 namespace coreg::cli {
@@ -39,8 +40,8 @@ int run(const MapOptions& o) {
   std::vector<std::string> names;
   for (const auto& m : draw_maps(r, o.maps(), o.output, false)) names.push_back(m.file);
   check_folder_outputs(o.output, names, {o.compensation, o.analysis}, "-o");
-  make_output_folder(o.output);
-  const auto maps = draw_maps(r, o.maps(), o.output);
+  check_output_folder(o.output, "-o");
+  const auto maps = write_maps(r, o.maps(), o.output, "-o");
   for (const auto& m : maps)
     std::cerr << "wrote " << (std::filesystem::path(o.output) / m.file).string() << "\n";
   return kOk;

@@ -49,7 +49,7 @@ void write_outputs(const RegisterOptions& o, const RegistrationReport& r, const 
   const std::string mtext = transform_matrix_text(r.T_target_source);
   if (!o.matrix.empty())
     write_output(o.matrix, [&](std::ostream& f) { f << mtext; });
-  else if (o.json != "-" && o.distances != "-")
+  else if (!is_stdout(o.json) && !is_stdout(o.distances))
     std::cout << mtext;
   if (!o.output.empty())
     write_points(o.output, r.moved_source(src), output_format(o, src), unit_to_mm,

@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "common.hpp"
+#include "coreg/io/output_file.hpp"
 #include "coreg/jobs/report.hpp"
 #include "figures.hpp"
 
@@ -26,7 +27,8 @@ int run(const ReportOptions& o) {
   job.maps = o.style.map_options("all", "all");  // bad flags fail before anything is made
   job.command = command_line();
   check_folder_outputs(o.output, report_files(job), {o.compensation, o.plan}, "-o");
-  const std::size_t figures = write_report(job, o.output);
+  check_output_folder(o.output, "-o");
+  const std::size_t figures = write_report(job, o.output, "-o");
   std::cerr << "wrote " << (std::filesystem::path(o.output) / "index.html").string() << " with "
             << figures << " figures\n";
   return kOk;

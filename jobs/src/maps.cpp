@@ -9,6 +9,7 @@
 #include "coreg/core/error.hpp"
 #include "coreg/io/bounds.hpp"
 #include "coreg/io/json_fields.hpp"
+#include "coreg/io/output_file.hpp"
 #include "coreg/io/transform_file.hpp"
 
 namespace coreg {
@@ -294,6 +295,18 @@ std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& st, cons
     for (MapView v : vs)
       if (visible_in(c, v)) lines_maps_of(r, st, c, v, layers, dir, draw, out);
   return out;
+}
+
+std::vector<std::string> map_outputs() {
+  return {"map_*.png", "field_*.png"};
+}
+
+std::vector<MapFile> write_maps(const PointResults& r, const MapOptions& options,
+                                const std::string& dir, const std::string& flag) {
+  OutputTransaction outputs;  // the caller's, or the maps' own
+  std::vector<MapFile> maps = draw_maps(r, options, stage_folder(dir, map_outputs(), flag));
+  outputs.commit();
+  return maps;
 }
 
 }  // namespace coreg

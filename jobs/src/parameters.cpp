@@ -413,7 +413,9 @@ const std::map<std::string, std::string>& table() {
       {"map.component",
        "x, y, z, eps, a comma list, or all (views that cannot show a component's lines are "
        "skipped)"},
-      {"map.output", "the folder for the PNG files (created if missing)"},
+      {"map.output",
+       "the folder for the PNG files, built whole and swapped in (earlier maps in it go, other "
+       "files stay)"},
       {"map.kind",
        "lines (Figure 8: a line at each point) or field (a heat map of each z layer: the "
        "deviations interpolated linearly between its points, with contours; "
@@ -469,7 +471,9 @@ const std::map<std::string, std::string>& table() {
       {"register.view", "view of {map}: xy, xz, yz or 3d (oblique)"},
       {"report.compensation", "the JSON of coreg compensate {json}"},
       {"report.plan", "the plan CSV of coreg grid, for the measurement path figure"},
-      {"report.output", "the report folder (created if missing)"},
+      {"report.output",
+       "the report folder, built whole and swapped in (an earlier report in it goes, other files "
+       "stay)"},
       {"report.title", "the page title"},
       {"setup.cell",
        "the measurement cell: a cell file (JSON, see docs/cli.md) or a preset name (paper)"},
@@ -487,8 +491,9 @@ const std::map<std::string, std::string>& table() {
       {"simulate.allow_ill_conditioned",
        "closed loop: use a compensation that compensate marked ill-conditioned"},
       {"simulate.overwrite",
-       "replace the files of an earlier measurement in {output} that differ from this one's "
-       "(without it such a file stops the run before anything is written)"},
+       "replace the files of an earlier measurement in {output} that differ from this one's, "
+       "and remove those of an earlier run that this one does not write (closed loop, sweeps; "
+       "without it a differing file stops the run before anything is written)"},
       {"simulate.tracker_noise",
        "tracker noise, per-axis standard deviation (mm), replacing the cell's"},
       {"simulate.repeatability",

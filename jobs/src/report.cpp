@@ -324,14 +324,23 @@ std::string report_html(const ReportJob& job, const std::vector<MapFile>& maps) 
   return h.str();
 }
 
-std::size_t write_report(const ReportJob& job, const std::string& dir) {
+std::vector<std::string> report_outputs() {
+  std::vector<std::string> names = map_outputs();
+  for (const char* n : {"index.html", "per_point.png", "boxplot.png", "path.png"})
+    names.emplace_back(n);
+  return names;
+}
+
+std::size_t write_report(const ReportJob& job, const std::string& dir,
+                         const std::string& flag) {
   require_compensation(job.results);
   const PointResults& r = job.results;
-  const std::filesystem::path d(dir);
-  // The page first (a bad value fails before any file is made), then the figures, the page last.
+  OutputTransaction outputs;  // the caller's, or the report's own
+  // The page first (a bad value fails before any file is made), then the figures, in a folder
+  // of their own that replaces `dir` whole.
   const std::string page = report_html(job, report_maps(job, dir, false));
-  make_output_folder(dir);
-  const auto maps = report_maps(job, dir, true);
+  const std::filesystem::path d(stage_folder(dir, report_outputs(), flag));
+  const auto maps = report_maps(job, d.string(), true);
   const FigureStyle& style = job.maps.style;
   render_per_point(r.e, &r.e_after, "Deviations per point (Figure 9)", style,
                    (d / "per_point.png").string());
@@ -344,6 +353,7 @@ std::size_t write_report(const ReportJob& job, const std::string& dir) {
     render_path(P, "Measurement path (Figure 7)", style, (d / "path.png").string());
   }
   write_file_atomic((d / "index.html").string(), [&](std::ostream& f) { f << page; });
+  outputs.commit();
   return maps.size() + 2 + (job.plan ? 1 : 0);
 }
 

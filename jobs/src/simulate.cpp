@@ -1,5 +1,6 @@
 #include "coreg/jobs/simulate.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -338,13 +339,44 @@ SimulationSpec simulation_spec(const Cell& cell, const SimulationOverrides& chan
 }
 
 std::vector<std::string> simulation_files() {
-  return {
+  std::vector<std::string> names = {
       "tool.csv",        "workpiece.csv",    "tool_base.json",       "workpiece_base.json",
       "truth.json",      "truth_points.csv", "tool_compensated.csv", "workpiece_compensated.csv",
       "closed_loop.json"};
+  for (Role r : {Role::Tool, Role::Workpiece})
+    for (const SweepSpec& sw : calibration_sweeps())
+      names.push_back("sweeps/" + role_name(r) + "_" + sw.name + ".csv");
+  names.emplace_back("sweeps/truth.json");
+  return names;
 }
 
 namespace {
+
+// An earlier run's files in `dir` that this one does not write (its closed loop, its sweeps),
+// removed when the transaction commits; never an input. The sweeps folder goes with the last of
+// its files, when it holds nothing else.
+void remove_earlier_files(const SimulationReport& report, const std::string& dir,
+                          const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  std::ptrdiff_t sweeps_removed = 0;
+  for (const auto& name : simulation_files()) {
+    const fs::path path = fs::path(dir) / name;
+    if (!fs::exists(path, ec)) continue;
+    const bool written = std::any_of(report.files.begin(), report.files.end(),
+                                     [&](const auto& f) { return f.first == name; });
+    const bool input = std::any_of(inputs.begin(), inputs.end(), [&](const std::string& in) {
+      return !in.empty() && fs::equivalent(path, in, ec);
+    });
+    if (written || input) continue;
+    remove_at_commit(path.string());
+    sweeps_removed += name.rfind("sweeps/", 0) == 0;
+  }
+  const fs::path sweeps = fs::path(dir) / "sweeps";
+  if (sweeps_removed > 0 &&
+      std::distance(fs::directory_iterator(sweeps, ec), fs::directory_iterator()) == sweeps_removed)
+    remove_at_commit(sweeps.string());
+}
 
 std::string slurp(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -371,11 +403,14 @@ void write_simulation(const SimulationReport& report, const std::string& dir, bo
                        "another -o folder, or --overwrite to replace it");
     changed.emplace_back(path, &text);
   }
+  OutputTransaction outputs;  // the caller's, or the simulation's own
   make_output_folder(dir);
   for (const auto& [path, text] : changed) {
     make_output_folder(path.parent_path().string());
     write_file_atomic(path.string(), [&, t = text](std::ostream& out) { out << *t; });
   }
+  if (overwrite) remove_earlier_files(report, dir, read);
+  outputs.commit();
 }
 
 }  // namespace coreg

@@ -568,9 +568,8 @@ void bind_maps(pyb::module_& m) {
         std::vector<std::string> files;
         for (const MapFile& f : draw_maps(r, o, folder, false)) files.push_back(f.file);
         check_folder_outputs(folder, files, {r.source}, "folder");  // no map over its input
-        make_output_folder(folder);
         pyb::gil_scoped_release release;
-        draw_maps(r, o, folder);
+        write_maps(r, o, folder);
         return files;
       },
       "result"_a, "folder"_a, pyb::kw_only(), "views"_a = "all", "components"_a = "all",
@@ -588,7 +587,9 @@ void bind_maps(pyb::module_& m) {
           {{"result",
             "a compensation or analysis: a report, its JSON dict, or a JSON file of analyze or "
             "compensate"},
-           {"folder", "the folder for the PNG files (created if missing)"},
+           {"folder",
+            "the folder for the PNG files, built whole and swapped in (earlier maps in it go, "
+            "other files stay)"},
            {"views", "xy, xz, yz (orthographic, frame B_T), 3d (oblique), a comma list, or all"},
            {"components", "x_e, y_e, z_e, eps, a comma list, or all"},
            {"size", "figure size (width, height) in inches"},
@@ -621,7 +622,9 @@ void bind_maps(pyb::module_& m) {
           "returns the number of figures.",
           {"result", "folder", "plan", "title", "colormap", "size", "dpi"}, {"report", "style"},
           {{"result", "a compensation: a report, its JSON dict, or a JSON file of compensate"},
-           {"folder", "the report folder (created if missing)"},
+           {"folder",
+            "the report folder, built whole and swapped in (an earlier report in it goes, other "
+            "files stay)"},
            {"plan", "the plan file of coreg grid, for the measurement path figure"},
            {"size", "figure size (width, height) in inches"}}));
 }
@@ -899,8 +902,9 @@ void bind_simulation(pyb::module_& m) {
             write_simulation(r, folder, overwrite, {});
           },
           "folder"_a, pyb::kw_only(), "overwrite"_a = false,
-          "writes the files into `folder`; a file of an earlier measurement that differs is an "
-          "InputError unless overwrite");
+          "writes the files into `folder`, all or none; a file of an earlier measurement that "
+          "differs is an InputError unless overwrite, which also removes an earlier run's files "
+          "that this one does not write");
   m.def(
       "simulate",
       [](const std::string& cell, const std::string& plan, std::uint64_t seed, bool sweeps,

@@ -59,4 +59,13 @@ struct MapFile {
 std::vector<MapFile> draw_maps(const PointResults& r, const MapOptions& options,
                                const std::string& dir, bool draw = true);
 
+/// The names (patterns) of what draw_maps writes: an earlier run's maps.
+std::vector<std::string> map_outputs();
+
+/// coreg map: draw_maps into a staging folder that then replaces `dir` whole (stage_folder: what
+/// else `dir` held is kept, earlier maps are not), in the caller's OutputTransaction when one is
+/// open; `flag` names `dir` in messages.
+std::vector<MapFile> write_maps(const PointResults& r, const MapOptions& options,
+                                const std::string& dir, const std::string& flag = "folder");
+
 }  // namespace coreg

@@ -27,8 +27,16 @@ std::vector<std::string> report_files(const ReportJob& job);
 /// lists.
 std::string report_html(const ReportJob& job, const std::vector<MapFile>& maps);
 
-/// Writes index.html and every figure into `dir` (created when missing); the page last, so
-/// that a failure leaves no page pointing at missing figures. Returns the number of figures.
-std::size_t write_report(const ReportJob& job, const std::string& dir);
+/// The names (patterns) of what write_report writes into its folder: an earlier report's files,
+/// which the next one's folder does not keep.
+std::vector<std::string> report_outputs();
+
+/// Writes index.html and every figure into a staging folder that then replaces `dir` whole
+/// (stage_folder: what else `dir` held is kept, an earlier report's files are not), so that an
+/// old page never stands beside new figures nor a failure leaves half a report; in the caller's
+/// OutputTransaction when one is open (put in place by its commit). `flag` names `dir` in
+/// messages. Returns the number of figures.
+std::size_t write_report(const ReportJob& job, const std::string& dir,
+                         const std::string& flag = "folder");
 
 }  // namespace coreg

@@ -64,16 +64,18 @@ struct SimulationReport {
 /// another cell or one that leaves fewer than 3 reachable points.
 SimulationReport run_simulate(const SimulateJob& job);
 
-/// Writes the report's files into `dir` (created, with its sweeps folder, when missing), each
-/// whole or not at all, after checking every one: a file of an earlier measurement that differs
-/// from this run's is an InputError before anything is written unless `overwrite`; one with the
-/// same bytes (the same seed and plan) is left as it is. None may be one of the report's inputs
-/// or of `inputs`.
+/// Writes the report's files into `dir` (created, with its sweeps folder, when missing), all of
+/// them or none (in the caller's OutputTransaction when one is open), after checking every one:
+/// a file of an earlier measurement that differs from this run's is an InputError before
+/// anything is written unless `overwrite`; one with the same bytes (the same seed and plan) is
+/// left as it is. With `overwrite`, an earlier run's files that this run does not write (its
+/// closed loop, its sweeps) are removed too. None may be one of the report's inputs or of
+/// `inputs`.
 void write_simulation(const SimulationReport& report, const std::string& dir, bool overwrite,
                       const std::vector<std::string>& inputs);
 
-/// The names of the files a simulation may write into its folder (for the checks before the
-/// work).
+/// The names of the files a simulation may write into its folder, its sweeps among them (for
+/// the checks before the work, and the earlier files --overwrite removes).
 std::vector<std::string> simulation_files();
 
 }  // namespace coreg
