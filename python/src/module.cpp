@@ -47,9 +47,37 @@ pyb::object stats(const DeviationStats& s) {
   return to_python(stats_to_json(s));
 }
 
-void write_json_file(const std::string& path, nlohmann::json j) {
+// A report's output, never written over one of the files it was made from (as the command
+// checks its outputs against its inputs).
+void write_output(const std::string& path, const std::vector<std::string>& inputs,
+                  const std::function<void(std::ostream&)>& write) {
+  check_output(path, inputs, "path");
+  write_file_atomic(path, write);
+}
+
+void write_json_file(const std::string& path, nlohmann::json j,
+                     const std::vector<std::string>& inputs) {
   j["command"] = "python: coreg";
-  write_file_atomic(path, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+  write_output(path, inputs, [&](std::ostream& out) { out << j.dump(2) << '\n'; });
+}
+
+// The files among a job's arguments (paths, and PointSets read from a file, which have their
+// lines), for its report's writers to refuse.
+std::vector<std::string> files_of(std::initializer_list<pyb::handle> arguments) {
+  std::vector<std::string> files;
+  for (const pyb::handle& a : arguments) {
+    if (is_path(a)) files.push_back(path_of(a));
+    if (pyb::isinstance<PointSet>(a) && !a.cast<const PointSet&>().lines.empty())
+      files.push_back(a.cast<const PointSet&>().source);
+  }
+  return files;
+}
+
+// A report with the files it was made from.
+template <class Report>
+Report made_from(Report r, std::vector<std::string> files) {
+  r.inputs = std::move(files);
+  return r;
 }
 
 PosednessPolicy posedness(double max_rotation_deg, double max_translation, bool allow) {
@@ -161,7 +189,7 @@ void bind_transforms(pyb::module_& m) {
   m.def(
       "write_transform",
       [](const std::string& path, const pyb::object& T) {
-        write_json_file(path, transform_to_json(to_transform(T, "T")));
+        write_json_file(path, transform_to_json(to_transform(T, "T")), files_of({T}));
       },
       "path"_a, "T"_a,
       docstring("Writes a rigid 4x4 transform as coreg's transform JSON (all forms).",
@@ -200,7 +228,7 @@ void bind_compensation(pyb::module_& m) {
       .def(
           "write_json",
           [](const CompensationReport& r, const std::string& path) {
-            write_file_atomic(path, [&](std::ostream& out) {
+            write_output(path, r.inputs, [&](std::ostream& out) {
               r.write_json(out, true, {{"command", "python: coreg"}});
             });
           },
@@ -208,7 +236,7 @@ void bind_compensation(pyb::module_& m) {
       .def(
           "write_per_point",
           [](const CompensationReport& r, const std::string& path) {
-            write_file_atomic(path, [&](std::ostream& f) { r.write_per_point(f); });
+            write_output(path, r.inputs, [&](std::ostream& f) { r.write_per_point(f); });
           },
           "path"_a);
   m.def(
@@ -251,8 +279,9 @@ void bind_compensation(pyb::module_& m) {
         job.seed = seed;
         job.folds = folds;
         job.fold_seed = fold_seed;
+        std::vector<std::string> files = files_of({tool, workpiece, tool_base, workpiece_base, base});
         pyb::gil_scoped_release release;
-        return run_compensate(std::move(job));
+        return made_from(run_compensate(std::move(job)), std::move(files));
       },
       "tool"_a, "workpiece"_a, pyb::kw_only(), "tool_base"_a = pyb::none(),
       "workpiece_base"_a = pyb::none(), "base"_a = pyb::none(), "frame"_a = "S", "method"_a = kMethod,
@@ -395,7 +424,7 @@ void bind_registration(pyb::module_& m) {
       .def(
           "write_json",
           [](const RegistrationReport& r, const std::string& path) {
-            write_json_file(path, r.to_json());
+            write_json_file(path, r.to_json(), r.inputs);
           },
           "path"_a);
   m.def(
@@ -442,8 +471,9 @@ void bind_registration(pyb::module_& m) {
         s.threads = threads;
         s.posedness =
             posedness(max_rotation_uncertainty, max_translation_uncertainty, allow_ill_conditioned);
+        std::vector<std::string> files = files_of({source, target, initial});
         pyb::gil_scoped_release release;
-        return run_register(std::move(job));
+        return made_from(run_register(std::move(job)), std::move(files));
       },
       "source"_a, "target"_a, pyb::kw_only(), "method"_a = "icp", "initial"_a = pyb::none(),
       "estimator"_a = kMethod, "pair_by"_a = "id", "max_iterations"_a = 50,
@@ -652,7 +682,7 @@ void bind_kinematics(pyb::module_& m) {
       .def(
           "write_robot",
           [](const KinematicsReport& r, const std::string& path) {
-            write_json_file(path, r.robot);
+            write_json_file(path, r.robot, r.inputs);
           },
           "path"_a);
   m.def(
@@ -678,8 +708,9 @@ void bind_kinematics(pyb::module_& m) {
         job.settings.threads = threads;
         job.folds = folds;
         job.seed = seed;
+        std::vector<std::string> files = files_of({pyb::str(robot), joints, measured, prior_spec});
         pyb::gil_scoped_release release;
-        return run_calibrate_kinematics(job);
+        return made_from(run_calibrate_kinematics(job), std::move(files));
       },
       "robot"_a, "joints"_a, "measured"_a, pyb::kw_only(),
       "tool_offset"_a = std::vector<double>{0, 0, 0}, "model"_a = "full", "prior"_a = "default",
@@ -848,7 +879,7 @@ void bind_cooperative(pyb::module_& m) {
       .def(
           "write_cell",
           [](const CooperativeReport& r, const std::string& path) {
-            write_json_file(path, cell_to_json(r.calibration.calibrated));
+            write_json_file(path, cell_to_json(r.calibration.calibrated), r.inputs);
           },
           "path"_a, "the calibrated cell (for grid, program and simulate)");
   m.def(
@@ -866,7 +897,7 @@ void bind_cooperative(pyb::module_& m) {
         job.settings.kinematic.max_iterations = max_iterations;
         job.settings.kinematic.threads = threads;
         pyb::gil_scoped_release release;
-        return run_calibrate_cooperative(job);
+        return made_from(run_calibrate_cooperative(job), {cell, plan, tool, workpiece});
       },
       "cell"_a, "plan"_a, "tool"_a, "workpiece"_a, pyb::kw_only(), "folds"_a = 5, "seed"_a = 1,
       "method"_a = kMethod, "reject"_a = "none", "allow_unpaired"_a = false,
@@ -958,7 +989,7 @@ void bind_comparison(pyb::module_& m) {
       .def(
           "write_csv",
           [](const ComparisonReport& r, const std::string& path) {
-            write_file_atomic(path, [&](std::ostream& out) { r.write_csv(out); });
+            write_output(path, r.inputs, [&](std::ostream& out) { r.write_csv(out); });
           },
           "path"_a);
   m.def(
@@ -982,8 +1013,9 @@ void bind_comparison(pyb::module_& m) {
         job.cloud.max_iterations = max_iterations;
         job.source_file = job.source.source;
         job.target_file = job.target.source;
+        std::vector<std::string> files = files_of({source, target, truth, into});
         pyb::gil_scoped_release release;
-        return run_compare(std::move(job));
+        return made_from(run_compare(std::move(job)), std::move(files));
       },
       "source"_a, "target"_a, pyb::kw_only(), "problem"_a = "auto",
       "methods"_a = std::vector<std::string>{}, "truth"_a = pyb::none(), "noise"_a = 0.0,
@@ -1058,7 +1090,7 @@ void bind_apply(pyb::module_& m) {
       .def(
           "write_csv",
           [](const ApplyReport& r, const std::string& path) {
-            write_file_atomic(path, [&](std::ostream& f) { r.write_csv(f); });
+            write_output(path, r.inputs, [&](std::ostream& f) { r.write_csv(f); });
           },
           "path"_a, "id,X,Y,Z,A,B,C as coreg apply writes it");
   m.def(
@@ -1079,8 +1111,9 @@ void bind_apply(pyb::module_& m) {
                   .B_T_T_B_W_corrected;
         }
         const PoseList targets = pose_list(poses, id_column);
+        std::vector<std::string> files = files_of({compensation, poses});
         pyb::gil_scoped_release release;
-        return run_apply(corrected, targets);
+        return made_from(run_apply(corrected, targets), std::move(files));
       },
       "compensation"_a, "poses"_a, pyb::kw_only(), "id_column"_a = "",
       "allow_ill_conditioned"_a = false,

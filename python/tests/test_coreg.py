@@ -110,19 +110,24 @@ def test_register_from_numpy_arrays_gives_the_commands_transform(tmp_path):
     assert np.abs(r.T_target_source[:3] - expected).max() <= 1e-3
 
 
-def test_calibration_gives_the_commands_parameters(tmp_path):
-    columns = ",".join("tool_A%d" % k for k in range(1, 7))
-    run(["calibrate", "kinematics", "--robot", "kr6-r900-sixx", "--joints", cell("plan.csv"),
-         "--joint-columns", columns, "--measured", cell("tool.csv"), "--id-column", "id",
-         "--tool-offset", "0,0,37.2", "--json", "k.json", "-o", "robot.json"], tmp_path)
-    cli = json.loads((tmp_path / "k.json").read_text())
+def tool_samples():
+    """The shipped plan's tool robot joints and the tool.csv points measured there, row by row."""
     rows = [line.split(",") for line in open(cell("plan.csv")) if not line.startswith("#")]
     header, rows = rows[0], rows[1:]
     cols = [header.index("tool_A%d" % k) for k in range(1, 7)]
     joints = np.array([[float(r[c]) for c in cols] for r in rows])
     tool = coreg.read_points(cell("tool.csv"))
     at = {i: k for k, i in enumerate(tool.ids)}
-    measured = tool.xyz[[at[r[0]] for r in rows]]
+    return joints, tool.xyz[[at[r[0]] for r in rows]]
+
+
+def test_calibration_gives_the_commands_parameters(tmp_path):
+    columns = ",".join("tool_A%d" % k for k in range(1, 7))
+    run(["calibrate", "kinematics", "--robot", "kr6-r900-sixx", "--joints", cell("plan.csv"),
+         "--joint-columns", columns, "--measured", cell("tool.csv"), "--id-column", "id",
+         "--tool-offset", "0,0,37.2", "--json", "k.json", "-o", "robot.json"], tmp_path)
+    cli = json.loads((tmp_path / "k.json").read_text())
+    joints, measured = tool_samples()
     r = coreg.calibrate_kinematics("kr6-r900-sixx", joints, measured, tool_offset=(0, 0, 37.2))
     for p, q in zip(r.parameters, cli["parameters"]):
         assert p["name"] == q["name"] and p["status"] == q["status"]
@@ -478,3 +483,44 @@ def test_streamed_points_escape_their_ids(tmp_path):
          "--json", "c.json"], tmp_path)
     points = json.loads((tmp_path / "c.json").read_text(encoding="utf-8"))["points"]
     assert [p["id"] for p in points] == coreg.read_points(str(tmp_path / "t.csv")).ids
+
+
+def test_writers_never_replace_the_files_a_report_was_made_from(tmp_path):
+    for name in ("tool.csv", "workpiece.csv", "tool_base.json", "workpiece_base.json",
+                 "plan.csv", "targets.csv"):
+        (tmp_path / name).write_bytes(open(cell(name), "rb").read())
+    robot = tmp_path / "robot.json"
+    robot.write_bytes(open(os.path.join(SOURCE, "tests", "fuzz-corpus", "fuzz_robot",
+                                        "kr6-r900-sixx.json"), "rb").read())
+    p = {name: str(tmp_path / name) for name in os.listdir(tmp_path)}
+    before = {n: ((tmp_path / n).read_bytes(), os.stat(tmp_path / n).st_mtime_ns) for n in p}
+
+    def refused(write, name):
+        with pytest.raises(coreg.InputError, match=re.escape(f"path {p[name]}: is an input file")):
+            write(p[name])
+
+    c = coreg.compensate(p["tool.csv"], p["workpiece.csv"], tool_base=p["tool_base.json"],
+                         workpiece_base=p["workpiece_base.json"], bootstrap=0, folds=0)
+    for name in ("tool.csv", "workpiece.csv", "tool_base.json", "workpiece_base.json"):
+        refused(c.write_json, name)
+        refused(c.write_per_point, name)
+    # A PointSet read from a file is that file.
+    t = coreg.read_points(p["tool.csv"])
+    r = coreg.register(t, p["workpiece.csv"], method="pairs")
+    refused(r.write_json, "tool.csv")
+    refused(r.write_json, "workpiece.csv")
+    refused(coreg.apply(c, p["targets.csv"]).write_csv, "targets.csv")
+    refused(coreg.compare(p["tool.csv"], p["workpiece.csv"], methods=["svd"]).write_csv,
+            "workpiece.csv")
+    refused(lambda path: coreg.write_transform(path, p["tool_base.json"]), "tool_base.json")
+    joints, measured = tool_samples()
+    k = coreg.calibrate_kinematics(p["robot.json"], joints, measured, model="base")
+    refused(k.write_robot, "robot.json")
+    co = coreg.calibrate_cooperative("paper", p["plan.csv"], p["tool.csv"], p["workpiece.csv"],
+                                     folds=0)
+    refused(co.write_cell, "plan.csv")
+    after = {n: ((tmp_path / n).read_bytes(), os.stat(tmp_path / n).st_mtime_ns) for n in p}
+    assert after == before
+    # Outputs of their own are written.
+    c.write_json(str(tmp_path / "c.json"))
+    assert json.loads((tmp_path / "c.json").read_text())["T_C"]

@@ -11,6 +11,7 @@
 namespace coreg {
 
 struct ApplyReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   PoseList poses;  ///< B_W_T_P per target, X Y Z (mm) A B C (deg, KUKA), the targets' ids
   /// id,X,Y,Z,A,B,C as the command writes it.
   void write_csv(std::ostream& out) const;

@@ -84,6 +84,7 @@ class ResidualSample {
 };
 
 struct ComparisonReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   CompareJob settings;  ///< the job without its points
   std::size_t problem_size = 0, target_size = 0;
   std::vector<std::string> methods;  ///< the labels, in order

@@ -8,6 +8,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "coreg/core/point_set.hpp"
 #include "coreg/registration/compensation.hpp"
@@ -47,6 +48,7 @@ struct HeldOutFigures {
 };
 
 struct CompensationReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   CompensationResult result;
   Pairs pairs;  ///< in B_T
   PairingReport unpaired;

@@ -41,6 +41,7 @@ CooperativeJob read_cooperative_job(const std::string& cell_file, const std::str
                                     const std::string& workpiece_file, bool allow_unpaired);
 
 struct CooperativeReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   CooperativeCalibration calibration;
   CooperativeSettings settings;
   std::string cell, plan_file;

@@ -52,6 +52,7 @@ struct CalibrateKinematicsJob {
 };
 
 struct KinematicsReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   KinematicCalibration calibration;
   std::string text;         ///< the summary the command prints
   nlohmann::json section;   ///< the calibration section (--json)

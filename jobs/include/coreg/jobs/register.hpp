@@ -37,6 +37,7 @@ struct RegisterJob {
 };
 
 struct RegistrationReport {
+  std::vector<std::string> inputs;  ///< the files it was made from, never written over
   bool pairs = false;
   std::string method;  ///< as asked ("icp", "pairs (svd)" for pairs)
   Eigen::Isometry3d T_target_source = Eigen::Isometry3d::Identity();  ///< target = T * source
