@@ -530,6 +530,32 @@ TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
   EXPECT_THROW(check_not_an_input(p, {p}, "--json"), InputError);
 }
 
+// A text field goes in quotes exactly when a reader would split or drop it otherwise, and every
+// field written reads back as itself (RFC 4180: a quote doubled inside quotes).
+TEST_F(Files, TextFieldsAreQuotedAndReadBack) {
+  EXPECT_EQ(csv_field("P001"), "P001");
+  EXPECT_EQ(csv_field("a b"), "a b");
+  EXPECT_EQ(csv_field("P,1"), "\"P,1\"");
+  EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(csv_field("#1"), "\"#1\"");
+  EXPECT_EQ(csv_field(" x"), "\" x\"");
+  EXPECT_EQ(csv_field(""), "\"\"");
+  EXPECT_THROW(csv_field("a\nb"), InputError);
+  const std::vector<std::string> ids = {"P,1", "say \"hi\"", "#1", " x ", "a;b", "\"", "t\tu"};
+  std::string text = "id,x,y,z\n";
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    text += csv_field(ids[i]) + "," + std::to_string(i) + ",0,0\n";
+  const std::string f = write("quoted.csv", text);
+  const PointSet p = read_points(f, {});
+  ASSERT_EQ(p.size(), ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    EXPECT_EQ(std::string(p.ids[i]), ids[i]);
+    EXPECT_EQ(p.xyz(0, static_cast<Eigen::Index>(i)), static_cast<double>(i));
+  }
+  const TextTable t = read_text_table(f, {});
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(t.rows[i].fields[0], ids[i]);
+}
+
 // Every file of a transaction appears at its commit, none without it; a transaction opened
 // inside another joins it; a staged folder replaces its target whole.
 TEST_F(Files, ATransactionPutsEveryOutputInPlaceAtItsCommit) {

@@ -112,7 +112,7 @@ void write_plan(const std::string& path, const Plan& plan,
       for (const char* a : kJointNames) out << ',' << role << '_' << a;
     out << '\n';
     for (const auto& p : plan.points) {
-      out << p.id;
+      out << csv_field(p.id);
       for (int k = 0; k < 3; ++k) out << ',' << format_number(p.p_b_t[k]);
       for (const Joints* q : {&p.tool, &p.workpiece})
         for (int k = 0; k < 6; ++k) out << ',' << format_fixed((*q)[k], kJointDecimals);

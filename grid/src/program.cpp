@@ -65,7 +65,7 @@ std::string make_joint_csv(const Plan& plan, Role robot) {
   out << "# coreg " COREG_GRID_VERSION ": joint values of the " << role_name(robot)
       << " robot, path order, deg\nid,A1,A2,A3,A4,A5,A6\n";
   for (const auto& pt : plan.points) {
-    out << pt.id;
+    out << csv_field(pt.id);
     for (int k = 0; k < 6; ++k) out << ',' << format_fixed(pt.joints(robot)[k], kJointDecimals);
     out << '\n';
   }

@@ -72,6 +72,26 @@ void split_into(std::string_view line, char delimiter, std::vector<std::string_v
   }
 }
 
+// RFC 4180: within a field in quotes a quote is written twice ("say ""hi"""). Each such field of
+// `line` (its opening quote just before it) is unescaped into `own`, which keeps the text while
+// the row's views are used.
+void unescape_quotes(std::string_view line, std::vector<std::string_view>& fields,
+                     std::vector<std::string>& own) {
+  own.resize(fields.size());
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    const std::string_view f = fields[i];
+    if (f.find("\"\"") == std::string_view::npos || f.data() == line.data() || f.data()[-1] != '"')
+      continue;
+    std::string& o = own[i];
+    o.clear();
+    for (std::size_t k = 0; k < f.size(); ++k) {
+      o += f[k];
+      if (f[k] == '"' && k + 1 < f.size() && f[k + 1] == '"') ++k;
+    }
+    fields[i] = o;
+  }
+}
+
 std::vector<std::string_view> split(std::string_view line, char delimiter) {
   std::vector<std::string_view> out;
   split_into(line, delimiter, out);
@@ -174,6 +194,7 @@ struct TextScanner::State {
   std::size_t width = 0;     // fields a row must have: the header's, else the first row's
   std::uint64_t offset = 0;  // where the line being scanned starts
   std::vector<std::string_view> fields;
+  std::vector<std::string> unescaped;  // fields with doubled quotes, as the views hold them
   std::string buf;
 
   void one_line(std::string_view line);
@@ -217,6 +238,7 @@ void TextScanner::State::one_line(std::string_view line) {
     scan.delimiter = format.delimiter;
   }
   split_into(t, format.delimiter, fields, quotes > 0);
+  if (quotes > 0) unescape_quotes(t, fields, unescaped);
   if (first) {
     first = false;
     bool header = format.header == HeaderMode::Yes;
@@ -363,6 +385,22 @@ std::string quote_text(std::string_view text, std::size_t max) {
   if (text.size() <= max) return "'" + std::string(text) + "'";
   return "'" + std::string(text.substr(0, max)) + "...' (" + std::to_string(text.size()) +
          " characters)";
+}
+
+std::string csv_field(std::string_view text) {
+  bool quote = text.empty() || text.front() == '#' || is_space(text.front()) ||
+               is_space(text.back());
+  for (const char c : text) {
+    if (static_cast<unsigned char>(c) < 0x20 && c != '\t')
+      throw InputError(quote_text(text) +
+                       ": holds a line break or a control character, which no text file coreg "
+                       "reads can hold");
+    quote |= c == ',' || c == ';' || c == '\t' || c == '"';
+  }
+  if (!quote) return std::string(text);
+  std::string out = "\"";
+  for (const char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + '"';
 }
 
 std::string format_number(double value) {

@@ -107,7 +107,7 @@ void AnalysisReport::write_per_point(std::ostream& out) const {
   out << "id,e_x,e_y,e_z,eps\n";
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const Eigen::Vector3d v = e.col(static_cast<Eigen::Index>(i));
-    out << pairs.ids[i] << ',' << format_number(v.x()) << ',' << format_number(v.y()) << ','
+    out << csv_field(pairs.ids[i]) << ',' << format_number(v.x()) << ',' << format_number(v.y()) << ','
         << format_number(v.z()) << ',' << format_number(v.norm()) << '\n';
   }
 }

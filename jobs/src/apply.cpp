@@ -16,7 +16,7 @@ ApplyReport run_apply(const Eigen::Isometry3d& B_T_T_B_W_corrected, const PoseLi
 void ApplyReport::write_csv(std::ostream& out) const {
   out << "id,X,Y,Z,A,B,C\n";
   for (std::size_t i = 0; i < poses.ids.size(); ++i) {
-    out << poses.ids[i];
+    out << csv_field(poses.ids[i]);
     for (int k = 0; k < 6; ++k) out << ',' << format_number(poses.xyzabc[i][k]);
     out << '\n';
   }

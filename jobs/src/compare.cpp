@@ -467,7 +467,7 @@ void ComparisonReport::write_csv(std::ostream& f) const {
        "heldout_rms_mm,heldout_max_mm,heldout_median_mm,heldout_failed_folds,inliers,n,"
        "low_overlap,ill_conditioned,seconds\n";
   for (const CompareRow& r : rows)
-    f << r.method << ',' << r.seed << ',' << r.termination << ',' << r.iterations << ','
+    f << csv_field(r.method) << ',' << r.seed << ',' << r.termination << ',' << r.iterations << ','
       << num(r.rot_err) << ',' << num(r.trans_err) << ',' << num(r.res_mean) << ','
       << num(r.res_rms) << ',' << num(r.res_max) << ',' << num(r.inlier_rms) << ','
       << num(r.held_mean) << ',' << num(r.held_rms) << ',' << num(r.held_max) << ','

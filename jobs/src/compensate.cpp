@@ -464,7 +464,7 @@ void CompensationReport::write_per_point(std::ostream& f) const {
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const Eigen::Vector3d a = r.e_before.col(static_cast<Eigen::Index>(i));
     const Eigen::Vector3d b = r.e_after.col(static_cast<Eigen::Index>(i));
-    f << pairs.ids[i] << ',' << format_number(a.x()) << ',' << format_number(a.y()) << ','
+    f << csv_field(pairs.ids[i]) << ',' << format_number(a.x()) << ',' << format_number(a.y()) << ','
       << format_number(a.z()) << ',' << format_number(a.norm()) << ',' << format_number(b.x())
       << ',' << format_number(b.y()) << ',' << format_number(b.z()) << ','
       << format_number(b.norm()) << ',' << (r.fit.inlier[i] ? 1 : 0) << '\n';

@@ -29,7 +29,7 @@ std::string points_text(const std::vector<std::string>& ids, const Eigen::Matrix
   out << "# " << comment << "\nid,x,y,z\n";
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const auto c = static_cast<Eigen::Index>(i);
-    out << ids[i] << ',' << format_fixed(xyz(0, c), decimals) << ','
+    out << csv_field(ids[i]) << ',' << format_fixed(xyz(0, c), decimals) << ','
         << format_fixed(xyz(1, c), decimals) << ',' << format_fixed(xyz(2, c), decimals) << '\n';
   }
   return out.str();
@@ -139,7 +139,7 @@ std::string truth_points_text(const Measurement& m, const std::string& origin) {
       << "\nid,tool_x,tool_y,tool_z,workpiece_x,workpiece_y,workpiece_z\n";
   for (std::size_t i = 0; i < m.ids.size(); ++i) {
     const auto c = static_cast<Eigen::Index>(i);
-    out << m.ids[i];
+    out << csv_field(m.ids[i]);
     for (const Eigen::Matrix3Xd* x : {&m.tool_true, &m.workpiece_true})
       for (int k = 0; k < 3; ++k) out << ',' << format_number((*x)(k, c));
     out << '\n';

@@ -47,8 +47,9 @@ struct TextScan {
   std::vector<std::string> header;
   std::size_t rows = 0;
 };
-/// One data row: its 1-based line and its fields, trimmed and unquoted, as views that are valid
-/// only during the call (no allocation a row).
+/// One data row: its 1-based line and its fields, trimmed and unquoted (a doubled quote within
+/// quotes read as one, RFC 4180), as views that are valid only during the call (no allocation
+/// a row).
 using TextRowVisitor =
     std::function<void(const TextScan&, std::size_t line, const std::vector<std::string_view>&)>;
 
@@ -106,6 +107,12 @@ std::size_t resolve_column(const TextTable& table, const std::string& spec,
 /// 'TEXT' for a message, at most `max` characters of it ("'abc...' (10485760 characters)"): a
 /// message never echoes a whole runaway field.
 std::string quote_text(std::string_view text, std::size_t max = 80);
+
+/// A text field (an id, a name) for a delimited output, as coreg's readers read it back: in
+/// quotes, each quote doubled (RFC 4180), when it holds a delimiter (',', ';', a tab) or a quote,
+/// is empty, has blanks at an end or starts with '#' (a comment line); as it is otherwise.
+/// Throws InputError for a line break or another control character, which no text file holds.
+std::string csv_field(std::string_view text);
 
 /// Shortest text that reads back as the same double ("0.1", "-1319.28", "1e-12").
 std::string format_number(double value);
