@@ -93,6 +93,7 @@ coreg_test(test_refusals test_refusals.cpp)
 add_dependencies(test_refusals coreg)
 coreg_test(test_outputs test_outputs.cpp)
 add_dependencies(test_outputs coreg)
+target_link_libraries(test_outputs PRIVATE coreg::jobs)
 
 # The Python module against the command (python/tests, pytest with Debian's interpreter).
 if(COREG_BUILD_PYTHON)

@@ -9,12 +9,24 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <chrono>
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
+#include "coreg/core/error.hpp"
+#include "coreg/grid/cell.hpp"
+#include "coreg/grid/plan.hpp"
+#include "coreg/io/point_file.hpp"
+#include "coreg/io/text_table.hpp"
+#include "coreg/io/transform_file.hpp"
+#include "coreg/jobs/calibrate.hpp"
+#include "coreg/jobs/maps.hpp"
+#include "coreg/jobs/simulate.hpp"
+#include "coreg/robot/kinematics.hpp"
 #include "support/cli.hpp"
 
 namespace coreg {
@@ -289,6 +301,298 @@ TEST_F(Outputs, SimulateOverwriteRemovesTheEarlierRunsFiles) {
     EXPECT_FALSE(exists(gone)) << gone;
   EXPECT_NE(test::slurp(path("sim/tool.csv")).find("seed 2"), std::string::npos);
   EXPECT_EQ(test::slurp(path("sim/notes.txt")), "the user's\n");
+}
+
+// ---- Round trips -------------------------------------------------------------------------
+
+// A delimited text file as RFC 4180 reads it ('#' lines are comments): the test's own reading,
+// which holds coreg's readers to what was printed.
+struct Csv {
+  std::vector<std::string> comments, header;
+  std::vector<std::vector<std::string>> rows;
+  std::size_t column(const std::string& name) const {
+    for (std::size_t c = 0; c < header.size(); ++c)
+      if (header[c] == name) return c;
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+  std::string text(std::size_t row, const std::string& name) const {
+    return rows[row][column(name)];
+  }
+  double number(std::size_t row, const std::string& name) const {
+    return std::stod(text(row, name));
+  }
+};
+
+std::vector<std::string> rfc4180_fields(const std::string& line) {
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+      fields.back() += '"';
+      ++i;
+    } else if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+Csv read_csv(const std::string& file) {
+  Csv t;
+  std::istringstream in(test::slurp(file));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] == '#') {
+      t.comments.push_back(line);
+    } else if (t.header.empty()) {
+      t.header = rfc4180_fields(line);
+    } else {
+      t.rows.push_back(rfc4180_fields(line));
+    }
+  }
+  return t;
+}
+
+// Ids that hold a delimiter, a quote, a comment's '#' and a blank at the end.
+const std::vector<std::string> kOddIds = {"P,001", "say \"hi\"", "#3", "a;b", "tab\there "};
+
+// `from` with the ids of its first rows replaced by `ids`, quoted as RFC 4180 quotes them.
+std::string with_ids(const std::string& from, const std::vector<std::string>& ids) {
+  std::istringstream in(test::slurp(from));
+  std::ostringstream out;
+  std::string line;
+  std::size_t k = 0;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || !header || k >= ids.size()) {
+      header = header || (!line.empty() && line[0] != '#');
+      out << line << '\n';
+      continue;
+    }
+    std::string q = "\"";
+    for (const char c : ids[k]) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    out << q << '"' << line.substr(line.find(',')) << '\n';
+    ++k;
+  }
+  return out.str();
+}
+
+std::vector<std::string> first_ids(const IdList& ids, std::size_t n) {
+  return std::vector<std::string>(ids.begin(), ids.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
+PointReadOptions columns(std::vector<std::string> c) {
+  PointReadOptions o;
+  o.columns = std::move(c);
+  return o;
+}
+
+// Every id and number of a point file as coreg reads it, against the file's text (`unit`: the
+// factor its header's unit gives, mm 1).
+void points_as_printed(const std::string& file, const std::vector<std::string>& xyz,
+                       double unit, const PointReadOptions& o = {}) {
+  const Csv t = read_csv(file);
+  PointReadOptions ro = o;
+  if (ro.columns.empty() && xyz[0] != "x") ro.columns = xyz;
+  const PointSet p = read_points(file, ro);
+  ASSERT_EQ(p.size(), t.rows.size()) << file;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    EXPECT_EQ(std::string(p.ids[i]), t.text(i, "id")) << file << " row " << i;
+    for (int k = 0; k < 3; ++k)
+      EXPECT_EQ(p.xyz(k, static_cast<Eigen::Index>(i)), t.number(i, xyz[k]) * unit)
+          << file << " row " << i;
+  }
+}
+
+class RoundTrips : public Outputs {
+ protected:
+  void SetUp() override {
+    Outputs::SetUp();
+    write("plan_q.csv", with_ids(kCell + "plan.csv", kOddIds));
+    write("targets_q.csv", with_ids(kCell + "targets.csv", {"T,1", "T \"2\""}));
+    write("s.csv", with_ids(kCell + "tool.csv", kOddIds));
+    write("t.csv", with_ids(kCell + "workpiece.csv", kOddIds));
+  }
+  void ok(const std::string& args) const {
+    const test::Run r = coreg(args);
+    ASSERT_EQ(r.code, 0) << args << "\n" << r.err;
+  }
+};
+
+// register's outputs: the moved cloud in the source's unit, named in the header (x [m]) or a
+// PCD/PLY comment, reads back as T * source in mm; distances and matrix as the JSON says.
+TEST_F(RoundTrips, PointOutputsReadBackInTheirUnit) {
+  ok("register s.csv t.csv --method pairs --matrix T.txt --json r.json -o moved.csv "
+     "--distances d.csv");
+  ok("register s.csv t.csv --method pairs --unit m --matrix Tm.txt -o moved_m.csv "
+     "--distances d_m.csv");
+  ok("register s.csv t.csv --method pairs -o moved.pcd");
+  ok("register s.csv t.csv --method pairs --unit m -o moved_m.pcd");
+  ok("register s.csv t.csv --method pairs --unit m -o moved_m.ply");
+  const PointSet src = read_points(path("s.csv"), {});
+  EXPECT_EQ(first_ids(src.ids, kOddIds.size()), kOddIds);
+  const Eigen::Isometry3d T = read_transform(path("T.txt"));
+  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
+  EXPECT_TRUE(T.isApprox(read_transform(path("r.json"), "T_target_source"), 1e-15));
+  points_as_printed(path("moved.csv"), {"x", "y", "z"}, 1);
+  points_as_printed(path("moved_m.csv"), {"x [m]", "y [m]", "z [m]"}, 1000);
+  points_as_printed(path("d.csv"), {"x", "y", "z"}, 1);
+  points_as_printed(path("d_m.csv"), {"x", "y", "z"}, 1);  // distances: mm, as said
+  const PointSet moved = read_points(path("moved.csv"), {});
+  EXPECT_EQ(moved.ids, src.ids);
+  EXPECT_LT((moved.xyz - T * src.xyz).cwiseAbs().maxCoeff(), 1e-9);
+  // Read as metres the source is 1000 times as large: so is its moved cloud, in mm.
+  const PointSet moved_m = read_points(path("moved_m.csv"), {});
+  EXPECT_LT((moved_m.xyz - 1000 * moved.xyz).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((read_points(path("d_m.csv"), {}).xyz - moved_m.xyz).cwiseAbs().maxCoeff(), 1e-6);
+  for (const char* f : {"moved.pcd", "moved_m.pcd", "moved_m.ply"}) {
+    const PointSet c = read_points(path(f), {});
+    EXPECT_EQ(c.unit, "mm") << f;
+    const PointSet& text = std::string(f) == "moved.pcd" ? moved : moved_m;
+    EXPECT_LT((c.xyz - text.xyz).cwiseAbs().maxCoeff(), 1e-9) << f;
+  }
+  PointReadOptions as_mm;
+  as_mm.unit_given = true;
+  try {
+    read_points(path("moved_m.ply"), as_mm);
+    ADD_FAILURE() << "a unit other than the header's was taken";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("the header says m but {unit} says mm"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(j.empty());
+}
+
+// A cloud of a unit nobody named stays so: its moved copy says so and reads back the same.
+TEST_F(RoundTrips, AnUnknownUnitStaysUnknown) {
+  std::ostringstream pcd;
+  pcd << "VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT 1\n"
+      << "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 5\nDATA ascii\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n";
+  write("a.pcd", pcd.str());
+  ok("register a.pcd a.pcd --method pairs --pair-by order --allow-ill-conditioned "
+     "-o moved_u.pcd");
+  ok("register a.pcd a.pcd --method pairs --pair-by order --allow-ill-conditioned "
+     "-o moved_u.csv");
+  const PointSet a = read_points(path("a.pcd"), {});
+  EXPECT_EQ(a.unit, "");
+  EXPECT_EQ(read_points(path("moved_u.pcd"), {}).unit, "");
+  EXPECT_LT((read_points(path("moved_u.pcd"), {}).xyz - a.xyz).cwiseAbs().maxCoeff(), 1e-12);
+  const Csv t = read_csv(path("moved_u.csv"));
+  EXPECT_NE(t.comments.back().find("unit: not known"), std::string::npos);
+  EXPECT_EQ(t.header[1], "x");
+  points_as_printed(path("moved_u.csv"), {"x", "y", "z"}, 1);
+}
+
+// The tables: ids holding the delimiter and quotes go through simulate, analyze, compensate,
+// apply, program and the corrected plan, and every number reads back as printed.
+TEST_F(RoundTrips, TablesReadBackWithTheirIds) {
+  ok("simulate --cell paper --plan plan_q.csv --seed 3 -o sim");
+  points_as_printed(path("sim/tool.csv"), {"x", "y", "z"}, 1);
+  points_as_printed(path("sim/workpiece.csv"), {"x", "y", "z"}, 1);
+  points_as_printed(path("sim/truth_points.csv"), {"tool_x", "tool_y", "tool_z"}, 1);
+  EXPECT_EQ(first_ids(read_points(path("sim/tool.csv"), {}).ids, kOddIds.size()), kOddIds);
+  const std::string pair =
+      " --tool sim/tool.csv --workpiece sim/workpiece.csv --tool-base sim/tool_base.json";
+  ok("analyze" + pair + " --json a.json --per-point a.csv");
+  ok("compensate" + pair + " --workpiece-base sim/workpiece_base.json --bootstrap 0 --folds 0 " +
+     "--json c.json --per-point c.csv");
+  for (const char* f : {"a", "c"}) {
+    const std::string csv = path(std::string(f) + ".csv");
+    points_as_printed(csv, {"e_x", "e_y", "e_z"}, 1);
+    const PointResults r = read_point_results(path(std::string(f) + ".json"));
+    const PointSet e = read_points(csv, columns({"e_x", "e_y", "e_z"}));
+    EXPECT_EQ(std::vector<std::string>(e.ids.begin(), e.ids.end()), r.ids) << f;
+    EXPECT_EQ(e.xyz, r.e) << f;  // the same doubles in both files
+  }
+  const PointSet after = read_points(path("c.csv"), columns({"e_x_after", "e_y_after", "e_z_after"}));
+  EXPECT_EQ(after.xyz, read_point_results(path("c.json")).e_after);
+  ok("apply --compensation c.json --poses targets_q.csv -o w.csv");
+  const PoseList w = read_poses(path("w.csv"), {}, "");
+  const Csv wt = read_csv(path("w.csv"));
+  ASSERT_EQ(w.ids.size(), wt.rows.size());
+  EXPECT_EQ(std::string(w.ids[0]), "T,1");
+  EXPECT_EQ(std::string(w.ids[1]), "T \"2\"");
+  for (std::size_t i = 0; i < w.ids.size(); ++i)
+    for (int k = 0; k < 6; ++k)
+      EXPECT_EQ(w.xyzabc[i][k], wt.number(i, std::string(1, "XYZABC"[k])));
+  ok("program --plan plan_q.csv --robot tool --format csv -o prog");
+  const Plan plan = read_plan(path("plan_q.csv"));
+  const Csv prog = read_csv(path("prog/coreg_tool.csv"));
+  const TextTable prog_table = read_text_table(path("prog/coreg_tool.csv"), {});
+  ASSERT_EQ(prog_table.rows.size(), plan.points.size());
+  for (std::size_t i = 0; i < plan.points.size(); ++i) {
+    EXPECT_EQ(prog_table.rows[i].fields[0], plan.points[i].id);
+    EXPECT_EQ(prog.rows[i], prog_table.rows[i].fields);
+    for (int k = 0; k < 6; ++k)
+      EXPECT_EQ(prog.number(i, "A" + std::to_string(k + 1)), plan.points[i].tool[k]);
+  }
+  ok("calibrate cooperative --cell paper --plan plan_q.csv --tool sim/tool.csv --workpiece "
+     "sim/workpiece.csv --folds 0 --corrected-plan cp.csv -o coop_cell.json");
+  const Plan corrected = read_plan(path("cp.csv"));
+  EXPECT_EQ(corrected.points[0].id, kOddIds[0]);
+  EXPECT_EQ(corrected.points[1].id, kOddIds[1]);
+  EXPECT_NO_THROW(load_cell(path("coop_cell.json")));
+}
+
+// The plan and the JSON outputs: a plan, a cell, transforms and calibrations read back as the
+// values that made them.
+TEST_F(RoundTrips, PlansCellsAndTransformsReadBack) {
+  ok("grid --cell paper -o g.csv");
+  const Plan g = read_plan(path("g.csv"));
+  const Csv gt = read_csv(path("g.csv"));
+  ASSERT_EQ(g.points.size(), gt.rows.size());
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    EXPECT_EQ(g.points[i].id, gt.text(i, "id"));
+    EXPECT_EQ(g.points[i].p_b_t.x(), gt.number(i, "x"));
+    EXPECT_EQ(g.points[i].workpiece[5], gt.number(i, "workpiece_A6"));
+  }
+  ASSERT_EQ(shell("grid --cell paper --print-cell", ">cell.json").code, 0);
+  // The bases are read from their angles (read_transform), which give the matrix again to
+  // the last digit or two; every other value exactly.
+  const Cell printed_cell = load_cell(path("cell.json")), paper = load_cell("paper");
+  nlohmann::json a = cell_to_json(printed_cell), b = cell_to_json(paper);
+  for (const char* r : {"tool", "workpiece"}) {
+    a["robots"][r].erase("S_T_B");
+    b["robots"][r].erase("S_T_B");
+  }
+  EXPECT_EQ(a, b);
+  EXPECT_TRUE(printed_cell.tool.S_T_B.isApprox(paper.tool.S_T_B, 1e-15));
+  EXPECT_TRUE(printed_cell.workpiece.S_T_B.isApprox(paper.workpiece.S_T_B, 1e-15));
+  ok("calibrate pair --tool tool_base.json --workpiece workpiece_base.json -o pair.json");
+  const Eigen::Isometry3d expected =
+      read_transform(path("tool_base.json")).inverse() * read_transform(path("workpiece_base.json"));
+  EXPECT_TRUE(read_transform(path("pair.json")).isApprox(expected, 1e-12));
+  ok("simulate --cell paper --plan plan.csv --seed 5 --sweeps -o sim");
+  ok("calibrate base --a1 sim/sweeps/tool_a1.csv --a2 sim/sweeps/tool_a2.csv -o base.json");
+  ok("calibrate reflector --sweep sim/sweeps/tool_a5.csv -o refl.json");
+  const auto base = nlohmann::json::parse(test::slurp(path("base.json")));
+  Eigen::Matrix4d printed;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) printed(r, c) = base["matrix"][r][c].get<double>();
+  EXPECT_TRUE(read_transform(path("base.json")).matrix().isApprox(printed, 1e-15));
+  const auto refl = nlohmann::json::parse(test::slurp(path("refl.json")));
+  EXPECT_EQ(read_reflector_offset(path("refl.json")), refl["offset_mm"].get<double>());
+  ok("calibrate cell --cell paper --tool-base base.json --tool-reflector refl.json -o cal.json");
+  const Cell cal = load_cell(path("cal.json"));
+  EXPECT_EQ(cell_to_json(load_cell(path("cal.json"))), cell_to_json(cal));
+  EXPECT_TRUE(cal.tool.S_T_B.isApprox(read_transform(path("base.json")), 1e-12));
+  ok("calibrate kinematics --robot kr6-r900-sixx --joints plan_q.csv --joint-columns "
+     "tool_A1,tool_A2,tool_A3,tool_A4,tool_A5,tool_A6 --measured s.csv --id-column id "
+     "--model base -o robot.json");
+  EXPECT_NO_THROW(load_robot(path("robot.json")));
+  ok("compare s.csv t.csv --methods svd,kabsch --csv cmp.csv");
+  const Csv ct = read_csv(path("cmp.csv"));
+  const TextTable cmp = read_text_table(path("cmp.csv"), {});
+  ASSERT_EQ(cmp.rows.size(), ct.rows.size());
+  for (std::size_t i = 0; i < cmp.rows.size(); ++i) EXPECT_EQ(cmp.rows[i].fields, ct.rows[i]);
+  EXPECT_FALSE(base.empty());
 }
 
 }  // namespace

@@ -44,15 +44,14 @@ PointFileFormat output_format(const RegisterOptions& o, const PointSet& src) {
 
 // The outputs, each written whole or not at all: the matrix (stdout unless written to a file),
 // the moved source, the distances, the map, the JSON.
-void write_outputs(const RegisterOptions& o, const RegistrationReport& r, const PointSet& src,
-                   double unit_to_mm) {
+void write_outputs(const RegisterOptions& o, const RegistrationReport& r, const PointSet& src) {
   const std::string mtext = transform_matrix_text(r.T_target_source);
   if (!o.matrix.empty())
     write_output(o.matrix, [&](std::ostream& f) { f << mtext; });
   else if (!is_stdout(o.json) && !is_stdout(o.distances))
     std::cout << mtext;
   if (!o.output.empty())
-    write_points(o.output, r.moved_source(src), output_format(o, src), unit_to_mm,
+    write_points(o.output, r.moved_source(src), output_format(o, src), src.unit_to_mm,
                  "coreg register: " + o.source + " moved onto " + o.target);
   if (!o.distances.empty())
     write_output(o.distances, [&](std::ostream& f) { r.write_distances(f); });
@@ -93,7 +92,7 @@ int run(const RegisterOptions& o) {
   const PointSet src = job.source;  // for -o: every point with its ids and normals
   const RegistrationReport r = run_register(std::move(job));
   std::cerr << cli_text(r.text());
-  write_outputs(o, r, src, ro_s.unit_to_mm);
+  write_outputs(o, r, src);
   return kOk;
 }
 

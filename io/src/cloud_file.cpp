@@ -286,7 +286,16 @@ struct PcdHeader {
   std::optional<u64> width, height, points;
   std::string data_kind;
   std::size_t data_line = 0;
+  std::string unit;  // a comment's "unit: m"
+  std::size_t unit_line = 0;
 };
+
+// The unit a header comment names ("unit: m", as coreg's writer puts it), or empty.
+std::string_view comment_unit(std::string_view comment) {
+  comment = trim(comment);
+  if (comment.rfind("unit:", 0) != 0) return {};
+  return trim(comment.substr(5));
+}
 
 // The header up to its DATA line, every keyword checked; `h` stops where the data begin.
 PcdHeader read_pcd_header(const std::string& path, HeaderLines& h) {
@@ -304,6 +313,10 @@ PcdHeader read_pcd_header(const std::string& path, HeaderLines& h) {
   std::string_view l;
   while (data_kind.empty() && h.next(l)) {
     const std::string_view t = trim(l);
+    if (!t.empty() && t.front() == '#' && !comment_unit(t.substr(1)).empty()) {
+      hd.unit = comment_unit(t.substr(1));
+      hd.unit_line = h.line;
+    }
     if (t.empty() || t.front() == '#') continue;
     const auto w = words(t);
     std::string key(w.front());
@@ -626,8 +639,11 @@ CloudFile read_pcd(const std::string& path) {
   PcdHeader hd = read_pcd_header(path, h);
   const PcdLayout L = pcd_layout(path, hd);
   const std::string_view data = std::string_view(file).substr(h.pos);
-  if (hd.data_kind == "ascii") return read_pcd_ascii(path, data, h.line + 1, hd, L);
-  return read_pcd_binary(path, data, hd, L);
+  CloudFile cf = hd.data_kind == "ascii" ? read_pcd_ascii(path, data, h.line + 1, hd, L)
+                                         : read_pcd_binary(path, data, hd, L);
+  cf.unit = hd.unit;
+  cf.unit_line = hd.unit_line;
+  return cf;
 }
 
 // ---- PLY ------------------------------------------------------------------------------------
@@ -720,6 +736,8 @@ void add_ply_property(const std::string& path, std::size_t line,
 struct PlyHeader {
   std::string format;
   std::vector<PlyElement> elements;
+  std::string unit;  // a comment's "unit: m"
+  std::size_t unit_line = 0;
 };
 
 // The header up to end_header, every keyword checked; `h` stops where the data begin.
@@ -736,6 +754,10 @@ PlyHeader read_ply_header(const std::string& path, HeaderLines& h) {
     if (t.empty()) continue;
     const auto w = words(t);
     const std::string_view key = w.front();
+    if (key == "comment" && !comment_unit(t.substr(7)).empty()) {
+      hd.unit = comment_unit(t.substr(7));
+      hd.unit_line = h.line;
+    }
     if (key == "comment" || key == "obj_info") continue;
     if (key == "end_header") {
       ended = true;
@@ -949,6 +971,8 @@ CloudFile read_ply(const std::string& path) {
   CloudFile out;
   out.points = make_points(path, static_cast<std::size_t>(vertex.count), want.normals(), "ply");
   out.lines_are_lines = ascii;
+  out.unit = hd.unit;
+  out.unit_line = hd.unit_line;
   std::vector<double> row(nprops);
   const std::function<void(std::size_t)> keep_row = [&](std::size_t i) {
     for (std::size_t k = 0; k < 6; ++k)

@@ -28,6 +28,10 @@ struct CloudFile {
   PointSet points;
   /// True when points.lines are line numbers (ASCII data), false when they are point numbers.
   bool lines_are_lines = false;
+  /// The unit a header comment "unit: m" names (PCD "# unit: m", PLY "comment unit: m", as coreg
+  /// writes them), and its line; empty when none does.
+  std::string unit;
+  std::size_t unit_line = 0;
 };
 
 /// Throws InputError naming the file, the header line (or the byte offset of binary data) and the

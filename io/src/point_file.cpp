@@ -709,6 +709,26 @@ Eigen::Matrix3Xd read_point_columns(const std::string& path, const PointSet& poi
   return out;
 }
 
+namespace {
+
+// The unit of a PCD or PLY file's coordinates: the one its header comment names ("unit: m", as
+// write_points writes it), which must agree with one the caller gave, or else the caller's.
+double cloud_unit(const std::string& path, const detail::CloudFile& cf,
+                  const PointReadOptions& o) {
+  if (cf.unit.empty()) return o.unit_to_mm;
+  const auto unit = length_unit(cf.unit);
+  if (!unit)
+    throw InputError(path, cf.unit_line, "unit",
+                     quote_text(cf.unit) + " is not a length unit (mm, cm, m, um)");
+  if (o.unit_given && *unit != o.unit_to_mm)
+    throw InputError(path, cf.unit_line, "unit",
+                     "the header says " + cf.unit + " but {unit} says " + unit_name(o.unit_to_mm) +
+                         "; give the file's unit once");
+  return *unit;
+}
+
+}  // namespace
+
 PointSet read_points(const std::string& path, const PointReadOptions& options) {
   const std::string ext = ext_of(path);
   if (ext == ".pcd" || ext == ".ply") {
@@ -745,15 +765,17 @@ PointSet read_points(const std::string& path, const PointReadOptions& options) {
     }
     // Normals with a NaN (PCL marks points where it could not estimate one) are no normals.
     if (ps.has_normals() && !ps.normals.allFinite()) ps.normals.resize(3, 0);
+    const double unit_to_mm = cloud_unit(path, cf, options);
+    ps.unit_to_mm = unit_to_mm;
     for (std::size_t i = 0; i < ps.size(); ++i)
       for (Eigen::Index k = 0; k < 3; ++k) {
         double& v = ps.xyz(k, static_cast<Eigen::Index>(i));
-        v = to_mm(v, options.unit_to_mm, path, cf.lines_are_lines ? ps.lines[i] : 0,
+        v = to_mm(v, unit_to_mm, path, cf.lines_are_lines ? ps.lines[i] : 0,
                   std::string(1, static_cast<char>('x' + k)));
       }
     // PCD and PLY carry no unit (PCL's clouds are in metres by custom, a scanner's in mm): one
-    // the caller did not give is not known.
-    if (!options.unit_given) ps.unit.clear();
+    // that neither the caller nor a header comment gave is not known.
+    if (!options.unit_given && cf.unit.empty()) ps.unit.clear();
     return std::move(ps);
   }
   return read_text_points(path, options);
@@ -773,6 +795,20 @@ PointFileFormat point_format_of(const std::string& path) {
   return PointFileFormat::Csv;
 }
 
+namespace {
+
+// The header of a point CSV: x, y, z named with their unit unless it is mm ("x [m]", as
+// coordinate_unit reads it), a unit not known said in a comment.
+std::string csv_point_header(bool normals, const std::string& unit) {
+  std::string h = unit.empty() ? "# unit: not known (the source's own, which it did not name)\n"
+                               : "";
+  const std::string u = unit.empty() || unit == "mm" ? "" : " [" + unit + "]";
+  h += "id,x" + u + ",y" + u + ",z" + u;
+  return h + (normals ? ",normal_x,normal_y,normal_z\n" : "\n");
+}
+
+}  // namespace
+
 void write_points(const std::string& path, const PointSet& ps, PointFileFormat format,
                   double mm_per_unit, const std::string& comment) {
   const std::size_t n = ps.size();
@@ -782,13 +818,14 @@ void write_points(const std::string& path, const PointSet& ps, PointFileFormat f
     return k < 3 ? ps.xyz(k, c) / mm_per_unit : ps.normals(k - 3, c);
   };
   const int nf = normals ? 6 : 3;
+  const std::string unit = ps.unit.empty() ? "" : unit_name(mm_per_unit);
   write_file_atomic(path, [&](std::ostream& out) {
     if (format == PointFileFormat::Csv) {
       if (!comment.empty()) out << "# " << comment << '\n';
-      out << (normals ? "id,x,y,z,normal_x,normal_y,normal_z\n" : "id,x,y,z\n");
+      out << csv_point_header(normals, unit);
       for (std::size_t i = 0; i < n; ++i) {
         if (ps.has_ids())
-          out << ps.ids[i];
+          out << csv_field(ps.ids[i]);
         else
           out << i + 1;
         for (int k = 0; k < nf; ++k) out << ',' << format_number(value(i, k));
@@ -798,11 +835,13 @@ void write_points(const std::string& path, const PointSet& ps, PointFileFormat f
     }
     if (format == PointFileFormat::Pcd) {
       std::string header = detail::pcd_header_double(n, normals);
+      if (!unit.empty()) header = "# unit: " + unit + "\n" + header;
       if (!comment.empty()) header = "# " + comment + "\n" + header;
       out << header;
     } else {
       out << "ply\nformat binary_little_endian 1.0\n";
       if (!comment.empty()) out << "comment " << comment << '\n';
+      if (!unit.empty()) out << "comment unit: " << unit << '\n';
       out << "element vertex " << n << '\n';
       for (const char* f : {"x", "y", "z", "nx", "ny", "nz"}) {
         if (f[0] == 'n' && !normals) break;

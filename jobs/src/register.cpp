@@ -347,7 +347,7 @@ void RegistrationReport::write_distances(std::ostream& f) const {
   f << "id,x,y,z,distance_mm,inlier\n";
   for (Eigen::Index i = 0; i < distance.size(); ++i) {
     const auto u = static_cast<std::size_t>(i);
-    f << (ids.empty() ? std::to_string(i + 1) : std::string(ids[u]));
+    f << (ids.empty() ? std::to_string(i + 1) : csv_field(ids[u]));
     for (int k = 0; k < 3; ++k) f << ',' << format_number(moved(k, i));
     f << ',' << format_number(distance[i]) << ',' << (inlier[u] ? 1 : 0) << '\n';
   }
@@ -356,6 +356,7 @@ void RegistrationReport::write_distances(std::ostream& f) const {
 PointSet RegistrationReport::moved_source(const PointSet& source) const {
   PointSet out;
   out.ids = source.ids;
+  out.unit = source.unit;  // a unit not known stays so in the file written
   out.xyz = T_target_source * source.xyz;
   if (source.has_normals()) out.normals = T_target_source.linear() * source.normals;
   return out;

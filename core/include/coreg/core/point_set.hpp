@@ -28,8 +28,9 @@ struct PointSet {
   /// The unit of xyz: "mm", or empty when a PCD or PLY file was read without one given (the
   /// file's own unit, which coreg does not know: results are reported in it, not as mm).
   std::string unit = "mm";
-  /// Text files: the factor the file's numbers were multiplied by to give mm (the header's unit,
-  /// or the one the caller gave), so that more columns of the file read in the same unit.
+  /// The factor the file's numbers were multiplied by to give mm (the unit a header names, or the
+  /// one the caller gave), so that more columns of the file read in the same unit and a file
+  /// written from these points can be in the same unit.
   double unit_to_mm = 1;
 
   std::size_t size() const { return static_cast<std::size_t>(xyz.cols()); }
