@@ -438,7 +438,6 @@ TEST_F(RoundTrips, PointOutputsReadBackInTheirUnit) {
   const PointSet src = read_points(path("s.csv"), {});
   EXPECT_EQ(first_ids(src.ids, kOddIds.size()), kOddIds);
   const Eigen::Isometry3d T = read_transform(path("T.txt"));
-  const auto j = nlohmann::json::parse(test::slurp(path("r.json")));
   EXPECT_TRUE(T.isApprox(read_transform(path("r.json"), "T_target_source"), 1e-15));
   points_as_printed(path("moved.csv"), {"x", "y", "z"}, 1);
   points_as_printed(path("moved_m.csv"), {"x [m]", "y [m]", "z [m]"}, 1000);
@@ -467,7 +466,6 @@ TEST_F(RoundTrips, PointOutputsReadBackInTheirUnit) {
               std::string::npos)
         << e.what();
   }
-  EXPECT_FALSE(j.empty());
 }
 
 // A cloud of a unit nobody named stays so: its moved copy says so and reads back the same.
@@ -491,18 +489,25 @@ TEST_F(RoundTrips, AnUnknownUnitStaysUnknown) {
 }
 
 // The tables: ids holding the delimiter and quotes go through simulate, analyze, compensate,
-// apply, program and the corrected plan, and every number reads back as printed.
-TEST_F(RoundTrips, TablesReadBackWithTheirIds) {
-  ok("simulate --cell paper --plan plan_q.csv --seed 3 -o sim");
+// apply, program, the closed loop and the corrected plan, and every number reads back as printed.
+class IdTables : public RoundTrips {
+ protected:
+  void SetUp() override {
+    RoundTrips::SetUp();
+    ok("simulate --cell paper --plan plan_q.csv --seed 3 -o sim");
+    const std::string pair =
+        " --tool sim/tool.csv --workpiece sim/workpiece.csv --tool-base sim/tool_base.json";
+    ok("analyze" + pair + " --json a.json --per-point a.csv");
+    ok("compensate" + pair + " --workpiece-base sim/workpiece_base.json --bootstrap 0 " +
+       "--folds 0 --json c.json --per-point c.csv");
+  }
+};
+
+TEST_F(IdTables, MeasurementsAndDeviationsKeepTheirIds) {
   points_as_printed(path("sim/tool.csv"), {"x", "y", "z"}, 1);
   points_as_printed(path("sim/workpiece.csv"), {"x", "y", "z"}, 1);
   points_as_printed(path("sim/truth_points.csv"), {"tool_x", "tool_y", "tool_z"}, 1);
   EXPECT_EQ(first_ids(read_points(path("sim/tool.csv"), {}).ids, kOddIds.size()), kOddIds);
-  const std::string pair =
-      " --tool sim/tool.csv --workpiece sim/workpiece.csv --tool-base sim/tool_base.json";
-  ok("analyze" + pair + " --json a.json --per-point a.csv");
-  ok("compensate" + pair + " --workpiece-base sim/workpiece_base.json --bootstrap 0 --folds 0 " +
-     "--json c.json --per-point c.csv");
   for (const char* f : {"a", "c"}) {
     const std::string csv = path(std::string(f) + ".csv");
     points_as_printed(csv, {"e_x", "e_y", "e_z"}, 1);
@@ -511,8 +516,15 @@ TEST_F(RoundTrips, TablesReadBackWithTheirIds) {
     EXPECT_EQ(std::vector<std::string>(e.ids.begin(), e.ids.end()), r.ids) << f;
     EXPECT_EQ(e.xyz, r.e) << f;  // the same doubles in both files
   }
-  const PointSet after = read_points(path("c.csv"), columns({"e_x_after", "e_y_after", "e_z_after"}));
+  const PointSet after =
+      read_points(path("c.csv"), columns({"e_x_after", "e_y_after", "e_z_after"}));
   EXPECT_EQ(after.xyz, read_point_results(path("c.json")).e_after);
+  const CompensationFile comp = read_compensation(path("c.json"), false);
+  EXPECT_TRUE(comp.B_T_T_B_W_corrected.isApprox(
+      transform_from_json(comp.json["B_T_T_B_W_corrected"], "corrected"), 1e-15));
+}
+
+TEST_F(IdTables, PosesAndProgramsKeepTheirIds) {
   ok("apply --compensation c.json --poses targets_q.csv -o w.csv");
   const PoseList w = read_poses(path("w.csv"), {}, "");
   const Csv wt = read_csv(path("w.csv"));
@@ -533,6 +545,20 @@ TEST_F(RoundTrips, TablesReadBackWithTheirIds) {
     for (int k = 0; k < 6; ++k)
       EXPECT_EQ(prog.number(i, "A" + std::to_string(k + 1)), plan.points[i].tool[k]);
   }
+}
+
+TEST_F(IdTables, TheClosedLoopAndTheCorrectedPlanKeepTheirIds) {
+  ok("simulate --cell paper --plan plan_q.csv --seed 3 --compensation c.json --sweeps -o loop");
+  points_as_printed(path("loop/tool_compensated.csv"), {"x", "y", "z"}, 1);
+  EXPECT_EQ(first_ids(read_points(path("loop/workpiece_compensated.csv"), {}).ids, 2),
+            first_ids(read_points(path("sim/workpiece.csv"), {}).ids, 2));
+  const Sweep sweep = read_sweep(path("loop/sweeps/tool_a1.csv"), {}, "angle_deg", true);
+  const Csv st = read_csv(path("loop/sweeps/tool_a1.csv"));
+  ASSERT_EQ(sweep.angle.size(), st.rows.size());
+  for (std::size_t i = 0; i < st.rows.size(); ++i) {
+    EXPECT_EQ(sweep.angle[i], st.number(i, "angle_deg"));
+    EXPECT_EQ(sweep.p(2, static_cast<Eigen::Index>(i)), st.number(i, "z"));
+  }
   ok("calibrate cooperative --cell paper --plan plan_q.csv --tool sim/tool.csv --workpiece "
      "sim/workpiece.csv --folds 0 --corrected-plan cp.csv -o coop_cell.json");
   const Plan corrected = read_plan(path("cp.csv"));
@@ -541,9 +567,8 @@ TEST_F(RoundTrips, TablesReadBackWithTheirIds) {
   EXPECT_NO_THROW(load_cell(path("coop_cell.json")));
 }
 
-// The plan and the JSON outputs: a plan, a cell, transforms and calibrations read back as the
-// values that made them.
-TEST_F(RoundTrips, PlansCellsAndTransformsReadBack) {
+// A plan and a cell read back as the values that made them.
+TEST_F(RoundTrips, PlansAndCellsReadBack) {
   ok("grid --cell paper -o g.csv");
   const Plan g = read_plan(path("g.csv"));
   const Csv gt = read_csv(path("g.csv"));
@@ -565,6 +590,16 @@ TEST_F(RoundTrips, PlansCellsAndTransformsReadBack) {
   EXPECT_EQ(a, b);
   EXPECT_TRUE(printed_cell.tool.S_T_B.isApprox(paper.tool.S_T_B, 1e-15));
   EXPECT_TRUE(printed_cell.workpiece.S_T_B.isApprox(paper.workpiece.S_T_B, 1e-15));
+  ok("compare s.csv t.csv --methods svd,kabsch --csv cmp.csv");
+  const Csv ct = read_csv(path("cmp.csv"));
+  const TextTable cmp = read_text_table(path("cmp.csv"), {});
+  ASSERT_EQ(cmp.rows.size(), ct.rows.size());
+  for (std::size_t i = 0; i < cmp.rows.size(); ++i) EXPECT_EQ(cmp.rows[i].fields, ct.rows[i]);
+}
+
+// The calibrations' transforms, offsets, cells and robots read back as the values that made
+// them (Eq. 7 from its inputs; each JSON's own matrix).
+TEST_F(RoundTrips, CalibrationsReadBack) {
   ok("calibrate pair --tool tool_base.json --workpiece workpiece_base.json -o pair.json");
   const Eigen::Isometry3d expected =
       read_transform(path("tool_base.json")).inverse() * read_transform(path("workpiece_base.json"));
@@ -583,16 +618,22 @@ TEST_F(RoundTrips, PlansCellsAndTransformsReadBack) {
   const Cell cal = load_cell(path("cal.json"));
   EXPECT_EQ(cell_to_json(load_cell(path("cal.json"))), cell_to_json(cal));
   EXPECT_TRUE(cal.tool.S_T_B.isApprox(read_transform(path("base.json")), 1e-12));
-  ok("calibrate kinematics --robot kr6-r900-sixx --joints plan_q.csv --joint-columns "
-     "tool_A1,tool_A2,tool_A3,tool_A4,tool_A5,tool_A6 --measured s.csv --id-column id "
-     "--model base -o robot.json");
+  const std::string samples =
+      " --joints plan_q.csv --joint-columns tool_A1,tool_A2,tool_A3,tool_A4,tool_A5,tool_A6 "
+      "--measured s.csv --id-column id";
+  ok("calibrate kinematics --robot kr6-r900-sixx" + samples + " --model base -o robot.json");
   EXPECT_NO_THROW(load_robot(path("robot.json")));
-  ok("compare s.csv t.csv --methods svd,kabsch --csv cmp.csv");
-  const Csv ct = read_csv(path("cmp.csv"));
-  const TextTable cmp = read_text_table(path("cmp.csv"), {});
-  ASSERT_EQ(cmp.rows.size(), ct.rows.size());
-  for (std::size_t i = 0; i < cmp.rows.size(); ++i) EXPECT_EQ(cmp.rows[i].fields, ct.rows[i]);
-  EXPECT_FALSE(base.empty());
+  ok("calibrate validate --robot robot.json" + samples + " --per-point v.csv --json v.json");
+  const Csv vt = read_csv(path("v.csv"));
+  const TextTable v = read_text_table(path("v.csv"), {});
+  ASSERT_EQ(v.rows.size(), vt.rows.size());
+  double largest = 0;
+  for (std::size_t i = 0; i < v.rows.size(); ++i) {
+    EXPECT_EQ(v.rows[i].fields, vt.rows[i]);
+    largest = std::max(largest, vt.number(i, "error_mm"));
+  }
+  const auto vj = nlohmann::json::parse(test::slurp(path("v.json")));
+  EXPECT_EQ(largest, vj["error"]["max"].get<double>());  // the JSON's figure of the same rows
 }
 
 }  // namespace
