@@ -530,6 +530,83 @@ TEST_F(Files, AtomicWritesLeaveNoPartialFile) {
   EXPECT_THROW(check_not_an_input(p, {p}, "--json"), InputError);
 }
 
+// A text field goes in quotes exactly when a reader would split or drop it otherwise, and every
+// field written reads back as itself (RFC 4180: a quote doubled inside quotes).
+TEST_F(Files, TextFieldsAreQuotedAndReadBack) {
+  EXPECT_EQ(csv_field("P001"), "P001");
+  EXPECT_EQ(csv_field("a b"), "a b");
+  EXPECT_EQ(csv_field("P,1"), "\"P,1\"");
+  EXPECT_EQ(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+  EXPECT_EQ(csv_field("#1"), "\"#1\"");
+  EXPECT_EQ(csv_field(" x"), "\" x\"");
+  EXPECT_EQ(csv_field(""), "\"\"");
+  EXPECT_THROW(csv_field("a\nb"), InputError);
+  const std::vector<std::string> ids = {"P,1", "say \"hi\"", "#1", " x ", "a;b", "\"", "t\tu"};
+  std::string text = "id,x,y,z\n";
+  for (std::size_t i = 0; i < ids.size(); ++i)
+    text += csv_field(ids[i]) + "," + std::to_string(i) + ",0,0\n";
+  const std::string f = write("quoted.csv", text);
+  const PointSet p = read_points(f, {});
+  ASSERT_EQ(p.size(), ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    EXPECT_EQ(std::string(p.ids[i]), ids[i]);
+    EXPECT_EQ(p.xyz(0, static_cast<Eigen::Index>(i)), static_cast<double>(i));
+  }
+  const TextTable t = read_text_table(f, {});
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(t.rows[i].fields[0], ids[i]);
+}
+
+// Every file of a transaction appears at its commit, none without it; a transaction opened
+// inside another joins it; a staged folder replaces its target whole.
+TEST_F(Files, ATransactionPutsEveryOutputInPlaceAtItsCommit) {
+  const std::string a = (dir_ / "a.txt").string(), b = (dir_ / "b.txt").string();
+  write_file_atomic(a, [](std::ostream& o) { o << "earlier a\n"; });
+  auto text = [](const std::string& f) {
+    std::ifstream in(f);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  {
+    OutputTransaction outputs;
+    write_file_atomic(a, [](std::ostream& o) { o << "new a\n"; });
+    write_file_atomic(b, [](std::ostream& o) { o << "new b\n"; });
+    EXPECT_EQ(text(a), "earlier a\n");  // staged, not yet in place
+    EXPECT_FALSE(fs::exists(b));
+  }  // no commit: an exception on the way
+  EXPECT_EQ(text(a), "earlier a\n");
+  EXPECT_FALSE(fs::exists(b));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator{}), 1);
+  {
+    OutputTransaction outputs;
+    {
+      OutputTransaction inner;  // joins: its commit leaves the outer one to put files in place
+      write_file_atomic(b, [](std::ostream& o) { o << "new b\n"; });
+      inner.commit();
+    }
+    EXPECT_FALSE(fs::exists(b));
+    write_file_atomic(a, [](std::ostream& o) { o << "new a\n"; });
+    outputs.commit();
+  }
+  EXPECT_EQ(text(a), "new a\n");
+  EXPECT_EQ(text(b), "new b\n");
+  const fs::path folder = dir_ / "maps";
+  fs::create_directories(folder / "own");
+  write_file_atomic((folder / "map_old.png").string(), [](std::ostream& o) { o << "old\n"; });
+  write_file_atomic((folder / "own" / "x").string(), [](std::ostream& o) { o << "x\n"; });
+  {
+    OutputTransaction outputs;
+    const fs::path staging = stage_folder(folder.string(), {"map_*.png"}, "-o");
+    EXPECT_EQ(staging.parent_path(), fs::weakly_canonical(dir_));
+    write_file_atomic((staging / "map_new.png").string(), [](std::ostream& o) { o << "new\n"; });
+    EXPECT_TRUE(fs::exists(folder / "map_old.png"));
+    outputs.commit();
+    EXPECT_FALSE(fs::exists(staging));
+  }
+  EXPECT_FALSE(fs::exists(folder / "map_old.png"));  // an earlier output
+  EXPECT_EQ(text((folder / "map_new.png").string()), "new\n");
+  EXPECT_EQ(text((folder / "own" / "x").string()), "x\n");  // the folder's other files stay
+  EXPECT_THROW(stage_folder(folder.string(), {}, "-o"), std::logic_error);  // no transaction
+}
+
 }  // namespace
 }  // namespace coreg
 
